@@ -1,0 +1,3 @@
+//! RG-VLMD Studio application layer: the `rgvlmd` command line.
+
+pub mod cli;
