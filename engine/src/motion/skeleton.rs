@@ -222,7 +222,8 @@ impl Clip {
             )));
         }
         let stride = skeleton.channel_count();
-        if stride == 0 && !values.is_empty() || stride != 0 && !values.len().is_multiple_of(stride) {
+        if stride == 0 && !values.is_empty() || stride != 0 && !values.len().is_multiple_of(stride)
+        {
             return Err(MotionError::InvalidClip(format!(
                 "{} values do not make whole frames of {stride} channels",
                 values.len()

@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+# Does all set-up, then runs the whole test suite.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh
+export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/rgvlmd/target}"
+export RGVLMD_PYTHON="${RGVLMD_PYTHON:-${RGVLMD_CACHE:-$HOME/.cache/rgvlmd}/venv/bin/python}"
+if [ -z "${RGVLMD_SHARED:-}" ] && [ -d ../shared ]; then
+    export RGVLMD_SHARED="$(cd ../shared && pwd)"
+fi
+cargo test --workspace --all-targets
