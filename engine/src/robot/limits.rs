@@ -1,0 +1,271 @@
+//! The safety layer: position limits, velocity limits and the head coupling table, enforced on
+//! every trajectory before it can be exported, and an independent checker of the result.
+//!
+//! Each frame is clamped to the joint range, the head yaw is velocity-limited, the head pitch is
+//! clamped to the coupling range at that yaw and velocity-limited toward it, and every other
+//! joint is velocity-limited. Because the coupling bounds move at most 0.46 degree of pitch per
+//! degree of yaw, less than the pitch/yaw velocity ratio, the last clamp never breaks the
+//! pitch velocity limit. The first key is placed late enough that NAO can reach it from any
+//! in-range posture within the same velocity budget.
+
+use std::fmt;
+
+use super::RobotError;
+use super::nao::{Nao, UPPER_BODY, head_pitch_range, idx};
+use super::trajectory::NaoTrajectory;
+
+/// Which limit a change enforced.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LimitKind {
+    /// The joint's position range.
+    Position,
+    /// The joint's velocity limit (times the speed fraction).
+    Velocity,
+    /// The head yaw/pitch coupling table.
+    HeadCoupling,
+}
+
+impl fmt::Display for LimitKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            LimitKind::Position => "position limit",
+            LimitKind::Velocity => "velocity limit",
+            LimitKind::HeadCoupling => "head coupling",
+        })
+    }
+}
+
+/// One change the safety layer made.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LimitEvent {
+    /// Index in [`UPPER_BODY`].
+    pub joint: usize,
+    /// Frame index.
+    pub frame: usize,
+    /// Time of the key, seconds.
+    pub time: f64,
+    /// The limit that bound.
+    pub kind: LimitKind,
+    /// Value asked for (radians, or open fraction for hands).
+    pub requested: f64,
+    /// Value delivered.
+    pub delivered: f64,
+}
+
+/// Every change the safety layer made to a trajectory.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct LimitReport {
+    /// The changes, in frame order.
+    pub events: Vec<LimitEvent>,
+}
+
+impl LimitReport {
+    /// True when nothing was changed.
+    pub fn is_clean(&self) -> bool {
+        self.events.is_empty()
+    }
+
+    /// Per joint: the number of frames changed and the largest change.
+    pub fn summary(&self) -> Vec<(&'static str, usize, f64)> {
+        let mut rows = Vec::new();
+        for (j, name) in UPPER_BODY.iter().enumerate() {
+            let events: Vec<&LimitEvent> = self.events.iter().filter(|e| e.joint == j).collect();
+            if !events.is_empty() {
+                let mut frames: Vec<usize> = events.iter().map(|e| e.frame).collect();
+                frames.dedup();
+                let worst = events
+                    .iter()
+                    .map(|e| (e.requested - e.delivered).abs())
+                    .fold(0.0, f64::max);
+                rows.push((*name, frames.len(), worst));
+            }
+        }
+        rows
+    }
+}
+
+impl fmt::Display for LimitReport {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.is_clean() {
+            return writeln!(f, "limit report: no joint was changed");
+        }
+        writeln!(f, "limit report: {} changes", self.events.len())?;
+        for (name, frames, worst) in self.summary() {
+            writeln!(
+                f,
+                "  {name:<15} {frames:>5} frames changed, largest change {:.2} deg",
+                worst.to_degrees()
+            )?;
+        }
+        for e in self.events.iter().take(20) {
+            writeln!(
+                f,
+                "  t={:7.3}s frame {:>5} {:<15} {}: {:.4} -> {:.4}",
+                e.time, e.frame, UPPER_BODY[e.joint], e.kind, e.requested, e.delivered
+            )?;
+        }
+        if self.events.len() > 20 {
+            writeln!(f, "  ... {} more", self.events.len() - 20)?;
+        }
+        Ok(())
+    }
+}
+
+/// Time NAO needs to reach any in-range posture of the upper body at `speed_fraction` of its
+/// velocity limits: the time of the first key.
+pub fn lead_in(nao: &Nao, speed_fraction: f64) -> f64 {
+    nao.limits
+        .iter()
+        .map(|l| (l.upper - l.lower) / (l.velocity * speed_fraction))
+        .fold(0.0, f64::max)
+}
+
+/// Applies the safety layer to raw per-frame angles sampled every `frame_time` seconds.
+pub fn enforce_limits(
+    nao: &Nao,
+    raw: &[[f64; 14]],
+    frame_time: f64,
+    speed_fraction: f64,
+) -> Result<(NaoTrajectory, LimitReport), RobotError> {
+    if !(frame_time.is_finite() && frame_time > 0.0) {
+        return Err(RobotError::Trajectory(format!(
+            "frame time must be positive, found {frame_time}"
+        )));
+    }
+    if !(speed_fraction > 0.0 && speed_fraction <= 1.0) {
+        return Err(RobotError::Trajectory(format!(
+            "speed fraction must be in (0, 1], found {speed_fraction}"
+        )));
+    }
+    let start = lead_in(nao, speed_fraction);
+    let mut report = LimitReport::default();
+    let mut angles: Vec<[f64; 14]> = Vec::with_capacity(raw.len());
+    let mut times = Vec::with_capacity(raw.len());
+    for (frame, requested) in raw.iter().enumerate() {
+        let time = start + frame as f64 * frame_time;
+        let mut note = |joint: usize, kind: LimitKind, requested: f64, delivered: f64| {
+            if (requested - delivered).abs() > 1e-12 || requested.is_nan() {
+                report.events.push(LimitEvent {
+                    joint,
+                    frame,
+                    time,
+                    kind,
+                    requested,
+                    delivered,
+                });
+            }
+        };
+        let mut out = [0.0; 14];
+        for j in 0..14 {
+            let l = nao.limits[j];
+            let value = if requested[j].is_finite() {
+                requested[j]
+            } else {
+                angles
+                    .last()
+                    .map_or(l.lower.max(0.0).min(l.upper), |p| p[j])
+            };
+            let clamped = value.clamp(l.lower, l.upper);
+            note(j, LimitKind::Position, requested[j], clamped);
+            out[j] = clamped;
+        }
+        let previous = angles.last().copied();
+        let step = |j: usize| nao.limits[j].velocity * speed_fraction * frame_time;
+        let limit_speed =
+            |j: usize, target: f64, note: &mut dyn FnMut(usize, LimitKind, f64, f64)| -> f64 {
+                match previous {
+                    Some(p) => {
+                        let v = target.clamp(p[j] - step(j), p[j] + step(j));
+                        note(j, LimitKind::Velocity, target, v);
+                        v
+                    }
+                    None => target,
+                }
+            };
+        out[idx::HEAD_YAW] = limit_speed(idx::HEAD_YAW, out[idx::HEAD_YAW], &mut note);
+        let (lo, hi) = head_pitch_range(out[idx::HEAD_YAW]);
+        let coupled = out[idx::HEAD_PITCH].clamp(lo, hi);
+        note(
+            idx::HEAD_PITCH,
+            LimitKind::HeadCoupling,
+            out[idx::HEAD_PITCH],
+            coupled,
+        );
+        let pitch = limit_speed(idx::HEAD_PITCH, coupled, &mut note).clamp(lo, hi);
+        out[idx::HEAD_PITCH] = pitch;
+        for (j, value) in out.iter_mut().enumerate().skip(2) {
+            *value = limit_speed(j, *value, &mut note);
+        }
+        angles.push(out);
+        times.push(time);
+    }
+    let trajectory = NaoTrajectory::new(times, angles, speed_fraction)?;
+    Ok((trajectory, report))
+}
+
+/// One broken limit found by [`check_trajectory`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Violation {
+    /// Joint name.
+    pub joint: &'static str,
+    /// Key index.
+    pub key: usize,
+    /// What is broken, with the numbers.
+    pub what: String,
+}
+
+/// Checks a trajectory against every limit, independently of how it was made: positions, the
+/// head coupling table, velocities between keys (times `peak_factor`, the ratio of the
+/// interpolator's peak speed to the mean speed between keys: 1 for linear, 1.5 for the
+/// zero-slope Bezier handles of the Bezier export) and the lead-in from any in-range posture.
+pub fn check_trajectory(nao: &Nao, trajectory: &NaoTrajectory, peak_factor: f64) -> Vec<Violation> {
+    const EPS: f64 = 1e-9;
+    let mut found = Vec::new();
+    let times = trajectory.times();
+    for (k, key) in trajectory.angles().iter().enumerate() {
+        for j in 0..14 {
+            let l = nao.limits[j];
+            let v = key[j];
+            if !(v.is_finite() && v >= l.lower - EPS && v <= l.upper + EPS) {
+                found.push(Violation {
+                    joint: UPPER_BODY[j],
+                    key: k,
+                    what: format!("{v} outside [{}, {}]", l.lower, l.upper),
+                });
+            }
+            let dt = if k == 0 {
+                times[0]
+            } else {
+                times[k] - times[k - 1]
+            };
+            let speed = if k == 0 {
+                (l.upper - l.lower) / dt
+            } else {
+                (v - trajectory.angles()[k - 1][j]).abs() / dt
+            };
+            if speed * peak_factor > l.velocity * (1.0 + 1e-9) {
+                found.push(Violation {
+                    joint: UPPER_BODY[j],
+                    key: k,
+                    what: format!(
+                        "speed {:.4} (x{peak_factor}) above {:.4}",
+                        speed, l.velocity
+                    ),
+                });
+            }
+        }
+        let (lo, hi) = head_pitch_range(key[idx::HEAD_YAW]);
+        let pitch = key[idx::HEAD_PITCH];
+        if pitch < lo - EPS || pitch > hi + EPS {
+            found.push(Violation {
+                joint: "HeadPitch",
+                key: k,
+                what: format!(
+                    "{pitch} outside the coupled range [{lo}, {hi}] at yaw {}",
+                    key[idx::HEAD_YAW]
+                ),
+            });
+        }
+    }
+    found
+}

@@ -1,0 +1,62 @@
+//! The robot: NAO's model from URDF, kinematics, retargeting of human clips, the safety layer
+//! (joint, velocity and head-coupling limits) and the exports NAOqi executes (paper 4.1).
+
+pub mod limits;
+pub mod model;
+pub mod nao;
+pub mod retarget;
+pub mod trajectory;
+
+pub use limits::{
+    LimitEvent, LimitKind, LimitReport, Violation, check_trajectory, enforce_limits, lead_in,
+};
+pub use model::{JointKind, JointLimits, RobotModel, Shape, Transform};
+pub use nao::{NAO_URDF, Nao, UPPER_BODY, head_pitch_range};
+pub use retarget::{RetargetConfig, Retargeted, Retargeter};
+pub use trajectory::{
+    AngleInterpolation, ExportFormat, NaoTrajectory, angle_interpolation, export_file, export_text,
+};
+
+/// Everything that can go wrong in the robot module.
+#[derive(Debug, thiserror::Error)]
+pub enum RobotError {
+    /// A file could not be read or written.
+    #[error("{file}: {source}")]
+    Io {
+        /// The file.
+        file: String,
+        /// The operating system's error.
+        source: std::io::Error,
+    },
+    /// A URDF that does not parse or describes no valid tree.
+    #[error("{file}: {message}")]
+    Urdf {
+        /// The URDF file.
+        file: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A robot that lacks joints retargeting needs.
+    #[error("robot `{robot}` lacks the joints {missing}")]
+    MissingJoints {
+        /// The robot's name.
+        robot: String,
+        /// The missing joint names.
+        missing: String,
+    },
+    /// A skeleton whose rest pose cannot be calibrated.
+    #[error("cannot calibrate the skeleton: {0}")]
+    Calibration(String),
+    /// Bad retargeting settings.
+    #[error("retarget config: {0}")]
+    Config(String),
+    /// A trajectory with bad times or values.
+    #[error("invalid trajectory: {0}")]
+    Trajectory(String),
+    /// A trajectory that would break a safety limit (never exported).
+    #[error("refused unsafe trajectory: {0}")]
+    Unsafe(String),
+    /// The skeleton's family could not be mapped.
+    #[error(transparent)]
+    Motion(#[from] crate::motion::MotionError),
+}
