@@ -136,7 +136,7 @@ mod tests {
     fn coupling_table_interpolates_between_rows() {
         let (lo, hi) = head_pitch_range(0.0);
         assert!((lo.to_degrees() + 38.5).abs() < 1e-9 && (hi.to_degrees() - 29.51).abs() < 1e-9);
-        let mid = (27.85 + 43.32) / 2.0;
+        let mid: f64 = (27.85 + 43.32) / 2.0;
         let (lo, hi) = head_pitch_range(-mid.to_radians());
         assert!((lo.to_degrees() - (-38.5 - 31.4) / 2.0).abs() < 1e-9);
         assert!((hi.to_degrees() - (24.18 + 21.2) / 2.0).abs() < 1e-9);
