@@ -69,3 +69,102 @@ pub fn moving_beat_clip(frames: usize) -> engine::motion::Clip {
     }
     engine::motion::Clip::new(skeleton, 1.0 / 30.0, values).unwrap()
 }
+
+/// A mocapbank-named skeleton (Chest, LeftCollar, LeftShoulder, LeftElbow, LeftWrist) whose
+/// rest pose has the arms hanging down, Y up, facing +Z, ZXY rotation channels.
+pub fn mocapbank_arms_down() -> engine::motion::Skeleton {
+    use engine::motion::{Channel, Joint};
+    use glam::DVec3;
+    let rot = vec![Channel::Zrotation, Channel::Xrotation, Channel::Yrotation];
+    let mut joints: Vec<Joint> = Vec::new();
+    let mut add = |name: &str, parent: Option<&str>, offset: DVec3, end: Option<DVec3>| {
+        let parent = parent.map(|p| joints.iter().position(|j| j.name == p).unwrap());
+        let mut channels = rot.clone();
+        if parent.is_none() {
+            channels = vec![Channel::Xposition, Channel::Yposition, Channel::Zposition];
+            channels.extend(rot.iter().copied());
+        }
+        joints.push(Joint {
+            name: name.into(),
+            parent,
+            offset,
+            channels,
+            end_site: end,
+        });
+    };
+    let v = DVec3::new;
+    add("Hips", None, v(0.0, 95.0, 0.0), None);
+    add("Chest", Some("Hips"), v(0.0, 10.0, 0.0), None);
+    add("Chest2", Some("Chest"), v(0.0, 16.0, -1.0), None);
+    add("Neck", Some("Chest2"), v(0.0, 16.0, 0.0), None);
+    add(
+        "Head",
+        Some("Neck"),
+        v(0.0, 8.0, 1.0),
+        Some(v(0.0, 16.0, 0.0)),
+    );
+    for (side, s) in [("Left", 1.0), ("Right", -1.0)] {
+        let n = |x: &str| format!("{side}{x}");
+        add(&n("Collar"), Some("Chest2"), v(s * 3.0, 13.0, 0.0), None);
+        add(
+            &n("Shoulder"),
+            Some(&n("Collar")),
+            v(s * 13.0, 0.0, 0.0),
+            None,
+        );
+        add(&n("Elbow"), Some(&n("Shoulder")), v(0.0, -27.0, 0.0), None);
+        add(
+            &n("Wrist"),
+            Some(&n("Elbow")),
+            v(0.0, -24.0, 0.0),
+            Some(v(0.0, -8.0, 0.0)),
+        );
+    }
+    for (side, s) in [("Left", 1.0), ("Right", -1.0)] {
+        let n = |x: &str| format!("{side}{x}");
+        add(&n("Hip"), Some("Hips"), v(s * 9.0, -4.0, 0.0), None);
+        add(&n("Knee"), Some(&n("Hip")), v(0.0, -42.0, 0.0), None);
+        add(
+            &n("Ankle"),
+            Some(&n("Knee")),
+            v(0.0, -41.0, 0.0),
+            Some(v(0.0, -6.0, 12.0)),
+        );
+    }
+    engine::motion::Skeleton::new(joints).unwrap()
+}
+
+/// Channel values of a frame in which the named joints take the given local rotations (all
+/// other joints at rest); each joint's three rotation channels receive the rotation in their
+/// own Euler order.
+pub fn frame_with_rotations(
+    skeleton: &engine::motion::Skeleton,
+    rotations: &[(usize, glam::DQuat)],
+) -> Vec<f64> {
+    use engine::motion::rotation::{EulerOrder, quat_to_euler};
+    let mut frame = vec![0.0; skeleton.channel_count()];
+    for (j, joint) in skeleton.joints().iter().enumerate() {
+        let start = skeleton.channel_start(j);
+        for (k, c) in joint.channels.iter().enumerate() {
+            if !c.is_rotation() {
+                frame[start + k] = joint.offset[c.axis()];
+            }
+        }
+        if let Some((_, q)) = rotations.iter().find(|(r, _)| *r == j) {
+            let slots: Vec<usize> = (0..joint.channels.len())
+                .filter(|&k| joint.channels[k].is_rotation())
+                .collect();
+            let order = EulerOrder::from_channels([
+                joint.channels[slots[0]],
+                joint.channels[slots[1]],
+                joint.channels[slots[2]],
+            ])
+            .unwrap();
+            let angles = quat_to_euler(order, *q);
+            for (slot, a) in slots.iter().zip(angles) {
+                frame[start + slot] = a.to_degrees();
+            }
+        }
+    }
+    frame
+}

@@ -5,8 +5,10 @@
 //! clamped to the coupling range at that yaw and velocity-limited toward it, and every other
 //! joint is velocity-limited. Because the coupling bounds move at most 0.46 degree of pitch per
 //! degree of yaw, less than the pitch/yaw velocity ratio, the last clamp never breaks the
-//! pitch velocity limit. The first key is placed late enough that NAO can reach it from any
-//! in-range posture within the same velocity budget.
+//! pitch velocity limit. Where the straight head path between two keys would cut a convex
+//! corner of the coupling table, the yaw step is shortened. The first key is placed late enough
+//! that NAO can reach it from any in-range posture within the same velocity budget; that
+//! lead-in path is NAOqi's, which clamps head commands to the table itself.
 
 use std::fmt;
 
@@ -182,17 +184,39 @@ pub fn enforce_limits(
                     None => target,
                 }
             };
-        out[idx::HEAD_YAW] = limit_speed(idx::HEAD_YAW, out[idx::HEAD_YAW], &mut note);
-        let (lo, hi) = head_pitch_range(out[idx::HEAD_YAW]);
-        let coupled = out[idx::HEAD_PITCH].clamp(lo, hi);
-        note(
-            idx::HEAD_PITCH,
-            LimitKind::HeadCoupling,
-            out[idx::HEAD_PITCH],
-            coupled,
-        );
-        let pitch = limit_speed(idx::HEAD_PITCH, coupled, &mut note).clamp(lo, hi);
-        out[idx::HEAD_PITCH] = pitch;
+        let wanted_yaw = limit_speed(idx::HEAD_YAW, out[idx::HEAD_YAW], &mut note);
+        let wanted_pitch = out[idx::HEAD_PITCH];
+        // Head pitch at a yaw: clamped to the coupling range there, velocity-limited, clamped again.
+        let pitch_at = |yaw: f64, note: &mut dyn FnMut(usize, LimitKind, f64, f64)| {
+            let (lo, hi) = head_pitch_range(yaw);
+            let coupled = wanted_pitch.clamp(lo, hi);
+            note(
+                idx::HEAD_PITCH,
+                LimitKind::HeadCoupling,
+                wanted_pitch,
+                coupled,
+            );
+            limit_speed(idx::HEAD_PITCH, coupled, note).clamp(lo, hi)
+        };
+        // Both interpolations NAOqi runs move yaw and pitch along the straight segment between
+        // keys; where that segment would cut a corner of the coupling table, shorten the yaw step.
+        let mut yaw = wanted_yaw;
+        if let Some(p) = previous {
+            for halving in 0..=30 {
+                if halving == 30 {
+                    yaw = p[idx::HEAD_YAW];
+                }
+                let mut quiet = |_: usize, _: LimitKind, _: f64, _: f64| {};
+                let pitch = pitch_at(yaw, &mut quiet);
+                if segment_respects_coupling(p[idx::HEAD_YAW], p[idx::HEAD_PITCH], yaw, pitch) {
+                    break;
+                }
+                yaw = p[idx::HEAD_YAW] + (yaw - p[idx::HEAD_YAW]) * 0.5;
+            }
+            note(idx::HEAD_YAW, LimitKind::HeadCoupling, wanted_yaw, yaw);
+        }
+        out[idx::HEAD_PITCH] = pitch_at(yaw, &mut note);
+        out[idx::HEAD_YAW] = yaw;
         for (j, value) in out.iter_mut().enumerate().skip(2) {
             *value = limit_speed(j, *value, &mut note);
         }
@@ -201,6 +225,27 @@ pub fn enforce_limits(
     }
     let trajectory = NaoTrajectory::new(times, angles, speed_fraction)?;
     Ok((trajectory, report))
+}
+
+/// True when the straight segment from (yaw0, pitch0) to (yaw1, pitch1) stays within the head
+/// coupling range: the range is piecewise linear in |yaw|, so checking the table's corners that
+/// the segment crosses suffices.
+pub fn segment_respects_coupling(yaw0: f64, pitch0: f64, yaw1: f64, pitch1: f64) -> bool {
+    const TOLERANCE: f64 = 1e-9;
+    let (lo, hi) = (yaw0.min(yaw1), yaw0.max(yaw1));
+    for corner in super::nao::head_coupling_corners() {
+        for yaw in [corner, -corner] {
+            if yaw > lo && yaw < hi {
+                let s = (yaw - yaw0) / (yaw1 - yaw0);
+                let pitch = pitch0 + s * (pitch1 - pitch0);
+                let (min, max) = head_pitch_range(yaw);
+                if pitch < min - TOLERANCE || pitch > max + TOLERANCE {
+                    return false;
+                }
+            }
+        }
+    }
+    true
 }
 
 /// One broken limit found by [`check_trajectory`].
@@ -256,6 +301,22 @@ pub fn check_trajectory(nao: &Nao, trajectory: &NaoTrajectory, peak_factor: f64)
         }
         let (lo, hi) = head_pitch_range(key[idx::HEAD_YAW]);
         let pitch = key[idx::HEAD_PITCH];
+        if k > 0 {
+            let p = trajectory.angles()[k - 1];
+            if !segment_respects_coupling(
+                p[idx::HEAD_YAW],
+                p[idx::HEAD_PITCH],
+                key[idx::HEAD_YAW],
+                pitch,
+            ) {
+                found.push(Violation {
+                    joint: "HeadPitch",
+                    key: k,
+                    what: "the head path from the previous key cuts a corner of the coupling table"
+                        .into(),
+                });
+            }
+        }
         if pitch < lo - EPS || pitch > hi + EPS {
             found.push(Violation {
                 joint: "HeadPitch",

@@ -61,6 +61,11 @@ const HEAD_COUPLING_DEG: [(f64, f64, f64); 7] = [
     (119.52, -25.73, 18.91),
 ];
 
+/// The |HeadYaw| values (radians) of the coupling table's rows: the corners of its range.
+pub fn head_coupling_corners() -> impl Iterator<Item = f64> {
+    HEAD_COUPLING_DEG.iter().map(|row| row.0.to_radians())
+}
+
 /// The HeadPitch range (radians) allowed at a HeadYaw (radians).
 pub fn head_pitch_range(yaw: f64) -> (f64, f64) {
     let y = yaw.abs().to_degrees();

@@ -99,12 +99,6 @@ struct ArmRest {
     finger_rest_bend: f64,
 }
 
-/// Elbow offset of NAO's upper arm (ElbowOffsetY over UpperArmLength): the shoulder-to-elbow
-/// vector leans this far from the bicep frame's X axis.
-fn elbow_lean() -> f64 {
-    (0.015f64).atan2(0.105)
-}
-
 /// The rest frame's channel values: zero rotations, positions at their offsets.
 fn rest_frame(skeleton: &Skeleton) -> Vec<f64> {
     let mut frame = vec![0.0; skeleton.channel_count()];
@@ -201,18 +195,18 @@ fn mean_bend(p: &[DVec3], fingers: &[(usize, usize, usize)]) -> f64 {
 }
 
 /// Unit direction of NAO's upper arm and forearm (torso frame) for shoulder pitch/roll and
-/// elbow yaw/roll, for the left (`side = 1`) or right (`side = -1`) arm.
-fn arm_directions(side: f64, t: [f64; 4]) -> (DVec3, DVec3) {
+/// elbow yaw/roll: the X axes of the bicep and forearm links, along which NAO's arm shells run
+/// (the 15 mm elbow offset moves the elbow sideways, not the arm's axis).
+fn arm_directions(t: [f64; 4]) -> (DVec3, DVec3) {
     let bicep = DQuat::from_rotation_y(t[0]) * DQuat::from_rotation_z(t[1]);
-    let lean = DVec3::new(elbow_lean().cos(), side * elbow_lean().sin(), 0.0);
     let forearm = bicep * DQuat::from_rotation_x(t[2]) * DQuat::from_rotation_z(t[3]);
-    (bicep * lean, forearm * DVec3::X)
+    (bicep * DVec3::X, forearm * DVec3::X)
 }
 
 /// Analytic shoulder and elbow angles for upper-arm `u` and forearm `f` (unit, torso frame).
 /// `previous_yaw` keeps the elbow yaw continuous where the elbow is nearly straight.
 fn analytic_arm(side: f64, u: DVec3, f: DVec3, previous_yaw: f64) -> [f64; 4] {
-    let roll = u.y.clamp(-1.0, 1.0).asin() - side * elbow_lean();
+    let roll = u.y.clamp(-1.0, 1.0).asin();
     let pitch = if u.x.abs() + u.z.abs() < 1e-9 {
         0.0
     } else {
@@ -239,17 +233,10 @@ fn unwrap_near(angle: f64, reference: f64) -> f64 {
 }
 
 /// Damped least squares on the two arm directions within the joint limits.
-fn refine_arm(
-    side: f64,
-    u: DVec3,
-    f: DVec3,
-    start: [f64; 4],
-    lower: [f64; 4],
-    upper: [f64; 4],
-) -> [f64; 4] {
+fn refine_arm(u: DVec3, f: DVec3, start: [f64; 4], lower: [f64; 4], upper: [f64; 4]) -> [f64; 4] {
     let clamp = |t: [f64; 4]| std::array::from_fn::<f64, 4, _>(|i| t[i].clamp(lower[i], upper[i]));
     let residual = |t: [f64; 4]| {
-        let (a, b) = arm_directions(side, t);
+        let (a, b) = arm_directions(t);
         [u - a, f - b]
     };
     let cost = |r: &[DVec3; 2]| r[0].length_squared() + r[1].length_squared();
@@ -266,8 +253,8 @@ fn refine_arm(
         for k in 0..4 {
             let mut t = theta;
             t[k] += h;
-            let (a, b) = arm_directions(side, t);
-            let (a0, b0) = arm_directions(side, theta);
+            let (a, b) = arm_directions(t);
+            let (a0, b0) = arm_directions(theta);
             let d = [(a - a0) / h, (b - b0) / h];
             for (row, v) in [d[0].x, d[0].y, d[0].z, d[1].x, d[1].y, d[1].z]
                 .into_iter()
@@ -423,7 +410,7 @@ impl Retargeter {
             let upper = [0, 1, 2, 3].map(|k| lim(k).upper);
             let binds = (0..4).any(|k| t[k] < lower[k] || t[k] > upper[k]);
             if binds && self.config.refine {
-                t = refine_arm(side, u, f, t, lower, upper);
+                t = refine_arm(u, f, t, lower, upper);
             }
             out[base..base + 4].copy_from_slice(&t);
 
@@ -509,9 +496,9 @@ mod tests {
                 [0.3, 0.2 * side, -0.4, -0.7 * side],
                 [1.2, -0.1 * side, 1.0, -1.2 * side],
             ] {
-                let (u, f) = arm_directions(side, t);
+                let (u, f) = arm_directions(t);
                 let back = analytic_arm(side, u, f, t[2]);
-                let (u2, f2) = arm_directions(side, back);
+                let (u2, f2) = arm_directions(back);
                 assert!(
                     u.angle_between(u2) < 1e-9 && f.angle_between(f2) < 1e-9,
                     "{t:?} -> {back:?}"
@@ -533,9 +520,9 @@ mod tests {
         let lower = [-2.08567, -0.314159, -2.08567, -1.54462];
         let upper = [2.08567, 1.32645, 2.08567, -0.0349066];
         let clamped: [f64; 4] = std::array::from_fn(|i| start[i].clamp(lower[i], upper[i]));
-        let refined = refine_arm(side, u, f, start, lower, upper);
+        let refined = refine_arm(u, f, start, lower, upper);
         let err = |t: [f64; 4]| {
-            let (a, b) = arm_directions(side, t);
+            let (a, b) = arm_directions(t);
             a.angle_between(u) + b.angle_between(f)
         };
         assert!(err(refined) <= err(clamped) + 1e-12);

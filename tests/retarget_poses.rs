@@ -1,0 +1,166 @@
+//! Known poses map to known NAO angles on two skeleton families with different rest poses
+//! (BEAT-named T-pose, mocapbank-named arms-down). Expected angles are derived by hand from
+//! NAO's joint axes (pitch about Y, roll about Z, elbow yaw about X, elbow roll about Z, arm
+//! along X at zero); a straight human arm asks for elbow roll 0, which NAO's range ends at -2.
+
+mod common;
+
+use engine::motion::{
+    Clip, Proportions, Role, RoleMap, Skeleton, beat_skeleton, detect_family, forward_kinematics,
+};
+use engine::robot::{Nao, RetargetConfig, Retargeter, UPPER_BODY};
+use glam::{DQuat, DVec3};
+
+/// A pose: world directions (Y up, facing +Z, left +X) of the left upper arm and forearm (the
+/// right arm mirrors them), and a head yaw in degrees.
+struct PoseSpec {
+    name: &'static str,
+    upper: DVec3,
+    fore: DVec3,
+    head_yaw: f64,
+    /// Expected left-arm [ShoulderPitch, ShoulderRoll, ElbowYaw, ElbowRoll] in degrees
+    /// (None: not determined by the pose), and HeadYaw.
+    expected: [Option<f64>; 4],
+}
+
+fn poses() -> Vec<PoseSpec> {
+    let down = -DVec3::Y;
+    let forward = DVec3::Z;
+    vec![
+        PoseSpec {
+            name: "arms down",
+            upper: down,
+            fore: down,
+            head_yaw: 0.0,
+            expected: [Some(90.0), Some(0.0), None, Some(-2.0)],
+        },
+        PoseSpec {
+            name: "T-pose",
+            upper: DVec3::X,
+            fore: DVec3::X,
+            head_yaw: 0.0,
+            expected: [Some(0.0), Some(76.0), None, Some(-2.0)],
+        },
+        PoseSpec {
+            name: "arm straight forward",
+            upper: forward,
+            fore: forward,
+            head_yaw: 0.0,
+            expected: [Some(0.0), Some(0.0), None, Some(-2.0)],
+        },
+        PoseSpec {
+            name: "elbow bent 90 in front",
+            upper: down,
+            fore: forward,
+            head_yaw: 0.0,
+            expected: [Some(90.0), Some(0.0), Some(-90.0), Some(-88.5)],
+        },
+        PoseSpec {
+            name: "hand raised to the head",
+            upper: DVec3::Y,
+            fore: -DVec3::X,
+            head_yaw: 0.0,
+            expected: [Some(-90.0), Some(0.0), Some(0.0), Some(-90.0)],
+        },
+        PoseSpec {
+            name: "head turned 45",
+            upper: down,
+            fore: down,
+            head_yaw: 45.0,
+            expected: [Some(90.0), Some(0.0), None, Some(-2.0)],
+        },
+    ]
+}
+
+fn mirror(v: DVec3) -> DVec3 {
+    DVec3::new(-v.x, v.y, v.z)
+}
+
+/// The frame that puts the skeleton in `spec` (every joint's rest world orientation is the
+/// identity, so world swings are local rotations of the shoulder; the elbow's is relative).
+fn posed(skeleton: &Skeleton, roles: &RoleMap, spec: &PoseSpec) -> Vec<f64> {
+    let rest = forward_kinematics(skeleton, &common::frame_with_rotations(skeleton, &[]));
+    let p = |r: Role| rest.positions[roles.joint(r)];
+    let mut rotations = Vec::new();
+    for (shoulder, elbow, wrist, mirrored) in [
+        (Role::LeftUpperArm, Role::LeftForearm, Role::LeftHand, false),
+        (
+            Role::RightUpperArm,
+            Role::RightForearm,
+            Role::RightHand,
+            true,
+        ),
+    ] {
+        let (u, f) = if mirrored {
+            (mirror(spec.upper), mirror(spec.fore))
+        } else {
+            (spec.upper, spec.fore)
+        };
+        let rest_u = (p(elbow) - p(shoulder)).normalize();
+        let rest_f = (p(wrist) - p(elbow)).normalize();
+        let r_u = DQuat::from_rotation_arc(rest_u, u.normalize());
+        let world_f = DQuat::from_rotation_arc(r_u * rest_f, f.normalize()) * r_u;
+        rotations.push((roles.joint(shoulder), r_u));
+        rotations.push((roles.joint(elbow), r_u.inverse() * world_f));
+    }
+    rotations.push((
+        roles.joint(Role::Head),
+        DQuat::from_rotation_y(spec.head_yaw.to_radians()),
+    ));
+    common::frame_with_rotations(skeleton, &rotations)
+}
+
+fn check_family(skeleton: Skeleton) {
+    let roles = detect_family(&skeleton).unwrap();
+    let family = roles.family.clone();
+    let retargeter = Retargeter::new(
+        Nao::embedded().unwrap(),
+        &skeleton,
+        roles.clone(),
+        RetargetConfig::default(),
+    )
+    .unwrap();
+    for spec in poses() {
+        let frame = posed(&skeleton, &roles, &spec);
+        let clip = Clip::new(skeleton.clone(), 1.0 / 30.0, frame).unwrap();
+        let result = retargeter.retarget(&clip).unwrap();
+        let got = result.trajectory.angles()[0].map(f64::to_degrees);
+        let mut failures = Vec::new();
+        for (k, expected) in spec.expected.iter().enumerate() {
+            let Some(e) = expected else { continue };
+            // Right arm: roll, elbow yaw and elbow roll change sign.
+            let mirrored = if k == 0 { *e } else { -e };
+            for (base, want) in [(2, *e), (8, mirrored)] {
+                if (got[base + k] - want).abs() > 3.0 {
+                    failures.push(format!(
+                        "{} = {:.2}, expected {want:.2}",
+                        UPPER_BODY[base + k],
+                        got[base + k]
+                    ));
+                }
+            }
+        }
+        if (got[0] - spec.head_yaw).abs() > 3.0 || got[1].abs() > 3.0 {
+            failures.push(format!(
+                "head yaw/pitch = {:.2}/{:.2}, expected {}/0",
+                got[0], got[1], spec.head_yaw
+            ));
+        }
+        assert!(
+            failures.is_empty(),
+            "{family} {}: {}",
+            spec.name,
+            failures.join("; ")
+        );
+    }
+}
+
+#[test]
+fn known_poses_on_a_beat_t_pose_skeleton() {
+    check_family(beat_skeleton(Proportions::default()));
+}
+
+#[test]
+fn known_poses_on_a_mocapbank_arms_down_skeleton() {
+    check_family(common::mocapbank_arms_down());
+}
