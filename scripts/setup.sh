@@ -6,7 +6,7 @@ set -euo pipefail
 
 CACHE="${RGVLMD_CACHE:-$HOME/.cache/rgvlmd}"
 VENV="$CACHE/venv"
-APT_PACKAGES=(blender python3-venv)
+APT_PACKAGES=(blender python3-venv liburdfdom-tools)
 
 if ! command -v cargo >/dev/null 2>&1; then
     echo "error: cargo not found; install the Rust toolchain (rustup, Rust 1.95 or newer) first" >&2
@@ -32,5 +32,8 @@ if [ ! -x "$VENV/bin/python" ]; then
 fi
 if ! "$VENV/bin/python" -c "import bvh" >/dev/null 2>&1; then
     "$VENV/bin/pip" install -q --disable-pip-version-check bvh==0.3
+fi
+if ! "$VENV/bin/python" -c "import qi" >/dev/null 2>&1; then
+    "$VENV/bin/pip" install -q --disable-pip-version-check qi==3.1.5
 fi
 echo "setup: done"

@@ -18,6 +18,8 @@ struct PoseSpec {
     upper: DVec3,
     fore: DVec3,
     head_yaw: f64,
+    /// Head nod in degrees (positive: looking down).
+    head_nod: f64,
     /// Expected left-arm [ShoulderPitch, ShoulderRoll, ElbowYaw, ElbowRoll] in degrees
     /// (None: not determined by the pose), and HeadYaw.
     expected: [Option<f64>; 4],
@@ -32,6 +34,7 @@ fn poses() -> Vec<PoseSpec> {
             upper: down,
             fore: down,
             head_yaw: 0.0,
+            head_nod: 0.0,
             expected: [Some(90.0), Some(0.0), None, Some(-2.0)],
         },
         PoseSpec {
@@ -39,6 +42,7 @@ fn poses() -> Vec<PoseSpec> {
             upper: DVec3::X,
             fore: DVec3::X,
             head_yaw: 0.0,
+            head_nod: 0.0,
             expected: [Some(0.0), Some(76.0), None, Some(-2.0)],
         },
         PoseSpec {
@@ -46,6 +50,7 @@ fn poses() -> Vec<PoseSpec> {
             upper: forward,
             fore: forward,
             head_yaw: 0.0,
+            head_nod: 0.0,
             expected: [Some(0.0), Some(0.0), None, Some(-2.0)],
         },
         PoseSpec {
@@ -53,6 +58,7 @@ fn poses() -> Vec<PoseSpec> {
             upper: down,
             fore: forward,
             head_yaw: 0.0,
+            head_nod: 0.0,
             expected: [Some(90.0), Some(0.0), Some(-90.0), Some(-88.5)],
         },
         PoseSpec {
@@ -60,13 +66,23 @@ fn poses() -> Vec<PoseSpec> {
             upper: DVec3::Y,
             fore: -DVec3::X,
             head_yaw: 0.0,
+            head_nod: 0.0,
             expected: [Some(-90.0), Some(0.0), Some(0.0), Some(-90.0)],
+        },
+        PoseSpec {
+            name: "head nods down 20",
+            upper: down,
+            fore: down,
+            head_yaw: 0.0,
+            head_nod: 20.0,
+            expected: [Some(90.0), Some(0.0), None, Some(-2.0)],
         },
         PoseSpec {
             name: "head turned 45",
             upper: down,
             fore: down,
             head_yaw: 45.0,
+            head_nod: 0.0,
             expected: [Some(90.0), Some(0.0), None, Some(-2.0)],
         },
     ]
@@ -103,10 +119,10 @@ fn posed(skeleton: &Skeleton, roles: &RoleMap, spec: &PoseSpec) -> Vec<f64> {
         rotations.push((roles.joint(shoulder), r_u));
         rotations.push((roles.joint(elbow), r_u.inverse() * world_f));
     }
-    rotations.push((
-        roles.joint(Role::Head),
-        DQuat::from_rotation_y(spec.head_yaw.to_radians()),
-    ));
+    // Turning left is about +Y (up); nodding down is about +X (the left axis).
+    let head = DQuat::from_rotation_y(spec.head_yaw.to_radians())
+        * DQuat::from_rotation_x(spec.head_nod.to_radians());
+    rotations.push((roles.joint(Role::Head), head));
     common::frame_with_rotations(skeleton, &rotations)
 }
 
@@ -140,12 +156,14 @@ fn check_family(skeleton: Skeleton) {
                 }
             }
         }
-        if (got[0] - spec.head_yaw).abs() > 3.0 || got[1].abs() > 3.0 {
+        if (got[0] - spec.head_yaw).abs() > 3.0 || (got[1] - spec.head_nod).abs() > 3.0 {
             failures.push(format!(
-                "head yaw/pitch = {:.2}/{:.2}, expected {}/0",
-                got[0], got[1], spec.head_yaw
+                "head yaw/pitch = {:.2}/{:.2}, expected {}/{}",
+                got[0], got[1], spec.head_yaw, spec.head_nod
             ));
         }
+        let shown: Vec<String> = got.iter().map(|a| format!("{a:7.2}")).collect();
+        eprintln!("{family} {:<24} {}", spec.name, shown.join(" "));
         assert!(
             failures.is_empty(),
             "{family} {}: {}",

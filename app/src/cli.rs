@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use engine::motion::{self, Clip, RoleMap};
+use engine::robot::{ExportFormat, Nao, RetargetConfig, Retargeter, RobotModel};
 
 /// RG-VLMD Studio: teaching-act-conditioned co-speech gestures for NAO.
 #[derive(Debug, Parser)]
@@ -22,6 +23,58 @@ pub enum Command {
     /// Inspect and convert BVH motion files.
     #[command(subcommand)]
     Bvh(BvhCommand),
+    /// Retarget a BVH clip to NAO's upper body within its limits and export it.
+    Retarget {
+        /// The input BVH file.
+        input: PathBuf,
+        /// Where to write the export.
+        #[arg(long)]
+        out: PathBuf,
+        /// Export format.
+        #[arg(long, value_enum, default_value = "naoqi")]
+        format: Format,
+        /// A role mapping (TOML) for a skeleton of no known family.
+        #[arg(long)]
+        mapping: Option<PathBuf>,
+        /// Retargeting settings (TOML; defaults in assets/config/retarget.toml).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// A robot URDF to retarget to instead of the embedded NAO.
+        #[arg(long)]
+        urdf: Option<PathBuf>,
+    },
+    /// Execute a NAO export (angleInterpolation or Bezier JSON) on a robot through qi.
+    Play {
+        /// The export to play.
+        file: PathBuf,
+        /// The robot's address.
+        #[arg(long, default_value = "tcp://127.0.0.1:9559")]
+        robot: String,
+    },
+}
+
+/// Export formats of `rgvlmd retarget`.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum Format {
+    /// NAOqi angleInterpolation JSON.
+    Naoqi,
+    /// NAOqi angleInterpolationBezier JSON (Choregraphe keys).
+    Bezier,
+    /// A Python script for the qi SDK.
+    Python,
+    /// CSV, one column per joint.
+    Csv,
+}
+
+impl From<Format> for ExportFormat {
+    fn from(f: Format) -> ExportFormat {
+        match f {
+            Format::Naoqi => ExportFormat::Naoqi,
+            Format::Bezier => ExportFormat::Bezier,
+            Format::Python => ExportFormat::Python,
+            Format::Csv => ExportFormat::Csv,
+        }
+    }
 }
 
 /// `rgvlmd bvh ...` commands.
@@ -83,6 +136,47 @@ pub fn run(cli: Cli) -> Result<()> {
             );
             Ok(())
         }
+        Command::Retarget {
+            input,
+            out,
+            format,
+            mapping,
+            config,
+            urdf,
+        } => {
+            let clip = motion::read_bvh_file(&input)?;
+            let roles = match &mapping {
+                Some(m) => motion::roles_from_mapping_file(clip.skeleton(), m)?,
+                None => motion::detect_family(clip.skeleton())?,
+            };
+            let config = match &config {
+                Some(path) => {
+                    let text = std::fs::read_to_string(path)
+                        .with_context(|| format!("cannot read {}", path.display()))?;
+                    RetargetConfig::from_toml(&text, &path.display().to_string())?
+                }
+                None => RetargetConfig::default(),
+            };
+            let nao = match &urdf {
+                Some(path) => Nao::from_model(RobotModel::from_urdf_file(path)?)?,
+                None => Nao::embedded()?,
+            };
+            let retargeter = Retargeter::new(nao, clip.skeleton(), roles, config)?;
+            let result = retargeter.retarget(&clip)?;
+            engine::robot::export_file(retargeter.nao(), &result.trajectory, format.into(), &out)?;
+            println!(
+                "{}: {} frames ({}) -> {} ({format:?}), {} keys over {:.2} s",
+                input.display(),
+                clip.frame_count(),
+                retargeter_family(&clip, &mapping),
+                out.display(),
+                result.trajectory.times().len(),
+                result.trajectory.duration()
+            );
+            print!("{}", result.report);
+            Ok(())
+        }
+        Command::Play { file, robot } => crate::play::play(&file, &robot),
         Command::Bvh(BvhCommand::Positions { input, out }) => {
             let clip = motion::read_bvh_file(&input)?;
             engine::io::write_atomic(&out, positions_csv(&clip).as_bytes())
@@ -96,6 +190,15 @@ pub fn run(cli: Cli) -> Result<()> {
             );
             Ok(())
         }
+    }
+}
+
+fn retargeter_family(clip: &Clip, mapping: &Option<PathBuf>) -> String {
+    match mapping {
+        Some(m) => format!("roles from {}", m.display()),
+        None => motion::detect_family(clip.skeleton())
+            .map(|m| m.family.to_string())
+            .unwrap_or_default(),
     }
 }
 

@@ -1,3 +1,4 @@
 //! RG-VLMD Studio application layer: the `rgvlmd` command line.
 
 pub mod cli;
+pub mod play;

@@ -103,3 +103,86 @@ fn bad_input_gives_an_error_naming_the_file_and_line() {
     let (ok, _, err) = rgvlmd(&["bvh", "info", "/no/such/file.bvh"]);
     assert!(!ok && err.contains("/no/such/file.bvh"), "{err}");
 }
+
+#[test]
+fn retarget_writes_every_format_and_prints_the_limit_report() {
+    let dir = tempfile::tempdir().unwrap();
+    for (format, check) in [
+        ("naoqi", "\"angleLists\""),
+        ("bezier", "\"keys\""),
+        ("python", "motion.angleInterpolation(CALL[\"names\"]"),
+        ("csv", "time,HeadYaw,HeadPitch,LShoulderPitch"),
+    ] {
+        let out = dir.path().join(format!("nao.{format}"));
+        let (ok, stdout, stderr) = rgvlmd(&[
+            "retarget",
+            &sample(),
+            "--out",
+            out.to_str().unwrap(),
+            "--format",
+            format,
+        ]);
+        assert!(ok, "{stderr}");
+        assert!(
+            stdout.contains("455 frames (mocapbank)") && stdout.contains("limit report"),
+            "{stdout}"
+        );
+        let text = std::fs::read_to_string(&out).unwrap();
+        assert!(
+            text.contains(check),
+            "{format}: {}",
+            &text[..text.len().min(200)]
+        );
+    }
+    let csv = std::fs::read_to_string(dir.path().join("nao.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 456);
+}
+
+#[test]
+fn retarget_bad_input_is_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("x.json");
+    let renamed = dir.path().join("odd.bvh");
+    let text = std::fs::read_to_string(sample())
+        .unwrap()
+        .replace("LeftElbow", "LeftLowerArm");
+    std::fs::write(&renamed, text).unwrap();
+    let (ok, _, err) = rgvlmd(&[
+        "retarget",
+        renamed.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        !ok && err.contains("matches no known family") && err.contains("left_forearm (LeftElbow)"),
+        "{err}"
+    );
+    assert!(!out.exists());
+
+    let (ok, _, err) = rgvlmd(&[
+        "retarget",
+        &sample(),
+        "--out",
+        out.to_str().unwrap(),
+        "--urdf",
+        "/no/robot.urdf",
+    ]);
+    assert!(!ok && err.contains("/no/robot.urdf"), "{err}");
+
+    let config = dir.path().join("c.toml");
+    std::fs::write(&config, "speed_fraction = 2.0\n").unwrap();
+    let (ok, _, err) = rgvlmd(&[
+        "retarget",
+        &sample(),
+        "--out",
+        out.to_str().unwrap(),
+        "--config",
+        config.to_str().unwrap(),
+    ]);
+    assert!(
+        !ok && err.contains("speed_fraction must be in (0, 0.667]"),
+        "{err}"
+    );
+    assert!(!out.exists());
+    assert!(!err.contains("panicked"));
+}

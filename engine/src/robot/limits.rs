@@ -16,6 +16,10 @@ use super::RobotError;
 use super::nao::{Nao, UPPER_BODY, head_pitch_range, idx};
 use super::trajectory::NaoTrajectory;
 
+/// Changes smaller than this (radians) are not reported: rounding between the coupling table
+/// in degrees and the URDF limits in radians.
+const REPORT_THRESHOLD: f64 = 1e-6;
+
 /// Which limit a change enforced.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum LimitKind {
@@ -146,7 +150,7 @@ pub fn enforce_limits(
     for (frame, requested) in raw.iter().enumerate() {
         let time = start + frame as f64 * frame_time;
         let mut note = |joint: usize, kind: LimitKind, requested: f64, delivered: f64| {
-            if (requested - delivered).abs() > 1e-12 || requested.is_nan() {
+            if (requested - delivered).abs() > REPORT_THRESHOLD || !requested.is_finite() {
                 report.events.push(LimitEvent {
                     joint,
                     frame,

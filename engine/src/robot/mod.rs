@@ -14,7 +14,8 @@ pub use model::{JointKind, JointLimits, RobotModel, Shape, Transform};
 pub use nao::{NAO_URDF, Nao, UPPER_BODY, head_pitch_range};
 pub use retarget::{RetargetConfig, Retargeted, Retargeter};
 pub use trajectory::{
-    AngleInterpolation, ExportFormat, NaoTrajectory, angle_interpolation, export_file, export_text,
+    AngleInterpolation, ExportFormat, NaoTrajectory, angle_interpolation, ensure_safe_for,
+    export_file, export_text, parse_export,
 };
 
 /// Everything that can go wrong in the robot module.

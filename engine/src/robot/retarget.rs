@@ -232,7 +232,38 @@ fn unwrap_near(angle: f64, reference: f64) -> f64 {
     angle + TAU * ((reference - angle) / TAU).round()
 }
 
-/// Damped least squares on the two arm directions within the joint limits.
+/// Squared direction error below which a clamped posture needs no refinement (about 0.5 degree).
+const GOOD_ENOUGH: f64 = 7.5e-5;
+
+/// Jacobian (6 x 4) of the two arm directions with respect to the four arm angles: each joint
+/// turns every direction below it about its world axis, so the column is `axis x direction`.
+fn arm_jacobian(t: [f64; 4]) -> faer::Mat<f64> {
+    let pitch = DQuat::from_rotation_y(t[0]);
+    let bicep = pitch * DQuat::from_rotation_z(t[1]);
+    let elbow = bicep * DQuat::from_rotation_x(t[2]);
+    let (a, b) = arm_directions(t);
+    let axes = [
+        DVec3::Y,
+        pitch * DVec3::Z,
+        bicep * DVec3::X,
+        elbow * DVec3::Z,
+    ];
+    faer::Mat::from_fn(6, 4, |row, k| {
+        let moves_upper_arm = k < 2;
+        let d = if row < 3 {
+            if moves_upper_arm {
+                axes[k].cross(a)
+            } else {
+                DVec3::ZERO
+            }
+        } else {
+            axes[k].cross(b)
+        };
+        d[row % 3]
+    })
+}
+
+/// Damped least squares on the two arm directions within the joint limits (projected steps).
 fn refine_arm(u: DVec3, f: DVec3, start: [f64; 4], lower: [f64; 4], upper: [f64; 4]) -> [f64; 4] {
     let clamp = |t: [f64; 4]| std::array::from_fn::<f64, 4, _>(|i| t[i].clamp(lower[i], upper[i]));
     let residual = |t: [f64; 4]| {
@@ -245,43 +276,29 @@ fn refine_arm(u: DVec3, f: DVec3, start: [f64; 4], lower: [f64; 4], upper: [f64;
     let mut c = cost(&r);
     let mut damping = 0.05;
     for _ in 0..20 {
-        if c < 1e-10 {
+        if c < GOOD_ENOUGH {
             break;
         }
-        let h = 1e-6;
-        let mut jac = faer::Mat::<f64>::zeros(6, 4);
-        for k in 0..4 {
-            let mut t = theta;
-            t[k] += h;
-            let (a, b) = arm_directions(t);
-            let (a0, b0) = arm_directions(theta);
-            let d = [(a - a0) / h, (b - b0) / h];
-            for (row, v) in [d[0].x, d[0].y, d[0].z, d[1].x, d[1].y, d[1].z]
-                .into_iter()
-                .enumerate()
-            {
-                jac[(row, k)] = v;
-            }
-        }
-        let e = faer::Mat::<f64>::from_fn(6, 1, |row, _| {
-            let v = r[row / 3];
-            v[row % 3]
-        });
+        let jac = arm_jacobian(theta);
+        let e = faer::Mat::<f64>::from_fn(6, 1, |row, _| r[row / 3][row % 3]);
         let jt = jac.transpose();
         let mut normal = jt * &jac;
         for k in 0..4 {
             normal[(k, k)] += damping * damping;
         }
-        let rhs = jt * &e;
-        let step = normal.partial_piv_lu().solve(&rhs);
+        let step = normal.partial_piv_lu().solve(jt * &e);
         let candidate = clamp(std::array::from_fn(|k| theta[k] + step[(k, 0)]));
         let rc = residual(candidate);
         let cc = cost(&rc);
         if cc < c {
+            let converged = c - cc < 1e-6 * c;
             theta = candidate;
             r = rc;
             c = cc;
             damping = (damping * 0.5).max(1e-4);
+            if converged {
+                break;
+            }
         } else {
             damping *= 4.0;
             if damping > 10.0 {
@@ -500,12 +517,32 @@ mod tests {
                 let back = analytic_arm(side, u, f, t[2]);
                 let (u2, f2) = arm_directions(back);
                 assert!(
-                    u.angle_between(u2) < 1e-9 && f.angle_between(f2) < 1e-9,
+                    (u - u2).length() < 1e-9 && (f - f2).length() < 1e-9,
                     "{t:?} -> {back:?}"
                 );
                 for k in 0..4 {
                     assert!((back[k] - t[k]).abs() < 1e-9, "{t:?} -> {back:?}");
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn jacobian_matches_finite_differences() {
+        let t = [0.4, -0.3, 0.7, -0.9];
+        let jac = arm_jacobian(t);
+        let h = 1e-7;
+        for k in 0..4 {
+            let mut tk = t;
+            tk[k] += h;
+            let (a, b) = arm_directions(tk);
+            let (a0, b0) = arm_directions(t);
+            let d = [(a - a0) / h, (b - b0) / h];
+            for row in 0..6 {
+                assert!(
+                    (jac[(row, k)] - d[row / 3][row % 3]).abs() < 1e-5,
+                    "row {row} col {k}"
+                );
             }
         }
     }

@@ -292,3 +292,75 @@ fn csv(trajectory: &NaoTrajectory) -> String {
     }
     out
 }
+
+/// Reads an exported trajectory back (angleInterpolation or angleInterpolationBezier JSON),
+/// so a file can be checked before it is played. Bezier files must carry the zero-angle
+/// handles this project writes: other handles could overshoot and are not verified here.
+pub fn parse_export(text: &str, source: &str) -> Result<(NaoTrajectory, ExportFormat), RobotError> {
+    let bad = |message: String| RobotError::Trajectory(format!("{source}: {message}"));
+    let value: serde_json::Value =
+        serde_json::from_str(text).map_err(|e| bad(format!("not JSON: {e}")))?;
+    if value.get("keys").is_none() {
+        let call: AngleInterpolation = serde_json::from_value(value).map_err(|e| {
+            bad(format!(
+                "not angleInterpolation JSON (names, angleLists, timeLists, isAbsolute): {e}"
+            ))
+        })?;
+        if !call.is_absolute {
+            return Err(bad(
+                "isAbsolute must be true: relative angles cannot be checked against limits".into(),
+            ));
+        }
+        let trajectory = call
+            .to_trajectory(f64::NAN)
+            .map_err(|e| bad(e.to_string()))?;
+        return Ok((trajectory, ExportFormat::Naoqi));
+    }
+    /// `[interpolation type, dTime, dAngle]`.
+    type Handle = (i64, f64, f64);
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct Bezier {
+        names: Vec<String>,
+        times: Vec<Vec<f64>>,
+        keys: Vec<Vec<(f64, Handle, Handle)>>,
+    }
+    let call: Bezier = serde_json::from_value(value).map_err(|e| {
+        bad(format!(
+            "not angleInterpolationBezier JSON (names, times, keys): {e}"
+        ))
+    })?;
+    if call
+        .keys
+        .iter()
+        .flatten()
+        .any(|k| k.1.2 != 0.0 || k.2.2 != 0.0)
+    {
+        return Err(bad(
+            "Bezier handles with a non-zero angle offset cannot be verified".into(),
+        ));
+    }
+    let as_linear = AngleInterpolation {
+        names: call.names,
+        angle_lists: call
+            .keys
+            .iter()
+            .map(|keys| keys.iter().map(|k| k.0).collect())
+            .collect(),
+        time_lists: call.times,
+        is_absolute: true,
+    };
+    let trajectory = as_linear
+        .to_trajectory(f64::NAN)
+        .map_err(|e| bad(e.to_string()))?;
+    Ok((trajectory, ExportFormat::Bezier))
+}
+
+/// Checks a trajectory read from a file against every limit for its format's interpolation.
+pub fn ensure_safe_for(
+    nao: &Nao,
+    trajectory: &NaoTrajectory,
+    format: ExportFormat,
+) -> Result<(), RobotError> {
+    ensure_safe(nao, trajectory, format)
+}
