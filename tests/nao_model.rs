@@ -87,10 +87,11 @@ fn forward_kinematics_matches_the_official_urdf() {
 
 #[test]
 fn check_urdf_accepts_our_urdf() {
-    let Some(tool) = common::external_tool("RGVLMD_CHECK_URDF", "check_urdf", &["--help"]) else {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/nao/nao.urdf");
+    // check_urdf has no version flag; probing it on the file itself tells whether it runs.
+    let Some(tool) = common::external_tool("RGVLMD_CHECK_URDF", "check_urdf", &[path.to_str().unwrap()]) else {
         return;
     };
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/nao/nao.urdf");
     let out = std::process::Command::new(tool).arg(path).output().unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(
