@@ -89,7 +89,9 @@ fn forward_kinematics_matches_the_official_urdf() {
 fn check_urdf_accepts_our_urdf() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/nao/nao.urdf");
     // check_urdf has no version flag; probing it on the file itself tells whether it runs.
-    let Some(tool) = common::external_tool("RGVLMD_CHECK_URDF", "check_urdf", &[path.to_str().unwrap()]) else {
+    let Some(tool) =
+        common::external_tool("RGVLMD_CHECK_URDF", "check_urdf", &[path.to_str().unwrap()])
+    else {
         return;
     };
     let out = std::process::Command::new(tool).arg(path).output().unwrap();

@@ -43,6 +43,26 @@ pub enum Command {
         #[arg(long)]
         urdf: Option<PathBuf>,
     },
+    /// Render a BVH clip and its NAO retargeting side by side, offscreen, to PNG.
+    Render {
+        /// The input BVH file.
+        input: PathBuf,
+        /// The frame to draw (0-based).
+        #[arg(long, conflicts_with = "frames")]
+        frame: Option<usize>,
+        /// A frame range `A..B` (end excluded) to write as a PNG sequence into the `--out` folder.
+        #[arg(long)]
+        frames: Option<String>,
+        /// The PNG file (or folder, with --frames).
+        #[arg(long)]
+        out: PathBuf,
+        /// Image size `WIDTHxHEIGHT`.
+        #[arg(long, default_value = "1280x720")]
+        size: String,
+        /// A role mapping (TOML) for a skeleton of no known family.
+        #[arg(long)]
+        mapping: Option<PathBuf>,
+    },
     /// Execute a NAO export (angleInterpolation or Bezier JSON) on a robot through qi.
     Play {
         /// The export to play.
@@ -177,6 +197,21 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Play { file, robot } => crate::play::play(&file, &robot),
+        Command::Render {
+            input,
+            frame,
+            frames,
+            out,
+            size,
+            mapping,
+        } => crate::render::cli::render_command(
+            &input,
+            frame,
+            frames.as_deref(),
+            &out,
+            &size,
+            mapping.as_deref(),
+        ),
         Command::Bvh(BvhCommand::Positions { input, out }) => {
             let clip = motion::read_bvh_file(&input)?;
             engine::io::write_atomic(&out, positions_csv(&clip).as_bytes())

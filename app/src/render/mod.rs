@@ -1,0 +1,665 @@
+//! The wgpu renderer: shaded primitives (bones as capsules with joint spheres, NAO as its URDF
+//! visual geometry), a ground grid, soft lighting, 4x MSAA, and several viewports side by side
+//! sharing one frame. The same renderer draws offscreen to an image (PNG, golden tests) and
+//! into the studio.
+
+pub mod cli;
+pub mod mesh;
+pub mod scene;
+
+use std::sync::mpsc;
+
+use bytemuck::{Pod, Zeroable};
+use glam::{Mat3, Mat4, Vec3};
+use wgpu::util::DeviceExt;
+
+/// Errors of the renderer.
+#[derive(Debug, thiserror::Error)]
+pub enum RenderError {
+    /// No GPU or software adapter.
+    #[error(
+        "no graphics adapter: install Mesa's Vulkan driver (Debian: mesa-vulkan-drivers libvulkan1) or set WGPU_BACKEND=gl ({0})"
+    )]
+    NoAdapter(String),
+    /// The device could not be created.
+    #[error("cannot open the graphics device: {0}")]
+    Device(String),
+    /// Reading the rendered image back failed.
+    #[error("cannot read the rendered image back: {0}")]
+    Readback(String),
+    /// A size of zero or beyond the device's limits.
+    #[error("image size {0}x{1} is not supported (1 to {2} pixels a side)")]
+    Size(u32, u32, u32),
+}
+
+/// Which unit mesh an instance uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum MeshKind {
+    /// Unit sphere.
+    Sphere,
+    /// Unit cylinder along Y.
+    Cylinder,
+    /// Unit cube.
+    Cube,
+}
+
+/// One drawn primitive: a mesh, its model transform and colour.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Instance {
+    /// The mesh.
+    pub mesh: MeshKind,
+    /// `world_from_mesh`.
+    pub model: Mat4,
+    /// Linear RGB colour and alpha.
+    pub color: [f32; 4],
+}
+
+/// An orbit camera around a target point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OrbitCamera {
+    /// The point looked at.
+    pub target: Vec3,
+    /// Distance from the target.
+    pub distance: f32,
+    /// Rotation about the vertical axis, radians (0 looks from +Z).
+    pub yaw: f32,
+    /// Elevation, radians.
+    pub pitch: f32,
+    /// Vertical field of view, radians.
+    pub fov_y: f32,
+}
+
+impl OrbitCamera {
+    /// A camera framing a box from the front, slightly from above and to the side.
+    pub fn framing(min: Vec3, max: Vec3) -> OrbitCamera {
+        let center = (min + max) * 0.5;
+        let radius = ((max - min).length() * 0.5).max(1e-3);
+        let fov_y = 35f32.to_radians();
+        OrbitCamera {
+            target: center,
+            distance: radius / (fov_y * 0.5).tan() * 1.05,
+            yaw: 0.35,
+            pitch: 0.18,
+            fov_y,
+        }
+    }
+
+    /// The eye position.
+    pub fn eye(&self) -> Vec3 {
+        let dir = Vec3::new(
+            self.pitch.cos() * self.yaw.sin(),
+            self.pitch.sin(),
+            self.pitch.cos() * self.yaw.cos(),
+        );
+        self.target + dir * self.distance
+    }
+
+    /// Projection times view for an aspect ratio. In portrait viewports the field of view
+    /// applies horizontally, so a framed box stays in view whatever the aspect.
+    pub fn view_proj(&self, aspect: f32) -> Mat4 {
+        let aspect = aspect.max(1e-3);
+        let fov_y = if aspect < 1.0 {
+            2.0 * ((self.fov_y * 0.5).tan() / aspect).atan()
+        } else {
+            self.fov_y
+        };
+        let view = glam::camera::rh::view::look_at_mat4(self.eye(), self.target, Vec3::Y);
+        let near = (self.distance * 0.01).max(1e-4);
+        // WebGPU clip space: depth 0..1, Y up.
+        let proj =
+            glam::camera::rh::proj::directx::perspective(fov_y, aspect, near, self.distance * 20.0);
+        proj * view
+    }
+
+    /// Orbits by a mouse drag (radians).
+    pub fn orbit(&mut self, dyaw: f32, dpitch: f32) {
+        self.yaw += dyaw;
+        self.pitch = (self.pitch + dpitch).clamp(-1.4, 1.4);
+    }
+
+    /// Zooms by a factor (below 1 moves closer).
+    pub fn zoom(&mut self, factor: f32) {
+        self.distance = (self.distance * factor).max(1e-3);
+    }
+
+    /// Pans the target in the view plane, by fractions of the distance.
+    pub fn pan(&mut self, dx: f32, dy: f32) {
+        let forward = (self.target - self.eye()).normalize_or_zero();
+        let right = forward.cross(Vec3::Y).normalize_or_zero();
+        let up = right.cross(forward);
+        self.target += (right * dx + up * dy) * self.distance;
+    }
+}
+
+/// One viewport of a frame: a rectangle of the image (fractions 0..1), a camera, the ground
+/// and what is drawn in it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct View {
+    /// Left, top, width, height as fractions of the image.
+    pub rect: [f32; 4],
+    /// The camera.
+    pub camera: OrbitCamera,
+    /// Ground height, grid cell size and half extent (world units), and grid centre (x, z).
+    pub ground: Ground,
+    /// The primitives.
+    pub instances: Vec<Instance>,
+}
+
+/// The ground grid of a view.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Ground {
+    /// Height of the floor.
+    pub height: f32,
+    /// Size of one grid cell.
+    pub cell: f32,
+    /// Half the side of the drawn floor.
+    pub extent: f32,
+    /// Centre of the floor (x, z).
+    pub center: [f32; 2],
+}
+
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+struct CameraUniform {
+    view_proj: [[f32; 4]; 4],
+    eye: [f32; 4],
+    light: [f32; 4],
+    ground: [f32; 4],
+}
+
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Pod, Zeroable)]
+struct InstanceRaw {
+    model: [[f32; 4]; 4],
+    normal: [[f32; 3]; 3],
+    color: [f32; 4],
+}
+
+const SAMPLES: u32 = 4;
+const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
+/// Uniform buffer slots are 256 bytes apart (the common minimum offset alignment).
+const UNIFORM_STRIDE: u64 = 256;
+const MAX_VIEWS: usize = 8;
+
+struct GpuMesh {
+    vertices: wgpu::Buffer,
+    indices: wgpu::Buffer,
+    count: u32,
+}
+
+/// Render targets of one size, kept between frames.
+struct Targets {
+    size: (u32, u32),
+    msaa: wgpu::TextureView,
+    depth: wgpu::TextureView,
+    resolve: wgpu::Texture,
+    resolve_view: wgpu::TextureView,
+    readback: wgpu::Buffer,
+    padded_row: u32,
+}
+
+/// The renderer: a device, the pipelines and the unit meshes.
+pub struct Renderer {
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    adapter_info: wgpu::AdapterInfo,
+    shaded: wgpu::RenderPipeline,
+    grid: wgpu::RenderPipeline,
+    camera_layout: wgpu::BindGroupLayout,
+    camera_buffer: wgpu::Buffer,
+    camera_group: wgpu::BindGroup,
+    meshes: [GpuMesh; 3],
+    targets: Option<Targets>,
+}
+
+/// The scene shader source, from `shaders/`.
+pub const SCENE_SHADER: &str = include_str!("../../../shaders/scene.wgsl");
+
+impl Renderer {
+    /// Opens a headless device: the first adapter wgpu finds (set `WGPU_BACKEND` to choose),
+    /// falling back to a software adapter.
+    pub fn new() -> Result<Renderer, RenderError> {
+        let instance =
+            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle().with_env());
+        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+            power_preference: wgpu::PowerPreference::HighPerformance,
+            force_fallback_adapter: false,
+            compatible_surface: None,
+            apply_limit_buckets: false,
+        }))
+        .map_err(|e| RenderError::NoAdapter(e.to_string()))?;
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("rgvlmd"),
+            required_features: wgpu::Features::empty(),
+            required_limits: wgpu::Limits::downlevel_defaults().using_resolution(adapter.limits()),
+            experimental_features: wgpu::ExperimentalFeatures::disabled(),
+            memory_hints: wgpu::MemoryHints::Performance,
+            trace: wgpu::Trace::Off,
+        }))
+        .map_err(|e| RenderError::Device(e.to_string()))?;
+        Ok(Renderer::with_device(device, queue, adapter.get_info()))
+    }
+
+    /// Builds the renderer on an existing device (the studio's).
+    pub fn with_device(
+        device: wgpu::Device,
+        queue: wgpu::Queue,
+        adapter_info: wgpu::AdapterInfo,
+    ) -> Renderer {
+        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("scene.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(SCENE_SHADER.into()),
+        });
+        let camera_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("camera"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: true,
+                    min_binding_size: wgpu::BufferSize::new(
+                        std::mem::size_of::<CameraUniform>() as u64
+                    ),
+                },
+                count: None,
+            }],
+        });
+        let camera_buffer = device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("cameras"),
+            size: UNIFORM_STRIDE * MAX_VIEWS as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let camera_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("cameras"),
+            layout: &camera_layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                    buffer: &camera_buffer,
+                    offset: 0,
+                    size: wgpu::BufferSize::new(std::mem::size_of::<CameraUniform>() as u64),
+                }),
+            }],
+        });
+        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("scene"),
+            bind_group_layouts: &[Some(&camera_layout)],
+            immediate_size: 0,
+        });
+        let vertex_attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3];
+        let instance_attributes = wgpu::vertex_attr_array![
+            2 => Float32x4, 3 => Float32x4, 4 => Float32x4, 5 => Float32x4,
+            6 => Float32x3, 7 => Float32x3, 8 => Float32x3, 9 => Float32x4
+        ];
+        let buffers = [
+            Some(wgpu::VertexBufferLayout {
+                array_stride: std::mem::size_of::<mesh::Vertex>() as u64,
+                step_mode: wgpu::VertexStepMode::Vertex,
+                attributes: &vertex_attributes,
+            }),
+            Some(wgpu::VertexBufferLayout {
+                array_stride: std::mem::size_of::<InstanceRaw>() as u64,
+                step_mode: wgpu::VertexStepMode::Instance,
+                attributes: &instance_attributes,
+            }),
+        ];
+        let depth = |write: bool| {
+            Some(wgpu::DepthStencilState {
+                format: DEPTH_FORMAT,
+                depth_write_enabled: Some(write),
+                depth_compare: Some(wgpu::CompareFunction::Less),
+                stencil: wgpu::StencilState::default(),
+                bias: wgpu::DepthBiasState::default(),
+            })
+        };
+        let pipeline = |label: &str,
+                        vs: &str,
+                        fs: &str,
+                        buffers: &[Option<wgpu::VertexBufferLayout>],
+                        cull: Option<wgpu::Face>| {
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(label),
+                layout: Some(&layout),
+                vertex: wgpu::VertexState {
+                    module: &shader,
+                    entry_point: Some(vs),
+                    compilation_options: Default::default(),
+                    buffers,
+                },
+                primitive: wgpu::PrimitiveState {
+                    cull_mode: cull,
+                    ..Default::default()
+                },
+                depth_stencil: depth(true),
+                multisample: wgpu::MultisampleState {
+                    count: SAMPLES,
+                    ..Default::default()
+                },
+                fragment: Some(wgpu::FragmentState {
+                    module: &shader,
+                    entry_point: Some(fs),
+                    compilation_options: Default::default(),
+                    targets: &[Some(wgpu::ColorTargetState {
+                        format: COLOR_FORMAT,
+                        blend: None,
+                        write_mask: wgpu::ColorWrites::ALL,
+                    })],
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        };
+        let shaded = pipeline(
+            "shaded",
+            "vs_main",
+            "fs_main",
+            &buffers,
+            Some(wgpu::Face::Back),
+        );
+        let grid = pipeline("grid", "vs_grid", "fs_grid", &[], None);
+        let upload = |m: mesh::MeshData| GpuMesh {
+            vertices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("mesh vertices"),
+                contents: bytemuck::cast_slice(&m.vertices),
+                usage: wgpu::BufferUsages::VERTEX,
+            }),
+            indices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("mesh indices"),
+                contents: bytemuck::cast_slice(&m.indices),
+                usage: wgpu::BufferUsages::INDEX,
+            }),
+            count: m.indices.len() as u32,
+        };
+        let meshes = [
+            upload(mesh::sphere(20, 12)),
+            upload(mesh::cylinder(20)),
+            upload(mesh::cube()),
+        ];
+        Renderer {
+            device,
+            queue,
+            adapter_info,
+            shaded,
+            grid,
+            camera_layout,
+            camera_buffer,
+            camera_group,
+            meshes,
+            targets: None,
+        }
+    }
+
+    /// The adapter in use (name, backend, driver).
+    pub fn adapter(&self) -> String {
+        let i = &self.adapter_info;
+        format!("{} ({:?}, {})", i.name, i.backend, i.driver)
+    }
+
+    fn ensure_targets(&mut self, width: u32, height: u32) -> Result<(), RenderError> {
+        let max = self.device.limits().max_texture_dimension_2d;
+        if width == 0 || height == 0 || width > max || height > max {
+            return Err(RenderError::Size(width, height, max));
+        }
+        if self
+            .targets
+            .as_ref()
+            .is_some_and(|t| t.size == (width, height))
+        {
+            return Ok(());
+        }
+        let size = wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        };
+        let texture = |label: &str, format, samples, usage| {
+            self.device.create_texture(&wgpu::TextureDescriptor {
+                label: Some(label),
+                size,
+                mip_level_count: 1,
+                sample_count: samples,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage,
+                view_formats: &[],
+            })
+        };
+        let msaa = texture(
+            "msaa",
+            COLOR_FORMAT,
+            SAMPLES,
+            wgpu::TextureUsages::RENDER_ATTACHMENT,
+        );
+        let depth = texture(
+            "depth",
+            DEPTH_FORMAT,
+            SAMPLES,
+            wgpu::TextureUsages::RENDER_ATTACHMENT,
+        );
+        let resolve = texture(
+            "frame",
+            COLOR_FORMAT,
+            1,
+            wgpu::TextureUsages::RENDER_ATTACHMENT
+                | wgpu::TextureUsages::COPY_SRC
+                | wgpu::TextureUsages::TEXTURE_BINDING,
+        );
+        let padded_row = (width * 4).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
+            * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let readback = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback"),
+            size: padded_row as u64 * height as u64,
+            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+            mapped_at_creation: false,
+        });
+        self.targets = Some(Targets {
+            size: (width, height),
+            msaa: msaa.create_view(&Default::default()),
+            depth: depth.create_view(&Default::default()),
+            resolve_view: resolve.create_view(&Default::default()),
+            resolve,
+            readback,
+            padded_row,
+        });
+        Ok(())
+    }
+
+    /// Draws the views into the offscreen frame of the given size (kept on the GPU).
+    pub fn draw(&mut self, views: &[View], width: u32, height: u32) -> Result<(), RenderError> {
+        self.ensure_targets(width, height)?;
+        let views = &views[..views.len().min(MAX_VIEWS)];
+        for (k, view) in views.iter().enumerate() {
+            let aspect = (view.rect[2] * width as f32) / (view.rect[3] * height as f32).max(1.0);
+            let light = Vec3::new(0.45, 0.85, 0.55).normalize();
+            let g = view.ground;
+            let uniform = CameraUniform {
+                view_proj: view.camera.view_proj(aspect).to_cols_array_2d(),
+                eye: view.camera.eye().extend(1.0).to_array(),
+                light: [light.x, light.y, light.z, g.cell],
+                ground: [g.extent, g.height, g.center[0], g.center[1]],
+            };
+            self.queue.write_buffer(
+                &self.camera_buffer,
+                k as u64 * UNIFORM_STRIDE,
+                bytemuck::bytes_of(&uniform),
+            );
+        }
+        // One instance buffer per frame, instances grouped by mesh.
+        let mut raw = Vec::new();
+        let mut ranges = Vec::new();
+        for view in views {
+            let mut sorted: Vec<&Instance> = view.instances.iter().collect();
+            sorted.sort_by_key(|i| i.mesh);
+            let mut per_mesh = Vec::new();
+            for kind in [MeshKind::Sphere, MeshKind::Cylinder, MeshKind::Cube] {
+                let start = raw.len() as u32;
+                for inst in sorted.iter().filter(|i| i.mesh == kind) {
+                    let normal = Mat3::from_mat4(inst.model).inverse().transpose();
+                    raw.push(InstanceRaw {
+                        model: inst.model.to_cols_array_2d(),
+                        normal: normal.to_cols_array_2d(),
+                        color: inst.color,
+                    });
+                }
+                per_mesh.push((kind, start..raw.len() as u32));
+            }
+            ranges.push(per_mesh);
+        }
+        let instance_buffer = self
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some("instances"),
+                contents: if raw.is_empty() {
+                    &[0u8; 16]
+                } else {
+                    bytemuck::cast_slice(&raw)
+                },
+                usage: wgpu::BufferUsages::VERTEX,
+            });
+        let targets = self
+            .targets
+            .as_ref()
+            .ok_or_else(|| RenderError::Readback("no targets".into()))?;
+        let mut encoder = self.device.create_command_encoder(&Default::default());
+        {
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("scene"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &targets.msaa,
+                    depth_slice: None,
+                    resolve_target: Some(&targets.resolve_view),
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color {
+                            r: 0.86,
+                            g: 0.87,
+                            b: 0.9,
+                            a: 1.0,
+                        }),
+                        store: wgpu::StoreOp::Discard,
+                    },
+                })],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &targets.depth,
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(1.0),
+                        store: wgpu::StoreOp::Discard,
+                    }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            for (k, view) in views.iter().enumerate() {
+                let [x, y, w, h] = view.rect;
+                let (fw, fh) = (width as f32, height as f32);
+                let vx = (x * fw).floor();
+                let vy = (y * fh).floor();
+                let vw = ((x + w) * fw).floor() - vx;
+                let vh = ((y + h) * fh).floor() - vy;
+                if vw < 1.0 || vh < 1.0 {
+                    continue;
+                }
+                pass.set_viewport(vx, vy, vw, vh, 0.0, 1.0);
+                pass.set_scissor_rect(vx as u32, vy as u32, vw as u32, vh as u32);
+                pass.set_bind_group(0, &self.camera_group, &[(k as u64 * UNIFORM_STRIDE) as u32]);
+                pass.set_pipeline(&self.grid);
+                pass.draw(0..6, 0..1);
+                pass.set_pipeline(&self.shaded);
+                pass.set_vertex_buffer(1, instance_buffer.slice(..));
+                for (kind, range) in &ranges[k] {
+                    if range.is_empty() {
+                        continue;
+                    }
+                    let mesh = &self.meshes[*kind as usize];
+                    pass.set_vertex_buffer(0, mesh.vertices.slice(..));
+                    pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+                    pass.draw_indexed(0..mesh.count, 0, range.clone());
+                }
+            }
+        }
+        self.queue.submit([encoder.finish()]);
+        Ok(())
+    }
+
+    /// The offscreen frame's texture (for the studio to show).
+    pub fn frame_texture(&self) -> Option<&wgpu::Texture> {
+        self.targets.as_ref().map(|t| &t.resolve)
+    }
+
+    /// The device and queue.
+    pub fn device(&self) -> (&wgpu::Device, &wgpu::Queue) {
+        (&self.device, &self.queue)
+    }
+
+    /// Draws the views and reads the frame back as an RGBA image.
+    pub fn render(
+        &mut self,
+        views: &[View],
+        width: u32,
+        height: u32,
+    ) -> Result<image::RgbaImage, RenderError> {
+        self.draw(views, width, height)?;
+        let targets = self
+            .targets
+            .as_ref()
+            .ok_or_else(|| RenderError::Readback("no targets".into()))?;
+        let mut encoder = self.device.create_command_encoder(&Default::default());
+        encoder.copy_texture_to_buffer(
+            wgpu::TexelCopyTextureInfo {
+                texture: &targets.resolve,
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            wgpu::TexelCopyBufferInfo {
+                buffer: &targets.readback,
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(targets.padded_row),
+                    rows_per_image: Some(height),
+                },
+            },
+            wgpu::Extent3d {
+                width,
+                height,
+                depth_or_array_layers: 1,
+            },
+        );
+        self.queue.submit([encoder.finish()]);
+        let slice = targets.readback.slice(..);
+        let (tx, rx) = mpsc::channel();
+        slice.map_async(wgpu::MapMode::Read, move |r| {
+            let _ = tx.send(r);
+        });
+        self.device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| RenderError::Readback(e.to_string()))?;
+        rx.recv()
+            .map_err(|e| RenderError::Readback(e.to_string()))?
+            .map_err(|e| RenderError::Readback(e.to_string()))?;
+        let mut pixels = Vec::with_capacity((width * height * 4) as usize);
+        {
+            let data = slice
+                .get_mapped_range()
+                .map_err(|e| RenderError::Readback(e.to_string()))?;
+            for row in data
+                .chunks(targets.padded_row as usize)
+                .take(height as usize)
+            {
+                pixels.extend_from_slice(&row[..(width * 4) as usize]);
+            }
+        }
+        targets.readback.unmap();
+        image::RgbaImage::from_raw(width, height, pixels)
+            .ok_or_else(|| RenderError::Readback("short image".into()))
+    }
+
+    /// The bind group layout of the camera uniform (for extensions drawing into the same pass).
+    pub fn camera_layout(&self) -> &wgpu::BindGroupLayout {
+        &self.camera_layout
+    }
+}
