@@ -25,9 +25,16 @@ fn shared_files_round_trip_in_hierarchy_values_and_kinematics() {
             "{relative}: hierarchy differs"
         );
         assert!((clip.frame_time() - again.frame_time()).abs() < 1e-12);
-        for (a, b) in clip.values().iter().zip(again.values()) {
-            assert!((a - b).abs() <= 1e-4, "{relative}: {a} vs {b}");
-        }
+        let value_diff = clip
+            .values()
+            .iter()
+            .zip(again.values())
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            value_diff <= 1e-4,
+            "{relative}: channel values differ by {value_diff}"
+        );
         let (pa, pb) = (clip_positions(&clip), clip_positions(&again));
         assert_eq!(pa.len(), pb.len());
         let worst = pa

@@ -63,6 +63,14 @@ pub enum Command {
         #[arg(long)]
         mapping: Option<PathBuf>,
     },
+    /// Open the studio window, optionally with a BVH file.
+    Studio {
+        /// A BVH file to open.
+        file: Option<PathBuf>,
+        /// A robot URDF to use instead of the embedded NAO.
+        #[arg(long)]
+        urdf: Option<PathBuf>,
+    },
     /// Execute a NAO export (angleInterpolation or Bezier JSON) on a robot through qi.
     Play {
         /// The export to play.
@@ -197,6 +205,7 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Play { file, robot } => crate::play::play(&file, &robot),
+        Command::Studio { file, urdf } => crate::studio::run(file.as_deref(), urdf.as_deref()),
         Command::Render {
             input,
             frame,

@@ -3,3 +3,4 @@
 pub mod cli;
 pub mod play;
 pub mod render;
+pub mod studio;

@@ -658,6 +658,11 @@ impl Renderer {
             .ok_or_else(|| RenderError::Readback("short image".into()))
     }
 
+    /// Blocks until the GPU has finished all submitted work.
+    pub fn wait_idle(&self) {
+        let _ = self.device.poll(wgpu::PollType::wait_indefinitely());
+    }
+
     /// The bind group layout of the camera uniform (for extensions drawing into the same pass).
     pub fn camera_layout(&self) -> &wgpu::BindGroupLayout {
         &self.camera_layout

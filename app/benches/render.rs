@@ -1,0 +1,53 @@
+//! Benchmark of the offscreen renderer: a 1280x720 side-by-side frame of the bundled capture and
+//! its NAO retargeting, drawn with 4x MSAA and read back to the CPU (what `rgvlmd render` does
+//! per frame), and drawn without readback (what the studio does per frame).
+
+use std::hint::black_box;
+
+use app::render::{Renderer, cli::retarget_for_display, cli::warned_at, scene};
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use engine::motion::read_bvh_file;
+
+fn bench(c: &mut Criterion) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../assets/motion/mocapbank_sample.bvh");
+    let clip = read_bvh_file(&path).expect("bundled capture");
+    let (nao, result) = retarget_for_display(&clip, None).expect("retargets");
+    let mut renderer = Renderer::new().expect("graphics adapter");
+    eprintln!("adapter: {}", renderer.adapter());
+    let mut frame = 0usize;
+    let mut group = c.benchmark_group("render_1280x720_side_by_side");
+    group.throughput(Throughput::Elements(1));
+    group.sample_size(30);
+    group.bench_function("draw_and_read_back", |b| {
+        b.iter(|| {
+            frame = (frame + 7) % clip.frame_count();
+            let views = scene::side_by_side(
+                &clip,
+                frame,
+                &nao,
+                &result.trajectory.angles()[frame],
+                &warned_at(&result, frame),
+            );
+            black_box(renderer.render(&views, 1280, 720).expect("renders"))
+        })
+    });
+    group.bench_function("draw_only", |b| {
+        b.iter(|| {
+            frame = (frame + 7) % clip.frame_count();
+            let views = scene::side_by_side(
+                &clip,
+                frame,
+                &nao,
+                &result.trajectory.angles()[frame],
+                &warned_at(&result, frame),
+            );
+            renderer.draw(&views, 1280, 720).expect("draws");
+            renderer.wait_idle();
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -1,0 +1,73 @@
+//! Benchmark of the studio's frame rate, headless (egui_kittest on wgpu): one frame is the UI
+//! pass (including the 3D side-by-side draw) plus egui's paint to an image, measured idle and
+//! while a retargeting job runs in the background (restarted whenever it finishes).
+
+use std::path::Path;
+use std::time::Instant;
+
+use app::studio::Studio;
+use egui_kittest::Harness;
+
+fn frames_per_second(h: &mut Harness<'_, Studio>, frames: usize, regenerate: bool) -> f64 {
+    let started = Instant::now();
+    let mut jobs = 0;
+    for _ in 0..frames {
+        if regenerate && !h.state().busy() {
+            h.state_mut().regenerate();
+            jobs += 1;
+        }
+        h.step();
+        h.render().expect("renders");
+    }
+    let fps = frames as f64 / started.elapsed().as_secs_f64();
+    if regenerate {
+        eprintln!("  ({jobs} regenerations during the run)");
+    }
+    fps
+}
+
+fn main() {
+    let sample =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/motion/mocapbank_sample.bvh");
+    let mut h = Harness::builder()
+        .with_size([1280.0, 760.0])
+        .wgpu()
+        .build_eframe(move |cc| Studio::from_creation_context(cc, Some(sample)));
+    h.state_mut().wait_for_job();
+    h.state_mut().playing = true;
+    frames_per_second(&mut h, 10, false);
+    let idle = frames_per_second(&mut h, 60, false);
+    println!("studio 1280x760, playing: {idle:.1} frames/s");
+    let started = Instant::now();
+    for _ in 0..30 {
+        h.step();
+    }
+    println!(
+        "  UI pass alone (with the 3D draw): {:.1} ms",
+        started.elapsed().as_secs_f64() * 1000.0 / 30.0
+    );
+    let started = Instant::now();
+    for _ in 0..30 {
+        h.render().expect("renders");
+    }
+    println!(
+        "  egui paint and read back alone: {:.1} ms",
+        started.elapsed().as_secs_f64() * 1000.0 / 30.0
+    );
+    let (mut t_step, mut t_render) = (0.0, 0.0);
+    for _ in 0..30 {
+        let a = Instant::now();
+        h.step();
+        let b = Instant::now();
+        h.render().expect("renders");
+        t_step += (b - a).as_secs_f64();
+        t_render += b.elapsed().as_secs_f64();
+    }
+    println!(
+        "  interleaved: UI pass {:.1} ms, paint {:.1} ms",
+        t_step * 1000.0 / 30.0,
+        t_render * 1000.0 / 30.0
+    );
+    let busy = frames_per_second(&mut h, 60, true);
+    println!("studio 1280x760, playing while retargeting runs: {busy:.1} frames/s");
+}

@@ -1,0 +1,674 @@
+//! The studio (eframe + egui): a BVH clip on a human skeleton and its NAO retargeting side by
+//! side, a timeline, joint-limit warnings, NAO joint curves, and the engine's retargeting
+//! controls. Work longer than a frame (loading, retargeting) runs on a worker thread; the last
+//! result stays on screen until the new one is ready.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::mpsc::{Receiver, TryRecvError, channel};
+use std::time::Instant;
+
+use eframe::egui_wgpu;
+use egui::{Color32, Pos2, Sense, Stroke, Vec2};
+use engine::motion::{self, Clip};
+use engine::robot::{LimitKind, Nao, RetargetConfig, Retargeted, Retargeter, UPPER_BODY};
+
+use crate::render::{OrbitCamera, Renderer, View, cli::warned_at, scene};
+
+/// A loaded clip and what the engine made of it.
+#[derive(Clone)]
+pub struct Loaded {
+    /// Where it came from.
+    pub path: PathBuf,
+    /// The clip.
+    pub clip: Arc<Clip>,
+    /// Its skeleton family.
+    pub family: String,
+    /// Retargeting result with the limit report.
+    pub result: Arc<Retargeted>,
+}
+
+type JobResult = Result<Loaded, String>;
+
+/// A background job and when it started.
+struct Job {
+    receiver: Receiver<JobResult>,
+    started: Instant,
+    what: String,
+}
+
+/// The studio's state; the UI reads and edits it.
+pub struct Studio {
+    nao: Nao,
+    renderer: Option<Renderer>,
+    texture: Option<(egui::TextureId, [u32; 2])>,
+    /// The clip on screen.
+    pub loaded: Option<Loaded>,
+    /// The last error, shown until dismissed or replaced.
+    pub message: Option<String>,
+    job: Option<Job>,
+    /// Retargeting settings (the engine's controls that exist today).
+    pub config: RetargetConfig,
+    /// Playback time, seconds.
+    pub time: f64,
+    /// Playing.
+    pub playing: bool,
+    /// Loop at the end.
+    pub looping: bool,
+    /// Playback speed factor (0.1 to 4).
+    pub speed: f64,
+    /// Cameras follow the character.
+    pub follow: bool,
+    cameras: Option<[OrbitCamera; 2]>,
+    /// Joint whose curve is shown (index in UPPER_BODY).
+    pub curve_joint: usize,
+    path_input: String,
+    last_frame: Option<Instant>,
+    /// Seconds the last UI frame took to build and draw (shown in the status bar).
+    pub frame_seconds: f64,
+}
+
+impl Studio {
+    /// A studio drawing with `renderer` (None: no 3D view, for machines without a GPU adapter).
+    pub fn new(renderer: Option<Renderer>) -> Studio {
+        Studio {
+            nao: Nao::embedded().expect("the embedded NAO URDF is valid"),
+            renderer,
+            texture: None,
+            loaded: None,
+            message: None,
+            job: None,
+            config: RetargetConfig::default(),
+            time: 0.0,
+            playing: false,
+            looping: true,
+            speed: 1.0,
+            follow: false,
+            cameras: None,
+            curve_joint: 2,
+            path_input: String::new(),
+            last_frame: None,
+            frame_seconds: 0.0,
+        }
+    }
+
+    /// The eframe constructor: shares eframe's wgpu device with the scene renderer.
+    pub fn from_creation_context(
+        cc: &eframe::CreationContext<'_>,
+        file: Option<PathBuf>,
+    ) -> Studio {
+        Studio::with_robot(cc, file, None)
+    }
+
+    /// The eframe constructor with a robot URDF other than the embedded NAO.
+    pub fn with_robot(
+        cc: &eframe::CreationContext<'_>,
+        file: Option<PathBuf>,
+        urdf: Option<PathBuf>,
+    ) -> Studio {
+        let renderer = cc.wgpu_render_state.as_ref().map(|rs| {
+            Renderer::with_device(rs.device.clone(), rs.queue.clone(), rs.adapter.get_info())
+        });
+        let mut studio = Studio::new(renderer);
+        if let Some(urdf) = urdf {
+            studio.load_urdf(&urdf);
+        }
+        if let Some(file) = file {
+            studio.open(file);
+        }
+        studio
+    }
+
+    /// Switches to the robot of a URDF file (it must have NAO's upper-body joints); on failure
+    /// the current robot stays and the reason is shown.
+    pub fn load_urdf(&mut self, path: &Path) {
+        let loaded = engine::robot::RobotModel::from_urdf_file(path).and_then(Nao::from_model);
+        match loaded {
+            Ok(nao) => {
+                self.nao = nao;
+                self.regenerate();
+            }
+            Err(e) => self.message = Some(format!("robot not changed: {e}")),
+        }
+    }
+
+    /// True while a background job runs.
+    pub fn busy(&self) -> bool {
+        self.job.is_some()
+    }
+
+    /// Loads and retargets a BVH file in the background.
+    pub fn open(&mut self, path: PathBuf) {
+        self.path_input = path.display().to_string();
+        let config = self.config.clone();
+        let nao = self.nao.clone();
+        let what = format!("loading {}", path.display());
+        self.spawn(what, move || {
+            let clip = motion::read_bvh_file(&path).map_err(|e| e.to_string())?;
+            if clip.frame_count() == 0 {
+                return Err(format!("{}: the clip has no frames", path.display()));
+            }
+            retarget_job(path, Arc::new(clip), nao, config)
+        });
+    }
+
+    /// Retargets the current clip again with the current settings, in the background.
+    pub fn regenerate(&mut self) {
+        let Some(loaded) = &self.loaded else { return };
+        let (path, clip) = (loaded.path.clone(), loaded.clip.clone());
+        let config = self.config.clone();
+        let nao = self.nao.clone();
+        self.spawn("retargeting".into(), move || {
+            retarget_job(path, clip, nao, config)
+        });
+    }
+
+    fn spawn(&mut self, what: String, work: impl FnOnce() -> JobResult + Send + 'static) {
+        let (sender, receiver) = channel();
+        std::thread::spawn(move || {
+            let _ = sender.send(work());
+        });
+        self.job = Some(Job {
+            receiver,
+            started: Instant::now(),
+            what,
+        });
+    }
+
+    /// Takes a finished job's result; returns true when one arrived.
+    pub fn poll_job(&mut self) -> bool {
+        let Some(job) = &self.job else { return false };
+        match job.receiver.try_recv() {
+            Ok(Ok(loaded)) => {
+                let new_clip = self
+                    .loaded
+                    .as_ref()
+                    .is_none_or(|l| !Arc::ptr_eq(&l.clip, &loaded.clip));
+                if new_clip {
+                    self.time = 0.0;
+                    self.cameras = None;
+                }
+                self.loaded = Some(loaded);
+                self.message = None;
+                self.job = None;
+                true
+            }
+            Ok(Err(message)) => {
+                self.message = Some(message);
+                self.job = None;
+                true
+            }
+            Err(TryRecvError::Empty) => false,
+            Err(TryRecvError::Disconnected) => {
+                self.message = Some("the background job stopped without a result".into());
+                self.job = None;
+                true
+            }
+        }
+    }
+
+    /// Blocks until the running job (if any) finishes; for tests and scripts.
+    pub fn wait_for_job(&mut self) {
+        while self.job.is_some() {
+            if !self.poll_job() {
+                std::thread::sleep(std::time::Duration::from_millis(5));
+            }
+        }
+    }
+
+    /// The frame shown at the current time.
+    pub fn frame(&self) -> usize {
+        match &self.loaded {
+            Some(l) => ((self.time * l.clip.fps()).round() as usize).min(l.clip.frame_count() - 1),
+            None => 0,
+        }
+    }
+
+    /// Advances playback by `dt` seconds of wall time.
+    pub fn advance(&mut self, dt: f64) {
+        let Some(l) = &self.loaded else { return };
+        if !self.playing {
+            return;
+        }
+        let duration = l.clip.duration();
+        self.time += dt * self.speed;
+        if self.time > duration {
+            if self.looping && duration > 0.0 {
+                self.time %= duration;
+            } else {
+                self.time = duration;
+                self.playing = false;
+            }
+        }
+    }
+
+    /// Steps one frame forward or back.
+    pub fn step_frame(&mut self, delta: i64) {
+        let Some(l) = &self.loaded else { return };
+        let frame = (self.frame() as i64 + delta).clamp(0, l.clip.frame_count() as i64 - 1);
+        self.time = frame as f64 * l.clip.frame_time();
+        self.playing = false;
+    }
+
+    fn views(&mut self) -> Vec<View> {
+        let Some(l) = &self.loaded else {
+            return Vec::new();
+        };
+        let frame = self.frame();
+        let mut views = scene::side_by_side(
+            &l.clip,
+            frame,
+            &self.nao,
+            &l.result.trajectory.angles()[frame],
+            &warned_at(&l.result, frame),
+        );
+        let cameras = self
+            .cameras
+            .get_or_insert([views[0].camera, views[1].camera]);
+        if self.follow {
+            let pose = motion::forward_kinematics(
+                l.clip.skeleton(),
+                l.clip.frame(frame).unwrap_or_default(),
+            );
+            let root = pose.positions[0].as_vec3();
+            cameras[0].target.x = root.x;
+            cameras[0].target.z = root.z;
+        }
+        views[0].camera = cameras[0];
+        views[1].camera = cameras[1];
+        views
+    }
+
+    /// Draws the side-by-side viewport and handles orbit (drag), pan (shift or secondary
+    /// drag) and zoom (scroll) on it.
+    fn viewport_ui(&mut self, ui: &mut egui::Ui, render_state: Option<&egui_wgpu::RenderState>) {
+        let size = ui.available_size().max(Vec2::splat(16.0));
+        let ppp = ui.ctx().pixels_per_point();
+        let pixels = [(size.x * ppp).round() as u32, (size.y * ppp).round() as u32];
+        let views = self.views();
+        let (Some(renderer), Some(rs)) = (self.renderer.as_mut(), render_state) else {
+            ui.centered_and_justified(|ui| ui.label("no 3D view: no graphics adapter"));
+            return;
+        };
+        if views.is_empty() {
+            ui.centered_and_justified(|ui| {
+                ui.label("Open a BVH file (type its path above, or drop it on the window)")
+            });
+            return;
+        }
+        if let Err(e) = renderer.draw(&views, pixels[0], pixels[1]) {
+            self.message = Some(e.to_string());
+            return;
+        }
+        let Some(texture) = renderer.frame_texture() else {
+            return;
+        };
+        let view = texture.create_view(&Default::default());
+        let mut egui_renderer = rs.renderer.write();
+        let id = match self.texture {
+            Some((id, size)) if size == pixels => {
+                egui_renderer.update_egui_texture_from_wgpu_texture(
+                    &rs.device,
+                    &view,
+                    wgpu::FilterMode::Linear,
+                    id,
+                );
+                id
+            }
+            Some((id, _)) => {
+                egui_renderer.update_egui_texture_from_wgpu_texture(
+                    &rs.device,
+                    &view,
+                    wgpu::FilterMode::Linear,
+                    id,
+                );
+                self.texture = Some((id, pixels));
+                id
+            }
+            None => {
+                let id = egui_renderer.register_native_texture(
+                    &rs.device,
+                    &view,
+                    wgpu::FilterMode::Linear,
+                );
+                self.texture = Some((id, pixels));
+                id
+            }
+        };
+        drop(egui_renderer);
+        let response = ui.add(egui::Image::new((id, size)).sense(Sense::click_and_drag()));
+        let Some(cameras) = self.cameras.as_mut() else {
+            return;
+        };
+        let side = match response.hover_pos() {
+            Some(p) if p.x > response.rect.center().x => 1,
+            _ => 0,
+        };
+        if response.dragged() {
+            let d = response.drag_delta();
+            let pan = ui.input(|i| i.modifiers.shift)
+                || response.dragged_by(egui::PointerButton::Secondary);
+            let camera = &mut cameras[side];
+            if pan {
+                camera.pan(-d.x / size.y, d.y / size.y);
+            } else {
+                camera.orbit(-d.x * 0.01, d.y * 0.01);
+            }
+        }
+        if response.hovered() {
+            let scroll = ui.input(|i| i.smooth_scroll_delta.y);
+            if scroll != 0.0 {
+                cameras[side].zoom((-scroll * 0.002).exp());
+            }
+        }
+    }
+
+    fn controls_ui(&mut self, ui: &mut egui::Ui) {
+        ui.heading("Playback");
+        ui.horizontal(|ui| {
+            if ui
+                .button(if self.playing { "Pause" } else { "Play" })
+                .clicked()
+            {
+                self.playing = !self.playing;
+            }
+            if ui
+                .button("< frame")
+                .on_hover_text("previous frame")
+                .clicked()
+            {
+                self.step_frame(-1);
+            }
+            if ui.button("frame >").on_hover_text("next frame").clicked() {
+                self.step_frame(1);
+            }
+        });
+        ui.checkbox(&mut self.looping, "Loop");
+        ui.checkbox(&mut self.follow, "Camera follows the character");
+        ui.add(
+            egui::Slider::new(&mut self.speed, 0.1..=4.0)
+                .logarithmic(true)
+                .text("speed"),
+        );
+        ui.separator();
+        ui.heading("Retargeting");
+        let mut changed = false;
+        let r = ui.add(
+            egui::Slider::new(&mut self.config.speed_fraction, 0.1..=2.0 / 3.0)
+                .text("velocity fraction"),
+        );
+        changed |= r.drag_stopped() || (r.changed() && !r.dragged());
+        let r = ui.add(
+            egui::Slider::new(&mut self.config.default_hand_open, 0.0..=1.0)
+                .text("hand open (no fingers)"),
+        );
+        changed |= r.drag_stopped() || (r.changed() && !r.dragged());
+        changed |= ui
+            .checkbox(&mut self.config.refine, "refine where limits bind")
+            .changed();
+        if changed {
+            self.regenerate();
+        }
+        ui.separator();
+        self.warnings_ui(ui);
+    }
+
+    fn warnings_ui(&mut self, ui: &mut egui::Ui) {
+        ui.heading("Joint-limit warnings");
+        let Some(l) = &self.loaded else { return };
+        let report = &l.result.report;
+        if report.is_clean() {
+            ui.label("The safety layer changed nothing.");
+            return;
+        }
+        for (name, frames, worst) in report.summary() {
+            ui.colored_label(
+                Color32::from_rgb(200, 30, 20),
+                format!("{name}: {frames} frames, up to {:.1}°", worst.to_degrees()),
+            );
+        }
+        let fps = l.clip.fps();
+        let mut jump = None;
+        egui::ScrollArea::vertical()
+            .max_height(180.0)
+            .show(ui, |ui| {
+                let mut last = None;
+                for e in &report.events {
+                    if last == Some((e.frame, e.joint)) {
+                        continue;
+                    }
+                    last = Some((e.frame, e.joint));
+                    let kind = match e.kind {
+                        LimitKind::Position => "range",
+                        LimitKind::Velocity => "speed",
+                        LimitKind::HeadCoupling => "coupling",
+                    };
+                    let text = format!(
+                        "{:>7.2}s {} {kind}",
+                        e.frame as f64 / fps,
+                        UPPER_BODY[e.joint]
+                    );
+                    if ui.small_button(text).clicked() {
+                        jump = Some(e.frame);
+                    }
+                }
+            });
+        if let Some(frame) = jump {
+            self.time = frame as f64 / fps;
+            self.playing = false;
+        }
+    }
+
+    fn timeline_ui(&mut self, ui: &mut egui::Ui) {
+        let Some(l) = &self.loaded else { return };
+        let duration = l.clip.duration();
+        let frames = l.clip.frame_count();
+        ui.horizontal(|ui| {
+            ui.label(format!("frame {} / {}", self.frame(), frames - 1));
+            ui.spacing_mut().slider_width = (ui.available_width() - 120.0).max(100.0);
+            if ui
+                .add(
+                    egui::Slider::new(&mut self.time, 0.0..=duration.max(1e-6))
+                        .suffix(" s")
+                        .text("time"),
+                )
+                .dragged()
+            {
+                self.playing = false;
+            }
+        });
+        ui.horizontal(|ui| {
+            egui::ComboBox::from_label("NAO joint")
+                .selected_text(UPPER_BODY[self.curve_joint])
+                .show_ui(ui, |ui| {
+                    for (k, name) in UPPER_BODY.iter().enumerate() {
+                        ui.selectable_value(&mut self.curve_joint, k, *name);
+                    }
+                });
+            ui.label("grey: before the safety layer, blue: delivered, red lines: joint limits");
+        });
+        self.curve_ui(ui);
+    }
+
+    /// The selected joint's angle over the clip, raw and delivered, with its limits and the
+    /// playhead; clicking sets the time.
+    fn curve_ui(&mut self, ui: &mut egui::Ui) {
+        let Some(l) = &self.loaded else { return };
+        let (response, painter) = ui.allocate_painter(
+            Vec2::new(ui.available_width(), 110.0),
+            Sense::click_and_drag(),
+        );
+        let rect = response.rect;
+        painter.rect_filled(rect, 2.0, Color32::from_gray(250));
+        let k = self.curve_joint;
+        let limits = self.nao.limits[k];
+        let (lo, hi) = (limits.lower - 0.1, limits.upper + 0.1);
+        let frames = l.clip.frame_count().max(2);
+        let to_screen = |f: usize, v: f64| -> Pos2 {
+            let x = rect.left() + rect.width() * f as f32 / (frames - 1) as f32;
+            let y = rect.bottom() - rect.height() * ((v.clamp(lo, hi) - lo) / (hi - lo)) as f32;
+            Pos2::new(x, y)
+        };
+        for bound in [limits.lower, limits.upper] {
+            painter.line_segment(
+                [to_screen(0, bound), to_screen(frames - 1, bound)],
+                Stroke::new(1.0, Color32::from_rgb(220, 60, 50)),
+            );
+        }
+        let raw: Vec<Pos2> = l
+            .result
+            .raw
+            .iter()
+            .enumerate()
+            .map(|(f, a)| to_screen(f, a[k]))
+            .collect();
+        let safe: Vec<Pos2> = l
+            .result
+            .trajectory
+            .angles()
+            .iter()
+            .enumerate()
+            .map(|(f, a)| to_screen(f, a[k]))
+            .collect();
+        painter.add(egui::Shape::line(
+            raw,
+            Stroke::new(1.0, Color32::from_gray(150)),
+        ));
+        painter.add(egui::Shape::line(
+            safe,
+            Stroke::new(1.5, Color32::from_rgb(40, 100, 200)),
+        ));
+        let x = to_screen(self.frame(), 0.0).x;
+        painter.line_segment(
+            [Pos2::new(x, rect.top()), Pos2::new(x, rect.bottom())],
+            Stroke::new(1.0, Color32::BLACK),
+        );
+        if let Some(p) = response.interact_pointer_pos() {
+            let f =
+                ((p.x - rect.left()) / rect.width()).clamp(0.0, 1.0) as f64 * (frames - 1) as f64;
+            self.time = f.round() * l.clip.frame_time();
+            self.playing = false;
+        }
+    }
+
+    fn top_bar_ui(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal(|ui| {
+            let label = ui.label("BVH file");
+            let edit = ui
+                .add(egui::TextEdit::singleline(&mut self.path_input).desired_width(360.0))
+                .labelled_by(label.id);
+            let enter = edit.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+            if ui.button("Open").clicked() || enter {
+                let path = PathBuf::from(self.path_input.trim());
+                self.open(path);
+            }
+            if let Some(job) = &self.job {
+                ui.spinner();
+                ui.label(format!(
+                    "{} ({:.1} s)",
+                    job.what,
+                    job.started.elapsed().as_secs_f64()
+                ));
+            }
+            if let Some(l) = &self.loaded {
+                ui.separator();
+                ui.label(format!(
+                    "{} | {} | {} joints | {} frames at {:.1} fps | {:.2} s",
+                    l.path
+                        .file_name()
+                        .map(|n| n.to_string_lossy().into_owned())
+                        .unwrap_or_default(),
+                    l.family,
+                    l.clip.skeleton().len(),
+                    l.clip.frame_count(),
+                    l.clip.fps(),
+                    l.clip.duration()
+                ));
+            }
+        });
+        if let Some(message) = self.message.clone() {
+            ui.horizontal(|ui| {
+                ui.colored_label(Color32::from_rgb(190, 20, 20), format!("Error: {message}"));
+                if ui.small_button("dismiss").clicked() {
+                    self.message = None;
+                }
+            });
+        }
+    }
+
+    /// The whole window.
+    pub fn ui(&mut self, ui: &mut egui::Ui, render_state: Option<&egui_wgpu::RenderState>) {
+        let started = Instant::now();
+        self.poll_job();
+        let dropped: Vec<PathBuf> = ui.input(|i| {
+            i.raw
+                .dropped_files
+                .iter()
+                .map(|f| f.path().to_path_buf())
+                .collect()
+        });
+        if let Some(path) = dropped.into_iter().next() {
+            self.open(path);
+        }
+        let now = Instant::now();
+        if let Some(last) = self.last_frame {
+            self.advance((now - last).as_secs_f64().min(0.1));
+        }
+        self.last_frame = Some(now);
+        egui::Panel::top("top bar").show(ui, |ui| self.top_bar_ui(ui));
+        egui::Panel::left("controls")
+            .default_size(260.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| self.controls_ui(ui));
+            });
+        egui::Panel::bottom("timeline").show(ui, |ui| self.timeline_ui(ui));
+        egui::CentralPanel::default().show(ui, |ui| self.viewport_ui(ui, render_state));
+        if self.playing || self.job.is_some() {
+            ui.ctx().request_repaint();
+        }
+        self.frame_seconds = started.elapsed().as_secs_f64();
+    }
+}
+
+fn retarget_job(path: PathBuf, clip: Arc<Clip>, nao: Nao, config: RetargetConfig) -> JobResult {
+    let roles = motion::detect_family(clip.skeleton()).map_err(|e| e.to_string())?;
+    let family = roles.family.to_string();
+    let retargeter =
+        Retargeter::new(nao, clip.skeleton(), roles, config).map_err(|e| e.to_string())?;
+    let result = retargeter.retarget(&clip).map_err(|e| e.to_string())?;
+    Ok(Loaded {
+        path,
+        clip,
+        family,
+        result: Arc::new(result),
+    })
+}
+
+impl eframe::App for Studio {
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
+        let render_state = frame.wgpu_render_state().cloned();
+        Studio::ui(self, ui, render_state.as_ref());
+    }
+}
+
+/// Opens the studio window (`rgvlmd studio [FILE]`).
+pub fn run(file: Option<&Path>, urdf: Option<&Path>) -> anyhow::Result<()> {
+    let options = eframe::NativeOptions {
+        viewport: egui::ViewportBuilder::default()
+            .with_title("RG-VLMD Studio")
+            .with_inner_size([1400.0, 860.0])
+            .with_drag_and_drop(true),
+        renderer: eframe::Renderer::Wgpu,
+        ..Default::default()
+    };
+    let file = file.map(Path::to_path_buf);
+    let urdf = urdf.map(Path::to_path_buf);
+    eframe::run_native(
+        "RG-VLMD Studio",
+        options,
+        Box::new(move |cc| Ok(Box::new(Studio::with_robot(cc, file, urdf)))),
+    )
+    .map_err(|e| {
+        anyhow::anyhow!("cannot open the studio window: {e} (a display is needed: X11 or Wayland)")
+    })
+}

@@ -1,0 +1,109 @@
+//! The studio driven headless (egui_kittest with wgpu on Mesa's CPU Vulkan driver): it opens the
+//! bundled capture, shows it side by side with NAO, plays, steps, regenerates in the background
+//! and reports bad input in the window. The window snapshot is a golden in `screenshots/`
+//! (`UPDATE_SNAPSHOTS=1` rewrites it).
+
+use std::path::{Path, PathBuf};
+
+use app::studio::Studio;
+use egui_kittest::kittest::Queryable;
+use egui_kittest::{Harness, SnapshotOptions};
+
+/// Relative to the package folder (the tests' working directory), so the path shown in the
+/// window, and so the snapshot, do not depend on where the repository is checked out.
+fn sample() -> PathBuf {
+    assert!(
+        Path::new("../assets/motion/mocapbank_sample.bvh").is_file(),
+        "tests run from app/"
+    );
+    PathBuf::from("../assets/motion/mocapbank_sample.bvh")
+}
+
+fn harness(file: Option<PathBuf>) -> Harness<'static, Studio> {
+    let mut h = Harness::builder()
+        .with_size([1280.0, 760.0])
+        .wgpu()
+        .build_eframe(move |cc| Studio::from_creation_context(cc, file));
+    h.state_mut().wait_for_job();
+    h.run_steps(3);
+    h
+}
+
+#[test]
+fn studio_window_matches_its_golden() {
+    let mut h = harness(Some(sample()));
+    assert!(
+        h.state().loaded.is_some(),
+        "the clip must be loaded: {:?}",
+        h.state().message
+    );
+    h.get_by_label_contains("mocapbank | 19 joints | 455 frames");
+    h.get_by_label_contains("HeadPitch:");
+    let options = SnapshotOptions::new()
+        .output_path(Path::new(env!("CARGO_MANIFEST_DIR")).join("../screenshots"));
+    h.snapshot_options("studio", &options);
+}
+
+#[test]
+fn play_pause_and_frame_steps_move_the_timeline() {
+    let mut h = harness(Some(sample()));
+    h.get_by_label("frame >").click();
+    h.run_steps(2);
+    assert_eq!(h.state().frame(), 1);
+    h.get_by_label("Play").click();
+    h.run_steps(1);
+    assert!(h.state().playing);
+    std::thread::sleep(std::time::Duration::from_millis(120));
+    h.run_steps(2);
+    assert!(h.state().frame() > 1, "playback must advance the frame");
+    h.get_by_label("Pause").click();
+    h.run_steps(1);
+    assert!(!h.state().playing);
+}
+
+#[test]
+fn regeneration_runs_in_the_background_and_keeps_the_old_result() {
+    let mut h = harness(Some(sample()));
+    let before = h.state().loaded.as_ref().unwrap().result.clone();
+    h.state_mut().config.speed_fraction = 0.2;
+    h.state_mut().regenerate();
+    assert!(h.state().busy());
+    assert!(
+        h.state().loaded.is_some(),
+        "the previous result stays on screen"
+    );
+    h.state_mut().wait_for_job();
+    h.run_steps(1);
+    let after = h.state().loaded.as_ref().unwrap().result.clone();
+    assert!(
+        after.report.events.len() > before.report.events.len(),
+        "a lower velocity budget binds more often"
+    );
+    assert_eq!(after.trajectory.speed_fraction(), 0.2);
+}
+
+#[test]
+fn bad_input_is_shown_in_the_window() {
+    let dir = tempfile::tempdir().unwrap();
+    let broken = dir.path().join("broken.bvh");
+    std::fs::write(&broken, "HIERARCHY\nROOT Hips\n{\nOFFSET 0 0\n}\n").unwrap();
+    let mut h = harness(Some(broken));
+    assert!(h.state().loaded.is_none());
+    h.get_by_label_contains("broken.bvh: line 5");
+
+    let unknown = dir.path().join("unknown.bvh");
+    std::fs::write(&unknown, "HIERARCHY\nROOT root\n{\nOFFSET 0 0 0\nCHANNELS 1 Xrotation\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n0\n").unwrap();
+    h.state_mut().open(unknown);
+    h.state_mut().wait_for_job();
+    h.run_steps(2);
+    h.get_by_label_contains("matches no known family");
+
+    h.state_mut().load_urdf(Path::new("/no/such/robot.urdf"));
+    h.run_steps(2);
+    h.get_by_label_contains("robot not changed: /no/such/robot.urdf");
+
+    h.state_mut().open(PathBuf::from("/no/such/file.bvh"));
+    h.state_mut().wait_for_job();
+    h.run_steps(2);
+    h.get_by_label_contains("/no/such/file.bvh");
+}
