@@ -70,6 +70,10 @@ pub enum Command {
         /// A robot URDF to use instead of the embedded NAO.
         #[arg(long)]
         urdf: Option<PathBuf>,
+        /// Measure the frame rate for this many seconds (half idle, half while retargeting
+        /// runs in the background), print it and close.
+        #[arg(long)]
+        measure: Option<f64>,
     },
     /// Execute a NAO export (angleInterpolation or Bezier JSON) on a robot through qi.
     Play {
@@ -205,7 +209,11 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Play { file, robot } => crate::play::play(&file, &robot),
-        Command::Studio { file, urdf } => crate::studio::run(file.as_deref(), urdf.as_deref()),
+        Command::Studio {
+            file,
+            urdf,
+            measure,
+        } => crate::studio::run(file.as_deref(), urdf.as_deref(), measure),
         Command::Render {
             input,
             frame,

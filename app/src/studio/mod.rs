@@ -66,6 +66,37 @@ pub struct Studio {
     last_frame: Option<Instant>,
     /// Seconds the last UI frame took to build and draw (shown in the status bar).
     pub frame_seconds: f64,
+    measure: Option<Measure>,
+}
+
+/// A frame-rate measurement run (`rgvlmd studio FILE --measure SECONDS`): plays the clip for
+/// the first half with nothing in the background, then keeps a retargeting job running for the
+/// second half, and prints the frame rates of both halves before closing the window.
+struct Measure {
+    started: Option<Instant>,
+    seconds: f64,
+    idle: Vec<f64>,
+    busy: Vec<f64>,
+    regenerations: usize,
+    /// A job was running at the end of the previous frame: the interval since counts as busy.
+    was_busy: bool,
+}
+
+fn rate_summary(label: &str, intervals: &[f64]) -> String {
+    if intervals.is_empty() {
+        return format!("{label}: no frames");
+    }
+    let mut sorted = intervals.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let mean = sorted.iter().sum::<f64>() / sorted.len() as f64;
+    let p95 = sorted[((sorted.len() - 1) as f64 * 0.95).round() as usize];
+    format!(
+        "{label}: {} frames, {:.1} frames/s mean, 95% of frames within {:.1} ms ({:.1} frames/s)",
+        sorted.len(),
+        1.0 / mean,
+        p95 * 1000.0,
+        1.0 / p95
+    )
 }
 
 impl Studio {
@@ -89,7 +120,58 @@ impl Studio {
             path_input: String::new(),
             last_frame: None,
             frame_seconds: 0.0,
+            measure: None,
         }
+    }
+
+    /// Starts a frame-rate measurement of `seconds` (see [`Measure`]).
+    pub fn measure(&mut self, seconds: f64) {
+        self.playing = true;
+        self.measure = Some(Measure {
+            started: None,
+            seconds,
+            idle: Vec::new(),
+            busy: Vec::new(),
+            regenerations: 0,
+            was_busy: false,
+        });
+    }
+
+    /// Records one frame interval of a measurement; returns the report when it is over.
+    fn measure_frame(&mut self, interval: Option<f64>) -> Option<String> {
+        let loaded = self.loaded.is_some();
+        let m = self.measure.as_mut()?;
+        if !loaded {
+            return None;
+        }
+        let started = *m.started.get_or_insert_with(Instant::now);
+        let elapsed = started.elapsed().as_secs_f64();
+        if let Some(dt) = interval {
+            if m.was_busy {
+                m.busy.push(dt)
+            } else if elapsed < m.seconds / 2.0 {
+                m.idle.push(dt)
+            }
+        }
+        if elapsed >= m.seconds {
+            let report = format!(
+                "{}\n{} ({} regenerations)",
+                rate_summary("playing, idle", &m.idle),
+                rate_summary("playing while retargeting runs", &m.busy),
+                m.regenerations
+            );
+            self.measure = None;
+            return Some(report);
+        }
+        let regenerate = elapsed >= m.seconds / 2.0;
+        if regenerate {
+            m.regenerations += 1;
+        }
+        m.was_busy = regenerate;
+        if regenerate && !self.busy() {
+            self.regenerate();
+        }
+        None
     }
 
     /// The eframe constructor: shares eframe's wgpu device with the scene renderer.
@@ -611,10 +693,15 @@ impl Studio {
             self.open(path);
         }
         let now = Instant::now();
-        if let Some(last) = self.last_frame {
-            self.advance((now - last).as_secs_f64().min(0.1));
+        let interval = self.last_frame.map(|last| (now - last).as_secs_f64());
+        if let Some(dt) = interval {
+            self.advance(dt.min(0.1));
         }
         self.last_frame = Some(now);
+        if let Some(report) = self.measure_frame(interval) {
+            println!("{report}");
+            ui.ctx().send_viewport_cmd(egui::ViewportCommand::Close);
+        }
         egui::Panel::top("top bar").show(ui, |ui| self.top_bar_ui(ui));
         egui::Panel::left("controls")
             .default_size(260.0)
@@ -623,7 +710,7 @@ impl Studio {
             });
         egui::Panel::bottom("timeline").show(ui, |ui| self.timeline_ui(ui));
         egui::CentralPanel::default().show(ui, |ui| self.viewport_ui(ui, render_state));
-        if self.playing || self.job.is_some() {
+        if self.playing || self.job.is_some() || self.measure.is_some() {
             ui.ctx().request_repaint();
         }
         self.frame_seconds = started.elapsed().as_secs_f64();
@@ -652,13 +739,22 @@ impl eframe::App for Studio {
 }
 
 /// Opens the studio window (`rgvlmd studio [FILE]`).
-pub fn run(file: Option<&Path>, urdf: Option<&Path>) -> anyhow::Result<()> {
+pub fn run(file: Option<&Path>, urdf: Option<&Path>, measure: Option<f64>) -> anyhow::Result<()> {
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_title("RG-VLMD Studio")
-            .with_inner_size([1400.0, 860.0])
+            .with_inner_size(window_size())
             .with_drag_and_drop(true),
         renderer: eframe::Renderer::Wgpu,
+        wgpu_options: egui_wgpu::WgpuConfiguration {
+            // The 3D view keeps the GPU busy: let frames queue, and do not wait for vblank
+            // where the platform offers that (software rasterisers gain most).
+            surface: egui_wgpu::SurfaceConfig {
+                present_mode: wgpu::PresentMode::AutoNoVsync,
+                desired_maximum_frame_latency: Some(2),
+            },
+            ..Default::default()
+        },
         ..Default::default()
     };
     let file = file.map(Path::to_path_buf);
@@ -666,9 +762,23 @@ pub fn run(file: Option<&Path>, urdf: Option<&Path>) -> anyhow::Result<()> {
     eframe::run_native(
         "RG-VLMD Studio",
         options,
-        Box::new(move |cc| Ok(Box::new(Studio::with_robot(cc, file, urdf)))),
+        Box::new(move |cc| {
+            let mut studio = Studio::with_robot(cc, file, urdf);
+            if let Some(seconds) = measure {
+                studio.measure(seconds);
+            }
+            Ok(Box::new(studio))
+        }),
     )
     .map_err(|e| {
         anyhow::anyhow!("cannot open the studio window: {e} (a display is needed: X11 or Wayland)")
     })
+}
+
+/// The window size: `RGVLMD_STUDIO_SIZE=WIDTHxHEIGHT`, or 1400x860.
+fn window_size() -> [f32; 2] {
+    std::env::var("RGVLMD_STUDIO_SIZE")
+        .ok()
+        .and_then(|s| crate::render::cli::parse_size(&s).ok())
+        .map_or([1400.0, 860.0], |(w, h)| [w as f32, h as f32])
 }
