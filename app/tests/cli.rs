@@ -186,3 +186,72 @@ fn retarget_bad_input_is_a_clear_error() {
     assert!(!out.exists());
     assert!(!err.contains("panicked"));
 }
+
+#[test]
+fn render_writes_a_png_and_a_sequence_with_video() {
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("f.png");
+    let (ok, out, err) = rgvlmd(&[
+        "render",
+        &sample(),
+        "--frame",
+        "10",
+        "--out",
+        png.to_str().unwrap(),
+        "--size",
+        "320x180",
+    ]);
+    assert!(ok, "{err}");
+    assert!(out.contains("rendered 1 frame(s) at 320x180"), "{out}");
+    let image = image::open(&png).unwrap();
+    assert_eq!((image.width(), image.height()), (320, 180));
+
+    let seq = dir.path().join("seq");
+    let (ok, out, err) = rgvlmd(&[
+        "render",
+        &sample(),
+        "--frames",
+        "5..9",
+        "--out",
+        seq.to_str().unwrap(),
+        "--size",
+        "160x90",
+    ]);
+    assert!(ok, "{err}");
+    for f in 5..9 {
+        assert!(seq.join(format!("frame_{f:05}.png")).is_file(), "frame {f}");
+    }
+    assert!(!seq.join("frame_00009.png").exists());
+    let has_ffmpeg = Command::new("ffmpeg")
+        .arg("-version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    assert!(
+        has_ffmpeg || std::env::var_os("CI").is_none(),
+        "CI installs ffmpeg"
+    );
+    if has_ffmpeg {
+        let mp4 = std::fs::read(seq.join("clip.mp4")).unwrap();
+        assert_eq!(&mp4[4..8], b"ftyp", "an MP4 file");
+        assert!(out.contains("clip.mp4"));
+    }
+}
+
+#[test]
+fn render_bad_arguments_are_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("x.png");
+    let o = out.to_str().unwrap();
+    let input = sample();
+    for (args, expected) in [
+        (vec!["--frame", "9999"], "past the clip's last frame 454"),
+        (vec!["--frames", "9..3"], "--frames must be A..B"),
+        (vec!["--size", "0x10"], "--size must be WIDTHxHEIGHT"),
+    ] {
+        let mut all = vec!["render", input.as_str(), "--out", o];
+        all.extend(args);
+        let (ok, _, err) = rgvlmd(&all);
+        assert!(!ok && err.contains(expected), "{expected}: {err}");
+    }
+    assert!(!out.exists());
+}

@@ -107,3 +107,33 @@ fn bad_input_is_shown_in_the_window() {
     h.run_steps(2);
     h.get_by_label_contains("/no/such/file.bvh");
 }
+
+#[test]
+fn the_file_dialog_browses_folders_and_opens_a_bvh() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir(dir.path().join("takes")).unwrap();
+    std::fs::copy(sample(), dir.path().join("takes/wave.bvh")).unwrap();
+    std::fs::write(dir.path().join("notes.txt"), "not motion").unwrap();
+    let mut h = harness(None);
+    h.get_by_label("Browse...").click();
+    h.run_steps(2);
+    // The dialog starts in the working directory; type the temporary folder instead.
+    h.state_mut().open_dialog_at(dir.path());
+    h.run_steps(2);
+    assert!(
+        h.query_by_label_contains("notes.txt").is_none(),
+        "only folders and .bvh files are listed"
+    );
+    h.get_by_label("[folder] takes").click();
+    h.run_steps(2);
+    h.get_by_label("wave.bvh").click();
+    h.run_steps(2);
+    h.state_mut().wait_for_job();
+    h.run_steps(2);
+    let loaded = h
+        .state()
+        .loaded
+        .as_ref()
+        .expect("the chosen file is opened");
+    assert!(loaded.path.ends_with("takes/wave.bvh"));
+}

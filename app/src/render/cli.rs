@@ -116,6 +116,59 @@ pub fn render_command(
         renderer.adapter(),
         out.display()
     );
+    if frames.is_some() {
+        encode_mp4(out, range.start, clip.fps())?;
+    }
+    Ok(())
+}
+
+/// Encodes `DIR/frame_NNNNN.png` from `first` on into `DIR/clip.mp4` when ffmpeg is installed.
+fn encode_mp4(dir: &Path, first: usize, fps: f64) -> Result<()> {
+    let has_ffmpeg = std::process::Command::new("ffmpeg")
+        .arg("-version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !has_ffmpeg {
+        println!("ffmpeg not found: PNG frames only (install ffmpeg for clip.mp4)");
+        return Ok(());
+    }
+    let target = dir.join("clip.mp4");
+    let partial = dir.join(".clip.partial.mp4");
+    let out = std::process::Command::new("ffmpeg")
+        .args([
+            "-y",
+            "-loglevel",
+            "error",
+            "-framerate",
+            &format!("{fps:.6}"),
+            "-start_number",
+            &first.to_string(),
+            "-i",
+        ])
+        .arg(dir.join("frame_%05d.png"))
+        .args([
+            "-c:v",
+            "libx264",
+            "-pix_fmt",
+            "yuv420p",
+            "-vf",
+            "pad=ceil(iw/2)*2:ceil(ih/2)*2",
+            "-f",
+            "mp4",
+        ])
+        .arg(&partial)
+        .output()
+        .context("cannot run ffmpeg")?;
+    if !out.status.success() {
+        let _ = std::fs::remove_file(&partial);
+        bail!(
+            "ffmpeg failed: {}",
+            String::from_utf8_lossy(&out.stderr).trim()
+        );
+    }
+    std::fs::rename(&partial, &target)
+        .with_context(|| format!("cannot write {}", target.display()))?;
+    println!("video -> {}", target.display());
     Ok(())
 }
 

@@ -3,6 +3,8 @@
 //! controls. Work longer than a frame (loading, retargeting) runs on a worker thread; the last
 //! result stays on screen until the new one is ready.
 
+pub mod file_dialog;
+
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::mpsc::{Receiver, TryRecvError, channel};
@@ -67,6 +69,7 @@ pub struct Studio {
     /// Seconds the last UI frame took to build and draw (shown in the status bar).
     pub frame_seconds: f64,
     measure: Option<Measure>,
+    dialog: Option<file_dialog::FileDialog>,
 }
 
 /// A frame-rate measurement run (`rgvlmd studio FILE --measure SECONDS`): plays the clip for
@@ -121,6 +124,7 @@ impl Studio {
             last_frame: None,
             frame_seconds: 0.0,
             measure: None,
+            dialog: None,
         }
     }
 
@@ -212,6 +216,11 @@ impl Studio {
             }
             Err(e) => self.message = Some(format!("robot not changed: {e}")),
         }
+    }
+
+    /// Opens the file dialog on a folder.
+    pub fn open_dialog_at(&mut self, folder: &Path) {
+        self.dialog = Some(file_dialog::FileDialog::new(Some(folder)));
     }
 
     /// True while a background job runs.
@@ -644,6 +653,13 @@ impl Studio {
                 let path = PathBuf::from(self.path_input.trim());
                 self.open(path);
             }
+            if ui.button("Browse...").clicked() {
+                let folder = self
+                    .loaded
+                    .as_ref()
+                    .and_then(|l| l.path.parent().map(Path::to_path_buf));
+                self.dialog = Some(file_dialog::FileDialog::new(folder.as_deref()));
+            }
             if let Some(job) = &self.job {
                 ui.spinner();
                 ui.label(format!(
@@ -703,6 +719,16 @@ impl Studio {
             ui.ctx().send_viewport_cmd(egui::ViewportCommand::Close);
         }
         egui::Panel::top("top bar").show(ui, |ui| self.top_bar_ui(ui));
+        if let Some(dialog) = self.dialog.as_mut() {
+            match dialog.show(ui.ctx()) {
+                Some(Ok(path)) => {
+                    self.dialog = None;
+                    self.open(path);
+                }
+                Some(Err(())) => self.dialog = None,
+                None => {}
+            }
+        }
         egui::Panel::left("controls")
             .default_size(260.0)
             .show(ui, |ui| {
