@@ -35,6 +35,11 @@ fn main() {
         .build_eframe(move |cc| Studio::from_creation_context(cc, Some(sample)));
     h.state_mut().wait_for_job();
     h.state_mut().playing = true;
+    // `cargo test --all-targets` runs benchmarks without `--bench`: one quick pass then.
+    if !std::env::args().any(|a| a == "--bench") {
+        frames_per_second(&mut h, 2, true);
+        return;
+    }
     frames_per_second(&mut h, 10, false);
     let idle = frames_per_second(&mut h, 60, false);
     println!("studio 1280x760, playing: {idle:.1} frames/s");
