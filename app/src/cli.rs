@@ -23,6 +23,9 @@ pub enum Command {
     /// Inspect and convert BVH motion files.
     #[command(subcommand)]
     Bvh(BvhCommand),
+    /// The affect-driven teaching-act policy.
+    #[command(subcommand)]
+    Policy(PolicyCommand),
     /// Retarget a BVH clip to NAO's upper body within its limits and export it.
     Retarget {
         /// The input BVH file.
@@ -82,6 +85,19 @@ pub enum Command {
         /// The robot's address.
         #[arg(long, default_value = "tcp://127.0.0.1:9559")]
         robot: String,
+    },
+}
+
+/// `rgvlmd policy ...` commands.
+#[derive(Debug, Subcommand)]
+pub enum PolicyCommand {
+    /// Decide a teaching act per sentence from a V/A sequence (CSV: valence,arousal[,confidence]).
+    Run {
+        /// The CSV file.
+        file: PathBuf,
+        /// Thresholds (TOML; defaults in assets/config/policy.toml).
+        #[arg(long)]
+        thresholds: Option<PathBuf>,
     },
 }
 
@@ -209,6 +225,38 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Play { file, robot } => crate::play::play(&file, &robot),
+        Command::Policy(PolicyCommand::Run { file, thresholds }) => {
+            let text = std::fs::read_to_string(&file)
+                .with_context(|| format!("cannot read {}", file.display()))?;
+            let samples = engine::policy::read_affect_csv(&text, &file.display().to_string())?;
+            let thresholds = match &thresholds {
+                Some(path) => {
+                    let t = std::fs::read_to_string(path)
+                        .with_context(|| format!("cannot read {}", path.display()))?;
+                    engine::policy::Thresholds::from_toml(&t, &path.display().to_string())?
+                }
+                None => engine::policy::Thresholds::default(),
+            };
+            let mut policy = engine::policy::Policy::new(thresholds);
+            println!(
+                "{:>4} {:>7} {:>7} {:>7} {:>7}  {:<10} reason",
+                "#", "valence", "arousal", "v_s", "a_s", "act"
+            );
+            for (i, sample) in samples.iter().enumerate() {
+                let d = policy.step(*sample);
+                println!(
+                    "{i:>4} {:>7.3} {:>7.3} {:>7.3} {:>7.3}  {:<10} {}: {}",
+                    sample.valence,
+                    sample.arousal,
+                    d.state.valence,
+                    d.state.arousal,
+                    d.act.name(),
+                    d.rule,
+                    d.reason
+                );
+            }
+            Ok(())
+        }
         Command::Studio {
             file,
             urdf,

@@ -255,3 +255,31 @@ fn render_bad_arguments_are_clear_errors() {
     }
     assert!(!out.exists());
 }
+
+#[test]
+fn policy_run_prints_an_act_and_a_reason_per_sentence() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("va.csv");
+    std::fs::write(
+        &csv,
+        "valence,arousal\n0.6,0.3\n-0.8,0.9\n-0.8,0.95\n-0.8,0.95\n",
+    )
+    .unwrap();
+    let (ok, out, err) = rgvlmd(&["policy", "run", csv.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let acts: Vec<&str> = out
+        .lines()
+        .skip(1)
+        .map(|l| l.split_whitespace().nth(5).unwrap())
+        .collect();
+    assert_eq!(acts[0], "praise", "{out}");
+    assert_eq!(acts[3], "slow_down", "{out}");
+    assert!(out.contains("regulation"), "{out}");
+
+    std::fs::write(&csv, "valence,arousal\n0.6,oops\n").unwrap();
+    let (ok, _, err) = rgvlmd(&["policy", "run", csv.to_str().unwrap()]);
+    assert!(
+        !ok && err.contains("va.csv: line 2") && err.contains("column `arousal`"),
+        "{err}"
+    );
+}

@@ -7,4 +7,5 @@
 
 pub mod io;
 pub mod motion;
+pub mod policy;
 pub mod robot;
