@@ -507,6 +507,58 @@ pub fn decide(t: &Thresholds, s: &AffectState) -> Decision {
     )
 }
 
+/// Reads a V/A sequence from CSV text: a header with `valence` and `arousal` columns and
+/// optional `confidence` and `disagreement`, then one sentence a row. `source` names the input.
+pub fn read_affect_csv(text: &str, source: &str) -> Result<Vec<AffectSample>, PolicyError> {
+    let bad = |line: u64, message: String| PolicyError::Config {
+        source_name: format!("{source}: line {line}"),
+        message,
+    };
+    let mut reader = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_reader(text.as_bytes());
+    let headers = reader.headers().map_err(|e| bad(1, e.to_string()))?.clone();
+    let column = |name: &str| headers.iter().position(|h| h.eq_ignore_ascii_case(name));
+    let (Some(v), Some(a)) = (column("valence"), column("arousal")) else {
+        return Err(bad(
+            1,
+            format!(
+                "the header must name `valence` and `arousal` columns, found {:?}",
+                headers.iter().collect::<Vec<_>>()
+            ),
+        ));
+    };
+    let (c, d) = (column("confidence"), column("disagreement"));
+    let mut samples = Vec::new();
+    for record in reader.records() {
+        let record =
+            record.map_err(|e| bad(e.position().map_or(0, |p| p.line()), e.to_string()))?;
+        let line = record.position().map_or(0, |p| p.line());
+        let field = |k: Option<usize>, name: &str, default: f64| -> Result<f64, PolicyError> {
+            let Some(k) = k else { return Ok(default) };
+            let text = record.get(k).unwrap_or("");
+            if text.is_empty() && default.is_finite() && name != "valence" && name != "arousal" {
+                return Ok(default);
+            }
+            text.parse::<f64>().map_err(|_| {
+                bad(
+                    line,
+                    format!("column `{name}`: expected a number, found {text:?}"),
+                )
+            })
+        };
+        let sample = AffectSample {
+            valence: field(Some(v), "valence", f64::NAN)?,
+            arousal: field(Some(a), "arousal", f64::NAN)?,
+            confidence: field(c, "confidence", 1.0)?,
+            disagreement: field(d, "disagreement", 0.0)?,
+        };
+        Policy::validate_sample(&sample, samples.len()).map_err(|e| bad(line, e.to_string()))?;
+        samples.push(sample);
+    }
+    Ok(samples)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -749,56 +801,4 @@ mod tests {
         assert!(Policy::validate_sample(&AffectSample::new(0.0, f64::NAN), 0).is_err());
         assert!(Policy::validate_sample(&AffectSample::new(0.0, 0.5), 0).is_ok());
     }
-}
-
-/// Reads a V/A sequence from CSV text: a header with `valence` and `arousal` columns and
-/// optional `confidence` and `disagreement`, then one sentence a row. `source` names the input.
-pub fn read_affect_csv(text: &str, source: &str) -> Result<Vec<AffectSample>, PolicyError> {
-    let bad = |line: u64, message: String| PolicyError::Config {
-        source_name: format!("{source}: line {line}"),
-        message,
-    };
-    let mut reader = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .from_reader(text.as_bytes());
-    let headers = reader.headers().map_err(|e| bad(1, e.to_string()))?.clone();
-    let column = |name: &str| headers.iter().position(|h| h.eq_ignore_ascii_case(name));
-    let (Some(v), Some(a)) = (column("valence"), column("arousal")) else {
-        return Err(bad(
-            1,
-            format!(
-                "the header must name `valence` and `arousal` columns, found {:?}",
-                headers.iter().collect::<Vec<_>>()
-            ),
-        ));
-    };
-    let (c, d) = (column("confidence"), column("disagreement"));
-    let mut samples = Vec::new();
-    for record in reader.records() {
-        let record =
-            record.map_err(|e| bad(e.position().map_or(0, |p| p.line()), e.to_string()))?;
-        let line = record.position().map_or(0, |p| p.line());
-        let field = |k: Option<usize>, name: &str, default: f64| -> Result<f64, PolicyError> {
-            let Some(k) = k else { return Ok(default) };
-            let text = record.get(k).unwrap_or("");
-            if text.is_empty() && default.is_finite() && name != "valence" && name != "arousal" {
-                return Ok(default);
-            }
-            text.parse::<f64>().map_err(|_| {
-                bad(
-                    line,
-                    format!("column `{name}`: expected a number, found {text:?}"),
-                )
-            })
-        };
-        let sample = AffectSample {
-            valence: field(Some(v), "valence", f64::NAN)?,
-            arousal: field(Some(a), "arousal", f64::NAN)?,
-            confidence: field(c, "confidence", 1.0)?,
-            disagreement: field(d, "disagreement", 0.0)?,
-        };
-        Policy::validate_sample(&sample, samples.len()).map_err(|e| bad(line, e.to_string()))?;
-        samples.push(sample);
-    }
-    Ok(samples)
 }
