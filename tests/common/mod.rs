@@ -142,14 +142,9 @@ pub fn frame_with_rotations(
     rotations: &[(usize, glam::DQuat)],
 ) -> Vec<f64> {
     use engine::motion::rotation::{EulerOrder, quat_to_euler};
-    let mut frame = vec![0.0; skeleton.channel_count()];
+    let mut frame = skeleton.rest_frame();
     for (j, joint) in skeleton.joints().iter().enumerate() {
         let start = skeleton.channel_start(j);
-        for (k, c) in joint.channels.iter().enumerate() {
-            if !c.is_rotation() {
-                frame[start + k] = joint.offset[c.axis()];
-            }
-        }
         if let Some((_, q)) = rotations.iter().find(|(r, _)| *r == j) {
             let slots: Vec<usize> = (0..joint.channels.len())
                 .filter(|&k| joint.channels[k].is_rotation())

@@ -190,6 +190,19 @@ impl Skeleton {
             .map(|(i, _)| i)
     }
 
+    /// The rest pose's channel values: rotations zero, position channels at the offsets.
+    pub fn rest_frame(&self) -> Vec<f64> {
+        let mut frame = vec![0.0; self.channel_count];
+        for (j, joint) in self.joints.iter().enumerate() {
+            for (k, c) in joint.channels.iter().enumerate() {
+                if !c.is_rotation() {
+                    frame[self.channel_start[j] + k] = joint.offset[c.axis()];
+                }
+            }
+        }
+        frame
+    }
+
     /// Depth of each joint below its root (roots have depth 0).
     pub fn depths(&self) -> Vec<usize> {
         let mut depths = vec![0; self.joints.len()];
@@ -244,16 +257,7 @@ impl Clip {
 
     /// A clip of `frames` copies of the rest pose (all channels zero, positions at the offsets).
     pub fn rest(skeleton: Skeleton, frame_time: f64, frames: usize) -> Result<Clip, MotionError> {
-        let mut frame = vec![0.0; skeleton.channel_count()];
-        for (j, joint) in skeleton.joints().iter().enumerate() {
-            let start = skeleton.channel_start(j);
-            for (k, c) in joint.channels.iter().enumerate() {
-                if !c.is_rotation() {
-                    frame[start + k] = joint.offset[c.axis()];
-                }
-            }
-        }
-        let values = frame.repeat(frames);
+        let values = skeleton.rest_frame().repeat(frames);
         Clip::new(skeleton, frame_time, values)
     }
 

@@ -99,24 +99,10 @@ struct ArmRest {
     finger_rest_bend: f64,
 }
 
-/// The rest frame's channel values: zero rotations, positions at their offsets.
-fn rest_frame(skeleton: &Skeleton) -> Vec<f64> {
-    let mut frame = vec![0.0; skeleton.channel_count()];
-    for (j, joint) in skeleton.joints().iter().enumerate() {
-        let start = skeleton.channel_start(j);
-        for (k, c) in joint.channels.iter().enumerate() {
-            if !c.is_rotation() {
-                frame[start + k] = joint.offset[c.axis()];
-            }
-        }
-    }
-    frame
-}
-
 fn calibrate(skeleton: &Skeleton, roles: RoleMap) -> Result<Calibration, RobotError> {
     let n = skeleton.len();
     let (mut p, mut q) = (vec![DVec3::ZERO; n], vec![DQuat::IDENTITY; n]);
-    forward_kinematics_into(skeleton, &rest_frame(skeleton), &mut p, &mut q);
+    forward_kinematics_into(skeleton, &skeleton.rest_frame(), &mut p, &mut q);
     let at = |r: Role| p[roles.joint(r)];
     let up = (at(Role::Neck) - at(Role::Pelvis)).normalize_or_zero();
     let across = at(Role::LeftUpperArm) - at(Role::RightUpperArm);
