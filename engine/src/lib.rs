@@ -5,6 +5,7 @@
 
 #![warn(missing_docs)]
 
+pub mod affect;
 pub mod io;
 pub mod motion;
 pub mod policy;

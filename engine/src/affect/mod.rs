@@ -1,0 +1,290 @@
+//! Affect perception (paper 3.2): per-modality gradient-boosted experts (Stage A) fused by a
+//! softmax reliability gate (Stage B) into valence and arousal. This release holds the
+//! estimator, its training (out-of-fold expert predictions for the gate, modality masking),
+//! the metrics, and a generator of MOSEI-shaped data with a known hidden relation; the
+//! CMU-SDK `.csd` reader, calibration and the CLI come next.
+
+pub mod gate;
+pub mod gbdt;
+pub mod synth;
+
+use serde::{Deserialize, Serialize};
+
+pub use gate::{Gate, GateExample, GateParams, MODALITIES};
+pub use gbdt::{Gbdt, GbdtParams, Loss, Matrix};
+
+/// Modality names, in the order of every per-modality array.
+pub const MODALITY_NAMES: [&str; MODALITIES] = ["visual", "audio", "text"];
+
+/// Segment-level features of every modality with their reliability, and the targets.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dataset {
+    /// One feature matrix per modality (rows are segments).
+    pub features: [Matrix; MODALITIES],
+    /// Reliability descriptor G per segment, one value per modality in [0, 1].
+    pub reliability: Vec<[f64; MODALITIES]>,
+    /// Valence targets in [-1, 1].
+    pub valence: Vec<f64>,
+    /// Arousal targets in [0, 1].
+    pub arousal: Vec<f64>,
+}
+
+impl Dataset {
+    /// Number of segments.
+    pub fn len(&self) -> usize {
+        self.valence.len()
+    }
+
+    /// True when there are no segments.
+    pub fn is_empty(&self) -> bool {
+        self.valence.is_empty()
+    }
+
+    /// The segments at `indices`.
+    pub fn select(&self, indices: &[usize]) -> Dataset {
+        Dataset {
+            features: std::array::from_fn(|m| self.features[m].select(indices)),
+            reliability: indices.iter().map(|&i| self.reliability[i]).collect(),
+            valence: indices.iter().map(|&i| self.valence[i]).collect(),
+            arousal: indices.iter().map(|&i| self.arousal[i]).collect(),
+        }
+    }
+
+    /// A copy with modality `m` missing everywhere: features zeroed, reliability 0.
+    pub fn masked(&self, m: usize) -> Dataset {
+        let mut d = self.clone();
+        d.features[m].data.iter_mut().for_each(|v| *v = 0.0);
+        d.reliability.iter_mut().for_each(|g| g[m] = 0.0);
+        d
+    }
+}
+
+/// Training settings of the whole estimator.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EstimatorParams {
+    /// Expert settings; each modality's seed is offset from `expert.seed`.
+    pub expert: GbdtParams,
+    /// Gate settings.
+    pub gate: GateParams,
+    /// Folds for the out-of-fold expert predictions the gate learns from.
+    pub folds: usize,
+    /// Share of gate examples whose modality is masked (features zeroed, reliability 0).
+    pub masking: f64,
+}
+
+impl Default for EstimatorParams {
+    fn default() -> Self {
+        EstimatorParams {
+            expert: GbdtParams::default(),
+            gate: GateParams::default(),
+            folds: 3,
+            masking: 0.2,
+        }
+    }
+}
+
+/// The trained estimator: a valence and an arousal expert per modality, and the gate.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Estimator {
+    /// `experts[m] = (valence, arousal)`.
+    pub experts: Vec<(Gbdt, Gbdt)>,
+    /// The reliability gate.
+    pub gate: Gate,
+}
+
+/// One segment's estimate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    /// Fused valence (unclipped).
+    pub valence: f64,
+    /// Fused arousal (unclipped).
+    pub arousal: f64,
+    /// Gate weights per modality.
+    pub weights: [f64; MODALITIES],
+    /// Each expert's valence.
+    pub expert_valence: [f64; MODALITIES],
+    /// Each expert's arousal.
+    pub expert_arousal: [f64; MODALITIES],
+    /// Reliability the fused estimate rests on: sum of weight times reliability.
+    pub confidence: f64,
+    /// Spread (max - min) of the valence of the experts whose modality is reliable (> 0.5).
+    pub disagreement: f64,
+}
+
+fn expert_params(base: &GbdtParams, m: usize) -> GbdtParams {
+    GbdtParams {
+        seed: base.seed.wrapping_add(1000 * (m as u64 + 1)),
+        ..base.clone()
+    }
+}
+
+/// Trains one modality's two experts, with early stopping on `valid`.
+fn train_experts(train: &Dataset, valid: &Dataset, m: usize, params: &GbdtParams) -> (Gbdt, Gbdt) {
+    let p = expert_params(params, m);
+    let v = Gbdt::fit(
+        &train.features[m],
+        &train.valence,
+        Some((&valid.features[m], &valid.valence)),
+        &p,
+    );
+    let a = Gbdt::fit(
+        &train.features[m],
+        &train.arousal,
+        Some((&valid.features[m], &valid.arousal)),
+        &p,
+    );
+    (v, a)
+}
+
+struct Lcg(u64);
+impl Lcg {
+    fn unit(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+impl Estimator {
+    /// Trains the experts on `train` (early stopping on `valid`), then the gate on out-of-fold
+    /// expert predictions over `train`, with modality masking.
+    pub fn train(train: &Dataset, valid: &Dataset, params: &EstimatorParams) -> Estimator {
+        let n = train.len();
+        let folds = params.folds.max(2).min(n.max(2));
+        let mut oof = vec![([0.0; MODALITIES], [0.0; MODALITIES]); n];
+        let mut masked_oof = vec![([0.0; MODALITIES], [0.0; MODALITIES]); n];
+        for fold in 0..folds {
+            let held: Vec<usize> = (0..n).filter(|i| i % folds == fold).collect();
+            let rest: Vec<usize> = (0..n).filter(|i| i % folds != fold).collect();
+            let (fit, out) = (train.select(&rest), train.select(&held));
+            for m in 0..MODALITIES {
+                let (ev, ea) = train_experts(&fit, valid, m, &params.expert);
+                let zero = vec![0.0f32; train.features[m].cols];
+                let (mv, ma) = (ev.predict(&zero), ea.predict(&zero));
+                for (k, &i) in held.iter().enumerate() {
+                    let row = out.features[m].row(k);
+                    oof[i].0[m] = ev.predict(row);
+                    oof[i].1[m] = ea.predict(row);
+                    masked_oof[i].0[m] = mv;
+                    masked_oof[i].1[m] = ma;
+                }
+            }
+        }
+        let mut rng = Lcg(params.expert.seed ^ 0x5DEE_CE66);
+        let mut examples = Vec::with_capacity(n);
+        for i in 0..n {
+            let mut e = GateExample {
+                reliability: train.reliability[i],
+                valence: oof[i].0,
+                arousal: oof[i].1,
+                target_valence: train.valence[i],
+                target_arousal: train.arousal[i],
+            };
+            if rng.unit() < params.masking {
+                let m = ((rng.unit() * MODALITIES as f64) as usize).min(MODALITIES - 1);
+                e.reliability[m] = 0.0;
+                e.valence[m] = masked_oof[i].0[m];
+                e.arousal[m] = masked_oof[i].1[m];
+            }
+            examples.push(e);
+        }
+        let gate = Gate::train(&examples, &params.gate);
+        let experts = (0..MODALITIES)
+            .map(|m| train_experts(train, valid, m, &params.expert))
+            .collect();
+        Estimator { experts, gate }
+    }
+
+    /// Estimate for segment `i` of a dataset.
+    pub fn estimate(&self, data: &Dataset, i: usize) -> Estimate {
+        let rows: [&[f32]; MODALITIES] = std::array::from_fn(|m| data.features[m].row(i));
+        self.estimate_rows(rows, data.reliability[i])
+    }
+
+    /// Estimate from one feature row per modality and the reliability descriptor.
+    pub fn estimate_rows(&self, rows: [&[f32]; MODALITIES], g: [f64; MODALITIES]) -> Estimate {
+        let ev: [f64; MODALITIES] = std::array::from_fn(|m| self.experts[m].0.predict(rows[m]));
+        let ea: [f64; MODALITIES] = std::array::from_fn(|m| self.experts[m].1.predict(rows[m]));
+        let (valence, arousal, weights) = self.gate.fuse(g, ev, ea);
+        let reliable: Vec<f64> = (0..MODALITIES)
+            .filter(|&m| g[m] > 0.5)
+            .map(|m| ev[m])
+            .collect();
+        let disagreement = if reliable.len() > 1 {
+            reliable.iter().copied().fold(f64::MIN, f64::max)
+                - reliable.iter().copied().fold(f64::MAX, f64::min)
+        } else {
+            0.0
+        };
+        Estimate {
+            valence,
+            arousal,
+            weights,
+            expert_valence: ev,
+            expert_arousal: ea,
+            confidence: (0..MODALITIES).map(|m| weights[m] * g[m]).sum(),
+            disagreement,
+        }
+    }
+}
+
+/// Regression metrics of predictions against targets.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Metrics {
+    /// Mean squared error.
+    pub mse: f64,
+    /// Mean absolute error.
+    pub mae: f64,
+    /// Pearson correlation.
+    pub pearson: f64,
+    /// Concordance correlation coefficient.
+    pub ccc: f64,
+}
+
+/// MSE, MAE, Pearson r and CCC.
+pub fn metrics(pred: &[f64], target: &[f64]) -> Metrics {
+    let n = pred.len().min(target.len()).max(1) as f64;
+    let mean = |x: &[f64]| x.iter().sum::<f64>() / n;
+    let (mp, mt) = (mean(pred), mean(target));
+    let (mut vp, mut vt, mut cov, mut mse, mut mae) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for (p, t) in pred.iter().zip(target) {
+        vp += (p - mp).powi(2) / n;
+        vt += (t - mt).powi(2) / n;
+        cov += (p - mp) * (t - mt) / n;
+        mse += (p - t).powi(2) / n;
+        mae += (p - t).abs() / n;
+    }
+    let pearson = if vp > 0.0 && vt > 0.0 {
+        cov / (vp * vt).sqrt()
+    } else {
+        0.0
+    };
+    let ccc = 2.0 * cov / (vp + vt + (mp - mt).powi(2)).max(1e-300);
+    Metrics {
+        mse,
+        mae,
+        pearson,
+        ccc,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn metrics_of_known_series() {
+        let t = [1.0, 2.0, 3.0, 4.0];
+        let m = metrics(&t, &t);
+        assert_eq!((m.mse, m.mae), (0.0, 0.0));
+        assert!((m.pearson - 1.0).abs() < 1e-12 && (m.ccc - 1.0).abs() < 1e-12);
+        let shifted = [2.0, 3.0, 4.0, 5.0];
+        let m = metrics(&shifted, &t);
+        assert!((m.mae - 1.0).abs() < 1e-12 && (m.pearson - 1.0).abs() < 1e-12);
+        // CCC penalises the bias: 2 cov / (vp + vt + 1) = 2.5 / 3.5.
+        assert!((m.ccc - 2.5 / 3.5).abs() < 1e-12);
+    }
+}
