@@ -46,6 +46,11 @@ fn shared_files_round_trip_in_hierarchy_values_and_kinematics() {
             worst <= 1e-4,
             "{relative}: forward kinematics differ by {worst}"
         );
+        eprintln!(
+            "{relative}: {} joints, {} frames; largest channel difference {value_diff:e}, largest FK difference {worst:e}",
+            clip.skeleton().len(),
+            clip.frame_count()
+        );
     }
 }
 
