@@ -19,16 +19,42 @@ fn main() {
         .and_then(|i| args.get(i + 1))
         .and_then(|s| s.parse().ok())
         .unwrap_or(if bench { 20_000 } else { 300 });
-    let dims = if bench { [1426, 148, 600] } else { [20, 10, 15] };
-    let train = generate(&SynthParams { segments, dims, seed: 11, ..SynthParams::default() });
-    let valid = generate(&SynthParams { segments: (segments / 5).max(50), dims, seed: 12, ..SynthParams::default() });
+    let dims = if bench {
+        [1426, 148, 600]
+    } else {
+        [20, 10, 15]
+    };
+    let train = generate(&SynthParams {
+        segments,
+        dims,
+        seed: 11,
+        ..SynthParams::default()
+    });
+    let valid = generate(&SynthParams {
+        segments: (segments / 5).max(50),
+        dims,
+        seed: 12,
+        ..SynthParams::default()
+    });
     let started = Instant::now();
     let estimator = Estimator::train(&train, &valid, &EstimatorParams::default());
     let training = started.elapsed().as_secs_f64();
-    let trees: Vec<String> = estimator.experts.iter().map(|(v, a)| format!("{}+{}", v.trees(), a.trees())).collect();
-    println!("affect training: {segments} segments, dims {dims:?}: {training:.1} s (trees per modality v+a: {})", trees.join(", "));
+    let trees: Vec<String> = estimator
+        .experts
+        .iter()
+        .map(|(v, a)| format!("{}+{}", v.trees(), a.trees()))
+        .collect();
+    println!(
+        "affect training: {segments} segments, dims {dims:?}: {training:.1} s (trees per modality v+a: {})",
+        trees.join(", ")
+    );
 
-    let test = generate(&SynthParams { segments: 1000, dims, seed: 13, ..SynthParams::default() });
+    let test = generate(&SynthParams {
+        segments: 1000,
+        dims,
+        seed: 13,
+        ..SynthParams::default()
+    });
     let mut policy = Policy::new(Thresholds::default());
     let started = Instant::now();
     let rounds = if bench { 20 } else { 1 };

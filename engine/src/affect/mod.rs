@@ -84,14 +84,45 @@ impl Default for EstimatorParams {
     }
 }
 
-/// The trained estimator: a valence and an arousal expert per modality, and the gate.
+/// The trained estimator: a valence and an arousal expert per modality, the gate, and the
+/// dev-set calibration of the fused outputs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Estimator {
     /// `experts[m] = (valence, arousal)`.
     pub experts: Vec<(Gbdt, Gbdt)>,
     /// The reliability gate.
     pub gate: Gate,
+    /// Calibration of fused valence.
+    #[serde(default)]
+    pub valence_calibration: Calibration,
+    /// Calibration of fused arousal.
+    #[serde(default)]
+    pub arousal_calibration: Calibration,
 }
+
+/// Errors of saving and loading an estimator.
+#[derive(Debug, thiserror::Error)]
+pub enum AffectError {
+    /// A file could not be read or written.
+    #[error("{file}: {source}")]
+    Io {
+        /// The file.
+        file: String,
+        /// The operating system's error.
+        source: std::io::Error,
+    },
+    /// A model file of another layout.
+    #[error("{file}: not an RG-VLMD affect estimator ({message})")]
+    Format {
+        /// The file.
+        file: String,
+        /// What did not match.
+        message: String,
+    },
+}
+
+/// The model file inside an estimator directory.
+pub const MODEL_FILE: &str = "estimator.json";
 
 /// One segment's estimate.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -195,7 +226,75 @@ impl Estimator {
         let experts = (0..MODALITIES)
             .map(|m| train_experts(train, valid, m, &params.expert))
             .collect();
-        Estimator { experts, gate }
+        let mut estimator = Estimator {
+            experts,
+            gate,
+            valence_calibration: Calibration::default(),
+            arousal_calibration: Calibration::default(),
+        };
+        estimator.calibrate(valid);
+        estimator
+    }
+
+    /// Fits the output calibration on a development set.
+    pub fn calibrate(&mut self, dev: &Dataset) {
+        self.valence_calibration = Calibration::default();
+        self.arousal_calibration = Calibration::default();
+        let estimates: Vec<Estimate> = (0..dev.len()).map(|i| self.estimate(dev, i)).collect();
+        let v: Vec<f64> = estimates.iter().map(|e| e.valence).collect();
+        let a: Vec<f64> = estimates.iter().map(|e| e.arousal).collect();
+        self.valence_calibration = Calibration::fit(&v, &dev.valence);
+        self.arousal_calibration = Calibration::fit(&a, &dev.arousal);
+    }
+
+    /// Saves the estimator as one directory (`estimator.json`), atomically.
+    pub fn save(&self, dir: &std::path::Path) -> Result<(), AffectError> {
+        std::fs::create_dir_all(dir).map_err(|source| AffectError::Io {
+            file: dir.display().to_string(),
+            source,
+        })?;
+        let path = dir.join(MODEL_FILE);
+        let saved = SavedEstimator {
+            format: SAVED_FORMAT.into(),
+            estimator: self.clone(),
+        };
+        let text = serde_json::to_string(&saved).map_err(|e| AffectError::Format {
+            file: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        crate::io::write_atomic(&path, text.as_bytes()).map_err(|source| AffectError::Io {
+            file: path.display().to_string(),
+            source,
+        })
+    }
+
+    /// Loads an estimator saved by [`Estimator::save`].
+    pub fn load(dir: &std::path::Path) -> Result<Estimator, AffectError> {
+        let path = dir.join(MODEL_FILE);
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(&path).map_err(|source| AffectError::Io {
+            file: file.clone(),
+            source,
+        })?;
+        let saved: SavedEstimator =
+            serde_json::from_str(&text).map_err(|e| AffectError::Format {
+                file: file.clone(),
+                message: e.to_string(),
+            })?;
+        if saved.format != SAVED_FORMAT {
+            return Err(AffectError::Format {
+                file,
+                message: format!("format {:?}, expected {SAVED_FORMAT:?}", saved.format),
+            });
+        }
+        if saved.estimator.experts.len() != MODALITIES {
+            let found = saved.estimator.experts.len();
+            return Err(AffectError::Format {
+                file,
+                message: format!("{found} experts, expected {MODALITIES}"),
+            });
+        }
+        Ok(saved.estimator)
     }
 
     /// Estimate for segment `i` of a dataset.
@@ -209,6 +308,10 @@ impl Estimator {
         let ev: [f64; MODALITIES] = std::array::from_fn(|m| self.experts[m].0.predict(rows[m]));
         let ea: [f64; MODALITIES] = std::array::from_fn(|m| self.experts[m].1.predict(rows[m]));
         let (valence, arousal, weights) = self.gate.fuse(g, ev, ea);
+        let (valence, arousal) = (
+            self.valence_calibration.apply(valence),
+            self.arousal_calibration.apply(arousal),
+        );
         let reliable: Vec<f64> = (0..MODALITIES)
             .filter(|&m| g[m] > 0.5)
             .map(|m| ev[m])
@@ -229,6 +332,78 @@ impl Estimator {
             disagreement,
         }
     }
+}
+
+/// Dev-set calibration of one fused output (paper 3.5): an affine map fitted by least squares,
+/// then variance matching, which rescales around the mean so the calibrated predictions
+/// spread like the targets (gated ensembles compress their output range).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Calibration {
+    /// Multiplier.
+    pub scale: f64,
+    /// Offset.
+    pub offset: f64,
+}
+
+impl Default for Calibration {
+    fn default() -> Self {
+        Calibration {
+            scale: 1.0,
+            offset: 0.0,
+        }
+    }
+}
+
+impl Calibration {
+    /// Fits the calibration on development-set predictions and targets.
+    pub fn fit(pred: &[f64], target: &[f64]) -> Calibration {
+        let n = pred.len().min(target.len());
+        if n < 2 {
+            return Calibration::default();
+        }
+        let mean = |x: &[f64]| x[..n].iter().sum::<f64>() / n as f64;
+        let (mp, mt) = (mean(pred), mean(target));
+        let var =
+            |x: &[f64], m: f64| x[..n].iter().map(|v| (v - m).powi(2)).sum::<f64>() / n as f64;
+        let (vp, vt) = (var(pred, mp), var(target, mt));
+        if vp <= 1e-12 {
+            return Calibration {
+                scale: 0.0,
+                offset: mt,
+            };
+        }
+        // Affine least squares, then variance matching of the affine output.
+        let cov = pred[..n]
+            .iter()
+            .zip(&target[..n])
+            .map(|(p, t)| (p - mp) * (t - mt))
+            .sum::<f64>()
+            / n as f64;
+        let slope = cov / vp;
+        let matched = if slope.abs() > 1e-12 {
+            slope.signum() * (vt / vp).sqrt()
+        } else {
+            slope
+        };
+        Calibration {
+            scale: matched,
+            offset: mt - matched * mp,
+        }
+    }
+
+    /// Applies the calibration.
+    pub fn apply(&self, x: f64) -> f64 {
+        self.scale * x + self.offset
+    }
+}
+
+const SAVED_FORMAT: &str = "rgvlmd-affect-estimator-1";
+
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SavedEstimator {
+    format: String,
+    estimator: Estimator,
 }
 
 /// Regression metrics of predictions against targets.
@@ -274,6 +449,59 @@ pub fn metrics(pred: &[f64], target: &[f64]) -> Metrics {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn calibration_restores_bias_and_spread() {
+        let target: Vec<f64> = (0..100).map(|i| (i as f64 / 50.0) - 1.0).collect();
+        let compressed: Vec<f64> = target.iter().map(|t| 0.3 * t + 0.2).collect();
+        let c = Calibration::fit(&compressed, &target);
+        for (p, t) in compressed.iter().zip(&target) {
+            assert!((c.apply(*p) - t).abs() < 1e-9);
+        }
+        assert_eq!(
+            Calibration::fit(&[0.5; 10], &target[..10]).apply(123.0),
+            target[..10].iter().sum::<f64>() / 10.0
+        );
+    }
+
+    #[test]
+    fn save_and_load_round_trip_and_refuse_other_files() {
+        let data = synth::generate(&synth::SynthParams {
+            segments: 200,
+            dims: [6, 5, 4],
+            ..Default::default()
+        });
+        let params = EstimatorParams {
+            expert: GbdtParams {
+                max_trees: 20,
+                ..GbdtParams::default()
+            },
+            gate: GateParams {
+                iterations: 50,
+                ..GateParams::default()
+            },
+            ..EstimatorParams::default()
+        };
+        let estimator = Estimator::train(&data, &data, &params);
+        let dir = tempfile::tempdir().unwrap();
+        estimator.save(dir.path()).unwrap();
+        let loaded = Estimator::load(dir.path()).unwrap();
+        assert!(
+            loaded == estimator,
+            "the loaded estimator differs from the saved one"
+        );
+        std::fs::write(
+            dir.path().join(MODEL_FILE),
+            "{\"format\": \"other\", \"estimator\": 3}",
+        )
+        .unwrap();
+        let e = Estimator::load(dir.path()).unwrap_err().to_string();
+        assert!(
+            e.contains("estimator.json") && e.contains("not an RG-VLMD affect estimator"),
+            "{e}"
+        );
+        assert!(Estimator::load(&dir.path().join("missing")).is_err());
+    }
 
     #[test]
     fn metrics_of_known_series() {
