@@ -23,6 +23,9 @@ pub enum Command {
     /// Inspect and convert BVH motion files.
     #[command(subcommand)]
     Bvh(BvhCommand),
+    /// Affect estimation: synthetic MOSEI-layout data, training, evaluation.
+    #[command(subcommand)]
+    Affect(AffectCommand),
     /// The affect-driven teaching-act policy.
     #[command(subcommand)]
     Policy(PolicyCommand),
@@ -85,6 +88,54 @@ pub enum Command {
         /// The robot's address.
         #[arg(long, default_value = "tcp://127.0.0.1:9559")]
         robot: String,
+    },
+}
+
+/// `rgvlmd affect ...` commands.
+#[derive(Debug, Subcommand)]
+pub enum AffectCommand {
+    /// Write MOSEI-layout .csd files (and folds) with a known hidden relation.
+    SynthMosei {
+        /// Output folder.
+        out: PathBuf,
+        /// Segments.
+        #[arg(long, default_value_t = 4000)]
+        segments: usize,
+        /// Videos the segments are spread over.
+        #[arg(long, default_value_t = 200)]
+        videos: usize,
+        /// Pooled feature dimensions visual,audio,text (MOSEI: 1426,148,600).
+        #[arg(long, default_value = "1426,148,600")]
+        dims: String,
+        /// Seed.
+        #[arg(long, default_value_t = 7)]
+        seed: u64,
+    },
+    /// Train the estimator (experts, gate, calibration) on a MOSEI-layout folder.
+    Train {
+        /// The folder with the .csd files.
+        #[arg(long)]
+        mosei: PathBuf,
+        /// Output model directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// Folds JSON (default: cmu_mosei_std_folds.json in the folder, else a split by video).
+        #[arg(long)]
+        folds: Option<PathBuf>,
+    },
+    /// Evaluate a trained estimator on the test fold: a metrics table and a valence plot.
+    Eval {
+        /// The model directory.
+        model: PathBuf,
+        /// The folder with the .csd files.
+        #[arg(long)]
+        mosei: PathBuf,
+        /// Folds JSON (as for train).
+        #[arg(long)]
+        folds: Option<PathBuf>,
+        /// Where to write the plot of true vs predicted valence for one test video.
+        #[arg(long)]
+        plot: Option<PathBuf>,
     },
 }
 
@@ -225,6 +276,7 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Play { file, robot } => crate::play::play(&file, &robot),
+        Command::Affect(command) => crate::affect_cli::run(command),
         Command::Policy(PolicyCommand::Run { file, thresholds }) => {
             let text = std::fs::read_to_string(&file)
                 .with_context(|| format!("cannot read {}", file.display()))?;

@@ -4,6 +4,7 @@
 //! the metrics, and a generator of MOSEI-shaped data with a known hidden relation; the
 //! CMU-SDK `.csd` reader, calibration and the CLI come next.
 
+pub mod csd;
 pub mod gate;
 pub mod gbdt;
 pub mod synth;

@@ -1,0 +1,93 @@
+//! `rgvlmd affect synth-mosei | train | eval` end to end on MOSEI-layout .csd files (HDF5):
+//! the fused estimator beats the best single expert by at least 10% on the test fold, and the
+//! evaluation writes its valence plot. Bad folders are clear errors.
+
+use std::process::Command;
+
+fn rgvlmd(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_rgvlmd"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// (valence MAE, arousal MAE) of a row of the eval table.
+fn maes(table: &str, name: &str) -> (f64, f64) {
+    let line = table
+        .lines()
+        .find(|l| l.starts_with(name))
+        .unwrap_or_else(|| panic!("no {name} row in\n{table}"));
+    let numbers: Vec<f64> = line
+        .split_whitespace()
+        .filter_map(|t| t.parse().ok())
+        .collect();
+    (numbers[1], numbers[5])
+}
+
+#[test]
+fn synthesise_train_and_evaluate() {
+    let dir = tempfile::tempdir().unwrap();
+    let (data, model, plot) = (
+        dir.path().join("mosei"),
+        dir.path().join("model"),
+        dir.path().join("valence.png"),
+    );
+    let (d, m, p) = (
+        data.to_str().unwrap(),
+        model.to_str().unwrap(),
+        plot.to_str().unwrap(),
+    );
+    let (ok, _, err) = rgvlmd(&[
+        "affect",
+        "synth-mosei",
+        d,
+        "--segments",
+        "3000",
+        "--videos",
+        "150",
+        "--dims",
+        "40,20,30",
+    ]);
+    assert!(ok, "{err}");
+    let (ok, _, err) = rgvlmd(&["affect", "train", "--mosei", d, "--out", m]);
+    assert!(ok, "{err}");
+    assert!(model.join("estimator.json").is_file());
+    let (ok, table, err) = rgvlmd(&["affect", "eval", m, "--mosei", d, "--plot", p]);
+    assert!(ok, "{err}");
+    let fused = maes(&table, "fused");
+    let fused = (fused.0 + fused.1) / 2.0;
+    let best = ["visual", "audio", "text"]
+        .iter()
+        .map(|n| maes(&table, n))
+        .map(|(v, a)| (v + a) / 2.0)
+        .fold(f64::INFINITY, f64::min);
+    assert!(
+        fused <= 0.9 * best,
+        "fused {fused} vs best single {best}\n{table}"
+    );
+    let image = image::open(&plot).unwrap();
+    assert_eq!((image.width(), image.height()), (900, 300));
+
+    let (ok, _, err) = rgvlmd(&[
+        "affect",
+        "train",
+        "--mosei",
+        dir.path().to_str().unwrap(),
+        "--out",
+        m,
+    ]);
+    assert!(!ok && err.contains("not a MOSEI folder"), "{err}");
+    let (ok, _, err) = rgvlmd(&[
+        "affect",
+        "eval",
+        dir.path().join("nomodel").to_str().unwrap(),
+        "--mosei",
+        d,
+    ]);
+    assert!(!ok && err.contains("estimator.json"), "{err}");
+}
