@@ -342,14 +342,19 @@ pub fn load_mosei(dir: &Path, mapping: &ArousalMapping) -> Result<Mosei, CsdErro
     })
 }
 
-/// The official folds: video ids of train, valid and test.
+/// The official folds: video ids of train, valid and test. Reads the CMU-MultimodalSDK's
+/// `standard_train_fold` / `standard_valid_fold` / `standard_test_fold` keys (other keys, such
+/// as `_source`, are ignored) and writes the short names.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Folds {
     /// Training videos.
+    #[serde(alias = "standard_train_fold")]
     pub train: Vec<String>,
     /// Validation videos.
+    #[serde(alias = "standard_valid_fold")]
     pub valid: Vec<String>,
     /// Test videos.
+    #[serde(alias = "standard_test_fold")]
     pub test: Vec<String>,
 }
 
@@ -361,7 +366,9 @@ pub fn read_folds(path: &Path) -> Result<Folds, CsdError> {
     })?;
     serde_json::from_str(&text).map_err(|e| CsdError::Layout {
         file: path.display().to_string(),
-        message: format!("expected {{\"train\": [...], \"valid\": [...], \"test\": [...]}}: {e}"),
+        message: format!(
+            "expected the folds' train, valid and test video lists (standard_train_fold, ...): {e}"
+        ),
     })
 }
 
@@ -521,6 +528,47 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("not a MOSEI folder"), "{e}");
+    }
+
+    #[test]
+    fn mosei_folders_tolerate_missing_videos_and_refuse_bad_labels() {
+        let dir = tempfile::tempdir().unwrap();
+        let params = crate::affect::synth::SynthParams {
+            segments: 40,
+            dims: [6, 4, 4],
+            ..Default::default()
+        };
+        write_synthetic_mosei(dir.path(), &params, 4).unwrap();
+        let full = load_mosei(dir.path(), &ArousalMapping::default()).unwrap();
+        assert_eq!(full.data.len(), 40);
+        assert_eq!(full.data.features[0].cols, 6);
+        // A video missing from the audio stream: its segments get audio reliability 0.
+        let audio_path = dir.path().join(AUDIO_FILE);
+        let mut audio = read_stream(&audio_path).unwrap();
+        audio.videos.remove("synth0000");
+        write_stream(&audio_path, &audio).unwrap();
+        let partial = load_mosei(dir.path(), &ArousalMapping::default()).unwrap();
+        let missing: Vec<usize> = (0..partial.videos.len())
+            .filter(|&i| partial.videos[i] == "synth0000")
+            .collect();
+        assert!(
+            !missing.is_empty()
+                && missing
+                    .iter()
+                    .all(|&i| partial.data.reliability[i][1] == 0.0)
+        );
+        // A sentiment outside [-3, 3] is an error naming the video and segment.
+        let labels_path = dir.path().join(LABELS_FILE);
+        let mut labels = read_stream(&labels_path).unwrap();
+        labels.videos.get_mut("synth0001").unwrap().features[0] = 7.5;
+        write_stream(&labels_path, &labels).unwrap();
+        let e = load_mosei(dir.path(), &ArousalMapping::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("synth0001 segment 0") && e.contains("out of range"),
+            "{e}"
+        );
     }
 
     #[test]
