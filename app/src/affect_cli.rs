@@ -21,8 +21,20 @@ fn folds_for(mosei: &Mosei, dir: &Path, folds: Option<&Path>) -> Result<Folds> {
     }
 }
 
-fn load(dir: &Path, folds: Option<&Path>) -> Result<(Mosei, Folds, [Dataset; 3])> {
-    let mosei = csd::load_mosei(dir, &ArousalMapping::default())?;
+fn load(
+    dir: &Path,
+    folds: Option<&Path>,
+    mapping: Option<&Path>,
+) -> Result<(Mosei, Folds, [Dataset; 3])> {
+    let mapping = match mapping {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("cannot read {}", path.display()))?;
+            ArousalMapping::from_toml(&text, &path.display().to_string())?
+        }
+        None => ArousalMapping::default(),
+    };
+    let mosei = csd::load_mosei(dir, &mapping)?;
     let folds = folds_for(&mosei, dir, folds)?;
     let split = csd::split_by_folds(&mosei, &folds);
     for (name, d) in ["train", "valid", "test"].iter().zip(&split) {
@@ -77,8 +89,14 @@ pub fn run(command: AffectCommand) -> Result<()> {
             );
             Ok(())
         }
-        AffectCommand::Train { mosei, out, folds } => {
-            let (_, _, [train, valid, _]) = load(&mosei, folds.as_deref())?;
+        AffectCommand::Train {
+            mosei,
+            out,
+            folds,
+            arousal_mapping,
+        } => {
+            let (_, _, [train, valid, _]) =
+                load(&mosei, folds.as_deref(), arousal_mapping.as_deref())?;
             println!(
                 "training on {} segments (valid {})...",
                 train.len(),
@@ -99,9 +117,11 @@ pub fn run(command: AffectCommand) -> Result<()> {
             mosei,
             folds,
             plot,
+            arousal_mapping,
         } => {
             let estimator = Estimator::load(&model)?;
-            let (all, folds, [_, _, test]) = load(&mosei, folds.as_deref())?;
+            let (all, folds, [_, _, test]) =
+                load(&mosei, folds.as_deref(), arousal_mapping.as_deref())?;
             for (m, name) in MODALITY_NAMES.iter().enumerate() {
                 let expected = estimator.experts[m].0.features;
                 if test.features[m].cols != expected {

@@ -122,6 +122,9 @@ pub enum AffectCommand {
         /// Folds JSON (default: cmu_mosei_std_folds.json in the folder, else a split by video).
         #[arg(long)]
         folds: Option<PathBuf>,
+        /// Emotion-to-arousal mapping (TOML; default assets/config/arousal.toml).
+        #[arg(long)]
+        arousal_mapping: Option<PathBuf>,
     },
     /// Evaluate a trained estimator on the test fold: a metrics table and a valence plot.
     Eval {
@@ -133,6 +136,9 @@ pub enum AffectCommand {
         /// Folds JSON (as for train).
         #[arg(long)]
         folds: Option<PathBuf>,
+        /// Emotion-to-arousal mapping (as for train).
+        #[arg(long)]
+        arousal_mapping: Option<PathBuf>,
         /// Where to write the plot of true vs predicted valence for one test video.
         #[arg(long)]
         plot: Option<PathBuf>,

@@ -193,7 +193,18 @@ impl Default for ArousalMapping {
     }
 }
 
+/// The mapping as shipped in `assets/config/arousal.toml`.
+pub const DEFAULT_AROUSAL_TOML: &str = include_str!("../../../assets/config/arousal.toml");
+
 impl ArousalMapping {
+    /// Parses a mapping file's text; `source` names it in errors.
+    pub fn from_toml(text: &str, source: &str) -> Result<ArousalMapping, CsdError> {
+        toml::from_str(text).map_err(|e| CsdError::Layout {
+            file: source.into(),
+            message: e.to_string(),
+        })
+    }
+
     /// Arousal of six emotion intensities in [0, 3].
     pub fn arousal(&self, emotions: &[f32]) -> f64 {
         let a = self.base
@@ -587,6 +598,16 @@ mod tests {
 
     #[test]
     fn arousal_mapping_is_documented_and_bounded() {
+        assert_eq!(
+            ArousalMapping::from_toml(DEFAULT_AROUSAL_TOML, "arousal.toml").unwrap(),
+            ArousalMapping::default()
+        );
+        assert!(
+            ArousalMapping::from_toml("base = 0.3\nlevel = 1", "a.toml")
+                .unwrap_err()
+                .to_string()
+                .contains("a.toml")
+        );
         let m = ArousalMapping::default();
         assert_eq!(m.arousal(&[0.0; 6]), 0.3);
         assert!((m.arousal(&[0.0, 0.0, 3.0, 0.0, 0.0, 0.0]) - 0.85).abs() < 1e-12);
