@@ -176,6 +176,22 @@ pub fn run(command: AffectCommand) -> Result<()> {
                 })
                 .collect();
             println!("mean gate weights: {}", weights.join(", "));
+            let masked: Vec<String> = MODALITY_NAMES
+                .iter()
+                .enumerate()
+                .map(|(m, name)| {
+                    let d = test.masked(m);
+                    let w = (0..d.len())
+                        .map(|i| estimator.estimate(&d, i).weights[m])
+                        .sum::<f64>()
+                        / d.len().max(1) as f64;
+                    format!("{name} {w:.3}")
+                })
+                .collect();
+            println!(
+                "mean gate weight of a masked modality: {}",
+                masked.join(", ")
+            );
             if let Some(plot) = plot {
                 write_plot(&estimator, &all, &folds.test, &plot)?;
             }

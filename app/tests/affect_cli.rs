@@ -70,6 +70,16 @@ fn synthesise_train_and_evaluate() {
         fused <= 0.9 * best,
         "fused {fused} vs best single {best}\n{table}"
     );
+    let masked = table
+        .lines()
+        .find(|l| l.starts_with("mean gate weight of a masked modality"))
+        .unwrap();
+    let weights: Vec<f64> = masked
+        .split([',', ' '])
+        .filter_map(|t| t.parse().ok())
+        .collect();
+    assert_eq!(weights.len(), 3, "{masked}");
+    assert!(weights.iter().all(|w| *w < 0.1), "{masked}");
     let image = image::open(&plot).unwrap();
     assert_eq!((image.width(), image.height()), (900, 300));
 
