@@ -10,3 +10,4 @@ pub mod io;
 pub mod motion;
 pub mod policy;
 pub mod robot;
+pub mod speech;

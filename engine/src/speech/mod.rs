@@ -1,0 +1,21 @@
+//! Speech (paper 3.4.2): word alignments today; TTS and frame-aligned audio and text features
+//! come next.
+
+pub mod align;
+
+pub use align::{Word, read_gentle_json, read_textgrid, read_tsv, word_per_frame};
+
+/// Everything that can go wrong reading speech data.
+#[derive(Debug, thiserror::Error)]
+pub enum SpeechError {
+    /// A malformed alignment file.
+    #[error("{file}: line {line}: {message}")]
+    Alignment {
+        /// The file.
+        file: String,
+        /// 1-based line (0 when the problem is not on one line).
+        line: usize,
+        /// What is wrong.
+        message: String,
+    },
+}
