@@ -33,6 +33,9 @@ fi
 if ! "$VENV/bin/python" -c "import bvh" >/dev/null 2>&1; then
     "$VENV/bin/pip" install -q --disable-pip-version-check bvh==0.3
 fi
+if ! "$VENV/bin/python" -c "import python_speech_features, scipy" >/dev/null 2>&1; then
+    "$VENV/bin/pip" install -q --disable-pip-version-check numpy scipy python_speech_features==0.6
+fi
 if ! "$VENV/bin/python" -c "import qi" >/dev/null 2>&1; then
     "$VENV/bin/pip" install -q --disable-pip-version-check qi==3.1.5
 fi

@@ -1,9 +1,11 @@
-//! Speech (paper 3.4.2): word alignments today; TTS and frame-aligned audio and text features
-//! come next.
+//! Speech (paper 3.4.2): word alignments and frame-aligned audio features; TTS and text
+//! features come next.
 
 pub mod align;
+pub mod audio;
 
 pub use align::{Word, read_gentle_json, read_textgrid, read_tsv, word_per_frame};
+pub use audio::{Audio, AudioFeatures, FeatureParams, features, read_wav};
 
 /// Everything that can go wrong reading speech data.
 #[derive(Debug, thiserror::Error)]
@@ -15,6 +17,14 @@ pub enum SpeechError {
         file: String,
         /// 1-based line (0 when the problem is not on one line).
         line: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// Audio that cannot be read or analysed.
+    #[error("{file}: {message}")]
+    Audio {
+        /// The file.
+        file: String,
         /// What is wrong.
         message: String,
     },
