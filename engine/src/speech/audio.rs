@@ -125,8 +125,20 @@ fn mel_to_hz(mel: f64) -> f64 {
     700.0 * (10f64.powf(mel / 2595.0) - 1.0)
 }
 
-/// Triangular mel filters on FFT bins, as python_speech_features builds them.
-fn mel_filters(mels: usize, nfft: usize, sample_rate: u32) -> Vec<Vec<f64>> {
+/// Triangular mel filters on FFT bins, as python_speech_features builds them, kept sparse:
+/// the first bin each filter covers and its weights from there.
+fn mel_filters(mels: usize, nfft: usize, sample_rate: u32) -> Vec<(usize, Vec<f64>)> {
+    dense_mel_filters(mels, nfft, sample_rate)
+        .into_iter()
+        .map(|f| {
+            let first = f.iter().position(|w| *w > 0.0).unwrap_or(0);
+            let last = f.iter().rposition(|w| *w > 0.0).map_or(first, |l| l + 1);
+            (first, f[first..last].to_vec())
+        })
+        .collect()
+}
+
+fn dense_mel_filters(mels: usize, nfft: usize, sample_rate: u32) -> Vec<Vec<f64>> {
     let high = hz_to_mel(sample_rate as f64 / 2.0);
     let points: Vec<usize> = (0..mels + 2)
         .map(|k| {
@@ -175,7 +187,12 @@ pub fn features(
     if sr == 0 || audio.samples.is_empty() {
         return Err(bad("empty audio".into()));
     }
-    if params.mfcc > params.mels || params.mels == 0 || params.nfft < 2 || !(params.fps > 0.0) {
+    if params.mfcc > params.mels
+        || params.mels == 0
+        || params.nfft < 2
+        || params.fps.is_nan()
+        || params.fps <= 0.0
+    {
         return Err(bad(format!(
             "bad feature settings: {} MFCCs from {} mel filters, nfft {}, fps {}",
             params.mfcc, params.mels, params.nfft, params.fps
@@ -191,6 +208,26 @@ pub fn features(
     let natural = frame_count(emphasised.len(), len, step);
     let total = frames.unwrap_or(natural);
     let filters = mel_filters(params.mels, params.nfft, sr);
+    let m = params.mels as f64;
+    let dct: Vec<Vec<f64>> = (0..params.mfcc)
+        .map(|n| {
+            let scale = if n == 0 {
+                (1.0 / m).sqrt()
+            } else {
+                (2.0 / m).sqrt()
+            };
+            let lifter =
+                1.0 + params.lifter / 2.0 * (std::f64::consts::PI * n as f64 / params.lifter).sin();
+            (0..params.mels)
+                .map(|j| {
+                    scale
+                        * lifter
+                        * (std::f64::consts::PI * n as f64 * (2 * j + 1) as f64 / (2.0 * m)).cos()
+                })
+                .collect()
+        })
+        .collect();
+    let decimation = (sr / 8000).max(1) as usize;
     let mut planner = RealFftPlanner::<f64>::new();
     let fft = planner.plan_fft_forward(params.nfft);
     let mut input = fft.make_input_vec();
@@ -201,9 +238,12 @@ pub fn features(
     let mut previous: Option<(f64, f64)> = None;
     for k in 0..total {
         let start = k * step;
-        input.iter_mut().for_each(|v| *v = 0.0);
-        for i in 0..len.min(params.nfft) {
-            input[i] = emphasised.get(start + i).copied().unwrap_or(0.0) as f64;
+        for (i, slot) in input.iter_mut().enumerate() {
+            *slot = if i < len {
+                emphasised.get(start + i).copied().unwrap_or(0.0) as f64
+            } else {
+                0.0
+            };
         }
         fft.process(&mut input, &mut spectrum)
             .map_err(|e| bad(e.to_string()))?;
@@ -213,44 +253,32 @@ pub fn features(
             .collect();
         let energies: Vec<f64> = filters
             .iter()
-            .map(|f| {
-                f.iter()
-                    .zip(&power)
+            .map(|(first, w)| {
+                w.iter()
+                    .zip(&power[*first..])
                     .map(|(a, b)| a * b)
                     .sum::<f64>()
                     .max(f64::EPSILON)
                     .ln()
             })
             .collect();
-        let m = params.mels as f64;
-        let cepstrum: Vec<f64> = (0..params.mfcc)
-            .map(|n| {
-                let scale = if n == 0 {
-                    (1.0 / m).sqrt()
-                } else {
-                    (2.0 / m).sqrt()
-                };
-                let c: f64 = energies
-                    .iter()
-                    .enumerate()
-                    .map(|(j, e)| {
-                        e * (std::f64::consts::PI * n as f64 * (2 * j + 1) as f64 / (2.0 * m)).cos()
-                    })
-                    .sum();
-                c * scale
-                    * (1.0
-                        + params.lifter / 2.0
-                            * (std::f64::consts::PI * n as f64 / params.lifter).sin())
-            })
+        let cepstrum: Vec<f64> = dct
+            .iter()
+            .map(|row| row.iter().zip(&energies).map(|(a, b)| a * b).sum())
             .collect();
-        // Prosody from the raw (not pre-emphasised) samples of the frame.
+        // Prosody from the raw (not pre-emphasised) samples of the frame; pitch on the frame
+        // decimated to about 8 kHz (averaging), which keeps 70-400 Hz and costs a ninth.
         let raw: Vec<f64> = (0..len)
             .map(|i| audio.samples.get(start + i).copied().unwrap_or(0.0) as f64)
             .collect();
         let energy = (raw.iter().map(|v| v * v).sum::<f64>() / len.max(1) as f64)
             .max(1e-10)
             .ln();
-        let pitch = pitch_autocorrelation(&raw, sr);
+        let decimated: Vec<f64> = raw
+            .chunks(decimation)
+            .map(|c| c.iter().sum::<f64>() / c.len() as f64)
+            .collect();
+        let pitch = pitch_autocorrelation(&decimated, sr / decimation as u32);
         let (dp, de) = previous.map_or((0.0, 0.0), |(p, e)| (pitch - p, energy - e));
         previous = Some((pitch, energy));
         prosody.push([pitch, energy, dp, de]);
