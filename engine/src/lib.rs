@@ -9,5 +9,6 @@ pub mod affect;
 pub mod io;
 pub mod motion;
 pub mod policy;
+pub mod rng;
 pub mod robot;
 pub mod speech;

@@ -5,6 +5,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::rng::Rng;
+
 /// The training objective.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -246,20 +248,6 @@ pub struct Gbdt {
     pub valid_curve: Vec<f64>,
 }
 
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        self.0 >> 17
-    }
-    fn unit(&mut self) -> f64 {
-        (self.next() % (1 << 40)) as f64 / (1u64 << 40) as f64
-    }
-}
-
 type Histogram = Vec<[f64; 2]>;
 
 struct Builder<'a> {
@@ -395,7 +383,7 @@ impl Gbdt {
             train_curve: Vec::new(),
             valid_curve: Vec::new(),
         };
-        let mut rng = Rng(params.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
+        let mut rng = Rng::new(params.seed);
         let (mut grad, mut hess) = (vec![0.0; n], vec![0.0; n]);
         let mut best = (f64::INFINITY, 0usize);
         let all_features: Vec<usize> = (0..x.cols).collect();
@@ -414,7 +402,7 @@ impl Gbdt {
                 .filter(|_| params.colsample >= 1.0 || rng.unit() < params.colsample)
                 .collect();
             if features.is_empty() {
-                features.push((rng.next() as usize) % x.cols.max(1));
+                features.push(rng.below(x.cols.max(1)));
             }
             let builder = Builder {
                 bins: &bins,
@@ -485,7 +473,7 @@ mod tests {
     use super::*;
 
     fn data(n: usize, seed: u64) -> (Matrix, Vec<f64>) {
-        let mut rng = Rng(seed);
+        let mut rng = Rng::new(seed);
         let mut x = Vec::new();
         let mut y = Vec::new();
         for _ in 0..n {

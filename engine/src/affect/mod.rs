@@ -70,7 +70,8 @@ pub struct EstimatorParams {
     pub gate: GateParams,
     /// Folds for the out-of-fold expert predictions the gate learns from.
     pub folds: usize,
-    /// Share of gate examples whose modality is masked (features zeroed, reliability 0).
+    /// Share of segments added again to the gate's examples with one modality masked
+    /// (features zeroed, reliability 0).
     pub masking: f64,
 }
 
@@ -80,7 +81,7 @@ impl Default for EstimatorParams {
             expert: GbdtParams::default(),
             gate: GateParams::default(),
             folds: 3,
-            masking: 0.2,
+            masking: 0.5,
         }
     }
 }
@@ -169,17 +170,6 @@ fn train_experts(train: &Dataset, valid: &Dataset, m: usize, params: &GbdtParams
     (v, a)
 }
 
-struct Lcg(u64);
-impl Lcg {
-    fn unit(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
 impl Estimator {
     /// Trains the experts on `train` (early stopping on `valid`), then the gate on out-of-fold
     /// expert predictions over `train`, with modality masking.
@@ -205,23 +195,27 @@ impl Estimator {
                 }
             }
         }
-        let mut rng = Lcg(params.expert.seed ^ 0x5DEE_CE66);
-        let mut examples = Vec::with_capacity(n);
+        let mut rng = crate::rng::Rng::new(params.expert.seed ^ 0x5DEE_CE66);
+        let mut examples = Vec::with_capacity(n * 2);
         for i in 0..n {
-            let mut e = GateExample {
+            let e = GateExample {
                 reliability: train.reliability[i],
                 valence: oof[i].0,
                 arousal: oof[i].1,
                 target_valence: train.valence[i],
                 target_arousal: train.arousal[i],
             };
-            if rng.unit() < params.masking {
-                let m = ((rng.unit() * MODALITIES as f64) as usize).min(MODALITIES - 1);
-                e.reliability[m] = 0.0;
-                e.valence[m] = masked_oof[i].0[m];
-                e.arousal[m] = masked_oof[i].1[m];
-            }
             examples.push(e);
+            // Masking adds a copy of the segment with one modality missing (features zeroed,
+            // reliability 0), so the gate learns what a missing modality looks like.
+            if rng.unit() < params.masking {
+                let m = rng.below(MODALITIES);
+                let mut masked = e;
+                masked.reliability[m] = 0.0;
+                masked.valence[m] = masked_oof[i].0[m];
+                masked.arousal[m] = masked_oof[i].1[m];
+                examples.push(masked);
+            }
         }
         let gate = Gate::train(&examples, &params.gate);
         let experts = (0..MODALITIES)

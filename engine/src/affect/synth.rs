@@ -6,6 +6,7 @@
 
 use super::gbdt::Matrix;
 use super::{Dataset, MODALITIES};
+use crate::rng::Rng;
 
 /// Generator settings.
 #[derive(Debug, Clone, PartialEq)]
@@ -32,23 +33,9 @@ impl Default for SynthParams {
     }
 }
 
-struct Rng(u64);
-impl Rng {
-    fn unit(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn normal(&mut self) -> f64 {
-        let (u, v) = (self.unit().max(1e-12), self.unit());
-        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
-    }
-}
-
 /// Generates a dataset.
 pub fn generate(p: &SynthParams) -> Dataset {
-    let mut rng = Rng(p.seed.wrapping_mul(0x2545_F491_4F6C_DD1D) | 1);
+    let mut rng = Rng::new(p.seed);
     let mut data: [Vec<f32>; MODALITIES] =
         std::array::from_fn(|m| Vec::with_capacity(p.segments * p.dims[m]));
     let (mut valence, mut arousal, mut reliability) = (Vec::new(), Vec::new(), Vec::new());
