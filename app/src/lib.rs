@@ -1,4 +1,5 @@
-//! RG-VLMD Studio application layer: the `rgvlmd` command line.
+//! RG-VLMD Studio application layer: the `rgvlmd` command line, the wgpu renderer, the egui
+//! studio, robot delivery through qi, and small plots.
 
 pub mod affect_cli;
 pub mod cli;

@@ -1,7 +1,8 @@
 //! The RG-VLMD engine: every computation of the product, with no window, GPU or UI dependency.
 //!
 //! Data flows one way (see DESIGN.md): affect, policy, reasoning, speech, diffusion, motion,
-//! robot. This release holds the motion core; each later stage is its own module.
+//! robot. Present: `motion`, `robot`, `affect`, `policy` and part of `speech` (alignments and
+//! audio features); reasoning, the corpus and diffusion come as their own modules.
 
 #![warn(missing_docs)]
 
