@@ -144,7 +144,8 @@ struct Tree {
 }
 
 impl Tree {
-    fn predict(&self, row: &[f32]) -> f64 {
+    /// The leaf reached by following `go_left(feature, threshold, bin)` from the root.
+    fn walk(&self, go_left: impl Fn(usize, f32, u8) -> bool) -> f64 {
         let mut k = 0usize;
         loop {
             match &self.nodes[k] {
@@ -152,12 +153,11 @@ impl Tree {
                 Node::Split {
                     feature,
                     threshold,
+                    bin,
                     left,
                     right,
-                    ..
                 } => {
-                    let x = row[*feature as usize];
-                    k = if x.is_nan() || x <= *threshold {
+                    k = if go_left(*feature as usize, *threshold, *bin) {
                         *left as usize
                     } else {
                         *right as usize
@@ -167,27 +167,15 @@ impl Tree {
         }
     }
 
+    fn predict(&self, row: &[f32]) -> f64 {
+        self.walk(|feature, threshold, _| {
+            let x = row[feature];
+            x.is_nan() || x <= threshold
+        })
+    }
+
     fn predict_binned(&self, bins: &Binned, r: usize) -> f64 {
-        let mut k = 0usize;
-        loop {
-            match &self.nodes[k] {
-                Node::Leaf(v) => return *v,
-                Node::Split {
-                    feature,
-                    bin,
-                    left,
-                    right,
-                    ..
-                } => {
-                    let b = bins.columns[*feature as usize][r];
-                    k = if b <= *bin {
-                        *left as usize
-                    } else {
-                        *right as usize
-                    };
-                }
-            }
-        }
+        self.walk(|feature, _, bin| bins.columns[feature][r] <= bin)
     }
 }
 
