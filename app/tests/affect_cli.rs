@@ -2,19 +2,9 @@
 //! the fused estimator beats the best single expert by at least 10% on the test fold, and the
 //! evaluation writes its valence plot. Bad folders are clear errors.
 
-use std::process::Command;
+mod common;
 
-fn rgvlmd(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_rgvlmd"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+use common::rgvlmd;
 
 /// (valence MAE, arousal MAE) of a row of the eval table.
 fn maes(table: &str, name: &str) -> (f64, f64) {

@@ -1,19 +1,11 @@
 //! The `rgvlmd bvh` commands on the bundled capture and on bad input.
 
+mod common;
+
+use common::rgvlmd;
+
 use std::path::Path;
 use std::process::Command;
-
-fn rgvlmd(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_rgvlmd"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
 
 fn sample() -> String {
     Path::new(env!("CARGO_MANIFEST_DIR"))
