@@ -137,3 +137,20 @@ fn the_file_dialog_browses_folders_and_opens_a_bvh() {
         .expect("the chosen file is opened");
     assert!(loaded.path.ends_with("takes/wave.bvh"));
 }
+
+#[test]
+fn the_policy_panel_follows_the_affect_and_the_thresholds() {
+    let mut h = harness(None);
+    // Neutral valence with moderate arousal (0.3): explain.
+    h.get_by_label_contains("act: explain");
+    h.state_mut().affect = (-0.6, 0.8);
+    h.run_steps(2);
+    h.get_by_label_contains("act: slow_down");
+    h.state_mut().affect = (0.3, 0.3);
+    h.run_steps(2);
+    h.get_by_label_contains("act: praise");
+    // Raising the praise threshold above the learner's valence changes the decision.
+    h.state_mut().thresholds.positive_valence = 0.5;
+    h.run_steps(2);
+    h.get_by_label_contains("act: explain");
+}

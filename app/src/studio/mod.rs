@@ -64,6 +64,10 @@ pub struct Studio {
     cameras: Option<[OrbitCamera; 2]>,
     /// Joint whose curve is shown (index in UPPER_BODY).
     pub curve_joint: usize,
+    /// Valence and arousal set by hand (the affect stage overridden), for the policy panel.
+    pub affect: (f64, f64),
+    /// Policy thresholds being tuned.
+    pub thresholds: engine::policy::Thresholds,
     path_input: String,
     last_frame: Option<Instant>,
     /// Seconds the last UI frame took to build and draw (shown in the status bar).
@@ -120,6 +124,8 @@ impl Studio {
             follow: false,
             cameras: None,
             curve_joint: 2,
+            affect: (0.0, 0.3),
+            thresholds: engine::policy::Thresholds::default(),
             path_input: String::new(),
             last_frame: None,
             frame_seconds: 0.0,
@@ -502,6 +508,33 @@ impl Studio {
         }
         ui.separator();
         self.warnings_ui(ui);
+        ui.separator();
+        self.policy_ui(ui);
+    }
+
+    /// The teaching-act policy on hand-set valence and arousal: the act and the rule that
+    /// fired update as the sliders and thresholds move.
+    fn policy_ui(&mut self, ui: &mut egui::Ui) {
+        ui.heading("Teaching-act policy");
+        ui.add(egui::Slider::new(&mut self.affect.0, -1.0..=1.0).text("valence"));
+        ui.add(egui::Slider::new(&mut self.affect.1, 0.0..=1.0).text("arousal"));
+        let t = &mut self.thresholds;
+        ui.add(egui::Slider::new(&mut t.positive_valence, 0.0..=1.0).text("positive valence"));
+        ui.add(egui::Slider::new(&mut t.negative_valence, -1.0..=0.0).text("negative valence"));
+        ui.add(egui::Slider::new(&mut t.high_arousal, 0.0..=1.0).text("high arousal"));
+        ui.add(egui::Slider::new(&mut t.low_arousal, 0.0..=1.0).text("low arousal"));
+        let decision = self.policy_decision();
+        ui.label(format!("act: {}", decision.act));
+        ui.small(format!("{}: {}", decision.rule, decision.reason));
+    }
+
+    /// The policy's decision for the hand-set affect, as a steady state (no trend).
+    pub fn policy_decision(&self) -> engine::policy::Decision {
+        let mut policy = engine::policy::Policy::new(self.thresholds.clone());
+        policy.step(engine::policy::AffectSample::new(
+            self.affect.0,
+            self.affect.1,
+        ))
     }
 
     fn warnings_ui(&mut self, ui: &mut egui::Ui) {
