@@ -206,7 +206,6 @@ pub struct Renderer {
     adapter_info: wgpu::AdapterInfo,
     shaded: wgpu::RenderPipeline,
     grid: wgpu::RenderPipeline,
-    camera_layout: wgpu::BindGroupLayout,
     camera_buffer: wgpu::Buffer,
     camera_group: wgpu::BindGroup,
     meshes: [GpuMesh; 3],
@@ -384,7 +383,6 @@ impl Renderer {
             adapter_info,
             shaded,
             grid,
-            camera_layout,
             camera_buffer,
             camera_group,
             meshes,
@@ -661,10 +659,5 @@ impl Renderer {
     /// Blocks until the GPU has finished all submitted work.
     pub fn wait_idle(&self) {
         let _ = self.device.poll(wgpu::PollType::wait_indefinitely());
-    }
-
-    /// The bind group layout of the camera uniform (for extensions drawing into the same pass).
-    pub fn camera_layout(&self) -> &wgpu::BindGroupLayout {
-        &self.camera_layout
     }
 }

@@ -70,8 +70,6 @@ pub struct Studio {
     pub thresholds: engine::policy::Thresholds,
     path_input: String,
     last_frame: Option<Instant>,
-    /// Seconds the last UI frame took to build and draw (shown in the status bar).
-    pub frame_seconds: f64,
     measure: Option<Measure>,
     dialog: Option<file_dialog::FileDialog>,
 }
@@ -128,7 +126,6 @@ impl Studio {
             thresholds: engine::policy::Thresholds::default(),
             path_input: String::new(),
             last_frame: None,
-            frame_seconds: 0.0,
             measure: None,
             dialog: None,
         }
@@ -729,7 +726,6 @@ impl Studio {
 
     /// The whole window.
     pub fn ui(&mut self, ui: &mut egui::Ui, render_state: Option<&egui_wgpu::RenderState>) {
-        let started = Instant::now();
         self.poll_job();
         let dropped: Vec<PathBuf> = ui.input(|i| {
             i.raw
@@ -772,7 +768,6 @@ impl Studio {
         if self.playing || self.job.is_some() || self.measure.is_some() {
             ui.ctx().request_repaint();
         }
-        self.frame_seconds = started.elapsed().as_secs_f64();
     }
 }
 
