@@ -5,7 +5,7 @@
 #[path = "common/golden.rs"]
 mod golden;
 
-use app::render::{Renderer, cli::retarget_for_display, cli::warned_at, scene};
+use app::render::{Renderer, cli::frame_views, cli::retarget_for_display, scene};
 use engine::motion::{Clip, Proportions, beat_skeleton, read_bvh_file};
 use engine::robot::Nao;
 
@@ -62,13 +62,7 @@ fn side_by_side_frame_of_a_real_capture() {
     let clip = sample();
     let (nao, result) = retarget_for_display(&clip, None).unwrap();
     let frame = 20;
-    let views = scene::side_by_side(
-        &clip,
-        frame,
-        &nao,
-        &result.trajectory.angles()[frame],
-        &warned_at(&result, frame),
-    );
+    let views = frame_views(&clip, &nao, &result, frame);
     let image = renderer().render(&views, 640, 270).unwrap();
     golden::check(
         "side_by_side_mocapbank_20",

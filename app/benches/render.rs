@@ -4,7 +4,7 @@
 
 use std::hint::black_box;
 
-use app::render::{Renderer, cli::retarget_for_display, cli::warned_at, scene};
+use app::render::{Renderer, cli::frame_views, cli::retarget_for_display};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use engine::motion::read_bvh_file;
 
@@ -22,26 +22,14 @@ fn bench(c: &mut Criterion) {
     group.bench_function("draw_and_read_back", |b| {
         b.iter(|| {
             frame = (frame + 7) % clip.frame_count();
-            let views = scene::side_by_side(
-                &clip,
-                frame,
-                &nao,
-                &result.trajectory.angles()[frame],
-                &warned_at(&result, frame),
-            );
+            let views = frame_views(&clip, &nao, &result, frame);
             black_box(renderer.render(&views, 1280, 720).expect("renders"))
         })
     });
     group.bench_function("draw_only", |b| {
         b.iter(|| {
             frame = (frame + 7) % clip.frame_count();
-            let views = scene::side_by_side(
-                &clip,
-                frame,
-                &nao,
-                &result.trajectory.angles()[frame],
-                &warned_at(&result, frame),
-            );
+            let views = frame_views(&clip, &nao, &result, frame);
             renderer.draw(&views, 1280, 720).expect("draws");
             renderer.wait_idle();
         })

@@ -61,6 +61,18 @@ pub fn warned_at(result: &Retargeted, frame: usize) -> Vec<usize> {
     joints
 }
 
+/// The side-by-side views of `frame`: the clip, and NAO at that frame of the retargeting with
+/// the links the safety layer changed highlighted.
+pub fn frame_views(clip: &Clip, nao: &Nao, result: &Retargeted, frame: usize) -> Vec<super::View> {
+    scene::side_by_side(
+        clip,
+        frame,
+        nao,
+        &result.trajectory.angles()[frame],
+        &warned_at(result, frame),
+    )
+}
+
 /// Runs `rgvlmd render`.
 pub fn render_command(
     input: &Path,
@@ -94,13 +106,7 @@ pub fn render_command(
         std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     }
     for f in range.clone() {
-        let views = scene::side_by_side(
-            &clip,
-            f,
-            &nao,
-            &result.trajectory.angles()[f],
-            &warned_at(&result, f),
-        );
+        let views = frame_views(&clip, &nao, &result, f);
         let image = renderer.render(&views, width, height)?;
         let path = if frames.is_some() {
             out.join(format!("frame_{f:05}.png"))

@@ -15,7 +15,7 @@ use egui::{Color32, Pos2, Sense, Stroke, Vec2};
 use engine::motion::{self, Clip};
 use engine::robot::{LimitKind, Nao, RetargetConfig, Retargeted, Retargeter, UPPER_BODY};
 
-use crate::render::{OrbitCamera, Renderer, View, cli::warned_at, scene};
+use crate::render::{OrbitCamera, Renderer, View, cli::frame_views};
 
 /// A loaded clip and what the engine made of it.
 #[derive(Clone)]
@@ -349,13 +349,7 @@ impl Studio {
             return Vec::new();
         };
         let frame = self.frame();
-        let mut views = scene::side_by_side(
-            &l.clip,
-            frame,
-            &self.nao,
-            &l.result.trajectory.angles()[frame],
-            &warned_at(&l.result, frame),
-        );
+        let mut views = frame_views(&l.clip, &self.nao, &l.result, frame);
         let cameras = self
             .cameras
             .get_or_insert([views[0].camera, views[1].camera]);
