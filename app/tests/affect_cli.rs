@@ -60,10 +60,8 @@ fn synthesise_train_and_evaluate() {
         fused <= 0.9 * best,
         "fused {fused} vs best single {best}\n{table}"
     );
-    // A masked modality must lose most of its weight. The issue's bound (mean weight under 0.1)
-    // holds in the in-memory test (tests/affect_fusion.rs) but not robustly on these .csd files:
-    // text reaches 0.11 on some draws, from segments where the other two modalities are
-    // degraded as well; the issue stays open on that point.
+    // A masked modality (features zeroed, reliability 0) must lose its weight: the issue's
+    // bound is a mean weight under 0.1.
     let line = |prefix: &str| -> Vec<f64> {
         let l = table
             .lines()
@@ -79,7 +77,7 @@ fn synthesise_train_and_evaluate() {
     assert_eq!((masked.len(), unmasked.len()), (3, 3), "{table}");
     for (m, u) in masked.iter().zip(&unmasked) {
         assert!(
-            *m < 0.15 && *m < u / 3.0,
+            *m < 0.1 && *m < u / 3.0,
             "masked {m} vs unmasked {u}\n{table}"
         );
     }

@@ -2,7 +2,9 @@
 //! reliability descriptor G (one value per modality) it computes z = G W^T + b and
 //! w = softmax(z), and fuses the experts' predictions as sum_m w_m * prediction_m, the same
 //! weights for valence and arousal. Trained by full-batch gradient descent (Adam) on the fused
-//! squared error, with an optional entropy bonus that keeps it from collapsing early.
+//! squared error, with an optional entropy bonus that keeps it from collapsing early and a
+//! reliability prior (an extension, see NOTES.md) that moves weight off unmeasured modalities
+//! where the squared error cannot choose.
 
 use serde::{Deserialize, Serialize};
 
@@ -35,6 +37,11 @@ pub struct GateParams {
     pub iterations: usize,
     /// Weight of the entropy bonus (0: none).
     pub entropy: f64,
+    /// Weight of the reliability prior: a penalty on the expected unreliability of the
+    /// fusion, sum_m w_m (1 - G_m). Where every expert is poor the squared error barely
+    /// prefers one over another, and without the prior the gate may lean on a modality that
+    /// is missing altogether; with it, weight moves to whatever was measured (0: none).
+    pub reliability_prior: f64,
 }
 
 impl Default for GateParams {
@@ -43,6 +50,7 @@ impl Default for GateParams {
             learning_rate: 0.05,
             iterations: 1500,
             entropy: 0.001,
+            reliability_prior: 0.2,
         }
     }
 }
@@ -120,11 +128,17 @@ impl Gate {
                 let (rv, ra) = (v - e.target_valence, a - e.target_arousal);
                 // d loss / d z_m = sum over targets 2 r w_m (p_m - fused), minus the entropy bonus.
                 let entropy: f64 = -w.iter().map(|x| x * x.max(1e-12).ln()).sum::<f64>();
+                let unreliability: f64 = (0..MODALITIES)
+                    .map(|k| w[k] * (1.0 - e.reliability[k]))
+                    .sum();
                 for m in 0..MODALITIES {
                     let mut dz =
                         2.0 * rv * w[m] * (e.valence[m] - v) + 2.0 * ra * w[m] * (e.arousal[m] - a);
                     // dH/dz_m = -w_m (ln w_m + H)
                     dz += params.entropy * w[m] * (w[m].max(1e-12).ln() + entropy);
+                    dz += params.reliability_prior
+                        * w[m]
+                        * ((1.0 - e.reliability[m]) - unreliability);
                     for k in 0..MODALITIES {
                         grad[m * MODALITIES + k] += dz * e.reliability[k] / n;
                     }
@@ -187,5 +201,40 @@ mod tests {
             w[0] < 0.1,
             "an unreliable modality gets little weight: {w:?}"
         );
+    }
+
+    #[test]
+    fn the_reliability_prior_moves_weight_off_a_missing_modality_when_experts_tie() {
+        // Every expert is equally wrong, so the squared error has no preference; only the
+        // prior can say that a modality with reliability 0 should not be trusted.
+        let examples: Vec<GateExample> = (0..200)
+            .map(|i| {
+                let missing = i % 3;
+                let mut g = [0.8; MODALITIES];
+                g[missing] = 0.0;
+                GateExample {
+                    reliability: g,
+                    valence: [0.3; MODALITIES],
+                    arousal: [0.5; MODALITIES],
+                    target_valence: ((i % 7) as f64 - 3.0) / 3.0,
+                    target_arousal: (i % 5) as f64 / 4.0,
+                }
+            })
+            .collect();
+        let without = Gate::train(
+            &examples,
+            &GateParams {
+                reliability_prior: 0.0,
+                ..GateParams::default()
+            },
+        );
+        let with = Gate::train(&examples, &GateParams::default());
+        let g = [0.0, 0.8, 0.8];
+        let (w0, w1) = (without.weights(g)[0], with.weights(g)[0]);
+        assert!(
+            (w0 - 1.0 / 3.0).abs() < 0.05,
+            "no preference without the prior: {w0}"
+        );
+        assert!(w1 < 0.1, "the missing modality loses its weight: {w1}");
     }
 }
