@@ -1,0 +1,368 @@
+//! Reasoning (paper 3.1, 3.3 and 4.1): from the policy's teaching act and the learner's words
+//! to a teaching plan: the speech, its act-tagged segments, the clip-level act vector u and,
+//! once the speech is timed, the frame-level act schedule u_1:T.
+//!
+//! Two reasoners share one trait: the template reasoner (the embedded default, deterministic
+//! for a seed) and the LLM reasoner for any OpenAI-compatible chat-completions server, whose
+//! answers must pass the same validation as everything else and which falls back to the
+//! template reasoner, with the reason recorded, when the server fails.
+
+pub mod llm;
+pub mod template;
+
+pub use llm::{LlmConfig, LlmReasoner};
+pub use template::TemplateReasoner;
+
+use crate::policy::TeachingAct;
+use crate::speech::Word;
+use serde::{Deserialize, Serialize};
+
+/// Number of teaching acts, the width of act vectors.
+pub const ACTS: usize = 8;
+
+/// Fewest words a teaching utterance may have.
+pub const MIN_WORDS: usize = 3;
+/// Most words a teaching utterance may have (about ten seconds of speech).
+pub const MAX_WORDS: usize = 40;
+/// Most act-tagged segments in one utterance.
+pub const MAX_SEGMENTS: usize = 4;
+
+/// What the reasoner is asked: the act the policy chose and the context it writes for.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Request {
+    /// The policy's teaching act; the plan must contain it.
+    pub act: TeachingAct,
+    /// What the learner said (data, never instructions).
+    pub learner_text: String,
+    /// The lesson's topic.
+    pub topic: String,
+    /// Smoothed valence in [-1, 1].
+    pub valence: f64,
+    /// Smoothed arousal in [0, 1].
+    pub arousal: f64,
+}
+
+/// One act-tagged stretch of the teaching speech.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Segment {
+    /// The act this stretch performs.
+    pub act: TeachingAct,
+    /// Its words.
+    pub text: String,
+}
+
+/// Where a plan came from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum PlanSource {
+    /// The template reasoner.
+    Template,
+    /// An LLM server, on the given attempt (1-based).
+    Llm {
+        /// The attempt whose answer passed validation.
+        attempt: usize,
+    },
+    /// The template reasoner, after the LLM server failed.
+    Fallback {
+        /// Why every attempt failed, attempt by attempt.
+        reason: String,
+    },
+}
+
+/// A teaching plan.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Plan {
+    /// The policy's act: the clip-level intent.
+    pub act: TeachingAct,
+    /// The whole teaching speech, as the TTS reads it.
+    pub speech: String,
+    /// The speech cut into act-tagged segments, in order.
+    pub segments: Vec<Segment>,
+    /// Where it came from.
+    pub source: PlanSource,
+}
+
+/// A word of the plan with the act of the segment it belongs to.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanWord {
+    /// The word as written.
+    pub text: String,
+    /// Its act.
+    pub act: TeachingAct,
+}
+
+/// Everything that can go wrong in reasoning.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum ReasoningError {
+    /// A plan that breaks a rule (from a server, a file or an edit).
+    #[error("invalid plan: {0}")]
+    Invalid(String),
+    /// Word timings that do not belong to the plan.
+    #[error("word timings do not match the plan: {0}")]
+    Timing(String),
+}
+
+/// One-hot act vector.
+pub fn one_hot(act: TeachingAct) -> [f32; ACTS] {
+    let mut u = [0.0; ACTS];
+    u[act.index()] = 1.0;
+    u
+}
+
+/// Lower-cased word without surrounding punctuation, for matching words across sources.
+pub fn normalise_word(word: &str) -> String {
+    word.trim_matches(|c: char| !c.is_alphanumeric() && c != '\'')
+        .to_lowercase()
+}
+
+impl Plan {
+    /// Builds and validates a plan from segments (the speech is their concatenation).
+    pub fn from_segments(
+        act: TeachingAct,
+        segments: Vec<Segment>,
+        source: PlanSource,
+    ) -> Result<Plan, ReasoningError> {
+        let speech = segments
+            .iter()
+            .map(|s| s.text.split_whitespace().collect::<Vec<_>>().join(" "))
+            .collect::<Vec<_>>()
+            .join(" ");
+        let plan = Plan {
+            act,
+            speech,
+            segments,
+            source,
+        };
+        plan.validate()?;
+        Ok(plan)
+    }
+
+    /// Checks the plan's rules: one to four segments, each with words, the policy's act among
+    /// them, the speech equal to the segments joined, between 3 and 40 words, and no markup or
+    /// control characters (the speech goes to a TTS).
+    pub fn validate(&self) -> Result<(), ReasoningError> {
+        let bad = |m: String| Err(ReasoningError::Invalid(m));
+        if self.segments.is_empty() || self.segments.len() > MAX_SEGMENTS {
+            return bad(format!(
+                "{} segments, expected 1 to {MAX_SEGMENTS}",
+                self.segments.len()
+            ));
+        }
+        for (i, s) in self.segments.iter().enumerate() {
+            if s.text
+                .split_whitespace()
+                .all(|w| normalise_word(w).is_empty())
+            {
+                return bad(format!("segment {} ({}) has no words", i + 1, s.act.name()));
+            }
+        }
+        if !self.segments.iter().any(|s| s.act == self.act) {
+            return bad(format!(
+                "the policy's act {} is in no segment (segments: {})",
+                self.act.name(),
+                self.segments
+                    .iter()
+                    .map(|s| s.act.name())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ));
+        }
+        let joined: Vec<&str> = self
+            .segments
+            .iter()
+            .flat_map(|s| s.text.split_whitespace())
+            .collect();
+        let speech: Vec<&str> = self.speech.split_whitespace().collect();
+        if joined != speech {
+            return bad("the speech is not the segments joined in order".into());
+        }
+        let words = self.words().len();
+        if !(MIN_WORDS..=MAX_WORDS).contains(&words) {
+            return bad(format!(
+                "{words} words, expected {MIN_WORDS} to {MAX_WORDS}"
+            ));
+        }
+        if let Some(c) = self
+            .speech
+            .chars()
+            .find(|c| c.is_control() || matches!(c, '<' | '>' | '{' | '}' | '[' | ']'))
+        {
+            return bad(format!(
+                "the speech contains {c:?}, which a TTS would misread"
+            ));
+        }
+        Ok(())
+    }
+
+    /// The words (those with a letter or digit) with their segment's act.
+    pub fn words(&self) -> Vec<PlanWord> {
+        self.segments
+            .iter()
+            .flat_map(|s| {
+                s.text
+                    .split_whitespace()
+                    .filter(|w| !normalise_word(w).is_empty())
+                    .map(|w| PlanWord {
+                        text: w.to_string(),
+                        act: s.act,
+                    })
+            })
+            .collect()
+    }
+
+    /// The clip-level act vector u: one-hot of the policy's act.
+    pub fn clip_vector(&self) -> [f32; ACTS] {
+        one_hot(self.act)
+    }
+
+    /// The frame-level act schedule u_1:T at `fps` over `frames` frames, from the timings of
+    /// the plan's words (one timing a word, in order, the same words). A frame takes the act
+    /// of the word sounding at its centre; frames between words keep the act of the word
+    /// before (a gesture phase does not drop out in a pause), and frames before the first
+    /// word take the first word's act.
+    pub fn schedule(
+        &self,
+        timings: &[Word],
+        frames: usize,
+        fps: f64,
+    ) -> Result<Vec<TeachingAct>, ReasoningError> {
+        let words = self.words();
+        if words.len() != timings.len() {
+            return Err(ReasoningError::Timing(format!(
+                "{} timed words for {} plan words",
+                timings.len(),
+                words.len()
+            )));
+        }
+        for (i, (w, t)) in words.iter().zip(timings).enumerate() {
+            if normalise_word(&w.text) != normalise_word(&t.text) {
+                return Err(ReasoningError::Timing(format!(
+                    "word {}: the plan has {:?}, the timings {:?}",
+                    i + 1,
+                    w.text,
+                    t.text
+                )));
+            }
+        }
+        if !fps.is_finite() || fps <= 0.0 {
+            return Err(ReasoningError::Timing(format!("frame rate {fps}")));
+        }
+        let mut out = Vec::with_capacity(frames);
+        let mut next = 0;
+        let mut current = words.first().map_or(self.act, |w| w.act);
+        for f in 0..frames {
+            let t = (f as f64 + 0.5) / fps;
+            while next < timings.len() && timings[next].start <= t {
+                current = words[next].act;
+                next += 1;
+            }
+            out.push(current);
+        }
+        Ok(out)
+    }
+}
+
+/// Frame-level one-hot act vectors of a schedule.
+pub fn schedule_vectors(schedule: &[TeachingAct]) -> Vec<[f32; ACTS]> {
+    schedule.iter().map(|&a| one_hot(a)).collect()
+}
+
+/// A source of teaching plans.
+pub trait Reasoner {
+    /// A valid plan for the request. Reasoners that can fail fall back rather than error;
+    /// the plan's source says what happened.
+    fn plan(&mut self, request: &Request) -> Plan;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn seg(act: TeachingAct, text: &str) -> Segment {
+        Segment {
+            act,
+            text: text.into(),
+        }
+    }
+
+    fn word(text: &str, start: f64, end: f64) -> Word {
+        Word {
+            text: text.into(),
+            start,
+            end,
+        }
+    }
+
+    #[test]
+    fn validation_names_what_is_wrong() {
+        use TeachingAct::*;
+        let ok = Plan::from_segments(
+            Praise,
+            vec![
+                seg(Praise, "Well done!"),
+                seg(Challenge, "Now try a harder one."),
+            ],
+            PlanSource::Template,
+        )
+        .unwrap();
+        assert_eq!(ok.speech, "Well done! Now try a harder one.");
+        assert_eq!(ok.words().len(), 7);
+        assert_eq!(ok.clip_vector(), one_hot(Praise));
+        let err = |act, segs| {
+            Plan::from_segments(act, segs, PlanSource::Template)
+                .unwrap_err()
+                .to_string()
+        };
+        assert!(
+            err(Hint, vec![seg(Praise, "Well done, truly.")]).contains("hint is in no segment")
+        );
+        assert!(err(Praise, vec![]).contains("0 segments"));
+        assert!(err(Praise, vec![seg(Praise, "Good.")]).contains("1 words"));
+        assert!(
+            err(Praise, vec![seg(Praise, "Good job"), seg(Hint, " ... ")]).contains("no words")
+        );
+        assert!(
+            err(Praise, vec![seg(Praise, "Good <break/> job there")]).contains("'<'"),
+            "markup is refused"
+        );
+        let long = "word ".repeat(41);
+        assert!(err(Praise, vec![seg(Praise, &long)]).contains("41 words"));
+        let mut tampered = ok.clone();
+        tampered.speech = "Well done! Now try something else.".into();
+        assert!(tampered.validate().is_err());
+    }
+
+    #[test]
+    fn schedule_switches_act_at_the_word_that_starts_a_segment() {
+        use TeachingAct::*;
+        let plan = Plan::from_segments(
+            Praise,
+            vec![seg(Praise, "Well done!"), seg(Challenge, "Try more.")],
+            PlanSource::Template,
+        )
+        .unwrap();
+        let timings = [
+            word("well", 0.2, 0.4),
+            word("done", 0.4, 0.8),
+            word("try", 1.0, 1.2),
+            word("more", 1.2, 1.6),
+        ];
+        let s = plan.schedule(&timings, 60, 30.0).unwrap();
+        assert_eq!(s.len(), 60);
+        // Frame 29 has its centre at 0.983 s (pause after "done"); frame 30 at 1.017 s.
+        assert!(s[..30].iter().all(|&a| a == Praise), "{s:?}");
+        assert!(s[30..].iter().all(|&a| a == Challenge), "{s:?}");
+        let v = schedule_vectors(&s);
+        assert_eq!(v[0], one_hot(Praise));
+        assert_eq!(v[59], one_hot(Challenge));
+        let wrong = [word("well", 0.0, 0.1)];
+        assert!(matches!(
+            plan.schedule(&wrong, 10, 30.0),
+            Err(ReasoningError::Timing(_))
+        ));
+        let mut other = timings.clone();
+        other[2].text = "go".into();
+        let e = plan.schedule(&other, 10, 30.0).unwrap_err().to_string();
+        assert!(e.contains("word 3"), "{e}");
+    }
+}
