@@ -6,7 +6,7 @@ set -euo pipefail
 
 CACHE="${RGVLMD_CACHE:-$HOME/.cache/rgvlmd}"
 VENV="$CACHE/venv"
-APT_PACKAGES=(blender ffmpeg python3-venv liburdfdom-tools mesa-vulkan-drivers libvulkan1 libhdf5-dev pkg-config)
+APT_PACKAGES=(blender espeak-ng ffmpeg python3-venv liburdfdom-tools mesa-vulkan-drivers libvulkan1 libhdf5-dev pkg-config)
 
 if ! command -v cargo >/dev/null 2>&1; then
     echo "error: cargo not found; install the Rust toolchain (rustup, Rust 1.95 or newer) first" >&2

@@ -1,10 +1,12 @@
 //! Benchmark of the frame-aligned audio features: 10 s of 24 kHz speech-like audio (a gliding
-//! harmonic tone with noise) to MFCC 40, log-mel 64, prosody and onsets at 30 frames/s.
+//! harmonic tone with noise) to MFCC 40, log-mel 64, prosody and onsets at 30 frames/s; and
+//! espeak-ng text to speech with word timings for a 15-word teaching sentence (skipped with a
+//! message when espeak-ng is not installed).
 
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use engine::speech::{Audio, FeatureParams, features};
+use engine::speech::{Audio, FeatureParams, Tts, features};
 
 fn bench(c: &mut Criterion) {
     let sr = 24000u32;
@@ -31,6 +33,17 @@ fn bench(c: &mut Criterion) {
     c.bench_function("audio_features_10s_24khz", |b| {
         b.iter(|| features(black_box(&audio), &params, None).expect("features"))
     });
+    let tts = Tts::default();
+    let fifteen = "Great work on fractions, you got it. Now try adding three quarters to one half.";
+    assert_eq!(engine::speech::tts::spoken_words(fifteen).len(), 15);
+    match tts.synthesize(fifteen) {
+        Ok(_) => {
+            c.bench_function("tts_15_words_with_timings", |b| {
+                b.iter(|| tts.synthesize(black_box(fifteen)).expect("tts"))
+            });
+        }
+        Err(e) => eprintln!("tts benchmark skipped: {e}"),
+    }
 }
 
 criterion_group!(benches, bench);

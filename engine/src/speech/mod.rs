@@ -1,11 +1,13 @@
-//! Speech (paper 3.4.2): word alignments and frame-aligned audio features; TTS and text
-//! features come next.
+//! Speech (paper 3.4.2): text to speech with word timings, word alignments, and frame-aligned
+//! audio and text features.
 
 pub mod align;
 pub mod audio;
+pub mod tts;
 
 pub use align::{Word, read_gentle_json, read_textgrid, read_tsv, word_per_frame};
 pub use audio::{Audio, AudioFeatures, FeatureParams, features, read_wav};
+pub use tts::{Tts, Utterance, write_wav};
 
 /// Everything that can go wrong reading speech data.
 #[derive(Debug, thiserror::Error)]

@@ -1,0 +1,360 @@
+//! Text to speech with espeak-ng (Debian package `espeak-ng`), giving the utterance's audio and
+//! its word timings.
+//!
+//! espeak-ng is GPL-3.0. We drive its command-line program as a separate process and never
+//! link its library, so no GPL code is part of our binary. The command line reports no word
+//! events, so timings are found by alignment: each word is also synthesised alone (its length
+//! there is its relative weight), the utterance's speech is cut into islands at its pauses,
+//! clauses (words up to , . ; : ? !) are matched to islands when their numbers agree, words
+//! share their island by weight, and each boundary inside an island moves to the quietest
+//! 10 ms within 40 ms. The error is a few tens of milliseconds, about one motion frame.
+
+use super::{Audio, SpeechError, Word};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+/// espeak-ng settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tts {
+    /// The espeak-ng program (default `espeak-ng`, or `RGVLMD_ESPEAK`).
+    pub program: PathBuf,
+    /// Voice (`espeak-ng --voices` lists them).
+    pub voice: String,
+    /// Words per minute.
+    pub speed: u32,
+    /// Pitch, 0 to 99.
+    pub pitch: u32,
+}
+
+impl Default for Tts {
+    fn default() -> Self {
+        Tts {
+            program: std::env::var_os("RGVLMD_ESPEAK")
+                .map(PathBuf::from)
+                .unwrap_or_else(|| PathBuf::from("espeak-ng")),
+            voice: "en-us".into(),
+            speed: 160,
+            pitch: 50,
+        }
+    }
+}
+
+/// Synthesised speech: the audio and when each word is spoken.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Utterance {
+    /// Mono audio.
+    pub audio: Audio,
+    /// Words of the text (those with a letter or digit), as written, with their times.
+    pub words: Vec<Word>,
+}
+
+fn tts_error(message: impl Into<String>) -> SpeechError {
+    SpeechError::Audio {
+        file: "espeak-ng".into(),
+        message: message.into(),
+    }
+}
+
+/// Parses the WAV espeak-ng writes to stdout (16-bit mono PCM whose header sizes are left
+/// unset because it streams).
+fn parse_stream_wav(bytes: &[u8]) -> Result<Audio, SpeechError> {
+    let bad = |m: &str| tts_error(format!("unexpected output: {m}"));
+    if bytes.len() < 44 || &bytes[0..4] != b"RIFF" || &bytes[8..12] != b"WAVE" {
+        return Err(bad("not a WAV stream"));
+    }
+    let u16_at = |i: usize| u16::from_le_bytes([bytes[i], bytes[i + 1]]);
+    let u32_at =
+        |i: usize| u32::from_le_bytes([bytes[i], bytes[i + 1], bytes[i + 2], bytes[i + 3]]);
+    // Walk the chunks to "data": fmt first, as espeak-ng writes it.
+    let mut at = 12;
+    let mut format = None;
+    while at + 8 <= bytes.len() {
+        let id = &bytes[at..at + 4];
+        let size = u32_at(at + 4) as usize;
+        if id == b"fmt " {
+            if at + 24 > bytes.len() {
+                return Err(bad("short fmt chunk"));
+            }
+            format = Some((
+                u16_at(at + 8),
+                u16_at(at + 10),
+                u32_at(at + 12),
+                u16_at(at + 22),
+            ));
+            at += 8 + size;
+        } else if id == b"data" {
+            let Some((1, 1, rate, 16)) = format else {
+                return Err(bad(&format!("format {format:?}, expected 16-bit mono PCM")));
+            };
+            let samples: Vec<f32> = bytes[at + 8..]
+                .chunks_exact(2)
+                .map(|c| i16::from_le_bytes([c[0], c[1]]) as f32 / 32768.0)
+                .collect();
+            return Ok(Audio {
+                sample_rate: rate,
+                samples,
+            });
+        } else {
+            at += 8 + size;
+        }
+    }
+    Err(bad("no data chunk"))
+}
+
+/// Writes mono audio as a 16-bit PCM WAV file, atomically.
+pub fn write_wav(path: &Path, audio: &Audio) -> Result<(), SpeechError> {
+    let err = |m: String| SpeechError::Audio {
+        file: path.display().to_string(),
+        message: m,
+    };
+    let spec = hound::WavSpec {
+        channels: 1,
+        sample_rate: audio.sample_rate,
+        bits_per_sample: 16,
+        sample_format: hound::SampleFormat::Int,
+    };
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    {
+        let mut writer = hound::WavWriter::new(&mut bytes, spec).map_err(|e| err(e.to_string()))?;
+        for &s in &audio.samples {
+            let v = (s.clamp(-1.0, 1.0) * 32767.0).round() as i16;
+            writer.write_sample(v).map_err(|e| err(e.to_string()))?;
+        }
+        writer.finalize().map_err(|e| err(e.to_string()))?;
+    }
+    crate::io::write_atomic(path, bytes.get_ref()).map_err(|e| err(e.to_string()))
+}
+
+/// Root-mean-square energy of 10 ms frames.
+fn frame_energy(audio: &Audio) -> (Vec<f32>, f64) {
+    let hop = (audio.sample_rate as usize / 100).max(1);
+    let energy = audio
+        .samples
+        .chunks(hop)
+        .map(|c| (c.iter().map(|s| s * s).sum::<f32>() / c.len() as f32).sqrt())
+        .collect();
+    (energy, hop as f64 / audio.sample_rate as f64)
+}
+
+/// Stretches of speech (in 10 ms frames, end exclusive) separated by pauses of at least
+/// `min_gap` frames.
+fn islands(energy: &[f32], min_gap: usize) -> Vec<(usize, usize)> {
+    let peak = energy.iter().copied().fold(0.0f32, f32::max);
+    let threshold = peak * 0.02;
+    let mut out: Vec<(usize, usize)> = Vec::new();
+    let mut start = None;
+    for (i, &e) in energy.iter().enumerate() {
+        match (e > threshold, start) {
+            (true, None) => start = Some(i),
+            (false, Some(s)) => {
+                out.push((s, i));
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    if let Some(s) = start {
+        out.push((s, energy.len()));
+    }
+    let mut merged: Vec<(usize, usize)> = Vec::new();
+    for (a, b) in out {
+        match merged.last_mut() {
+            Some(last) if a - last.1 < min_gap => last.1 = b,
+            _ => merged.push((a, b)),
+        }
+    }
+    merged
+}
+
+/// The words of a text that a TTS speaks: tokens with a letter or digit.
+pub fn spoken_words(text: &str) -> Vec<&str> {
+    text.split_whitespace()
+        .filter(|w| w.chars().any(char::is_alphanumeric))
+        .collect()
+}
+
+impl Tts {
+    fn command(&self) -> Command {
+        let mut c = Command::new(&self.program);
+        c.arg("-v")
+            .arg(&self.voice)
+            .arg("-s")
+            .arg(self.speed.to_string())
+            .arg("-p")
+            .arg(self.pitch.to_string())
+            .arg("-z")
+            .arg("--stdout")
+            .arg("--stdin")
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped());
+        c
+    }
+
+    /// Speaks `text` into audio (no markup is interpreted).
+    pub fn speak(&self, text: &str) -> Result<Audio, SpeechError> {
+        let mut child = self.command().spawn().map_err(|e| {
+            tts_error(format!(
+                "cannot run {}: {e} (install the Debian package espeak-ng, or set RGVLMD_ESPEAK)",
+                self.program.display()
+            ))
+        })?;
+        if let Some(mut stdin) = child.stdin.take() {
+            stdin
+                .write_all(text.as_bytes())
+                .map_err(|e| tts_error(format!("writing the text: {e}")))?;
+        }
+        let out = child
+            .wait_with_output()
+            .map_err(|e| tts_error(e.to_string()))?;
+        if !out.status.success() {
+            return Err(tts_error(format!(
+                "exited with {}: {}",
+                out.status,
+                String::from_utf8_lossy(&out.stderr).trim()
+            )));
+        }
+        parse_stream_wav(&out.stdout)
+    }
+
+    /// Speaks `text` and times its words.
+    pub fn synthesize(&self, text: &str) -> Result<Utterance, SpeechError> {
+        let words = spoken_words(text);
+        if words.is_empty() {
+            return Err(tts_error(format!("nothing to say in {text:?}")));
+        }
+        if let Some(c) = text.chars().find(|c| c.is_control() && !c.is_whitespace()) {
+            return Err(tts_error(format!(
+                "the text contains the control character {c:?}"
+            )));
+        }
+        // The utterance and every word alone, two at a time on separate threads.
+        let (audio, weights) = std::thread::scope(|scope| {
+            let whole = scope.spawn(|| self.speak(text));
+            let lone: Vec<Result<f64, SpeechError>> = words
+                .iter()
+                .map(|w| {
+                    let audio = self.speak(w)?;
+                    let (energy, step) = frame_energy(&audio);
+                    let spoken: usize = islands(&energy, 1).iter().map(|(a, b)| b - a).sum();
+                    Ok((spoken.max(1)) as f64 * step)
+                })
+                .collect();
+            let whole = whole
+                .join()
+                .unwrap_or_else(|_| Err(tts_error("the synthesis thread panicked")));
+            (whole, lone)
+        });
+        let audio = audio?;
+        let weights: Vec<f64> = weights.into_iter().collect::<Result<_, _>>()?;
+        let (energy, step) = frame_energy(&audio);
+        let speech = islands(&energy, 8);
+        if speech.is_empty() {
+            return Err(tts_error(format!(
+                "espeak-ng produced silence for {text:?}"
+            )));
+        }
+        // Clauses: runs of words ending at punctuation.
+        let mut clauses: Vec<std::ops::Range<usize>> = Vec::new();
+        let mut start = 0;
+        for (i, w) in words.iter().enumerate() {
+            if w.ends_with([',', '.', ';', ':', '?', '!']) || i + 1 == words.len() {
+                clauses.push(start..i + 1);
+                start = i + 1;
+            }
+        }
+        let spans: Vec<(std::ops::Range<usize>, (usize, usize))> = if clauses.len() == speech.len()
+        {
+            clauses.into_iter().zip(speech.iter().copied()).collect()
+        } else {
+            vec![(0..words.len(), (speech[0].0, speech[speech.len() - 1].1))]
+        };
+        let mut timed = Vec::with_capacity(words.len());
+        for (range, (a, b)) in spans {
+            let total: f64 = weights[range.clone()].iter().sum();
+            let mut bounds = vec![a as f64];
+            let mut acc = 0.0;
+            for &w in &weights[range.clone()] {
+                acc += w;
+                bounds.push(a as f64 + (b - a) as f64 * acc / total);
+            }
+            // Internal boundaries move to the quietest frame within 4 frames.
+            let last = bounds.len() - 1;
+            for bound in bounds.iter_mut().take(last).skip(1) {
+                let centre = bound.round() as usize;
+                let lo = centre.saturating_sub(4).max(a + 1);
+                let hi = (centre + 4).min(b.saturating_sub(1));
+                if lo <= hi
+                    && let Some(q) = (lo..=hi).min_by(|&x, &y| energy[x].total_cmp(&energy[y]))
+                {
+                    *bound = q as f64;
+                }
+            }
+            for (k, i) in range.enumerate() {
+                let (s, e) = (bounds[k] * step, bounds[k + 1] * step);
+                timed.push(Word {
+                    text: words[i].to_string(),
+                    start: s,
+                    end: e.max(s + step),
+                });
+            }
+        }
+        // Snapping may cross two boundaries; keep the times ordered.
+        for i in 1..timed.len() {
+            if timed[i].start < timed[i - 1].end {
+                timed[i].start = timed[i - 1].end;
+            }
+            if timed[i].end <= timed[i].start {
+                timed[i].end = timed[i].start + step;
+            }
+        }
+        Ok(Utterance {
+            audio,
+            words: timed,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stream_headers_parse_and_bad_streams_are_named() {
+        let mut bytes = b"RIFF\xff\xff\xff\x7fWAVEfmt \x10\0\0\0\x01\0\x01\0\x22\x56\0\0\x44\xac\0\0\x02\0\x10\0data\xff\xff\xff\x7f".to_vec();
+        bytes.extend_from_slice(&[0x00, 0x40, 0x00, 0xc0]);
+        let a = parse_stream_wav(&bytes).unwrap();
+        assert_eq!(a.sample_rate, 22050);
+        assert_eq!(a.samples, vec![0.5, -0.5]);
+        let e = parse_stream_wav(b"hello").unwrap_err().to_string();
+        assert!(e.contains("not a WAV stream"), "{e}");
+        let mut stereo = bytes.clone();
+        stereo[22] = 2;
+        let e = parse_stream_wav(&stereo).unwrap_err().to_string();
+        assert!(e.contains("expected 16-bit mono PCM"), "{e}");
+    }
+
+    #[test]
+    fn islands_split_at_long_pauses_only() {
+        let mut e = vec![0.0f32; 5];
+        e.extend([1.0; 10]);
+        e.extend([0.0; 3]);
+        e.extend([1.0; 10]);
+        e.extend([0.0; 12]);
+        e.extend([1.0; 5]);
+        assert_eq!(islands(&e, 8), vec![(5, 28), (40, 45)]);
+        assert_eq!(islands(&e, 1).len(), 3);
+    }
+
+    #[test]
+    fn a_missing_program_is_a_clear_error() {
+        let tts = Tts {
+            program: "/nonexistent/espeak-ng".into(),
+            ..Tts::default()
+        };
+        let e = tts.synthesize("Hello there").unwrap_err().to_string();
+        assert!(e.contains("install the Debian package espeak-ng"), "{e}");
+        assert!(Tts::default().synthesize(" ... ").is_err());
+    }
+}
