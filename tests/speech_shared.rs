@@ -57,3 +57,53 @@ fn tsv_and_gentle_alignments_agree() {
         "`Nice` covers 0.13..0.43 s"
     );
 }
+
+#[test]
+fn text_features_mark_exactly_the_frames_each_word_covers() {
+    let (Some(tsv), Some(gentle), Some(wav)) = (
+        common::shared_file("data/speech/tts_align_process.tsv"),
+        common::shared_file("data/speech/tts_align.txt"),
+        common::shared_file("data/speech/tts.wav"),
+    ) else {
+        eprintln!("RGVLMD_SHARED not set: shared alignments not read");
+        return;
+    };
+    let vectors = engine::speech::WordVectors::embedded();
+    let audio = engine::speech::read_wav(&wav).unwrap();
+    let frames = (audio.duration() * 30.0).round() as usize;
+    for words in [
+        read_tsv(&std::fs::read_to_string(&tsv).unwrap(), "tsv").unwrap(),
+        read_gentle_json(&std::fs::read_to_string(&gentle).unwrap(), "gentle").unwrap(),
+    ] {
+        let f = engine::speech::text_features(&words, &vectors, 30.0, frames);
+        assert_eq!(f.rows.len(), frames);
+        let mut covered = 0;
+        for (k, row) in f.rows.iter().enumerate() {
+            assert_eq!(row.len(), 51);
+            let t = (k as f64 + 0.5) / 30.0;
+            match words.iter().find(|w| t >= w.start && t < w.end) {
+                Some(w) => {
+                    covered += 1;
+                    assert_eq!(row[50], 0.0, "frame {k} is inside {w:?}");
+                    let expected = vectors.get(&w.text).map_or(vec![0.0; 50], <[f32]>::to_vec);
+                    assert_eq!(row[..50], expected[..], "frame {k}, {w:?}");
+                }
+                None => {
+                    assert_eq!(row[50], 1.0, "frame {k} is between words");
+                    assert!(row[..50].iter().all(|v| *v == 0.0));
+                }
+            }
+        }
+        // Every word spans at least one frame centre, and real GloVe knows the words of
+        // everyday English: "Nice", "meet", "audio", "challenge".
+        assert!(covered > 100, "{covered}");
+        for w in ["Nice", "meet", "audio", "Challenge"] {
+            assert!(vectors.get(w).is_some(), "{w}");
+        }
+        assert!(
+            f.missing.iter().any(|m| m.contains("DiffuseStyleGesture")),
+            "{:?}",
+            f.missing
+        );
+    }
+}

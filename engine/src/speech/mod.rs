@@ -3,10 +3,14 @@
 
 pub mod align;
 pub mod audio;
+pub mod external;
+pub mod text;
 pub mod tts;
 
 pub use align::{Word, read_gentle_json, read_textgrid, read_tsv, word_per_frame};
 pub use audio::{Audio, AudioFeatures, FeatureParams, features, read_wav};
+pub use external::{ExternalFeatures, read_external_features};
+pub use text::{TextFeatures, WordVectors, text_features};
 pub use tts::{Tts, Utterance, write_wav};
 
 /// Everything that can go wrong reading speech data.
@@ -15,6 +19,16 @@ pub enum SpeechError {
     /// A malformed alignment file.
     #[error("{file}: line {line}: {message}")]
     Alignment {
+        /// The file.
+        file: String,
+        /// 1-based line (0 when the problem is not on one line).
+        line: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// A malformed data file (word vectors, external features).
+    #[error("{file}: line {line}: {message}")]
+    Data {
         /// The file.
         file: String,
         /// 1-based line (0 when the problem is not on one line).
