@@ -81,6 +81,23 @@ pub enum Command {
         #[arg(long)]
         measure: Option<f64>,
     },
+    /// Teaching plans: the template reasoner or an OpenAI-compatible LLM server.
+    #[command(subcommand)]
+    Reason(crate::speech_cli::ReasonCommand),
+    /// Speak a text with espeak-ng: a WAV file and its word timings (tsv).
+    Speak {
+        /// The text.
+        text: String,
+        /// The WAV file to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// Where to write `start end word` timings (default: the WAV's name with .tsv).
+        #[arg(long)]
+        timings: Option<PathBuf>,
+        /// espeak-ng voice.
+        #[arg(long, default_value = "en-us")]
+        voice: String,
+    },
     /// Execute a NAO export (angleInterpolation or Bezier JSON) on a robot through qi.
     Play {
         /// The export to play.
@@ -283,6 +300,13 @@ pub fn run(cli: Cli) -> Result<()> {
         }
         Command::Play { file, robot } => crate::play::play(&file, &robot),
         Command::Affect(command) => crate::affect_cli::run(command),
+        Command::Reason(command) => crate::speech_cli::run_reason(command),
+        Command::Speak {
+            text,
+            out,
+            timings,
+            voice,
+        } => crate::speech_cli::run_speak(&text, &out, timings, &voice),
         Command::Policy(PolicyCommand::Run { file, thresholds }) => {
             let text = std::fs::read_to_string(&file)
                 .with_context(|| format!("cannot read {}", file.display()))?;

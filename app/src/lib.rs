@@ -6,4 +6,5 @@ pub mod cli;
 pub mod play;
 pub mod plot;
 pub mod render;
+pub mod speech_cli;
 pub mod studio;

@@ -74,6 +74,14 @@ pub fn check_within(words: &[Word], duration: f64, source: &str) -> Result<(), S
     }
 }
 
+/// Writes words as `start end word` lines, the tsv `read_tsv` reads (times to the millisecond).
+pub fn format_tsv(words: &[Word]) -> String {
+    words
+        .iter()
+        .map(|w| format!("{:.3}\t{:.3}\t{}\n", w.start, w.end, w.text))
+        .collect()
+}
+
 /// Reads `start end word` lines (white-space separated; blank lines skipped).
 pub fn read_tsv(text: &str, source: &str) -> Result<Vec<Word>, SpeechError> {
     let mut words = Vec::new();

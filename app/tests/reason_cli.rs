@@ -1,0 +1,104 @@
+//! `rgvlmd reason plan | bench` and `rgvlmd speak` from the command line.
+
+mod common;
+
+use common::rgvlmd;
+
+#[test]
+fn plan_prints_a_valid_json_plan_with_the_act() {
+    let (ok, out, err) = rgvlmd(&[
+        "reason",
+        "plan",
+        "--act",
+        "slow_down",
+        "--text",
+        "too hard!",
+    ]);
+    assert!(ok, "{err}");
+    let plan: engine::reasoning::Plan = serde_json::from_str(&out).unwrap();
+    assert!(plan.validate().is_ok());
+    assert_eq!(plan.act, engine::policy::TeachingAct::SlowDown);
+    let (ok, _, err) = rgvlmd(&["reason", "plan", "--act", "cheer"]);
+    assert!(
+        !ok && err.contains("unknown teaching act \"cheer\""),
+        "{err}"
+    );
+}
+
+#[test]
+fn bench_reports_validity_and_latency() {
+    let (ok, out, err) = rgvlmd(&["reason", "bench", "--n", "400"]);
+    assert!(ok, "{err}");
+    assert!(out.contains("plans: 400"), "{out}");
+    assert!(out.contains("valid: 400 (100.0%)"), "{out}");
+    let multi: f64 = out
+        .lines()
+        .find_map(|l| l.strip_prefix("multi-act: "))
+        .and_then(|l| l.split_whitespace().next())
+        .and_then(|n| n.parse().ok())
+        .unwrap();
+    assert!(multi > 80.0 && multi < 250.0, "{out}");
+    assert!(
+        out.contains("latency p50:") && out.contains("p95:"),
+        "{out}"
+    );
+    let (ok, _, err) = rgvlmd(&["reason", "bench", "--n", "0"]);
+    assert!(!ok && err.contains("at least 1"), "{err}");
+}
+
+#[test]
+fn bench_against_a_dead_server_counts_fallbacks() {
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let url = format!("http://127.0.0.1:{port}/v1");
+    let (ok, out, err) = rgvlmd(&[
+        "reason",
+        "bench",
+        "--n",
+        "3",
+        "--llm",
+        &url,
+        "--timeout-ms",
+        "200",
+    ]);
+    assert!(ok, "{err}");
+    assert!(out.contains("valid from the server: 0 (0.0%)"), "{out}");
+    assert!(out.contains("fallbacks: 3 (100.0%)"), "{out}");
+}
+
+#[test]
+fn speak_writes_a_wav_and_its_timings() {
+    if std::process::Command::new("espeak-ng")
+        .arg("--version")
+        .output()
+        .is_err()
+    {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "espeak-ng is missing under CI"
+        );
+        eprintln!("espeak-ng not installed: speak not tested");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let wav = dir.path().join("hello.wav");
+    let (ok, out, err) = rgvlmd(&[
+        "speak",
+        "Let us take it one step at a time.",
+        "--out",
+        wav.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(out.contains("9 words"), "{out}");
+    let audio = engine::speech::read_wav(&wav).unwrap();
+    let tsv = std::fs::read_to_string(dir.path().join("hello.tsv")).unwrap();
+    let words = engine::speech::read_tsv(&tsv, "hello.tsv").unwrap();
+    assert_eq!(words.len(), 9);
+    assert_eq!(words[0].text, "Let");
+    assert!(words[8].end <= audio.duration() + 1e-3);
+    let (ok, _, err) = rgvlmd(&["speak", " !? ", "--out", wav.to_str().unwrap()]);
+    assert!(!ok && err.contains("nothing to say"), "{err}");
+}
