@@ -81,6 +81,9 @@ pub enum Command {
         #[arg(long)]
         measure: Option<f64>,
     },
+    /// Gesture corpora: the procedural BEAT-layout corpus, HDF5 packing, statistics.
+    #[command(subcommand)]
+    Corpus(crate::corpus_cli::CorpusCommand),
     /// Teaching plans: the template reasoner or an OpenAI-compatible LLM server.
     #[command(subcommand)]
     Reason(crate::speech_cli::ReasonCommand),
@@ -301,6 +304,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Play { file, robot } => crate::play::play(&file, &robot),
         Command::Affect(command) => crate::affect_cli::run(command),
         Command::Reason(command) => crate::speech_cli::run_reason(command),
+        Command::Corpus(command) => crate::corpus_cli::run(command),
         Command::Speak {
             text,
             out,

@@ -1,13 +1,15 @@
 //! The RG-VLMD engine: every computation of the product, with no window, GPU or UI dependency.
 //!
 //! Data flows one way (see DESIGN.md): affect, policy, reasoning, speech, diffusion, motion,
-//! robot. Present: `motion`, `robot`, `affect`, `policy`, `reasoning` and `speech`; the corpus
-//! and diffusion come as their own modules.
+//! robot. Present: `motion`, `robot`, `affect`, `policy`, `reasoning`, `speech`, `corpus` and
+//! the motion statistics of `metrics`; diffusion comes as its own module.
 
 #![warn(missing_docs)]
 
 pub mod affect;
+pub mod corpus;
 pub mod io;
+pub mod metrics;
 pub mod motion;
 pub mod policy;
 pub mod reasoning;

@@ -247,19 +247,34 @@ impl Plan {
         if !fps.is_finite() || fps <= 0.0 {
             return Err(ReasoningError::Timing(format!("frame rate {fps}")));
         }
-        let mut out = Vec::with_capacity(frames);
-        let mut next = 0;
-        let mut current = words.first().map_or(self.act, |w| w.act);
-        for f in 0..frames {
-            let t = (f as f64 + 0.5) / fps;
-            while next < timings.len() && timings[next].start <= t {
-                current = words[next].act;
-                next += 1;
-            }
-            out.push(current);
-        }
-        Ok(out)
+        let acts: Vec<TeachingAct> = words.iter().map(|w| w.act).collect();
+        Ok(schedule_from_words(timings, &acts, self.act, frames, fps))
     }
+}
+
+/// The frame-level act schedule of timed words with one act each: a frame takes the act of
+/// the last word started by its centre; frames before the first word take the first word's
+/// act (`fallback` when there are no words).
+pub fn schedule_from_words(
+    timings: &[Word],
+    acts: &[TeachingAct],
+    fallback: TeachingAct,
+    frames: usize,
+    fps: f64,
+) -> Vec<TeachingAct> {
+    let mut out = Vec::with_capacity(frames);
+    let mut next = 0;
+    let n = timings.len().min(acts.len());
+    let mut current = acts.first().copied().unwrap_or(fallback);
+    for f in 0..frames {
+        let t = (f as f64 + 0.5) / fps;
+        while next < n && timings[next].start <= t {
+            current = acts[next];
+            next += 1;
+        }
+        out.push(current);
+    }
+    out
 }
 
 /// Frame-level one-hot act vectors of a schedule.

@@ -82,6 +82,36 @@ pub fn format_tsv(words: &[Word]) -> String {
         .collect()
 }
 
+/// Praat TextGrid (long text format) with one interval tier `words`; the gaps between words
+/// are empty intervals, as Praat and the Montreal Forced Aligner write them.
+pub fn format_textgrid(words: &[Word], duration: f64) -> String {
+    let end = words.last().map_or(duration, |w| w.end.max(duration));
+    let mut intervals: Vec<(f64, f64, &str)> = Vec::new();
+    let mut t = 0.0;
+    for w in words {
+        if w.start > t + 1e-9 {
+            intervals.push((t, w.start, ""));
+        }
+        intervals.push((w.start, w.end, w.text.as_str()));
+        t = w.end;
+    }
+    if end > t + 1e-9 {
+        intervals.push((t, end, ""));
+    }
+    let mut out = format!(
+        "File type = \"ooTextFile\"\nObject class = \"TextGrid\"\n\nxmin = 0\nxmax = {end}\ntiers? <exists>\nsize = 1\nitem []:\n    item [1]:\n        class = \"IntervalTier\"\n        name = \"words\"\n        xmin = 0\n        xmax = {end}\n        intervals: size = {}\n",
+        intervals.len()
+    );
+    for (i, (a, b, text)) in intervals.iter().enumerate() {
+        out.push_str(&format!(
+            "        intervals [{}]:\n            xmin = {a}\n            xmax = {b}\n            text = \"{}\"\n",
+            i + 1,
+            text.replace('"', "\"\"")
+        ));
+    }
+    out
+}
+
 /// Reads `start end word` lines (white-space separated; blank lines skipped).
 pub fn read_tsv(text: &str, source: &str) -> Result<Vec<Word>, SpeechError> {
     let mut words = Vec::new();
@@ -308,6 +338,25 @@ mod tests {
     const LONG: &str = "File type = \"ooTextFile\"\nObject class = \"TextGrid\"\n\nxmin = 0\nxmax = 2.0\ntiers? <exists>\nsize = 2\nitem []:\n    item [1]:\n        class = \"IntervalTier\"\n        name = \"phones\"\n        xmin = 0\n        xmax = 2.0\n        intervals: size = 1\n        intervals [1]:\n            xmin = 0\n            xmax = 2.0\n            text = \"x\"\n    item [2]:\n        class = \"IntervalTier\"\n        name = \"words\"\n        xmin = 0\n        xmax = 2.0\n        intervals: size = 3\n        intervals [1]:\n            xmin = 0\n            xmax = 0.5\n            text = \"\"\n        intervals [2]:\n            xmin = 0.5\n            xmax = 1.1\n            text = \"well\"\n        intervals [3]:\n            xmin = 1.1\n            xmax = 2.0\n            text = \"say \"\"done\"\"\"\n";
 
     const SHORT: &str = "File type = \"ooTextFile\"\nObject class = \"TextGrid\"\n\n0\n2.0\n<exists>\n1\n\"IntervalTier\"\n\"words\"\n0\n2.0\n2\n0.5\n1.1\n\"well\"\n1.1\n2.0\n\"done\"\n";
+
+    #[test]
+    fn written_textgrids_read_back() {
+        let words = vec![
+            Word {
+                text: "say".into(),
+                start: 0.25,
+                end: 0.5,
+            },
+            Word {
+                text: "\"hi\"".into(),
+                start: 0.5,
+                end: 0.875,
+            },
+        ];
+        let text = format_textgrid(&words, 1.5);
+        assert_eq!(read_textgrid(&text, "w.TextGrid").unwrap(), words);
+        assert!(text.contains("intervals: size = 4"), "{text}");
+    }
 
     #[test]
     fn textgrid_long_and_short_formats() {

@@ -7,7 +7,9 @@ pub mod external;
 pub mod text;
 pub mod tts;
 
-pub use align::{Word, format_tsv, read_gentle_json, read_textgrid, read_tsv, word_per_frame};
+pub use align::{
+    Word, format_textgrid, format_tsv, read_gentle_json, read_textgrid, read_tsv, word_per_frame,
+};
 pub use audio::{Audio, AudioFeatures, FeatureParams, features, read_wav};
 pub use external::{ExternalFeatures, read_external_features};
 pub use text::{TextFeatures, WordVectors, text_features};

@@ -1,0 +1,222 @@
+//! `rgvlmd corpus ...`: the procedural BEAT-layout corpus, packing BEAT-layout folders into
+//! HDF5, the packed file's description, and the per-act motion statistics (the paper's Table 1).
+
+use anyhow::{Context, Result, bail};
+use clap::Subcommand;
+use engine::corpus::{ActPatterns, SynthConfig, pack_corpus, read_packed, synthesize_corpus};
+use engine::metrics::ActStatistics;
+use engine::speech::WordVectors;
+use std::path::{Path, PathBuf};
+
+/// `rgvlmd corpus ...` commands.
+#[derive(Debug, Subcommand)]
+pub enum CorpusCommand {
+    /// Write the procedural teaching-gesture corpus in the BEAT v0.2.1 layout.
+    Synth {
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// Clips.
+        #[arg(long, default_value_t = 64)]
+        clips: usize,
+        /// Speakers (1 to 8).
+        #[arg(long, default_value_t = 4)]
+        speakers: usize,
+        /// BVH frame rate (BEAT: 120).
+        #[arg(long, default_value_t = 120.0)]
+        fps: f64,
+        /// Seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Gesture styles per act (TOML; default assets/config/gesture_styles.toml).
+        #[arg(long)]
+        styles: Option<PathBuf>,
+    },
+    /// Pack a BEAT-layout folder into one HDF5 file of training arrays.
+    Pack {
+        /// The BEAT-layout folder.
+        dir: PathBuf,
+        /// The HDF5 file to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// Frame rate of the packed arrays.
+        #[arg(long, default_value_t = 30.0)]
+        fps: f64,
+        /// Only these speakers (comma-separated ids).
+        #[arg(long)]
+        speakers: Option<String>,
+        /// Word vectors (.vec; default: the embedded GloVe 6B 50-d subset).
+        #[arg(long)]
+        vectors: Option<PathBuf>,
+        /// Act patterns for clips without act labels (TOML; default
+        /// assets/config/act_patterns.toml).
+        #[arg(long)]
+        patterns: Option<PathBuf>,
+    },
+    /// Describe a packed HDF5 file: representation, sizes, act shares.
+    Info {
+        /// The packed file.
+        file: PathBuf,
+    },
+    /// Motion statistics per teaching act of a BEAT-layout folder, normalised as in the paper's
+    /// Table 1.
+    Stats {
+        /// The BEAT-layout folder.
+        dir: PathBuf,
+        /// Only these speakers (comma-separated ids).
+        #[arg(long)]
+        speakers: Option<String>,
+    },
+}
+
+fn parse_speakers(list: Option<&str>) -> Result<Option<Vec<u32>>> {
+    list.map(|l| {
+        l.split(',')
+            .map(|s| {
+                s.trim()
+                    .parse::<u32>()
+                    .with_context(|| format!("speaker id {s:?} is not a number"))
+            })
+            .collect()
+    })
+    .transpose()
+}
+
+fn patterns(path: Option<&Path>) -> Result<ActPatterns> {
+    Ok(match path {
+        Some(p) => {
+            let text = std::fs::read_to_string(p)
+                .with_context(|| format!("cannot read {}", p.display()))?;
+            ActPatterns::from_toml(&text, &p.display().to_string())?
+        }
+        None => ActPatterns::default(),
+    })
+}
+
+fn bar(len: usize, what: &str) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(len as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(&format!(
+            "{what} {{bar:40}} {{pos}}/{{len}} [{{elapsed}} < {{eta}}]"
+        ))
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar
+}
+
+/// Runs a `corpus` command.
+pub fn run(command: CorpusCommand) -> Result<()> {
+    match command {
+        CorpusCommand::Synth {
+            out,
+            clips,
+            speakers,
+            fps,
+            seed,
+            styles,
+        } => {
+            if clips == 0 || !fps.is_finite() || fps <= 0.0 {
+                bail!("--clips must be at least 1 and --fps positive");
+            }
+            let styles = match &styles {
+                Some(p) => {
+                    let text = std::fs::read_to_string(p)
+                        .with_context(|| format!("cannot read {}", p.display()))?;
+                    engine::corpus::GestureStyles::from_toml(&text, &p.display().to_string())?
+                }
+                None => engine::corpus::GestureStyles::default(),
+            };
+            let config = SynthConfig {
+                clips,
+                speakers,
+                fps,
+                seed,
+                styles,
+                ..SynthConfig::default()
+            };
+            let progress = bar(clips, "synthesising");
+            let started = std::time::Instant::now();
+            let summary = synthesize_corpus(&out, &config, &mut |done| {
+                progress.set_position(done as u64)
+            })?;
+            progress.finish_and_clear();
+            println!(
+                "{} clips, {:.1} min of speech and motion, in {:.1} s -> {}",
+                summary.clips,
+                summary.seconds / 60.0,
+                started.elapsed().as_secs_f64(),
+                out.display()
+            );
+            Ok(())
+        }
+        CorpusCommand::Pack {
+            dir,
+            out,
+            fps,
+            speakers,
+            vectors,
+            patterns: pattern_file,
+        } => {
+            let speakers = parse_speakers(speakers.as_deref())?;
+            let vectors = match &vectors {
+                Some(p) => WordVectors::read_vec(p)?,
+                None => WordVectors::embedded(),
+            };
+            let patterns = patterns(pattern_file.as_deref())?;
+            let progress = bar(0, "packing");
+            let started = std::time::Instant::now();
+            let (report, corpus) = pack_corpus(
+                &dir,
+                &out,
+                fps,
+                &vectors,
+                &patterns,
+                speakers.as_deref(),
+                &mut |done, total| {
+                    progress.set_length(total as u64);
+                    progress.set_position(done as u64);
+                },
+            )?;
+            progress.finish_and_clear();
+            print!("{report}");
+            print!("{}", corpus.summary());
+            println!(
+                "packed in {:.1} s -> {}",
+                started.elapsed().as_secs_f64(),
+                out.display()
+            );
+            Ok(())
+        }
+        CorpusCommand::Info { file } => {
+            let corpus = read_packed(&file)?;
+            print!("{}", corpus.summary());
+            Ok(())
+        }
+        CorpusCommand::Stats { dir, speakers } => {
+            let speakers = parse_speakers(speakers.as_deref())?;
+            let patterns = ActPatterns::default();
+            let list = engine::corpus::beat::scan_beat(&dir, speakers.as_deref())?;
+            let mut stats = ActStatistics::default();
+            let progress = bar(list.len(), "measuring");
+            let mut skipped = 0;
+            for files in &list {
+                let mut notes = Vec::new();
+                match engine::corpus::beat::read_clip(files, 30.0, &patterns, &mut notes) {
+                    Ok(clip) => {
+                        let roles = engine::motion::detect_family(clip.motion.skeleton())?;
+                        stats.add(&clip.motion, &roles, &clip.schedule, 15);
+                    }
+                    Err(_) => skipped += 1,
+                }
+                progress.inc(1);
+            }
+            progress.finish_and_clear();
+            println!(
+                "{} clips measured ({skipped} skipped); statistics at 30 fps over stretches of one act, normalised by the maximum over acts",
+                list.len() - skipped
+            );
+            print!("{}", stats.table());
+            Ok(())
+        }
+    }
+}

@@ -1,0 +1,58 @@
+//! Gesture corpora (paper 3.5): the BEAT v0.2.1 layout (reader, with its known defects reported
+//! and handled), a procedural corpus written in exactly that layout, pseudo teaching-act labels
+//! from transcripts, and packing into one HDF5 file of frame-aligned training arrays with a
+//! window sampler.
+
+pub mod beat;
+pub mod labels;
+pub mod pack;
+pub mod synth;
+
+pub use beat::{BeatClip, BeatReport, ClipName, read_beat};
+pub use labels::{ActLabels, ActPatterns};
+pub use pack::{PackedCorpus, Representation, WindowSampler, pack_corpus, read_packed};
+pub use synth::{GestureStyles, SynthConfig, synthesize_corpus};
+
+/// Everything that can go wrong with a corpus.
+#[derive(Debug, thiserror::Error)]
+pub enum CorpusError {
+    /// A directory or file that does not have the expected layout.
+    #[error("{path}: {message}")]
+    Layout {
+        /// The directory or file.
+        path: String,
+        /// What is missing or wrong.
+        message: String,
+    },
+    /// A bad configuration file.
+    #[error("{file}: {message}")]
+    Config {
+        /// The file.
+        file: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// Motion data.
+    #[error(transparent)]
+    Motion(#[from] crate::motion::MotionError),
+    /// Speech data.
+    #[error(transparent)]
+    Speech(#[from] crate::speech::SpeechError),
+    /// HDF5 errors, with the file.
+    #[error("{file}: {message}")]
+    Hdf5 {
+        /// The file.
+        file: String,
+        /// The HDF5 library's message.
+        message: String,
+    },
+}
+
+impl CorpusError {
+    pub(crate) fn layout(path: &std::path::Path, message: impl Into<String>) -> CorpusError {
+        CorpusError::Layout {
+            path: path.display().to_string(),
+            message: message.into(),
+        }
+    }
+}

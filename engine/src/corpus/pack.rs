@@ -1,0 +1,648 @@
+//! Packing a corpus into one HDF5 file of frame-aligned training arrays, in the spirit of
+//! DiffuseStyleGesture+: a group per clip (`"0"`, `"1"`, ...) with `gesture` (T x Dm),
+//! `audio` (T x Da), `text` (T x Dt), `act_clip` (K), `act_frames` (T x K) and `speaker_id`;
+//! root attributes carry the format version, the motion representation (joints, 6D rotations
+//! plus root motion, fps, the skeleton as BVH), the feature layouts and the gesture
+//! normalisation statistics, so a model knows exactly what it was trained on.
+//!
+//! The window sampler draws fixed-length training windows with their seed prefixes.
+
+use super::CorpusError;
+use super::beat::{BeatReport, read_clip, scan_beat};
+use super::labels::ActPatterns;
+use crate::motion::fk::local_transform;
+use crate::motion::rotation::quat_to_6d;
+use crate::motion::{Clip, Skeleton, write_bvh};
+use crate::policy::TeachingAct;
+use crate::reasoning::{ACTS, one_hot};
+use crate::rng::Rng;
+use crate::speech::{FeatureParams, WordVectors, features, text_features};
+use hdf5::types::VarLenUnicode;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Format name stored in packed files.
+pub const FORMAT: &str = "rgvlmd-corpus";
+/// Format version stored in packed files.
+pub const VERSION: u32 = 1;
+
+/// The upper-body joints a gesture is made of, parents before children (BEAT names).
+pub const GESTURE_JOINTS: [&str; 16] = [
+    "Hips",
+    "Spine",
+    "Spine1",
+    "Spine2",
+    "Spine3",
+    "Neck",
+    "Neck1",
+    "Head",
+    "RightShoulder",
+    "RightArm",
+    "RightForeArm",
+    "RightHand",
+    "LeftShoulder",
+    "LeftArm",
+    "LeftForeArm",
+    "LeftHand",
+];
+
+/// What the gesture arrays hold.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Representation {
+    /// Frames per second.
+    pub fps: f64,
+    /// Joints, in column order: 6 columns each (the first two columns of the local rotation
+    /// matrix), then 3 root-position columns.
+    pub joints: Vec<String>,
+    /// Rotation encoding.
+    pub rotation: String,
+    /// Root motion encoding.
+    pub root: String,
+    /// Columns of `audio`, by block.
+    pub audio: Vec<(String, usize)>,
+    /// Columns of `text`, by block.
+    pub text: Vec<(String, usize)>,
+    /// Act order of `act_clip` and `act_frames`.
+    pub acts: Vec<String>,
+}
+
+impl Representation {
+    /// Gesture columns.
+    pub fn gesture_dim(&self) -> usize {
+        self.joints.len() * 6 + 3
+    }
+    /// Audio columns.
+    pub fn audio_dim(&self) -> usize {
+        self.audio.iter().map(|b| b.1).sum()
+    }
+    /// Text columns.
+    pub fn text_dim(&self) -> usize {
+        self.text.iter().map(|b| b.1).sum()
+    }
+}
+
+/// One packed clip.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PackedClip {
+    /// BEAT stem.
+    pub stem: String,
+    /// Speaker id.
+    pub speaker_id: u32,
+    /// Frames.
+    pub frames: usize,
+    /// `frames x gesture_dim`, row-major.
+    pub gesture: Vec<f32>,
+    /// `frames x audio_dim`.
+    pub audio: Vec<f32>,
+    /// `frames x text_dim`.
+    pub text: Vec<f32>,
+    /// One-hot clip act.
+    pub act_clip: [f32; ACTS],
+    /// `frames x ACTS`.
+    pub act_frames: Vec<f32>,
+}
+
+/// A packed corpus in memory.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PackedCorpus {
+    /// What the arrays hold.
+    pub representation: Representation,
+    /// The skeleton decoded motion is written on (the first clip's), as BVH text with no frames.
+    pub skeleton_bvh: String,
+    /// Per-column gesture mean over every frame.
+    pub gesture_mean: Vec<f32>,
+    /// Per-column gesture standard deviation (at least 1e-4).
+    pub gesture_std: Vec<f32>,
+    /// The clips.
+    pub clips: Vec<PackedClip>,
+}
+
+/// The gesture rows of a clip: local 6D rotations of the gesture joints and the root position
+/// relative to the first frame.
+pub fn encode_gesture(clip: &Clip, joints: &[usize]) -> Vec<f32> {
+    let skeleton = clip.skeleton();
+    let root = joints.first().copied().unwrap_or(0);
+    let origin = clip
+        .frame(0)
+        .map(|f| local_transform(skeleton, root, f).0)
+        .unwrap_or_default();
+    let mut out = Vec::with_capacity(clip.frame_count() * (joints.len() * 6 + 3));
+    for frame in clip.frames() {
+        for &j in joints {
+            let (_, q) = local_transform(skeleton, j, frame);
+            out.extend(quat_to_6d(q).map(|v| v as f32));
+        }
+        let (p, _) = local_transform(skeleton, root, frame);
+        out.extend((p - origin).to_array().map(|v| v as f32));
+    }
+    out
+}
+
+/// Indices of the gesture joints in a skeleton, or the first missing name.
+pub fn gesture_joint_indices(skeleton: &Skeleton) -> Result<Vec<usize>, String> {
+    GESTURE_JOINTS
+        .iter()
+        .map(|n| skeleton.find(n).ok_or_else(|| n.to_string()))
+        .collect()
+}
+
+/// Skeleton header of a clip (BVH with zero frames).
+fn skeleton_header(clip: &Clip) -> String {
+    let one = Clip::rest(clip.skeleton().clone(), clip.frame_time(), 1)
+        .map(|c| write_bvh(&c))
+        .unwrap_or_default();
+    match one.find("Frames:") {
+        Some(i) => format!(
+            "{}Frames: 0\nFrame Time: {}\n",
+            &one[..i],
+            clip.frame_time()
+        ),
+        None => one,
+    }
+}
+
+/// Reads a BEAT-layout folder, turns every readable clip into training arrays at `fps`, and
+/// writes them to `out` (atomically). Returns the report of the read.
+pub fn pack_corpus(
+    dir: &Path,
+    out: &Path,
+    fps: f64,
+    vectors: &WordVectors,
+    patterns: &ActPatterns,
+    speakers: Option<&[u32]>,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<(BeatReport, PackedCorpus), CorpusError> {
+    let list = scan_beat(dir, speakers)?;
+    let mut report = BeatReport::default();
+    let params = FeatureParams {
+        fps,
+        ..FeatureParams::default()
+    };
+    let mut clips = Vec::new();
+    let mut skeleton_bvh = None;
+    for (i, files) in list.iter().enumerate() {
+        let mut notes = Vec::new();
+        let stem = files.name.stem.clone();
+        let result = read_clip(files, fps, patterns, &mut notes).and_then(|c| {
+            let joints = gesture_joint_indices(c.motion.skeleton())
+                .map_err(|n| format!("the skeleton has no {n} joint (not BEAT-named)"))?;
+            let frames = c.motion.frame_count();
+            let a = features(&c.audio, &params, Some(frames)).map_err(|e| e.to_string())?;
+            let t = text_features(&c.words, vectors, fps, frames);
+            if !t.missing.is_empty() {
+                notes.push(format!(
+                    "{} words not in the vocabulary (zero vectors): {}",
+                    t.missing.len(),
+                    t.missing.join(" ")
+                ));
+            }
+            let mut audio = Vec::with_capacity(frames * 109);
+            for f in 0..frames {
+                audio.extend(a.mfcc[f].iter().map(|&v| v as f32));
+                audio.extend(a.log_mel[f].iter().map(|&v| v as f32));
+                audio.extend(a.prosody[f].iter().map(|&v| v as f32));
+                audio.push(a.onset[f] as f32);
+            }
+            if skeleton_bvh.is_none() {
+                skeleton_bvh = Some(skeleton_header(&c.motion));
+            }
+            Ok(PackedClip {
+                stem: stem.clone(),
+                speaker_id: c.name.speaker,
+                frames,
+                gesture: encode_gesture(&c.motion, &joints),
+                audio,
+                text: t.rows.into_iter().flatten().collect(),
+                act_clip: one_hot(c.clip_act),
+                act_frames: c.schedule.iter().flat_map(|&a| one_hot(a)).collect(),
+            })
+        });
+        match result {
+            Ok(p) => {
+                report.read += 1;
+                clips.push(p);
+            }
+            Err(why) => report.skipped.push((stem.clone(), why)),
+        }
+        report
+            .notes
+            .extend(notes.into_iter().map(|n| (stem.clone(), n)));
+        progress(i + 1, list.len());
+    }
+    if clips.is_empty() {
+        return Err(CorpusError::layout(
+            dir,
+            format!("no clip could be packed\n{report}"),
+        ));
+    }
+    let representation = Representation {
+        fps,
+        joints: GESTURE_JOINTS.iter().map(|s| s.to_string()).collect(),
+        rotation: "6d: the first two columns of each joint's local rotation matrix".into(),
+        root: "root position minus its first-frame value, file units".into(),
+        audio: vec![
+            ("mfcc".into(), params.mfcc),
+            ("log_mel".into(), params.mels),
+            ("prosody".into(), 4),
+            ("onset".into(), 1),
+        ],
+        text: vec![("word_vector".into(), vectors.dim), ("no_word".into(), 1)],
+        acts: TeachingAct::ALL
+            .iter()
+            .map(|a| a.name().to_string())
+            .collect(),
+    };
+    let dm = representation.gesture_dim();
+    let total: usize = clips.iter().map(|c| c.frames).sum();
+    let mut mean = vec![0.0f64; dm];
+    let mut sq = vec![0.0f64; dm];
+    for c in &clips {
+        for row in c.gesture.chunks(dm) {
+            for k in 0..dm {
+                mean[k] += row[k] as f64;
+                sq[k] += (row[k] as f64).powi(2);
+            }
+        }
+    }
+    let gesture_mean: Vec<f32> = mean.iter().map(|m| (m / total as f64) as f32).collect();
+    let gesture_std: Vec<f32> = (0..dm)
+        .map(|k| {
+            let m = mean[k] / total as f64;
+            ((sq[k] / total as f64 - m * m).max(0.0).sqrt() as f32).max(1e-4)
+        })
+        .collect();
+    let corpus = PackedCorpus {
+        representation,
+        skeleton_bvh: skeleton_bvh.unwrap_or_default(),
+        gesture_mean,
+        gesture_std,
+        clips,
+    };
+    write_packed(out, &corpus)?;
+    Ok((report, corpus))
+}
+
+fn h5(file: &Path) -> impl Fn(hdf5::Error) -> CorpusError + '_ {
+    move |e| CorpusError::Hdf5 {
+        file: file.display().to_string(),
+        message: e.to_string(),
+    }
+}
+
+fn text_attr(
+    loc: &hdf5::Location,
+    name: &str,
+    value: &str,
+    file: &Path,
+) -> Result<(), CorpusError> {
+    let v: VarLenUnicode = value
+        .parse()
+        .map_err(|_| CorpusError::layout(file, format!("attribute {name} is not storable text")))?;
+    loc.new_attr::<VarLenUnicode>()
+        .create(name)
+        .and_then(|a| a.write_scalar(&v))
+        .map_err(h5(file))
+}
+
+/// Writes a packed corpus (through a temporary file and a rename).
+pub fn write_packed(path: &Path, corpus: &PackedCorpus) -> Result<(), CorpusError> {
+    let err = h5(path);
+    let tmp = path.with_extension("h5.partial");
+    let result = (|| {
+        let file = hdf5::File::create(&tmp).map_err(&err)?;
+        text_attr(&file, "format", FORMAT, path)?;
+        file.new_attr::<u32>()
+            .create("version")
+            .and_then(|a| a.write_scalar(&VERSION))
+            .map_err(&err)?;
+        let rep = serde_json::to_string(&corpus.representation)
+            .map_err(|e| CorpusError::layout(path, e.to_string()))?;
+        text_attr(&file, "representation", &rep, path)?;
+        text_attr(&file, "skeleton_bvh", &corpus.skeleton_bvh, path)?;
+        for (name, values) in [
+            ("gesture_mean", &corpus.gesture_mean),
+            ("gesture_std", &corpus.gesture_std),
+        ] {
+            file.new_attr::<f32>()
+                .shape(values.len())
+                .create(name)
+                .and_then(|a| a.write_raw(values))
+                .map_err(&err)?;
+        }
+        let r = &corpus.representation;
+        let (dm, da, dt) = (r.gesture_dim(), r.audio_dim(), r.text_dim());
+        for (i, c) in corpus.clips.iter().enumerate() {
+            let g = file.create_group(&i.to_string()).map_err(&err)?;
+            text_attr(&g, "stem", &c.stem, path)?;
+            for (name, data, cols) in [
+                ("gesture", &c.gesture, dm),
+                ("audio", &c.audio, da),
+                ("text", &c.text, dt),
+                ("act_frames", &c.act_frames, ACTS),
+            ] {
+                g.new_dataset::<f32>()
+                    .shape((c.frames, cols))
+                    .create(name)
+                    .and_then(|d| d.write_raw(data.as_slice()))
+                    .map_err(&err)?;
+            }
+            g.new_dataset::<f32>()
+                .shape(ACTS)
+                .create("act_clip")
+                .and_then(|d| d.write_raw(&c.act_clip))
+                .map_err(&err)?;
+            g.new_dataset::<u32>()
+                .create("speaker_id")
+                .and_then(|d| d.write_scalar(&c.speaker_id))
+                .map_err(&err)?;
+        }
+        file.flush().map_err(&err)?;
+        Ok(())
+    })();
+    match result {
+        Ok(()) => std::fs::rename(&tmp, path).map_err(|e| CorpusError::layout(path, e.to_string())),
+        Err(e) => {
+            let _ = std::fs::remove_file(&tmp);
+            Err(e)
+        }
+    }
+}
+
+/// Reads a packed corpus, refusing files of another format, version or layout with the
+/// difference named.
+pub fn read_packed(path: &Path) -> Result<PackedCorpus, CorpusError> {
+    let err = h5(path);
+    let bad = |m: String| CorpusError::layout(path, m);
+    let file = hdf5::File::open(path).map_err(&err)?;
+    let text = |name: &str| -> Result<String, CorpusError> {
+        if !file.attr_names().map_err(&err)?.iter().any(|n| n == name) {
+            return Err(bad(format!(
+                "no `{name}` attribute: not a packed RG-VLMD corpus"
+            )));
+        }
+        let v: VarLenUnicode = file
+            .attr(name)
+            .and_then(|a| a.read_scalar())
+            .map_err(&err)?;
+        Ok(v.as_str().to_string())
+    };
+    let format = text("format")?;
+    if format != FORMAT {
+        return Err(bad(format!("format {format:?}, expected {FORMAT:?}")));
+    }
+    let version: u32 = file
+        .attr("version")
+        .and_then(|a| a.read_scalar())
+        .map_err(&err)?;
+    if version != VERSION {
+        return Err(bad(format!(
+            "format version {version}, this build reads {VERSION}"
+        )));
+    }
+    let representation: Representation = serde_json::from_str(&text("representation")?)
+        .map_err(|e| bad(format!("representation attribute: {e}")))?;
+    let skeleton_bvh = text("skeleton_bvh")?;
+    let vec_attr = |name: &str| -> Result<Vec<f32>, CorpusError> {
+        file.attr(name).and_then(|a| a.read_raw()).map_err(&err)
+    };
+    let (gesture_mean, gesture_std) = (vec_attr("gesture_mean")?, vec_attr("gesture_std")?);
+    let (dm, da, dt) = (
+        representation.gesture_dim(),
+        representation.audio_dim(),
+        representation.text_dim(),
+    );
+    if gesture_mean.len() != dm || gesture_std.len() != dm {
+        return Err(bad(format!(
+            "normalisation statistics of {} columns for {dm} gesture columns",
+            gesture_mean.len()
+        )));
+    }
+    let mut names: Vec<usize> = file
+        .member_names()
+        .map_err(&err)?
+        .iter()
+        .filter_map(|n| n.parse().ok())
+        .collect();
+    names.sort_unstable();
+    let mut clips = Vec::with_capacity(names.len());
+    for i in names {
+        let g = file.group(&i.to_string()).map_err(&err)?;
+        let read = |name: &str, cols: usize| -> Result<(usize, Vec<f32>), CorpusError> {
+            if !g.link_exists(name) {
+                return Err(bad(format!("clip {i} has no `{name}` dataset")));
+            }
+            let d = g.dataset(name).map_err(&err)?;
+            let shape = d.shape();
+            if shape.len() != 2 || shape[1] != cols {
+                return Err(bad(format!(
+                    "clip {i}: `{name}` has shape {shape:?}, expected (frames, {cols})"
+                )));
+            }
+            Ok((shape[0], d.read_raw().map_err(&err)?))
+        };
+        let (frames, gesture) = read("gesture", dm)?;
+        let (fa, audio) = read("audio", da)?;
+        let (ft, text) = read("text", dt)?;
+        let (fs, act_frames) = read("act_frames", ACTS)?;
+        if [fa, ft, fs].iter().any(|&f| f != frames) {
+            return Err(bad(format!(
+                "clip {i}: gesture, audio, text and act_frames have {frames}, {fa}, {ft} and {fs} frames"
+            )));
+        }
+        let act: Vec<f32> = g
+            .dataset("act_clip")
+            .and_then(|d| d.read_raw())
+            .map_err(&err)?;
+        let act_clip: [f32; ACTS] = act
+            .try_into()
+            .map_err(|_| bad(format!("clip {i}: act_clip is not {ACTS} values")))?;
+        let speaker_id: u32 = g
+            .dataset("speaker_id")
+            .and_then(|d| d.read_scalar())
+            .map_err(&err)?;
+        let stem: VarLenUnicode = g.attr("stem").and_then(|a| a.read_scalar()).map_err(&err)?;
+        clips.push(PackedClip {
+            stem: stem.as_str().to_string(),
+            speaker_id,
+            frames,
+            gesture,
+            audio,
+            text,
+            act_clip,
+            act_frames,
+        });
+    }
+    Ok(PackedCorpus {
+        representation,
+        skeleton_bvh,
+        gesture_mean,
+        gesture_std,
+        clips,
+    })
+}
+
+impl PackedCorpus {
+    /// A human-readable summary: representation, sizes, act shares.
+    pub fn summary(&self) -> String {
+        let r = &self.representation;
+        let frames: usize = self.clips.iter().map(|c| c.frames).sum();
+        let mut act_frames = [0usize; ACTS];
+        for c in &self.clips {
+            for row in c.act_frames.chunks(ACTS) {
+                if let Some(k) = row.iter().position(|&v| v > 0.5) {
+                    act_frames[k] += 1;
+                }
+            }
+        }
+        let mut speakers: Vec<u32> = self.clips.iter().map(|c| c.speaker_id).collect();
+        speakers.sort_unstable();
+        speakers.dedup();
+        let mut out = format!(
+            "format {FORMAT} v{VERSION}\nclips {} from {} speakers, {frames} frames ({:.1} min at {} fps)\n",
+            self.clips.len(),
+            speakers.len(),
+            frames as f64 / r.fps / 60.0,
+            r.fps
+        );
+        out.push_str(&format!(
+            "gesture {} columns: {} joints x 6D ({}) + 3 root ({})\n  joints: {}\n",
+            r.gesture_dim(),
+            r.joints.len(),
+            r.rotation,
+            r.root,
+            r.joints.join(" ")
+        ));
+        let blocks = |b: &[(String, usize)]| {
+            b.iter()
+                .map(|(n, d)| format!("{n} {d}"))
+                .collect::<Vec<_>>()
+                .join(" + ")
+        };
+        out.push_str(&format!(
+            "audio {} columns: {}\n",
+            r.audio_dim(),
+            blocks(&r.audio)
+        ));
+        out.push_str(&format!(
+            "text {} columns: {}\n",
+            r.text_dim(),
+            blocks(&r.text)
+        ));
+        out.push_str("frames per act:");
+        for (k, name) in r.acts.iter().enumerate() {
+            out.push_str(&format!(
+                " {name} {:.1}%",
+                100.0 * act_frames[k] as f64 / frames.max(1) as f64
+            ));
+        }
+        out.push('\n');
+        out
+    }
+}
+
+/// One training window: `seed + length` frames of every array, the first `seed` frames being
+/// the prefix the model continues.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Window {
+    /// Clip index.
+    pub clip: usize,
+    /// First frame in the clip.
+    pub start: usize,
+    /// Seed frames at the front.
+    pub seed: usize,
+    /// `(seed + length) x gesture_dim`, normalised by the corpus statistics.
+    pub gesture: Vec<f32>,
+    /// `(seed + length) x audio_dim`.
+    pub audio: Vec<f32>,
+    /// `(seed + length) x text_dim`.
+    pub text: Vec<f32>,
+    /// `(seed + length) x ACTS`.
+    pub act_frames: Vec<f32>,
+    /// The clip act.
+    pub act_clip: [f32; ACTS],
+}
+
+/// Draws fixed-length windows from a packed corpus, each clip in proportion to its usable
+/// frames, deterministically for a seed.
+pub struct WindowSampler<'a> {
+    corpus: &'a PackedCorpus,
+    length: usize,
+    seed: usize,
+    eligible: Vec<(usize, usize)>,
+    rng: Rng,
+}
+
+impl<'a> WindowSampler<'a> {
+    /// A sampler of `length`-frame windows after a `seed`-frame prefix; an error when no clip
+    /// is long enough.
+    pub fn new(
+        corpus: &'a PackedCorpus,
+        length: usize,
+        seed: usize,
+        rng_seed: u64,
+    ) -> Result<WindowSampler<'a>, CorpusError> {
+        let need = length + seed;
+        let eligible: Vec<(usize, usize)> = corpus
+            .clips
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| c.frames >= need)
+            .map(|(i, c)| (i, c.frames - need + 1))
+            .collect();
+        if eligible.is_empty() || length == 0 {
+            return Err(CorpusError::Layout {
+                path: "packed corpus".into(),
+                message: format!(
+                    "no clip has {need} frames for a window of {length} after a {seed}-frame seed"
+                ),
+            });
+        }
+        Ok(WindowSampler {
+            corpus,
+            length,
+            seed,
+            eligible,
+            rng: Rng::new(rng_seed),
+        })
+    }
+
+    /// The window of clip `clip` starting at `start`.
+    pub fn window(&self, clip: usize, start: usize) -> Window {
+        let c = &self.corpus.clips[clip];
+        let r = &self.corpus.representation;
+        let n = self.length + self.seed;
+        let cut = |data: &[f32], cols: usize| data[start * cols..(start + n) * cols].to_vec();
+        let dm = r.gesture_dim();
+        let mut gesture = cut(&c.gesture, dm);
+        for row in gesture.chunks_mut(dm) {
+            for (k, v) in row.iter_mut().enumerate() {
+                *v = (*v - self.corpus.gesture_mean[k]) / self.corpus.gesture_std[k];
+            }
+        }
+        Window {
+            clip,
+            start,
+            seed: self.seed,
+            gesture,
+            audio: cut(&c.audio, r.audio_dim()),
+            text: cut(&c.text, r.text_dim()),
+            act_frames: cut(&c.act_frames, ACTS),
+            act_clip: c.act_clip,
+        }
+    }
+
+    /// The next random window.
+    pub fn sample(&mut self) -> Window {
+        let total: usize = self.eligible.iter().map(|e| e.1).sum();
+        let mut pick = self.rng.below(total);
+        for &(clip, starts) in &self.eligible {
+            if pick < starts {
+                return self.window(clip, pick);
+            }
+            pick -= starts;
+        }
+        let (clip, starts) = self.eligible[self.eligible.len() - 1];
+        self.window(clip, starts - 1)
+    }
+}

@@ -1,0 +1,777 @@
+//! The procedural gesture corpus, written in the BEAT v0.2.1 layout so that the BEAT reader,
+//! the packer and the models treat it exactly as they would treat BEAT.
+//!
+//! Each clip: a speaker (BEAT-named skeleton with its own proportions, voice pitch and pace),
+//! a teaching utterance from the template reasoner (often two acts, so the schedule changes
+//! mid-clip), espeak-ng speech with word timings, and a gesture built from phases:
+//! preparation, a stroke on stressed words, a hold, a retraction when the next stroke is far,
+//! over breathing and slow idle sway. Each act has a style shaped by the paper's Table 1 and
+//! section 4.2: explain the largest and fastest, praise open and smooth with a large range,
+//! challenge directive, checkin monitoring (palms up, head tilts), neutral regular beats,
+//! unclear irregular and more variable, slow_down calm and low, hint small and pointed.
+
+use super::CorpusError;
+use crate::motion::rotation::{EulerOrder, nearest_equivalent_euler, quat_to_euler};
+use crate::motion::{Clip, Proportions, Skeleton, beat_skeleton, write_bvh_file};
+use crate::policy::TeachingAct;
+use crate::reasoning::{Reasoner, Request, TemplateReasoner, normalise_word};
+use crate::rng::Rng;
+use crate::speech::{Tts, Word, format_textgrid, write_wav};
+use glam::{DQuat, DVec3};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// Corpus settings.
+#[derive(Debug, Clone)]
+pub struct SynthConfig {
+    /// Clips to write.
+    pub clips: usize,
+    /// Speakers the clips are spread over.
+    pub speakers: usize,
+    /// Motion frame rate of the BVH files (BEAT: 120).
+    pub fps: f64,
+    /// Seed of every random choice.
+    pub seed: u64,
+    /// The speech synthesiser.
+    pub tts: Tts,
+    /// The gesture style of each act.
+    pub styles: GestureStyles,
+}
+
+impl Default for SynthConfig {
+    fn default() -> Self {
+        SynthConfig {
+            clips: 64,
+            speakers: 4,
+            fps: 120.0,
+            seed: 1,
+            tts: Tts::default(),
+            styles: GestureStyles::default(),
+        }
+    }
+}
+
+/// What a synthesis wrote.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SynthSummary {
+    /// Clips written.
+    pub clips: usize,
+    /// Seconds of speech and motion.
+    pub seconds: f64,
+}
+
+const NAMES: [&str; 8] = [
+    "wayne", "scott", "solomon", "lawrence", "carla", "sophie", "miranda", "kieks",
+];
+const TOPICS: [&str; 8] = [
+    "fractions",
+    "photosynthesis",
+    "the water cycle",
+    "long division",
+    "verbs",
+    "gravity",
+    "decimals",
+    "the solar system",
+];
+
+/// An arm configuration: elevation from hanging down, azimuth from sideways towards forward,
+/// elbow flexion and wrist flexion, in degrees.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ArmPose {
+    elevation: f64,
+    azimuth: f64,
+    elbow: f64,
+    wrist: f64,
+}
+
+impl ArmPose {
+    const REST: ArmPose = ArmPose {
+        elevation: 8.0,
+        azimuth: 20.0,
+        elbow: 12.0,
+        wrist: 0.0,
+    };
+
+    fn lerp(self, o: ArmPose, s: f64) -> ArmPose {
+        ArmPose {
+            elevation: self.elevation + (o.elevation - self.elevation) * s,
+            azimuth: self.azimuth + (o.azimuth - self.azimuth) * s,
+            elbow: self.elbow + (o.elbow - self.elbow) * s,
+            wrist: self.wrist + (o.wrist - self.wrist) * s,
+        }
+    }
+
+    /// The largest difference of the four angles.
+    fn distance(self, o: ArmPose) -> f64 {
+        [
+            self.elevation - o.elevation,
+            self.azimuth - o.azimuth,
+            self.elbow - o.elbow,
+            self.wrist - o.wrist,
+        ]
+        .iter()
+        .fold(0.0f64, |m, d| m.max(d.abs()))
+    }
+
+    fn offset(self, rng: &mut Rng, amplitude: f64) -> ArmPose {
+        let mut r = || (rng.unit() * 2.0 - 1.0) * amplitude;
+        ArmPose {
+            elevation: (self.elevation + r()).clamp(0.0, 120.0),
+            azimuth: (self.azimuth + r()).clamp(-10.0, 100.0),
+            elbow: (self.elbow + r()).clamp(0.0, 130.0),
+            wrist: (self.wrist + 0.5 * r()).clamp(-40.0, 40.0),
+        }
+    }
+}
+
+/// How an act gestures.
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Style {
+    /// The gesture-space pose strokes start from.
+    base: ArmPose,
+    /// The stroke's set movement from the base pose (for example an opening sweep).
+    sweep: ArmPose,
+    /// Random offset of a stroke's target (degrees).
+    amplitude: f64,
+    /// Stroke duration (s) and its random spread (share).
+    stroke: f64,
+    stroke_spread: f64,
+    /// Hold after a stroke (s).
+    hold: f64,
+    /// Preparation from rest (s).
+    preparation: f64,
+    /// Shortest time between strokes (s).
+    interval: f64,
+    /// Probability that both hands move (else the right one).
+    both_hands: f64,
+    /// Random timing shift of strokes (s).
+    timing_jitter: f64,
+    /// Fast tremor-like jitter on the arms (degrees).
+    jitter: f64,
+    /// Head nod on strokes (degrees) and sideways tilt while the act lasts.
+    nod: f64,
+    tilt: f64,
+    /// Torso lean forward (degrees).
+    lean: f64,
+    /// Strokes on every word instead of stressed ones (regular beats).
+    every_word: bool,
+    /// Probability that a word that could carry a stroke gets none (irregular rhythm).
+    skip: f64,
+}
+
+/// The gesture style of every act (assets/config/gesture_styles.toml).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GestureStyles {
+    praise: Style,
+    hint: Style,
+    explain: Style,
+    checkin: Style,
+    slow_down: Style,
+    challenge: Style,
+    neutral: Style,
+    unclear: Style,
+}
+
+/// The embedded default styles.
+pub const DEFAULT_STYLES_TOML: &str = include_str!("../../../assets/config/gesture_styles.toml");
+
+impl Default for GestureStyles {
+    fn default() -> Self {
+        GestureStyles::from_toml(DEFAULT_STYLES_TOML, "assets/config/gesture_styles.toml")
+            .unwrap_or_else(|e| panic!("the embedded gesture styles are broken: {e}"))
+    }
+}
+
+impl GestureStyles {
+    /// Parses a styles file; every act and key is required, unknown keys are errors.
+    pub fn from_toml(text: &str, source: &str) -> Result<GestureStyles, CorpusError> {
+        toml::from_str(text).map_err(|e| CorpusError::Config {
+            file: source.to_string(),
+            message: e.to_string(),
+        })
+    }
+
+    fn of(&self, act: TeachingAct) -> &Style {
+        match act {
+            TeachingAct::Praise => &self.praise,
+            TeachingAct::Hint => &self.hint,
+            TeachingAct::Explain => &self.explain,
+            TeachingAct::Checkin => &self.checkin,
+            TeachingAct::SlowDown => &self.slow_down,
+            TeachingAct::Challenge => &self.challenge,
+            TeachingAct::Neutral => &self.neutral,
+            TeachingAct::Unclear => &self.unclear,
+        }
+    }
+}
+
+const STOPWORDS: [&str; 24] = [
+    "a", "an", "the", "is", "it", "to", "of", "and", "or", "in", "on", "at", "we", "you", "i",
+    "that", "this", "be", "are", "for", "with", "as", "so", "let",
+];
+
+/// A pause after which the arms retract to rest (s), and the retraction's duration.
+const RETRACT_GAP: f64 = 1.6;
+const RETRACTION: f64 = 0.7;
+
+/// A keyframe of one arm: at `time` the arm reaches `pose`.
+#[derive(Debug, Clone, Copy)]
+struct Key {
+    time: f64,
+    pose: ArmPose,
+}
+
+/// The keyframes of both arms and the head events of a clip.
+struct Choreography {
+    arms: [Vec<Key>; 2],
+    nods: Vec<(f64, f64)>,
+}
+
+fn choreograph(
+    styles: &GestureStyles,
+    words: &[Word],
+    acts: &[TeachingAct],
+    duration: f64,
+    rng: &mut Rng,
+) -> Choreography {
+    // A clip is cut from a continuing conversation (as BEAT's are): the hands start in the
+    // first act's gesture space, not at rest.
+    let start_pose = acts.first().map_or(ArmPose::REST, |&a| styles.of(a).base);
+    let mut arms: [Vec<Key>; 2] = std::array::from_fn(|_| {
+        vec![Key {
+            time: 0.0,
+            pose: start_pose,
+        }]
+    });
+    let mut nods = Vec::new();
+    let mut last_stroke = f64::NEG_INFINITY;
+    let mut beat = 1.0;
+    for (w, &act) in words.iter().zip(acts) {
+        let s = *styles.of(act);
+        let key = normalise_word(&w.text);
+        let stressed = s.every_word || (key.len() >= 4 && !STOPWORDS.contains(&key.as_str()));
+        let start = (w.start + (rng.unit() * 2.0 - 1.0) * s.timing_jitter).max(0.05);
+        if !stressed || start - last_stroke < s.interval || rng.unit() < s.skip {
+            continue;
+        }
+        last_stroke = start;
+        let length = s.stroke * (1.0 + (rng.unit() * 2.0 - 1.0) * s.stroke_spread).max(0.3);
+        let amplitude = s.amplitude
+            * if s.stroke_spread > 0.3 {
+                0.3 + 1.2 * rng.unit()
+            } else {
+                1.0
+            };
+        let both = rng.unit() < s.both_hands;
+        beat = -beat;
+        let target = if s.every_word {
+            // Regular beats: the same stroke each time, up and down in turn.
+            ArmPose {
+                elevation: s.base.elevation + beat * amplitude,
+                elbow: s.base.elbow - beat * amplitude * 0.5,
+                ..s.base
+            }
+        } else {
+            ArmPose {
+                elevation: s.base.elevation + s.sweep.elevation,
+                azimuth: s.base.azimuth + s.sweep.azimuth,
+                elbow: s.base.elbow + s.sweep.elbow,
+                wrist: s.base.wrist + s.sweep.wrist,
+            }
+            .offset(rng, amplitude)
+        };
+        // The stroke begins just before its word.
+        let onset = (start - 0.1).max(0.05);
+        for (side, keys) in arms.iter_mut().enumerate() {
+            // side 0: right, 1: left. One-handed strokes use the right hand.
+            if side == 1 && !both {
+                continue;
+            }
+            let mirror = if side == 1 && !s.every_word {
+                target.offset(rng, amplitude * 0.2)
+            } else {
+                target
+            };
+            let last = keys.last().map_or(0.0, |k| k.time);
+            if onset - last > RETRACT_GAP + s.preparation {
+                // A long pause: retract to rest, then prepare again.
+                keys.push(Key {
+                    time: last + RETRACTION,
+                    pose: ArmPose::REST,
+                });
+            }
+            let previous = keys.last().copied().unwrap_or(Key {
+                time: 0.0,
+                pose: ArmPose::REST,
+            });
+            // Moving into another gesture space takes the style's preparation time, even if
+            // the stroke then comes a little after its word.
+            let far = previous.pose.distance(s.base) > 10.0;
+            // Back to the base pose after a stroke at the stroke's own pace, then wait there.
+            let mut previous = previous;
+            if !far && previous.pose != s.base && onset - previous.time > length + 0.05 {
+                previous = Key {
+                    time: previous.time + length,
+                    pose: s.base,
+                };
+                keys.push(previous);
+            }
+            let ready = onset.max(previous.time + if far { s.preparation } else { 0.5 * length });
+            keys.push(Key {
+                time: ready,
+                pose: s.base,
+            });
+            keys.push(Key {
+                time: ready + length,
+                pose: mirror,
+            });
+            keys.push(Key {
+                time: ready + length + s.hold,
+                pose: mirror,
+            });
+        }
+        nods.push((start + length * 0.5, s.nod));
+    }
+    // The hands retract at the end when the clip leaves time for it.
+    for keys in arms.iter_mut() {
+        let last = keys.last().map_or(0.0, |k| k.time);
+        if last + RETRACTION <= duration {
+            keys.push(Key {
+                time: last + RETRACTION,
+                pose: ArmPose::REST,
+            });
+        }
+    }
+    Choreography { arms, nods }
+}
+
+/// Minimum-jerk interpolation of keyframes at time `t`.
+fn pose_at(keys: &[Key], t: f64) -> ArmPose {
+    let i = keys.partition_point(|k| k.time <= t);
+    if i == 0 {
+        return keys[0].pose;
+    }
+    if i >= keys.len() {
+        return keys[keys.len() - 1].pose;
+    }
+    let (a, b) = (keys[i - 1], keys[i]);
+    let span = (b.time - a.time).max(1e-6);
+    let x = ((t - a.time) / span).clamp(0.0, 1.0);
+    let s = x * x * x * (10.0 - 15.0 * x + 6.0 * x * x);
+    a.pose.lerp(b.pose, s)
+}
+
+/// Smooth pseudo-random sway: a sum of slow sinusoids with random phases.
+struct Sway {
+    terms: Vec<(f64, f64, f64)>,
+}
+
+impl Sway {
+    fn new(rng: &mut Rng, amplitude: f64, max_hz: f64) -> Sway {
+        Sway {
+            terms: (0..3)
+                .map(|k| {
+                    (
+                        amplitude / (k + 1) as f64,
+                        max_hz * (0.3 + 0.7 * rng.unit()) / (k + 1) as f64,
+                        rng.unit() * std::f64::consts::TAU,
+                    )
+                })
+                .collect(),
+        }
+    }
+
+    fn at(&self, t: f64) -> f64 {
+        self.terms
+            .iter()
+            .map(|(a, f, p)| a * (std::f64::consts::TAU * f * t + p).sin())
+            .sum()
+    }
+}
+
+/// Local rotations of an arm: upper arm, forearm, hand. `sign` is +1 for the left arm
+/// (resting along +X), -1 for the right.
+fn arm_rotations(p: ArmPose, sign: f64) -> [DQuat; 3] {
+    let (e, a) = (p.elevation.to_radians(), p.azimuth.to_radians());
+    let rest = DVec3::new(sign, 0.0, 0.0);
+    let dir = DVec3::new(sign * e.sin() * a.cos(), -e.cos(), e.sin() * a.sin()).normalize();
+    let upper = DQuat::from_rotation_arc(rest, dir);
+    let forearm = DQuat::from_rotation_y(-sign * p.elbow.to_radians());
+    let hand = DQuat::from_rotation_z(sign * p.wrist.to_radians());
+    [upper, forearm, hand]
+}
+
+/// Writes the channels of a frame: positions equal to the offsets (the root's to its place),
+/// rotations as Euler degrees continuous with the previous frame.
+fn write_frame(
+    skeleton: &Skeleton,
+    rotations: &[DQuat],
+    root: DVec3,
+    previous: Option<&[f64]>,
+    out: &mut Vec<f64>,
+) {
+    let start = out.len();
+    for (j, joint) in skeleton.joints().iter().enumerate() {
+        let base = skeleton.channel_start(j);
+        let position = if joint.parent.is_none() {
+            root
+        } else {
+            joint.offset
+        };
+        // BEAT's six channels: X/Y/Z position, then Y X Z rotation.
+        let order =
+            EulerOrder::from_channels([joint.channels[3], joint.channels[4], joint.channels[5]])
+                .expect("the BEAT skeleton has rotation channels");
+        let mut angles = quat_to_euler(order, rotations[j]);
+        if let Some(prev) = previous {
+            let reference = [3, 4, 5].map(|k| prev[base + k].to_radians());
+            angles = nearest_equivalent_euler(order, angles, reference);
+        }
+        let round = |v: f64| (v * 1e4).round() / 1e4;
+        out.extend([position.x, position.y, position.z].map(round));
+        out.extend(angles.map(|a| round(a.to_degrees())));
+    }
+    debug_assert_eq!(out.len() - start, skeleton.channel_count());
+}
+
+/// The gesture of one utterance on a speaker's skeleton.
+fn gesture(
+    styles: &GestureStyles,
+    skeleton: &Skeleton,
+    words: &[Word],
+    acts: &[TeachingAct],
+    duration: f64,
+    fps: f64,
+    rng: &mut Rng,
+) -> Result<Clip, CorpusError> {
+    let plan = choreograph(styles, words, acts, duration, rng);
+    let frames = (duration * fps).ceil() as usize + 1;
+    let find = |name: &str| skeleton.find(name);
+    let joint = |name: &str| find(name).expect("BEAT joint names");
+    let (spine, spine2, neck, head) = (
+        joint("Spine"),
+        joint("Spine2"),
+        joint("Neck"),
+        joint("Head"),
+    );
+    let arms = [
+        [joint("RightArm"), joint("RightForeArm"), joint("RightHand")],
+        [joint("LeftArm"), joint("LeftForeArm"), joint("LeftHand")],
+    ];
+    let fingers: Vec<(usize, bool)> = skeleton
+        .joints()
+        .iter()
+        .enumerate()
+        .filter(|(_, j)| j.name.contains("Hand") && j.name.ends_with(char::is_numeric))
+        .map(|(i, j)| (i, j.name.starts_with("RightHandIndex")))
+        .collect();
+    let breathing = Sway::new(rng, 1.2, 0.3);
+    let sway = [Sway::new(rng, 2.0, 0.25), Sway::new(rng, 2.0, 0.25)];
+    let head_sway = Sway::new(rng, 2.5, 0.2);
+    let root_sway = Sway::new(rng, 1.0, 0.15);
+    let shiver = Sway::new(rng, 1.0, 6.0);
+    let rest_height = skeleton.joints()[0].offset.y;
+    let word_act = |t: f64| -> TeachingAct {
+        let i = words.partition_point(|w| w.start <= t);
+        acts[i.saturating_sub(1).min(acts.len().saturating_sub(1))]
+    };
+    let mut values = Vec::with_capacity(frames * skeleton.channel_count());
+    let mut rotations = vec![DQuat::IDENTITY; skeleton.len()];
+    let mut tilt = 0.0;
+    for f in 0..frames {
+        let t = f as f64 / fps;
+        let act = if acts.is_empty() {
+            TeachingAct::Neutral
+        } else {
+            word_act(t)
+        };
+        let s = *styles.of(act);
+        rotations.fill(DQuat::IDENTITY);
+        // Torso: breathing, lean, slow sway.
+        rotations[spine] = DQuat::from_rotation_x((breathing.at(t) + s.lean * 0.5).to_radians());
+        rotations[spine2] = DQuat::from_rotation_y(root_sway.at(t).to_radians())
+            * DQuat::from_rotation_x((s.lean * 0.5).to_radians());
+        // Head: nods on strokes, tilt while the act lasts (eased), slow sway.
+        let nod: f64 = plan
+            .nods
+            .iter()
+            .map(|&(at, amp)| {
+                let x = (t - at) / 0.18;
+                amp * (-x * x).exp()
+            })
+            .sum();
+        tilt += (s.tilt - tilt) * (1.0 / (0.4 * fps)).min(1.0);
+        rotations[neck] = DQuat::from_rotation_x((nod * 0.5).to_radians());
+        rotations[head] = DQuat::from_rotation_x((nod + head_sway.at(t) * 0.5).to_radians())
+            * DQuat::from_rotation_z(tilt.to_radians())
+            * DQuat::from_rotation_y(head_sway.at(t + 7.0).to_radians());
+        for (side, joints) in arms.iter().enumerate() {
+            let mut p = pose_at(&plan.arms[side], t);
+            p.elevation += sway[side].at(t);
+            p.elbow += sway[side].at(t + 3.0);
+            if s.jitter > 0.0 {
+                p.elevation += s.jitter * shiver.at(t + side as f64);
+                p.azimuth += s.jitter * shiver.at(t + 11.0 + side as f64);
+            }
+            let sign = if side == 0 { -1.0 } else { 1.0 };
+            let [upper, forearm, hand] = arm_rotations(p, sign);
+            rotations[joints[0]] = upper;
+            rotations[joints[1]] = forearm;
+            rotations[joints[2]] = hand;
+        }
+        // Fingers relaxed; the right index straight while hinting or challenging.
+        let pointing = matches!(act, TeachingAct::Hint | TeachingAct::Challenge);
+        for &(j, index) in &fingers {
+            let sign = if skeleton.joints()[j].name.starts_with("Left") {
+                1.0
+            } else {
+                -1.0
+            };
+            let curl: f64 = if index && pointing { 2.0 } else { 18.0 };
+            rotations[j] = DQuat::from_rotation_z(-sign * curl.to_radians());
+        }
+        let root = DVec3::new(
+            root_sway.at(t + 5.0) * 0.6,
+            rest_height + breathing.at(t + 1.0) * 0.1,
+            0.0,
+        );
+        let previous = if f > 0 {
+            let n = skeleton.channel_count();
+            Some(values[(f - 1) * n..f * n].to_vec())
+        } else {
+            None
+        };
+        write_frame(skeleton, &rotations, root, previous.as_deref(), &mut values);
+    }
+    Ok(Clip::new(skeleton.clone(), 1.0 / fps, values)?)
+}
+
+/// Proportions, voice pitch and pace of speaker `k`.
+fn speaker(k: usize, seed: u64) -> (Proportions, u32, u32) {
+    let mut rng = Rng::new(seed ^ (0x5EED_0000 + k as u64));
+    let p = Proportions {
+        height: 0.9 + 0.2 * rng.unit(),
+        arm: 0.93 + 0.14 * rng.unit(),
+        shoulders: 0.9 + 0.2 * rng.unit(),
+    };
+    (p, 35 + rng.below(40) as u32, 145 + rng.below(40) as u32)
+}
+
+/// BEAT file stem of clip `i` of speaker `k`: `<k>_<name>_0_<i>_<i>`.
+pub fn clip_stem(k: usize, i: usize) -> String {
+    format!("{}_{}_0_{}_{}", k + 1, NAMES[k % NAMES.len()], i + 1, i + 1)
+}
+
+/// The act-tagged stretches of timed words, as `act,start,end` CSV rows.
+fn act_rows(words: &[Word], acts: &[TeachingAct]) -> String {
+    let mut out = String::from("act,start,end\n");
+    let mut i = 0;
+    while i < words.len() {
+        let mut j = i;
+        while j + 1 < words.len() && acts[j + 1] == acts[i] {
+            j += 1;
+        }
+        out.push_str(&format!(
+            "{},{:.3},{:.3}\n",
+            acts[i].name(),
+            words[i].start,
+            words[j].end
+        ));
+        i = j + 1;
+    }
+    out
+}
+
+/// Semantic-gesture rows (BEAT `.txt`: name, start, end, duration, score, keywords) for the
+/// stressed words of each act.
+fn semantic_rows(words: &[Word], acts: &[TeachingAct]) -> String {
+    let mut out = String::new();
+    for (w, a) in words.iter().zip(acts) {
+        let key = normalise_word(&w.text);
+        if key.len() < 4 || STOPWORDS.contains(&key.as_str()) {
+            continue;
+        }
+        let kind = match a {
+            TeachingAct::Hint | TeachingAct::Challenge => "deictic",
+            TeachingAct::Explain => "metaphoric",
+            TeachingAct::Praise | TeachingAct::Checkin => "iconic",
+            _ => "beat",
+        };
+        out.push_str(&format!(
+            "{kind}\t{:.3}\t{:.3}\t{:.3}\t1.0\t{key}\n",
+            w.start,
+            w.end,
+            w.end - w.start
+        ));
+    }
+    out
+}
+
+/// Writes the procedural corpus into `dir` in the BEAT layout; `progress` is told after each
+/// clip.
+pub fn synthesize_corpus(
+    dir: &Path,
+    config: &SynthConfig,
+    progress: &mut dyn FnMut(usize),
+) -> Result<SynthSummary, CorpusError> {
+    let io = |p: &Path, e: std::io::Error| CorpusError::layout(p, e.to_string());
+    std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
+    let speakers = config.speakers.clamp(1, NAMES.len());
+    let mut seconds = 0.0;
+    for i in 0..config.clips {
+        let k = i % speakers;
+        let (proportions, pitch, speed) = speaker(k, config.seed);
+        let skeleton = beat_skeleton(proportions);
+        let mut rng = Rng::new(config.seed.wrapping_mul(0x9E37_79B9).wrapping_add(i as u64));
+        let act = TeachingAct::ALL[(i + rng.below(8)) % 8];
+        let mut reasoner = TemplateReasoner::new(rng.next_u64());
+        reasoner.multi_act = 0.7;
+        let plan = reasoner.plan(&Request {
+            act,
+            learner_text: "I think I added the two parts".into(),
+            topic: TOPICS[rng.below(TOPICS.len())].into(),
+            valence: 0.0,
+            arousal: 0.5,
+        });
+        let tts = Tts {
+            pitch,
+            speed,
+            ..config.tts.clone()
+        };
+        let utterance = tts.synthesize(&plan.speech)?;
+        let acts: Vec<TeachingAct> = plan.words().iter().map(|w| w.act).collect();
+        if acts.len() != utterance.words.len() {
+            return Err(CorpusError::layout(
+                dir,
+                format!(
+                    "clip {}: {} plan words but {} spoken words",
+                    i + 1,
+                    acts.len(),
+                    utterance.words.len()
+                ),
+            ));
+        }
+        let duration = utterance.audio.duration();
+        let clip = gesture(
+            &config.styles,
+            &skeleton,
+            &utterance.words,
+            &acts,
+            duration,
+            config.fps,
+            &mut rng,
+        )?;
+        let speaker_dir = dir.join((k + 1).to_string());
+        std::fs::create_dir_all(&speaker_dir).map_err(|e| io(&speaker_dir, e))?;
+        let stem = clip_stem(k, i);
+        let path = |ext: &str| -> PathBuf { speaker_dir.join(format!("{stem}.{ext}")) };
+        write_bvh_file(&clip, &path("bvh"))?;
+        write_wav(&path("wav"), &utterance.audio)?;
+        let write = |p: PathBuf, text: String| -> Result<(), CorpusError> {
+            crate::io::write_atomic(&p, text.as_bytes()).map_err(|e| io(&p, e))
+        };
+        write(
+            path("TextGrid"),
+            format_textgrid(&utterance.words, duration),
+        )?;
+        write(path("txt"), semantic_rows(&utterance.words, &acts))?;
+        write(path("acts.csv"), act_rows(&utterance.words, &acts))?;
+        seconds += duration;
+        progress(i + 1);
+    }
+    Ok(SynthSummary {
+        clips: config.clips,
+        seconds,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn minimum_jerk_keys_are_reached_and_held() {
+        let a = ArmPose::REST;
+        let b = ArmPose {
+            elevation: 60.0,
+            ..a
+        };
+        let keys = [Key { time: 0.0, pose: a }, Key { time: 1.0, pose: b }];
+        assert_eq!(pose_at(&keys, -1.0), a);
+        assert_eq!(pose_at(&keys, 2.0), b);
+        let mid = pose_at(&keys, 0.5).elevation;
+        assert!((mid - (a.elevation + b.elevation) / 2.0).abs() < 1e-9);
+        let early = pose_at(&keys, 0.1).elevation - a.elevation;
+        assert!(early < 0.01 * 52.0, "slow start: {early}");
+    }
+
+    #[test]
+    fn arm_poses_point_where_they_say() {
+        let down = arm_rotations(
+            ArmPose {
+                elevation: 0.0,
+                azimuth: 0.0,
+                elbow: 0.0,
+                wrist: 0.0,
+            },
+            1.0,
+        );
+        assert!((down[0] * DVec3::X - DVec3::NEG_Y).length() < 1e-9);
+        let forward = arm_rotations(
+            ArmPose {
+                elevation: 90.0,
+                azimuth: 90.0,
+                elbow: 0.0,
+                wrist: 0.0,
+            },
+            -1.0,
+        );
+        assert!((forward[0] * DVec3::NEG_X - DVec3::Z).length() < 1e-9);
+        // Elbow flexion of a hanging arm brings the hand forward.
+        let bent = arm_rotations(
+            ArmPose {
+                elevation: 0.0,
+                azimuth: 0.0,
+                elbow: 90.0,
+                wrist: 0.0,
+            },
+            1.0,
+        );
+        let hand_dir = bent[0] * (bent[1] * DVec3::X);
+        assert!(hand_dir.z > 0.99, "{hand_dir}");
+        let bent_r = arm_rotations(
+            ArmPose {
+                elevation: 0.0,
+                azimuth: 0.0,
+                elbow: 90.0,
+                wrist: 0.0,
+            },
+            -1.0,
+        );
+        assert!((bent_r[0] * (bent_r[1] * DVec3::NEG_X)).z > 0.99);
+    }
+
+    #[test]
+    fn act_rows_group_consecutive_words() {
+        let w = |t: &str, s: f64| Word {
+            text: t.into(),
+            start: s,
+            end: s + 0.2,
+        };
+        let words = [
+            w("Well", 0.0),
+            w("done.", 0.3),
+            w("Now", 1.0),
+            w("try.", 1.3),
+        ];
+        use TeachingAct::*;
+        let rows = act_rows(&words, &[Praise, Praise, Challenge, Challenge]);
+        assert_eq!(
+            rows,
+            "act,start,end\npraise,0.000,0.500\nchallenge,1.000,1.500\n"
+        );
+    }
+}

@@ -1,0 +1,314 @@
+//! Motion statistics of the paper's evaluation (4.2, Table 1): mean displacement amplitude,
+//! velocity magnitude, RMS jerk, motion energy and spatial range, computed from the world
+//! trajectories of the gesturing joints, plus the variability the paper uses to tell unclear
+//! from neutral motion. Positions are divided by the speaker's body size (hips to head at
+//! rest) so speakers of different heights compare.
+
+use crate::motion::{Clip, RoleMap, clip_positions, forward_kinematics};
+use glam::DVec3;
+
+/// Statistics of one stretch of motion.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MotionStats {
+    /// Mean displacement of a joint between consecutive frames (body sizes).
+    pub amplitude: f64,
+    /// Mean speed (body sizes per second).
+    pub velocity: f64,
+    /// Root mean square jerk (body sizes per second cubed).
+    pub jerk: f64,
+    /// Mean squared speed.
+    pub energy: f64,
+    /// Mean over joints of the diagonal of the box their trajectory fills (body sizes).
+    pub range: f64,
+    /// Irregularity: coefficient of variation of the speed peaks, i.e. how much one movement's
+    /// intensity differs from the next (0 with fewer than two peaks).
+    pub variability: f64,
+    /// Frames the statistics cover.
+    pub frames: usize,
+}
+
+/// Joints whose motion is measured: the arms, hands, neck and head (the gesture).
+pub fn gesture_joints(roles: &RoleMap) -> Vec<usize> {
+    use crate::motion::Role::*;
+    [
+        LeftUpperArm,
+        LeftForearm,
+        LeftHand,
+        RightUpperArm,
+        RightForearm,
+        RightHand,
+        Neck,
+        Head,
+    ]
+    .iter()
+    .map(|&r| roles.joint(r))
+    .collect()
+}
+
+/// Hips-to-head distance of the skeleton at rest, the unit of the statistics.
+pub fn body_size(clip: &Clip, roles: &RoleMap) -> f64 {
+    let rest = forward_kinematics(clip.skeleton(), &clip.skeleton().rest_frame());
+    let (a, b) = (
+        rest.positions[roles.joint(crate::motion::Role::Pelvis)],
+        rest.positions[roles.joint(crate::motion::Role::Head)],
+    );
+    (a.distance(b)).max(1e-9)
+}
+
+/// Per-frame positions of `joints` in body sizes, relative to the pelvis (root motion removed).
+pub fn gesture_trajectories(clip: &Clip, roles: &RoleMap) -> Vec<Vec<DVec3>> {
+    let joints = gesture_joints(roles);
+    let unit = body_size(clip, roles);
+    let pelvis = roles.joint(crate::motion::Role::Pelvis);
+    let n = clip.skeleton().len();
+    let all = clip_positions(clip);
+    all.chunks(n)
+        .map(|frame| {
+            joints
+                .iter()
+                .map(|&j| (frame[j] - frame[pelvis]) / unit)
+                .collect()
+        })
+        .collect()
+}
+
+/// Statistics of trajectories (`frames x joints`) at `fps`. Fewer than four frames give zeros.
+pub fn motion_stats(trajectories: &[Vec<DVec3>], fps: f64) -> MotionStats {
+    let t = trajectories.len();
+    if t < 4 || trajectories[0].is_empty() {
+        return MotionStats {
+            frames: t,
+            ..MotionStats::default()
+        };
+    }
+    let j = trajectories[0].len();
+    let mut displacement = 0.0;
+    let mut energy = 0.0;
+    let mut speeds = Vec::with_capacity(t - 1);
+    for pair in trajectories.windows(2) {
+        let mut frame_speed = 0.0;
+        for (now, before) in pair[1].iter().zip(&pair[0]) {
+            let d = now.distance(*before);
+            displacement += d;
+            energy += (d * fps).powi(2);
+            frame_speed += d * fps;
+        }
+        speeds.push(frame_speed / j as f64);
+    }
+    let pairs = ((t - 1) * j) as f64;
+    let mut jerk2 = 0.0;
+    for w in trajectories.windows(4) {
+        for (((a, b), c), d) in w[3].iter().zip(&w[2]).zip(&w[1]).zip(&w[0]) {
+            let third = *a - 3.0 * *b + 3.0 * *c - *d;
+            jerk2 += (third * fps.powi(3)).length_squared();
+        }
+    }
+    let range = (0..j)
+        .map(|k| {
+            let (lo, hi) = trajectories.iter().fold(
+                (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+                |(lo, hi), frame| (lo.min(frame[k]), hi.max(frame[k])),
+            );
+            (hi - lo).length()
+        })
+        .sum::<f64>()
+        / j as f64;
+    let peaks = speed_peaks(&speeds);
+    MotionStats {
+        amplitude: displacement / pairs,
+        velocity: displacement / pairs * fps,
+        jerk: (jerk2 / ((t - 3) * j) as f64).sqrt(),
+        energy: energy / pairs,
+        range,
+        variability: coefficient_of_variation(&peaks),
+        frames: t,
+    }
+}
+
+/// Local maxima of a speed series (each movement's peak), ignoring those under a tenth of the
+/// largest, which are idle sway.
+fn speed_peaks(speeds: &[f64]) -> Vec<f64> {
+    let top = speeds.iter().copied().fold(0.0f64, f64::max);
+    (1..speeds.len().saturating_sub(1))
+        .filter(|&i| {
+            speeds[i] > speeds[i - 1] && speeds[i] >= speeds[i + 1] && speeds[i] > 0.1 * top
+        })
+        .map(|i| speeds[i])
+        .collect()
+}
+
+/// Standard deviation over mean (0 for fewer than two values or a zero mean).
+fn coefficient_of_variation(values: &[f64]) -> f64 {
+    if values.len() < 2 {
+        return 0.0;
+    }
+    let mean = values.iter().sum::<f64>() / values.len() as f64;
+    if mean <= 0.0 {
+        return 0.0;
+    }
+    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / values.len() as f64;
+    var.sqrt() / mean
+}
+
+/// Frame-weighted mean of statistics (of several stretches of one condition).
+pub fn pooled(stats: &[MotionStats]) -> MotionStats {
+    let total: usize = stats.iter().map(|s| s.frames).sum();
+    if total == 0 {
+        return MotionStats::default();
+    }
+    let w = |f: fn(&MotionStats) -> f64| {
+        stats.iter().map(|s| f(s) * s.frames as f64).sum::<f64>() / total as f64
+    };
+    MotionStats {
+        amplitude: w(|s| s.amplitude),
+        velocity: w(|s| s.velocity),
+        jerk: w(|s| s.jerk),
+        energy: w(|s| s.energy),
+        range: w(|s| s.range),
+        variability: w(|s| s.variability),
+        frames: total,
+    }
+}
+
+/// Accumulates statistics per teaching act over stretches of frames that share an act.
+#[derive(Debug, Clone, Default)]
+pub struct ActStatistics {
+    stretches: [Vec<MotionStats>; 8],
+    peaks: [Vec<f64>; 8],
+}
+
+impl ActStatistics {
+    /// Adds a clip with one act per frame (a schedule at the clip's frame rate). Stretches
+    /// shorter than `min_frames` are left out, since their statistics are mostly transition.
+    pub fn add(
+        &mut self,
+        clip: &Clip,
+        roles: &RoleMap,
+        schedule: &[crate::policy::TeachingAct],
+        min_frames: usize,
+    ) {
+        let trajectories = gesture_trajectories(clip, roles);
+        let n = trajectories.len().min(schedule.len());
+        let mut start = 0;
+        while start < n {
+            let mut end = start;
+            while end < n && schedule[end] == schedule[start] {
+                end += 1;
+            }
+            if end - start >= min_frames.max(4) {
+                let part = &trajectories[start..end];
+                let k = schedule[start].index();
+                self.stretches[k].push(motion_stats(part, clip.fps()));
+                let speeds: Vec<f64> = part
+                    .windows(2)
+                    .map(|p| {
+                        p[1].iter()
+                            .zip(&p[0])
+                            .map(|(a, b)| a.distance(*b))
+                            .sum::<f64>()
+                            * clip.fps()
+                            / p[0].len().max(1) as f64
+                    })
+                    .collect();
+                self.peaks[k].extend(speed_peaks(&speeds));
+            }
+            start = end;
+        }
+    }
+
+    /// Pooled statistics per act (`None` for an act never seen); the variability is that of
+    /// every movement peak of the act together.
+    pub fn per_act(&self) -> [Option<MotionStats>; 8] {
+        std::array::from_fn(|k| {
+            (!self.stretches[k].is_empty()).then(|| MotionStats {
+                variability: coefficient_of_variation(&self.peaks[k]),
+                ..pooled(&self.stretches[k])
+            })
+        })
+    }
+
+    /// The paper's Table 1: each statistic divided by its maximum over the acts, plus the
+    /// frames and variability columns.
+    pub fn table(&self) -> String {
+        use crate::policy::TeachingAct;
+        let per = self.per_act();
+        let max = |f: fn(&MotionStats) -> f64| {
+            per.iter()
+                .flatten()
+                .map(f)
+                .fold(f64::MIN_POSITIVE, f64::max)
+        };
+        type Column = (&'static str, fn(&MotionStats) -> f64);
+        let cols: [Column; 6] = [
+            ("amplitude", |s| s.amplitude),
+            ("velocity", |s| s.velocity),
+            ("jerk", |s| s.jerk),
+            ("energy", |s| s.energy),
+            ("range", |s| s.range),
+            ("variability", |s| s.variability),
+        ];
+        let maxima: Vec<f64> = cols.iter().map(|(_, f)| max(*f)).collect();
+        let mut out = format!("{:<10}", "act");
+        for (name, _) in &cols {
+            out.push_str(&format!(" {name:>11}"));
+        }
+        out.push_str("      frames\n");
+        for act in TeachingAct::ALL {
+            let Some(s) = per[act.index()] else { continue };
+            out.push_str(&format!("{:<10}", act.name()));
+            for ((_, f), m) in cols.iter().zip(&maxima) {
+                out.push_str(&format!(" {:>11.2}", f(&s) / m));
+            }
+            out.push_str(&format!(" {:>11}\n", s.frames));
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn statistics_of_known_motions() {
+        // One joint moving at constant speed 0.3 units/s along x at 30 fps.
+        let line: Vec<Vec<DVec3>> = (0..31)
+            .map(|f| vec![DVec3::new(0.01 * f as f64, 0.0, 0.0)])
+            .collect();
+        let s = motion_stats(&line, 30.0);
+        assert!((s.amplitude - 0.01).abs() < 1e-12);
+        assert!((s.velocity - 0.3).abs() < 1e-9);
+        assert!(s.jerk < 1e-6, "constant velocity has no jerk: {}", s.jerk);
+        assert!((s.energy - 0.09).abs() < 1e-9);
+        assert!((s.range - 0.3).abs() < 1e-9);
+        assert!(s.variability < 1e-9);
+        // The same path twice as fast doubles velocity, quadruples energy, keeps the range.
+        let fast: Vec<Vec<DVec3>> = (0..16)
+            .map(|f| vec![DVec3::new(0.02 * f as f64, 0.0, 0.0)])
+            .collect();
+        let t = motion_stats(&fast, 30.0);
+        assert!((t.velocity / s.velocity - 2.0).abs() < 1e-9);
+        assert!((t.energy / s.energy - 4.0).abs() < 1e-9);
+        assert!((t.range - s.range).abs() < 1e-9);
+        // Movements of equal intensity are regular; of unequal intensity, irregular.
+        let beats = |amplitudes: &[f64]| -> Vec<Vec<DVec3>> {
+            let mut x = 0.0;
+            (0..60)
+                .map(|f| {
+                    let a = amplitudes[(f / 10) % amplitudes.len()];
+                    x += a * (std::f64::consts::PI * (f % 10) as f64 / 10.0).sin();
+                    vec![DVec3::new(x, 0.0, 0.0)]
+                })
+                .collect()
+        };
+        let regular = motion_stats(&beats(&[0.01]), 30.0);
+        let irregular = motion_stats(&beats(&[0.004, 0.02, 0.01]), 30.0);
+        assert!(regular.variability < 0.05, "{regular:?}");
+        assert!(irregular.variability > 0.3, "{irregular:?}");
+        let u = irregular;
+        assert!(u.jerk > regular.jerk);
+        let p = pooled(&[s, t]);
+        assert_eq!(p.frames, 47);
+        assert!(p.velocity > s.velocity && p.velocity < t.velocity);
+    }
+}
