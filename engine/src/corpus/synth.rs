@@ -68,7 +68,7 @@ const TOPICS: [&str; 8] = [
     "photosynthesis",
     "the water cycle",
     "long division",
-    "verbs",
+    "grammar",
     "gravity",
     "decimals",
     "the solar system",
@@ -448,7 +448,7 @@ fn gesture(
     rng: &mut Rng,
 ) -> Result<Clip, CorpusError> {
     let plan = choreograph(styles, words, acts, duration, rng);
-    let frames = (duration * fps).ceil() as usize + 1;
+    let frames = ((duration * fps).round() as usize).max(2);
     let find = |name: &str| skeleton.find(name);
     let joint = |name: &str| find(name).expect("BEAT joint names");
     let (spine, spine2, neck, head) = (
