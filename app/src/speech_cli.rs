@@ -4,7 +4,9 @@
 use anyhow::{Context, Result, bail};
 use clap::Subcommand;
 use engine::policy::TeachingAct;
-use engine::reasoning::{LlmConfig, LlmReasoner, PlanSource, Reasoner, Request, TemplateReasoner};
+use engine::reasoning::{
+    Constraint, LlmConfig, LlmReasoner, PlanSource, Reasoner, Request, TemplateReasoner,
+};
 use engine::speech::{Tts, format_tsv, write_wav};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -53,24 +55,53 @@ pub struct ServerArgs {
     /// Time limit of one attempt, milliseconds.
     #[arg(long, default_value_t = 2000)]
     pub timeout_ms: u64,
-    /// Attempts after the first.
+    /// Retries after a failed request (timeouts, HTTP errors).
     #[arg(long, default_value_t = 2)]
     pub retries: usize,
+    /// How decoding is constrained: auto (JSON schema, JSON mode if the server refuses it),
+    /// json-schema, ollama, json-object or none (the prompt alone).
+    #[arg(long, default_value = "auto")]
+    pub constrain: String,
+    /// Do not send an invalid answer back for repair.
+    #[arg(long)]
+    pub no_repair: bool,
+}
+
+/// Either reasoner, keeping the LLM one reachable for its attempt records.
+enum AnyReasoner {
+    Template(TemplateReasoner),
+    Llm(Box<LlmReasoner>),
+}
+
+impl AnyReasoner {
+    fn plan(&mut self, request: &Request) -> engine::reasoning::Plan {
+        match self {
+            AnyReasoner::Template(r) => r.plan(request),
+            AnyReasoner::Llm(r) => r.plan(request),
+        }
+    }
 }
 
 impl ServerArgs {
-    fn reasoner(&self, seed: u64) -> Box<dyn Reasoner> {
-        match &self.llm {
+    fn reasoner(&self, seed: u64) -> Result<AnyReasoner> {
+        Ok(match &self.llm {
             Some(url) => {
                 let mut config = LlmConfig::new(url);
                 config.model = self.model.clone();
                 config.timeout = Duration::from_millis(self.timeout_ms);
                 config.retries = self.retries;
                 config.api_key = std::env::var("RGVLMD_LLM_KEY").ok();
-                Box::new(LlmReasoner::new(config, seed))
+                config.constraint = Constraint::parse(&self.constrain).with_context(|| {
+                    format!(
+                        "unknown --constrain {:?}; expected auto, json-schema, ollama, json-object or none",
+                        self.constrain
+                    )
+                })?;
+                config.repair = !self.no_repair;
+                AnyReasoner::Llm(Box::new(LlmReasoner::new(config, seed)))
             }
-            None => Box::new(TemplateReasoner::new(seed)),
-        }
+            None => AnyReasoner::Template(TemplateReasoner::new(seed)),
+        })
     }
 }
 
@@ -119,7 +150,7 @@ pub fn run_reason(command: ReasonCommand) -> Result<()> {
                 valence: 0.0,
                 arousal: 0.5,
             };
-            let plan = server.reasoner(seed).plan(&request);
+            let plan = server.reasoner(seed)?.plan(&request);
             println!("{}", serde_json::to_string_pretty(&plan)?);
             Ok(())
         }
@@ -127,8 +158,10 @@ pub fn run_reason(command: ReasonCommand) -> Result<()> {
             if n == 0 {
                 bail!("--n must be at least 1");
             }
-            let mut reasoner = server.reasoner(1);
-            let (mut valid, mut fallbacks, mut multi, mut from_server) = (0, 0, 0, 0);
+            let mut reasoner = server.reasoner(1)?;
+            let (mut valid, mut first_valid, mut fallbacks, mut multi, mut from_server) =
+                (0, 0, 0, 0, 0);
+            let (mut tokens, mut token_time) = (0u64, 0.0f64);
             let mut latencies = Vec::with_capacity(n);
             let mut reasons: Vec<String> = Vec::new();
             let progress = indicatif::ProgressBar::new(n as u64);
@@ -149,38 +182,58 @@ pub fn run_reason(command: ReasonCommand) -> Result<()> {
                 if plan.segments.len() > 1 {
                     multi += 1;
                 }
-                if matches!(plan.source, PlanSource::Llm { .. }) {
-                    from_server += 1;
+                match &plan.source {
+                    PlanSource::Llm { repaired, .. } => {
+                        from_server += 1;
+                        if !repaired {
+                            first_valid += 1;
+                        }
+                    }
+                    PlanSource::Fallback { reason } => {
+                        fallbacks += 1;
+                        if reasons.len() < 3 {
+                            reasons.push(reason.clone());
+                        }
+                    }
+                    PlanSource::Template => {}
                 }
-                if let PlanSource::Fallback { reason } = &plan.source {
-                    fallbacks += 1;
-                    if reasons.len() < 3 {
-                        reasons.push(reason.clone());
+                if let AnyReasoner::Llm(r) = &reasoner {
+                    for a in &r.last_attempts {
+                        if let Some(t) = a.completion_tokens {
+                            tokens += t;
+                            token_time += a.latency.as_secs_f64();
+                        }
                     }
                 }
                 progress.inc(1);
             }
             progress.finish_and_clear();
             latencies.sort();
+            let pct = |k: usize| 100.0 * k as f64 / n as f64;
             let source = server.llm.as_deref().unwrap_or("template reasoner");
             println!("reasoner: {source}");
             println!("plans: {n}");
-            println!("valid: {valid} ({:.1}%)", 100.0 * valid as f64 / n as f64);
-            println!(
-                "multi-act: {multi} ({:.1}%)",
-                100.0 * multi as f64 / n as f64
-            );
-            if server.llm.is_some() {
+            println!("valid: {valid} ({:.1}%)", pct(valid));
+            println!("multi-act: {multi} ({:.1}%)", pct(multi));
+            if let AnyReasoner::Llm(r) = &reasoner {
+                println!("constraint: {:?}", r.effective_constraint());
+                println!(
+                    "valid from the server before repair: {first_valid} ({:.1}%)",
+                    pct(first_valid)
+                );
                 println!(
                     "valid from the server: {from_server} ({:.1}%)",
-                    100.0 * from_server as f64 / n as f64
+                    pct(from_server)
                 );
-                println!(
-                    "fallbacks: {fallbacks} ({:.1}%)",
-                    100.0 * fallbacks as f64 / n as f64
-                );
+                println!("fallbacks: {fallbacks} ({:.1}%)", pct(fallbacks));
                 for r in &reasons {
                     println!("  fallback reason: {r}");
+                }
+                if token_time > 0.0 {
+                    println!(
+                        "tokens per second: {:.1} ({tokens} generated tokens)",
+                        tokens as f64 / token_time
+                    );
                 }
             }
             println!(

@@ -10,7 +10,7 @@
 pub mod llm;
 pub mod template;
 
-pub use llm::{LlmConfig, LlmReasoner};
+pub use llm::{Constraint, LlmConfig, LlmReasoner};
 pub use template::TemplateReasoner;
 
 use crate::policy::TeachingAct;
@@ -61,6 +61,8 @@ pub enum PlanSource {
     Llm {
         /// The attempt whose answer passed validation.
         attempt: usize,
+        /// Whether that answer came from the repair request (after an invalid one).
+        repaired: bool,
     },
     /// The template reasoner, after the LLM server failed.
     Fallback {
