@@ -26,7 +26,7 @@ fn serve(replies: Vec<Reply>) -> (String, Arc<Mutex<Vec<serde_json::Value>>>) {
     serve_with(replies, true)
 }
 
-/// As `serve`; when `schemas` is false, a request with a `json_schema` response format gets
+/// As `serve`; when `schemas` is false, a request with a schema in its response format gets
 /// HTTP 400, as from a server without constrained decoding, and does not use up a reply.
 fn serve_with(replies: Vec<Reply>, schemas: bool) -> (String, Arc<Mutex<Vec<serde_json::Value>>>) {
     let listener = TcpListener::bind("127.0.0.1:0").unwrap();
@@ -60,7 +60,9 @@ fn serve_with(replies: Vec<Reply>, schemas: bool) -> (String, Arc<Mutex<Vec<serd
                 reader.read_exact(&mut body).unwrap();
                 let request: serde_json::Value = serde_json::from_slice(&body).unwrap();
                 log.lock().unwrap().push(request.clone());
-                if !schemas && request["response_format"]["type"] == "json_schema" {
+                let has_schema = request["response_format"]["type"] == "json_schema"
+                    || request["response_format"].get("schema").is_some();
+                if !schemas && has_schema {
                     let body =
                         r#"{"error": {"message": "response_format json_schema is not supported"}}"#;
                     let _ = write!(
@@ -206,7 +208,7 @@ fn the_schema_is_not_sent_to_a_server_that_refuses_it() {
         matches!(
             plan.source,
             PlanSource::Llm {
-                attempt: 2,
+                attempt: 3,
                 repaired: false
             }
         ),
@@ -225,7 +227,18 @@ fn the_schema_is_not_sent_to_a_server_that_refuses_it() {
         .iter()
         .map(|b| b["response_format"]["type"].as_str().unwrap_or("none"))
         .collect();
-    assert_eq!(kinds, ["json_schema", "json_object", "json_object"]);
+    assert_eq!(
+        kinds,
+        ["json_schema", "json_object", "json_object", "json_object"]
+    );
+    assert!(
+        seen[1]["response_format"]["schema"].is_object(),
+        "llama-cpp-python's form"
+    );
+    assert!(
+        seen[2]["response_format"].get("schema").is_none()
+            && seen[3]["response_format"].get("schema").is_none()
+    );
 }
 
 #[test]
@@ -235,6 +248,7 @@ fn configured_constraints_shape_the_request() {
         (Constraint::JsonObject, "json_object"),
         (Constraint::Ollama, "format"),
         (Constraint::JsonSchema, "json_schema"),
+        (Constraint::JsonObjectSchema, "json_object"),
     ] {
         let (url, seen) = serve(vec![Reply::Content(VALID.into())]);
         let mut config = LlmConfig::new(&url);

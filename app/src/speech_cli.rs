@@ -58,8 +58,9 @@ pub struct ServerArgs {
     /// Retries after a failed request (timeouts, HTTP errors).
     #[arg(long, default_value_t = 2)]
     pub retries: usize,
-    /// How decoding is constrained: auto (JSON schema, JSON mode if the server refuses it),
-    /// json-schema, ollama, json-object or none (the prompt alone).
+    /// How decoding is constrained: auto (the JSON schema in the first form the server
+    /// takes), json-schema, json-object-schema (llama-cpp-python), ollama, json-object or none
+    /// (the prompt alone).
     #[arg(long, default_value = "auto")]
     pub constrain: String,
     /// Do not send an invalid answer back for repair.
@@ -93,7 +94,7 @@ impl ServerArgs {
                 config.api_key = std::env::var("RGVLMD_LLM_KEY").ok();
                 config.constraint = Constraint::parse(&self.constrain).with_context(|| {
                     format!(
-                        "unknown --constrain {:?}; expected auto, json-schema, ollama, json-object or none",
+                        "unknown --constrain {:?}; expected auto, json-schema, json-object-schema, ollama, json-object or none",
                         self.constrain
                     )
                 })?;

@@ -17,11 +17,14 @@ use std::time::Duration;
 /// How the server is asked to keep to the plan's format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Constraint {
-    /// Send the JSON schema as `response_format` `json_schema`; if the server refuses it
-    /// (HTTP 4xx), fall back to `json_object` for the rest of the session.
+    /// The JSON schema as `response_format` `json_schema`; if the server refuses it, the
+    /// schema inside `json_object` (llama-cpp-python's form); if that is refused too, plain
+    /// `json_object`, for the rest of the session.
     Auto,
     /// OpenAI-style `response_format: {"type": "json_schema", ...}` (llama.cpp server, vLLM).
     JsonSchema,
+    /// `response_format: {"type": "json_object", "schema": ...}` (llama-cpp-python's server).
+    JsonObjectSchema,
     /// Ollama's `format` field holding the schema.
     Ollama,
     /// `response_format: {"type": "json_object"}`: any JSON, no schema.
@@ -36,6 +39,7 @@ impl Constraint {
         Some(match name {
             "auto" => Constraint::Auto,
             "json-schema" => Constraint::JsonSchema,
+            "json-object-schema" => Constraint::JsonObjectSchema,
             "ollama" => Constraint::Ollama,
             "json-object" => Constraint::JsonObject,
             "none" => Constraint::None,
@@ -136,8 +140,8 @@ pub struct LlmReasoner {
     fallback: TemplateReasoner,
     /// The attempts of the last `plan` call.
     pub last_attempts: Vec<Attempt>,
-    /// Set once the server has refused a JSON schema (under `Constraint::Auto`).
-    schema_refused: bool,
+    /// How many forms of the schema the server has refused (under `Constraint::Auto`).
+    refusals: usize,
 }
 
 /// The shape the server is asked to answer in.
@@ -257,15 +261,18 @@ impl LlmReasoner {
             agent,
             fallback: TemplateReasoner::new(seed),
             last_attempts: Vec::new(),
-            schema_refused: false,
+            refusals: 0,
         }
     }
 
     /// The constraint the next request uses.
     pub fn effective_constraint(&self) -> Constraint {
         match self.config.constraint {
-            Constraint::Auto if self.schema_refused => Constraint::JsonObject,
-            Constraint::Auto => Constraint::JsonSchema,
+            Constraint::Auto => match self.refusals {
+                0 => Constraint::JsonSchema,
+                1 => Constraint::JsonObjectSchema,
+                _ => Constraint::JsonObject,
+            },
             other => other,
         }
     }
@@ -283,6 +290,10 @@ impl LlmReasoner {
                     "type": "json_schema",
                     "json_schema": {"name": "teaching_plan", "strict": true, "schema": answer_schema()},
                 });
+            }
+            Constraint::JsonObjectSchema => {
+                body["response_format"] =
+                    serde_json::json!({"type": "json_object", "schema": answer_schema()});
             }
             Constraint::Ollama => body["format"] = answer_schema(),
             Constraint::JsonObject => {
@@ -325,8 +336,14 @@ impl LlmReasoner {
             .map_err(|e| timeout(e, "reading the answer failed"))?;
         if status != 200 {
             let head: String = text.chars().take(200).collect();
-            let refused = (400..500).contains(&status)
-                && matches!(constraint, Constraint::JsonSchema | Constraint::Auto);
+            // Servers refuse a response format they do not know with a 4xx, or (FastAPI-based
+            // ones such as llama-cpp-python) a 500 that names the field.
+            let refused = matches!(
+                constraint,
+                Constraint::JsonSchema | Constraint::JsonObjectSchema
+            ) && ((400..500).contains(&status)
+                || text.contains("response_format")
+                || text.contains("json_schema"));
             return Err((format!("HTTP {status}: {head}"), refused));
         }
         let completion: Completion = serde_json::from_str(&text)
@@ -370,15 +387,12 @@ impl Reasoner for LlmReasoner {
             };
             match answer {
                 Err((why, refused)) => {
-                    if refused && self.config.constraint == Constraint::Auto {
-                        // The server does not take schemas: ask again without, at no cost to
-                        // the retry budget.
-                        self.schema_refused = true;
-                        record(
-                            Some(format!("{why} (schema refused; JSON mode from now on)")),
-                            None,
-                        );
-                        reasons.push(format!("attempt {attempt}: schema refused"));
+                    if refused && self.config.constraint == Constraint::Auto && self.refusals < 2 {
+                        // The server does not take this form of the schema: ask again with the
+                        // next, at no cost to the retry budget.
+                        record(Some(format!("{why} (refused)")), None);
+                        self.refusals += 1;
+                        reasons.push(format!("attempt {attempt}: {constraint:?} refused"));
                         continue;
                     }
                     record(Some(why.clone()), None);
