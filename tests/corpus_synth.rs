@@ -7,19 +7,12 @@ mod common;
 use engine::corpus::{ActPatterns, SynthConfig, read_beat, synthesize_corpus};
 use engine::metrics::ActStatistics;
 use engine::policy::TeachingAct;
-use engine::speech::Tts;
-
-fn tts() -> Option<Tts> {
-    let program = common::external_tool("RGVLMD_ESPEAK", "espeak-ng", &["--version"])?;
-    Some(Tts {
-        program,
-        ..Tts::default()
-    })
-}
 
 #[test]
 fn the_corpus_reads_back_as_beat_with_its_acts() {
-    let Some(tts) = tts() else { return };
+    let Some(tts) = common::espeak_tts() else {
+        return;
+    };
     let dir = tempfile::tempdir().unwrap();
     let config = SynthConfig {
         clips: 24,
@@ -90,7 +83,9 @@ fn the_corpus_reads_back_as_beat_with_its_acts() {
 
 #[test]
 fn motion_statistics_keep_the_order_of_table_1() {
-    let Some(tts) = tts() else { return };
+    let Some(tts) = common::espeak_tts() else {
+        return;
+    };
     let dir = tempfile::tempdir().unwrap();
     let config = SynthConfig {
         clips: 160,

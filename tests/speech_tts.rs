@@ -5,15 +5,7 @@ mod common;
 
 use engine::policy::TeachingAct;
 use engine::reasoning::{Plan, PlanSource, Segment};
-use engine::speech::{Tts, read_wav, write_wav};
-
-fn tts() -> Option<Tts> {
-    let program = common::external_tool("RGVLMD_ESPEAK", "espeak-ng", &["--version"])?;
-    Some(Tts {
-        program,
-        ..Tts::default()
-    })
-}
+use engine::speech::{read_wav, write_wav};
 
 /// RMS of the audio between two times.
 fn rms(samples: &[f32], rate: u32, from: f64, to: f64) -> f32 {
@@ -24,7 +16,9 @@ fn rms(samples: &[f32], rate: u32, from: f64, to: f64) -> f32 {
 
 #[test]
 fn words_are_timed_in_order_inside_the_audio_and_pauses_fall_between_clauses() {
-    let Some(tts) = tts() else { return };
+    let Some(tts) = common::espeak_tts() else {
+        return;
+    };
     let text = "Well done, that is exactly right. Now try a harder one.";
     let u = tts.synthesize(text).unwrap();
     let names: Vec<&str> = u.words.iter().map(|w| w.text.as_str()).collect();
@@ -65,7 +59,9 @@ fn words_are_timed_in_order_inside_the_audio_and_pauses_fall_between_clauses() {
 
 #[test]
 fn the_schedule_switches_act_where_the_second_sentence_is_spoken() {
-    let Some(tts) = tts() else { return };
+    let Some(tts) = common::espeak_tts() else {
+        return;
+    };
     let plan = Plan::from_segments(
         TeachingAct::Praise,
         vec![
@@ -103,7 +99,9 @@ fn the_schedule_switches_act_where_the_second_sentence_is_spoken() {
 
 #[test]
 fn the_wav_round_trips() {
-    let Some(tts) = tts() else { return };
+    let Some(tts) = common::espeak_tts() else {
+        return;
+    };
     let u = tts.synthesize("Take your time.").unwrap();
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("speech.wav");

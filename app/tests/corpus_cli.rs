@@ -6,16 +6,7 @@ use common::rgvlmd;
 
 #[test]
 fn synth_pack_info_and_stats() {
-    if std::process::Command::new("espeak-ng")
-        .arg("--version")
-        .output()
-        .is_err()
-    {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "espeak-ng is missing under CI"
-        );
-        eprintln!("espeak-ng not installed: corpus commands not tested");
+    if !common::espeak_available("corpus commands") {
         return;
     }
     let dir = tempfile::tempdir().unwrap();

@@ -71,16 +71,7 @@ fn bench_against_a_dead_server_counts_fallbacks() {
 
 #[test]
 fn speak_writes_a_wav_and_its_timings() {
-    if std::process::Command::new("espeak-ng")
-        .arg("--version")
-        .output()
-        .is_err()
-    {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "espeak-ng is missing under CI"
-        );
-        eprintln!("espeak-ng not installed: speak not tested");
+    if !common::espeak_available("speak") {
         return;
     }
     let dir = tempfile::tempdir().unwrap();

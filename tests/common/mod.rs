@@ -163,3 +163,13 @@ pub fn frame_with_rotations(
     }
     frame
 }
+
+/// espeak-ng text to speech when the program runs (`RGVLMD_ESPEAK` names another); under CI a
+/// missing program fails the test.
+pub fn espeak_tts() -> Option<engine::speech::Tts> {
+    let program = external_tool("RGVLMD_ESPEAK", "espeak-ng", &["--version"])?;
+    Some(engine::speech::Tts {
+        program,
+        ..engine::speech::Tts::default()
+    })
+}

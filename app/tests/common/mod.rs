@@ -15,3 +15,16 @@ pub fn rgvlmd(args: &[&str]) -> (bool, String, String) {
         String::from_utf8_lossy(&out.stderr).into_owned(),
     )
 }
+
+/// Whether espeak-ng runs here; under CI its absence fails the test instead.
+pub fn espeak_available(what: &str) -> bool {
+    if Command::new("espeak-ng").arg("--version").output().is_ok() {
+        return true;
+    }
+    assert!(
+        std::env::var_os("CI").is_none(),
+        "espeak-ng is missing under CI"
+    );
+    eprintln!("espeak-ng not installed: {what} not tested");
+    false
+}
