@@ -165,6 +165,7 @@ pub fn run_reason(command: ReasonCommand) -> Result<()> {
             let (mut tokens, mut token_time) = (0u64, 0.0f64);
             let mut latencies = Vec::with_capacity(n);
             let mut reasons: Vec<String> = Vec::new();
+            let mut invalid_answer: Option<String> = None;
             let progress = indicatif::ProgressBar::new(n as u64);
             for i in 0..n {
                 let request = Request {
@@ -200,6 +201,12 @@ pub fn run_reason(command: ReasonCommand) -> Result<()> {
                 }
                 if let AnyReasoner::Llm(r) = &reasoner {
                     for a in &r.last_attempts {
+                        if invalid_answer.is_none()
+                            && a.failure.is_some()
+                            && let Some(c) = &a.content
+                        {
+                            invalid_answer = Some(c.chars().take(400).collect());
+                        }
                         if let Some(t) = a.completion_tokens {
                             tokens += t;
                             token_time += a.latency.as_secs_f64();
@@ -229,6 +236,9 @@ pub fn run_reason(command: ReasonCommand) -> Result<()> {
                 println!("fallbacks: {fallbacks} ({:.1}%)", pct(fallbacks));
                 for r in &reasons {
                     println!("  fallback reason: {r}");
+                }
+                if let Some(a) = &invalid_answer {
+                    println!("  first invalid answer: {}", a.replace('\n', " "));
                 }
                 if token_time > 0.0 {
                     println!(

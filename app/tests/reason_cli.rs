@@ -67,6 +67,8 @@ fn bench_against_a_dead_server_counts_fallbacks() {
     assert!(ok, "{err}");
     assert!(out.contains("valid from the server: 0 (0.0%)"), "{out}");
     assert!(out.contains("fallbacks: 3 (100.0%)"), "{out}");
+    let (ok, _, err) = rgvlmd(&["reason", "bench", "--llm", &url, "--constrain", "xml"]);
+    assert!(!ok && err.contains("unknown --constrain \"xml\""), "{err}");
 }
 
 #[test]
