@@ -2,12 +2,14 @@
 //!
 //! Data flows one way (see DESIGN.md): affect, policy, reasoning, speech, diffusion, motion,
 //! robot. Present: `motion`, `robot`, `affect`, `policy`, `reasoning`, `speech`, `corpus` and
-//! the motion statistics of `metrics`; diffusion comes as its own module.
+//! the motion statistics of `metrics`; `diffusion` holds the noise schedule, the DDIM update
+//! and the attention window, and gains the denoiser next.
 
 #![warn(missing_docs)]
 
 pub mod affect;
 pub mod corpus;
+pub mod diffusion;
 pub mod io;
 pub mod metrics;
 pub mod motion;

@@ -1,0 +1,181 @@
+//! The noise schedule and the sampler update: the cosine schedule (Nichol and Dhariwal 2021)
+//! over T training steps, and the deterministic DDIM update (Song et al. 2021, eta = 0) over a
+//! chosen subset of steps, the paper's "reduced number of diffusion steps" for real time. The
+//! network may predict the noise (epsilon, as in the paper), the clean motion x0, or v.
+
+/// What the denoiser predicts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Prediction {
+    /// The added noise.
+    Epsilon,
+    /// The clean sample.
+    X0,
+    /// v = sqrt(a) eps - sqrt(1 - a) x0.
+    V,
+}
+
+/// A diffusion noise schedule.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NoiseSchedule {
+    /// Cumulative signal level alpha-bar of each training step (1-based step t at index t - 1).
+    pub alpha_bar: Vec<f64>,
+}
+
+impl NoiseSchedule {
+    /// The cosine schedule with `steps` training steps (offset s = 0.008, betas capped at
+    /// 0.999).
+    pub fn cosine(steps: usize) -> NoiseSchedule {
+        let steps = steps.max(1);
+        let f = |t: f64| {
+            let s = 0.008;
+            ((t / steps as f64 + s) / (1.0 + s) * std::f64::consts::FRAC_PI_2)
+                .cos()
+                .powi(2)
+        };
+        let mut alpha_bar = Vec::with_capacity(steps);
+        let mut acc = 1.0;
+        for t in 1..=steps {
+            let beta = (1.0 - f(t as f64) / f((t - 1) as f64)).clamp(0.0, 0.999);
+            acc *= 1.0 - beta;
+            alpha_bar.push(acc);
+        }
+        NoiseSchedule { alpha_bar }
+    }
+
+    /// Training steps.
+    pub fn steps(&self) -> usize {
+        self.alpha_bar.len()
+    }
+
+    /// Alpha-bar of step `t` (1-based); 1 for t = 0 (no noise).
+    pub fn level(&self, t: usize) -> f64 {
+        if t == 0 {
+            1.0
+        } else {
+            self.alpha_bar[(t - 1).min(self.alpha_bar.len() - 1)]
+        }
+    }
+
+    /// x_t = sqrt(a) x0 + sqrt(1 - a) eps.
+    pub fn add_noise(&self, x0: &[f32], noise: &[f32], t: usize) -> Vec<f32> {
+        let a = self.level(t);
+        let (sa, sn) = (a.sqrt() as f32, (1.0 - a).sqrt() as f32);
+        x0.iter().zip(noise).map(|(x, e)| sa * x + sn * e).collect()
+    }
+
+    /// The training target of a prediction type for (x0, noise) at step t.
+    pub fn target(&self, kind: Prediction, x0: &[f32], noise: &[f32], t: usize) -> Vec<f32> {
+        let a = self.level(t);
+        let (sa, sn) = (a.sqrt() as f32, (1.0 - a).sqrt() as f32);
+        match kind {
+            Prediction::Epsilon => noise.to_vec(),
+            Prediction::X0 => x0.to_vec(),
+            Prediction::V => x0.iter().zip(noise).map(|(x, e)| sa * e - sn * x).collect(),
+        }
+    }
+
+    /// `count` sampling steps spread evenly from T down to 1, largest first.
+    pub fn ddim_steps(&self, count: usize) -> Vec<usize> {
+        let t = self.steps();
+        let count = count.clamp(1, t);
+        let mut steps: Vec<usize> = (0..count).map(|i| t - (i * t) / count).collect();
+        steps.dedup();
+        steps
+    }
+
+    /// (x0, eps) estimates from a network output at step t.
+    pub fn estimates(
+        &self,
+        kind: Prediction,
+        xt: &[f32],
+        output: &[f32],
+        t: usize,
+    ) -> (Vec<f32>, Vec<f32>) {
+        let a = self.level(t);
+        let (sa, sn) = (a.sqrt() as f32, (1.0 - a).sqrt() as f32);
+        match kind {
+            Prediction::Epsilon => (
+                xt.iter()
+                    .zip(output)
+                    .map(|(x, e)| (x - sn * e) / sa)
+                    .collect(),
+                output.to_vec(),
+            ),
+            Prediction::X0 => (
+                output.to_vec(),
+                xt.iter()
+                    .zip(output)
+                    .map(|(x, x0)| (x - sa * x0) / sn.max(1e-6))
+                    .collect(),
+            ),
+            Prediction::V => (
+                xt.iter()
+                    .zip(output)
+                    .map(|(x, v)| sa * x - sn * v)
+                    .collect(),
+                xt.iter()
+                    .zip(output)
+                    .map(|(x, v)| sn * x + sa * v)
+                    .collect(),
+            ),
+        }
+    }
+
+    /// One deterministic DDIM step from step `t` to step `next` (< t; 0 gives the clean
+    /// estimate).
+    pub fn ddim_step(
+        &self,
+        kind: Prediction,
+        xt: &[f32],
+        output: &[f32],
+        t: usize,
+        next: usize,
+    ) -> Vec<f32> {
+        let (x0, eps) = self.estimates(kind, xt, output, t);
+        let a = self.level(next);
+        let (sa, sn) = (a.sqrt() as f32, (1.0 - a).sqrt() as f32);
+        x0.iter().zip(&eps).map(|(x, e)| sa * x + sn * e).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_cosine_schedule_falls_from_one_to_almost_zero() {
+        let s = NoiseSchedule::cosine(1000);
+        assert_eq!(s.steps(), 1000);
+        assert!(s.level(1) > 0.999 && s.level(1) < 1.0);
+        assert!(s.level(1000) < 1e-4);
+        assert!(s.alpha_bar.windows(2).all(|w| w[1] < w[0]));
+        // Half-way the signal level is near cos^2(pi/4) = 0.5.
+        assert!((s.level(500) - 0.5).abs() < 0.02, "{}", s.level(500));
+    }
+
+    #[test]
+    fn ddim_with_the_true_noise_recovers_the_sample_for_every_prediction_type() {
+        let s = NoiseSchedule::cosine(100);
+        let x0: Vec<f32> = (0..16).map(|i| (i as f32 * 0.3).sin()).collect();
+        let noise: Vec<f32> = (0..16).map(|i| (i as f32 * 1.7).cos()).collect();
+        for kind in [Prediction::Epsilon, Prediction::X0, Prediction::V] {
+            let steps = s.ddim_steps(10);
+            assert_eq!(steps.len(), 10);
+            assert_eq!(steps[0], 100);
+            let mut x = s.add_noise(&x0, &noise, steps[0]);
+            for (i, &t) in steps.iter().enumerate() {
+                let next = steps.get(i + 1).copied().unwrap_or(0);
+                // An oracle network: the exact target for the current x_t.
+                let output = s.target(kind, &x0, &noise, t);
+                x = s.ddim_step(kind, &x, &output, t, next);
+            }
+            let worst = x
+                .iter()
+                .zip(&x0)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f32::max);
+            assert!(worst < 1e-3, "{kind:?}: {worst}");
+        }
+        assert_eq!(s.ddim_steps(500).len(), 100);
+    }
+}
