@@ -82,14 +82,18 @@ fn parse_speakers(list: Option<&str>) -> Result<Option<Vec<u32>>> {
     .transpose()
 }
 
-fn patterns(path: Option<&Path>) -> Result<ActPatterns> {
+/// A TOML configuration from `path`, or the embedded default without one.
+fn config<T: Default, E: std::error::Error + Send + Sync + 'static>(
+    path: Option<&Path>,
+    parse: impl Fn(&str, &str) -> Result<T, E>,
+) -> Result<T> {
     Ok(match path {
         Some(p) => {
             let text = std::fs::read_to_string(p)
                 .with_context(|| format!("cannot read {}", p.display()))?;
-            ActPatterns::from_toml(&text, &p.display().to_string())?
+            parse(&text, &p.display().to_string())?
         }
-        None => ActPatterns::default(),
+        None => T::default(),
     })
 }
 
@@ -118,14 +122,7 @@ pub fn run(command: CorpusCommand) -> Result<()> {
             if clips == 0 || !fps.is_finite() || fps <= 0.0 {
                 bail!("--clips must be at least 1 and --fps positive");
             }
-            let styles = match &styles {
-                Some(p) => {
-                    let text = std::fs::read_to_string(p)
-                        .with_context(|| format!("cannot read {}", p.display()))?;
-                    engine::corpus::GestureStyles::from_toml(&text, &p.display().to_string())?
-                }
-                None => engine::corpus::GestureStyles::default(),
-            };
+            let styles = config(styles.as_deref(), engine::corpus::GestureStyles::from_toml)?;
             let config = SynthConfig {
                 clips,
                 speakers,
@@ -162,7 +159,7 @@ pub fn run(command: CorpusCommand) -> Result<()> {
                 Some(p) => WordVectors::read_vec(p)?,
                 None => WordVectors::embedded(),
             };
-            let patterns = patterns(pattern_file.as_deref())?;
+            let patterns = config(pattern_file.as_deref(), ActPatterns::from_toml)?;
             let progress = bar(0, "packing");
             let started = std::time::Instant::now();
             let (report, corpus) = pack_corpus(
@@ -195,25 +192,36 @@ pub fn run(command: CorpusCommand) -> Result<()> {
         CorpusCommand::Stats { dir, speakers } => {
             let speakers = parse_speakers(speakers.as_deref())?;
             let patterns = ActPatterns::default();
-            let list = engine::corpus::beat::scan_beat(&dir, speakers.as_deref())?;
             let mut stats = ActStatistics::default();
-            let progress = bar(list.len(), "measuring");
-            let mut skipped = 0;
-            for files in &list {
-                let mut notes = Vec::new();
-                match engine::corpus::beat::read_clip(files, 30.0, &patterns, &mut notes) {
-                    Ok(clip) => {
-                        let roles = engine::motion::detect_family(clip.motion.skeleton())?;
-                        stats.add(&clip.motion, &roles, &clip.schedule, 15);
+            let progress = bar(0, "measuring");
+            let mut family_error = None;
+            let (_, report) = engine::corpus::beat::visit_beat(
+                &dir,
+                speakers.as_deref(),
+                30.0,
+                &patterns,
+                &mut |done, total| {
+                    progress.set_length(total as u64);
+                    progress.set_position(done as u64);
+                },
+                |clip, _| {
+                    match engine::motion::detect_family(clip.motion.skeleton()) {
+                        Ok(roles) => stats.add(&clip.motion, &roles, &clip.schedule, 15),
+                        Err(e) => {
+                            family_error.get_or_insert(e);
+                        }
                     }
-                    Err(_) => skipped += 1,
-                }
-                progress.inc(1);
-            }
+                    Ok(())
+                },
+            )?;
             progress.finish_and_clear();
+            if let Some(e) = family_error {
+                return Err(e.into());
+            }
             println!(
-                "{} clips measured ({skipped} skipped); statistics at 30 fps over stretches of one act, normalised by the maximum over acts",
-                list.len() - skipped
+                "{} clips measured ({} skipped); statistics at 30 fps over stretches of one act, normalised by the maximum over acts",
+                report.read,
+                report.skipped.len()
             );
             print!("{}", stats.table());
             Ok(())

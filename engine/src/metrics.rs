@@ -74,12 +74,18 @@ pub fn gesture_trajectories(clip: &Clip, roles: &RoleMap) -> Vec<Vec<DVec3>> {
 
 /// Statistics of trajectories (`frames x joints`) at `fps`. Fewer than four frames give zeros.
 pub fn motion_stats(trajectories: &[Vec<DVec3>], fps: f64) -> MotionStats {
+    stats_and_peaks(trajectories, fps).0
+}
+
+/// The statistics and the movement speed peaks they measured the variability on.
+fn stats_and_peaks(trajectories: &[Vec<DVec3>], fps: f64) -> (MotionStats, Vec<f64>) {
     let t = trajectories.len();
     if t < 4 || trajectories[0].is_empty() {
-        return MotionStats {
+        let empty = MotionStats {
             frames: t,
             ..MotionStats::default()
         };
+        return (empty, Vec::new());
     }
     let j = trajectories[0].len();
     let mut displacement = 0.0;
@@ -114,7 +120,7 @@ pub fn motion_stats(trajectories: &[Vec<DVec3>], fps: f64) -> MotionStats {
         .sum::<f64>()
         / j as f64;
     let peaks = speed_peaks(&speeds);
-    MotionStats {
+    let stats = MotionStats {
         amplitude: displacement / pairs,
         velocity: displacement / pairs * fps,
         jerk: (jerk2 / ((t - 3) * j) as f64).sqrt(),
@@ -122,7 +128,8 @@ pub fn motion_stats(trajectories: &[Vec<DVec3>], fps: f64) -> MotionStats {
         range,
         variability: coefficient_of_variation(&peaks),
         frames: t,
-    }
+    };
+    (stats, peaks)
 }
 
 /// Local maxima of a speed series (each movement's peak), ignoring those under a tenth of the
@@ -198,19 +205,9 @@ impl ActStatistics {
             if end - start >= min_frames.max(4) {
                 let part = &trajectories[start..end];
                 let k = schedule[start].index();
-                self.stretches[k].push(motion_stats(part, clip.fps()));
-                let speeds: Vec<f64> = part
-                    .windows(2)
-                    .map(|p| {
-                        p[1].iter()
-                            .zip(&p[0])
-                            .map(|(a, b)| a.distance(*b))
-                            .sum::<f64>()
-                            * clip.fps()
-                            / p[0].len().max(1) as f64
-                    })
-                    .collect();
-                self.peaks[k].extend(speed_peaks(&speeds));
+                let (stats, peaks) = stats_and_peaks(part, clip.fps());
+                self.stretches[k].push(stats);
+                self.peaks[k].extend(peaks);
             }
             start = end;
         }

@@ -398,6 +398,38 @@ pub fn read_clip(
     })
 }
 
+/// Reads the clips of a BEAT-layout folder at `fps` one at a time and hands each to
+/// `use_clip`, which keeps what it needs or refuses the clip (`Err` is the reason, and it may
+/// add notes). Returns what was kept and the report; `progress` is told after each clip.
+pub fn visit_beat<T>(
+    dir: &Path,
+    speakers: Option<&[u32]>,
+    fps: f64,
+    patterns: &ActPatterns,
+    progress: &mut dyn FnMut(usize, usize),
+    mut use_clip: impl FnMut(BeatClip, &mut Vec<String>) -> Result<T, String>,
+) -> Result<(Vec<T>, BeatReport), CorpusError> {
+    let list = scan_beat(dir, speakers)?;
+    let mut report = BeatReport::default();
+    let mut kept = Vec::new();
+    for (i, files) in list.iter().enumerate() {
+        let mut notes = Vec::new();
+        let stem = &files.name.stem;
+        match read_clip(files, fps, patterns, &mut notes).and_then(|c| use_clip(c, &mut notes)) {
+            Ok(t) => {
+                report.read += 1;
+                kept.push(t);
+            }
+            Err(why) => report.skipped.push((stem.clone(), why)),
+        }
+        report
+            .notes
+            .extend(notes.into_iter().map(|n| (stem.clone(), n)));
+        progress(i + 1, list.len());
+    }
+    Ok((kept, report))
+}
+
 /// Reads every clip of a BEAT-layout folder at `fps` (BEAT's 120 fps motion is resampled),
 /// with the report of what was skipped and handled.
 pub fn read_beat(
@@ -406,22 +438,7 @@ pub fn read_beat(
     fps: f64,
     patterns: &ActPatterns,
 ) -> Result<(Vec<BeatClip>, BeatReport), CorpusError> {
-    let mut report = BeatReport::default();
-    let mut clips = Vec::new();
-    for files in scan_beat(dir, speakers)? {
-        let mut notes = Vec::new();
-        match read_clip(&files, fps, patterns, &mut notes) {
-            Ok(c) => {
-                report.read += 1;
-                clips.push(c);
-            }
-            Err(why) => report.skipped.push((files.name.stem.clone(), why)),
-        }
-        report
-            .notes
-            .extend(notes.into_iter().map(|n| (files.name.stem.clone(), n)));
-    }
-    Ok((clips, report))
+    visit_beat(dir, speakers, fps, patterns, &mut |_, _| {}, |c, _| Ok(c))
 }
 
 #[cfg(test)]

@@ -8,7 +8,7 @@
 //! The window sampler draws fixed-length training windows with their seed prefixes.
 
 use super::CorpusError;
-use super::beat::{BeatReport, read_clip, scan_beat};
+use super::beat::{BeatReport, visit_beat};
 use super::labels::ActPatterns;
 use crate::motion::fk::local_transform;
 use crate::motion::rotation::quat_to_6d;
@@ -173,63 +173,45 @@ pub fn pack_corpus(
     speakers: Option<&[u32]>,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<(BeatReport, PackedCorpus), CorpusError> {
-    let list = scan_beat(dir, speakers)?;
-    let mut report = BeatReport::default();
     let params = FeatureParams {
         fps,
         ..FeatureParams::default()
     };
-    let mut clips = Vec::new();
     let mut skeleton_bvh = None;
-    for (i, files) in list.iter().enumerate() {
-        let mut notes = Vec::new();
-        let stem = files.name.stem.clone();
-        let result = read_clip(files, fps, patterns, &mut notes).and_then(|c| {
-            let joints = gesture_joint_indices(c.motion.skeleton())
-                .map_err(|n| format!("the skeleton has no {n} joint (not BEAT-named)"))?;
-            let frames = c.motion.frame_count();
-            let a = features(&c.audio, &params, Some(frames)).map_err(|e| e.to_string())?;
-            let t = text_features(&c.words, vectors, fps, frames);
-            if !t.missing.is_empty() {
-                notes.push(format!(
-                    "{} words not in the vocabulary (zero vectors): {}",
-                    t.missing.len(),
-                    t.missing.join(" ")
-                ));
-            }
-            let mut audio = Vec::with_capacity(frames * 109);
-            for f in 0..frames {
-                audio.extend(a.mfcc[f].iter().map(|&v| v as f32));
-                audio.extend(a.log_mel[f].iter().map(|&v| v as f32));
-                audio.extend(a.prosody[f].iter().map(|&v| v as f32));
-                audio.push(a.onset[f] as f32);
-            }
-            if skeleton_bvh.is_none() {
-                skeleton_bvh = Some(skeleton_header(&c.motion));
-            }
-            Ok(PackedClip {
-                stem: stem.clone(),
-                speaker_id: c.name.speaker,
-                frames,
-                gesture: encode_gesture(&c.motion, &joints),
-                audio,
-                text: t.rows.into_iter().flatten().collect(),
-                act_clip: one_hot(c.clip_act),
-                act_frames: c.schedule.iter().flat_map(|&a| one_hot(a)).collect(),
-            })
-        });
-        match result {
-            Ok(p) => {
-                report.read += 1;
-                clips.push(p);
-            }
-            Err(why) => report.skipped.push((stem.clone(), why)),
+    let (clips, report) = visit_beat(dir, speakers, fps, patterns, progress, |c, notes| {
+        let joints = gesture_joint_indices(c.motion.skeleton())
+            .map_err(|n| format!("the skeleton has no {n} joint (not BEAT-named)"))?;
+        let frames = c.motion.frame_count();
+        let a = features(&c.audio, &params, Some(frames)).map_err(|e| e.to_string())?;
+        let t = text_features(&c.words, vectors, fps, frames);
+        if !t.missing.is_empty() {
+            notes.push(format!(
+                "{} words not in the vocabulary (zero vectors): {}",
+                t.missing.len(),
+                t.missing.join(" ")
+            ));
         }
-        report
-            .notes
-            .extend(notes.into_iter().map(|n| (stem.clone(), n)));
-        progress(i + 1, list.len());
-    }
+        let mut audio = Vec::with_capacity(frames * 109);
+        for f in 0..frames {
+            audio.extend(a.mfcc[f].iter().map(|&v| v as f32));
+            audio.extend(a.log_mel[f].iter().map(|&v| v as f32));
+            audio.extend(a.prosody[f].iter().map(|&v| v as f32));
+            audio.push(a.onset[f] as f32);
+        }
+        if skeleton_bvh.is_none() {
+            skeleton_bvh = Some(skeleton_header(&c.motion));
+        }
+        Ok(PackedClip {
+            stem: c.name.stem.clone(),
+            speaker_id: c.name.speaker,
+            frames,
+            gesture: encode_gesture(&c.motion, &joints),
+            audio,
+            text: t.rows.into_iter().flatten().collect(),
+            act_clip: one_hot(c.clip_act),
+            act_frames: c.schedule.iter().flat_map(|&a| one_hot(a)).collect(),
+        })
+    })?;
     if clips.is_empty() {
         return Err(CorpusError::layout(
             dir,

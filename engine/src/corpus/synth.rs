@@ -213,6 +213,12 @@ const STOPWORDS: [&str; 24] = [
     "that", "this", "be", "are", "for", "with", "as", "so", "let",
 ];
 
+/// Whether a word can carry a stroke: four letters or more and not a function word.
+fn is_stressed(word: &str) -> bool {
+    let key = normalise_word(word);
+    key.len() >= 4 && !STOPWORDS.contains(&key.as_str())
+}
+
 /// A pause after which the arms retract to rest (s), and the retraction's duration.
 const RETRACT_GAP: f64 = 1.6;
 const RETRACTION: f64 = 0.7;
@@ -251,8 +257,7 @@ fn choreograph(
     let mut beat = 1.0;
     for (w, &act) in words.iter().zip(acts) {
         let s = *styles.of(act);
-        let key = normalise_word(&w.text);
-        let stressed = s.every_word || (key.len() >= 4 && !STOPWORDS.contains(&key.as_str()));
+        let stressed = s.every_word || is_stressed(&w.text);
         let start = (w.start + (rng.unit() * 2.0 - 1.0) * s.timing_jitter).max(0.05);
         if !stressed || start - last_stroke < s.interval || rng.unit() < s.skip {
             continue;
@@ -590,10 +595,10 @@ fn act_rows(words: &[Word], acts: &[TeachingAct]) -> String {
 fn semantic_rows(words: &[Word], acts: &[TeachingAct]) -> String {
     let mut out = String::new();
     for (w, a) in words.iter().zip(acts) {
-        let key = normalise_word(&w.text);
-        if key.len() < 4 || STOPWORDS.contains(&key.as_str()) {
+        if !is_stressed(&w.text) {
             continue;
         }
+        let key = normalise_word(&w.text);
         let kind = match a {
             TeachingAct::Hint | TeachingAct::Challenge => "deictic",
             TeachingAct::Explain => "metaphoric",
