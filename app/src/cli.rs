@@ -87,6 +87,9 @@ pub enum Command {
     /// Teaching plans: the template reasoner or an OpenAI-compatible LLM server.
     #[command(subcommand)]
     Reason(crate::speech_cli::ReasonCommand),
+    /// RAPID-Motion: train the gesture diffusion model, sample a BVH gesture, measure a model.
+    #[command(subcommand)]
+    Motion(crate::motion_cli::MotionCommand),
     /// Speak a text with espeak-ng: a WAV file and its word timings (tsv).
     Speak {
         /// The text.
@@ -305,6 +308,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Affect(command) => crate::affect_cli::run(command),
         Command::Reason(command) => crate::speech_cli::run_reason(command),
         Command::Corpus(command) => crate::corpus_cli::run(command),
+        Command::Motion(command) => crate::motion_cli::run(command),
         Command::Speak {
             text,
             out,

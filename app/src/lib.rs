@@ -4,6 +4,7 @@
 pub mod affect_cli;
 pub mod cli;
 pub mod corpus_cli;
+pub mod motion_cli;
 pub mod play;
 pub mod plot;
 pub mod render;

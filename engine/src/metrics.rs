@@ -262,6 +262,125 @@ impl ActStatistics {
     }
 }
 
+/// Summary features of a window of normalised gesture rows (`frames x dim`): each column's
+/// mean, standard deviation and mean absolute frame-to-frame change. What an act looks like
+/// to a classifier: where the joints sit, how far they swing, how fast they move.
+pub fn window_features(rows: &[f32], dim: usize) -> Vec<f64> {
+    let frames = rows.len() / dim.max(1);
+    let mut out = vec![0.0; dim * 3];
+    if frames == 0 {
+        return out;
+    }
+    for k in 0..dim {
+        let col = || (0..frames).map(|f| rows[f * dim + k] as f64);
+        let mean = col().sum::<f64>() / frames as f64;
+        let var = col().map(|v| (v - mean).powi(2)).sum::<f64>() / frames as f64;
+        let speed = (1..frames)
+            .map(|f| (rows[f * dim + k] - rows[(f - 1) * dim + k]).abs() as f64)
+            .sum::<f64>()
+            / (frames - 1).max(1) as f64;
+        out[k] = mean;
+        out[dim + k] = var.sqrt();
+        out[2 * dim + k] = speed;
+    }
+    out
+}
+
+/// A teaching-act recogniser on window features: standardised inputs and multinomial
+/// logistic regression with an L2 penalty. It tells whether generated motion shows the act
+/// that was asked for.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ActRecogniser {
+    mean: Vec<f64>,
+    std: Vec<f64>,
+    /// `classes x (features + 1)`, bias last.
+    weights: Vec<Vec<f64>>,
+}
+
+impl ActRecogniser {
+    /// Fits the recogniser to feature vectors and their class indices (`classes` classes).
+    pub fn fit(features: &[Vec<f64>], labels: &[usize], classes: usize) -> ActRecogniser {
+        let n = features.len().max(1);
+        let d = features.first().map_or(0, |f| f.len());
+        let mut mean = vec![0.0; d];
+        let mut std = vec![0.0; d];
+        for f in features {
+            for k in 0..d {
+                mean[k] += f[k] / n as f64;
+            }
+        }
+        for f in features {
+            for k in 0..d {
+                std[k] += (f[k] - mean[k]).powi(2) / n as f64;
+            }
+        }
+        let std: Vec<f64> = std.iter().map(|v| v.sqrt().max(1e-6)).collect();
+        let x: Vec<Vec<f64>> = features
+            .iter()
+            .map(|f| (0..d).map(|k| (f[k] - mean[k]) / std[k]).collect())
+            .collect();
+        let mut weights = vec![vec![0.0; d + 1]; classes];
+        let mut velocity = vec![vec![0.0; d + 1]; classes];
+        let (rate, l2, momentum) = (0.5, 1e-3, 0.9);
+        for _ in 0..300 {
+            let mut grad = vec![vec![0.0; d + 1]; classes];
+            for (xi, &yi) in x.iter().zip(labels) {
+                let p = softmax_scores(&weights, xi);
+                for c in 0..classes {
+                    let e = p[c] - if c == yi { 1.0 } else { 0.0 };
+                    for k in 0..d {
+                        grad[c][k] += e * xi[k] / n as f64;
+                    }
+                    grad[c][d] += e / n as f64;
+                }
+            }
+            for c in 0..classes {
+                for k in 0..=d {
+                    let g = grad[c][k] + if k < d { l2 * weights[c][k] } else { 0.0 };
+                    velocity[c][k] = momentum * velocity[c][k] - rate * g;
+                    weights[c][k] += velocity[c][k];
+                }
+            }
+        }
+        ActRecogniser { mean, std, weights }
+    }
+
+    /// The most likely class of a feature vector.
+    pub fn predict(&self, features: &[f64]) -> usize {
+        let x: Vec<f64> = features
+            .iter()
+            .zip(self.mean.iter().zip(&self.std))
+            .map(|(v, (m, s))| (v - m) / s)
+            .collect();
+        let p = softmax_scores(&self.weights, &x);
+        (0..p.len())
+            .max_by(|&a, &b| p[a].total_cmp(&p[b]))
+            .unwrap_or(0)
+    }
+
+    /// Share of feature vectors recognised as their label.
+    pub fn accuracy(&self, features: &[Vec<f64>], labels: &[usize]) -> f64 {
+        let right = features
+            .iter()
+            .zip(labels)
+            .filter(|(f, l)| self.predict(f) == **l)
+            .count();
+        right as f64 / features.len().max(1) as f64
+    }
+}
+
+fn softmax_scores(weights: &[Vec<f64>], x: &[f64]) -> Vec<f64> {
+    let d = x.len();
+    let scores: Vec<f64> = weights
+        .iter()
+        .map(|w| w[d] + w[..d].iter().zip(x).map(|(a, b)| a * b).sum::<f64>())
+        .collect();
+    let top = scores.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let exp: Vec<f64> = scores.iter().map(|s| (s - top).exp()).collect();
+    let sum: f64 = exp.iter().sum();
+    exp.iter().map(|e| e / sum).collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -307,5 +426,41 @@ mod tests {
         let p = pooled(&[s, t]);
         assert_eq!(p.frames, 47);
         assert!(p.velocity > s.velocity && p.velocity < t.velocity);
+    }
+
+    #[test]
+    fn the_recogniser_tells_distinct_motions_apart_and_not_random_labels() {
+        let mut rng = crate::rng::Rng::new(4);
+        let dim = 3;
+        let window = |class: usize, rng: &mut crate::rng::Rng| -> Vec<f32> {
+            (0..60)
+                .flat_map(|f| {
+                    let t = f as f32 / 30.0;
+                    let speed = 1.0 + class as f32;
+                    (0..dim)
+                        .map(|k| (t * speed + k as f32).sin() * 0.5 + rng.normal() as f32 * 0.05)
+                        .collect::<Vec<_>>()
+                })
+                .collect()
+        };
+        let mut features = Vec::new();
+        let mut labels = Vec::new();
+        for i in 0..160 {
+            let class = i % 4;
+            features.push(window_features(&window(class, &mut rng), dim));
+            labels.push(class);
+        }
+        let (train_x, test_x) = features.split_at(120);
+        let (train_y, test_y) = labels.split_at(120);
+        let model = ActRecogniser::fit(train_x, train_y, 4);
+        assert!(
+            model.accuracy(test_x, test_y) > 0.95,
+            "{}",
+            model.accuracy(test_x, test_y)
+        );
+        // Labels unrelated to the motion are not learnt beyond chance on held-out windows.
+        let shuffled: Vec<usize> = (0..160).map(|_| rng.below(4)).collect();
+        let model = ActRecogniser::fit(train_x, &shuffled[..120], 4);
+        assert!(model.accuracy(test_x, &shuffled[120..]) < 0.5);
     }
 }

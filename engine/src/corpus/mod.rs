@@ -10,7 +10,10 @@ pub mod synth;
 
 pub use beat::{BeatClip, BeatReport, ClipName, read_beat};
 pub use labels::{ActLabels, ActPatterns};
-pub use pack::{PackedCorpus, Representation, WindowSampler, pack_corpus, read_packed};
+pub use pack::{
+    PackedClip, PackedCorpus, Representation, SpeechRows, Window, WindowSampler, decode_gesture,
+    gesture_joint_indices, pack_corpus, read_packed, speech_rows,
+};
 pub use synth::{GestureStyles, SynthConfig, synthesize_corpus};
 
 /// Everything that can go wrong with a corpus.

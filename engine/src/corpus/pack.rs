@@ -11,7 +11,9 @@ use super::CorpusError;
 use super::beat::{BeatReport, visit_beat};
 use super::labels::ActPatterns;
 use crate::motion::fk::local_transform;
-use crate::motion::rotation::quat_to_6d;
+use crate::motion::rotation::{
+    EulerOrder, nearest_equivalent_euler, quat_from_6d, quat_to_6d, quat_to_euler,
+};
 use crate::motion::{Clip, Skeleton, write_bvh};
 use crate::policy::TeachingAct;
 use crate::reasoning::{ACTS, one_hot};
@@ -139,6 +141,115 @@ pub fn encode_gesture(clip: &Clip, joints: &[usize]) -> Vec<f32> {
     out
 }
 
+/// The inverse of [`encode_gesture`]: a clip on `skeleton` whose gesture joints take the
+/// rotations of `rows` (`frames x (joints x 6 + 3)`, unnormalised) and whose root moves by the
+/// last three columns; every other joint keeps its rest pose.
+pub fn decode_gesture(
+    skeleton: &Skeleton,
+    joints: &[usize],
+    rows: &[f32],
+    frame_time: f64,
+) -> Result<Clip, CorpusError> {
+    let dm = joints.len() * 6 + 3;
+    if rows.is_empty() || !rows.len().is_multiple_of(dm) {
+        return Err(CorpusError::Layout {
+            path: "generated motion".into(),
+            message: format!("{} values are not whole frames of {dm} columns", rows.len()),
+        });
+    }
+    let rest = skeleton.rest_frame();
+    let root = joints.first().copied().unwrap_or(0);
+    let origin = local_transform(skeleton, root, &rest).0;
+    let mut values: Vec<f64> = Vec::with_capacity(rows.len() / dm * rest.len());
+    let mut previous: Option<Vec<f64>> = None;
+    for row in rows.chunks(dm) {
+        let mut frame = rest.clone();
+        for (g, &j) in joints.iter().enumerate() {
+            let v: [f64; 6] = std::array::from_fn(|k| row[g * 6 + k] as f64);
+            let q = quat_from_6d(v);
+            let joint = &skeleton.joints()[j];
+            let start = skeleton.channel_start(j);
+            let rotations: Vec<usize> = (0..joint.channels.len())
+                .filter(|&k| joint.channels[k].is_rotation())
+                .collect();
+            if rotations.len() != 3 {
+                return Err(CorpusError::Layout {
+                    path: "skeleton".into(),
+                    message: format!(
+                        "joint {} has {} rotation channels, decoding needs 3",
+                        joint.name,
+                        rotations.len()
+                    ),
+                });
+            }
+            let order = EulerOrder::from_channels([0, 1, 2].map(|k| joint.channels[rotations[k]]))
+                .ok_or_else(|| CorpusError::Layout {
+                    path: "skeleton".into(),
+                    message: format!("joint {} has repeated rotation axes", joint.name),
+                })?;
+            let mut angles = quat_to_euler(order, q);
+            if let Some(prev) = &previous {
+                let reference = [0, 1, 2].map(|k| prev[start + rotations[k]].to_radians());
+                angles = nearest_equivalent_euler(order, angles, reference);
+            }
+            for k in 0..3 {
+                frame[start + rotations[k]] = angles[k].to_degrees();
+            }
+        }
+        let delta = glam::DVec3::new(row[dm - 3] as f64, row[dm - 2] as f64, row[dm - 1] as f64);
+        let root_joint = &skeleton.joints()[root];
+        let start = skeleton.channel_start(root);
+        for (k, c) in root_joint.channels.iter().enumerate() {
+            if !c.is_rotation() {
+                frame[start + k] = origin[c.axis()] + delta[c.axis()];
+            }
+        }
+        values.extend_from_slice(&frame);
+        previous = Some(frame);
+    }
+    Ok(Clip::new(skeleton.clone(), frame_time, values)?)
+}
+
+/// The speech condition of an utterance, frame by frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpeechRows {
+    /// `frames x 109`: MFCC, log-mel, prosody, onset.
+    pub audio: Vec<f32>,
+    /// `frames x (dim + 1)`: word vectors and a no-word flag.
+    pub text: Vec<f32>,
+    /// Words missing from the vocabulary (zero vectors).
+    pub missing: Vec<String>,
+}
+
+/// The speech condition rows of an utterance: audio (`frames x 109`: MFCC, log-mel, prosody,
+/// onset) and text (`frames x (dim + 1)`), plus the words missing from the vocabulary.
+pub fn speech_rows(
+    audio: &crate::speech::Audio,
+    words: &[crate::speech::Word],
+    vectors: &WordVectors,
+    fps: f64,
+    frames: usize,
+) -> Result<SpeechRows, crate::speech::SpeechError> {
+    let params = FeatureParams {
+        fps,
+        ..FeatureParams::default()
+    };
+    let a = features(audio, &params, Some(frames))?;
+    let t = text_features(words, vectors, fps, frames);
+    let mut rows = Vec::with_capacity(frames * (params.mfcc + params.mels + 5));
+    for f in 0..frames {
+        rows.extend(a.mfcc[f].iter().map(|&v| v as f32));
+        rows.extend(a.log_mel[f].iter().map(|&v| v as f32));
+        rows.extend(a.prosody[f].iter().map(|&v| v as f32));
+        rows.push(a.onset[f] as f32);
+    }
+    Ok(SpeechRows {
+        audio: rows,
+        text: t.rows.into_iter().flatten().collect(),
+        missing: t.missing,
+    })
+}
+
 /// Indices of the gesture joints in a skeleton, or the first missing name.
 pub fn gesture_joint_indices(skeleton: &Skeleton) -> Result<Vec<usize>, String> {
     GESTURE_JOINTS
@@ -182,21 +293,17 @@ pub fn pack_corpus(
         let joints = gesture_joint_indices(c.motion.skeleton())
             .map_err(|n| format!("the skeleton has no {n} joint (not BEAT-named)"))?;
         let frames = c.motion.frame_count();
-        let a = features(&c.audio, &params, Some(frames)).map_err(|e| e.to_string())?;
-        let t = text_features(&c.words, vectors, fps, frames);
-        if !t.missing.is_empty() {
+        let SpeechRows {
+            audio,
+            text,
+            missing,
+        } = speech_rows(&c.audio, &c.words, vectors, fps, frames).map_err(|e| e.to_string())?;
+        if !missing.is_empty() {
             notes.push(format!(
                 "{} words not in the vocabulary (zero vectors): {}",
-                t.missing.len(),
-                t.missing.join(" ")
+                missing.len(),
+                missing.join(" ")
             ));
-        }
-        let mut audio = Vec::with_capacity(frames * 109);
-        for f in 0..frames {
-            audio.extend(a.mfcc[f].iter().map(|&v| v as f32));
-            audio.extend(a.log_mel[f].iter().map(|&v| v as f32));
-            audio.extend(a.prosody[f].iter().map(|&v| v as f32));
-            audio.push(a.onset[f] as f32);
         }
         if skeleton_bvh.is_none() {
             skeleton_bvh = Some(skeleton_header(&c.motion));
@@ -207,7 +314,7 @@ pub fn pack_corpus(
             frames,
             gesture: encode_gesture(&c.motion, &joints),
             audio,
-            text: t.rows.into_iter().flatten().collect(),
+            text,
             act_clip: one_hot(c.clip_act),
             act_frames: c.schedule.iter().flat_map(|&a| one_hot(a)).collect(),
         })
@@ -616,8 +723,17 @@ impl<'a> WindowSampler<'a> {
 
     /// The next random window.
     pub fn sample(&mut self) -> Window {
+        let mut rng = self.rng.clone();
+        let window = self.draw(&mut rng);
+        self.rng = rng;
+        window
+    }
+
+    /// A random window drawn with the caller's generator (training reseeds it per step so that
+    /// a resumed run draws what the uninterrupted one would have).
+    pub fn draw(&self, rng: &mut Rng) -> Window {
         let total: usize = self.eligible.iter().map(|e| e.1).sum();
-        let mut pick = self.rng.below(total);
+        let mut pick = rng.below(total);
         for &(clip, starts) in &self.eligible {
             if pick < starts {
                 return self.window(clip, pick);

@@ -1,9 +1,61 @@
-//! RAPID-Motion (paper 3.4): the pieces of the diffusion model that do not depend on a tensor
-//! framework: the noise schedule, the DDIM update and the local cross-attention window. The
-//! denoiser itself comes with the model issue.
+//! RAPID-Motion (paper 3.4): the teaching-act-conditioned diffusion model. The noise schedule,
+//! the DDIM update and the cross-attention window are framework-independent; the denoiser,
+//! its training and its sampler run on burn (the `flex` CPU backend by default, `cuda` or
+//! `wgpu` with the engine features of those names).
 
+pub mod eval;
+pub mod file;
+pub mod model;
+pub mod sample;
 pub mod schedule;
+pub mod train;
 pub mod window;
 
+pub use eval::{EvalOptions, EvalReport, evaluate};
+pub use file::{ModelMeta, RapidMotion};
+pub use model::{Conditioning, Denoiser, DenoiserConfig};
+pub use sample::{Conditions, SampleOptions};
 pub use schedule::{NoiseSchedule, Prediction};
+pub use train::{CurvePoint, TrainConfig, TrainOutcome, TrainProgress, train};
 pub use window::cross_attention_mask;
+
+/// Why a model could not be trained, loaded or sampled.
+#[derive(Debug, thiserror::Error)]
+pub enum DiffusionError {
+    /// A bad training config.
+    #[error("{file}: {message}")]
+    Config {
+        /// The file (or "training config").
+        file: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A model or checkpoint file that cannot be read or written.
+    #[error("{file}: {message}")]
+    Checkpoint {
+        /// The file.
+        file: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A checkpoint made for another network, mode or representation.
+    #[error("{file}: does not match: {message}")]
+    Mismatch {
+        /// The file.
+        file: String,
+        /// The first difference.
+        message: String,
+    },
+    /// Conditioning or seed of the wrong size.
+    #[error("{0}")]
+    Input(String),
+    /// The corpus.
+    #[error(transparent)]
+    Corpus(#[from] crate::corpus::CorpusError),
+}
+
+/// The compute device: burn's `flex` CPU backend unless a GPU feature is built in and
+/// `BURN_DEVICE` or the default order picks it.
+pub fn default_device() -> burn::tensor::Device {
+    burn::tensor::Device::default()
+}

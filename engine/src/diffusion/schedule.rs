@@ -4,7 +4,8 @@
 //! network may predict the noise (epsilon, as in the paper), the clean motion x0, or v.
 
 /// What the denoiser predicts.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Prediction {
     /// The added noise.
     Epsilon,
@@ -12,6 +13,18 @@ pub enum Prediction {
     X0,
     /// v = sqrt(a) eps - sqrt(1 - a) x0.
     V,
+}
+
+impl Prediction {
+    /// Parses `epsilon`, `x0` or `v`.
+    pub fn parse(text: &str) -> Option<Prediction> {
+        match text {
+            "epsilon" | "eps" => Some(Prediction::Epsilon),
+            "x0" => Some(Prediction::X0),
+            "v" => Some(Prediction::V),
+            _ => None,
+        }
+    }
 }
 
 /// A diffusion noise schedule.

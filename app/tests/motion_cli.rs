@@ -1,0 +1,159 @@
+//! `rgvlmd motion train | sample | eval` from the command line, on a small procedural corpus.
+
+mod common;
+use common::{espeak_available, rgvlmd};
+
+#[test]
+fn train_resume_sample_and_eval_a_small_model() {
+    if !espeak_available("motion train/sample") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let corpus = dir.path().join("beat");
+    let packed = dir.path().join("data.h5");
+    let model = dir.path().join("tiny.safetensors");
+    let config = dir.path().join("tiny.toml");
+    let (c, p, m) = (
+        corpus.to_str().unwrap(),
+        packed.to_str().unwrap(),
+        model.to_str().unwrap(),
+    );
+    let (ok, _, err) = rgvlmd(&[
+        "corpus", "synth", "--out", c, "--clips", "12", "--seed", "3",
+    ]);
+    assert!(ok, "{err}");
+    let (ok, _, err) = rgvlmd(&["corpus", "pack", c, "--out", p]);
+    assert!(ok, "{err}");
+    std::fs::write(
+        &config,
+        "d_model = 32\nheads = 2\nlayers = 2\nff = 64\nwindow = 4\nlength = 24\nseed_frames = 8\n\
+         steps = 6\nbatch = 2\nwarmup = 2\nvalidate_every = 3\nvalidation_windows = 2\n\
+         hold_out_every = 4\ndiffusion_steps = 50\n",
+    )
+    .unwrap();
+    let cfg = config.to_str().unwrap();
+    let (ok, out, err) = rgvlmd(&[
+        "motion",
+        "train",
+        p,
+        "--config",
+        cfg,
+        "--out",
+        m,
+        "--stop-after",
+        "3",
+    ]);
+    assert!(ok, "{err}");
+    assert!(out.contains("3 steps"), "{out}");
+    let (ok, out, err) = rgvlmd(&[
+        "motion", "train", p, "--config", cfg, "--out", m, "--resume",
+    ]);
+    assert!(ok, "{err}");
+    assert!(out.contains("3 steps"), "{out}");
+    let curve = std::fs::read_to_string(format!("{m}.curve.csv")).unwrap();
+    assert_eq!(curve.lines().count(), 3, "{curve}");
+    assert!(std::path::Path::new(&format!("{m}.curve.png")).exists());
+    // A resume with another shape is refused with the field named.
+    let (ok, _, err) = rgvlmd(&[
+        "motion",
+        "train",
+        p,
+        "--config",
+        cfg,
+        "--out",
+        m,
+        "--resume",
+        "--conditioning",
+        "film",
+    ]);
+    assert!(!ok);
+    assert!(err.contains("conditioning"), "{err}");
+
+    let plan = dir.path().join("plan.json");
+    let (ok, out, err) = rgvlmd(&["reason", "plan", "--act", "explain", "--seed", "4"]);
+    assert!(ok, "{err}");
+    std::fs::write(&plan, out).unwrap();
+    let bvh = dir.path().join("out.bvh");
+    let (ok, out, err) = rgvlmd(&[
+        "motion",
+        "sample",
+        m,
+        "--plan",
+        plan.to_str().unwrap(),
+        "--out",
+        bvh.to_str().unwrap(),
+        "--steps",
+        "4",
+        "--guidance",
+        "2",
+        "--lambda-c",
+        "0.5",
+    ]);
+    assert!(ok, "{err}");
+    assert!(out.contains("frames"), "{out}");
+    let clip = engine::motion::read_bvh_file(&bvh).unwrap();
+    assert!(clip.frame_count() > 24, "{}", clip.frame_count());
+    assert!((clip.fps() - 30.0).abs() < 1e-6);
+    assert!(clip.skeleton().find("RightForeArm").is_some());
+
+    let (ok, out, err) = rgvlmd(&[
+        "motion", "eval", m, "--data", p, "--clips", "8", "--steps", "2",
+    ]);
+    assert!(ok, "{err}");
+    assert!(out.contains("requested act recognised"), "{out}");
+
+    // Bad input: a plan that is not one, an unknown act, a file that is not a model.
+    std::fs::write(&plan, "{\"act\": 3}").unwrap();
+    let (ok, _, err) = rgvlmd(&[
+        "motion",
+        "sample",
+        m,
+        "--plan",
+        plan.to_str().unwrap(),
+        "--out",
+        "x.bvh",
+    ]);
+    assert!(!ok);
+    assert!(err.contains("not a teaching plan"), "{err}");
+    let (ok, _, err) = rgvlmd(&[
+        "motion",
+        "sample",
+        cfg,
+        "--plan",
+        plan.to_str().unwrap(),
+        "--out",
+        "x.bvh",
+    ]);
+    assert!(!ok);
+    assert!(err.contains("tiny.toml"), "{err}");
+}
+
+#[test]
+fn a_bad_training_config_names_the_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("bad.toml");
+    std::fs::write(&config, "layers = \"four\"\n").unwrap();
+    let (ok, _, err) = rgvlmd(&[
+        "motion",
+        "train",
+        "missing.h5",
+        "--config",
+        config.to_str().unwrap(),
+        "--out",
+        "m.safetensors",
+    ]);
+    assert!(!ok);
+    assert!(err.contains("bad.toml") && err.contains("layers"), "{err}");
+    std::fs::write(&config, "learning_rate = -1.0\n").unwrap();
+    let (ok, _, err) = rgvlmd(&[
+        "motion",
+        "train",
+        "missing.h5",
+        "--config",
+        config.to_str().unwrap(),
+        "--out",
+        "m.safetensors",
+    ]);
+    assert!(!ok);
+    assert!(err.contains("learning_rate"), "{err}");
+}

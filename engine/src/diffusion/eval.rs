@@ -1,0 +1,199 @@
+//! How well a model does what it is asked: act controllability (a recogniser trained on the
+//! corpus names the act of generated clips), smoothness (jerk against the corpus's) and
+//! continuity at the seed seam (the first generated step against the corpus's
+//! frame-to-frame steps).
+
+use super::DiffusionError;
+use super::file::RapidMotion;
+use super::sample::{Conditions, SampleOptions};
+use crate::corpus::{PackedCorpus, Window, WindowSampler};
+use crate::metrics::{ActRecogniser, gesture_trajectories, motion_stats, window_features};
+use crate::motion::detect_family;
+use crate::policy::TeachingAct;
+use crate::reasoning::ACTS;
+use crate::rng::Rng;
+
+/// What to measure on.
+#[derive(Debug, Clone)]
+pub struct EvalOptions {
+    /// Generated clips (spread evenly over the eight acts).
+    pub clips: usize,
+    /// Corpus windows the recogniser is trained on.
+    pub training_windows: usize,
+    /// Sampling knobs.
+    pub sample: SampleOptions,
+    /// Seed of the window draws.
+    pub seed: u64,
+}
+
+impl Default for EvalOptions {
+    fn default() -> EvalOptions {
+        EvalOptions {
+            clips: 64,
+            training_windows: 800,
+            sample: SampleOptions::default(),
+            seed: 7,
+        }
+    }
+}
+
+/// The measurements.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EvalReport {
+    /// Share of generated clips recognised as the requested act.
+    pub act_accuracy: f64,
+    /// Per act: (clips, recognised).
+    pub per_act: [(usize, usize); ACTS],
+    /// Recogniser accuracy on held-out corpus windows (its own ceiling).
+    pub corpus_accuracy: f64,
+    /// RMS jerk of generated clips (body sizes / s^3).
+    pub jerk_generated: f64,
+    /// RMS jerk of the corpus windows they continue.
+    pub jerk_corpus: f64,
+    /// Mean step at the seed seam (normalised units, L2 over the columns).
+    pub seam_step: f64,
+    /// Mean frame-to-frame step in the corpus (same units).
+    pub corpus_step_mean: f64,
+    /// 95th percentile of the corpus's frame-to-frame steps.
+    pub corpus_step_p95: f64,
+}
+
+fn step_norm(rows: &[f32], dim: usize, f: usize) -> f64 {
+    (0..dim)
+        .map(|k| ((rows[f * dim + k] - rows[(f - 1) * dim + k]) as f64).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// The tail (`length` frames after the seed) of a window's normalised gesture.
+fn tail(w: &Window, dim: usize) -> &[f32] {
+    &w.gesture[w.seed * dim..]
+}
+
+/// Splits a corpus like training does (every `every`-th clip held out).
+fn held_out(corpus: &PackedCorpus, every: usize) -> (PackedCorpus, PackedCorpus) {
+    let mut train = corpus.clone();
+    let mut test = corpus.clone();
+    train.clips.clear();
+    test.clips.clear();
+    for (i, c) in corpus.clips.iter().enumerate() {
+        if corpus.clips.len() >= every && i % every == every - 1 {
+            test.clips.push(c.clone());
+        } else {
+            train.clips.push(c.clone());
+        }
+    }
+    if test.clips.is_empty() {
+        test.clips = train.clips.clone();
+    }
+    (train, test)
+}
+
+fn clip_jerk(model: &RapidMotion, rows: &[f32]) -> Result<f64, DiffusionError> {
+    let clip = model.to_clip(rows)?;
+    let roles = detect_family(clip.skeleton()).map_err(|e| DiffusionError::Input(e.to_string()))?;
+    let trajectories = gesture_trajectories(&clip, &roles);
+    Ok(motion_stats(&trajectories, clip.fps()).jerk)
+}
+
+/// Measures a model on a packed corpus (the one it was trained on: held-out clips are used
+/// for generation, the others train the recogniser).
+pub fn evaluate(
+    model: &RapidMotion,
+    corpus: &PackedCorpus,
+    options: &EvalOptions,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<EvalReport, DiffusionError> {
+    let m = &model.meta;
+    let dim = m.config.gesture_dim;
+    if corpus.representation != m.representation {
+        return Err(DiffusionError::Mismatch {
+            file: "corpus".into(),
+            message: "the corpus representation differs from the model's".into(),
+        });
+    }
+    let every = m.training.hold_out_every.max(2);
+    let (train, test) = held_out(corpus, every);
+    let train_sampler = WindowSampler::new(&train, m.length, m.seed_frames, options.seed)?;
+    let test_sampler = WindowSampler::new(&test, m.length, m.seed_frames, options.seed)?;
+    let mut rng = Rng::new(options.seed);
+    // A window's act: the one scheduled on most of its generated frames.
+    let label = |w: &Window| {
+        let mut counts = [0.0f32; ACTS];
+        for row in w.act_frames[w.seed * ACTS..].chunks(ACTS) {
+            for (c, v) in counts.iter_mut().zip(row) {
+                *c += v;
+            }
+        }
+        (0..ACTS)
+            .max_by(|&a, &b| counts[a].total_cmp(&counts[b]))
+            .unwrap_or(0)
+    };
+    let mut features = Vec::new();
+    let mut labels = Vec::new();
+    let mut steps = Vec::new();
+    for _ in 0..options.training_windows.max(ACTS) {
+        let w = train_sampler.draw(&mut rng);
+        let t = tail(&w, dim);
+        features.push(window_features(t, dim));
+        labels.push(label(&w));
+        for f in 1..t.len() / dim {
+            steps.push(step_norm(t, dim, f));
+        }
+    }
+    let recogniser = ActRecogniser::fit(&features, &labels, ACTS);
+    let mut corpus_features = Vec::new();
+    let mut corpus_labels = Vec::new();
+    let mut per_act = [(0usize, 0usize); ACTS];
+    let (mut jerk_gen, mut jerk_corpus, mut seam) = (0.0, 0.0, 0.0);
+    let clips = options.clips.max(1);
+    for i in 0..clips {
+        let w = test_sampler.draw(&mut rng);
+        corpus_features.push(window_features(tail(&w, dim), dim));
+        corpus_labels.push(label(&w));
+        let act = TeachingAct::ALL[i % ACTS];
+        let s = w.seed;
+        let frames = w.gesture.len() / dim - s;
+        let da = m.config.audio_dim;
+        let dt = m.config.text_dim;
+        let conditions = Conditions {
+            frames,
+            audio: w.audio[s * da..].to_vec(),
+            text: w.text[s * dt..].to_vec(),
+            act_clip: w.act_clip,
+            act_frames: w.act_frames[s * ACTS..].to_vec(),
+        }
+        .with_act(act);
+        let sample = SampleOptions {
+            seed: options.sample.seed ^ i as u64,
+            ..options.sample.clone()
+        };
+        let generated = model.generate(&conditions, Some(&w.gesture[..s * dim]), &sample)?;
+        let k = i % ACTS;
+        per_act[k].0 += 1;
+        if recogniser.predict(&window_features(&generated, dim)) == k {
+            per_act[k].1 += 1;
+        }
+        let mut joined = w.gesture[..s * dim].to_vec();
+        joined.extend_from_slice(&generated);
+        seam += step_norm(&joined, dim, s);
+        jerk_gen += clip_jerk(model, &generated)?;
+        jerk_corpus += clip_jerk(model, tail(&w, dim))?;
+        progress(i + 1, clips);
+    }
+    steps.sort_by(f64::total_cmp);
+    let right: usize = per_act.iter().map(|p| p.1).sum();
+    Ok(EvalReport {
+        act_accuracy: right as f64 / clips as f64,
+        per_act,
+        corpus_accuracy: recogniser.accuracy(&corpus_features, &corpus_labels),
+        jerk_generated: jerk_gen / clips as f64,
+        jerk_corpus: jerk_corpus / clips as f64,
+        seam_step: seam / clips as f64,
+        corpus_step_mean: steps.iter().sum::<f64>() / steps.len().max(1) as f64,
+        corpus_step_p95: steps
+            .get((steps.len() as f64 * 0.95) as usize)
+            .copied()
+            .unwrap_or(0.0),
+    })
+}

@@ -1,0 +1,484 @@
+//! The RAPID-Motion denoiser (paper 3.4): a transformer over motion tokens that attends to the
+//! speech condition tokens inside a local window, takes the diffusion step and a seed prefix,
+//! and is steered by the teaching act through one of three conditioning modes.
+
+use burn::module::Module;
+use burn::nn::{LayerNorm, LayerNormConfig, Linear, LinearConfig};
+use burn::tensor::{Device, Tensor, TensorData, activation};
+use serde::{Deserialize, Serialize};
+
+use super::schedule::Prediction;
+use super::window::cross_attention_mask;
+
+/// How the teaching act reaches the denoiser, chosen per model (the ablation of section 4.3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Conditioning {
+    /// No act signal: the DiffuseStyleGesture+-style baseline.
+    None,
+    /// FiLM: the act embeddings scale and shift the motion latent.
+    Film,
+    /// Additive latent conditioning, h' = h + lambda_c e_c + lambda_f e_t (section 3.4.3).
+    Additive,
+}
+
+impl Conditioning {
+    /// Parses `none`, `film` or `additive`.
+    pub fn parse(text: &str) -> Option<Conditioning> {
+        match text {
+            "none" => Some(Conditioning::None),
+            "film" => Some(Conditioning::Film),
+            "additive" => Some(Conditioning::Additive),
+            _ => None,
+        }
+    }
+
+    /// The mode's name as the configs spell it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Conditioning::None => "none",
+            Conditioning::Film => "film",
+            Conditioning::Additive => "additive",
+        }
+    }
+}
+
+/// The shape of a denoiser: what a checkpoint must match to be loaded into it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DenoiserConfig {
+    /// Columns of a gesture frame.
+    pub gesture_dim: usize,
+    /// Columns of an audio feature frame.
+    pub audio_dim: usize,
+    /// Columns of a text feature frame.
+    pub text_dim: usize,
+    /// Teaching acts.
+    pub acts: usize,
+    /// Width of the latent.
+    pub d_model: usize,
+    /// Attention heads.
+    pub heads: usize,
+    /// Transformer blocks.
+    pub layers: usize,
+    /// Hidden width of the feed-forward layers.
+    pub ff: usize,
+    /// Half-width W of the cross-attention window, frames.
+    pub window: usize,
+    /// Act conditioning mode.
+    pub conditioning: Conditioning,
+    /// What the network predicts.
+    pub prediction: Prediction,
+    /// Training diffusion steps T.
+    pub diffusion_steps: usize,
+}
+
+impl DenoiserConfig {
+    /// Checks that the sizes make a network (heads divide the width, nothing is zero).
+    pub fn validate(&self) -> Result<(), String> {
+        let sizes = [
+            ("gesture_dim", self.gesture_dim),
+            ("audio_dim + text_dim", self.audio_dim + self.text_dim),
+            ("acts", self.acts),
+            ("d_model", self.d_model),
+            ("heads", self.heads),
+            ("layers", self.layers),
+            ("ff", self.ff),
+            ("diffusion_steps", self.diffusion_steps),
+        ];
+        if let Some((name, _)) = sizes.iter().find(|(_, v)| *v == 0) {
+            return Err(format!("{name} must be at least 1"));
+        }
+        if !self.d_model.is_multiple_of(self.heads) || !self.d_model.is_multiple_of(2) {
+            return Err(format!(
+                "d_model {} must be even and divisible by heads {}",
+                self.d_model, self.heads
+            ));
+        }
+        Ok(())
+    }
+
+    /// The block whose output feeds the auxiliary act classifier (the middle one).
+    pub fn act_head_block(&self) -> usize {
+        (self.layers.saturating_sub(1)) / 2
+    }
+}
+
+/// Multi-head attention with an additive float mask.
+#[derive(Module, Debug)]
+pub struct Attention {
+    query: Linear,
+    key: Linear,
+    value: Linear,
+    output: Linear,
+    #[module(skip)]
+    heads: usize,
+}
+
+impl Attention {
+    fn new(d: usize, heads: usize, device: &Device) -> Attention {
+        Attention {
+            query: LinearConfig::new(d, d).init(device),
+            key: LinearConfig::new(d, d).init(device),
+            value: LinearConfig::new(d, d).init(device),
+            output: LinearConfig::new(d, d).init(device),
+            heads,
+        }
+    }
+
+    /// The keys and values of `keys [B, M, d]`, split into heads.
+    fn key_values(&self, keys: Tensor<3>) -> KeyValues {
+        let [b, m, d] = keys.dims();
+        let (h, dh) = (self.heads, d / self.heads);
+        let split = |t: Tensor<3>| t.reshape([b, m, h, dh]).swap_dims(1, 2);
+        KeyValues {
+            keys: split(self.key.forward(keys.clone())),
+            values: split(self.value.forward(keys)),
+        }
+    }
+
+    /// `queries [B, N, d]` attend to prepared keys and values; `mask [N, M]` is added to the
+    /// scores.
+    fn attend(&self, queries: Tensor<3>, kv: &KeyValues, mask: Option<Tensor<2>>) -> Tensor<3> {
+        let [b, n, d] = queries.dims();
+        let h = self.heads;
+        let dh = d / h;
+        let q = self
+            .query
+            .forward(queries)
+            .reshape([b, n, h, dh])
+            .swap_dims(1, 2);
+        let mut scores = q
+            .matmul(kv.keys.clone().swap_dims(2, 3))
+            .mul_scalar(1.0 / (dh as f64).sqrt());
+        if let Some(mask) = mask {
+            scores = scores + mask.unsqueeze_dims::<4>(&[0, 1]);
+        }
+        let attended = activation::softmax(scores, 3).matmul(kv.values.clone());
+        self.output
+            .forward(attended.swap_dims(1, 2).reshape([b, n, d]))
+    }
+}
+
+/// Keys and values of one attention, split into heads: `[B, heads, M, d / heads]`.
+#[derive(Debug, Clone)]
+pub struct KeyValues {
+    keys: Tensor<4>,
+    values: Tensor<4>,
+}
+
+/// What stays fixed while one window is denoised: the positional code, the window mask and
+/// the speech tokens' keys and values in every block, so that the DDIM steps of a window
+/// compute them once.
+#[derive(Debug, Clone)]
+pub struct ConditionCache {
+    position: Tensor<3>,
+    mask: Tensor<2>,
+    cross: Vec<KeyValues>,
+}
+
+/// One pre-norm transformer block: self-attention over motion, windowed cross-attention to
+/// the speech condition, feed-forward.
+#[derive(Module, Debug)]
+pub struct Block {
+    self_norm: LayerNorm,
+    self_attention: Attention,
+    cross_norm: LayerNorm,
+    cross_attention: Attention,
+    ff_norm: LayerNorm,
+    ff_in: Linear,
+    ff_out: Linear,
+}
+
+impl Block {
+    fn new(config: &DenoiserConfig, device: &Device) -> Block {
+        let d = config.d_model;
+        Block {
+            self_norm: LayerNormConfig::new(d).init(device),
+            self_attention: Attention::new(d, config.heads, device),
+            cross_norm: LayerNormConfig::new(d).init(device),
+            cross_attention: Attention::new(d, config.heads, device),
+            ff_norm: LayerNormConfig::new(d).init(device),
+            ff_in: LinearConfig::new(d, config.ff).init(device),
+            ff_out: LinearConfig::new(config.ff, d).init(device),
+        }
+    }
+
+    fn forward(&self, h: Tensor<3>, condition: &KeyValues, window_mask: Tensor<2>) -> Tensor<3> {
+        let x = self.self_norm.forward(h.clone());
+        let own = self.self_attention.key_values(x.clone());
+        let h = h + self.self_attention.attend(x, &own, None);
+        let x = self.cross_norm.forward(h.clone());
+        let h = h + self.cross_attention.attend(x, condition, Some(window_mask));
+        let x = self.ff_norm.forward(h.clone());
+        h.clone() + self.ff_out.forward(activation::gelu(self.ff_in.forward(x)))
+    }
+}
+
+/// The act pathway: embeddings of the clip act and of each frame's scheduled act.
+#[derive(Module, Debug)]
+pub struct ActEmbedding {
+    clip: Linear,
+    frame: Linear,
+}
+
+/// The denoiser network.
+#[derive(Module, Debug)]
+pub struct Denoiser {
+    motion_in: Linear,
+    condition_in: Linear,
+    time_hidden: Linear,
+    time_out: Linear,
+    act: Option<ActEmbedding>,
+    blocks: Vec<Block>,
+    act_head: Option<Linear>,
+    out_norm: LayerNorm,
+    out: Linear,
+    #[module(skip)]
+    config: DenoiserConfig,
+}
+
+/// The teaching-act inputs of one batch.
+#[derive(Debug, Clone)]
+pub struct ActInput {
+    /// Clip act vectors, `[B, K]`.
+    pub clip: Tensor<2>,
+    /// Frame schedules, `[B, N, K]`.
+    pub frames: Tensor<3>,
+    /// Per-sample weight of the act signal, `[B, 1]`: 1 uses it, 0 drops it (act dropout and
+    /// the unconditional half of classifier-free guidance).
+    pub keep: Tensor<2>,
+    /// Scale of the clip-level embedding (lambda_c).
+    pub lambda_c: f32,
+    /// Scale of the frame-level embedding (lambda_f).
+    pub lambda_f: f32,
+}
+
+/// One denoiser call.
+#[derive(Debug, Clone)]
+pub struct DenoiserInput {
+    /// Noisy motion x_s, `[B, N, gesture_dim]`.
+    pub motion: Tensor<3>,
+    /// The seed prefix in place (zeros after it) and a last column of 1 on seed frames,
+    /// `[B, N, gesture_dim + 1]`.
+    pub seed: Tensor<3>,
+    /// Normalised speech features `[a || t]`, `[B, N, audio_dim + text_dim]`.
+    pub condition: Tensor<3>,
+    /// Diffusion step of each sample.
+    pub steps: Vec<usize>,
+    /// The teaching act; `None` runs the network without any act input.
+    pub act: Option<ActInput>,
+    /// Frames of the seed prefix (excluded from the act classifier's pooling).
+    pub seed_frames: usize,
+}
+
+/// What the denoiser returns.
+#[derive(Debug, Clone)]
+pub struct DenoiserOutput {
+    /// The prediction (noise, clean motion or v), `[B, N, gesture_dim]`.
+    pub prediction: Tensor<3>,
+    /// Clip-act logits of the auxiliary classifier, `[B, K]` (none in `none` mode).
+    pub act_logits: Option<Tensor<2>>,
+}
+
+/// Sinusoidal features of positions or steps, `[len, dim]`.
+fn sinusoid(values: &[f32], dim: usize, device: &Device) -> Tensor<2> {
+    let half = dim / 2;
+    let mut data = Vec::with_capacity(values.len() * dim);
+    for &v in values {
+        for i in 0..half {
+            let rate = (-(10_000f32.ln()) * i as f32 / half as f32).exp();
+            data.push((v * rate).sin());
+        }
+        for i in 0..half {
+            let rate = (-(10_000f32.ln()) * i as f32 / half as f32).exp();
+            data.push((v * rate).cos());
+        }
+    }
+    Tensor::from_data(TensorData::new(data, [values.len(), dim]), device)
+}
+
+/// Redraws every linear layer's weights and biases from the engine's generator (uniform in
+/// plus or minus 1/sqrt(fan-in), burn's default for `Linear`), leaving layer norms at one and
+/// zero, so that initial weights depend on the seed alone and not on the device's shared
+/// generator, which parallel work also draws from. Parameter ids are numbered in visiting
+/// order, so that a resumed optimiser finds its state under the same ids.
+struct SeededInit {
+    rng: crate::rng::Rng,
+    path: Vec<String>,
+    fan_in: usize,
+    next_id: u64,
+}
+
+impl burn::module::ModuleMapper for SeededInit {
+    fn enter_module(&mut self, _name: &str, container_type: &str) {
+        self.path.push(container_type.to_string());
+    }
+
+    fn exit_module(&mut self, _name: &str, _container_type: &str) {
+        self.path.pop();
+    }
+
+    fn map_float<const D: usize>(
+        &mut self,
+        param: burn::module::Param<Tensor<D>>,
+    ) -> burn::module::Param<Tensor<D>> {
+        self.next_id += 1;
+        let id = burn::module::ParamId::from(self.next_id);
+        let (_, t, mapper) = param.consume();
+        if self.path.last().is_some_and(|t| t.contains("LayerNorm")) {
+            return burn::module::Param::from_mapped_value(id, t, mapper);
+        }
+        let shape = t.shape();
+        let dims = shape.dims::<D>();
+        if D == 2 {
+            self.fan_in = dims[0];
+        }
+        let bound = (1.0 / self.fan_in.max(1) as f64).sqrt();
+        let values: Vec<f32> = (0..shape.num_elements())
+            .map(|_| ((self.rng.unit() * 2.0 - 1.0) * bound) as f32)
+            .collect();
+        let mut fresh = Tensor::from_data(TensorData::new(values, shape), &t.device());
+        if t.is_require_grad() {
+            fresh = fresh.require_grad();
+        }
+        burn::module::Param::from_mapped_value(id, fresh, mapper)
+    }
+}
+
+impl Denoiser {
+    /// A freshly initialised network; the same `seed` gives the same weights.
+    pub fn seeded(config: &DenoiserConfig, seed: u64, device: &Device) -> Result<Denoiser, String> {
+        let net = Denoiser::new(config, device)?;
+        Ok(net.map(&mut SeededInit {
+            rng: crate::rng::Rng::new(seed),
+            path: Vec::new(),
+            fan_in: 1,
+            next_id: 0x5EED_0000,
+        }))
+    }
+
+    /// A freshly initialised network from the device's generator.
+    pub fn new(config: &DenoiserConfig, device: &Device) -> Result<Denoiser, String> {
+        config.validate()?;
+        let d = config.d_model;
+        let k = config.acts;
+        let act_width = match config.conditioning {
+            Conditioning::None => 0,
+            Conditioning::Additive => d,
+            Conditioning::Film => 2 * d,
+        };
+        Ok(Denoiser {
+            motion_in: LinearConfig::new(2 * config.gesture_dim + 1, d).init(device),
+            condition_in: LinearConfig::new(config.audio_dim + config.text_dim, d).init(device),
+            time_hidden: LinearConfig::new(d, d).init(device),
+            time_out: LinearConfig::new(d, d).init(device),
+            act: (act_width > 0).then(|| ActEmbedding {
+                clip: LinearConfig::new(k, act_width).init(device),
+                frame: LinearConfig::new(k, act_width).init(device),
+            }),
+            blocks: (0..config.layers)
+                .map(|_| Block::new(config, device))
+                .collect(),
+            act_head: (config.conditioning != Conditioning::None)
+                .then(|| LinearConfig::new(d, k).init(device)),
+            out_norm: LayerNormConfig::new(d).init(device),
+            out: LinearConfig::new(d, config.gesture_dim).init(device),
+            config: config.clone(),
+        })
+    }
+
+    /// The network's shape.
+    pub fn config(&self) -> &DenoiserConfig {
+        &self.config
+    }
+
+    /// Applies the act signal to the latent `h [B, N, d]` according to the mode.
+    fn condition_on_act(&self, h: Tensor<3>, act: &ActInput) -> Tensor<3> {
+        let Some(embed) = &self.act else {
+            return h;
+        };
+        let keep = act.keep.clone().unsqueeze_dim::<3>(2);
+        let clip = embed.clip.forward(act.clip.clone()).unsqueeze_dim::<3>(1) * keep.clone();
+        let frame = embed.frame.forward(act.frames.clone()) * keep;
+        let signal = clip.mul_scalar(act.lambda_c) + frame.mul_scalar(act.lambda_f);
+        match self.config.conditioning {
+            Conditioning::None => h,
+            Conditioning::Additive => h + signal,
+            Conditioning::Film => {
+                let d = self.config.d_model;
+                let gamma = signal.clone().narrow(2, 0, d);
+                let beta = signal.narrow(2, d, d);
+                h.clone() * gamma + h + beta
+            }
+        }
+    }
+
+    /// The speech side of a call for `frames` motion frames (see [`ConditionCache`]).
+    pub fn condition_cache(&self, condition: Tensor<3>, frames: usize) -> ConditionCache {
+        let device = condition.device();
+        let d = self.config.d_model;
+        let cond_len = condition.dims()[1];
+        let span = frames.max(cond_len);
+        let positions: Vec<f32> = (0..span).map(|i| i as f32).collect();
+        let position = sinusoid(&positions, d, &device).unsqueeze_dim::<3>(0);
+        let tokens = self.condition_in.forward(condition) + position.clone().narrow(1, 0, cond_len);
+        let mask: Vec<f32> = cross_attention_mask(frames, cond_len, self.config.window)
+            .into_iter()
+            .map(|v| if v.is_finite() { v } else { -1e9 })
+            .collect();
+        ConditionCache {
+            position: position.narrow(1, 0, frames),
+            mask: Tensor::<2>::from_data(TensorData::new(mask, [frames, cond_len]), &device),
+            cross: self
+                .blocks
+                .iter()
+                .map(|b| b.cross_attention.key_values(tokens.clone()))
+                .collect(),
+        }
+    }
+
+    /// One denoising call.
+    pub fn forward(&self, input: DenoiserInput) -> DenoiserOutput {
+        let n = input.motion.dims()[1];
+        let cache = self.condition_cache(input.condition.clone(), n);
+        self.forward_cached(input, &cache)
+    }
+
+    /// One denoising call with the speech side prepared (`input.condition` is not read).
+    pub fn forward_cached(&self, input: DenoiserInput, cache: &ConditionCache) -> DenoiserOutput {
+        let device = input.motion.device();
+        let [b, n, _] = input.motion.dims();
+        let d = self.config.d_model;
+        let steps: Vec<f32> = input.steps.iter().map(|&s| s as f32).collect();
+        let time = self.time_out.forward(activation::silu(
+            self.time_hidden.forward(sinusoid(&steps, d, &device)),
+        ));
+        let mut h = self
+            .motion_in
+            .forward(Tensor::cat(vec![input.motion, input.seed], 2))
+            + cache.position.clone()
+            + time.unsqueeze_dim::<3>(1);
+        let mut act_logits = None;
+        for (i, block) in self.blocks.iter().enumerate() {
+            if let Some(act) = &input.act {
+                h = self.condition_on_act(h, act);
+            }
+            h = block.forward(h, &cache.cross[i], cache.mask.clone());
+            if i == self.config.act_head_block()
+                && let Some(head) = &self.act_head
+            {
+                let seed = input.seed_frames.min(n.saturating_sub(1));
+                let pooled = h
+                    .clone()
+                    .narrow(1, seed, n - seed)
+                    .mean_dim(1)
+                    .reshape([b, d]);
+                act_logits = Some(head.forward(pooled));
+            }
+        }
+        DenoiserOutput {
+            prediction: self.out.forward(self.out_norm.forward(h)),
+            act_logits,
+        }
+    }
+}

@@ -1,0 +1,501 @@
+//! Few-step sampling (paper 3.4: the reduced number of diffusion steps for real time): DDIM
+//! over a chosen number of steps, the seed prefix held in place, classifier-free guidance on
+//! the act signal, and long utterances window by window with the seed carried over and a
+//! cross-fade, as DiffuseStyleGesture+ does. Decoding gives a BVH clip on the corpus skeleton.
+
+use burn::tensor::Tensor;
+
+use super::DiffusionError;
+use super::file::RapidMotion;
+use super::model::{ActInput, Conditioning, DenoiserInput};
+use super::schedule::NoiseSchedule;
+use super::train::{condition_rows, seed_channel, tensor2, tensor3};
+use crate::corpus::{decode_gesture, gesture_joint_indices};
+use crate::motion::{Clip, parse_bvh};
+use crate::reasoning::ACTS;
+use crate::rng::Rng;
+
+/// The sampling knobs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SampleOptions {
+    /// DDIM steps.
+    pub steps: usize,
+    /// Classifier-free guidance scale on the act signal (1 is plain conditional sampling; the
+    /// default 4 is what the shipped model was measured with).
+    pub guidance: f32,
+    /// Clip-level act scale; `None` keeps the model's training value.
+    pub lambda_c: Option<f32>,
+    /// Frame-level act scale; `None` keeps the model's training value.
+    pub lambda_f: Option<f32>,
+    /// Noise seed.
+    pub seed: u64,
+    /// Frames blended between consecutive windows.
+    pub fade: usize,
+    /// Frames over which the offset between the seed's continuation and the first generated
+    /// frame decays (inertialization, as game animation removes blend pops; 0 turns it off).
+    pub seam_blend: usize,
+    /// Standard deviation (frames) of a Gaussian temporal filter over the output, the seed
+    /// as its left context (0 turns it off).
+    pub smoothing: f32,
+}
+
+impl Default for SampleOptions {
+    fn default() -> SampleOptions {
+        SampleOptions {
+            steps: 10,
+            guidance: 4.0,
+            lambda_c: None,
+            lambda_f: None,
+            seed: 0,
+            fade: 10,
+            seam_blend: 8,
+            smoothing: 0.5,
+        }
+    }
+}
+
+/// What one utterance gives the generator, frame by frame at the model's rate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Conditions {
+    /// Frames to generate.
+    pub frames: usize,
+    /// `frames x audio_dim`, as packed (unnormalised).
+    pub audio: Vec<f32>,
+    /// `frames x text_dim`.
+    pub text: Vec<f32>,
+    /// The clip act vector.
+    pub act_clip: [f32; ACTS],
+    /// `frames x ACTS`: the act schedule.
+    pub act_frames: Vec<f32>,
+}
+
+impl RapidMotion {
+    /// Checks that conditions fit the model, naming the array and the sizes.
+    pub fn check_conditions(&self, c: &Conditions) -> Result<(), DiffusionError> {
+        let m = &self.meta.config;
+        let checks = [
+            ("audio", c.audio.len(), c.frames * m.audio_dim, m.audio_dim),
+            ("text", c.text.len(), c.frames * m.text_dim, m.text_dim),
+            ("act schedule", c.act_frames.len(), c.frames * ACTS, ACTS),
+        ];
+        if c.frames == 0 {
+            return Err(DiffusionError::Input("no frames to generate".into()));
+        }
+        for (name, found, expected, cols) in checks {
+            if found != expected {
+                return Err(DiffusionError::Input(format!(
+                    "the {name} conditioning has {found} values; {} frames of {cols} columns need {expected}",
+                    c.frames
+                )));
+            }
+        }
+        if c.audio.iter().chain(&c.text).any(|v| !v.is_finite()) {
+            return Err(DiffusionError::Input(
+                "the speech conditioning holds a non-finite value".into(),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Denoises one window of `seed_frames + length` frames; returns it normalised.
+    fn window(
+        &self,
+        condition: &[f32],
+        act_clip: &[f32; ACTS],
+        act_frames: &[f32],
+        seed: &[f32],
+        options: &SampleOptions,
+        rng: &mut Rng,
+    ) -> Vec<f32> {
+        let c = &self.meta.config;
+        let dm = c.gesture_dim;
+        let s = self.meta.seed_frames;
+        let n = s + self.meta.length;
+        let dc = c.audio_dim + c.text_dim;
+        let schedule = NoiseSchedule::cosine(c.diffusion_steps);
+        let device = &self.device;
+        let guided = options.guidance != 1.0 && c.conditioning != Conditioning::None;
+        let b = if guided { 2 } else { 1 };
+        let repeat = |data: &[f32]| -> Vec<f32> { data.repeat(b) };
+        let mut seed_full = vec![0.0; n * dm];
+        seed_full[..s * dm].copy_from_slice(seed);
+        let seed_tensor = tensor3(
+            repeat(&seed_channel(&seed_full, dm, n, s)),
+            [b, n, dm + 1],
+            device,
+        );
+        let condition = tensor3(repeat(condition), [b, n, dc], device);
+        let cache = self.net.condition_cache(condition.clone(), n);
+        let act = (c.conditioning != Conditioning::None).then(|| ActInput {
+            clip: tensor2(repeat(act_clip), [b, ACTS], device),
+            frames: tensor3(repeat(act_frames), [b, n, ACTS], device),
+            keep: tensor2(
+                if guided { vec![1.0, 0.0] } else { vec![1.0] },
+                [b, 1],
+                device,
+            ),
+            lambda_c: options.lambda_c.unwrap_or(self.meta.lambda_c),
+            lambda_f: options.lambda_f.unwrap_or(self.meta.lambda_f),
+        });
+        let seed_noise: Vec<f32> = (0..s * dm).map(|_| rng.normal() as f32).collect();
+        let mut x: Vec<f32> = (0..n * dm).map(|_| rng.normal() as f32).collect();
+        let steps = schedule.ddim_steps(options.steps);
+        for (i, &t) in steps.iter().enumerate() {
+            let noisy_seed = schedule.add_noise(seed, &seed_noise, t);
+            x[..s * dm].copy_from_slice(&noisy_seed);
+            let output = self.net.forward_cached(
+                DenoiserInput {
+                    motion: tensor3(repeat(&x), [b, n, dm], device),
+                    seed: seed_tensor.clone(),
+                    condition: condition.clone(),
+                    steps: vec![t; b],
+                    act: act.clone(),
+                    seed_frames: s,
+                },
+                &cache,
+            );
+            let prediction = to_vec(output.prediction);
+            let prediction = if guided {
+                let (cond, uncond) = prediction.split_at(n * dm);
+                cond.iter()
+                    .zip(uncond)
+                    .map(|(c, u)| u + options.guidance * (c - u))
+                    .collect()
+            } else {
+                prediction
+            };
+            let next = steps.get(i + 1).copied().unwrap_or(0);
+            x = schedule.ddim_step(c.prediction, &x, &prediction, t, next);
+        }
+        x[..s * dm].copy_from_slice(seed);
+        x
+    }
+
+    /// Generates normalised motion for the conditions: `frames x gesture_dim`. `seed` is the
+    /// normalised motion to continue (`seed_frames x gesture_dim`); none starts from the mean
+    /// pose.
+    pub fn generate(
+        &self,
+        c: &Conditions,
+        seed: Option<&[f32]>,
+        options: &SampleOptions,
+    ) -> Result<Vec<f32>, DiffusionError> {
+        self.check_conditions(c)?;
+        let m = &self.meta;
+        let dm = m.config.gesture_dim;
+        let (s, l) = (m.seed_frames, m.length);
+        if options.steps == 0 {
+            return Err(DiffusionError::Input(
+                "at least one DDIM step is needed".into(),
+            ));
+        }
+        let fade = options.fade.min(l.saturating_sub(1));
+        let mut seed: Vec<f32> = match seed {
+            Some(v) if v.len() == s * dm => v.to_vec(),
+            Some(v) => {
+                return Err(DiffusionError::Input(format!(
+                    "the seed has {} values; {s} frames of {dm} columns need {}",
+                    v.len(),
+                    s * dm
+                )));
+            }
+            None => vec![0.0; s * dm],
+        };
+        let first_seed = seed.clone();
+        let rows = condition_rows(
+            &c.audio,
+            &c.text,
+            c.frames,
+            &m.condition_mean,
+            &m.condition_std,
+        );
+        let dc = m.config.audio_dim + m.config.text_dim;
+        let mut out = vec![0.0f32; c.frames * dm];
+        let mut start = 0usize;
+        let mut written = 0usize;
+        let mut index = 0u64;
+        loop {
+            // Condition frames of the window: the seed region sits before `start`.
+            let frame_of = |k: usize| (start + k).saturating_sub(s).min(c.frames - 1);
+            let mut condition = Vec::with_capacity((s + l) * dc);
+            let mut act_frames = Vec::with_capacity((s + l) * ACTS);
+            for k in 0..s + l {
+                let f = frame_of(k);
+                condition.extend_from_slice(&rows[f * dc..(f + 1) * dc]);
+                act_frames.extend_from_slice(&c.act_frames[f * ACTS..(f + 1) * ACTS]);
+            }
+            let mut rng = Rng::new(options.seed ^ index.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+            let mut window = self.window(
+                &condition,
+                &c.act_clip,
+                &act_frames,
+                &seed,
+                options,
+                &mut rng,
+            );
+            inertialize(&mut window, dm, s, options.seam_blend);
+            for j in 0..l {
+                let f = start + j;
+                if f >= c.frames {
+                    break;
+                }
+                let new = &window[(s + j) * dm..(s + j + 1) * dm];
+                let row = &mut out[f * dm..(f + 1) * dm];
+                if f < written {
+                    let w = (j + 1) as f32 / (fade + 1) as f32;
+                    for (o, n) in row.iter_mut().zip(new) {
+                        *o = (1.0 - w) * *o + w * n;
+                    }
+                } else {
+                    row.copy_from_slice(new);
+                }
+            }
+            written = (start + l).min(c.frames);
+            if written >= c.frames {
+                break;
+            }
+            start = written - fade;
+            seed = (0..s)
+                .flat_map(|k| {
+                    let f = (start + k).saturating_sub(s);
+                    out[f * dm..(f + 1) * dm].to_vec()
+                })
+                .collect();
+            index += 1;
+        }
+        if options.smoothing > 0.0 {
+            let mut joined = first_seed;
+            joined.extend_from_slice(&out);
+            let smoothed = smooth(&joined, dm, options.smoothing);
+            out.copy_from_slice(&smoothed[s * dm..]);
+        }
+        Ok(out)
+    }
+
+    /// Undoes the corpus normalisation.
+    pub fn denormalise(&self, rows: &[f32]) -> Vec<f32> {
+        let dm = self.meta.config.gesture_dim;
+        rows.iter()
+            .enumerate()
+            .map(|(i, v)| v * self.meta.gesture_std[i % dm] + self.meta.gesture_mean[i % dm])
+            .collect()
+    }
+
+    /// Normalises raw gesture rows with the corpus statistics.
+    pub fn normalise(&self, rows: &[f32]) -> Vec<f32> {
+        let dm = self.meta.config.gesture_dim;
+        rows.iter()
+            .enumerate()
+            .map(|(i, v)| (v - self.meta.gesture_mean[i % dm]) / self.meta.gesture_std[i % dm])
+            .collect()
+    }
+
+    /// Decodes normalised generated motion to a clip on the corpus skeleton.
+    pub fn to_clip(&self, rows: &[f32]) -> Result<Clip, DiffusionError> {
+        let header = &self.meta.skeleton_bvh;
+        let skeleton_clip = parse_bvh(header.as_bytes(), "the model's skeleton")
+            .map_err(|e| DiffusionError::Input(e.to_string()))?;
+        let skeleton = skeleton_clip.skeleton();
+        let joints = gesture_joint_indices(skeleton).map_err(|name| {
+            DiffusionError::Input(format!("the model's skeleton has no {name} joint"))
+        })?;
+        Ok(decode_gesture(
+            skeleton,
+            &joints,
+            &self.denormalise(rows),
+            1.0 / self.meta.representation.fps,
+        )?)
+    }
+}
+
+/// Removes the jump between a window's seed and its first generated frame: the offset from
+/// the seed's linear continuation decays to zero over `blend` frames (a cosine ease).
+fn inertialize(window: &mut [f32], dim: usize, seed: usize, blend: usize) {
+    let frames = window.len() / dim;
+    if blend == 0 || seed < 2 || seed >= frames {
+        return;
+    }
+    let offset: Vec<f32> = (0..dim)
+        .map(|k| {
+            let last = window[(seed - 1) * dim + k];
+            let before = window[(seed - 2) * dim + k];
+            window[seed * dim + k] - (2.0 * last - before)
+        })
+        .collect();
+    for j in 0..blend.min(frames - seed) {
+        let w = 0.5 * (1.0 + (std::f32::consts::PI * j as f32 / blend as f32).cos());
+        for k in 0..dim {
+            window[(seed + j) * dim + k] -= w * offset[k];
+        }
+    }
+}
+
+/// A Gaussian filter along time, column by column, edges held.
+fn smooth(rows: &[f32], dim: usize, sigma: f32) -> Vec<f32> {
+    let frames = rows.len() / dim;
+    let radius = (3.0 * sigma).ceil() as isize;
+    let weights: Vec<f32> = (-radius..=radius)
+        .map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp())
+        .collect();
+    let total: f32 = weights.iter().sum();
+    let mut out = vec![0.0; rows.len()];
+    for f in 0..frames {
+        for (i, w) in weights.iter().enumerate() {
+            let g = (f as isize + i as isize - radius).clamp(0, frames as isize - 1) as usize;
+            for k in 0..dim {
+                out[f * dim + k] += w / total * rows[g * dim + k];
+            }
+        }
+    }
+    out
+}
+
+fn to_vec<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+    t.into_data().try_to_vec::<f32>().unwrap_or_default()
+}
+
+impl Conditions {
+    /// The conditions of a spoken plan: the utterance's speech features at `fps`, the plan's
+    /// clip act, and its per-word acts as the frame schedule.
+    pub fn from_plan(
+        plan: &crate::reasoning::Plan,
+        utterance: &crate::speech::Utterance,
+        vectors: &crate::speech::WordVectors,
+        fps: f64,
+    ) -> Result<Conditions, DiffusionError> {
+        let frames = ((utterance.audio.duration() * fps).round() as usize).max(1);
+        let rows =
+            crate::corpus::speech_rows(&utterance.audio, &utterance.words, vectors, fps, frames)
+                .map_err(|e| DiffusionError::Input(e.to_string()))?;
+        let schedule = plan
+            .schedule(&utterance.words, frames, fps)
+            .map_err(|e| DiffusionError::Input(e.to_string()))?;
+        Ok(Conditions {
+            frames,
+            audio: rows.audio,
+            text: rows.text,
+            act_clip: plan.clip_vector(),
+            act_frames: schedule
+                .into_iter()
+                .flat_map(crate::reasoning::one_hot)
+                .collect(),
+        })
+    }
+
+    /// The same speech with every frame and the clip set to one act (for controllability
+    /// tests and the studio's act slider).
+    pub fn with_act(&self, act: crate::policy::TeachingAct) -> Conditions {
+        let one = crate::reasoning::one_hot(act);
+        Conditions {
+            act_clip: one,
+            act_frames: (0..self.frames).flat_map(|_| one).collect(),
+            ..self.clone()
+        }
+    }
+}
+
+/// Speech-like conditioning for timing and smoke runs: the model's mean speech features with a
+/// syllable-rate modulation, one act throughout.
+pub fn synthetic_conditions(
+    model: &RapidMotion,
+    frames: usize,
+    act: crate::policy::TeachingAct,
+) -> Conditions {
+    let m = &model.meta;
+    let (da, dt) = (m.config.audio_dim, m.config.text_dim);
+    let mut audio = Vec::with_capacity(frames * da);
+    let mut text = Vec::with_capacity(frames * dt);
+    for f in 0..frames {
+        let wobble = (f as f32 * 0.8).sin();
+        for k in 0..da {
+            audio.push(m.condition_mean[k] + wobble * m.condition_std[k]);
+        }
+        text.extend_from_slice(&m.condition_mean[da..da + dt]);
+    }
+    let one = crate::reasoning::one_hot(act);
+    Conditions {
+        frames,
+        audio,
+        text,
+        act_clip: one,
+        act_frames: (0..frames).flat_map(|_| one).collect(),
+    }
+}
+
+/// Median wall time (seconds) of generating a 4 s clip after a seed, for each DDIM step
+/// count, over `runs` runs.
+pub fn time_sampling(
+    model: &RapidMotion,
+    steps: &[usize],
+    runs: usize,
+) -> Result<Vec<(usize, f64)>, DiffusionError> {
+    let m = &model.meta;
+    let frames = (4.0 * m.representation.fps).round() as usize;
+    let conditions = synthetic_conditions(model, frames, crate::policy::TeachingAct::Explain);
+    let seed = vec![0.0f32; m.seed_frames * m.config.gesture_dim];
+    let mut out = Vec::new();
+    for &count in steps {
+        let options = SampleOptions {
+            steps: count,
+            ..SampleOptions::default()
+        };
+        let mut times = Vec::with_capacity(runs.max(1));
+        for _ in 0..runs.max(1) {
+            let started = std::time::Instant::now();
+            model.generate(&conditions, Some(&seed), &options)?;
+            times.push(started.elapsed().as_secs_f64());
+        }
+        times.sort_by(f64::total_cmp);
+        out.push((count, times[times.len() / 2]));
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn inertialization_removes_the_seam_jump_and_fades_out() {
+        // Two columns: a seed ramp, then generated frames offset by a jump of 5.
+        let dim = 2;
+        let mut rows = Vec::new();
+        for f in 0..20 {
+            let v = f as f32 * 0.1 + if f >= 6 { 5.0 } else { 0.0 };
+            rows.extend([v, -v]);
+        }
+        let original = rows.clone();
+        inertialize(&mut rows, dim, 6, 8);
+        // The first generated frame continues the seed's slope exactly.
+        assert!((rows[6 * dim] - 0.6).abs() < 1e-5, "{}", rows[6 * dim]);
+        assert!((rows[6 * dim + 1] + 0.6).abs() < 1e-5);
+        // After the blend, frames are untouched; the seed is never touched.
+        assert_eq!(&rows[14 * dim..], &original[14 * dim..]);
+        assert_eq!(&rows[..6 * dim], &original[..6 * dim]);
+        // Steps through the blend stay far below the jump.
+        let worst = (7..15)
+            .map(|f| (rows[f * dim] - rows[(f - 1) * dim]).abs())
+            .fold(0.0, f32::max);
+        assert!(worst < 1.2, "{worst}");
+    }
+
+    #[test]
+    fn smoothing_keeps_constants_and_damps_alternation() {
+        let dim = 1;
+        let constant = vec![3.0f32; 30];
+        assert!(
+            smooth(&constant, dim, 1.5)
+                .iter()
+                .all(|v| (v - 3.0).abs() < 1e-5)
+        );
+        let zigzag: Vec<f32> = (0..30)
+            .map(|f| if f % 2 == 0 { 1.0 } else { -1.0 })
+            .collect();
+        let out = smooth(&zigzag, dim, 1.5);
+        assert!(
+            out[5..25].iter().all(|v| v.abs() < 0.05),
+            "{:?}",
+            &out[5..25]
+        );
+    }
+}

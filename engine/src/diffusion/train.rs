@@ -1,0 +1,1005 @@
+//! DDPM training of the denoiser (paper 3.4.5): fixed-length windows with a seed prefix, the
+//! reconstruction loss on the non-seed frames plus lambda_act times the auxiliary act loss,
+//! AdamW with warm-up and cosine decay, EMA weights, a held-out validation loss, checkpoints
+//! that resume bit for bit, and act dropout for classifier-free guidance.
+
+use std::path::{Path, PathBuf};
+
+use burn::module::{Module, ModuleMapper, ModuleVisitor, Param, ParamId};
+use burn::optim::{AdamWConfig, GradientsParams};
+use burn::tensor::{Device, Tensor, TensorData, activation};
+use serde::{Deserialize, Serialize};
+
+use super::DiffusionError;
+use super::file::{ModelMeta, RapidMotion, write_atomic};
+use super::model::{ActInput, Conditioning, Denoiser, DenoiserConfig, DenoiserInput};
+use super::schedule::{NoiseSchedule, Prediction};
+use crate::corpus::{PackedCorpus, Window, WindowSampler};
+use crate::reasoning::ACTS;
+use crate::rng::Rng;
+
+/// Everything a training run is given (a TOML file; every field has a default).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrainConfig {
+    /// Latent width.
+    pub d_model: usize,
+    /// Attention heads.
+    pub heads: usize,
+    /// Transformer blocks.
+    pub layers: usize,
+    /// Feed-forward width.
+    pub ff: usize,
+    /// Cross-attention half-window W, frames.
+    pub window: usize,
+    /// Act conditioning mode.
+    pub conditioning: Conditioning,
+    /// Network target.
+    pub prediction: Prediction,
+    /// Training diffusion steps T.
+    pub diffusion_steps: usize,
+    /// Frames generated per window.
+    pub length: usize,
+    /// Seed-prefix frames before them.
+    pub seed_frames: usize,
+    /// Optimiser steps.
+    pub steps: usize,
+    /// Windows per step.
+    pub batch: usize,
+    /// Peak learning rate.
+    pub learning_rate: f64,
+    /// Linear warm-up steps.
+    pub warmup: usize,
+    /// AdamW decoupled weight decay.
+    pub weight_decay: f32,
+    /// Gradient-norm clip (0 turns it off).
+    pub grad_clip: f32,
+    /// EMA decay of the weights the model file keeps.
+    pub ema_decay: f32,
+    /// Weight of the auxiliary act loss.
+    pub lambda_act: f32,
+    /// Clip-level act scale in training (and the default at sampling).
+    pub lambda_c: f32,
+    /// Frame-level act scale in training (and the default at sampling).
+    pub lambda_f: f32,
+    /// Probability of dropping the act signal for a window (for guidance).
+    pub act_dropout: f32,
+    /// Weight of a velocity loss on the clean-motion estimate (0 is the paper's plain loss).
+    pub velocity_weight: f32,
+    /// Every how many steps the validation loss is measured (and a checkpoint written).
+    pub validate_every: usize,
+    /// Held-out windows in the validation loss.
+    pub validation_windows: usize,
+    /// Every how many clips one is held out for validation.
+    pub hold_out_every: usize,
+    /// Seed of the initial weights and of every draw.
+    pub seed: u64,
+}
+
+impl Default for TrainConfig {
+    fn default() -> TrainConfig {
+        TrainConfig {
+            d_model: 128,
+            heads: 4,
+            layers: 4,
+            ff: 256,
+            window: 15,
+            conditioning: Conditioning::Additive,
+            prediction: Prediction::Epsilon,
+            diffusion_steps: 1000,
+            length: 120,
+            seed_frames: 30,
+            steps: 3000,
+            batch: 16,
+            learning_rate: 1e-3,
+            warmup: 100,
+            weight_decay: 1e-4,
+            grad_clip: 1.0,
+            ema_decay: 0.995,
+            lambda_act: 0.1,
+            lambda_c: 1.0,
+            lambda_f: 1.0,
+            act_dropout: 0.1,
+            velocity_weight: 0.0,
+            validate_every: 250,
+            validation_windows: 32,
+            hold_out_every: 10,
+            seed: 1,
+        }
+    }
+}
+
+impl TrainConfig {
+    /// Reads a TOML config, naming the file and the bad field.
+    pub fn from_toml_file(path: &Path) -> Result<TrainConfig, DiffusionError> {
+        let text = std::fs::read_to_string(path).map_err(|e| DiffusionError::Config {
+            file: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        let config: TrainConfig = toml::from_str(&text).map_err(|e| DiffusionError::Config {
+            file: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        config.check().map_err(|message| DiffusionError::Config {
+            file: path.display().to_string(),
+            message,
+        })?;
+        Ok(config)
+    }
+
+    /// Range checks beyond the types.
+    pub fn check(&self) -> Result<(), String> {
+        if self.steps == 0 || self.batch == 0 || self.length == 0 {
+            return Err("steps, batch and length must be at least 1".into());
+        }
+        if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
+            return Err(format!(
+                "learning_rate must be positive, not {}",
+                self.learning_rate
+            ));
+        }
+        if !(0.0..1.0).contains(&self.ema_decay) || !(0.0..1.0).contains(&self.act_dropout) {
+            return Err("ema_decay and act_dropout must lie in [0, 1)".into());
+        }
+        if self.validate_every == 0 || self.hold_out_every < 2 {
+            return Err("validate_every must be at least 1 and hold_out_every at least 2".into());
+        }
+        Ok(())
+    }
+
+    /// The network shape this config gives on a corpus.
+    pub fn denoiser(&self, corpus: &PackedCorpus) -> DenoiserConfig {
+        let r = &corpus.representation;
+        DenoiserConfig {
+            gesture_dim: r.gesture_dim(),
+            audio_dim: r.audio_dim(),
+            text_dim: r.text_dim(),
+            acts: ACTS,
+            d_model: self.d_model,
+            heads: self.heads,
+            layers: self.layers,
+            ff: self.ff,
+            window: self.window,
+            conditioning: self.conditioning,
+            prediction: self.prediction,
+            diffusion_steps: self.diffusion_steps,
+        }
+    }
+}
+
+/// One point of the training curve.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CurvePoint {
+    /// Optimiser step (1-based).
+    pub step: usize,
+    /// Training loss (reconstruction + lambda_act x act), mean since the last point.
+    pub train: f32,
+    /// Reconstruction part of it.
+    pub reconstruction: f32,
+    /// Auxiliary act cross-entropy.
+    pub act: f32,
+    /// Validation reconstruction loss of the EMA weights (measured at validation steps).
+    pub validation: Option<f32>,
+}
+
+/// Progress of a run, reported after every step.
+#[derive(Debug, Clone, Copy)]
+pub struct TrainProgress {
+    /// Steps done.
+    pub step: usize,
+    /// Steps in the run.
+    pub steps: usize,
+    /// Loss of this step.
+    pub loss: f32,
+    /// The latest validation loss.
+    pub validation: Option<f32>,
+}
+
+/// Column statistics of the speech condition, so that the network sees unit-scale inputs.
+pub fn condition_statistics(corpus: &PackedCorpus) -> (Vec<f32>, Vec<f32>) {
+    let r = &corpus.representation;
+    let (da, dt) = (r.audio_dim(), r.text_dim());
+    let mut sum = vec![0.0f64; da + dt];
+    let mut sq = vec![0.0f64; da + dt];
+    let mut n = 0.0f64;
+    for clip in &corpus.clips {
+        for f in 0..clip.frames {
+            let row = clip.audio[f * da..(f + 1) * da]
+                .iter()
+                .chain(&clip.text[f * dt..(f + 1) * dt]);
+            for (k, &v) in row.enumerate() {
+                sum[k] += v as f64;
+                sq[k] += (v as f64).powi(2);
+            }
+            n += 1.0;
+        }
+    }
+    let n = n.max(1.0);
+    let mean: Vec<f32> = sum.iter().map(|s| (s / n) as f32).collect();
+    let std = sum
+        .iter()
+        .zip(&sq)
+        .map(|(s, q)| {
+            let m = s / n;
+            ((q / n - m * m).max(0.0).sqrt() as f32).max(1e-3)
+        })
+        .collect();
+    (mean, std)
+}
+
+/// A batch assembled on the host.
+pub(crate) struct HostBatch {
+    pub size: usize,
+    pub frames: usize,
+    pub motion: Vec<f32>,
+    pub seed: Vec<f32>,
+    pub condition: Vec<f32>,
+    pub steps: Vec<usize>,
+    pub act_clip: Vec<f32>,
+    pub act_frames: Vec<f32>,
+    pub keep: Vec<f32>,
+    pub target: Vec<f32>,
+    pub clean: Vec<f32>,
+}
+
+/// Rows of the seed channel: the seed motion in place plus a flag column.
+pub(crate) fn seed_channel(gesture: &[f32], dm: usize, frames: usize, seed: usize) -> Vec<f32> {
+    let mut out = vec![0.0; frames * (dm + 1)];
+    for f in 0..seed.min(frames) {
+        out[f * (dm + 1)..f * (dm + 1) + dm].copy_from_slice(&gesture[f * dm..(f + 1) * dm]);
+        out[f * (dm + 1) + dm] = 1.0;
+    }
+    out
+}
+
+/// `[a || t]` rows, normalised by the model's statistics.
+pub(crate) fn condition_rows(
+    audio: &[f32],
+    text: &[f32],
+    frames: usize,
+    mean: &[f32],
+    std: &[f32],
+) -> Vec<f32> {
+    let da = audio.len() / frames.max(1);
+    let dt = text.len() / frames.max(1);
+    let mut out = Vec::with_capacity(frames * (da + dt));
+    for f in 0..frames {
+        let row = audio[f * da..(f + 1) * da]
+            .iter()
+            .chain(&text[f * dt..(f + 1) * dt]);
+        for (k, &v) in row.enumerate() {
+            out.push((v - mean[k]) / std[k]);
+        }
+    }
+    out
+}
+
+fn assemble(
+    windows: &[Window],
+    meta: &ModelMeta,
+    schedule: &NoiseSchedule,
+    rng: &mut Rng,
+    act_dropout: f32,
+) -> HostBatch {
+    let dm = meta.config.gesture_dim;
+    let frames = windows[0].gesture.len() / dm;
+    let mut b = HostBatch {
+        size: windows.len(),
+        frames,
+        motion: Vec::new(),
+        seed: Vec::new(),
+        condition: Vec::new(),
+        steps: Vec::new(),
+        act_clip: Vec::new(),
+        act_frames: Vec::new(),
+        keep: Vec::new(),
+        target: Vec::new(),
+        clean: Vec::new(),
+    };
+    for w in windows {
+        let t = 1 + rng.below(schedule.steps());
+        let noise: Vec<f32> = (0..w.gesture.len()).map(|_| rng.normal() as f32).collect();
+        b.motion.extend(schedule.add_noise(&w.gesture, &noise, t));
+        b.target
+            .extend(schedule.target(meta.config.prediction, &w.gesture, &noise, t));
+        b.clean.extend_from_slice(&w.gesture);
+        b.seed.extend(seed_channel(&w.gesture, dm, frames, w.seed));
+        b.condition.extend(condition_rows(
+            &w.audio,
+            &w.text,
+            frames,
+            &meta.condition_mean,
+            &meta.condition_std,
+        ));
+        b.steps.push(t);
+        b.act_clip.extend_from_slice(&w.act_clip);
+        b.act_frames.extend_from_slice(&w.act_frames);
+        b.keep.push(if rng.unit() < act_dropout as f64 {
+            0.0
+        } else {
+            1.0
+        });
+    }
+    b
+}
+
+pub(crate) fn tensor3(data: Vec<f32>, shape: [usize; 3], device: &Device) -> Tensor<3> {
+    Tensor::from_data(TensorData::new(data, shape), device)
+}
+
+pub(crate) fn tensor2(data: Vec<f32>, shape: [usize; 2], device: &Device) -> Tensor<2> {
+    Tensor::from_data(TensorData::new(data, shape), device)
+}
+
+/// The losses of one batch: (total, reconstruction, act).
+fn batch_loss(
+    net: &Denoiser,
+    batch: HostBatch,
+    meta: &ModelMeta,
+    config: &TrainConfig,
+    schedule: &NoiseSchedule,
+    device: &Device,
+) -> (Tensor<1>, Tensor<1>, Tensor<1>) {
+    let c = &meta.config;
+    let (b, n, dm) = (batch.size, batch.frames, c.gesture_dim);
+    let seed = meta.seed_frames.min(n - 1);
+    let act = (c.conditioning != Conditioning::None).then(|| ActInput {
+        clip: tensor2(batch.act_clip.clone(), [b, ACTS], device),
+        frames: tensor3(batch.act_frames, [b, n, ACTS], device),
+        keep: tensor2(batch.keep, [b, 1], device),
+        lambda_c: config.lambda_c,
+        lambda_f: config.lambda_f,
+    });
+    let motion = tensor3(batch.motion.clone(), [b, n, dm], device);
+    let output = net.forward(DenoiserInput {
+        motion: motion.clone(),
+        seed: tensor3(batch.seed, [b, n, dm + 1], device),
+        condition: tensor3(batch.condition, [b, n, c.audio_dim + c.text_dim], device),
+        steps: batch.steps.clone(),
+        act,
+        seed_frames: seed,
+    });
+    let target = tensor3(batch.target, [b, n, dm], device);
+    let live = |t: Tensor<3>| t.narrow(1, seed, n - seed);
+    let error = live(output.prediction.clone()) - live(target);
+    let reconstruction = error.powf_scalar(2.0).mean();
+    let mut total = reconstruction.clone();
+    if config.velocity_weight > 0.0 && n - seed > 1 {
+        // The clean-motion estimate from the prediction, per sample's noise level.
+        let levels: Vec<f32> = batch
+            .steps
+            .iter()
+            .map(|&t| schedule.level(t) as f32)
+            .collect();
+        let sa = tensor3(levels.iter().map(|a| a.sqrt()).collect(), [b, 1, 1], device);
+        let sn = tensor3(
+            levels.iter().map(|a| (1.0 - a).sqrt()).collect(),
+            [b, 1, 1],
+            device,
+        );
+        let x0 = match c.prediction {
+            Prediction::X0 => output.prediction.clone(),
+            Prediction::Epsilon => (motion - output.prediction.clone() * sn) / sa.clamp_min(0.05),
+            Prediction::V => motion * sa - output.prediction.clone() * sn,
+        };
+        let clean = tensor3(batch.clean, [b, n, dm], device);
+        let velocity = |t: Tensor<3>| {
+            let t = live(t);
+            let m = t.dims()[1];
+            t.clone().narrow(1, 1, m - 1) - t.narrow(1, 0, m - 1)
+        };
+        let v_error = (velocity(x0) - velocity(clean)).powf_scalar(2.0).mean();
+        total = total + v_error.mul_scalar(config.velocity_weight);
+    }
+    let act_loss = match output.act_logits {
+        Some(logits) => {
+            let targets = tensor2(batch.act_clip, [b, ACTS], device);
+            let ce = (activation::log_softmax(logits, 1) * targets)
+                .sum_dim(1)
+                .mean()
+                .neg();
+            total = total + ce.clone().mul_scalar(config.lambda_act);
+            ce
+        }
+        None => Tensor::<1>::zeros([1], device),
+    };
+    (total, reconstruction, act_loss)
+}
+
+fn scalar(t: Tensor<1>) -> f32 {
+    t.into_data()
+        .try_to_vec::<f32>()
+        .ok()
+        .and_then(|v| v.first().copied())
+        .unwrap_or(f32::NAN)
+}
+
+/// Collects the parameter tensors of a module by id.
+struct Collect(Vec<(ParamId, Tensor<1>)>);
+
+impl ModuleVisitor for Collect {
+    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+        let flat = param.val().detach();
+        let len = flat.shape().num_elements();
+        self.0.push((param.id, flat.reshape([len])));
+    }
+}
+
+/// Moves every parameter of the EMA module towards the live one.
+struct EmaUpdate {
+    live: std::collections::HashMap<ParamId, Tensor<1>>,
+    decay: f32,
+}
+
+impl ModuleMapper for EmaUpdate {
+    fn map_float<const D: usize>(&mut self, param: Param<Tensor<D>>) -> Param<Tensor<D>> {
+        let Some(live) = self.live.remove(&param.id) else {
+            return param;
+        };
+        let decay = self.decay;
+        param.map(|ema| {
+            let shape = ema.shape();
+            ema.mul_scalar(decay) + live.reshape(shape).mul_scalar(1.0 - decay)
+        })
+    }
+}
+
+/// Pairs the parameters of two modules of the same structure by visiting order.
+fn paired(live: &Denoiser, ema: &Denoiser) -> std::collections::HashMap<ParamId, Tensor<1>> {
+    let mut l = Collect(Vec::new());
+    live.visit(&mut l);
+    let mut e = Collect(Vec::new());
+    ema.visit(&mut e);
+    e.0.into_iter()
+        .zip(l.0)
+        .map(|((id, _), (_, t))| (id, t))
+        .collect()
+}
+
+/// Learning rate at a step: linear warm-up, then cosine decay to a tenth.
+pub fn learning_rate(config: &TrainConfig, step: usize) -> f64 {
+    let peak = config.learning_rate;
+    if step < config.warmup {
+        return peak * (step + 1) as f64 / config.warmup as f64;
+    }
+    let span = (config.steps - config.warmup.min(config.steps)).max(1) as f64;
+    let done = ((step - config.warmup) as f64 / span).min(1.0);
+    peak * (0.1 + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * done).cos()))
+}
+
+/// The saved state of an unfinished run, beside the model file.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct RunState {
+    step: usize,
+    config: TrainConfig,
+    curve: Vec<CurvePoint>,
+}
+
+/// Where a model's checkpoint lives: `MODEL.ckpt/`.
+pub fn checkpoint_dir(model: &Path) -> PathBuf {
+    let mut name = model.as_os_str().to_owned();
+    name.push(".ckpt");
+    PathBuf::from(name)
+}
+
+/// The result of a run.
+#[derive(Debug)]
+pub struct TrainOutcome {
+    /// The trained model (EMA weights).
+    pub model: RapidMotion,
+    /// Loss curve.
+    pub curve: Vec<CurvePoint>,
+    /// Steps run by this call (less than the total when resumed).
+    pub steps_run: usize,
+}
+
+fn split(corpus: &PackedCorpus, every: usize) -> (PackedCorpus, PackedCorpus) {
+    let mut train = corpus.clone();
+    let mut valid = corpus.clone();
+    train.clips.clear();
+    valid.clips.clear();
+    for (i, clip) in corpus.clips.iter().enumerate() {
+        if corpus.clips.len() >= every && i % every == every - 1 {
+            valid.clips.push(clip.clone());
+        } else {
+            train.clips.push(clip.clone());
+        }
+    }
+    if valid.clips.is_empty() {
+        valid.clips = train.clips.clone();
+    }
+    (train, valid)
+}
+
+/// Trains a model on a packed corpus and writes it to `out` (safetensors, EMA weights). With
+/// `resume`, continues from the checkpoint beside `out`; a checkpoint made with another config
+/// is refused. `stop_after` ends the call early (after that many steps), leaving a checkpoint.
+pub fn train(
+    corpus: &PackedCorpus,
+    config: &TrainConfig,
+    out: &Path,
+    resume: bool,
+    stop_after: Option<usize>,
+    device: &Device,
+    progress: &mut dyn FnMut(&TrainProgress),
+) -> Result<TrainOutcome, DiffusionError> {
+    config.check().map_err(|message| DiffusionError::Config {
+        file: "training config".into(),
+        message,
+    })?;
+    let (train_set, valid_set) = split(corpus, config.hold_out_every);
+    let sampler = WindowSampler::new(&train_set, config.length, config.seed_frames, config.seed)?;
+    let valid_sampler =
+        WindowSampler::new(&valid_set, config.length, config.seed_frames, config.seed)?;
+    let (condition_mean, condition_std) = condition_statistics(corpus);
+    let meta = ModelMeta::new(config, corpus, condition_mean, condition_std);
+    let schedule = NoiseSchedule::cosine(meta.config.diffusion_steps);
+    let train_device = device.clone().autodiff();
+    let mut net =
+        Denoiser::seeded(&meta.config, config.seed, &train_device).map_err(|message| {
+            DiffusionError::Config {
+                file: "training config".into(),
+                message,
+            }
+        })?;
+    let mut optimizer = AdamWConfig::new()
+        .with_weight_decay(config.weight_decay)
+        .with_grad_clipping((config.grad_clip > 0.0).then_some(
+            burn::grad_clipping::GradientClippingConfig::Norm(config.grad_clip),
+        ))
+        .init();
+    let mut ema = net.valid();
+    let mut curve = Vec::new();
+    let mut start = 0;
+    let ckpt = checkpoint_dir(out);
+    if resume {
+        let state: RunState = read_json(&ckpt.join("state.json"))?;
+        if state.config != *config {
+            return Err(DiffusionError::Mismatch {
+                file: ckpt.display().to_string(),
+                message: format!(
+                    "the checkpoint was made with another config ({})",
+                    config_difference(&state.config, config)
+                ),
+            });
+        }
+        net = super::file::load_burnpack(net, &ckpt.join("live.bpk"))?;
+        ema = super::file::load_weights(ema, &ckpt.join("ema.safetensors"))?;
+        let bytes =
+            std::fs::read(ckpt.join("optimizer.bin")).map_err(|e| DiffusionError::Checkpoint {
+                file: ckpt.join("optimizer.bin").display().to_string(),
+                message: e.to_string(),
+            })?;
+        optimizer = optimizer
+            .from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes))
+            .map_err(|e| DiffusionError::Checkpoint {
+                file: ckpt.join("optimizer.bin").display().to_string(),
+                message: format!("{e:?}"),
+            })?;
+        start = state.step;
+        curve = state.curve;
+    }
+    // Validation windows, noise and steps are fixed for the whole run.
+    let mut vrng = Rng::new(config.seed ^ 0x005E_ED0F_7A11);
+    let valid_windows: Vec<Window> = (0..config.validation_windows.max(1))
+        .map(|_| valid_sampler.draw(&mut vrng))
+        .collect();
+    let mut validation = curve.iter().rev().find_map(|p: &CurvePoint| p.validation);
+    let end = stop_after.map_or(config.steps, |s| (start + s).min(config.steps));
+    let (mut sum, mut sum_rec, mut sum_act, mut count) = (0.0f32, 0.0f32, 0.0f32, 0usize);
+    for step in start..end {
+        let mut rng = Rng::new(config.seed ^ (step as u64 + 1).wrapping_mul(0x9E37_79B9));
+        let windows: Vec<Window> = (0..config.batch).map(|_| sampler.draw(&mut rng)).collect();
+        let batch = assemble(&windows, &meta, &schedule, &mut rng, config.act_dropout);
+        let (loss, rec, act) = batch_loss(&net, batch, &meta, config, &schedule, &train_device);
+        let grads = GradientsParams::from_grads(loss.backward(), &net);
+        let loss_value = scalar(loss);
+        net = optimizer.step(learning_rate(config, step), net, grads);
+        let decay = config
+            .ema_decay
+            .min((1.0 + step as f32) / (10.0 + step as f32));
+        let live = paired(&net, &ema);
+        ema = ema.map(&mut EmaUpdate { live, decay });
+        sum += loss_value;
+        sum_rec += scalar(rec);
+        sum_act += scalar(act);
+        count += 1;
+        let done = step + 1;
+        let last = done == config.steps;
+        if done % config.validate_every == 0 || last || done == end {
+            if done % config.validate_every == 0 || last {
+                validation = Some(validation_loss(
+                    &ema,
+                    &valid_windows,
+                    &meta,
+                    config,
+                    &schedule,
+                    device,
+                ));
+            }
+            curve.push(CurvePoint {
+                step: done,
+                train: sum / count as f32,
+                reconstruction: sum_rec / count as f32,
+                act: sum_act / count as f32,
+                validation: if done % config.validate_every == 0 || last {
+                    validation
+                } else {
+                    None
+                },
+            });
+            (sum, sum_rec, sum_act, count) = (0.0, 0.0, 0.0, 0);
+            write_checkpoint(&ckpt, &net, &ema, &optimizer, done, config, &curve)?;
+        }
+        progress(&TrainProgress {
+            step: done,
+            steps: config.steps,
+            loss: loss_value,
+            validation,
+        });
+    }
+    let model = RapidMotion::from_parts(meta, ema.valid().to_device(device), device.clone());
+    model.save(out)?;
+    Ok(TrainOutcome {
+        model,
+        curve,
+        steps_run: end - start,
+    })
+}
+
+/// The reconstruction loss of fixed held-out windows at fixed noise.
+fn validation_loss(
+    net: &Denoiser,
+    windows: &[Window],
+    meta: &ModelMeta,
+    config: &TrainConfig,
+    schedule: &NoiseSchedule,
+    device: &Device,
+) -> f32 {
+    let net = net.valid();
+    let mut rng = Rng::new(config.seed ^ 0xFA11_DA7A);
+    let mut total = 0.0;
+    let mut batches = 0;
+    for chunk in windows.chunks(config.batch.max(1)) {
+        let batch = assemble(chunk, meta, schedule, &mut rng, 0.0);
+        let (_, rec, _) = batch_loss(&net, batch, meta, config, schedule, device);
+        total += scalar(rec);
+        batches += 1;
+    }
+    total / batches.max(1) as f32
+}
+
+fn write_checkpoint(
+    dir: &Path,
+    net: &Denoiser,
+    ema: &Denoiser,
+    optimizer: &burn::optim::ModuleOptimizer,
+    step: usize,
+    config: &TrainConfig,
+    curve: &[CurvePoint],
+) -> Result<(), DiffusionError> {
+    let err = |file: &Path, message: String| DiffusionError::Checkpoint {
+        file: file.display().to_string(),
+        message,
+    };
+    std::fs::create_dir_all(dir).map_err(|e| err(dir, e.to_string()))?;
+    super::file::save_burnpack(net, &dir.join("live.bpk"))?;
+    write_atomic(
+        &dir.join("ema.safetensors"),
+        &super::file::weights_bytes(ema, Default::default())?,
+    )?;
+    let bytes = optimizer
+        .into_bytes()
+        .map_err(|e| err(&dir.join("optimizer.bin"), format!("{e:?}")))?;
+    write_atomic(&dir.join("optimizer.bin"), &bytes)?;
+    let state = RunState {
+        step,
+        config: config.clone(),
+        curve: curve.to_vec(),
+    };
+    let json = serde_json::to_vec_pretty(&state).map_err(|e| err(dir, e.to_string()))?;
+    write_atomic(&dir.join("state.json"), &json)
+}
+
+fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T, DiffusionError> {
+    let err = |message: String| DiffusionError::Checkpoint {
+        file: path.display().to_string(),
+        message,
+    };
+    let text = std::fs::read_to_string(path).map_err(|e| err(e.to_string()))?;
+    serde_json::from_str(&text).map_err(|e| err(e.to_string()))
+}
+
+/// The fields on which two configs differ, as `name: a -> b`.
+fn config_difference(a: &TrainConfig, b: &TrainConfig) -> String {
+    let (Ok(serde_json::Value::Object(a)), Ok(serde_json::Value::Object(b))) =
+        (serde_json::to_value(a), serde_json::to_value(b))
+    else {
+        return "unreadable".into();
+    };
+    a.iter()
+        .filter(|(k, v)| b.get(*k) != Some(v))
+        .map(|(k, v)| format!("{k}: {v} -> {}", b.get(k).cloned().unwrap_or_default()))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::corpus::{PackedClip, Representation};
+    use crate::policy::TeachingAct;
+    use crate::reasoning::one_hot;
+
+    /// A small corpus of smooth synthetic clips (two joints, four audio and three text
+    /// columns), each clip with its own act and speech.
+    pub(crate) fn toy_corpus(clips: usize, frames: usize) -> PackedCorpus {
+        let representation = Representation {
+            fps: 30.0,
+            joints: vec!["Spine".into(), "Head".into()],
+            rotation: "6d".into(),
+            root: "root".into(),
+            audio: vec![("mfcc".into(), 4)],
+            text: vec![("word_vector".into(), 3)],
+            acts: TeachingAct::ALL
+                .iter()
+                .map(|a| a.name().to_string())
+                .collect(),
+        };
+        let dm = representation.gesture_dim();
+        let clips = (0..clips)
+            .map(|c| {
+                let act = TeachingAct::ALL[c % ACTS];
+                let mut gesture = Vec::new();
+                let mut audio = Vec::new();
+                let mut text = Vec::new();
+                for f in 0..frames {
+                    let t = f as f32 / 30.0;
+                    for k in 0..dm {
+                        gesture.push((t * (1.0 + c as f32) + k as f32 * 0.7).sin() * 0.5);
+                    }
+                    for k in 0..4 {
+                        audio.push((t * 3.0 + c as f32 + k as f32).cos() * 2.0 + 5.0);
+                    }
+                    text.extend([c as f32 * 0.1, (t * 2.0).sin(), 1.0]);
+                }
+                PackedClip {
+                    stem: format!("clip{c}"),
+                    speaker_id: 1,
+                    frames,
+                    gesture,
+                    audio,
+                    text,
+                    act_clip: one_hot(act),
+                    act_frames: (0..frames).flat_map(|_| one_hot(act)).collect(),
+                }
+            })
+            .collect::<Vec<_>>();
+        let total = (clips.len() * frames) as f32;
+        let mut mean = vec![0.0f32; dm];
+        for c in &clips {
+            for (i, v) in c.gesture.iter().enumerate() {
+                mean[i % dm] += v / total;
+            }
+        }
+        PackedCorpus {
+            representation,
+            skeleton_bvh: String::new(),
+            gesture_mean: mean,
+            gesture_std: vec![0.35; dm],
+            clips,
+        }
+    }
+
+    pub(crate) fn tiny_config(conditioning: Conditioning) -> TrainConfig {
+        TrainConfig {
+            d_model: 32,
+            heads: 2,
+            layers: 2,
+            ff: 64,
+            window: 3,
+            conditioning,
+            diffusion_steps: 100,
+            length: 12,
+            seed_frames: 4,
+            steps: 6,
+            batch: 4,
+            warmup: 2,
+            validate_every: 3,
+            validation_windows: 4,
+            hold_out_every: 4,
+            ..TrainConfig::default()
+        }
+    }
+
+    fn device() -> Device {
+        Device::flex()
+    }
+
+    fn first_batch(corpus: &PackedCorpus, config: &TrainConfig, meta: &ModelMeta) -> HostBatch {
+        let sampler = WindowSampler::new(corpus, config.length, config.seed_frames, 3).unwrap();
+        let mut rng = Rng::new(11);
+        let windows: Vec<Window> = (0..4).map(|_| sampler.draw(&mut rng)).collect();
+        let schedule = NoiseSchedule::cosine(meta.config.diffusion_steps);
+        assemble(&windows, meta, &schedule, &mut rng, 0.0)
+    }
+
+    fn meta_for(corpus: &PackedCorpus, config: &TrainConfig) -> ModelMeta {
+        let (m, s) = condition_statistics(corpus);
+        ModelMeta::new(config, corpus, m, s)
+    }
+
+    #[test]
+    fn every_parameter_receives_a_gradient_in_every_mode() {
+        let corpus = toy_corpus(4, 40);
+        for mode in [
+            Conditioning::None,
+            Conditioning::Film,
+            Conditioning::Additive,
+        ] {
+            let config = TrainConfig {
+                lambda_act: 1.0,
+                ..tiny_config(mode)
+            };
+            let meta = meta_for(&corpus, &config);
+            let dev = device().autodiff();
+            let net = Denoiser::seeded(&meta.config, 5, &dev).unwrap();
+            let schedule = NoiseSchedule::cosine(100);
+            let batch = first_batch(&corpus, &config, &meta);
+            let (loss, _, _) = batch_loss(&net, batch, &meta, &config, &schedule, &dev);
+            let grads = loss.backward();
+            let mut params = Collect(Vec::new());
+            net.visit(&mut params);
+            struct Grads<'a>(&'a burn::tensor::Gradients, Vec<String>, usize);
+            impl ModuleVisitor for Grads<'_> {
+                fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+                    self.2 += 1;
+                    match param.val().grad(self.0) {
+                        Some(g) => {
+                            let g: Vec<f32> = g.into_data().try_to_vec().unwrap();
+                            if g.iter().all(|v| *v == 0.0) || g.iter().any(|v| !v.is_finite()) {
+                                self.1.push(format!("{:?} (zero or non-finite)", param.id));
+                            }
+                        }
+                        None => self.1.push(format!("{:?} (none)", param.id)),
+                    }
+                }
+            }
+            let mut check = Grads(&grads, Vec::new(), 0);
+            net.visit(&mut check);
+            assert!(check.2 > 20, "{mode:?}: only {} parameters", check.2);
+            assert!(
+                check.1.is_empty(),
+                "{mode:?}: no gradient for {:?}",
+                check.1
+            );
+        }
+    }
+
+    #[test]
+    fn the_additive_model_with_zero_scales_equals_the_model_without_act_inputs() {
+        let corpus = toy_corpus(4, 40);
+        let config = tiny_config(Conditioning::Additive);
+        let meta = meta_for(&corpus, &config);
+        let dev = device();
+        let net = Denoiser::seeded(&meta.config, 9, &dev).unwrap();
+        let batch = first_batch(&corpus, &config, &meta);
+        let (b, n, dm) = (batch.size, batch.frames, meta.config.gesture_dim);
+        let run = |act: Option<ActInput>| -> Vec<f32> {
+            net.forward(DenoiserInput {
+                motion: tensor3(batch.motion.clone(), [b, n, dm], &dev),
+                seed: tensor3(batch.seed.clone(), [b, n, dm + 1], &dev),
+                condition: tensor3(batch.condition.clone(), [b, n, 7], &dev),
+                steps: batch.steps.clone(),
+                act,
+                seed_frames: 4,
+            })
+            .prediction
+            .into_data()
+            .try_to_vec()
+            .unwrap()
+        };
+        let act = |lc: f32, lf: f32| ActInput {
+            clip: tensor2(batch.act_clip.clone(), [b, ACTS], &dev),
+            frames: tensor3(batch.act_frames.clone(), [b, n, ACTS], &dev),
+            keep: tensor2(vec![1.0; b], [b, 1], &dev),
+            lambda_c: lc,
+            lambda_f: lf,
+        };
+        let without = run(None);
+        let zero = run(Some(act(0.0, 0.0)));
+        let on = run(Some(act(1.0, 1.0)));
+        assert_eq!(without.len(), b * n * dm);
+        let worst = |a: &[f32], b: &[f32]| {
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f32::max)
+        };
+        assert!(worst(&without, &zero) < 1e-6, "{}", worst(&without, &zero));
+        // The act path does change the output when its scales are on.
+        assert!(worst(&without, &on) > 1e-3, "{}", worst(&without, &on));
+    }
+
+    #[test]
+    fn a_small_model_overfits_four_clips() {
+        // The classic sanity check: one fixed batch (four clips, fixed noise and steps) is
+        // fitted until the loss falls below 1% of its start.
+        let corpus = toy_corpus(4, 24);
+        let config = TrainConfig {
+            d_model: 64,
+            ff: 128,
+            learning_rate: 3e-3,
+            warmup: 10,
+            steps: 400,
+            lambda_act: 0.0,
+            ..tiny_config(Conditioning::Additive)
+        };
+        let meta = meta_for(&corpus, &config);
+        let dev = device().autodiff();
+        let mut net = Denoiser::seeded(&meta.config, 2, &dev).unwrap();
+        let schedule = NoiseSchedule::cosine(100);
+        let sampler = WindowSampler::new(&corpus, config.length, config.seed_frames, 3).unwrap();
+        let windows: Vec<Window> = (0..4).map(|c| sampler.window(c, 0)).collect();
+        let mut optimizer = AdamWConfig::new().with_weight_decay(0.0).init();
+        let mut first = None;
+        let mut last = f32::MAX;
+        for step in 0..config.steps {
+            let mut rng = Rng::new(77);
+            let batch = assemble(&windows, &meta, &schedule, &mut rng, 0.0);
+            let (loss, _, _) = batch_loss(&net, batch, &meta, &config, &schedule, &dev);
+            let value = scalar(loss.clone());
+            first.get_or_insert(value);
+            last = value;
+            if value < first.unwrap() * 0.005 {
+                break;
+            }
+            let grads = GradientsParams::from_grads(loss.backward(), &net);
+            net = optimizer.step(learning_rate(&config, step), net, grads);
+        }
+        let first = first.unwrap();
+        assert!(last < 0.01 * first, "loss {first} -> {last}");
+    }
+
+    #[test]
+    fn a_resumed_run_ends_where_the_uninterrupted_one_does() {
+        let corpus = toy_corpus(8, 40);
+        let config = tiny_config(Conditioning::Additive);
+        let dir = tempfile::tempdir().unwrap();
+        let straight = dir.path().join("straight.safetensors");
+        let split = dir.path().join("split.safetensors");
+        let dev = device();
+        let a = train(&corpus, &config, &straight, false, None, &dev, &mut |_| {}).unwrap();
+        let part = train(&corpus, &config, &split, false, Some(3), &dev, &mut |_| {}).unwrap();
+        assert_eq!(part.steps_run, 3);
+        let b = train(&corpus, &config, &split, true, None, &dev, &mut |_| {}).unwrap();
+        assert_eq!(b.steps_run, 3);
+        let la: Vec<f32> = a.curve.iter().map(|p| p.train).collect();
+        let lb: Vec<f32> = b.curve.iter().map(|p| p.train).collect();
+        assert_eq!(la.len(), 2);
+        assert_eq!(la, lb, "loss curves");
+        let weights = |path: &Path| -> Vec<f32> {
+            let model = RapidMotion::load(path, &dev).unwrap();
+            let mut c = Collect(Vec::new());
+            model.net.visit(&mut c);
+            c.0.into_iter()
+                .flat_map(|(_, t)| t.into_data().try_to_vec::<f32>().unwrap())
+                .collect()
+        };
+        let (wa, wb) = (weights(&straight), weights(&split));
+        assert_eq!(wa.len(), wb.len());
+        let worst = wa
+            .iter()
+            .zip(&wb)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f32::max);
+        assert!(worst < 1e-6, "EMA weights differ by {worst}");
+        // A checkpoint made with another config is refused, naming the field.
+        let other = TrainConfig {
+            layers: 3,
+            ..config.clone()
+        };
+        let err = train(&corpus, &other, &split, true, None, &dev, &mut |_| {}).unwrap_err();
+        assert!(err.to_string().contains("layers: 2 -> 3"), "{err}");
+    }
+}

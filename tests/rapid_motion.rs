@@ -1,0 +1,139 @@
+//! The shipped RAPID-Motion model: it loads, continues a seed without a jump, cross-fades
+//! windows smoothly, refuses conditioning and checkpoints that do not fit, and decodes to
+//! BVH on the corpus skeleton.
+
+use engine::diffusion::sample::synthetic_conditions;
+use engine::diffusion::{
+    Conditioning, Conditions, DenoiserConfig, RapidMotion, SampleOptions, default_device,
+};
+use engine::policy::TeachingAct;
+
+fn conditions(model: &RapidMotion, frames: usize, act: TeachingAct) -> Conditions {
+    synthetic_conditions(model, frames, act)
+}
+
+fn step(rows: &[f32], dim: usize, f: usize) -> f32 {
+    (0..dim)
+        .map(|k| (rows[f * dim + k] - rows[(f - 1) * dim + k]).powi(2))
+        .sum::<f32>()
+        .sqrt()
+}
+
+#[test]
+fn the_default_model_continues_its_seed_and_its_windows_without_a_jump() {
+    let model = RapidMotion::default_model(&default_device()).unwrap();
+    let m = &model.meta;
+    let dim = m.config.gesture_dim;
+    assert!(m.frame_step_p95 > 0.0);
+    let options = SampleOptions::default();
+    // A first clip from the mean pose gives a realistic seed.
+    let first = model
+        .generate(
+            &conditions(&model, m.length, TeachingAct::Explain),
+            None,
+            &options,
+        )
+        .unwrap();
+    let seed = first[(m.length - m.seed_frames) * dim..].to_vec();
+    let frames = 2 * m.length;
+    let next = model
+        .generate(
+            &conditions(&model, frames, TeachingAct::Hint),
+            Some(&seed),
+            &options,
+        )
+        .unwrap();
+    assert_eq!(next.len(), frames * dim);
+    let mut joined = seed.clone();
+    joined.extend_from_slice(&next);
+    let seam = step(&joined, dim, m.seed_frames);
+    assert!(
+        seam <= m.frame_step_p95,
+        "seed seam step {seam} above the corpus's 95th percentile {}",
+        m.frame_step_p95
+    );
+    // Every step, the window seam included, stays within the corpus's range of motion.
+    let worst = (1..frames).map(|f| step(&next, dim, f)).fold(0.0, f32::max);
+    assert!(
+        worst <= 3.0 * m.frame_step_p95,
+        "largest step {worst}, corpus p95 {}",
+        m.frame_step_p95
+    );
+    let clip = model.to_clip(&next).unwrap();
+    assert_eq!(clip.frame_count(), frames);
+    assert!((clip.fps() - m.representation.fps).abs() < 1e-9);
+    let bvh = engine::motion::write_bvh(&clip);
+    let back = engine::motion::parse_bvh(bvh.as_bytes(), "generated").unwrap();
+    assert_eq!(back.frame_count(), frames);
+}
+
+#[test]
+fn the_act_changes_the_motion_more_than_the_noise_seed_does() {
+    let model = RapidMotion::default_model(&default_device()).unwrap();
+    assert_eq!(model.meta.config.conditioning, Conditioning::Additive);
+    let frames = model.meta.length;
+    let run = |act: TeachingAct, seed: u64| {
+        model
+            .generate(
+                &conditions(&model, frames, act),
+                None,
+                &SampleOptions {
+                    seed,
+                    ..SampleOptions::default()
+                },
+            )
+            .unwrap()
+    };
+    let distance = |a: &[f32], b: &[f32]| {
+        (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f32>() / a.len() as f32).sqrt()
+    };
+    let praise = run(TeachingAct::Praise, 1);
+    let praise_again = run(TeachingAct::Praise, 2);
+    let explain = run(TeachingAct::Explain, 1);
+    let same_act = distance(&praise, &praise_again);
+    let other_act = distance(&praise, &explain);
+    assert!(other_act > same_act, "acts {other_act}, seeds {same_act}");
+}
+
+#[test]
+fn bad_conditioning_and_mismatched_checkpoints_are_refused() {
+    let device = default_device();
+    let model = RapidMotion::default_model(&device).unwrap();
+    let mut c = conditions(&model, 40, TeachingAct::Hint);
+    c.audio.pop();
+    let err = model
+        .generate(&c, None, &SampleOptions::default())
+        .unwrap_err();
+    assert!(err.to_string().contains("audio conditioning"), "{err}");
+    let c = conditions(&model, 40, TeachingAct::Hint);
+    let err = model
+        .generate(&c, Some(&[0.0; 5]), &SampleOptions::default())
+        .unwrap_err();
+    assert!(err.to_string().contains("seed"), "{err}");
+
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("model.safetensors");
+    model.save(&path).unwrap();
+    let expected = DenoiserConfig {
+        layers: model.meta.config.layers + 1,
+        ..model.meta.config.clone()
+    };
+    let err = RapidMotion::load_expecting(&path, &expected, &model.meta.representation, &device)
+        .unwrap_err();
+    assert!(err.to_string().contains("layers"), "{err}");
+    let same = RapidMotion::load_expecting(
+        &path,
+        &model.meta.config,
+        &model.meta.representation,
+        &device,
+    )
+    .unwrap();
+    assert_eq!(same.meta, model.meta);
+    // A truncated file is an error that names it, not a panic.
+    let bytes = std::fs::read(&path).unwrap();
+    std::fs::write(&path, &bytes[..bytes.len() / 2]).unwrap();
+    let err = RapidMotion::load(&path, &device).unwrap_err();
+    assert!(err.to_string().contains("model.safetensors"), "{err}");
+    std::fs::write(&path, b"not a model").unwrap();
+    assert!(RapidMotion::load(&path, &device).is_err());
+}
