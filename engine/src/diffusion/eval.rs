@@ -70,25 +70,6 @@ fn tail(w: &Window, dim: usize) -> &[f32] {
     &w.gesture[w.seed * dim..]
 }
 
-/// Splits a corpus like training does (every `every`-th clip held out).
-fn held_out(corpus: &PackedCorpus, every: usize) -> (PackedCorpus, PackedCorpus) {
-    let mut train = corpus.clone();
-    let mut test = corpus.clone();
-    train.clips.clear();
-    test.clips.clear();
-    for (i, c) in corpus.clips.iter().enumerate() {
-        if corpus.clips.len() >= every && i % every == every - 1 {
-            test.clips.push(c.clone());
-        } else {
-            train.clips.push(c.clone());
-        }
-    }
-    if test.clips.is_empty() {
-        test.clips = train.clips.clone();
-    }
-    (train, test)
-}
-
 fn clip_jerk(model: &RapidMotion, rows: &[f32]) -> Result<f64, DiffusionError> {
     let clip = model.to_clip(rows)?;
     let roles = detect_family(clip.skeleton()).map_err(|e| DiffusionError::Input(e.to_string()))?;
@@ -113,7 +94,7 @@ pub fn evaluate(
         });
     }
     let every = m.training.hold_out_every.max(2);
-    let (train, test) = held_out(corpus, every);
+    let (train, test) = super::train::hold_out(corpus, every);
     let train_sampler = WindowSampler::new(&train, m.length, m.seed_frames, options.seed)?;
     let test_sampler = WindowSampler::new(&test, m.length, m.seed_frames, options.seed)?;
     let mut rng = Rng::new(options.seed);

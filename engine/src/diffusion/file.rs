@@ -373,17 +373,33 @@ impl RapidMotion {
     }
 }
 
+/// The fields on which two values of a config type differ, in field order: (name, first
+/// value, second value), as JSON; one entry "unreadable" when they do not serialise to objects.
+pub(crate) fn field_differences<T: Serialize>(
+    a: &T,
+    b: &T,
+) -> Vec<(String, serde_json::Value, serde_json::Value)> {
+    let (Ok(serde_json::Value::Object(a)), Ok(serde_json::Value::Object(b))) =
+        (serde_json::to_value(a), serde_json::to_value(b))
+    else {
+        return vec![(
+            "unreadable config".into(),
+            Default::default(),
+            Default::default(),
+        )];
+    };
+    a.into_iter()
+        .filter_map(|(k, v)| {
+            let other = b.get(&k).cloned().unwrap_or_default();
+            (other != v).then_some((k, v, other))
+        })
+        .collect()
+}
+
 /// The first field on which two network shapes differ, as `field: file value, expected value`.
 pub fn first_difference(found: &DenoiserConfig, expected: &DenoiserConfig) -> Option<String> {
-    let (Ok(serde_json::Value::Object(a)), Ok(serde_json::Value::Object(b))) =
-        (serde_json::to_value(found), serde_json::to_value(expected))
-    else {
-        return Some("unreadable config".into());
-    };
-    a.iter().find(|(k, v)| b.get(*k) != Some(v)).map(|(k, v)| {
-        format!(
-            "{k} is {v} in the checkpoint but {} is expected",
-            b.get(k).cloned().unwrap_or_default()
-        )
-    })
+    field_differences(found, expected)
+        .into_iter()
+        .next()
+        .map(|(k, v, e)| format!("{k} is {v} in the checkpoint but {e} is expected"))
 }

@@ -493,11 +493,18 @@ pub struct TrainOutcome {
     pub steps_run: usize,
 }
 
-fn split(corpus: &PackedCorpus, every: usize) -> (PackedCorpus, PackedCorpus) {
-    let mut train = corpus.clone();
-    let mut valid = corpus.clone();
-    train.clips.clear();
-    valid.clips.clear();
+/// Splits a corpus into (training, held-out) clips: every `every`-th clip is held out; a
+/// corpus too small to spare one validates on its training clips. Evaluation uses the same
+/// split, so it never generates for clips the model was trained on.
+pub(crate) fn hold_out(corpus: &PackedCorpus, every: usize) -> (PackedCorpus, PackedCorpus) {
+    let empty = || PackedCorpus {
+        representation: corpus.representation.clone(),
+        skeleton_bvh: corpus.skeleton_bvh.clone(),
+        gesture_mean: corpus.gesture_mean.clone(),
+        gesture_std: corpus.gesture_std.clone(),
+        clips: Vec::new(),
+    };
+    let (mut train, mut valid) = (empty(), empty());
     for (i, clip) in corpus.clips.iter().enumerate() {
         if corpus.clips.len() >= every && i % every == every - 1 {
             valid.clips.push(clip.clone());
@@ -527,7 +534,7 @@ pub fn train(
         file: "training config".into(),
         message,
     })?;
-    let (train_set, valid_set) = split(corpus, config.hold_out_every);
+    let (train_set, valid_set) = hold_out(corpus, config.hold_out_every);
     let sampler = WindowSampler::new(&train_set, config.length, config.seed_frames, config.seed)?;
     let valid_sampler =
         WindowSampler::new(&valid_set, config.length, config.seed_frames, config.seed)?;
@@ -712,14 +719,9 @@ fn read_json<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T, DiffusionEr
 
 /// The fields on which two configs differ, as `name: a -> b`.
 fn config_difference(a: &TrainConfig, b: &TrainConfig) -> String {
-    let (Ok(serde_json::Value::Object(a)), Ok(serde_json::Value::Object(b))) =
-        (serde_json::to_value(a), serde_json::to_value(b))
-    else {
-        return "unreadable".into();
-    };
-    a.iter()
-        .filter(|(k, v)| b.get(*k) != Some(v))
-        .map(|(k, v)| format!("{k}: {v} -> {}", b.get(k).cloned().unwrap_or_default()))
+    super::file::field_differences(a, b)
+        .iter()
+        .map(|(k, a, b)| format!("{k}: {a} -> {b}"))
         .collect::<Vec<_>>()
         .join(", ")
 }
