@@ -15,7 +15,7 @@ use engine::speech::{Tts, WordVectors, write_wav};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 
-/// Sampling knobs shared by `sample` and `eval`.
+/// Sampling knobs shared by `motion sample`, `motion eval` and `demo`.
 #[derive(Debug, clap::Args)]
 pub struct SampleArgs {
     /// DDIM steps.
@@ -42,10 +42,14 @@ pub struct SampleArgs {
     /// Temporal Gaussian smoothing of the output, standard deviation in frames (0 = off).
     #[arg(long, default_value_t = 0.5)]
     smoothing: f32,
+    /// Run the denoiser through burn on the model's device instead of the CPU sampling kernel.
+    #[arg(long)]
+    burn: bool,
 }
 
 impl SampleArgs {
-    fn options(&self) -> SampleOptions {
+    /// The knobs as sampling options.
+    pub fn options(&self) -> SampleOptions {
         SampleOptions {
             steps: self.steps,
             guidance: self.guidance,
@@ -55,6 +59,7 @@ impl SampleArgs {
             fade: self.fade,
             seam_blend: self.seam_blend,
             smoothing: self.smoothing,
+            burn: self.burn,
         }
     }
 }
@@ -345,20 +350,45 @@ pub fn run(command: MotionCommand) -> Result<()> {
         }
         MotionCommand::Bench { model, runs } => {
             let model = load_model(model.as_deref())?;
-            let table = engine::diffusion::sample::time_sampling(&model, &[5, 10, 20, 50], runs)?;
             println!(
                 "RAPID-Motion ({} parameters, {} conditioning): 4 s clip after a {}-frame seed, median of {runs}",
                 model.parameters(),
                 model.meta.config.conditioning.name(),
                 model.meta.seed_frames
             );
-            println!("steps  median ms  real-time factor");
-            for (steps, seconds) in table {
-                println!(
-                    "{steps:>5}  {:>9.1}  {:>8.1}x",
-                    seconds * 1000.0,
-                    4.0 / seconds
-                );
+            let default = SampleOptions::default();
+            let variants = [
+                ("CPU kernel, guidance 4 (default)", default.clone()),
+                (
+                    "CPU kernel, guidance 1",
+                    SampleOptions {
+                        guidance: 1.0,
+                        ..default.clone()
+                    },
+                ),
+                (
+                    "burn, guidance 4",
+                    SampleOptions {
+                        burn: true,
+                        ..default
+                    },
+                ),
+            ];
+            for (name, base) in variants {
+                let table = engine::diffusion::sample::time_sampling(
+                    &model,
+                    &[5, 10, 20, 50],
+                    runs,
+                    &base,
+                )?;
+                println!("{name}\nsteps  median ms  real-time factor");
+                for (steps, seconds) in table {
+                    println!(
+                        "{steps:>5}  {:>9.1}  {:>8.1}x",
+                        seconds * 1000.0,
+                        4.0 / seconds
+                    );
+                }
             }
             Ok(())
         }
@@ -391,11 +421,21 @@ pub fn run(command: MotionCommand) -> Result<()> {
                 knobs.steps,
                 knobs.guidance
             );
-            println!("act            clips  recognised");
+            println!("act            clips  recognised  most often taken for");
             for (k, act) in TeachingAct::ALL.iter().enumerate() {
                 let (n, r) = report.per_act[k];
+                let confused = (0..TeachingAct::ALL.len())
+                    .filter(|&j| j != k && report.confusion[k][j] > 0)
+                    .max_by_key(|&j| report.confusion[k][j])
+                    .map_or(String::new(), |j| {
+                        format!(
+                            "{} ({})",
+                            TeachingAct::ALL[j].name(),
+                            report.confusion[k][j]
+                        )
+                    });
                 println!(
-                    "{:<14} {:>5}  {:>5.1}%",
+                    "{:<14} {:>5}  {:>9.1}%  {confused}",
                     act.name(),
                     n,
                     100.0 * r as f64 / n.max(1) as f64

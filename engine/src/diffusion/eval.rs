@@ -44,6 +44,8 @@ pub struct EvalReport {
     pub act_accuracy: f64,
     /// Per act: (clips, recognised).
     pub per_act: [(usize, usize); ACTS],
+    /// Confusion counts: `confusion[requested][recognised]`.
+    pub confusion: [[usize; ACTS]; ACTS],
     /// Recogniser accuracy on held-out corpus windows (its own ceiling).
     pub corpus_accuracy: f64,
     /// RMS jerk of generated clips (body sizes / s^3).
@@ -126,6 +128,7 @@ pub fn evaluate(
     let mut corpus_features = Vec::new();
     let mut corpus_labels = Vec::new();
     let mut per_act = [(0usize, 0usize); ACTS];
+    let mut confusion = [[0usize; ACTS]; ACTS];
     let (mut jerk_gen, mut jerk_corpus, mut seam) = (0.0, 0.0, 0.0);
     let clips = options.clips.max(1);
     for i in 0..clips {
@@ -151,8 +154,10 @@ pub fn evaluate(
         };
         let generated = model.generate(&conditions, Some(&w.gesture[..s * dim]), &sample)?;
         let k = i % ACTS;
+        let recognised = recogniser.predict(&window_features(&generated, dim));
         per_act[k].0 += 1;
-        if recogniser.predict(&window_features(&generated, dim)) == k {
+        confusion[k][recognised] += 1;
+        if recognised == k {
             per_act[k].1 += 1;
         }
         let mut joined = w.gesture[..s * dim].to_vec();
@@ -167,6 +172,7 @@ pub fn evaluate(
     Ok(EvalReport {
         act_accuracy: right as f64 / clips as f64,
         per_act,
+        confusion,
         corpus_accuracy: recogniser.accuracy(&corpus_features, &corpus_labels),
         jerk_generated: jerk_gen / clips as f64,
         jerk_corpus: jerk_corpus / clips as f64,

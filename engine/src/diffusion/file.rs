@@ -170,6 +170,8 @@ pub struct RapidMotion {
     pub net: Denoiser,
     /// Where it runs.
     pub device: Device,
+    /// The same weights for the CPU sampling kernel.
+    pub fast: super::fast::FastDenoiser,
 }
 
 /// The shipped default model, trained on the procedural corpus (its command, data seed and
@@ -286,7 +288,12 @@ pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), DiffusionErr
 impl RapidMotion {
     /// A model from its metadata and network.
     pub fn from_parts(meta: ModelMeta, net: Denoiser, device: Device) -> RapidMotion {
-        RapidMotion { meta, net, device }
+        RapidMotion {
+            fast: net.to_fast(),
+            meta,
+            net,
+            device,
+        }
     }
 
     /// Reads a model file.
@@ -328,11 +335,7 @@ impl RapidMotion {
         meta.check().map_err(|m| checkpoint_err(name, m))?;
         let mut net = Denoiser::new(&meta.config, device).map_err(|m| checkpoint_err(name, m))?;
         apply_weights(&mut net, bytes, name)?;
-        Ok(RapidMotion {
-            meta,
-            net: net.valid(),
-            device: device.clone(),
-        })
+        Ok(RapidMotion::from_parts(meta, net.valid(), device.clone()))
     }
 
     /// Loads a model and refuses it unless its shape and representation are `expected`'s,

@@ -1,9 +1,11 @@
 //! RAPID-Motion (paper 3.4): the teaching-act-conditioned diffusion model. The noise schedule,
-//! the DDIM update and the cross-attention window are framework-independent; the denoiser,
-//! its training and its sampler run on burn (the `flex` CPU backend by default, `cuda` or
-//! `wgpu` with the engine features of those names).
+//! the DDIM update and the cross-attention window are framework-independent; the denoiser and
+//! its training run on burn (the `flex` CPU backend by default, `cuda` or `wgpu` with the
+//! engine features of those names). Sampling runs the same weights through a CPU kernel
+//! (`fast`), or through burn on the model's device when asked (`SampleOptions::burn`).
 
 pub mod eval;
+pub mod fast;
 pub mod file;
 pub mod model;
 pub mod sample;

@@ -221,6 +221,48 @@ pub struct ActEmbedding {
     frame: Linear,
 }
 
+fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+    t.into_data()
+        .convert::<f32>()
+        .try_to_vec::<f32>()
+        .unwrap_or_default()
+}
+
+fn dense(layer: &Linear) -> super::fast::Dense {
+    let [input, output] = layer.weight.val().dims();
+    super::fast::Dense {
+        weight: values(layer.weight.val()),
+        bias: layer
+            .bias
+            .as_ref()
+            .map_or_else(|| vec![0.0; output], |b| values(b.val())),
+        input,
+        output,
+    }
+}
+
+fn norm(layer: &LayerNorm) -> super::fast::Norm {
+    let gamma = values(layer.gamma.val());
+    super::fast::Norm {
+        beta: layer
+            .beta
+            .as_ref()
+            .map_or_else(|| vec![0.0; gamma.len()], |b| values(b.val())),
+        gamma,
+        // The default of LayerNormConfig, which every norm here is built with.
+        epsilon: 1e-5,
+    }
+}
+
+fn attention_weights(a: &Attention) -> super::fast::AttentionWeights {
+    super::fast::AttentionWeights {
+        query: dense(&a.query),
+        key: dense(&a.key),
+        value: dense(&a.value),
+        output: dense(&a.output),
+    }
+}
+
 /// The denoiser network.
 #[derive(Module, Debug)]
 pub struct Denoiser {
@@ -390,6 +432,33 @@ impl Denoiser {
     /// The network's shape.
     pub fn config(&self) -> &DenoiserConfig {
         &self.config
+    }
+
+    /// The same weights on plain buffers, for fast sampling on the CPU.
+    pub fn to_fast(&self) -> super::fast::FastDenoiser {
+        super::fast::FastDenoiser {
+            config: self.config.clone(),
+            motion_in: dense(&self.motion_in),
+            condition_in: dense(&self.condition_in),
+            time_hidden: dense(&self.time_hidden),
+            time_out: dense(&self.time_out),
+            act: self.act.as_ref().map(|a| (dense(&a.clip), dense(&a.frame))),
+            blocks: self
+                .blocks
+                .iter()
+                .map(|b| super::fast::BlockWeights {
+                    self_norm: norm(&b.self_norm),
+                    self_attention: attention_weights(&b.self_attention),
+                    cross_norm: norm(&b.cross_norm),
+                    cross_attention: attention_weights(&b.cross_attention),
+                    ff_norm: norm(&b.ff_norm),
+                    ff_in: dense(&b.ff_in),
+                    ff_out: dense(&b.ff_out),
+                })
+                .collect(),
+            out_norm: norm(&self.out_norm),
+            out: dense(&self.out),
+        }
     }
 
     /// Applies the act signal to the latent `h [B, N, d]` according to the mode.

@@ -37,6 +37,9 @@ pub struct SampleOptions {
     /// Standard deviation (frames) of a Gaussian temporal filter over the output, the seed
     /// as its left context (0 turns it off).
     pub smoothing: f32,
+    /// Run the denoiser through burn on the model's device (a GPU with the `cuda` or `wgpu`
+    /// features) instead of the CPU sampling kernel.
+    pub burn: bool,
 }
 
 impl Default for SampleOptions {
@@ -50,6 +53,7 @@ impl Default for SampleOptions {
             fade: 10,
             seam_blend: 8,
             smoothing: 0.5,
+            burn: false,
         }
     }
 }
@@ -99,6 +103,86 @@ impl RapidMotion {
 
     /// Denoises one window of `seed_frames + length` frames; returns it normalised.
     fn window(
+        &self,
+        condition: &[f32],
+        act_clip: &[f32; ACTS],
+        act_frames: &[f32],
+        seed: &[f32],
+        options: &SampleOptions,
+        rng: &mut Rng,
+    ) -> Vec<f32> {
+        if options.burn {
+            self.window_burn(condition, act_clip, act_frames, seed, options, rng)
+        } else {
+            self.window_fast(condition, act_clip, act_frames, seed, options, rng)
+        }
+    }
+
+    /// [`Self::window`] on the CPU sampling kernel; the same noise draws as on burn.
+    fn window_fast(
+        &self,
+        condition: &[f32],
+        act_clip: &[f32; ACTS],
+        act_frames: &[f32],
+        seed: &[f32],
+        options: &SampleOptions,
+        rng: &mut Rng,
+    ) -> Vec<f32> {
+        let c = &self.meta.config;
+        let dm = c.gesture_dim;
+        let s = self.meta.seed_frames;
+        let n = s + self.meta.length;
+        let schedule = NoiseSchedule::cosine(c.diffusion_steps);
+        let fast = &self.fast;
+        let guided = options.guidance != 1.0 && c.conditioning != Conditioning::None;
+        let mut seed_full = vec![0.0; n * dm];
+        seed_full[..s * dm].copy_from_slice(seed);
+        let seed_rows = seed_channel(&seed_full, dm, n, s);
+        let cache = fast.condition_cache(condition, n);
+        let signal = fast.act_signal(
+            act_clip,
+            act_frames,
+            n,
+            options.lambda_c.unwrap_or(self.meta.lambda_c),
+            options.lambda_f.unwrap_or(self.meta.lambda_f),
+        );
+        let seed_noise: Vec<f32> = (0..s * dm).map(|_| rng.normal() as f32).collect();
+        let mut x: Vec<f32> = (0..n * dm).map(|_| rng.normal() as f32).collect();
+        let steps = schedule.ddim_steps(options.steps);
+        for (i, &t) in steps.iter().enumerate() {
+            let noisy_seed = schedule.add_noise(seed, &seed_noise, t);
+            x[..s * dm].copy_from_slice(&noisy_seed);
+            let mut input = Vec::with_capacity(n * (2 * dm + 1));
+            for f in 0..n {
+                input.extend_from_slice(&x[f * dm..(f + 1) * dm]);
+                input.extend_from_slice(&seed_rows[f * (dm + 1)..(f + 1) * (dm + 1)]);
+            }
+            let prediction = if guided {
+                let (cond, uncond) = std::thread::scope(|scope| {
+                    let cond = scope.spawn(|| fast.forward(&input, t, &cache, signal.as_deref()));
+                    let uncond = fast.forward(&input, t, &cache, None);
+                    (cond.join(), uncond)
+                });
+                match cond {
+                    Ok(cond) => cond
+                        .iter()
+                        .zip(&uncond)
+                        .map(|(c, u)| u + options.guidance * (c - u))
+                        .collect(),
+                    Err(panic) => std::panic::resume_unwind(panic),
+                }
+            } else {
+                fast.forward(&input, t, &cache, signal.as_deref())
+            };
+            let next = steps.get(i + 1).copied().unwrap_or(0);
+            x = schedule.ddim_step(c.prediction, &x, &prediction, t, next);
+        }
+        x[..s * dm].copy_from_slice(seed);
+        x
+    }
+
+    /// [`Self::window`] through burn on the model's device.
+    fn window_burn(
         &self,
         condition: &[f32],
         act_clip: &[f32; ACTS],
@@ -428,6 +512,7 @@ pub fn time_sampling(
     model: &RapidMotion,
     steps: &[usize],
     runs: usize,
+    base: &SampleOptions,
 ) -> Result<Vec<(usize, f64)>, DiffusionError> {
     let m = &model.meta;
     let frames = (4.0 * m.representation.fps).round() as usize;
@@ -437,7 +522,7 @@ pub fn time_sampling(
     for &count in steps {
         let options = SampleOptions {
             steps: count,
-            ..SampleOptions::default()
+            ..base.clone()
         };
         let mut times = Vec::with_capacity(runs.max(1));
         for _ in 0..runs.max(1) {

@@ -605,7 +605,9 @@ pub fn train(
         let decay = config
             .ema_decay
             .min((1.0 + step as f32) / (10.0 + step as f32));
-        let live = paired(&net, &ema);
+        // The live weights are read through `valid()`: taken from the autodiff module itself,
+        // the EMA tensors stayed on the autodiff device and every step slowed the next.
+        let live = paired(&net.valid(), &ema);
         ema = ema.map(&mut EmaUpdate { live, decay });
         sum += loss_value;
         sum_rec += scalar(rec);

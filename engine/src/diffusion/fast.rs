@@ -1,0 +1,493 @@
+//! The denoiser's forward pass for sampling on the CPU, on plain buffers: the same weights and
+//! the same arithmetic as [`super::model::Denoiser`] (a test holds the two within 1e-4), but
+//! with few, large operations. burn runs the model as a few hundred small tensor operations per
+//! call, each with its own dispatch and thread hand-off, which is what a 4 s clip spends most of
+//! its sampling time on; here every matrix product is one faer call, the windowed
+//! cross-attention visits only the 2W+1 speech tokens each frame may see, the act signal is
+//! computed once per window, and the two halves of classifier-free guidance run on two
+//! threads. Training keeps using burn, which owns the gradients.
+
+use faer::linalg::matmul::matmul;
+use faer::{Accum, MatMut, MatRef, Par};
+
+use super::model::{Conditioning, DenoiserConfig};
+
+/// A linear layer `y = x W + b` with `W` stored `[input, output]` row-major (burn's layout).
+#[derive(Debug, Clone)]
+pub(crate) struct Dense {
+    pub(crate) weight: Vec<f32>,
+    pub(crate) bias: Vec<f32>,
+    pub(crate) input: usize,
+    pub(crate) output: usize,
+}
+
+impl Dense {
+    /// `rows x input` to `rows x output`.
+    fn forward(&self, x: &[f32], rows: usize) -> Vec<f32> {
+        let mut out = Vec::with_capacity(rows * self.output);
+        for _ in 0..rows {
+            out.extend_from_slice(&self.bias);
+        }
+        matmul(
+            MatMut::from_row_major_slice_mut(&mut out, rows, self.output),
+            Accum::Add,
+            MatRef::from_row_major_slice(x, rows, self.input),
+            MatRef::from_row_major_slice(&self.weight, self.input, self.output),
+            1.0f32,
+            Par::Seq,
+        );
+        out
+    }
+}
+
+/// Layer normalisation over the last dimension.
+#[derive(Debug, Clone)]
+pub(crate) struct Norm {
+    pub(crate) gamma: Vec<f32>,
+    pub(crate) beta: Vec<f32>,
+    pub(crate) epsilon: f32,
+}
+
+impl Norm {
+    fn forward(&self, x: &[f32]) -> Vec<f32> {
+        let d = self.gamma.len();
+        let mut out = vec![0.0; x.len()];
+        for (row, o) in x.chunks_exact(d).zip(out.chunks_exact_mut(d)) {
+            let mean = row.iter().sum::<f32>() / d as f32;
+            let var = row.iter().map(|v| (v - mean) * (v - mean)).sum::<f32>() / d as f32;
+            let inv = 1.0 / (var + self.epsilon).sqrt();
+            for k in 0..d {
+                o[k] = (row[k] - mean) * inv * self.gamma[k] + self.beta[k];
+            }
+        }
+        out
+    }
+}
+
+/// Query, key, value and output projections of one attention.
+#[derive(Debug, Clone)]
+pub(crate) struct AttentionWeights {
+    pub(crate) query: Dense,
+    pub(crate) key: Dense,
+    pub(crate) value: Dense,
+    pub(crate) output: Dense,
+}
+
+/// One transformer block's weights.
+#[derive(Debug, Clone)]
+pub(crate) struct BlockWeights {
+    pub(crate) self_norm: Norm,
+    pub(crate) self_attention: AttentionWeights,
+    pub(crate) cross_norm: Norm,
+    pub(crate) cross_attention: AttentionWeights,
+    pub(crate) ff_norm: Norm,
+    pub(crate) ff_in: Dense,
+    pub(crate) ff_out: Dense,
+}
+
+/// The whole denoiser's weights, for sampling.
+#[derive(Debug, Clone)]
+pub struct FastDenoiser {
+    pub(crate) config: DenoiserConfig,
+    pub(crate) motion_in: Dense,
+    pub(crate) condition_in: Dense,
+    pub(crate) time_hidden: Dense,
+    pub(crate) time_out: Dense,
+    /// Clip and frame act embeddings.
+    pub(crate) act: Option<(Dense, Dense)>,
+    pub(crate) blocks: Vec<BlockWeights>,
+    pub(crate) out_norm: Norm,
+    pub(crate) out: Dense,
+}
+
+/// What stays fixed while one window is denoised (the fast twin of `ConditionCache`).
+#[derive(Debug, Clone)]
+pub struct FastCache {
+    frames: usize,
+    cond_len: usize,
+    position: Vec<f32>,
+    /// Per block: the speech tokens' keys and values, `cond_len x d`.
+    cross: Vec<(Vec<f32>, Vec<f32>)>,
+}
+
+/// Keys and values attended to: `len x d` each.
+struct Memory<'a> {
+    keys: &'a [f32],
+    values: &'a [f32],
+    len: usize,
+}
+
+/// Sinusoidal features (first half sines, second half cosines), as the burn model computes
+/// them.
+fn sinusoid(values: &[f32], dim: usize) -> Vec<f32> {
+    let half = dim / 2;
+    let mut data = Vec::with_capacity(values.len() * dim);
+    for &v in values {
+        for i in 0..half {
+            let rate = (-(10_000f32.ln()) * i as f32 / half as f32).exp();
+            data.push((v * rate).sin());
+        }
+        for i in 0..half {
+            let rate = (-(10_000f32.ln()) * i as f32 / half as f32).exp();
+            data.push((v * rate).cos());
+        }
+    }
+    data
+}
+
+/// e^x for x <= 0 to about 2e-7 relative error, in plain arithmetic (no branches, no library
+/// calls) so that loops over it vectorise; the softmax and GELU spend their time here.
+#[inline(always)]
+fn exp_nonpositive(x: f32) -> f32 {
+    const LOG2E: f32 = std::f32::consts::LOG2_E;
+    const LN2_HI: f32 = 0.693_359_4;
+    const LN2_LO: f32 = -2.121_944_4e-4;
+    // Adding and subtracting 1.5 * 2^23 rounds to the nearest integer.
+    const ROUND: f32 = 12_582_912.0;
+    let x = x.max(-87.0);
+    let n = (x * LOG2E + ROUND) - ROUND;
+    let r = x - n * LN2_HI - n * LN2_LO;
+    let p = 1.0
+        + r * (1.0
+            + r * (0.5
+                + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0))))));
+    p * f32::from_bits((((n as i32) + 127) << 23) as u32)
+}
+
+/// The error function to about 1.5e-7 (Abramowitz and Stegun 7.1.26), vectorisable.
+#[inline(always)]
+fn erf(x: f32) -> f32 {
+    let a = x.abs();
+    let t = 1.0 / (1.0 + 0.327_591_1 * a);
+    let poly = t
+        * (0.254_829_6
+            + t * (-0.284_496_74 + t * (1.421_413_8 + t * (-1.453_152_1 + t * 1.061_405_4))));
+    let y = 1.0 - poly * exp_nonpositive(-a * a);
+    y.copysign(x)
+}
+
+/// Softmax of one row in place.
+fn softmax_row(row: &mut [f32]) {
+    let max = row.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    for v in row.iter_mut() {
+        *v = exp_nonpositive(*v - max);
+    }
+    let inv = 1.0 / row.iter().sum::<f32>();
+    for v in row.iter_mut() {
+        *v *= inv;
+    }
+}
+
+fn gelu(x: f32) -> f32 {
+    0.5 * x * (1.0 + erf(x * std::f32::consts::FRAC_1_SQRT_2))
+}
+
+fn silu(x: f32) -> f32 {
+    x / (1.0 + (-x).exp())
+}
+
+fn add_into(h: &mut [f32], delta: &[f32]) {
+    for (a, b) in h.iter_mut().zip(delta) {
+        *a += b;
+    }
+}
+
+impl FastDenoiser {
+    /// The network's shape.
+    pub fn config(&self) -> &DenoiserConfig {
+        &self.config
+    }
+
+    /// Prepares the speech side of a window: `condition` is `cond_len x (audio + text)`
+    /// normalised rows; `frames` motion frames attend to it.
+    pub fn condition_cache(&self, condition: &[f32], frames: usize) -> FastCache {
+        let d = self.config.d_model;
+        let dc = self.condition_in.input;
+        let cond_len = condition.len() / dc.max(1);
+        let span = frames.max(cond_len);
+        let positions: Vec<f32> = (0..span).map(|i| i as f32).collect();
+        let position = sinusoid(&positions, d);
+        let mut tokens = self.condition_in.forward(condition, cond_len);
+        add_into(&mut tokens, &position[..cond_len * d]);
+        let cross = self
+            .blocks
+            .iter()
+            .map(|b| {
+                (
+                    b.cross_attention.key.forward(&tokens, cond_len),
+                    b.cross_attention.value.forward(&tokens, cond_len),
+                )
+            })
+            .collect();
+        FastCache {
+            frames,
+            cond_len,
+            position: position[..frames * d].to_vec(),
+            cross,
+        }
+    }
+
+    /// The act signal added before every block (`frames x width`, width d for additive and
+    /// 2d for FiLM), from a clip act vector and a frame schedule; none in `none` mode.
+    pub fn act_signal(
+        &self,
+        clip: &[f32],
+        frames_schedule: &[f32],
+        frames: usize,
+        lambda_c: f32,
+        lambda_f: f32,
+    ) -> Option<Vec<f32>> {
+        let (clip_layer, frame_layer) = self.act.as_ref()?;
+        let clip_embedding = clip_layer.forward(clip, 1);
+        let mut signal = frame_layer.forward(frames_schedule, frames);
+        let width = clip_layer.output;
+        for row in signal.chunks_exact_mut(width) {
+            for (s, c) in row.iter_mut().zip(&clip_embedding) {
+                *s = lambda_c * c + lambda_f * *s;
+            }
+        }
+        Some(signal)
+    }
+
+    fn condition_on_act(&self, h: &mut [f32], signal: &[f32]) {
+        let d = self.config.d_model;
+        match self.config.conditioning {
+            Conditioning::None => {}
+            Conditioning::Additive => add_into(h, signal),
+            Conditioning::Film => {
+                for (row, s) in h.chunks_exact_mut(d).zip(signal.chunks_exact(2 * d)) {
+                    for k in 0..d {
+                        row[k] = row[k] * s[k] + row[k] + s[d + k];
+                    }
+                }
+            }
+        }
+    }
+
+    /// Multi-head attention of `queries` (`n x d`, already normalised) to keys and values
+    /// (`m x d`); `window` restricts query t to keys [t - W, t + W].
+    fn attend(
+        &self,
+        weights: &AttentionWeights,
+        queries: &[f32],
+        n: usize,
+        memory: Memory<'_>,
+        window: Option<usize>,
+    ) -> Vec<f32> {
+        let Memory {
+            keys,
+            values,
+            len: m,
+        } = memory;
+        let d = self.config.d_model;
+        let h = self.config.heads;
+        let dh = d / h;
+        let scale = 1.0 / (dh as f32).sqrt();
+        let q = weights.query.forward(queries, n);
+        let mut attended = vec![0.0f32; n * d];
+        let mut scores = vec![0.0f32; n * m];
+        for head in 0..h {
+            let cols = head * dh;
+            let qh = MatRef::from_row_major_slice(&q, n, d).subcols(cols, dh);
+            let kh = MatRef::from_row_major_slice(keys, m, d).subcols(cols, dh);
+            let vh = MatRef::from_row_major_slice(values, m, d).subcols(cols, dh);
+            matmul(
+                MatMut::from_row_major_slice_mut(&mut scores, n, m),
+                Accum::Replace,
+                qh,
+                kh.transpose(),
+                scale,
+                Par::Seq,
+            );
+            for (t, row) in scores.chunks_exact_mut(m).enumerate() {
+                match window {
+                    None => softmax_row(row),
+                    // Keys outside [t - W, t + W] get weight 0, as the mask's -1e9 gives them.
+                    Some(w) => {
+                        let lo = t.saturating_sub(w).min(m);
+                        let hi = (t + w + 1).min(m).max(lo);
+                        row[..lo].fill(0.0);
+                        row[hi..].fill(0.0);
+                        softmax_row(&mut row[lo..hi]);
+                    }
+                }
+            }
+            matmul(
+                MatMut::from_row_major_slice_mut(&mut attended, n, d).subcols_mut(cols, dh),
+                Accum::Replace,
+                MatRef::from_row_major_slice(&scores, n, m),
+                vh,
+                1.0f32,
+                Par::Seq,
+            );
+        }
+        weights.output.forward(&attended, n)
+    }
+
+    /// One denoising call for one sample: `motion_and_seed` is `frames x (2 gesture_dim + 1)`
+    /// (the noisy motion, then the seed channel); returns the prediction,
+    /// `frames x gesture_dim`.
+    pub fn forward(
+        &self,
+        motion_and_seed: &[f32],
+        step: usize,
+        cache: &FastCache,
+        act_signal: Option<&[f32]>,
+    ) -> Vec<f32> {
+        let d = self.config.d_model;
+        let n = cache.frames;
+        let time = {
+            let hidden: Vec<f32> = self
+                .time_hidden
+                .forward(&sinusoid(&[step as f32], d), 1)
+                .into_iter()
+                .map(silu)
+                .collect();
+            self.time_out.forward(&hidden, 1)
+        };
+        let mut h = self.motion_in.forward(motion_and_seed, n);
+        add_into(&mut h, &cache.position);
+        for row in h.chunks_exact_mut(d) {
+            add_into(row, &time);
+        }
+        for (block, (keys, values)) in self.blocks.iter().zip(&cache.cross) {
+            if let Some(signal) = act_signal {
+                self.condition_on_act(&mut h, signal);
+            }
+            let x = block.self_norm.forward(&h);
+            let k = block.self_attention.key.forward(&x, n);
+            let v = block.self_attention.value.forward(&x, n);
+            let own = Memory {
+                keys: &k,
+                values: &v,
+                len: n,
+            };
+            let attended = self.attend(&block.self_attention, &x, n, own, None);
+            add_into(&mut h, &attended);
+            let x = block.cross_norm.forward(&h);
+            let speech = Memory {
+                keys,
+                values,
+                len: cache.cond_len,
+            };
+            let attended = self.attend(
+                &block.cross_attention,
+                &x,
+                n,
+                speech,
+                Some(self.config.window),
+            );
+            add_into(&mut h, &attended);
+            let x = block.ff_norm.forward(&h);
+            let hidden: Vec<f32> = block.ff_in.forward(&x, n).into_iter().map(gelu).collect();
+            add_into(&mut h, &block.ff_out.forward(&hidden, n));
+        }
+        self.out.forward(&self.out_norm.forward(&h), n)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::diffusion::RapidMotion;
+    use crate::diffusion::model::{ActInput, DenoiserInput};
+    use crate::diffusion::train::{tensor2, tensor3};
+    use crate::rng::Rng;
+
+    fn burn_values(t: burn::tensor::Tensor<3>) -> Vec<f32> {
+        t.into_data().try_to_vec::<f32>().unwrap()
+    }
+
+    /// The kernel and burn agree on the shipped model, with the act signal (at scales other
+    /// than 1), without it, and at different steps.
+    #[test]
+    fn the_kernel_computes_what_burn_computes() {
+        let device = burn::tensor::Device::default();
+        let model = RapidMotion::default_model(&device).unwrap();
+        let c = model.net.config().clone();
+        let (dm, dc, k) = (c.gesture_dim, c.audio_dim + c.text_dim, c.acts);
+        let n = 60;
+        let mut rng = Rng::new(5);
+        let mut draw = |len: usize| -> Vec<f32> { (0..len).map(|_| rng.normal() as f32).collect() };
+        let motion = draw(n * dm);
+        let mut seed = vec![0.0f32; n * (dm + 1)];
+        for f in 0..12 {
+            for j in 0..dm {
+                seed[f * (dm + 1) + j] = motion[f * dm + j] * 0.5;
+            }
+            seed[f * (dm + 1) + dm] = 1.0;
+        }
+        let condition = draw(n * dc);
+        let mut clip = vec![0.0f32; k];
+        clip[2] = 1.0;
+        let frames: Vec<f32> = (0..n)
+            .flat_map(|f| {
+                let mut row = vec![0.0f32; k];
+                row[(f / 20) % k] = 1.0;
+                row
+            })
+            .collect();
+        let fast = model.net.to_fast();
+        let cache = fast.condition_cache(&condition, n);
+        let mut input = Vec::new();
+        for f in 0..n {
+            input.extend_from_slice(&motion[f * dm..(f + 1) * dm]);
+            input.extend_from_slice(&seed[f * (dm + 1)..(f + 1) * (dm + 1)]);
+        }
+        for (step, with_act) in [(900, true), (37, true), (500, false)] {
+            let act = with_act.then(|| ActInput {
+                clip: tensor2(clip.clone(), [1, k], &device),
+                frames: tensor3(frames.clone(), [1, n, k], &device),
+                keep: tensor2(vec![1.0], [1, 1], &device),
+                lambda_c: 1.3,
+                lambda_f: 0.7,
+            });
+            let expected = burn_values(
+                model
+                    .net
+                    .forward(DenoiserInput {
+                        motion: tensor3(motion.clone(), [1, n, dm], &device),
+                        seed: tensor3(seed.clone(), [1, n, dm + 1], &device),
+                        condition: tensor3(condition.clone(), [1, n, dc], &device),
+                        steps: vec![step],
+                        act,
+                        seed_frames: 12,
+                    })
+                    .prediction,
+            );
+            let signal = with_act
+                .then(|| fast.act_signal(&clip, &frames, n, 1.3, 0.7))
+                .flatten();
+            let got = fast.forward(&input, step, &cache, signal.as_deref());
+            let worst = expected
+                .iter()
+                .zip(&got)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0f32, f32::max);
+            assert!(
+                worst < 1e-4,
+                "step {step}, act {with_act}: differs by {worst}"
+            );
+            let scale = expected.iter().map(|v| v.abs()).fold(0.0f32, f32::max);
+            assert!(scale > 0.1, "the prediction is not trivially zero");
+        }
+    }
+
+    #[test]
+    fn the_exponential_is_accurate_where_softmax_uses_it() {
+        let mut worst = 0.0f32;
+        for i in 0..20_000 {
+            let x = -(i as f32) * 0.004;
+            let rel = (exp_nonpositive(x) - x.exp()).abs() / x.exp().max(1e-30);
+            worst = worst.max(rel);
+        }
+        assert!(worst < 1e-6, "relative error {worst}");
+        assert!(exp_nonpositive(-1e9) < 1e-37);
+        for i in -4000..4000 {
+            let x = i as f32 * 0.001;
+            let exact = libm::erf(x as f64) as f32;
+            assert!((erf(x) - exact).abs() < 5e-7, "erf({x}): {} vs {exact}", erf(x));
+        }
+        assert_eq!(exp_nonpositive(0.0), 1.0);
+    }
+}
