@@ -39,4 +39,7 @@ fi
 if ! "$VENV/bin/python" -c "import qi" >/dev/null 2>&1; then
     "$VENV/bin/pip" install -q --disable-pip-version-check qi==3.1.5
 fi
+if ! "$VENV/bin/python" -c "import rerun" >/dev/null 2>&1; then
+    "$VENV/bin/pip" install -q --disable-pip-version-check rerun-sdk==0.36.3
+fi
 echo "setup: done"

@@ -22,8 +22,24 @@ fn json_of(output: std::process::Output, marker: &str) -> serde_json::Value {
     serde_json::from_str(line).unwrap()
 }
 
+/// A gesture of the default RAPID-Motion model on its skeleton, as `rgvlmd demo` writes it.
+fn generated_gesture() -> Clip {
+    use engine::diffusion::{RapidMotion, SampleOptions, sample::synthetic_conditions};
+    let model = RapidMotion::default_model(&Default::default()).unwrap();
+    let conditions = synthetic_conditions(&model, 45, engine::policy::TeachingAct::Explain);
+    let options = SampleOptions {
+        steps: 4,
+        ..SampleOptions::default()
+    };
+    let rows = model.generate(&conditions, None, &options).unwrap();
+    model.to_clip(&rows).unwrap()
+}
+
 fn clips_to_check() -> Vec<(String, Clip)> {
-    let mut clips = vec![("beat".to_string(), common::moving_beat_clip(12))];
+    let mut clips = vec![
+        ("beat".to_string(), common::moving_beat_clip(12)),
+        ("rapid_motion".to_string(), generated_gesture()),
+    ];
     if let Some(path) = common::shared_file("data/bvh/test_mocapbank.bvh") {
         clips.push(("mocapbank".into(), read_bvh_file(&path).unwrap()));
     }

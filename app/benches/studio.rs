@@ -75,4 +75,45 @@ fn main() {
     );
     let busy = frames_per_second(&mut h, 60, true);
     println!("studio 1280x760, playing while retargeting runs: {busy:.1} frames/s");
+    regeneration_latency(&mut h);
+}
+
+/// Control release to new motion on screen: a valence change that moves the act (the whole
+/// pipeline after the affect: policy, reasoning, speech, features, motion, retargeting) and a
+/// lambda_c change (motion and retargeting only), frames drawn while waiting.
+fn regeneration_latency(h: &mut Harness<'_, Studio>) {
+    let wait = |h: &mut Harness<'_, Studio>| {
+        while h.state().generating() {
+            h.step();
+        }
+        h.step();
+        h.state()
+            .last_regeneration
+            .unwrap_or_default()
+            .as_secs_f64()
+            * 1000.0
+    };
+    h.state_mut().generation.use_sliders = true;
+    h.state_mut().affect = (0.0, 0.3);
+    h.state_mut().request_generation();
+    wait(h);
+    let (mut act_change, mut lambda_change) = (Vec::new(), Vec::new());
+    for i in 0..8 {
+        h.state_mut().affect = if i % 2 == 0 { (0.9, 0.3) } else { (-0.6, 0.8) };
+        h.state_mut().request_generation();
+        act_change.push(wait(h));
+        h.state_mut().generation.sample.lambda_c = Some(0.5 + 0.1 * i as f32);
+        h.state_mut().request_generation();
+        lambda_change.push(wait(h));
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let clip = h.state().loaded.as_ref().map_or(0.0, |l| l.clip.duration());
+    println!(
+        "release to new motion on screen ({clip:.1} s clip, default 10 steps, guidance 4): valence moving the act {:.0} ms, lambda_c {:.0} ms (medians of 8)",
+        median(&mut act_change),
+        median(&mut lambda_change)
+    );
 }

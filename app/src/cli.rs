@@ -81,6 +81,9 @@ pub enum Command {
         #[arg(long)]
         measure: Option<f64>,
     },
+    /// The whole chain on the embedded defaults: a learner's sentence to plan, speech,
+    /// gesture BVH, NAO exports, a side-by-side picture and a report.
+    Demo(Box<crate::demo::DemoArgs>),
     /// Gesture corpora: the procedural BEAT-layout corpus, HDF5 packing, statistics.
     #[command(subcommand)]
     Corpus(crate::corpus_cli::CorpusCommand),
@@ -304,6 +307,7 @@ pub fn run(cli: Cli) -> Result<()> {
             print!("{}", result.report);
             Ok(())
         }
+        Command::Demo(args) => crate::demo::run_demo(*args),
         Command::Play { file, robot } => crate::play::play(&file, &robot),
         Command::Affect(command) => crate::affect_cli::run(command),
         Command::Reason(command) => crate::speech_cli::run_reason(command),

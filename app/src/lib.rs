@@ -4,9 +4,11 @@
 pub mod affect_cli;
 pub mod cli;
 pub mod corpus_cli;
+pub mod demo;
 pub mod motion_cli;
 pub mod play;
 pub mod plot;
 pub mod render;
+pub mod rerun_log;
 pub mod speech_cli;
 pub mod studio;

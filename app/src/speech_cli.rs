@@ -83,24 +83,30 @@ impl AnyReasoner {
     }
 }
 
+/// The LLM client settings of the flags, or `None` when no server is given.
+pub fn llm_config(args: &ServerArgs) -> Result<Option<LlmConfig>> {
+    let Some(url) = &args.llm else {
+        return Ok(None);
+    };
+    let mut config = LlmConfig::new(url);
+    config.model = args.model.clone();
+    config.timeout = Duration::from_millis(args.timeout_ms);
+    config.retries = args.retries;
+    config.api_key = std::env::var("RGVLMD_LLM_KEY").ok();
+    config.constraint = Constraint::parse(&args.constrain).with_context(|| {
+        format!(
+            "unknown --constrain {:?}; expected auto, json-schema, json-object-schema, ollama, json-object or none",
+            args.constrain
+        )
+    })?;
+    config.repair = !args.no_repair;
+    Ok(Some(config))
+}
+
 impl ServerArgs {
     fn reasoner(&self, seed: u64) -> Result<AnyReasoner> {
-        Ok(match &self.llm {
-            Some(url) => {
-                let mut config = LlmConfig::new(url);
-                config.model = self.model.clone();
-                config.timeout = Duration::from_millis(self.timeout_ms);
-                config.retries = self.retries;
-                config.api_key = std::env::var("RGVLMD_LLM_KEY").ok();
-                config.constraint = Constraint::parse(&self.constrain).with_context(|| {
-                    format!(
-                        "unknown --constrain {:?}; expected auto, json-schema, json-object-schema, ollama, json-object or none",
-                        self.constrain
-                    )
-                })?;
-                config.repair = !self.no_repair;
-                AnyReasoner::Llm(Box::new(LlmReasoner::new(config, seed)))
-            }
+        Ok(match llm_config(self)? {
+            Some(config) => AnyReasoner::Llm(Box::new(LlmReasoner::new(config, seed))),
             None => AnyReasoner::Template(TemplateReasoner::new(seed)),
         })
     }

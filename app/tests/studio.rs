@@ -154,3 +154,84 @@ fn the_policy_panel_follows_the_affect_and_the_thresholds() {
     h.run_steps(2);
     h.get_by_label_contains("act: explain");
 }
+
+#[test]
+fn releasing_the_valence_slider_regenerates_a_new_act_and_motion() {
+    let mut h = harness(None);
+    {
+        let studio = h.state_mut();
+        studio.generation.sample.steps = 4;
+        studio.generation.use_sliders = true;
+        studio.affect = (-0.6, 0.8);
+        studio.request_generation();
+        studio.wait_for_generation();
+    }
+    h.run_steps(2);
+    let first = h.state().generated.clone().expect("a first gesture");
+    assert_eq!(first.decision.act, engine::policy::TeachingAct::SlowDown);
+    let first_clip = h.state().loaded.as_ref().unwrap().clip.clone();
+    h.get_by_label_contains("act: slow_down (regulation");
+
+    // Drag the valence slider's handle to the far right with the mouse and let go: the act
+    // and the motion change, and the old motion stays on screen until the new one is ready.
+    // The slider's rail is the widest of the nodes labelled "valence" (the number box beside
+    // it carries the label too).
+    let rail = h
+        .get_all_by_label("valence")
+        .map(|n| n.rect())
+        .max_by(|a, b| a.width().total_cmp(&b.width()))
+        .expect("the valence slider");
+    let from = egui::pos2(rail.left() + 0.2 * rail.width(), rail.center().y);
+    let to = egui::pos2(rail.right() + 40.0, rail.center().y);
+    let button = |pos, pressed| egui::Event::PointerButton {
+        pos,
+        button: egui::PointerButton::Primary,
+        pressed,
+        modifiers: egui::Modifiers::NONE,
+    };
+    h.event(egui::Event::PointerMoved(from));
+    h.run_steps(1);
+    h.event(button(from, true));
+    h.run_steps(1);
+    for k in 1..=4 {
+        h.event(egui::Event::PointerMoved(from.lerp(to, k as f32 / 4.0)));
+        h.run_steps(1);
+    }
+    h.event(button(to, false));
+    h.run_steps(1);
+    assert!(h.state().affect.0 > 0.9, "{:?}", h.state().affect);
+    assert!(h.state().generating(), "the release asks for new motion");
+    assert!(h.state().loaded.is_some());
+    h.state_mut().wait_for_generation();
+    h.run_steps(2);
+    let second = h.state().generated.clone().expect("a second gesture");
+    assert_ne!(second.decision.act, first.decision.act);
+    let second_clip = h.state().loaded.as_ref().unwrap().clip.clone();
+    assert_ne!(
+        second_clip.values(),
+        first_clip.values(),
+        "the motion changed"
+    );
+    h.get_by_label_contains(&format!(
+        "act: {} ({}",
+        second.decision.act.name(),
+        second.decision.rule
+    ));
+    assert!(h.state().last_regeneration.is_some());
+
+    // Export writes the BVH, the NAO files and a screenshot.
+    let dir = tempfile::tempdir().unwrap();
+    let files = h.state_mut().export(dir.path()).expect("export");
+    for name in [
+        "gesture.bvh",
+        "nao.json",
+        "nao_bezier.json",
+        "nao.py",
+        "screenshot.png",
+    ] {
+        assert!(
+            files.iter().any(|f| f.ends_with(name)) && dir.path().join(name).is_file(),
+            "{name} missing from {files:?}"
+        );
+    }
+}

@@ -13,6 +13,7 @@ pub mod diffusion;
 pub mod io;
 pub mod metrics;
 pub mod motion;
+pub mod pipeline;
 pub mod policy;
 pub mod reasoning;
 pub mod rng;

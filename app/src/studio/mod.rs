@@ -1,18 +1,25 @@
 //! The studio (eframe + egui): a BVH clip on a human skeleton and its NAO retargeting side by
 //! side, a timeline, joint-limit warnings, NAO joint curves, and the engine's retargeting
-//! controls. Work longer than a frame (loading, retargeting) runs on a worker thread; the last
-//! result stays on screen until the new one is ready.
+//! controls, and gesture generation: a learner's sentence or valence/arousal sliders, the policy
+//! thresholds, a hand-chosen act, the plan's segment acts and the sampling knobs regenerate the
+//! motion through the engine's pipeline when a control is released. Work longer than a frame
+//! (loading, retargeting, generation) runs on a worker thread; the last result stays on screen
+//! until the new one is ready.
 
 pub mod file_dialog;
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::mpsc::{Receiver, TryRecvError, channel};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use eframe::egui_wgpu;
 use egui::{Color32, Pos2, Sense, Stroke, Vec2};
+use engine::diffusion::SampleOptions;
 use engine::motion::{self, Clip};
+use engine::pipeline::{Session, SessionConfig};
+use engine::policy::{AffectSample, Decision, TeachingAct};
+use engine::reasoning::Plan;
 use engine::robot::{LimitKind, Nao, RetargetConfig, Retargeted, Retargeter, UPPER_BODY};
 
 use crate::render::{OrbitCamera, Renderer, View, cli::frame_views};
@@ -37,6 +44,55 @@ struct Job {
     receiver: Receiver<JobResult>,
     started: Instant,
     what: String,
+}
+
+/// What the generation controls ask for; applied to the session when a job starts.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Generation {
+    /// The learner's sentence.
+    pub text: String,
+    /// The valence/arousal sliders replace the text estimate.
+    pub use_sliders: bool,
+    /// A hand-chosen act (None: the policy's).
+    pub act: Option<TeachingAct>,
+    /// Sampling knobs.
+    pub sample: SampleOptions,
+    /// An edited plan (another act on a segment); None: the reasoner's.
+    pub plan: Option<Plan>,
+}
+
+impl Default for Generation {
+    fn default() -> Self {
+        Generation {
+            text: crate::demo::DEFAULT_LEARNER_TEXT.to_string(),
+            use_sliders: false,
+            act: None,
+            sample: SampleOptions::default(),
+            plan: None,
+        }
+    }
+}
+
+/// What the last generation decided, for the panel.
+#[derive(Debug, Clone)]
+pub struct Generated {
+    /// The policy's decision (or the hand-chosen act).
+    pub decision: Decision,
+    /// The plan the motion was generated for.
+    pub plan: Plan,
+    /// Time of each pipeline stage that ran.
+    pub stages: Vec<(&'static str, Duration)>,
+}
+
+type GenerationResult = Result<(Loaded, Generated), String>;
+
+/// A generation running on the worker, which holds the session meanwhile.
+struct GenerationJob {
+    receiver: Receiver<(Option<Box<Session>>, GenerationResult)>,
+    /// When the change that started it was made.
+    requested: Instant,
+    /// The settings it runs with.
+    settings: Generation,
 }
 
 /// The studio's state; the UI reads and edits it.
@@ -72,6 +128,24 @@ pub struct Studio {
     last_frame: Option<Instant>,
     measure: Option<Measure>,
     dialog: Option<file_dialog::FileDialog>,
+    /// The generation controls.
+    pub generation: Generation,
+    /// The last generation's decisions.
+    pub generated: Option<Generated>,
+    /// Control release to new motion on screen, for the last generation.
+    pub last_regeneration: Option<Duration>,
+    /// Where the export button writes.
+    pub export_dir: String,
+    /// What the last export wrote.
+    pub export_status: Option<String>,
+    /// A robot other than the embedded NAO was loaded: generated motion is retargeted to it.
+    custom_robot: bool,
+    session: Option<Box<Session>>,
+    generation_job: Option<GenerationJob>,
+    /// A change waits for generation since this instant.
+    pending: Option<Instant>,
+    /// The settings the motion on screen was generated with.
+    shown_settings: Option<Generation>,
 }
 
 /// A frame-rate measurement run (`rgvlmd studio FILE --measure SECONDS`): plays the clip for
@@ -128,6 +202,16 @@ impl Studio {
             last_frame: None,
             measure: None,
             dialog: None,
+            generation: Generation::default(),
+            generated: None,
+            last_regeneration: None,
+            export_dir: "export".into(),
+            export_status: None,
+            custom_robot: false,
+            session: None,
+            generation_job: None,
+            pending: None,
+            shown_settings: None,
         }
     }
 
@@ -215,6 +299,7 @@ impl Studio {
         match loaded {
             Ok(nao) => {
                 self.nao = nao;
+                self.custom_robot = true;
                 self.regenerate();
             }
             Err(e) => self.message = Some(format!("robot not changed: {e}")),
@@ -308,6 +393,139 @@ impl Studio {
                 std::thread::sleep(std::time::Duration::from_millis(5));
             }
         }
+    }
+
+    /// Asks for new motion from the current generation controls. Requests made while a
+    /// generation runs are merged into one follow-up generation with the latest settings (the
+    /// debounce: a burst of releases costs one extra run, not one each).
+    pub fn request_generation(&mut self) {
+        self.pending.get_or_insert_with(Instant::now);
+    }
+
+    /// True while a generation waits or runs.
+    pub fn generating(&self) -> bool {
+        self.pending.is_some() || self.generation_job.is_some()
+    }
+
+    /// The settings of a generation as the session sees them.
+    fn session_settings(&self) -> (Generation, engine::policy::Thresholds, Option<AffectSample>) {
+        let g = self.generation.clone();
+        let affect = g
+            .use_sliders
+            .then(|| AffectSample::new(self.affect.0, self.affect.1));
+        (g, self.thresholds.clone(), affect)
+    }
+
+    /// Takes a finished generation and starts a waiting one; returns true when motion arrived.
+    pub fn pump_generation(&mut self) -> bool {
+        let mut arrived = false;
+        if let Some(job) = &self.generation_job {
+            match job.receiver.try_recv() {
+                Ok((session, result)) => {
+                    let job = self.generation_job.take().expect("a job is running");
+                    self.session = session;
+                    match result {
+                        Ok((loaded, generated)) => {
+                            let duration = loaded.clip.duration();
+                            let first = self.loaded.is_none();
+                            self.loaded = Some(loaded);
+                            if first {
+                                self.cameras = None;
+                            }
+                            self.time = self.time.min(duration);
+                            self.generation.plan = generated_plan_edit(&job.settings);
+                            self.generated = Some(generated);
+                            self.shown_settings = Some(job.settings);
+                            self.last_regeneration = Some(job.requested.elapsed());
+                            self.message = None;
+                        }
+                        Err(message) => self.message = Some(message),
+                    }
+                    arrived = true;
+                }
+                Err(TryRecvError::Empty) => {}
+                Err(TryRecvError::Disconnected) => {
+                    self.generation_job = None;
+                    self.message = Some("the generation stopped without a result".into());
+                }
+            }
+        }
+        if let Some(since) = self.pending
+            && self.generation_job.is_none()
+        {
+            self.pending = None;
+            self.start_generation(since);
+        }
+        arrived
+    }
+
+    fn start_generation(&mut self, requested: Instant) {
+        let (settings, thresholds, affect) = self.session_settings();
+        let session = self.session.take();
+        let config = self.config.clone();
+        let robot = self.custom_robot.then(|| self.nao.clone());
+        let (sender, receiver) = channel();
+        let job_settings = settings.clone();
+        std::thread::spawn(move || {
+            let mut session = match session {
+                Some(s) => s,
+                None => match Session::embedded(SessionConfig::default()) {
+                    Ok(s) => Box::new(s),
+                    Err(e) => {
+                        let _ = sender.send((None, Err(e.to_string())));
+                        return;
+                    }
+                },
+            };
+            let result = generate(&mut session, &settings, thresholds, affect, robot, config);
+            let _ = sender.send((Some(session), result));
+        });
+        self.generation_job = Some(GenerationJob {
+            receiver,
+            requested,
+            settings: job_settings,
+        });
+    }
+
+    /// Blocks until every requested generation is on screen; for tests and scripts.
+    pub fn wait_for_generation(&mut self) {
+        while self.generating() {
+            if !self.pump_generation() {
+                std::thread::sleep(Duration::from_millis(5));
+            }
+        }
+    }
+
+    /// Writes the motion on screen as BVH, NAO exports and a screenshot into `dir`.
+    pub fn export(&mut self, dir: &Path) -> Result<Vec<PathBuf>, String> {
+        let Some(l) = self.loaded.clone() else {
+            return Err("nothing to export: open or generate a clip first".into());
+        };
+        std::fs::create_dir_all(dir)
+            .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+        let bvh = dir.join("gesture.bvh");
+        motion::write_bvh_file(&l.clip, &bvh).map_err(|e| e.to_string())?;
+        let mut written = vec![bvh];
+        for (name, format) in [
+            ("nao.json", engine::robot::ExportFormat::Naoqi),
+            ("nao_bezier.json", engine::robot::ExportFormat::Bezier),
+            ("nao.py", engine::robot::ExportFormat::Python),
+        ] {
+            let path = dir.join(name);
+            engine::robot::export_file(&self.nao, &l.result.trajectory, format, &path)
+                .map_err(|e| e.to_string())?;
+            written.push(path);
+        }
+        let views = self.views();
+        if let Some(renderer) = self.renderer.as_mut() {
+            let image = renderer
+                .render(&views, 1280, 720)
+                .map_err(|e| e.to_string())?;
+            let path = dir.join("screenshot.png");
+            crate::render::cli::save_png(&image, &path).map_err(|e| format!("{e:#}"))?;
+            written.push(path);
+        }
+        Ok(written)
     }
 
     /// The frame shown at the current time.
@@ -507,16 +725,179 @@ impl Studio {
     /// fired update as the sliders and thresholds move.
     fn policy_ui(&mut self, ui: &mut egui::Ui) {
         ui.heading("Teaching-act policy");
-        ui.add(egui::Slider::new(&mut self.affect.0, -1.0..=1.0).text("valence"));
-        ui.add(egui::Slider::new(&mut self.affect.1, 0.0..=1.0).text("arousal"));
+        let mut released = false;
+        let mut slider = |ui: &mut egui::Ui, value: &mut f64, range, text| {
+            let r = ui.add(egui::Slider::new(value, range).text(text));
+            released |= r.drag_stopped() || (r.changed() && !r.dragged());
+        };
+        let mut affect_released = false;
+        {
+            let mut s = |ui: &mut egui::Ui, value: &mut f64, range, text| {
+                let r = ui.add(egui::Slider::new(value, range).text(text));
+                affect_released |= r.drag_stopped() || (r.changed() && !r.dragged());
+            };
+            s(ui, &mut self.affect.0, -1.0..=1.0, "valence");
+            s(ui, &mut self.affect.1, 0.0..=1.0, "arousal");
+        }
         let t = &mut self.thresholds;
-        ui.add(egui::Slider::new(&mut t.positive_valence, 0.0..=1.0).text("positive valence"));
-        ui.add(egui::Slider::new(&mut t.negative_valence, -1.0..=0.0).text("negative valence"));
-        ui.add(egui::Slider::new(&mut t.high_arousal, 0.0..=1.0).text("high arousal"));
-        ui.add(egui::Slider::new(&mut t.low_arousal, 0.0..=1.0).text("low arousal"));
+        slider(ui, &mut t.positive_valence, 0.0..=1.0, "positive valence");
+        slider(ui, &mut t.negative_valence, -1.0..=0.0, "negative valence");
+        slider(ui, &mut t.high_arousal, 0.0..=1.0, "high arousal");
+        slider(ui, &mut t.low_arousal, 0.0..=1.0, "low arousal");
+        ui.checkbox(
+            &mut self.generation.use_sliders,
+            "the sliders drive the generation",
+        );
+        if (affect_released && self.generation.use_sliders)
+            || (released && self.generated.is_some())
+        {
+            self.generation.plan = None;
+            self.request_generation();
+        }
         let decision = self.policy_decision();
         ui.label(format!("act: {}", decision.act));
         ui.small(format!("{}: {}", decision.rule, decision.reason));
+    }
+
+    /// The generation controls: sentence, act, sampling knobs, the plan's segment acts, and
+    /// what the last generation decided.
+    fn generation_ui(&mut self, ui: &mut egui::Ui) {
+        ui.heading("Gesture generation");
+        let mut changed = false;
+        let label = ui.label("learner says");
+        let edit = ui
+            .add(egui::TextEdit::multiline(&mut self.generation.text).desired_rows(2))
+            .labelled_by(label.id);
+        if edit.lost_focus() {
+            changed |= self
+                .shown_settings
+                .as_ref()
+                .is_none_or(|s| s.text != self.generation.text);
+        }
+        let act_name = self.generation.act.map_or("policy decides", |a| a.name());
+        egui::ComboBox::from_label("teaching act")
+            .selected_text(act_name)
+            .show_ui(ui, |ui| {
+                changed |= ui
+                    .selectable_value(&mut self.generation.act, None, "policy decides")
+                    .clicked();
+                for act in TeachingAct::ALL {
+                    changed |= ui
+                        .selectable_value(&mut self.generation.act, Some(act), act.name())
+                        .clicked();
+                }
+            });
+        let o = &mut self.generation.sample;
+        let mut knob_released = false;
+        let mut watch = |r: egui::Response| {
+            knob_released |= r.drag_stopped() || (r.changed() && !r.dragged());
+        };
+        watch(ui.add(egui::Slider::new(&mut o.steps, 1..=50).text("DDIM steps")));
+        watch(ui.add(egui::Slider::new(&mut o.guidance, 1.0..=8.0).text("guidance")));
+        let mut lambda_c = o.lambda_c.unwrap_or(1.0);
+        let mut lambda_f = o.lambda_f.unwrap_or(1.0);
+        let rc = ui.add(egui::Slider::new(&mut lambda_c, 0.0..=3.0).text("lambda_c (clip act)"));
+        let rf = ui.add(egui::Slider::new(&mut lambda_f, 0.0..=3.0).text("lambda_f (frame act)"));
+        if rc.changed() {
+            o.lambda_c = Some(lambda_c);
+        }
+        if rf.changed() {
+            o.lambda_f = Some(lambda_f);
+        }
+        watch(rc);
+        watch(rf);
+        watch(ui.add(egui::Slider::new(&mut o.seed, 0..=99).text("noise seed")));
+        changed |= knob_released;
+        if let Some(g) = self.generated.clone() {
+            ui.label(format!(
+                "act: {} ({})",
+                g.decision.act.name(),
+                g.decision.rule
+            ));
+            ui.small("plan segments (change an act to edit the schedule):");
+            let mut plan = self.generation.plan.clone().unwrap_or(g.plan.clone());
+            let mut edited = false;
+            for (i, segment) in plan.segments.iter_mut().enumerate() {
+                ui.horizontal(|ui| {
+                    egui::ComboBox::from_id_salt(("segment act", i))
+                        .selected_text(segment.act.name())
+                        .width(90.0)
+                        .show_ui(ui, |ui| {
+                            for act in TeachingAct::ALL {
+                                edited |= ui
+                                    .selectable_value(&mut segment.act, act, act.name())
+                                    .clicked();
+                            }
+                        });
+                    ui.small(&segment.text);
+                });
+            }
+            if edited {
+                // The clip act must be one of the segments' (plan validation): it follows the
+                // first segment when the edit removed it.
+                if !plan.segments.iter().any(|s| s.act == plan.act)
+                    && let Some(first) = plan.segments.first()
+                {
+                    plan.act = first.act;
+                }
+                self.generation.plan = Some(plan);
+                changed = true;
+            }
+            let stages: Vec<String> = g
+                .stages
+                .iter()
+                .map(|(n, t)| format!("{n} {:.0} ms", t.as_secs_f64() * 1000.0))
+                .collect();
+            ui.small(format!("ran: {}", stages.join(", ")));
+        }
+        if let Some(t) = self.last_regeneration {
+            ui.small(format!(
+                "release to new motion: {:.0} ms",
+                t.as_secs_f64() * 1000.0
+            ));
+        }
+        ui.horizontal(|ui| {
+            if ui.button("Generate").clicked() {
+                changed = true;
+            }
+            if self.generating() {
+                ui.spinner();
+            }
+        });
+        if changed {
+            if self.generation.plan.as_ref().is_some_and(|p| {
+                self.generation.act.is_some_and(|a| a != p.act)
+                    || self
+                        .shown_settings
+                        .as_ref()
+                        .is_some_and(|s| s.text != self.generation.text)
+            }) {
+                // A new act or sentence asks for a new plan.
+                self.generation.plan = None;
+            }
+            self.request_generation();
+        }
+        ui.horizontal(|ui| {
+            let label = ui.label("export to");
+            ui.add(egui::TextEdit::singleline(&mut self.export_dir).desired_width(120.0))
+                .labelled_by(label.id);
+            if ui.button("Export").clicked() {
+                let dir = PathBuf::from(self.export_dir.trim());
+                match self.export(&dir) {
+                    Ok(files) => {
+                        self.export_status = Some(format!(
+                            "exported {} files to {}",
+                            files.len(),
+                            dir.display()
+                        ));
+                    }
+                    Err(e) => self.message = Some(e),
+                }
+            }
+        });
+        if let Some(status) = &self.export_status {
+            ui.small(status);
+        }
     }
 
     /// The policy's decision for the hand-set affect, as a steady state (no trend).
@@ -721,6 +1102,7 @@ impl Studio {
     /// The whole window.
     pub fn ui(&mut self, ui: &mut egui::Ui, render_state: Option<&egui_wgpu::RenderState>) {
         self.poll_job();
+        self.pump_generation();
         let dropped: Vec<PathBuf> = ui.input(|i| {
             i.raw
                 .dropped_files
@@ -757,9 +1139,14 @@ impl Studio {
             .show(ui, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| self.controls_ui(ui));
             });
+        egui::Panel::right("generation")
+            .default_size(300.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| self.generation_ui(ui));
+            });
         egui::Panel::bottom("timeline").show(ui, |ui| self.timeline_ui(ui));
         egui::CentralPanel::default().show(ui, |ui| self.viewport_ui(ui, render_state));
-        if self.playing || self.job.is_some() || self.measure.is_some() {
+        if self.playing || self.job.is_some() || self.generating() || self.measure.is_some() {
             ui.ctx().request_repaint();
         }
     }
@@ -777,6 +1164,62 @@ fn retarget_job(path: PathBuf, clip: Arc<Clip>, nao: Nao, config: RetargetConfig
         family,
         result: Arc::new(result),
     })
+}
+
+/// The plan edit a finished generation leaves in the controls: an edited plan stays edited.
+fn generated_plan_edit(settings: &Generation) -> Option<Plan> {
+    settings.plan.clone()
+}
+
+/// Runs the pipeline with the studio's settings (on the worker thread).
+fn generate(
+    session: &mut Session,
+    settings: &Generation,
+    thresholds: engine::policy::Thresholds,
+    affect: Option<AffectSample>,
+    robot: Option<Nao>,
+    config: RetargetConfig,
+) -> GenerationResult {
+    session.set_learner_text(&settings.text);
+    session.set_affect(affect);
+    session.set_act(settings.act);
+    session
+        .set_thresholds(thresholds)
+        .map_err(|e| e.to_string())?;
+    session
+        .set_plan(settings.plan.clone())
+        .map_err(|e| e.to_string())?;
+    session.set_sample_options(settings.sample.clone());
+    let outcome = session.run().map_err(|e| e.to_string())?;
+    let stages = session
+        .log()
+        .ran
+        .iter()
+        .filter_map(|s| session.log().time(*s).map(|t| (s.name(), t)))
+        .collect();
+    let clip = Arc::new(outcome.clip);
+    // The studio's robot and retargeting settings may differ from the session's defaults.
+    let result = if config == session.config().retarget && robot.is_none() {
+        Arc::new(outcome.retargeted)
+    } else {
+        let nao = robot.unwrap_or_else(|| session.nao().clone());
+        let roles = motion::detect_family(clip.skeleton()).map_err(|e| e.to_string())?;
+        let r = Retargeter::new(nao, clip.skeleton(), roles, config).map_err(|e| e.to_string())?;
+        Arc::new(r.retarget(&clip).map_err(|e| e.to_string())?)
+    };
+    Ok((
+        Loaded {
+            path: PathBuf::from(format!("generated {}", outcome.decision.act.name())),
+            clip,
+            family: "RAPID-Motion".into(),
+            result,
+        },
+        Generated {
+            decision: outcome.decision,
+            plan: outcome.plan,
+            stages,
+        },
+    ))
 }
 
 impl eframe::App for Studio {

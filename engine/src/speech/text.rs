@@ -125,6 +125,13 @@ impl WordVectors {
         self.index.is_empty()
     }
 
+    /// Every vector of the vocabulary, in no particular order.
+    pub fn iter(&self) -> impl Iterator<Item = (&str, &[f32])> {
+        self.index
+            .iter()
+            .map(|(w, &i)| (w.as_str(), &self.data[i * self.dim..(i + 1) * self.dim]))
+    }
+
     /// The vector of a word (case and surrounding punctuation ignored).
     pub fn get(&self, word: &str) -> Option<&[f32]> {
         let i = *self.index.get(&vocabulary_key(word))?;

@@ -1,0 +1,166 @@
+//! rerun recordings of a pipeline run: affect, the act and its reason, the schedule, the
+//! skeleton per frame, NAO's joint angles and link transforms, and the safety layer's
+//! adjustments, all on one `time` timeline (seconds from the start of the utterance).
+//!
+//! Entity paths (the test reads them back):
+//! - `affect/valence`, `affect/arousal`, `affect/valence_smoothed`, `affect/arousal_smoothed`
+//! - `policy/act` (text: the act, its rule and reason), `policy/act_index`
+//! - `plan/segments` (text), `plan/schedule` (the scheduled act's index per frame)
+//! - `skeleton/joints` (points), `skeleton/bones` (line strips)
+//! - `nao/joints/<JointName>` (radians), `nao/links/<link name>` (transforms, NAO frame)
+//! - `nao/limits` (one text entry per adjustment)
+
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use engine::motion::forward_kinematics;
+use engine::pipeline::Outcome;
+use engine::policy::TeachingAct;
+use engine::robot::{Nao, UPPER_BODY};
+
+/// The timeline everything is logged on.
+pub const TIMELINE: &str = "time";
+
+/// Opens a recording: a file sink, or a connection to a running viewer.
+fn recording(path: Option<&Path>, connect: bool) -> Result<rerun::RecordingStream> {
+    let builder = rerun::RecordingStreamBuilder::new("rgvlmd");
+    match (path, connect) {
+        (Some(p), _) => builder
+            .save(p)
+            .with_context(|| format!("cannot write the rerun recording {}", p.display())),
+        (None, true) => builder
+            .connect_grpc()
+            .context("cannot connect to a rerun viewer (start one with `rerun`)"),
+        (None, false) => anyhow::bail!("no rerun destination given"),
+    }
+}
+
+/// Logs one run. With `path`, the recording is written there; with `connect`, it streams to
+/// a viewer at the default address.
+pub fn log_outcome(outcome: &Outcome, nao: &Nao, path: Option<&Path>, connect: bool) -> Result<()> {
+    let rec = recording(path, connect)?;
+    log_to(&rec, outcome, nao).context("cannot log to rerun")?;
+    rec.flush_blocking()
+        .context("cannot finish the rerun recording")?;
+    Ok(())
+}
+
+fn act_index(act: TeachingAct) -> f64 {
+    act.index() as f64
+}
+
+fn log_to(
+    rec: &rerun::RecordingStream,
+    outcome: &Outcome,
+    nao: &Nao,
+) -> rerun::RecordingStreamResult<()> {
+    let d = &outcome.decision;
+    rec.set_duration_secs(TIMELINE, 0.0);
+    rec.log(
+        "affect/valence",
+        &rerun::Scalars::new([outcome.affect.valence]),
+    )?;
+    rec.log(
+        "affect/arousal",
+        &rerun::Scalars::new([outcome.affect.arousal]),
+    )?;
+    rec.log(
+        "affect/valence_smoothed",
+        &rerun::Scalars::new([d.state.valence]),
+    )?;
+    rec.log(
+        "affect/arousal_smoothed",
+        &rerun::Scalars::new([d.state.arousal]),
+    )?;
+    rec.log(
+        "policy/act",
+        &rerun::TextLog::new(format!("{}: {}; {}", d.act.name(), d.rule, d.reason))
+            .with_level(rerun::TextLogLevel::INFO),
+    )?;
+    rec.log("policy/act_index", &rerun::Scalars::new([act_index(d.act)]))?;
+    let segments: Vec<String> = outcome
+        .plan
+        .segments
+        .iter()
+        .map(|s| format!("[{}] {}", s.act.name(), s.text))
+        .collect();
+    rec.log("plan/segments", &rerun::TextLog::new(segments.join(" ")))?;
+
+    let clip = &outcome.clip;
+    let fps = clip.fps();
+    let skeleton = clip.skeleton();
+    let parents: Vec<Option<usize>> = skeleton.joints().iter().map(|j| j.parent).collect();
+    let acts = outcome
+        .conditions
+        .act_frames
+        .chunks(engine::reasoning::ACTS);
+    let trajectory = &outcome.retargeted.trajectory;
+    for (f, schedule) in (0..clip.frame_count()).zip(acts) {
+        rec.set_duration_secs(TIMELINE, f as f64 / fps);
+        let scheduled = schedule
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(b.1))
+            .map_or(0, |(k, _)| k);
+        rec.log("plan/schedule", &rerun::Scalars::new([scheduled as f64]))?;
+        let Some(values) = clip.frame(f) else {
+            continue;
+        };
+        let pose = forward_kinematics(skeleton, values);
+        let points: Vec<[f32; 3]> = pose
+            .positions
+            .iter()
+            .map(|p| [p.x as f32, p.y as f32, p.z as f32])
+            .collect();
+        rec.log("skeleton/joints", &rerun::Points3D::new(points.clone()))?;
+        let bones: Vec<Vec<[f32; 3]>> = parents
+            .iter()
+            .enumerate()
+            .filter_map(|(j, p)| p.map(|p| vec![points[p], points[j]]))
+            .collect();
+        rec.log("skeleton/bones", &rerun::LineStrips3D::new(bones))?;
+    }
+    for (k, angles) in trajectory.angles().iter().enumerate() {
+        let t = trajectory.times().get(k).copied().unwrap_or(k as f64 / fps);
+        rec.set_duration_secs(TIMELINE, t);
+        for (name, angle) in UPPER_BODY.iter().zip(angles) {
+            rec.log(format!("nao/joints/{name}"), &rerun::Scalars::new([*angle]))?;
+        }
+        let world = nao
+            .model
+            .forward_kinematics(&nao.full_configuration(angles));
+        for (link, transform) in nao.model.links.iter().zip(&world) {
+            let q = transform.rotation;
+            let p = transform.translation;
+            rec.log(
+                format!("nao/links/{}", link.name),
+                &rerun::Transform3D::from_translation_rotation(
+                    [p.x as f32, p.y as f32, p.z as f32],
+                    rerun::Quaternion::from_xyzw([q.x as f32, q.y as f32, q.z as f32, q.w as f32]),
+                ),
+            )?;
+        }
+    }
+    let report = &outcome.retargeted.report;
+    rec.set_duration_secs(TIMELINE, 0.0);
+    rec.log(
+        "nao/limits",
+        &rerun::TextLog::new(if report.is_clean() {
+            "safety layer: nothing changed".to_string()
+        } else {
+            format!("safety layer: {} adjustment(s)", report.events.len())
+        }),
+    )?;
+    for event in &report.events {
+        rec.set_duration_secs(TIMELINE, event.time);
+        rec.log(
+            "nao/limits",
+            &rerun::TextLog::new(format!(
+                "{}: {:?} bound, asked {:.4}, delivered {:.4}",
+                UPPER_BODY[event.joint], event.kind, event.requested, event.delivered
+            ))
+            .with_level(rerun::TextLogLevel::WARN),
+        )?;
+    }
+    Ok(())
+}

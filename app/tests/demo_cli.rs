@@ -1,0 +1,190 @@
+//! `rgvlmd demo`: every file it promises, each readable by what reads it (plan, WAV, BVH, NAO
+//! export within the robot's limits, PNG), the rerun recording read back with the rerun SDK,
+//! and clear errors for bad learner input.
+
+mod common;
+use common::{espeak_available, rgvlmd};
+use std::path::{Path, PathBuf};
+
+/// The Python with rerun-sdk (scripts/setup.sh installs it); under CI it must be there.
+fn rerun_python() -> Option<PathBuf> {
+    let python = std::env::var_os("RGVLMD_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("python3"));
+    let works = std::process::Command::new(&python)
+        .args(["-c", "import rerun"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if works {
+        return Some(python);
+    }
+    assert!(
+        std::env::var_os("CI").is_none(),
+        "{} cannot import rerun under CI (scripts/setup.sh installs rerun-sdk)",
+        python.display()
+    );
+    eprintln!("rerun-sdk not installed: the recording is not read back");
+    None
+}
+
+fn check_outputs(dir: &Path) {
+    for name in [
+        "plan.json",
+        "speech.wav",
+        "gesture.bvh",
+        "nao.json",
+        "nao.py",
+        "side_by_side.png",
+        "report.md",
+    ] {
+        assert!(dir.join(name).is_file(), "{name} missing");
+    }
+    let plan: engine::reasoning::Plan =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("plan.json")).unwrap()).unwrap();
+    plan.validate().unwrap();
+    let wav = engine::speech::read_wav(&dir.join("speech.wav")).unwrap();
+    assert!(wav.duration() > 0.5);
+    let clip = engine::motion::read_bvh_file(&dir.join("gesture.bvh")).unwrap();
+    assert!(
+        (clip.duration() - wav.duration()).abs() < 0.1,
+        "the gesture lasts as long as the speech: {} vs {}",
+        clip.duration(),
+        wav.duration()
+    );
+    let nao = engine::robot::Nao::embedded().unwrap();
+    let text = std::fs::read_to_string(dir.join("nao.json")).unwrap();
+    let (trajectory, _) = engine::robot::parse_export(&text, "nao.json").unwrap();
+    let violations = engine::robot::check_trajectory(&nao, &trajectory, 1.0);
+    assert!(violations.is_empty(), "{violations:?}");
+    let image = image::open(dir.join("side_by_side.png"))
+        .unwrap()
+        .to_rgba8();
+    let first = *image.get_pixel(0, 0);
+    assert!(
+        image.pixels().filter(|p| **p != first).count() > 1000,
+        "the picture shows something"
+    );
+    let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    for stage in [
+        "affect",
+        "policy",
+        "reasoning",
+        "speech",
+        "features",
+        "motion",
+        "retarget",
+        "total",
+    ] {
+        assert!(
+            report.contains(&format!("| {stage}")) || report.contains(stage),
+            "{stage}"
+        );
+    }
+}
+
+#[test]
+fn the_demo_writes_every_file_and_a_readable_recording() {
+    if !espeak_available("demo") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let rrd = dir.path().join("run.rrd");
+    let (ok, stdout, err) = rgvlmd(&[
+        "demo",
+        "--out",
+        out.to_str().unwrap(),
+        "--rerun",
+        rrd.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(stdout.contains("| policy |"), "{stdout}");
+    check_outputs(&out);
+
+    let Some(python) = rerun_python() else { return };
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/rrd_entities.py");
+    let listed = std::process::Command::new(python)
+        .arg(&script)
+        .arg(&rrd)
+        .output()
+        .unwrap();
+    assert!(
+        listed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&listed.stderr)
+    );
+    let paths = String::from_utf8_lossy(&listed.stdout);
+    for expected in [
+        "/affect/valence",
+        "/affect/arousal",
+        "/affect/valence_smoothed",
+        "/affect/arousal_smoothed",
+        "/policy/act",
+        "/plan/schedule",
+        "/plan/segments",
+        "/skeleton/joints",
+        "/skeleton/bones",
+        "/nao/joints/LShoulderPitch",
+        "/nao/joints/HeadYaw",
+        "/nao/links/torso",
+        "/nao/limits",
+    ] {
+        assert!(
+            paths.lines().any(|l| l.trim() == expected),
+            "{expected} not in the recording:\n{paths}"
+        );
+    }
+}
+
+#[test]
+fn a_forced_act_and_hand_set_affect_reach_the_plan() {
+    if !espeak_available("demo") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let (ok, _, err) = rgvlmd(&[
+        "demo",
+        "--text",
+        "I got it right, this is great!",
+        "--act",
+        "challenge",
+        "--steps",
+        "4",
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let plan: engine::reasoning::Plan =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("plan.json")).unwrap())
+            .unwrap();
+    assert_eq!(plan.act, engine::policy::TeachingAct::Challenge);
+    let report = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
+    assert!(report.contains("chosen by hand"), "{report}");
+}
+
+#[test]
+fn bad_learner_input_gets_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let latin1 = dir.path().join("learner.txt");
+    std::fs::write(&latin1, b"caf\xe9 is hard").unwrap();
+    let (ok, _, err) = rgvlmd(&[
+        "demo",
+        "--text-file",
+        latin1.to_str().unwrap(),
+        "--out",
+        dir.path().join("o").to_str().unwrap(),
+    ]);
+    assert!(!ok);
+    assert!(
+        err.contains("learner.txt") && err.contains("not UTF-8") && err.contains("offset 3"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+    let (ok, _, err) = rgvlmd(&["demo", "--act", "shout", "--out", "x"]);
+    assert!(
+        !ok && err.contains("shout") && err.contains("slow_down"),
+        "{err}"
+    );
+    let (ok, _, err) = rgvlmd(&["demo", "--valence", "2", "--arousal", "0.5", "--out", "x"]);
+    assert!(!ok && err.contains("valence"), "{err}");
+}
