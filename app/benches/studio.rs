@@ -106,14 +106,35 @@ fn regeneration_latency(h: &mut Harness<'_, Studio>) {
         h.state_mut().request_generation();
         lambda_change.push(wait(h));
     }
+    let clip = h.state().loaded.as_ref().map_or(0.0, |l| l.clip.duration());
+    // A plan whose speech lasts about four seconds, edited by hand: lambda_c changes on it.
+    let mut plan = h.state().generated.as_ref().expect("a generation").plan.clone();
+    plan.segments.truncate(1);
+    plan.segments[0].text =
+        "Let us take this one slowly and look at what the bottom number says.".into();
+    plan.speech = plan.segments[0].text.clone();
+    plan.act = plan.segments[0].act;
+    h.state_mut().generation.plan = Some(plan);
+    h.state_mut().request_generation();
+    wait(h);
+    let long_clip = h.state().loaded.as_ref().map_or(0.0, |l| l.clip.duration());
+    let mut long_lambda = Vec::new();
+    for i in 0..8 {
+        h.state_mut().generation.sample.lambda_c = Some(1.0 + 0.1 * i as f32);
+        h.state_mut().request_generation();
+        long_lambda.push(wait(h));
+    }
     let median = |v: &mut Vec<f64>| {
         v.sort_by(f64::total_cmp);
         v[v.len() / 2]
     };
-    let clip = h.state().loaded.as_ref().map_or(0.0, |l| l.clip.duration());
     println!(
         "release to new motion on screen ({clip:.1} s clip, default 10 steps, guidance 4): valence moving the act {:.0} ms, lambda_c {:.0} ms (medians of 8)",
         median(&mut act_change),
         median(&mut lambda_change)
+    );
+    println!(
+        "release to new motion on screen ({long_clip:.1} s clip): lambda_c {:.0} ms (median of 8)",
+        median(&mut long_lambda)
     );
 }
