@@ -108,7 +108,13 @@ fn regeneration_latency(h: &mut Harness<'_, Studio>) {
     }
     let clip = h.state().loaded.as_ref().map_or(0.0, |l| l.clip.duration());
     // A plan whose speech lasts about four seconds, edited by hand: lambda_c changes on it.
-    let mut plan = h.state().generated.as_ref().expect("a generation").plan.clone();
+    let mut plan = h
+        .state()
+        .generated
+        .as_ref()
+        .expect("a generation")
+        .plan
+        .clone();
     plan.segments.truncate(1);
     plan.segments[0].text =
         "Let us take this one slowly and look at what the bottom number says.".into();

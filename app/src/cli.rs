@@ -84,6 +84,9 @@ pub enum Command {
     /// The whole chain on the embedded defaults: a learner's sentence to plan, speech,
     /// gesture BVH, NAO exports, a side-by-side picture and a report.
     Demo(Box<crate::demo::DemoArgs>),
+    /// Motion statistics of BVH sets and the conditioning ablation report.
+    #[command(subcommand)]
+    Eval(crate::eval_cli::EvalCommand),
     /// Gesture corpora: the procedural BEAT-layout corpus, HDF5 packing, statistics.
     #[command(subcommand)]
     Corpus(crate::corpus_cli::CorpusCommand),
@@ -308,6 +311,7 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Demo(args) => crate::demo::run_demo(*args),
+        Command::Eval(command) => crate::eval_cli::run(command),
         Command::Play { file, robot } => crate::play::play(&file, &robot),
         Command::Affect(command) => crate::affect_cli::run(command),
         Command::Reason(command) => crate::speech_cli::run_reason(command),

@@ -1,6 +1,7 @@
 //! `rgvlmd corpus ...`: the procedural BEAT-layout corpus, packing BEAT-layout folders into
 //! HDF5, the packed file's description, and the per-act motion statistics (the paper's Table 1).
 
+use crate::progress::bar;
 use anyhow::{Context, Result, bail};
 use clap::Subcommand;
 use engine::corpus::{ActPatterns, SynthConfig, pack_corpus, read_packed, synthesize_corpus};
@@ -95,17 +96,6 @@ fn config<T: Default, E: std::error::Error + Send + Sync + 'static>(
         }
         None => T::default(),
     })
-}
-
-fn bar(len: usize, what: &str) -> indicatif::ProgressBar {
-    let bar = indicatif::ProgressBar::new(len as u64);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(&format!(
-            "{what} {{bar:40}} {{pos}}/{{len}} [{{elapsed}} < {{eta}}]"
-        ))
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
-    bar
 }
 
 /// Runs a `corpus` command.

@@ -1,6 +1,7 @@
 //! `rgvlmd motion ...`: training RAPID-Motion on a packed corpus, sampling a BVH gesture for a
 //! teaching plan, and measuring a model (act controllability, smoothness, seam continuity).
 
+use crate::progress::bar;
 use anyhow::{Context, Result, bail};
 use clap::Subcommand;
 use engine::corpus::read_packed;
@@ -12,7 +13,6 @@ use engine::motion::write_bvh_file;
 use engine::policy::TeachingAct;
 use engine::reasoning::Plan;
 use engine::speech::{Tts, WordVectors, write_wav};
-use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 
 /// Sampling knobs shared by `motion sample`, `motion eval` and `demo`.
@@ -150,7 +150,8 @@ pub fn load_model(model: Option<&Path>) -> Result<RapidMotion> {
     })
 }
 
-fn train_config(
+/// The training config of a file (or the defaults) with the command line's overrides.
+pub(crate) fn train_config(
     config: Option<&Path>,
     steps: Option<usize>,
     seed: Option<u64>,
@@ -210,17 +211,6 @@ fn write_curve(out: &Path, curve: &[CurvePoint]) -> Result<(PathBuf, PathBuf)> {
     img.save(&png_path)
         .with_context(|| png_path.display().to_string())?;
     Ok((csv_path, png_path))
-}
-
-fn bar(len: usize, what: &str) -> ProgressBar {
-    let bar = ProgressBar::new(len as u64);
-    bar.set_style(
-        ProgressStyle::with_template(&format!(
-            "{what} {{bar:40}} {{pos}}/{{len}} [{{elapsed_precise}} < {{eta_precise}}] {{msg}}"
-        ))
-        .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    bar
 }
 
 /// Runs a motion command.

@@ -73,3 +73,29 @@ pub fn line_plot(
     }
     img
 }
+
+/// A heatmap of a square matrix (cells of `cell` pixels, white at 0 to dark blue at `max`),
+/// with a grey grid; row and column labels go in the accompanying text.
+pub fn heatmap(matrix: &[Vec<f64>], max: f64, cell: u32) -> RgbaImage {
+    let n = matrix.len() as u32;
+    let size = n * cell + 1;
+    let mut img = RgbaImage::from_pixel(size, size, Rgba([150, 150, 150, 255]));
+    let max = if max > 0.0 { max } else { 1.0 };
+    for (r, row) in matrix.iter().enumerate() {
+        for (c, &v) in row.iter().enumerate() {
+            let t = (v / max).clamp(0.0, 1.0) as f32;
+            let color = Rgba([
+                (255.0 - 225.0 * t) as u8,
+                (255.0 - 185.0 * t) as u8,
+                (255.0 - 100.0 * t) as u8,
+                255,
+            ]);
+            for y in 1..cell {
+                for x in 1..cell {
+                    img.put_pixel(c as u32 * cell + x, r as u32 * cell + y, color);
+                }
+            }
+        }
+    }
+    img
+}

@@ -4,6 +4,9 @@
 //! from neutral motion. Positions are divided by the speaker's body size (hips to head at
 //! rest) so speakers of different heights compare.
 
+pub mod realism;
+pub mod separation;
+
 use crate::motion::{Clip, RoleMap, clip_positions, forward_kinematics};
 use glam::DVec3;
 
@@ -16,6 +19,8 @@ pub struct MotionStats {
     pub velocity: f64,
     /// Root mean square jerk (body sizes per second cubed).
     pub jerk: f64,
+    /// Mean jerk magnitude, GENEA's average jerk (body sizes per second cubed).
+    pub average_jerk: f64,
     /// Mean squared speed.
     pub energy: f64,
     /// Mean over joints of the diagonal of the box their trajectory fills (body sizes).
@@ -102,11 +107,12 @@ fn stats_and_peaks(trajectories: &[Vec<DVec3>], fps: f64) -> (MotionStats, Vec<f
         speeds.push(frame_speed / j as f64);
     }
     let pairs = ((t - 1) * j) as f64;
-    let mut jerk2 = 0.0;
+    let (mut jerk2, mut jerk1) = (0.0, 0.0);
     for w in trajectories.windows(4) {
         for (((a, b), c), d) in w[3].iter().zip(&w[2]).zip(&w[1]).zip(&w[0]) {
-            let third = *a - 3.0 * *b + 3.0 * *c - *d;
-            jerk2 += (third * fps.powi(3)).length_squared();
+            let third = (*a - 3.0 * *b + 3.0 * *c - *d) * fps.powi(3);
+            jerk2 += third.length_squared();
+            jerk1 += third.length();
         }
     }
     let range = (0..j)
@@ -124,6 +130,7 @@ fn stats_and_peaks(trajectories: &[Vec<DVec3>], fps: f64) -> (MotionStats, Vec<f
         amplitude: displacement / pairs,
         velocity: displacement / pairs * fps,
         jerk: (jerk2 / ((t - 3) * j) as f64).sqrt(),
+        average_jerk: jerk1 / ((t - 3) * j) as f64,
         energy: energy / pairs,
         range,
         variability: coefficient_of_variation(&peaks),
@@ -170,6 +177,7 @@ pub fn pooled(stats: &[MotionStats]) -> MotionStats {
         amplitude: w(|s| s.amplitude),
         velocity: w(|s| s.velocity),
         jerk: w(|s| s.jerk),
+        average_jerk: w(|s| s.average_jerk),
         energy: w(|s| s.energy),
         range: w(|s| s.range),
         variability: w(|s| s.variability),
@@ -426,6 +434,37 @@ mod tests {
         let p = pooled(&[s, t]);
         assert_eq!(p.frames, 47);
         assert!(p.velocity > s.velocity && p.velocity < t.velocity);
+    }
+
+    /// Every statistic of x = A sin(w t) against its closed form: mean |dx| per frame
+    /// 2 A w / (pi fps), mean speed 2 A w / pi, RMS jerk A w^3 / sqrt(2), mean |jerk|
+    /// 2 A w^3 / pi, energy A^2 w^2 / 2, range 2 A.
+    #[test]
+    fn statistics_of_a_sine_match_their_closed_forms() {
+        let (a, hz, fps) = (0.15, 2.0, 600.0);
+        let w = 2.0 * std::f64::consts::PI * hz;
+        let traj: Vec<Vec<DVec3>> = (0..=3000)
+            .map(|f| {
+                let t = f as f64 / fps;
+                vec![DVec3::new(a * (w * t).sin(), 0.0, 0.0)]
+            })
+            .collect();
+        let s = motion_stats(&traj, fps);
+        let pi = std::f64::consts::PI;
+        let close = |got: f64, want: f64, what: &str| {
+            assert!(
+                (got - want).abs() / want < 2e-3,
+                "{what}: {got} vs closed form {want}"
+            );
+        };
+        close(s.amplitude, 2.0 * a * w / (pi * fps), "amplitude");
+        close(s.velocity, 2.0 * a * w / pi, "velocity");
+        close(s.jerk, a * w.powi(3) / 2f64.sqrt(), "RMS jerk");
+        close(s.average_jerk, 2.0 * a * w.powi(3) / pi, "average jerk");
+        close(s.energy, a * a * w * w / 2.0, "energy");
+        close(s.range, 2.0 * a, "range");
+        // Equal peaks: regular.
+        assert!(s.variability < 1e-3, "{}", s.variability);
     }
 
     #[test]

@@ -486,7 +486,11 @@ mod tests {
         for i in -4000..4000 {
             let x = i as f32 * 0.001;
             let exact = libm::erf(x as f64) as f32;
-            assert!((erf(x) - exact).abs() < 5e-7, "erf({x}): {} vs {exact}", erf(x));
+            assert!(
+                (erf(x) - exact).abs() < 5e-7,
+                "erf({x}): {} vs {exact}",
+                erf(x)
+            );
         }
         assert_eq!(exp_nonpositive(0.0), 1.0);
     }

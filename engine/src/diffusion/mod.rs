@@ -4,6 +4,7 @@
 //! engine features of those names). Sampling runs the same weights through a CPU kernel
 //! (`fast`), or through burn on the model's device when asked (`SampleOptions::burn`).
 
+pub mod ablation;
 pub mod eval;
 pub mod fast;
 pub mod file;

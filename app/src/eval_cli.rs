@@ -1,0 +1,370 @@
+//! `rgvlmd eval stats` (motion statistics of any BVH set) and `rgvlmd eval ablation` (the
+//! conditioning ablation: trains or loads the five variants, measures each on the same
+//! held-out speech, and writes a Markdown report with tables and heatmaps).
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::Subcommand;
+use engine::corpus::read_packed;
+use engine::diffusion::ablation::{AblationOptions, AblationReference, ActReport, STAT_NAMES};
+use engine::diffusion::{Conditioning, RapidMotion, TrainConfig, default_device, train};
+use engine::metrics::{gesture_trajectories, motion_stats};
+use engine::policy::TeachingAct;
+
+use crate::progress::bar;
+
+/// `rgvlmd eval ...` commands.
+#[derive(Debug, Subcommand)]
+pub enum EvalCommand {
+    /// Motion statistics (amplitude, velocity, jerk, average jerk, energy, range) of BVH files
+    /// or of every .bvh in folders.
+    Stats {
+        /// BVH files or folders.
+        #[arg(required = true)]
+        inputs: Vec<PathBuf>,
+    },
+    /// The conditioning ablation: none, film, additive, additive without the frame schedule,
+    /// additive without the act head; writes REPORT_DIR/report.md with tables and heatmaps.
+    Ablation {
+        /// The packed corpus.
+        #[arg(long)]
+        data: PathBuf,
+        /// Report folder (the trained variants go to its `models/`).
+        #[arg(long)]
+        out: PathBuf,
+        /// Base training config (default: assets/config/rapid_motion.toml's values).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Training steps of every variant (default: the config's).
+        #[arg(long)]
+        steps: Option<usize>,
+        /// Generated clips per act and variant.
+        #[arg(long, default_value_t = 8)]
+        clips_per_act: usize,
+        /// Two-act scheduled clips per variant (per-frame accuracy).
+        #[arg(long, default_value_t = 16)]
+        scheduled_clips: usize,
+    },
+}
+
+/// The BVH files named, folders expanded (sorted).
+fn bvh_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    let mut files = Vec::new();
+    for input in inputs {
+        if input.is_dir() {
+            let mut found: Vec<PathBuf> = std::fs::read_dir(input)
+                .with_context(|| format!("cannot read {}", input.display()))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("bvh")))
+                .collect();
+            found.sort();
+            files.extend(found);
+        } else {
+            files.push(input.clone());
+        }
+    }
+    if files.is_empty() {
+        bail!("no .bvh files in {inputs:?}");
+    }
+    Ok(files)
+}
+
+/// The ablation's variants: name, what it is, and its training config.
+pub fn variants(base: &TrainConfig) -> Vec<(&'static str, &'static str, TrainConfig)> {
+    let with = |f: &dyn Fn(&mut TrainConfig)| {
+        let mut c = base.clone();
+        f(&mut c);
+        c
+    };
+    vec![
+        (
+            "none",
+            "baseline: no act signal (DiffuseStyleGesture+-style)",
+            with(&|c| c.conditioning = Conditioning::None),
+        ),
+        (
+            "film",
+            "FiLM modulation by the act embeddings",
+            with(&|c| c.conditioning = Conditioning::Film),
+        ),
+        (
+            "additive",
+            "additive latent conditioning (the paper)",
+            with(&|c| c.conditioning = Conditioning::Additive),
+        ),
+        (
+            "additive_no_schedule",
+            "additive, clip act only (lambda_f = 0: no frame-level schedule)",
+            with(&|c| {
+                c.conditioning = Conditioning::Additive;
+                c.lambda_f = 0.0;
+            }),
+        ),
+        (
+            "additive_no_head",
+            "additive without the auxiliary act head (lambda_act = 0)",
+            with(&|c| {
+                c.conditioning = Conditioning::Additive;
+                c.lambda_act = 0.0;
+            }),
+        ),
+    ]
+}
+
+fn opt(v: Option<f64>, digits: usize) -> String {
+    v.map_or("-".into(), |v| format!("{v:.digits$}"))
+}
+
+fn act_names() -> Vec<&'static str> {
+    TeachingAct::ALL.iter().map(|a| a.name()).collect()
+}
+
+fn table_of(report: &ActReport, out: &mut String) {
+    let _ = writeln!(out, "| act | {} |", STAT_NAMES.join(" | "));
+    let _ = writeln!(out, "|---|{}", "---|".repeat(STAT_NAMES.len()));
+    for (name, row) in act_names().iter().zip(&report.normalised) {
+        let cells: Vec<String> = row.iter().map(|v| format!("{v:.2}")).collect();
+        let _ = writeln!(out, "| {name} | {} |", cells.join(" | "));
+    }
+}
+
+fn confusion_of(report: &ActReport, out: &mut String) {
+    let names = act_names();
+    let _ = writeln!(out, "| requested \\ recognised | {} |", names.join(" | "));
+    let _ = writeln!(out, "|---|{}", "---|".repeat(names.len()));
+    for (name, row) in names.iter().zip(&report.confusion) {
+        let cells: Vec<String> = row.iter().map(|v| v.to_string()).collect();
+        let _ = writeln!(out, "| {name} | {} |", cells.join(" | "));
+    }
+}
+
+/// Trains a variant, or loads it when its file was made with the same config.
+fn train_or_load(
+    corpus: &engine::corpus::PackedCorpus,
+    config: &TrainConfig,
+    path: &Path,
+    name: &str,
+) -> Result<RapidMotion> {
+    let device = default_device();
+    if path.is_file() {
+        let model = RapidMotion::load(path, &device)?;
+        if model.meta.training == *config {
+            println!("{name}: loaded {}", path.display());
+            return Ok(model);
+        }
+        println!(
+            "{name}: {} has another config; training again",
+            path.display()
+        );
+    }
+    let progress = bar(config.steps, &format!("train {name}"));
+    let resume = engine::diffusion::train::checkpoint_dir(path)
+        .join("state.json")
+        .is_file();
+    let outcome = train(corpus, config, path, resume, None, &device, &mut |p| {
+        progress.set_position(p.step as u64);
+        progress.set_message(format!("loss {:.4}", p.loss));
+    })
+    .or_else(|e| {
+        if resume {
+            // A checkpoint of another config: start over.
+            train(corpus, config, path, false, None, &device, &mut |p| {
+                progress.set_position(p.step as u64);
+            })
+        } else {
+            Err(e)
+        }
+    })?;
+    progress.finish_and_clear();
+    Ok(outcome.model)
+}
+
+/// Runs an `eval` command.
+pub fn run(command: EvalCommand) -> Result<()> {
+    match command {
+        EvalCommand::Stats { inputs } => {
+            let files = bvh_files(&inputs)?;
+            println!(
+                "{:<40} {:>7} {:>10} {:>9} {:>9} {:>11} {:>9} {:>7}",
+                "file", "frames", "amplitude", "velocity", "jerk", "avg jerk", "energy", "range"
+            );
+            for file in files {
+                let clip = engine::motion::read_bvh_file(&file)?;
+                let roles = engine::motion::detect_family(clip.skeleton())
+                    .with_context(|| format!("{}: cannot measure", file.display()))?;
+                let s = motion_stats(&gesture_trajectories(&clip, &roles), clip.fps());
+                let name = file
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_default();
+                println!(
+                    "{name:<40} {:>7} {:>10.5} {:>9.4} {:>9.2} {:>11.2} {:>9.4} {:>7.4}",
+                    s.frames, s.amplitude, s.velocity, s.jerk, s.average_jerk, s.energy, s.range
+                );
+            }
+            println!(
+                "units: body sizes (hips to head at rest); velocity /s, jerk /s^3, energy /s^2"
+            );
+            Ok(())
+        }
+        EvalCommand::Ablation {
+            data,
+            out,
+            config,
+            steps,
+            clips_per_act,
+            scheduled_clips,
+        } => {
+            let base = crate::motion_cli::train_config(config.as_deref(), steps, None, None, None)?;
+            let corpus = read_packed(&data)?;
+            let models_dir = out.join("models");
+            std::fs::create_dir_all(&models_dir)
+                .with_context(|| format!("cannot create {}", models_dir.display()))?;
+            let mut models = Vec::new();
+            for (name, what, cfg) in variants(&base) {
+                let path = models_dir.join(format!("{name}.safetensors"));
+                models.push((name, what, train_or_load(&corpus, &cfg, &path, name)?));
+            }
+            let options = AblationOptions {
+                clips_per_act,
+                scheduled_clips,
+                ..AblationOptions::default()
+            };
+            let reference = AblationReference::new(&models[0].2, &corpus, &options)?;
+            let mut reports = Vec::new();
+            for (name, what, model) in &models {
+                let total = clips_per_act * TeachingAct::ALL.len() + scheduled_clips;
+                let progress = bar(total, &format!("measure {name}"));
+                let report = reference
+                    .measure(model, &options, &mut |i, _| progress.set_position(i as u64))?;
+                progress.finish_and_clear();
+                reports.push((*name, *what, report));
+            }
+            let mut command = format!(
+                "rgvlmd eval ablation --data {} --out {}",
+                data.display(),
+                out.display()
+            );
+            if let Some(c) = &config {
+                let _ = write!(command, " --config {}", c.display());
+            }
+            let _ = write!(
+                command,
+                " --steps {} --clips-per-act {clips_per_act} --scheduled-clips {scheduled_clips}",
+                base.steps
+            );
+            let text = write_report(
+                &out,
+                &data,
+                &base,
+                &options,
+                &reference.corpus,
+                &reports,
+                &command,
+            )?;
+            print!("{text}");
+            println!("wrote {}", out.join("report.md").display());
+            Ok(())
+        }
+    }
+}
+
+fn write_report(
+    out: &Path,
+    data: &Path,
+    base: &TrainConfig,
+    options: &AblationOptions,
+    corpus: &ActReport,
+    reports: &[(&str, &str, ActReport)],
+    command: &str,
+) -> Result<String> {
+    let mut r = String::new();
+    let _ = writeln!(r, "# RAPID-Motion conditioning ablation\n");
+    let _ = writeln!(
+        r,
+        "Every variant: {} training steps of {} windows on `{}` (d = {}, {} blocks), sampled with \
+         {} DDIM steps and guidance {} on the same held-out speech, {} clips per act and {} \
+         scheduled two-act clips. Statistics are measured on world joint positions (arms, hands, \
+         neck, head relative to the pelvis, in body sizes).\n",
+        base.steps,
+        base.batch,
+        data.display(),
+        base.d_model,
+        base.layers,
+        options.sample.steps,
+        options.sample.guidance,
+        options.clips_per_act,
+        options.scheduled_clips
+    );
+    let _ = writeln!(
+        r,
+        "| variant | separation (between/within) | silhouette | act recognised | per-frame accuracy (scheduled) | Hellinger velocity | Hellinger acceleration | beat consistency |"
+    );
+    let _ = writeln!(r, "|---|---|---|---|---|---|---|---|");
+    let row = |r: &mut String, name: &str, rep: &ActReport| {
+        let _ = writeln!(
+            r,
+            "| {name} | {} | {} | {} | {} | {:.3} | {:.3} | {:.3} |",
+            opt(rep.separation, 2),
+            opt(rep.silhouette, 3),
+            rep.accuracy
+                .map_or("-".into(), |a| format!("{:.1}%", 100.0 * a)),
+            rep.frame_accuracy
+                .map_or("-".into(), |a| format!("{:.1}%", 100.0 * a)),
+            rep.hellinger_velocity,
+            rep.hellinger_acceleration,
+            rep.beat_consistency
+        );
+    };
+    row(&mut r, "corpus (reference)", corpus);
+    for (name, _, rep) in reports {
+        row(&mut r, name, rep);
+    }
+    let _ = writeln!(r);
+    let max_distance = reports
+        .iter()
+        .map(|(_, _, rep)| &rep.distances)
+        .chain(std::iter::once(&corpus.distances))
+        .flatten()
+        .flatten()
+        .copied()
+        .fold(0.0, f64::max);
+    let mut sections = vec![("corpus", "the corpus windows the variants continue", corpus)];
+    sections.extend(reports.iter().map(|(n, w, rep)| (*n, *w, rep)));
+    for (name, what, rep) in sections {
+        let _ = writeln!(r, "## {name}: {what}\n");
+        let _ = writeln!(
+            r,
+            "Per-act statistics, each column divided by its maximum over the acts:\n"
+        );
+        table_of(rep, &mut r);
+        let png = format!("distances_{name}.png");
+        crate::render::cli::save_png(
+            &crate::plot::heatmap(&rep.distances, max_distance, 40),
+            &out.join(&png),
+        )?;
+        let _ = writeln!(
+            r,
+            "\nDistances between acts on those statistics (rows and columns: {}; white 0, dark {:.2}):\n\n![{name} distances]({png})\n",
+            act_names().join(", "),
+            max_distance
+        );
+        if !rep.confusion.is_empty() {
+            let _ = writeln!(
+                r,
+                "Act recognition (clip-level recogniser trained on the corpus):\n"
+            );
+            confusion_of(rep, &mut r);
+            let _ = writeln!(r);
+        }
+    }
+    let _ = writeln!(
+        r,
+        "## Reproduce\n\n```sh\nrgvlmd corpus synth --out beat/ --clips 1200 --seed 1   # the corpus, if data.h5 is the procedural one\nrgvlmd corpus pack beat/ --out data.h5\n{command}\n```"
+    );
+    engine::io::write_atomic(&out.join("report.md"), r.as_bytes())
+        .with_context(|| format!("cannot write {}", out.join("report.md").display()))?;
+    Ok(r)
+}

@@ -1,0 +1,118 @@
+//! `rgvlmd eval stats` and `rgvlmd eval ablation` from the command line, on the bundled capture
+//! and a small procedural corpus with tiny variants.
+
+mod common;
+use common::{espeak_available, rgvlmd};
+
+#[test]
+fn stats_of_a_bvh_set_are_a_table_with_a_row_per_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let sample = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../assets/motion/mocapbank_sample.bvh"
+    );
+    std::fs::copy(sample, dir.path().join("a.bvh")).unwrap();
+    std::fs::copy(sample, dir.path().join("b.bvh")).unwrap();
+    std::fs::write(dir.path().join("notes.txt"), "not motion").unwrap();
+    let (ok, out, err) = rgvlmd(&["eval", "stats", dir.path().to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let rows: Vec<&str> = out
+        .lines()
+        .filter(|l| l.starts_with("a.bvh") || l.starts_with("b.bvh"))
+        .collect();
+    assert_eq!(rows.len(), 2, "{out}");
+    assert_eq!(
+        rows[0].split_whitespace().skip(1).collect::<Vec<_>>(),
+        rows[1].split_whitespace().skip(1).collect::<Vec<_>>()
+    );
+    let frames: usize = rows[0].split_whitespace().nth(1).unwrap().parse().unwrap();
+    assert_eq!(frames, 455);
+    let (ok, _, err) = rgvlmd(&["eval", "stats", "/no/such.bvh"]);
+    assert!(!ok && err.contains("/no/such.bvh"), "{err}");
+}
+
+#[test]
+fn the_ablation_trains_five_variants_and_writes_its_report() {
+    if !espeak_available("eval ablation") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let (corpus, packed, report, config) = (
+        dir.path().join("beat"),
+        dir.path().join("data.h5"),
+        dir.path().join("report"),
+        dir.path().join("tiny.toml"),
+    );
+    let (ok, _, err) = rgvlmd(&[
+        "corpus",
+        "synth",
+        "--out",
+        corpus.to_str().unwrap(),
+        "--clips",
+        "16",
+        "--seed",
+        "3",
+    ]);
+    assert!(ok, "{err}");
+    let (ok, _, err) = rgvlmd(&[
+        "corpus",
+        "pack",
+        corpus.to_str().unwrap(),
+        "--out",
+        packed.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    std::fs::write(
+        &config,
+        "d_model = 32\nheads = 2\nlayers = 2\nff = 64\nwindow = 4\nlength = 40\nseed_frames = 8\n\
+         steps = 4\nbatch = 2\nwarmup = 2\nvalidate_every = 4\nvalidation_windows = 2\n\
+         hold_out_every = 4\ndiffusion_steps = 50\n",
+    )
+    .unwrap();
+    let args = [
+        "eval",
+        "ablation",
+        "--data",
+        packed.to_str().unwrap(),
+        "--out",
+        report.to_str().unwrap(),
+        "--config",
+        config.to_str().unwrap(),
+        "--clips-per-act",
+        "1",
+        "--scheduled-clips",
+        "2",
+    ];
+    let (ok, out, err) = rgvlmd(&args);
+    assert!(ok, "{err}");
+    let text = std::fs::read_to_string(report.join("report.md")).unwrap();
+    assert_eq!(
+        out.trim_end().lines().last().unwrap(),
+        format!("wrote {}", report.join("report.md").display())
+    );
+    for variant in [
+        "none",
+        "film",
+        "additive",
+        "additive_no_schedule",
+        "additive_no_head",
+    ] {
+        assert!(text.contains(&format!("| {variant} |")), "{variant} row");
+        assert!(
+            report
+                .join("models")
+                .join(format!("{variant}.safetensors"))
+                .is_file()
+        );
+        let png = image::open(report.join(format!("distances_{variant}.png"))).unwrap();
+        assert_eq!(png.width(), 8 * 40 + 1);
+    }
+    assert!(
+        text.contains("--config"),
+        "the reproduce command names the config"
+    );
+    // A second run loads the variants instead of training them again.
+    let (ok, out, err) = rgvlmd(&args);
+    assert!(ok, "{err}");
+    assert_eq!(out.matches(": loaded ").count(), 5, "{out}");
+}

@@ -1,0 +1,373 @@
+//! The conditioning ablation (paper 4.3, Table 1, Figure 4): what one model does with each
+//! act, measured on world joint positions. For every act, clips are generated on held-out
+//! speech with that act forced, and their motion statistics, act separation, act recognition
+//! (clip-level and frame by frame on clips whose schedule switches act halfway) and realism
+//! (velocity and acceleration histograms against the corpus, beat consistency with the
+//! speech's onsets) are reported. The same measures on the corpus windows give the reference.
+
+use super::DiffusionError;
+use super::file::RapidMotion;
+use super::sample::{Conditions, SampleOptions};
+use crate::corpus::{PackedCorpus, Window, WindowSampler};
+use crate::metrics::realism::{
+    beat_consistency, frame_accelerations, frame_speeds, hellinger_of, motion_beats,
+};
+use crate::metrics::separation::{between_within_ratio, normalise_columns, silhouette};
+use crate::metrics::{
+    ActRecogniser, MotionStats, gesture_trajectories, motion_stats, window_features,
+};
+use crate::motion::detect_family;
+use crate::policy::TeachingAct;
+use crate::reasoning::{ACTS, one_hot};
+use crate::rng::Rng;
+
+/// Frames of the sliding window the per-frame recogniser looks at.
+pub const FRAME_WINDOW: usize = 30;
+/// Sigma of the beat consistency, seconds.
+pub const BEAT_SIGMA: f64 = 0.3;
+
+/// What to generate.
+#[derive(Debug, Clone)]
+pub struct AblationOptions {
+    /// Clips per act.
+    pub clips_per_act: usize,
+    /// Scheduled (two-act) clips for the per-frame accuracy.
+    pub scheduled_clips: usize,
+    /// Corpus windows the recognisers are trained on.
+    pub training_windows: usize,
+    /// Sampling knobs (seeds are fixed per clip from `sample.seed`).
+    pub sample: SampleOptions,
+    /// Seed of the window draws.
+    pub seed: u64,
+}
+
+impl Default for AblationOptions {
+    fn default() -> Self {
+        AblationOptions {
+            clips_per_act: 8,
+            scheduled_clips: 16,
+            training_windows: 800,
+            sample: SampleOptions::default(),
+            seed: 11,
+        }
+    }
+}
+
+/// The statistics columns of the tables, in order.
+pub const STAT_NAMES: [&str; 6] = [
+    "amplitude",
+    "velocity",
+    "jerk",
+    "average jerk",
+    "energy",
+    "range",
+];
+
+fn stat_row(s: &MotionStats) -> Vec<f64> {
+    vec![
+        s.amplitude,
+        s.velocity,
+        s.jerk,
+        s.average_jerk,
+        s.energy,
+        s.range,
+    ]
+}
+
+/// What one model (or the corpus) does with the acts.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ActReport {
+    /// Mean statistics per act (rows in `TeachingAct::ALL` order, columns [`STAT_NAMES`]).
+    pub per_act: Vec<Vec<f64>>,
+    /// `per_act` divided by each column's maximum over the acts (Table 1's form).
+    pub normalised: Vec<Vec<f64>>,
+    /// Distances between acts on the normalised statistics.
+    pub distances: Vec<Vec<f64>>,
+    /// Between-act over within-act distance of the clips' normalised statistics.
+    pub separation: Option<f64>,
+    /// Silhouette of the clips by act.
+    pub silhouette: Option<f64>,
+    /// Share of clips whose act the clip-level recogniser names (None for the corpus).
+    pub accuracy: Option<f64>,
+    /// `confusion[requested][recognised]`.
+    pub confusion: Vec<Vec<usize>>,
+    /// Share of frames of scheduled clips whose scheduled act the frame recogniser names.
+    pub frame_accuracy: Option<f64>,
+    /// Hellinger distance of the speed histogram to the corpus's.
+    pub hellinger_velocity: f64,
+    /// Hellinger distance of the acceleration histogram to the corpus's.
+    pub hellinger_acceleration: f64,
+    /// Beat consistency of motion beats with the speech's onsets.
+    pub beat_consistency: f64,
+}
+
+/// Onset times (s) of a window's speech: peaks of the onset-strength column (the last audio
+/// column of the packed corpus) above its mean plus one standard deviation.
+fn onsets(audio: &[f32], audio_dim: usize, fps: f64) -> Vec<f64> {
+    let column: Vec<f64> = audio
+        .chunks(audio_dim)
+        .map(|row| row[audio_dim - 1] as f64)
+        .collect();
+    let n = column.len().max(1) as f64;
+    let mean = column.iter().sum::<f64>() / n;
+    let std = (column.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n).sqrt();
+    (1..column.len().saturating_sub(1))
+        .filter(|&i| {
+            column[i] > mean + std && column[i] >= column[i - 1] && column[i] > column[i + 1]
+        })
+        .map(|i| i as f64 / fps)
+        .collect()
+}
+
+/// The act scheduled on most frames of rows of one-hot acts.
+fn majority(act_frames: &[f32]) -> usize {
+    let mut counts = [0.0f32; ACTS];
+    for row in act_frames.chunks(ACTS) {
+        for (c, v) in counts.iter_mut().zip(row) {
+            *c += v;
+        }
+    }
+    (0..ACTS)
+        .max_by(|&a, &b| counts[a].total_cmp(&counts[b]))
+        .unwrap_or(0)
+}
+
+/// Accumulates clips of one source (a model, or the corpus).
+struct Collector {
+    stats: Vec<(usize, MotionStats)>,
+    speeds: Vec<f64>,
+    accelerations: Vec<f64>,
+    beat_scores: Vec<f64>,
+}
+
+impl Collector {
+    fn new() -> Collector {
+        Collector {
+            stats: Vec::new(),
+            speeds: Vec::new(),
+            accelerations: Vec::new(),
+            beat_scores: Vec::new(),
+        }
+    }
+
+    fn add(
+        &mut self,
+        model: &RapidMotion,
+        rows: &[f32],
+        act: usize,
+        onset_times: &[f64],
+    ) -> Result<(), DiffusionError> {
+        let clip = model.to_clip(rows)?;
+        let roles =
+            detect_family(clip.skeleton()).map_err(|e| DiffusionError::Input(e.to_string()))?;
+        let trajectories = gesture_trajectories(&clip, &roles);
+        let fps = clip.fps();
+        let speeds = frame_speeds(&trajectories, fps);
+        self.beat_scores.push(beat_consistency(
+            &motion_beats(&speeds, fps),
+            onset_times,
+            BEAT_SIGMA,
+        ));
+        self.speeds.extend(&speeds);
+        self.accelerations
+            .extend(frame_accelerations(&trajectories, fps));
+        self.stats.push((act, motion_stats(&trajectories, fps)));
+        Ok(())
+    }
+
+    fn report(
+        &self,
+        reference: Option<&Collector>,
+        accuracy: Option<f64>,
+        confusion: Vec<Vec<usize>>,
+        frame_accuracy: Option<f64>,
+    ) -> ActReport {
+        let mut per_act = vec![vec![0.0; STAT_NAMES.len()]; ACTS];
+        let mut counts = [0usize; ACTS];
+        for (act, s) in &self.stats {
+            for (p, v) in per_act[*act].iter_mut().zip(stat_row(s)) {
+                *p += v;
+            }
+            counts[*act] += 1;
+        }
+        for (row, &n) in per_act.iter_mut().zip(&counts) {
+            row.iter_mut().for_each(|v| *v /= n.max(1) as f64);
+        }
+        let normalised = normalise_columns(&per_act);
+        // Clip vectors normalised by the same per-column maxima as the act table.
+        let max: Vec<f64> = (0..STAT_NAMES.len())
+            .map(|k| per_act.iter().map(|r| r[k].abs()).fold(1e-12, f64::max))
+            .collect();
+        let clip_rows: Vec<Vec<f64>> = self
+            .stats
+            .iter()
+            .map(|(_, s)| stat_row(s).iter().zip(&max).map(|(v, m)| v / m).collect())
+            .collect();
+        let labels: Vec<usize> = self.stats.iter().map(|(a, _)| *a).collect();
+        let reference = reference.unwrap_or(self);
+        ActReport {
+            distances: crate::metrics::separation::distance_matrix(&normalised),
+            per_act,
+            normalised,
+            separation: between_within_ratio(&clip_rows, &labels),
+            silhouette: silhouette(&clip_rows, &labels),
+            accuracy,
+            confusion,
+            frame_accuracy,
+            hellinger_velocity: hellinger_of(&self.speeds, &reference.speeds),
+            hellinger_acceleration: hellinger_of(&self.accelerations, &reference.accelerations),
+            beat_consistency: self.beat_scores.iter().sum::<f64>()
+                / self.beat_scores.len().max(1) as f64,
+        }
+    }
+}
+
+/// The corpus side, shared by every variant: the held-out windows, the recognisers and the
+/// corpus's own report.
+pub struct AblationReference {
+    windows: Vec<Window>,
+    recogniser: ActRecogniser,
+    frame_recogniser: ActRecogniser,
+    collector: Collector,
+    /// The corpus windows' report.
+    pub corpus: ActReport,
+}
+
+fn tail(w: &Window, dim: usize) -> &[f32] {
+    &w.gesture[w.seed * dim..]
+}
+
+impl AblationReference {
+    /// Draws held-out windows (training's split) and trains the recognisers on the others.
+    /// `model` fixes the window shape and decodes rows; any variant trained on the corpus will
+    /// do.
+    pub fn new(
+        model: &RapidMotion,
+        corpus: &PackedCorpus,
+        options: &AblationOptions,
+    ) -> Result<AblationReference, DiffusionError> {
+        let m = &model.meta;
+        let dim = m.config.gesture_dim;
+        let (train, test) = super::train::hold_out(corpus, m.training.hold_out_every.max(2));
+        let train_sampler = WindowSampler::new(&train, m.length, m.seed_frames, options.seed)?;
+        let test_sampler = WindowSampler::new(&test, m.length, m.seed_frames, options.seed)?;
+        let mut rng = Rng::new(options.seed);
+        let (mut features, mut labels, mut frame_features, mut frame_labels) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        for _ in 0..options.training_windows.max(ACTS) {
+            let w = train_sampler.draw(&mut rng);
+            let t = tail(&w, dim);
+            features.push(window_features(t, dim));
+            labels.push(majority(&w.act_frames[w.seed * ACTS..]));
+            let frames = t.len() / dim;
+            let start = rng.below(frames.saturating_sub(FRAME_WINDOW).max(1));
+            let end = (start + FRAME_WINDOW).min(frames);
+            frame_features.push(window_features(&t[start * dim..end * dim], dim));
+            frame_labels.push(majority(
+                &w.act_frames[(w.seed + start) * ACTS..(w.seed + end) * ACTS],
+            ));
+        }
+        let recogniser = ActRecogniser::fit(&features, &labels, ACTS);
+        let frame_recogniser = ActRecogniser::fit(&frame_features, &frame_labels, ACTS);
+        let count = options.clips_per_act * ACTS + options.scheduled_clips;
+        let windows: Vec<Window> = (0..count).map(|_| test_sampler.draw(&mut rng)).collect();
+        let mut collector = Collector::new();
+        let fps = m.representation.fps;
+        for w in &windows[..options.clips_per_act * ACTS] {
+            let act = majority(&w.act_frames[w.seed * ACTS..]);
+            let onset_times = onsets(
+                &w.audio[w.seed * m.config.audio_dim..],
+                m.config.audio_dim,
+                fps,
+            );
+            collector.add(model, tail(w, dim), act, &onset_times)?;
+        }
+        let corpus_report = collector.report(None, None, Vec::new(), None);
+        Ok(AblationReference {
+            windows,
+            recogniser,
+            frame_recogniser,
+            collector,
+            corpus: corpus_report,
+        })
+    }
+
+    /// Measures one model on the reference's windows.
+    pub fn measure(
+        &self,
+        model: &RapidMotion,
+        options: &AblationOptions,
+        progress: &mut dyn FnMut(usize, usize),
+    ) -> Result<ActReport, DiffusionError> {
+        let m = &model.meta;
+        let dim = m.config.gesture_dim;
+        let (da, dt) = (m.config.audio_dim, m.config.text_dim);
+        let fps = m.representation.fps;
+        let per_act = options.clips_per_act * ACTS;
+        let total = self.windows.len();
+        let mut collector = Collector::new();
+        let mut confusion = vec![vec![0usize; ACTS]; ACTS];
+        let conditions_of = |w: &Window| Conditions {
+            frames: w.gesture.len() / dim - w.seed,
+            audio: w.audio[w.seed * da..].to_vec(),
+            text: w.text[w.seed * dt..].to_vec(),
+            act_clip: w.act_clip,
+            act_frames: w.act_frames[w.seed * ACTS..].to_vec(),
+        };
+        for (i, w) in self.windows[..per_act].iter().enumerate() {
+            let act = i % ACTS;
+            let conditions = conditions_of(w).with_act(TeachingAct::ALL[act]);
+            let sample = SampleOptions {
+                seed: options.sample.seed ^ i as u64,
+                ..options.sample.clone()
+            };
+            let rows = model.generate(&conditions, Some(&w.gesture[..w.seed * dim]), &sample)?;
+            confusion[act][self.recogniser.predict(&window_features(&rows, dim))] += 1;
+            let onset_times = onsets(&w.audio[w.seed * da..], da, fps);
+            collector.add(model, &rows, act, &onset_times)?;
+            progress(i + 1, total);
+        }
+        // Scheduled clips: the first half one act, the second another.
+        let (mut right, mut frames_seen) = (0usize, 0usize);
+        for (k, w) in self.windows[per_act..].iter().enumerate() {
+            let first = k % ACTS;
+            let second = (k + 1 + k / ACTS) % ACTS;
+            let second = if second == first {
+                (first + 1) % ACTS
+            } else {
+                second
+            };
+            let mut conditions = conditions_of(w);
+            let n = conditions.frames;
+            let schedule: Vec<usize> = (0..n)
+                .map(|f| if f < n / 2 { first } else { second })
+                .collect();
+            conditions.act_clip = one_hot(TeachingAct::ALL[first]);
+            conditions.act_frames = schedule
+                .iter()
+                .flat_map(|&a| one_hot(TeachingAct::ALL[a]))
+                .collect();
+            let sample = SampleOptions {
+                seed: options.sample.seed ^ (per_act + k) as u64,
+                ..options.sample.clone()
+            };
+            let rows = model.generate(&conditions, Some(&w.gesture[..w.seed * dim]), &sample)?;
+            let half = FRAME_WINDOW / 2;
+            for f in (half..n.saturating_sub(half)).step_by(5) {
+                let window = &rows[(f - half) * dim..(f + half) * dim];
+                if self.frame_recogniser.predict(&window_features(window, dim)) == schedule[f] {
+                    right += 1;
+                }
+                frames_seen += 1;
+            }
+            progress(per_act + k + 1, total);
+        }
+        let recognised: usize = (0..ACTS).map(|a| confusion[a][a]).sum();
+        Ok(collector.report(
+            Some(&self.collector),
+            Some(recognised as f64 / per_act.max(1) as f64),
+            confusion,
+            (frames_seen > 0).then(|| right as f64 / frames_seen as f64),
+        ))
+    }
+}
