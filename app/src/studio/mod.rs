@@ -433,7 +433,6 @@ impl Studio {
                                 self.cameras = None;
                             }
                             self.time = self.time.min(duration);
-                            self.generation.plan = generated_plan_edit(&job.settings);
                             self.generated = Some(generated);
                             self.shown_settings = Some(job.settings);
                             self.last_regeneration = Some(job.requested.elapsed());
@@ -1164,11 +1163,6 @@ fn retarget_job(path: PathBuf, clip: Arc<Clip>, nao: Nao, config: RetargetConfig
         family,
         result: Arc::new(result),
     })
-}
-
-/// The plan edit a finished generation leaves in the controls: an edited plan stays edited.
-fn generated_plan_edit(settings: &Generation) -> Option<Plan> {
-    settings.plan.clone()
 }
 
 /// Runs the pipeline with the studio's settings (on the worker thread).
