@@ -117,9 +117,9 @@ struct Memory<'a> {
     len: usize,
 }
 
-/// Sinusoidal features (first half sines, second half cosines), as the burn model computes
-/// them.
-fn sinusoid(values: &[f32], dim: usize) -> Vec<f32> {
+/// Sinusoidal features of positions or diffusion steps (first half sines, second half
+/// cosines, rates 10000^(-i / half)), shared with the burn model.
+pub(crate) fn sinusoid(values: &[f32], dim: usize) -> Vec<f32> {
     let half = dim / 2;
     let mut data = Vec::with_capacity(values.len() * dim);
     for &v in values {

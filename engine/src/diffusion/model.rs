@@ -324,18 +324,7 @@ pub struct DenoiserOutput {
 
 /// Sinusoidal features of positions or steps, `[len, dim]`.
 fn sinusoid(values: &[f32], dim: usize, device: &Device) -> Tensor<2> {
-    let half = dim / 2;
-    let mut data = Vec::with_capacity(values.len() * dim);
-    for &v in values {
-        for i in 0..half {
-            let rate = (-(10_000f32.ln()) * i as f32 / half as f32).exp();
-            data.push((v * rate).sin());
-        }
-        for i in 0..half {
-            let rate = (-(10_000f32.ln()) * i as f32 / half as f32).exp();
-            data.push((v * rate).cos());
-        }
-    }
+    let data = super::fast::sinusoid(values, dim);
     Tensor::from_data(TensorData::new(data, [values.len(), dim]), device)
 }
 
