@@ -260,6 +260,34 @@ fn the_packed_file_round_trips_and_windows_are_sampled() {
         assert!(wa.start + 70 <= back.clips[wa.clip].frames);
     }
     assert!(WindowSampler::new(&back, 200, 10, 3).is_err());
+
+    // Act-balanced draws: every act that is the main act of some window is drawn on request.
+    let main_act = |w: &engine::corpus::Window| {
+        let mut counts = [0.0f32; 8];
+        for row in w.act_frames[w.seed * 8..].chunks(8) {
+            for (c, v) in counts.iter_mut().zip(row) {
+                *c += v;
+            }
+        }
+        (0..8)
+            .max_by(|&x, &y| counts[x].total_cmp(&counts[y]))
+            .unwrap()
+    };
+    let mut possible = std::collections::BTreeSet::new();
+    for (i, clip) in back.clips.iter().enumerate() {
+        for start in 0..=clip.frames.saturating_sub(70) {
+            if clip.frames >= 70 {
+                possible.insert(main_act(&a.window(i, start)));
+            }
+        }
+    }
+    assert!(possible.len() >= 2, "{possible:?}");
+    let mut rng = engine::rng::Rng::new(9);
+    for &act in &possible {
+        for _ in 0..5 {
+            assert_eq!(main_act(&a.draw_with_act(&mut rng, act, 2000)), act);
+        }
+    }
 }
 
 #[test]

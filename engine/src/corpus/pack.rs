@@ -732,15 +732,49 @@ impl<'a> WindowSampler<'a> {
     /// A random window drawn with the caller's generator (training reseeds it per step so that
     /// a resumed run draws what the uninterrupted one would have).
     pub fn draw(&self, rng: &mut Rng) -> Window {
+        let (clip, start) = self.pick(rng);
+        self.window(clip, start)
+    }
+
+    /// A random (clip, start), each clip in proportion to its usable frames.
+    fn pick(&self, rng: &mut Rng) -> (usize, usize) {
         let total: usize = self.eligible.iter().map(|e| e.1).sum();
         let mut pick = rng.below(total);
         for &(clip, starts) in &self.eligible {
             if pick < starts {
-                return self.window(clip, pick);
+                return (clip, pick);
             }
             pick -= starts;
         }
         let (clip, starts) = self.eligible[self.eligible.len() - 1];
-        self.window(clip, starts - 1)
+        (clip, starts - 1)
+    }
+
+    /// The act scheduled on most frames after the seed of the window at (clip, start).
+    fn window_act(&self, clip: usize, start: usize) -> usize {
+        let frames = &self.corpus.clips[clip].act_frames;
+        let mut counts = [0.0f32; ACTS];
+        for f in start + self.seed..start + self.seed + self.length {
+            for (c, v) in counts.iter_mut().zip(&frames[f * ACTS..(f + 1) * ACTS]) {
+                *c += v;
+            }
+        }
+        (0..ACTS)
+            .max_by(|&a, &b| counts[a].total_cmp(&counts[b]))
+            .unwrap_or(0)
+    }
+
+    /// A random window whose main act (the one on most frames after the seed) is `act`:
+    /// drawn again up to `tries` times, then the last draw is taken. Training cycles through
+    /// the acts with it so that rare acts are seen as often as common ones.
+    pub fn draw_with_act(&self, rng: &mut Rng, act: usize, tries: usize) -> Window {
+        let mut last = self.pick(rng);
+        for _ in 1..tries.max(1) {
+            if self.window_act(last.0, last.1) == act {
+                break;
+            }
+            last = self.pick(rng);
+        }
+        self.window(last.0, last.1)
     }
 }

@@ -66,6 +66,9 @@ pub struct TrainConfig {
     pub act_dropout: f32,
     /// Weight of a velocity loss on the clean-motion estimate (0 is the paper's plain loss).
     pub velocity_weight: f32,
+    /// Draw each batch's windows cycling through the acts (by the act on most of a window's
+    /// frames), so that rare acts are learned as well as common ones.
+    pub balance_acts: bool,
     /// Every how many steps the validation loss is measured (and a checkpoint written).
     pub validate_every: usize,
     /// Held-out windows in the validation loss.
@@ -101,6 +104,7 @@ impl Default for TrainConfig {
             lambda_f: 1.0,
             act_dropout: 0.1,
             velocity_weight: 0.0,
+            balance_acts: false,
             validate_every: 250,
             validation_windows: 32,
             hold_out_every: 10,
@@ -596,7 +600,15 @@ pub fn train(
     let (mut sum, mut sum_rec, mut sum_act, mut count) = (0.0f32, 0.0f32, 0.0f32, 0usize);
     for step in start..end {
         let mut rng = Rng::new(config.seed ^ (step as u64 + 1).wrapping_mul(0x9E37_79B9));
-        let windows: Vec<Window> = (0..config.batch).map(|_| sampler.draw(&mut rng)).collect();
+        let windows: Vec<Window> = (0..config.batch)
+            .map(|i| {
+                if config.balance_acts {
+                    sampler.draw_with_act(&mut rng, (step * config.batch + i) % ACTS, 64)
+                } else {
+                    sampler.draw(&mut rng)
+                }
+            })
+            .collect();
         let batch = assemble(&windows, &meta, &schedule, &mut rng, config.act_dropout);
         let (loss, rec, act) = batch_loss(&net, batch, &meta, config, &schedule, &train_device);
         let grads = GradientsParams::from_grads(loss.backward(), &net);
