@@ -167,15 +167,14 @@ fn train_or_load(
         progress.set_position(p.step as u64);
         progress.set_message(format!("loss {:.4}", p.loss));
     })
-    .or_else(|e| {
-        if resume {
-            // A checkpoint of another config: start over.
+    .or_else(|e| match e {
+        // A checkpoint of another config: start over.
+        engine::diffusion::DiffusionError::Mismatch { .. } if resume => {
             train(corpus, config, path, false, None, &device, &mut |p| {
                 progress.set_position(p.step as u64);
             })
-        } else {
-            Err(e)
         }
+        e => Err(e),
     })?;
     progress.finish_and_clear();
     Ok(outcome.model)

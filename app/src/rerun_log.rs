@@ -21,28 +21,42 @@ use engine::robot::{Nao, UPPER_BODY};
 /// The timeline everything is logged on.
 pub const TIMELINE: &str = "time";
 
-/// Opens a recording: a file sink, or a connection to a running viewer.
-fn recording(path: Option<&Path>, connect: bool) -> Result<rerun::RecordingStream> {
+/// Logs one run. With `path`, the recording is written there (atomically: to a temporary
+/// file beside it, renamed once complete); with `connect`, it streams to a viewer at the
+/// default address.
+pub fn log_outcome(outcome: &Outcome, nao: &Nao, path: Option<&Path>, connect: bool) -> Result<()> {
     let builder = rerun::RecordingStreamBuilder::new("rgvlmd");
     match (path, connect) {
-        (Some(p), _) => builder
-            .save(p)
-            .with_context(|| format!("cannot write the rerun recording {}", p.display())),
-        (None, true) => builder
-            .connect_grpc()
-            .context("cannot connect to a rerun viewer (start one with `rerun`)"),
+        (Some(p), _) => {
+            let name = p
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "recording.rrd".into());
+            let partial = p.with_file_name(format!(".{name}.{}.partial", std::process::id()));
+            let written = (|| -> Result<()> {
+                let rec = builder.save(&partial)?;
+                log_to(&rec, outcome, nao)?;
+                rec.flush_blocking()?;
+                drop(rec);
+                std::fs::rename(&partial, p)?;
+                Ok(())
+            })();
+            if written.is_err() {
+                let _ = std::fs::remove_file(&partial);
+            }
+            written.with_context(|| format!("cannot write the rerun recording {}", p.display()))
+        }
+        (None, true) => {
+            let rec = builder
+                .connect_grpc()
+                .context("cannot connect to a rerun viewer (start one with `rerun`)")?;
+            log_to(&rec, outcome, nao).context("cannot log to the rerun viewer")?;
+            rec.flush_blocking()
+                .context("cannot finish sending to the rerun viewer")?;
+            Ok(())
+        }
         (None, false) => anyhow::bail!("no rerun destination given"),
     }
-}
-
-/// Logs one run. With `path`, the recording is written there; with `connect`, it streams to
-/// a viewer at the default address.
-pub fn log_outcome(outcome: &Outcome, nao: &Nao, path: Option<&Path>, connect: bool) -> Result<()> {
-    let rec = recording(path, connect)?;
-    log_to(&rec, outcome, nao).context("cannot log to rerun")?;
-    rec.flush_blocking()
-        .context("cannot finish the rerun recording")?;
-    Ok(())
 }
 
 fn act_index(act: TeachingAct) -> f64 {

@@ -73,13 +73,18 @@ fn check_outputs(dir: &Path) {
         "features",
         "motion",
         "retarget",
-        "total",
     ] {
         assert!(
-            report.contains(&format!("| {stage}")) || report.contains(stage),
-            "{stage}"
+            report
+                .lines()
+                .any(|l| l.starts_with(&format!("| {stage} |"))),
+            "no {stage} row in\n{report}"
         );
     }
+    assert!(
+        report.lines().any(|l| l.starts_with("| **total** |")),
+        "{report}"
+    );
 }
 
 #[test]

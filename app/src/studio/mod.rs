@@ -44,6 +44,10 @@ struct Job {
     receiver: Receiver<JobResult>,
     started: Instant,
     what: String,
+    /// The request's number (see `Studio::requests`).
+    request: u64,
+    /// The clip a retargeting job re-targets; its result is stale once another clip is shown.
+    source: Option<Arc<Clip>>,
 }
 
 /// What the generation controls ask for; applied to the session when a job starts.
@@ -93,6 +97,8 @@ struct GenerationJob {
     requested: Instant,
     /// The settings it runs with.
     settings: Generation,
+    /// The request's number (see `Studio::requests`).
+    request: u64,
 }
 
 /// The studio's state; the UI reads and edits it.
@@ -146,6 +152,10 @@ pub struct Studio {
     pending: Option<Instant>,
     /// The settings the motion on screen was generated with.
     shown_settings: Option<Generation>,
+    /// Background requests made so far (loads, retargetings, generations), numbering them.
+    requests: u64,
+    /// The number of the request whose result is on screen.
+    shown_request: u64,
 }
 
 /// A frame-rate measurement run (`rgvlmd studio FILE --measure SECONDS`): plays the clip for
@@ -212,6 +222,8 @@ impl Studio {
             generation_job: None,
             pending: None,
             shown_settings: None,
+            requests: 0,
+            shown_request: 0,
         }
     }
 
@@ -322,7 +334,7 @@ impl Studio {
         let config = self.config.clone();
         let nao = self.nao.clone();
         let what = format!("loading {}", path.display());
-        self.spawn(what, move || {
+        self.spawn(what, None, move || {
             let clip = motion::read_bvh_file(&path).map_err(|e| e.to_string())?;
             if clip.frame_count() == 0 {
                 return Err(format!("{}: the clip has no frames", path.display()));
@@ -337,28 +349,59 @@ impl Studio {
         let (path, clip) = (loaded.path.clone(), loaded.clip.clone());
         let config = self.config.clone();
         let nao = self.nao.clone();
-        self.spawn("retargeting".into(), move || {
+        let source = Some(clip.clone());
+        self.spawn("retargeting".into(), source, move || {
             retarget_job(path, clip, nao, config)
         });
     }
 
-    fn spawn(&mut self, what: String, work: impl FnOnce() -> JobResult + Send + 'static) {
+    fn spawn(
+        &mut self,
+        what: String,
+        source: Option<Arc<Clip>>,
+        work: impl FnOnce() -> JobResult + Send + 'static,
+    ) {
         let (sender, receiver) = channel();
         std::thread::spawn(move || {
             let _ = sender.send(work());
         });
+        self.requests += 1;
         self.job = Some(Job {
             receiver,
             started: Instant::now(),
             what,
+            request: self.requests,
+            source,
         });
+    }
+
+    /// Whether a result of request `request` (re-targeting `source`, if any) may replace the
+    /// clip on screen: not when a newer request's result is shown, nor when the clip it
+    /// re-targets has been replaced meanwhile.
+    fn still_wanted(&self, request: u64, source: Option<&Arc<Clip>>) -> bool {
+        let same_clip = match (source, &self.loaded) {
+            (Some(s), Some(l)) => Arc::ptr_eq(s, &l.clip),
+            (Some(_), None) => false,
+            (None, _) => true,
+        };
+        request >= self.shown_request && same_clip
     }
 
     /// Takes a finished job's result; returns true when one arrived.
     pub fn poll_job(&mut self) -> bool {
         let Some(job) = &self.job else { return false };
         match job.receiver.try_recv() {
+            Ok(Ok(_)) if !self.still_wanted(job.request, job.source.as_ref()) => {
+                // A stale retargeting of a clip no longer shown: retarget the current one.
+                let retarget = job.source.is_some();
+                self.job = None;
+                if retarget {
+                    self.regenerate();
+                }
+                true
+            }
             Ok(Ok(loaded)) => {
+                self.shown_request = job.request;
                 let new_clip = self
                     .loaded
                     .as_ref()
@@ -425,7 +468,10 @@ impl Studio {
                     let job = self.generation_job.take().expect("a job is running");
                     self.session = session;
                     match result {
+                        // A file opened after this generation began stays on screen.
+                        Ok(_) if !self.still_wanted(job.request, None) => {}
                         Ok((loaded, generated)) => {
+                            self.shown_request = job.request;
                             let duration = loaded.clip.duration();
                             let first = self.loaded.is_none();
                             self.loaded = Some(loaded);
@@ -479,10 +525,12 @@ impl Studio {
             let result = generate(&mut session, &settings, thresholds, affect, robot, config);
             let _ = sender.send((Some(session), result));
         });
+        self.requests += 1;
         self.generation_job = Some(GenerationJob {
             receiver,
             requested,
             settings: job_settings,
+            request: self.requests,
         });
     }
 
@@ -838,6 +886,11 @@ impl Studio {
                     && let Some(first) = plan.segments.first()
                 {
                     plan.act = first.act;
+                    // A hand-chosen act follows the edit (else the edit would be dropped for
+                    // a plan of the chosen act).
+                    if self.generation.act.is_some() {
+                        self.generation.act = Some(plan.act);
+                    }
                 }
                 self.generation.plan = Some(plan);
                 changed = true;

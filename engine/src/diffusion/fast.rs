@@ -306,9 +306,15 @@ impl FastDenoiser {
                     Some(w) => {
                         let lo = t.saturating_sub(w).min(m);
                         let hi = (t + w + 1).min(m).max(lo);
-                        row[..lo].fill(0.0);
-                        row[hi..].fill(0.0);
-                        softmax_row(&mut row[lo..hi]);
+                        if lo == hi {
+                            // No key in the window: every key is masked alike, which makes
+                            // burn's softmax uniform.
+                            row.fill(1.0 / m.max(1) as f32);
+                        } else {
+                            row[..lo].fill(0.0);
+                            row[hi..].fill(0.0);
+                            softmax_row(&mut row[lo..hi]);
+                        }
                     }
                 }
             }
@@ -471,6 +477,115 @@ mod tests {
             let scale = expected.iter().map(|v| v.abs()).fold(0.0f32, f32::max);
             assert!(scale > 0.1, "the prediction is not trivially zero");
         }
+    }
+
+    /// The same on freshly seeded networks of every conditioning mode (FiLM and none are
+    /// what the ablation samples through the kernel).
+    #[test]
+    fn the_kernel_matches_burn_in_every_conditioning_mode() {
+        use crate::diffusion::model::{Conditioning, Denoiser};
+        let device = burn::tensor::Device::default();
+        for mode in [
+            Conditioning::None,
+            Conditioning::Film,
+            Conditioning::Additive,
+        ] {
+            let config = DenoiserConfig {
+                gesture_dim: 7,
+                audio_dim: 5,
+                text_dim: 3,
+                acts: 8,
+                d_model: 16,
+                heads: 2,
+                layers: 3,
+                ff: 24,
+                window: 3,
+                conditioning: mode,
+                prediction: crate::diffusion::Prediction::X0,
+                diffusion_steps: 100,
+            };
+            let net = Denoiser::seeded(&config, 4, &device).unwrap();
+            let fast = net.to_fast();
+            let n = 20;
+            let mut rng = Rng::new(8);
+            let mut draw =
+                |len: usize| -> Vec<f32> { (0..len).map(|_| rng.normal() as f32).collect() };
+            let (motion, seed, condition) = (draw(n * 7), draw(n * 8), draw(n * 8));
+            let clip = one_hot_vec(3);
+            let frames: Vec<f32> = (0..n).flat_map(|f| one_hot_vec(f % 8)).collect();
+            let act = (mode != Conditioning::None).then(|| ActInput {
+                clip: tensor2(clip.clone(), [1, 8], &device),
+                frames: tensor3(frames.clone(), [1, n, 8], &device),
+                keep: tensor2(vec![1.0], [1, 1], &device),
+                lambda_c: 0.8,
+                lambda_f: 1.2,
+            });
+            let expected = burn_values(
+                net.forward(DenoiserInput {
+                    motion: tensor3(motion.clone(), [1, n, 7], &device),
+                    seed: tensor3(seed.clone(), [1, n, 8], &device),
+                    condition: tensor3(condition.clone(), [1, n, 8], &device),
+                    steps: vec![42],
+                    act,
+                    seed_frames: 4,
+                })
+                .prediction,
+            );
+            let mut input = Vec::new();
+            for f in 0..n {
+                input.extend_from_slice(&motion[f * 7..(f + 1) * 7]);
+                input.extend_from_slice(&seed[f * 8..(f + 1) * 8]);
+            }
+            let cache = fast.condition_cache(&condition, n);
+            let signal = fast.act_signal(&clip, &frames, n, 0.8, 1.2);
+            assert_eq!(signal.is_some(), mode != Conditioning::None);
+            let got = fast.forward(&input, 42, &cache, signal.as_deref());
+            let worst = expected
+                .iter()
+                .zip(&got)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0f32, f32::max);
+            assert!(worst < 1e-4, "{mode:?}: differs by {worst}");
+        }
+    }
+
+    fn one_hot_vec(k: usize) -> Vec<f32> {
+        let mut v = vec![0.0f32; 8];
+        v[k] = 1.0;
+        v
+    }
+
+    /// Whole windows sampled through the kernel and through burn, with guidance (the
+    /// unconditional half has no act signal in both), agree.
+    #[test]
+    fn sampling_on_the_kernel_matches_sampling_on_burn() {
+        use crate::diffusion::sample::{SampleOptions, synthetic_conditions};
+        let device = burn::tensor::Device::default();
+        let model = RapidMotion::default_model(&device).unwrap();
+        let conditions = synthetic_conditions(&model, 60, crate::policy::TeachingAct::Praise);
+        let options = SampleOptions {
+            steps: 4,
+            guidance: 4.0,
+            ..SampleOptions::default()
+        };
+        let fast = model.generate(&conditions, None, &options).unwrap();
+        let reference = model
+            .generate(
+                &conditions,
+                None,
+                &SampleOptions {
+                    burn: true,
+                    ..options.clone()
+                },
+            )
+            .unwrap();
+        let worst = fast
+            .iter()
+            .zip(&reference)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0f32, f32::max);
+        let spread = reference.iter().map(|v| v.abs()).fold(0.0f32, f32::max);
+        assert!(worst < 1e-3, "differs by {worst} (values up to {spread})");
     }
 
     #[test]

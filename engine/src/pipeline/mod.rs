@@ -166,7 +166,7 @@ pub struct Outcome {
 /// The last time of each stage that ran, and which stages ran on the last call.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct RunLog {
-    /// Stages the last `run` recomputed, in order.
+    /// Stages the last `run` recomputed, in order (cache hits are in `cached` instead).
     pub ran: Vec<Stage>,
     /// Stages served from a cache on the last `run` (speech and features).
     pub cached: Vec<Stage>,
@@ -366,7 +366,10 @@ impl Session {
     /// Ends the current sentence: its affect becomes history for the policy's smoothing and
     /// trends, and the next sentence starts fresh.
     pub fn commit_turn(&mut self) {
-        if let Some((sample, _)) = self.partial.affect {
+        // Only a sentence whose results are up to date counts, and only once.
+        if self.dirty.is_none()
+            && let Some((sample, _)) = self.partial.affect.take()
+        {
             self.history.observe(sample);
         }
         self.learner_text.clear();
@@ -409,7 +412,10 @@ impl Session {
                 self.dirty = Some(stage);
                 return Err(e);
             }
-            self.log.record(stage, started.elapsed());
+            // A stage served from its cache keeps the time it took when it was computed.
+            if !self.log.cached.contains(&stage) {
+                self.log.record(stage, started.elapsed());
+            }
         }
         self.dirty = None;
         self.outcome()

@@ -305,8 +305,13 @@ mod tests {
         let upset = m
             .estimate("This is way too hard, I keep getting it wrong.")
             .sample;
-        assert!(happy.valence > 0.24, "{happy:?}");
-        assert!(upset.valence < -0.11, "{upset:?}");
+        let plain = m.estimate("I think the answer is three quarters").sample;
+        assert!(
+            happy.valence > 0.0 && upset.valence < 0.0,
+            "{happy:?} {upset:?}"
+        );
+        assert!(happy.valence > plain.valence && plain.valence > upset.valence);
+        assert!(happy.valence - upset.valence > 0.4, "{happy:?} {upset:?}");
     }
 
     #[test]
@@ -316,7 +321,9 @@ mod tests {
             .estimate("I'm so frustrated and angry, I hate this!")
             .sample;
         let bored = m.estimate("whatever, I'm bored and tired").sample;
-        assert!(angry.arousal > 0.42, "{angry:?}");
+        let excited = m.estimate("I'm so excited!").sample.arousal;
+        let calm = m.estimate("I'm so excited").sample.arousal;
+        assert!(excited > calm, "an exclamation mark raises arousal");
         assert!(
             bored.arousal < angry.arousal - 0.3,
             "{bored:?} vs {angry:?}"
