@@ -106,6 +106,42 @@ fn the_demo_writes_every_file_and_a_readable_recording() {
     assert!(stdout.contains("| policy |"), "{stdout}");
     check_outputs(&out);
 
+    // Blender's own importer reads the gesture: every joint a bone, every frame keyed.
+    let blender_works = std::process::Command::new("blender")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    assert!(
+        blender_works || std::env::var_os("CI").is_none(),
+        "CI needs blender"
+    );
+    if blender_works {
+        let script =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/interop/import_bvh_blender.py");
+        let imported = std::process::Command::new("blender")
+            .args(["-b", "--factory-startup", "--python"])
+            .arg(&script)
+            .arg("--")
+            .arg(out.join("gesture.bvh"))
+            .arg("1")
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&imported.stdout);
+        let line = text
+            .lines()
+            .find_map(|l| l.strip_prefix("RGVLMD_JSON"))
+            .unwrap_or_else(|| panic!("Blender printed no result:\n{text}"));
+        let got: serde_json::Value = serde_json::from_str(line).unwrap();
+        assert_eq!(got["result"][0], "FINISHED");
+        let clip = engine::motion::read_bvh_file(&out.join("gesture.bvh")).unwrap();
+        assert_eq!(
+            got["bones"].as_array().unwrap().len(),
+            clip.skeleton().len()
+        );
+        let keyed = got["frame_end"].as_f64().unwrap() - got["frame_start"].as_f64().unwrap() + 1.0;
+        assert_eq!(keyed as usize, clip.frame_count());
+    }
+
     let Some(python) = rerun_python() else { return };
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/rrd_entities.py");
     let listed = std::process::Command::new(python)
