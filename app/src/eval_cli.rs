@@ -125,7 +125,16 @@ fn table_of(report: &ActReport, out: &mut String) {
     let _ = writeln!(out, "| act | {} |", STAT_NAMES.join(" | "));
     let _ = writeln!(out, "|---|{}", "---|".repeat(STAT_NAMES.len()));
     for (name, row) in act_names().iter().zip(&report.normalised) {
-        let cells: Vec<String> = row.iter().map(|v| format!("{v:.2}")).collect();
+        let cells: Vec<String> = row
+            .iter()
+            .map(|v| {
+                if v.is_finite() {
+                    format!("{v:.2}")
+                } else {
+                    "-".into()
+                }
+            })
+            .collect();
         let _ = writeln!(out, "| {name} | {} |", cells.join(" | "));
     }
 }

@@ -191,7 +191,9 @@ impl Collector {
             counts[*act] += 1;
         }
         for (row, &n) in per_act.iter_mut().zip(&counts) {
-            row.iter_mut().for_each(|v| *v /= n.max(1) as f64);
+            // An act without clips has no statistics (shown as "-").
+            row.iter_mut()
+                .for_each(|v| *v = if n == 0 { f64::NAN } else { *v / n as f64 });
         }
         let normalised = normalise_columns(&per_act);
         // Clip vectors normalised by the same per-column maxima as the act table.
@@ -269,11 +271,20 @@ impl AblationReference {
         }
         let recogniser = ActRecogniser::fit(&features, &labels, ACTS);
         let frame_recogniser = ActRecogniser::fit(&frame_features, &frame_labels, ACTS);
-        let count = options.clips_per_act * ACTS + options.scheduled_clips;
-        let windows: Vec<Window> = (0..count).map(|_| test_sampler.draw(&mut rng)).collect();
+        // Generation continues windows drawn at random, so the act asked for is independent
+        // of the window's own speech and seed (a model without act input then scores near
+        // chance). The corpus's reference windows are drawn act by act instead (the acts are
+        // unevenly common: neutral is 7.4% of the frames), so that every act has some.
+        let per_act = options.clips_per_act * ACTS;
+        let windows: Vec<Window> = (0..per_act + options.scheduled_clips)
+            .map(|_| test_sampler.draw(&mut rng))
+            .collect();
+        let references: Vec<Window> = (0..per_act)
+            .map(|i| test_sampler.draw_with_act(&mut rng, i % ACTS, 400))
+            .collect();
         let mut collector = Collector::new();
         let fps = m.representation.fps;
-        for w in &windows[..options.clips_per_act * ACTS] {
+        for w in &references {
             let act = majority(&w.act_frames[w.seed * ACTS..]);
             let onset_times = onsets(
                 &w.audio[w.seed * m.config.audio_dim..],
