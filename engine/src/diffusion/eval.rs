@@ -115,8 +115,11 @@ pub fn evaluate(
     let mut features = Vec::new();
     let mut labels = Vec::new();
     let mut steps = Vec::new();
-    for _ in 0..options.training_windows.max(ACTS) {
-        let w = train_sampler.draw(&mut rng);
+    // The recogniser learns every act from as many windows as it can find of each: the acts
+    // are unevenly common (neutral is the main act of few 4 s windows), and a recogniser that
+    // has barely seen an act could not name it in generated motion.
+    for i in 0..options.training_windows.max(ACTS) {
+        let w = train_sampler.draw_with_act(&mut rng, i % ACTS, 400);
         let t = tail(&w, dim);
         features.push(window_features(t, dim));
         labels.push(label(&w));
