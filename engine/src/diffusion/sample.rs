@@ -15,6 +15,9 @@ use crate::motion::{Clip, parse_bvh};
 use crate::reasoning::ACTS;
 use crate::rng::Rng;
 
+/// One denoiser call's predictions: act-conditioned, and unconditioned when guiding.
+type Predictions = (Vec<f32>, Option<Vec<f32>>);
+
 /// The sampling knobs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SampleOptions {
@@ -111,68 +114,52 @@ impl RapidMotion {
         options: &SampleOptions,
         rng: &mut Rng,
     ) -> Vec<f32> {
+        let c = &self.meta.config;
+        let guided = options.guidance != 1.0 && c.conditioning != Conditioning::None;
+        let lambdas = (
+            options.lambda_c.unwrap_or(self.meta.lambda_c),
+            options.lambda_f.unwrap_or(self.meta.lambda_f),
+        );
         if options.burn {
-            self.window_burn(condition, act_clip, act_frames, seed, options, rng)
+            let mut predict =
+                self.burn_predictor(condition, act_clip, act_frames, seed, guided, lambdas);
+            self.denoise(seed, options, rng, &mut predict)
         } else {
-            self.window_fast(condition, act_clip, act_frames, seed, options, rng)
+            let mut predict =
+                self.fast_predictor(condition, act_clip, act_frames, seed, guided, lambdas);
+            self.denoise(seed, options, rng, &mut predict)
         }
     }
 
-    /// [`Self::window`] on the CPU sampling kernel; the same noise draws as on burn.
-    fn window_fast(
+    /// The DDIM loop of one window, whichever runs the denoiser: the seed prefix re-noised in
+    /// place at every step, classifier-free guidance on the act, the seed restored at the end.
+    /// `predict(x, t)` returns the act-conditioned prediction and, when guiding, the
+    /// unconditioned one.
+    fn denoise(
         &self,
-        condition: &[f32],
-        act_clip: &[f32; ACTS],
-        act_frames: &[f32],
         seed: &[f32],
         options: &SampleOptions,
         rng: &mut Rng,
+        predict: &mut dyn FnMut(&[f32], usize) -> Predictions,
     ) -> Vec<f32> {
         let c = &self.meta.config;
         let dm = c.gesture_dim;
         let s = self.meta.seed_frames;
         let n = s + self.meta.length;
         let schedule = NoiseSchedule::cosine(c.diffusion_steps);
-        let fast = &self.fast;
-        let guided = options.guidance != 1.0 && c.conditioning != Conditioning::None;
-        let mut seed_full = vec![0.0; n * dm];
-        seed_full[..s * dm].copy_from_slice(seed);
-        let seed_rows = seed_channel(&seed_full, dm, n, s);
-        let cache = fast.condition_cache(condition, n);
-        let signal = fast.act_signal(
-            act_clip,
-            act_frames,
-            n,
-            options.lambda_c.unwrap_or(self.meta.lambda_c),
-            options.lambda_f.unwrap_or(self.meta.lambda_f),
-        );
         let seed_noise: Vec<f32> = (0..s * dm).map(|_| rng.normal() as f32).collect();
         let mut x: Vec<f32> = (0..n * dm).map(|_| rng.normal() as f32).collect();
         let steps = schedule.ddim_steps(options.steps);
         for (i, &t) in steps.iter().enumerate() {
             let noisy_seed = schedule.add_noise(seed, &seed_noise, t);
             x[..s * dm].copy_from_slice(&noisy_seed);
-            let mut input = Vec::with_capacity(n * (2 * dm + 1));
-            for f in 0..n {
-                input.extend_from_slice(&x[f * dm..(f + 1) * dm]);
-                input.extend_from_slice(&seed_rows[f * (dm + 1)..(f + 1) * (dm + 1)]);
-            }
-            let prediction = if guided {
-                let (cond, uncond) = std::thread::scope(|scope| {
-                    let cond = scope.spawn(|| fast.forward(&input, t, &cache, signal.as_deref()));
-                    let uncond = fast.forward(&input, t, &cache, None);
-                    (cond.join(), uncond)
-                });
-                match cond {
-                    Ok(cond) => cond
-                        .iter()
-                        .zip(&uncond)
-                        .map(|(c, u)| u + options.guidance * (c - u))
-                        .collect(),
-                    Err(panic) => std::panic::resume_unwind(panic),
-                }
-            } else {
-                fast.forward(&input, t, &cache, signal.as_deref())
+            let prediction = match predict(&x, t) {
+                (cond, Some(uncond)) => cond
+                    .iter()
+                    .zip(&uncond)
+                    .map(|(c, u)| u + options.guidance * (c - u))
+                    .collect(),
+                (cond, None) => cond,
             };
             let next = steps.get(i + 1).copied().unwrap_or(0);
             x = schedule.ddim_step(c.prediction, &x, &prediction, t, next);
@@ -181,33 +168,73 @@ impl RapidMotion {
         x
     }
 
-    /// [`Self::window`] through burn on the model's device.
-    fn window_burn(
-        &self,
+    /// The zero-padded seed prefix and its flag column, `n x (gesture_dim + 1)`.
+    fn seed_rows(&self, seed: &[f32]) -> Vec<f32> {
+        let dm = self.meta.config.gesture_dim;
+        let s = self.meta.seed_frames;
+        let n = s + self.meta.length;
+        let mut seed_full = vec![0.0; n * dm];
+        seed_full[..s * dm].copy_from_slice(seed);
+        seed_channel(&seed_full, dm, n, s)
+    }
+
+    /// The denoiser on the CPU sampling kernel; the guidance branches run on two threads.
+    fn fast_predictor<'a>(
+        &'a self,
         condition: &[f32],
         act_clip: &[f32; ACTS],
         act_frames: &[f32],
         seed: &[f32],
-        options: &SampleOptions,
-        rng: &mut Rng,
-    ) -> Vec<f32> {
+        guided: bool,
+        (lambda_c, lambda_f): (f32, f32),
+    ) -> impl FnMut(&[f32], usize) -> Predictions + 'a {
+        let dm = self.meta.config.gesture_dim;
+        let n = self.meta.seed_frames + self.meta.length;
+        let fast = &self.fast;
+        let seed_rows = self.seed_rows(seed);
+        let cache = fast.condition_cache(condition, n);
+        let signal = fast.act_signal(act_clip, act_frames, n, lambda_c, lambda_f);
+        move |x, t| {
+            let mut input = Vec::with_capacity(n * (2 * dm + 1));
+            for f in 0..n {
+                input.extend_from_slice(&x[f * dm..(f + 1) * dm]);
+                input.extend_from_slice(&seed_rows[f * (dm + 1)..(f + 1) * (dm + 1)]);
+            }
+            if !guided {
+                return (fast.forward(&input, t, &cache, signal.as_deref()), None);
+            }
+            let (cond, uncond) = std::thread::scope(|scope| {
+                let cond = scope.spawn(|| fast.forward(&input, t, &cache, signal.as_deref()));
+                let uncond = fast.forward(&input, t, &cache, None);
+                (cond.join(), uncond)
+            });
+            match cond {
+                Ok(cond) => (cond, Some(uncond)),
+                Err(panic) => std::panic::resume_unwind(panic),
+            }
+        }
+    }
+
+    /// The denoiser through burn on the model's device; the guidance branches are one batch of
+    /// two, the second with the act signal dropped.
+    fn burn_predictor<'a>(
+        &'a self,
+        condition: &[f32],
+        act_clip: &[f32; ACTS],
+        act_frames: &[f32],
+        seed: &[f32],
+        guided: bool,
+        (lambda_c, lambda_f): (f32, f32),
+    ) -> impl FnMut(&[f32], usize) -> Predictions + 'a {
         let c = &self.meta.config;
         let dm = c.gesture_dim;
         let s = self.meta.seed_frames;
         let n = s + self.meta.length;
         let dc = c.audio_dim + c.text_dim;
-        let schedule = NoiseSchedule::cosine(c.diffusion_steps);
         let device = &self.device;
-        let guided = options.guidance != 1.0 && c.conditioning != Conditioning::None;
         let b = if guided { 2 } else { 1 };
-        let repeat = |data: &[f32]| -> Vec<f32> { data.repeat(b) };
-        let mut seed_full = vec![0.0; n * dm];
-        seed_full[..s * dm].copy_from_slice(seed);
-        let seed_tensor = tensor3(
-            repeat(&seed_channel(&seed_full, dm, n, s)),
-            [b, n, dm + 1],
-            device,
-        );
+        let repeat = move |data: &[f32]| -> Vec<f32> { data.repeat(b) };
+        let seed_tensor = tensor3(repeat(&self.seed_rows(seed)), [b, n, dm + 1], device);
         let condition = tensor3(repeat(condition), [b, n, dc], device);
         let cache = self.net.condition_cache(condition.clone(), n);
         let act = (c.conditioning != Conditioning::None).then(|| ActInput {
@@ -218,18 +245,13 @@ impl RapidMotion {
                 [b, 1],
                 device,
             ),
-            lambda_c: options.lambda_c.unwrap_or(self.meta.lambda_c),
-            lambda_f: options.lambda_f.unwrap_or(self.meta.lambda_f),
+            lambda_c,
+            lambda_f,
         });
-        let seed_noise: Vec<f32> = (0..s * dm).map(|_| rng.normal() as f32).collect();
-        let mut x: Vec<f32> = (0..n * dm).map(|_| rng.normal() as f32).collect();
-        let steps = schedule.ddim_steps(options.steps);
-        for (i, &t) in steps.iter().enumerate() {
-            let noisy_seed = schedule.add_noise(seed, &seed_noise, t);
-            x[..s * dm].copy_from_slice(&noisy_seed);
+        move |x, t| {
             let output = self.net.forward_cached(
                 DenoiserInput {
-                    motion: tensor3(repeat(&x), [b, n, dm], device),
+                    motion: tensor3(repeat(x), [b, n, dm], device),
                     seed: seed_tensor.clone(),
                     condition: condition.clone(),
                     steps: vec![t; b],
@@ -238,21 +260,14 @@ impl RapidMotion {
                 },
                 &cache,
             );
-            let prediction = to_vec(output.prediction);
-            let prediction = if guided {
-                let (cond, uncond) = prediction.split_at(n * dm);
-                cond.iter()
-                    .zip(uncond)
-                    .map(|(c, u)| u + options.guidance * (c - u))
-                    .collect()
+            let mut prediction = to_vec(output.prediction);
+            if guided {
+                let uncond = prediction.split_off(n * dm);
+                (prediction, Some(uncond))
             } else {
-                prediction
-            };
-            let next = steps.get(i + 1).copied().unwrap_or(0);
-            x = schedule.ddim_step(c.prediction, &x, &prediction, t, next);
+                (prediction, None)
+            }
         }
-        x[..s * dm].copy_from_slice(seed);
-        x
     }
 
     /// Generates normalised motion for the conditions: `frames x gesture_dim`. `seed` is the
