@@ -263,16 +263,10 @@ pub fn report_text(
         d.reason,
         time(Stage::Policy)
     );
-    let segments: Vec<String> = outcome
-        .plan
-        .segments
-        .iter()
-        .map(|s| format!("[{}] {}", s.act.name(), s.text))
-        .collect();
     let _ = writeln!(
         r,
         "| reasoning | {} ({:?}) | {} |",
-        segments.join(" "),
+        outcome.plan.tagged_text(),
         outcome.plan.source,
         time(Stage::Reasoning)
     );

@@ -92,13 +92,10 @@ fn log_to(
             .with_level(rerun::TextLogLevel::INFO),
     )?;
     rec.log("policy/act_index", &rerun::Scalars::new([act_index(d.act)]))?;
-    let segments: Vec<String> = outcome
-        .plan
-        .segments
-        .iter()
-        .map(|s| format!("[{}] {}", s.act.name(), s.text))
-        .collect();
-    rec.log("plan/segments", &rerun::TextLog::new(segments.join(" ")))?;
+    rec.log(
+        "plan/segments",
+        &rerun::TextLog::new(outcome.plan.tagged_text()),
+    )?;
 
     let clip = &outcome.clip;
     let fps = clip.fps();
@@ -111,11 +108,7 @@ fn log_to(
     let trajectory = &outcome.retargeted.trajectory;
     for (f, schedule) in (0..clip.frame_count()).zip(acts) {
         rec.set_duration_secs(TIMELINE, f as f64 / fps);
-        let scheduled = schedule
-            .iter()
-            .enumerate()
-            .max_by(|a, b| a.1.total_cmp(b.1))
-            .map_or(0, |(k, _)| k);
+        let scheduled = engine::reasoning::main_act(schedule);
         rec.log("plan/schedule", &rerun::Scalars::new([scheduled as f64]))?;
         let Some(values) = clip.frame(f) else {
             continue;

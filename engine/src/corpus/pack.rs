@@ -16,7 +16,7 @@ use crate::motion::rotation::{
 };
 use crate::motion::{Clip, Skeleton, write_bvh};
 use crate::policy::TeachingAct;
-use crate::reasoning::{ACTS, one_hot};
+use crate::reasoning::{ACTS, main_act, one_hot};
 use crate::rng::Rng;
 use crate::speech::{FeatureParams, WordVectors, features, text_features};
 use hdf5::types::VarLenUnicode;
@@ -652,6 +652,18 @@ pub struct Window {
     pub act_clip: [f32; ACTS],
 }
 
+impl Window {
+    /// The normalised gesture after the seed prefix (what a model generates in its place).
+    pub fn generated_gesture(&self, gesture_dim: usize) -> &[f32] {
+        &self.gesture[self.seed * gesture_dim..]
+    }
+
+    /// The act scheduled on most frames after the seed prefix.
+    pub fn main_act(&self) -> usize {
+        main_act(&self.act_frames[self.seed * ACTS..])
+    }
+}
+
 /// Draws fixed-length windows from a packed corpus, each clip in proportion to its usable
 /// frames, deterministically for a seed.
 pub struct WindowSampler<'a> {
@@ -753,15 +765,8 @@ impl<'a> WindowSampler<'a> {
     /// The act scheduled on most frames after the seed of the window at (clip, start).
     fn window_act(&self, clip: usize, start: usize) -> usize {
         let frames = &self.corpus.clips[clip].act_frames;
-        let mut counts = [0.0f32; ACTS];
-        for f in start + self.seed..start + self.seed + self.length {
-            for (c, v) in counts.iter_mut().zip(&frames[f * ACTS..(f + 1) * ACTS]) {
-                *c += v;
-            }
-        }
-        (0..ACTS)
-            .max_by(|&a, &b| counts[a].total_cmp(&counts[b]))
-            .unwrap_or(0)
+        let first = start + self.seed;
+        main_act(&frames[first * ACTS..(first + self.length) * ACTS])
     }
 
     /// A random window whose main act (the one on most frames after the seed) is `act`:

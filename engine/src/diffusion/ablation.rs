@@ -18,7 +18,7 @@ use crate::metrics::{
 };
 use crate::motion::detect_family;
 use crate::policy::TeachingAct;
-use crate::reasoning::{ACTS, one_hot};
+use crate::reasoning::{ACTS, main_act, one_hot};
 use crate::rng::Rng;
 
 /// Frames of the sliding window the per-frame recogniser looks at.
@@ -117,19 +117,6 @@ fn onsets(audio: &[f32], audio_dim: usize, fps: f64) -> Vec<f64> {
         })
         .map(|i| i as f64 / fps)
         .collect()
-}
-
-/// The act scheduled on most frames of rows of one-hot acts.
-fn majority(act_frames: &[f32]) -> usize {
-    let mut counts = [0.0f32; ACTS];
-    for row in act_frames.chunks(ACTS) {
-        for (c, v) in counts.iter_mut().zip(row) {
-            *c += v;
-        }
-    }
-    (0..ACTS)
-        .max_by(|&a, &b| counts[a].total_cmp(&counts[b]))
-        .unwrap_or(0)
 }
 
 /// Accumulates clips of one source (a model, or the corpus).
@@ -235,10 +222,6 @@ pub struct AblationReference {
     pub corpus: ActReport,
 }
 
-fn tail(w: &Window, dim: usize) -> &[f32] {
-    &w.gesture[w.seed * dim..]
-}
-
 impl AblationReference {
     /// Draws held-out windows (training's split) and trains the recognisers on the others.
     /// `model` fixes the window shape and decodes rows; any variant trained on the corpus will
@@ -258,14 +241,14 @@ impl AblationReference {
             (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for _ in 0..options.training_windows.max(ACTS) {
             let w = train_sampler.draw(&mut rng);
-            let t = tail(&w, dim);
+            let t = w.generated_gesture(dim);
             features.push(window_features(t, dim));
-            labels.push(majority(&w.act_frames[w.seed * ACTS..]));
+            labels.push(w.main_act());
             let frames = t.len() / dim;
             let start = rng.below(frames.saturating_sub(FRAME_WINDOW).max(1));
             let end = (start + FRAME_WINDOW).min(frames);
             frame_features.push(window_features(&t[start * dim..end * dim], dim));
-            frame_labels.push(majority(
+            frame_labels.push(main_act(
                 &w.act_frames[(w.seed + start) * ACTS..(w.seed + end) * ACTS],
             ));
         }
@@ -285,13 +268,13 @@ impl AblationReference {
         let mut collector = Collector::new();
         let fps = m.representation.fps;
         for w in &references {
-            let act = majority(&w.act_frames[w.seed * ACTS..]);
+            let act = w.main_act();
             let onset_times = onsets(
                 &w.audio[w.seed * m.config.audio_dim..],
                 m.config.audio_dim,
                 fps,
             );
-            collector.add(model, tail(w, dim), act, &onset_times)?;
+            collector.add(model, w.generated_gesture(dim), act, &onset_times)?;
         }
         let corpus_report = collector.report(None, None, Vec::new(), None);
         Ok(AblationReference {
@@ -312,22 +295,15 @@ impl AblationReference {
     ) -> Result<ActReport, DiffusionError> {
         let m = &model.meta;
         let dim = m.config.gesture_dim;
-        let (da, dt) = (m.config.audio_dim, m.config.text_dim);
+        let da = m.config.audio_dim;
         let fps = m.representation.fps;
         let per_act = options.clips_per_act * ACTS;
         let total = self.windows.len();
         let mut collector = Collector::new();
         let mut confusion = vec![vec![0usize; ACTS]; ACTS];
-        let conditions_of = |w: &Window| Conditions {
-            frames: w.gesture.len() / dim - w.seed,
-            audio: w.audio[w.seed * da..].to_vec(),
-            text: w.text[w.seed * dt..].to_vec(),
-            act_clip: w.act_clip,
-            act_frames: w.act_frames[w.seed * ACTS..].to_vec(),
-        };
         for (i, w) in self.windows[..per_act].iter().enumerate() {
             let act = i % ACTS;
-            let conditions = conditions_of(w).with_act(TeachingAct::ALL[act]);
+            let conditions = Conditions::continuing(w).with_act(TeachingAct::ALL[act]);
             let sample = SampleOptions {
                 seed: options.sample.seed ^ i as u64,
                 ..options.sample.clone()
@@ -348,7 +324,7 @@ impl AblationReference {
             } else {
                 second
             };
-            let mut conditions = conditions_of(w);
+            let mut conditions = Conditions::continuing(w);
             let n = conditions.frames;
             let schedule: Vec<usize> = (0..n)
                 .map(|f| if f < n / 2 { first } else { second })

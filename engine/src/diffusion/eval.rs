@@ -6,7 +6,7 @@
 use super::DiffusionError;
 use super::file::RapidMotion;
 use super::sample::{Conditions, SampleOptions};
-use crate::corpus::{PackedCorpus, Window, WindowSampler};
+use crate::corpus::{PackedCorpus, WindowSampler};
 use crate::metrics::{ActRecogniser, gesture_trajectories, motion_stats, window_features};
 use crate::motion::detect_family;
 use crate::policy::TeachingAct;
@@ -67,11 +67,6 @@ fn step_norm(rows: &[f32], dim: usize, f: usize) -> f64 {
         .sqrt()
 }
 
-/// The tail (`length` frames after the seed) of a window's normalised gesture.
-fn tail(w: &Window, dim: usize) -> &[f32] {
-    &w.gesture[w.seed * dim..]
-}
-
 fn clip_jerk(model: &RapidMotion, rows: &[f32]) -> Result<f64, DiffusionError> {
     let clip = model.to_clip(rows)?;
     let roles = detect_family(clip.skeleton()).map_err(|e| DiffusionError::Input(e.to_string()))?;
@@ -100,18 +95,6 @@ pub fn evaluate(
     let train_sampler = WindowSampler::new(&train, m.length, m.seed_frames, options.seed)?;
     let test_sampler = WindowSampler::new(&test, m.length, m.seed_frames, options.seed)?;
     let mut rng = Rng::new(options.seed);
-    // A window's act: the one scheduled on most of its generated frames.
-    let label = |w: &Window| {
-        let mut counts = [0.0f32; ACTS];
-        for row in w.act_frames[w.seed * ACTS..].chunks(ACTS) {
-            for (c, v) in counts.iter_mut().zip(row) {
-                *c += v;
-            }
-        }
-        (0..ACTS)
-            .max_by(|&a, &b| counts[a].total_cmp(&counts[b]))
-            .unwrap_or(0)
-    };
     let mut features = Vec::new();
     let mut labels = Vec::new();
     let mut steps = Vec::new();
@@ -120,9 +103,9 @@ pub fn evaluate(
     // has barely seen an act could not name it in generated motion.
     for i in 0..options.training_windows.max(ACTS) {
         let w = train_sampler.draw_with_act(&mut rng, i % ACTS, 400);
-        let t = tail(&w, dim);
+        let t = w.generated_gesture(dim);
         features.push(window_features(t, dim));
-        labels.push(label(&w));
+        labels.push(w.main_act());
         for f in 1..t.len() / dim {
             steps.push(step_norm(t, dim, f));
         }
@@ -136,21 +119,11 @@ pub fn evaluate(
     let clips = options.clips.max(1);
     for i in 0..clips {
         let w = test_sampler.draw(&mut rng);
-        corpus_features.push(window_features(tail(&w, dim), dim));
-        corpus_labels.push(label(&w));
+        corpus_features.push(window_features(w.generated_gesture(dim), dim));
+        corpus_labels.push(w.main_act());
         let act = TeachingAct::ALL[i % ACTS];
         let s = w.seed;
-        let frames = w.gesture.len() / dim - s;
-        let da = m.config.audio_dim;
-        let dt = m.config.text_dim;
-        let conditions = Conditions {
-            frames,
-            audio: w.audio[s * da..].to_vec(),
-            text: w.text[s * dt..].to_vec(),
-            act_clip: w.act_clip,
-            act_frames: w.act_frames[s * ACTS..].to_vec(),
-        }
-        .with_act(act);
+        let conditions = Conditions::continuing(&w).with_act(act);
         let sample = SampleOptions {
             seed: options.sample.seed ^ i as u64,
             ..options.sample.clone()
@@ -167,7 +140,7 @@ pub fn evaluate(
         joined.extend_from_slice(&generated);
         seam += step_norm(&joined, dim, s);
         jerk_gen += clip_jerk(model, &generated)?;
-        jerk_corpus += clip_jerk(model, tail(&w, dim))?;
+        jerk_corpus += clip_jerk(model, w.generated_gesture(dim))?;
         progress(i + 1, clips);
     }
     steps.sort_by(f64::total_cmp);

@@ -481,6 +481,20 @@ impl Conditions {
         })
     }
 
+    /// The speech and acts of a corpus window after its seed prefix: what a model continuing
+    /// the window is conditioned on.
+    pub fn continuing(w: &crate::corpus::Window) -> Conditions {
+        let total = w.act_frames.len() / ACTS;
+        let (da, dt) = (w.audio.len() / total.max(1), w.text.len() / total.max(1));
+        Conditions {
+            frames: total - w.seed,
+            audio: w.audio[w.seed * da..].to_vec(),
+            text: w.text[w.seed * dt..].to_vec(),
+            act_clip: w.act_clip,
+            act_frames: w.act_frames[w.seed * ACTS..].to_vec(),
+        }
+    }
+
     /// The same speech with every frame and the clip set to one act (for controllability
     /// tests and the studio's act slider).
     pub fn with_act(&self, act: crate::policy::TeachingAct) -> Conditions {

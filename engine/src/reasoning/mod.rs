@@ -111,6 +111,20 @@ pub fn one_hot(act: TeachingAct) -> [f32; ACTS] {
     u
 }
 
+/// The act on most rows of one-hot act rows (`rows x ACTS`, a frame schedule); ties go to the
+/// later act, none to the first.
+pub fn main_act(rows: &[f32]) -> usize {
+    let mut counts = [0.0f32; ACTS];
+    for row in rows.chunks(ACTS) {
+        for (c, v) in counts.iter_mut().zip(row) {
+            *c += v;
+        }
+    }
+    (0..ACTS)
+        .max_by(|&a, &b| counts[a].total_cmp(&counts[b]))
+        .unwrap_or(0)
+}
+
 /// Lower-cased word without surrounding punctuation, for matching words across sources.
 pub fn normalise_word(word: &str) -> String {
     word.trim_matches(|c: char| !c.is_alphanumeric() && c != '\'')
@@ -210,6 +224,15 @@ impl Plan {
                     })
             })
             .collect()
+    }
+
+    /// The segments as one line, each behind its act: `[hint] Think about ... [explain] ...`.
+    pub fn tagged_text(&self) -> String {
+        self.segments
+            .iter()
+            .map(|s| format!("[{}] {}", s.act.name(), s.text))
+            .collect::<Vec<_>>()
+            .join(" ")
     }
 
     /// The clip-level act vector u: one-hot of the policy's act.
