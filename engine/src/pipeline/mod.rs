@@ -18,7 +18,7 @@ use crate::motion::{Clip, detect_family};
 use crate::policy::{AffectSample, Decision, Policy, TeachingAct, Thresholds};
 use crate::reasoning::{LlmConfig, LlmReasoner, Plan, Reasoner, Request, TemplateReasoner};
 use crate::robot::{Nao, RetargetConfig, Retargeted, Retargeter};
-use crate::speech::{Tts, Utterance, WordVectors};
+use crate::speech::{Tts, Utterance};
 
 pub use text_affect::{TextAffect, TextEstimate, WordAffect};
 
@@ -207,7 +207,6 @@ struct Partial {
 pub struct Session {
     config: SessionConfig,
     text_affect: TextAffect,
-    vectors: WordVectors,
     model: RapidMotion,
     nao: Nao,
     retargeter: Option<Retargeter>,
@@ -248,7 +247,6 @@ impl Session {
         Session {
             config,
             text_affect,
-            vectors: WordVectors::embedded(),
             model,
             nao,
             retargeter: None,
@@ -525,7 +523,7 @@ impl Session {
                         let c = Conditions::from_plan(
                             plan,
                             utterance,
-                            &self.vectors,
+                            self.text_affect.vectors(),
                             self.model.meta.representation.fps,
                         )
                         .map_err(|e| failed(Stage::Features)(e.to_string()))?;

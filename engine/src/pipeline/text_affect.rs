@@ -190,6 +190,11 @@ impl TextAffect {
         })
     }
 
+    /// The word vectors it reads (the pipeline's text features use the same ones).
+    pub fn vectors(&self) -> &WordVectors {
+        &self.vectors
+    }
+
     /// The model over the embedded GloVe subset.
     pub fn embedded() -> TextAffect {
         TextAffect::new(WordVectors::embedded())
