@@ -750,12 +750,12 @@ impl Studio {
             egui::Slider::new(&mut self.config.speed_fraction, 0.1..=2.0 / 3.0)
                 .text("velocity fraction"),
         );
-        changed |= r.drag_stopped() || (r.changed() && !r.dragged());
+        changed |= released(&r);
         let r = ui.add(
             egui::Slider::new(&mut self.config.default_hand_open, 0.0..=1.0)
                 .text("hand open (no fingers)"),
         );
-        changed |= r.drag_stopped() || (r.changed() && !r.dragged());
+        changed |= released(&r);
         changed |= ui
             .checkbox(&mut self.config.refine, "refine where limits bind")
             .changed();
@@ -772,31 +772,23 @@ impl Studio {
     /// fired update as the sliders and thresholds move.
     fn policy_ui(&mut self, ui: &mut egui::Ui) {
         ui.heading("Teaching-act policy");
-        let mut released = false;
-        let mut slider = |ui: &mut egui::Ui, value: &mut f64, range, text| {
-            let r = ui.add(egui::Slider::new(value, range).text(text));
-            released |= r.drag_stopped() || (r.changed() && !r.dragged());
+        let slider = |ui: &mut egui::Ui, value: &mut f64, range, text| {
+            released(&ui.add(egui::Slider::new(value, range).text(text)))
         };
-        let mut affect_released = false;
-        {
-            let mut s = |ui: &mut egui::Ui, value: &mut f64, range, text| {
-                let r = ui.add(egui::Slider::new(value, range).text(text));
-                affect_released |= r.drag_stopped() || (r.changed() && !r.dragged());
-            };
-            s(ui, &mut self.affect.0, -1.0..=1.0, "valence");
-            s(ui, &mut self.affect.1, 0.0..=1.0, "arousal");
-        }
+        let mut affect_released = slider(ui, &mut self.affect.0, -1.0..=1.0, "valence");
+        affect_released |= slider(ui, &mut self.affect.1, 0.0..=1.0, "arousal");
         let t = &mut self.thresholds;
-        slider(ui, &mut t.positive_valence, 0.0..=1.0, "positive valence");
-        slider(ui, &mut t.negative_valence, -1.0..=0.0, "negative valence");
-        slider(ui, &mut t.high_arousal, 0.0..=1.0, "high arousal");
-        slider(ui, &mut t.low_arousal, 0.0..=1.0, "low arousal");
+        let mut thresholds_released =
+            slider(ui, &mut t.positive_valence, 0.0..=1.0, "positive valence");
+        thresholds_released |= slider(ui, &mut t.negative_valence, -1.0..=0.0, "negative valence");
+        thresholds_released |= slider(ui, &mut t.high_arousal, 0.0..=1.0, "high arousal");
+        thresholds_released |= slider(ui, &mut t.low_arousal, 0.0..=1.0, "low arousal");
         ui.checkbox(
             &mut self.generation.use_sliders,
             "the sliders drive the generation",
         );
         if (affect_released && self.generation.use_sliders)
-            || (released && self.generated.is_some())
+            || (thresholds_released && self.generated.is_some())
         {
             self.generation.plan = None;
             self.request_generation();
@@ -837,7 +829,7 @@ impl Studio {
         let o = &mut self.generation.sample;
         let mut knob_released = false;
         let mut watch = |r: egui::Response| {
-            knob_released |= r.drag_stopped() || (r.changed() && !r.dragged());
+            knob_released |= released(&r);
         };
         watch(ui.add(egui::Slider::new(&mut o.steps, 1..=50).text("DDIM steps")));
         watch(ui.add(egui::Slider::new(&mut o.guidance, 1.0..=8.0).text("guidance")));
@@ -1202,6 +1194,12 @@ impl Studio {
             ui.ctx().request_repaint();
         }
     }
+}
+
+/// Whether a control was let go this frame: a drag ended, or a change not made by dragging
+/// (a click, the keyboard, typing): the moment a setting regenerates.
+fn released(r: &egui::Response) -> bool {
+    r.drag_stopped() || (r.changed() && !r.dragged())
 }
 
 fn retarget_job(path: PathBuf, clip: Arc<Clip>, nao: Nao, config: RetargetConfig) -> JobResult {
