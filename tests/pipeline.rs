@@ -129,3 +129,112 @@ fn bad_overrides_are_refused_with_the_stage_named() {
     let e = s.set_plan(Some(plan)).expect_err("a plan without segments");
     assert_eq!(e.stage, Stage::Reasoning);
 }
+
+/// A teacher's 20-second explanation: an authored plan, longer than the reasoners write.
+fn long_plan() -> engine::reasoning::Plan {
+    use engine::reasoning::{Plan, PlanSource, Segment};
+    let segment = |act: TeachingAct, text: &str| Segment {
+        act,
+        text: text.into(),
+    };
+    Plan::from_segments(
+        TeachingAct::Explain,
+        vec![
+            segment(
+                TeachingAct::Explain,
+                "A fraction names equal parts of one whole. The bottom number says how many \
+                 equal parts the whole is cut into, and the top number says how many of those \
+                 parts we take.",
+            ),
+            segment(TeachingAct::Checkin, "Does that match what you pictured?"),
+            segment(
+                TeachingAct::Hint,
+                "Think of a pizza cut into eight equal slices: three slices on your plate is \
+                 three eighths. You already used this idea in the last question.",
+            ),
+            segment(
+                TeachingAct::Challenge,
+                "Now say which is larger, three eighths or two fifths, and tell me why.",
+            ),
+        ],
+        PlanSource::Authored,
+    )
+    .expect("an authored plan may be long")
+}
+
+#[test]
+fn streaming_hands_over_the_motion_of_the_whole_run_window_by_window() {
+    use std::ops::ControlFlow;
+    let mut s = session();
+    s.set_learner_text("Can you explain fractions again?");
+    s.set_plan(Some(long_plan())).unwrap();
+    let batch = s.run().expect("batch run");
+    assert!(
+        batch.utterance.audio.duration() > 18.0,
+        "{} s",
+        batch.utterance.audio.duration()
+    );
+    let from = s.start_posture().unwrap();
+    let mut windows = Vec::new();
+    let streamed = s
+        .run_streaming(from, &mut |w| {
+            windows.push(w.clone());
+            ControlFlow::Continue(())
+        })
+        .expect("streamed run")
+        .expect("not stopped");
+    // The same motion, handed over in several contiguous pieces.
+    assert_eq!(
+        streamed.motion, batch.motion,
+        "streaming changed the motion"
+    );
+    assert_eq!(streamed.clip.values(), batch.clip.values());
+    assert!(windows.len() >= 4, "{} pieces", windows.len());
+    let mut next = 0;
+    for w in &windows {
+        assert_eq!(w.first_frame, next, "piece {} leaves a gap", w.index);
+        next += w.angles.len();
+    }
+    assert_eq!(next, batch.clip.frame_count());
+    // Each piece is safe from where the robot is when it starts, and together they are the
+    // outcome's trajectory.
+    let nao = s.nao().clone();
+    let mut at = from;
+    let mut all = Vec::new();
+    for w in &windows {
+        let t = w.trajectory(0.6).unwrap();
+        let v = engine::robot::check_continuation(&nao, at, &t, 1.0);
+        assert!(v.is_empty(), "piece {}: {:?}", w.index, v.first());
+        at = *w.angles.last().unwrap();
+        all.extend_from_slice(&w.angles);
+    }
+    assert_eq!(streamed.retargeted.trajectory.angles(), &all[..]);
+    assert!(check_trajectory(&nao, &streamed.retargeted.trajectory, 1.0).is_empty());
+    // The generated motion starts within a velocity step of the start posture, so the safety
+    // layer changes nothing that the batch run's did not: the postures are the batch's.
+    let worst = all
+        .iter()
+        .zip(batch.retargeted.trajectory.angles())
+        .flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs()))
+        .fold(0.0, f64::max);
+    assert!(
+        worst < 1e-9,
+        "streamed postures differ from the batch run by {worst}"
+    );
+
+    // Stopping after the first piece stops generation and leaves the motion out of date.
+    let mut count = 0;
+    s.set_sample_options(SampleOptions {
+        seed: 3,
+        ..s.config().sample.clone()
+    });
+    let stopped = s
+        .run_streaming(from, &mut |_| {
+            count += 1;
+            ControlFlow::Break(())
+        })
+        .unwrap();
+    assert!(stopped.is_none());
+    assert_eq!(count, 1);
+    assert!(s.outcome().is_none());
+}

@@ -137,3 +137,56 @@ fn bad_conditioning_and_mismatched_checkpoints_are_refused() {
     std::fs::write(&path, b"not a model").unwrap();
     assert!(RapidMotion::load(&path, &device).is_err());
 }
+
+#[test]
+fn a_streamed_piece_does_not_depend_on_speech_after_its_window() {
+    use std::ops::ControlFlow;
+    let model = RapidMotion::default_model(&default_device()).unwrap();
+    let m = &model.meta;
+    let frames = 3 * m.length;
+    let options = SampleOptions {
+        steps: 4,
+        ..SampleOptions::default()
+    };
+    let first_piece = |c: &Conditions| {
+        let mut piece = None;
+        model
+            .generate_streaming(c, None, &options, &mut |start, rows| {
+                piece = Some((start, rows.to_vec()));
+                ControlFlow::Break(())
+            })
+            .unwrap();
+        piece.unwrap()
+    };
+    let c = conditions(&model, frames, TeachingAct::Explain);
+    let mut changed = c.clone();
+    // Other speech and another act from the end of the first window on.
+    let later = conditions(&model, frames, TeachingAct::Challenge);
+    let (da, dt) = (m.config.audio_dim, m.config.text_dim);
+    let cut = m.length;
+    changed.audio[cut * da..].copy_from_slice(&later.audio[cut * da..]);
+    changed.text[cut * dt..].copy_from_slice(&later.text[cut * dt..]);
+    changed.act_frames[cut * 8..].copy_from_slice(&later.act_frames[cut * 8..]);
+    let (start, piece) = first_piece(&c);
+    let (_, piece_changed) = first_piece(&changed);
+    assert_eq!(start, 0);
+    let dim = m.config.gesture_dim;
+    assert!(
+        piece.len() / dim > m.length / 2,
+        "{} frames",
+        piece.len() / dim
+    );
+    assert!(piece.len() / dim < m.length);
+    assert_eq!(
+        piece, piece_changed,
+        "the first piece saw speech after its window"
+    );
+    // ...and it is the start of the whole motion.
+    let whole = model.generate(&changed, None, &options).unwrap();
+    assert_eq!(&whole[..piece.len()], &piece[..]);
+    assert_ne!(
+        model.generate(&c, None, &options).unwrap(),
+        whole,
+        "the later speech must change the later motion"
+    );
+}

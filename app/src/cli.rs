@@ -110,14 +110,9 @@ pub enum Command {
         #[arg(long, default_value = "en-us")]
         voice: String,
     },
-    /// Execute a NAO export (angleInterpolation or Bezier JSON) on a robot through qi.
-    Play {
-        /// The export to play.
-        file: PathBuf,
-        /// The robot's address.
-        #[arg(long, default_value = "tcp://127.0.0.1:9559")]
-        robot: String,
-    },
+    /// Deliver an utterance to NAO through qi: the speech and the gesture together, the motion
+    /// streamed window by window as it is generated (or play a NAO export file as it is).
+    Play(Box<crate::play::PlayArgs>),
 }
 
 /// `rgvlmd affect ...` commands.
@@ -312,7 +307,7 @@ pub fn run(cli: Cli) -> Result<()> {
         }
         Command::Demo(args) => crate::demo::run_demo(*args),
         Command::Eval(command) => crate::eval_cli::run(command),
-        Command::Play { file, robot } => crate::play::play(&file, &robot),
+        Command::Play(args) => crate::play::run_play(*args),
         Command::Affect(command) => crate::affect_cli::run(command),
         Command::Reason(command) => crate::speech_cli::run_reason(command),
         Command::Corpus(command) => crate::corpus_cli::run(command),

@@ -17,9 +17,10 @@ use crate::motion_cli::SampleArgs;
 pub const DEFAULT_LEARNER_TEXT: &str =
     "I think I finally get it, but that last fraction question was really hard.";
 
-/// Arguments of `rgvlmd demo`.
+/// What the chain answers and how: the learner's words, hand-set stages, the reasoner and
+/// the sampling knobs. Shared by `rgvlmd demo` and `rgvlmd play`.
 #[derive(Debug, clap::Args)]
-pub struct DemoArgs {
+pub struct LearnerArgs {
     /// What the learner said (default: a sentence about a hard fraction question).
     #[arg(long, conflicts_with = "text_file")]
     pub text: Option<String>,
@@ -36,12 +37,27 @@ pub struct DemoArgs {
     /// Arousal in [0, 1] instead of the text estimate (needs --valence).
     #[arg(long, requires = "valence")]
     pub arousal: Option<f64>,
+    /// A teaching plan (JSON, as `rgvlmd reason plan` or the studio writes it) to speak
+    /// instead of the reasoner's; `"source": {"kind": "authored"}` allows long scripts.
+    #[arg(long)]
+    pub plan: Option<PathBuf>,
     /// The lesson topic.
     #[arg(long, default_value = "fractions")]
     pub topic: String,
     /// Seed of the reasoner's wording.
     #[arg(long, default_value_t = 1)]
     pub reasoner_seed: u64,
+    #[command(flatten)]
+    pub knobs: SampleArgs,
+    #[command(flatten)]
+    pub server: crate::speech_cli::ServerArgs,
+}
+
+/// Arguments of `rgvlmd demo`.
+#[derive(Debug, clap::Args)]
+pub struct DemoArgs {
+    #[command(flatten)]
+    pub learner: LearnerArgs,
     /// Output folder.
     #[arg(long, default_value = "out")]
     pub out: PathBuf,
@@ -54,10 +70,6 @@ pub struct DemoArgs {
     /// Stream the recording to a running rerun viewer (default address) instead.
     #[arg(long)]
     pub rerun_connect: bool,
-    #[command(flatten)]
-    pub knobs: SampleArgs,
-    #[command(flatten)]
-    pub server: crate::speech_cli::ServerArgs,
 }
 
 /// Reads a learner's text file, refusing anything that is not UTF-8 with the byte offset.
@@ -90,8 +102,8 @@ pub fn peak_frame(outcome: &Outcome) -> usize {
         .map_or(0, |(i, _)| i)
 }
 
-/// Builds the session of the demo's arguments.
-pub fn demo_session(args: &DemoArgs) -> Result<Session> {
+/// Builds the session of the learner arguments.
+pub fn learner_session(args: &LearnerArgs) -> Result<Session> {
     let reasoner = match crate::speech_cli::llm_config(&args.server)? {
         Some(c) => ReasonerChoice::Llm(c),
         None => ReasonerChoice::Template,
@@ -125,6 +137,19 @@ pub fn demo_session(args: &DemoArgs) -> Result<Session> {
         })?;
         session.set_act(Some(act));
     }
+    if let Some(path) = &args.plan {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read {}", path.display()))?;
+        let plan: engine::reasoning::Plan = serde_json::from_str(&text).with_context(|| {
+            format!(
+                "{}: not a teaching plan (expected act, speech, segments, source)",
+                path.display()
+            )
+        })?;
+        session
+            .set_plan(Some(plan))
+            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    }
     Ok(session)
 }
 
@@ -132,7 +157,7 @@ pub fn demo_session(args: &DemoArgs) -> Result<Session> {
 pub fn run_demo(args: DemoArgs) -> Result<()> {
     let started = Instant::now();
     let (width, height) = crate::render::cli::parse_size(&args.size)?;
-    let mut session = demo_session(&args)?;
+    let mut session = learner_session(&args.learner)?;
     let setup = started.elapsed();
     let outcome = session.run()?;
     std::fs::create_dir_all(&args.out)

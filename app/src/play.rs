@@ -1,17 +1,102 @@
-//! `rgvlmd play`: executes a NAO export on a robot through the `qi` Python SDK, in a virtual
-//! environment this command creates on first use.
+//! `rgvlmd play`: delivers an utterance to NAO, speech and gesture together, through the `qi`
+//! Python SDK (in a virtual environment this command creates on first use).
+//!
+//! The motion is generated window by window and each window is sent the moment it is final,
+//! so the robot starts before the utterance is generated. This module decides every call and
+//! its time; `assets/nao/play_runner.py` only makes the calls (see its docstring for the
+//! protocol), and `--dry-run` prints them instead.
 
+use std::io::{BufRead, BufReader, Write};
+use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Child, ChildStdin, Command, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use anyhow::{Context, Result, bail};
-use engine::robot::{Nao, ensure_safe_for, parse_export};
+use engine::pipeline::{Session, StreamedWindow};
+use engine::robot::{ExportFormat, Nao, UPPER_BODY, ensure_safe_for, parse_export};
+use serde_json::{Value, json};
+
+use crate::demo::LearnerArgs;
 
 /// The runner script, embedded so the binary needs no files beside it.
 const RUNNER: &str = include_str!("../../assets/nao/play_runner.py");
 
 /// The `qi` release whose cp311 wheel is known to work.
 const QI_REQUIREMENT: &str = "qi==3.1.5";
+
+/// NAOqi's angleInterpolation eases in and out: its peak speed is taken as this many times the
+/// mean, as for the Bezier export, when the start and finish moves are timed.
+const EASED_PEAK: f64 = 1.5;
+
+/// Set by Ctrl-C (SIGINT) or SIGTERM: stop generating, stop the robot, report.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+/// Which voice speaks the utterance.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Voice {
+    /// The robot's own TTS: `ALTextToSpeech.say` with the plan's text.
+    Robot,
+    /// The project's synthesised WAV through `ALAudioPlayer` (word timings match the gesture).
+    Project,
+}
+
+/// What the robot does once the utterance is over or interrupted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Finish {
+    /// Back to the posture it had before, then its previous stiffness.
+    Previous,
+    /// `ALMotion.rest()`: the rest posture, stiffness off.
+    Rest,
+    /// Stay in the last posture with stiffness on.
+    Hold,
+}
+
+impl Finish {
+    fn name(self) -> &'static str {
+        match self {
+            Finish::Previous => "previous",
+            Finish::Rest => "rest",
+            Finish::Hold => "hold",
+        }
+    }
+}
+
+/// Arguments of `rgvlmd play`.
+#[derive(Debug, clap::Args)]
+pub struct PlayArgs {
+    /// A NAO export (angleInterpolation or Bezier JSON) to play as it is, instead of
+    /// generating an utterance.
+    pub file: Option<PathBuf>,
+    #[command(flatten)]
+    pub learner: LearnerArgs,
+    /// The robot's address.
+    #[arg(long, default_value = "tcp://127.0.0.1:9559")]
+    pub robot: String,
+    /// Who speaks: the robot's TTS, or the project's WAV through ALAudioPlayer.
+    #[arg(long, value_enum, default_value = "robot")]
+    pub voice: Voice,
+    /// Where the robot finds the WAV for `--voice project` (copy it there first, e.g. with
+    /// scp); default: the local path, right for a robot on this machine or a shared folder.
+    #[arg(long)]
+    pub robot_wav: Option<String>,
+    /// Seconds from the speech call to the first motion call: the robot's speech start-up
+    /// (negative: the motion starts first).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub speech_offset: f64,
+    /// What the robot does afterwards (default: previous for an utterance, hold for a file).
+    #[arg(long, value_enum)]
+    pub finish: Option<Finish>,
+    /// Print the calls and their times instead of connecting to a robot.
+    #[arg(long)]
+    pub dry_run: bool,
+    /// Write plan.json, speech.wav, nao.json (the whole delivered trajectory) and
+    /// windows.json (each call as sent) into this folder.
+    #[arg(long)]
+    pub save: Option<PathBuf>,
+}
 
 /// The cache folder shared with `scripts/setup.sh`.
 fn cache_dir() -> PathBuf {
@@ -75,42 +160,508 @@ pub fn qi_python() -> Result<PathBuf> {
     Ok(python)
 }
 
-/// Checks `file` against NAO's limits, then executes it on the robot at `url`.
-pub fn play(file: &Path, url: &str) -> Result<()> {
-    if !url.starts_with("tcp://") && !url.starts_with("tcps://") {
-        bail!("robot address must look like tcp://HOST:9559, found {url:?}");
+fn wall_now() -> f64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64())
+}
+
+/// One event line of the runner.
+#[derive(Debug, Clone)]
+struct Event {
+    kind: String,
+    fields: Value,
+}
+
+/// Where the calls go: the qi runner, or standard output for `--dry-run`.
+enum Sink {
+    Runner {
+        child: Child,
+        stdin: ChildStdin,
+        events: Receiver<Event>,
+        _script: tempfile::NamedTempFile,
+    },
+    DryRun {
+        begun: Option<Value>,
+        speech_at: f64,
+    },
+}
+
+impl Sink {
+    fn runner() -> Result<Sink> {
+        let python = qi_python()?;
+        let script = tempfile::Builder::new()
+            .prefix("rgvlmd-play")
+            .suffix(".py")
+            .tempfile()?;
+        std::fs::write(script.path(), RUNNER)?;
+        let mut child = Command::new(&python)
+            .arg(script.path())
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .with_context(|| format!("cannot run {}", python.display()))?;
+        let stdin = child.stdin.take().context("no pipe to the runner")?;
+        let stdout = child.stdout.take().context("no pipe from the runner")?;
+        let (send, events) = channel();
+        std::thread::spawn(move || {
+            for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+                let Some(body) = line.strip_prefix("RGVLMD ") else {
+                    continue;
+                };
+                if let Ok(fields) = serde_json::from_str::<Value>(body) {
+                    let kind = fields["event"].as_str().unwrap_or("").to_string();
+                    if send.send(Event { kind, fields }).is_err() {
+                        break;
+                    }
+                }
+            }
+        });
+        Ok(Sink::Runner {
+            child,
+            stdin,
+            events,
+            _script: script,
+        })
     }
+
+    /// Sends one protocol message (or prints the calls it stands for).
+    fn send(&mut self, message: &Value) -> Result<()> {
+        match self {
+            Sink::Runner { stdin, .. } => {
+                writeln!(stdin, "{message}")
+                    .and_then(|_| stdin.flush())
+                    .context("the qi runner stopped taking calls")?;
+            }
+            Sink::DryRun { begun, speech_at } => print_calls(message, begun, speech_at),
+        }
+        Ok(())
+    }
+}
+
+/// `--dry-run`: the calls a message makes, with their times from the synchronised start.
+fn print_calls(message: &Value, begun: &mut Option<Value>, speech_at: &mut f64) {
+    let joints = |v: &Value| v["names"].as_array().map_or(0, Vec::len);
+    match message["op"].as_str().unwrap_or("") {
+        "begin" => {
+            println!(
+                "dry run: calls to {}",
+                message["robot"].as_str().unwrap_or("?")
+            );
+            println!(
+                "  before  ALMotion.getAngles({} joints, True), getStiffnesses",
+                joints(message)
+            );
+            println!(
+                "  before  ALMotion.setStiffnesses({} joints, 1.0)",
+                joints(message)
+            );
+            if message["speech"]["service"] == "ALAudioPlayer" {
+                println!(
+                    "  before  ALAudioPlayer.loadFile({})",
+                    message["speech"]["path"]
+                );
+            }
+            if message["start"].is_array() {
+                println!(
+                    "  before  ALMotion.angleInterpolation({} joints -> the start posture, timed from the angles read)",
+                    joints(message)
+                );
+            }
+            *begun = Some(message.clone());
+        }
+        "speech" => {
+            if message["service"] == "ALAudioPlayer" {
+                println!("  before  ALAudioPlayer.loadFile({})", message["path"]);
+            }
+            *speech_at = message["at"].as_f64().unwrap_or(0.0);
+            if let Some(b) = begun.as_mut() {
+                b["speech"] = message.clone();
+            }
+        }
+        "window" => {
+            let at = message["at"].as_f64().unwrap_or(0.0);
+            if let Some(b) = begun.as_ref()
+                && b["speech"].is_object()
+                && *speech_at <= at
+                && *speech_at >= 0.0
+            {
+                match b["speech"]["service"].as_str() {
+                    Some("ALTextToSpeech") => {
+                        println!(
+                            "  {:7.3} s ALTextToSpeech.say({})",
+                            speech_at, b["speech"]["text"]
+                        )
+                    }
+                    _ => println!("  {:7.3} s ALAudioPlayer.play(the loaded WAV)", speech_at),
+                }
+                *speech_at = -1.0;
+            }
+            let (keys, last) = match message["kind"].as_str() {
+                Some("angleInterpolationBezier") => {
+                    let times = message["times"].as_array().cloned().unwrap_or_default();
+                    let keys = times.first().and_then(Value::as_array).map_or(0, Vec::len);
+                    let last = times
+                        .iter()
+                        .filter_map(|t| t.as_array()?.last()?.as_f64())
+                        .fold(0.0, f64::max);
+                    (keys, last)
+                }
+                _ => {
+                    let times = message["timeLists"].as_array().cloned().unwrap_or_default();
+                    let keys = times.first().and_then(Value::as_array).map_or(0, Vec::len);
+                    let last = times
+                        .iter()
+                        .filter_map(|t| t.as_array()?.last()?.as_f64())
+                        .fold(0.0, f64::max);
+                    (keys, last)
+                }
+            };
+            println!(
+                "  {:7.3} s ALMotion.{}(14 joints, {keys} keys over {last:.3} s) window {}",
+                at,
+                message["kind"].as_str().unwrap_or("?"),
+                message["index"]
+            );
+        }
+        "end" => {
+            let finish = begun
+                .as_ref()
+                .and_then(|b| b["finish"].as_str().map(str::to_string))
+                .unwrap_or_default();
+            match finish.as_str() {
+                "previous" => println!(
+                    "  after   ALMotion.angleInterpolation(back to the angles read before, eased), then setStiffnesses(the stiffnesses read before)"
+                ),
+                "rest" => println!("  after   ALMotion.rest()"),
+                _ => println!("  after   nothing: the last posture is held, stiffness on"),
+            }
+        }
+        _ => {}
+    }
+}
+
+/// The per-joint mean speeds (rad/s) the runner may use for its start and finish moves.
+fn safe_speeds(nao: &Nao, speed_fraction: f64) -> Vec<f64> {
+    nao.limits
+        .iter()
+        .map(|l| l.velocity * speed_fraction / EASED_PEAK)
+        .collect()
+}
+
+/// The `angleInterpolation` message of one streamed window, timed from the synchronised start.
+fn window_message(window: &StreamedWindow, motion_at: f64) -> Value {
+    let times = window.call_times();
+    json!({
+        "op": "window",
+        "index": window.index,
+        "at": motion_at + window.first_frame as f64 * window.frame_time,
+        "kind": "angleInterpolation",
+        "first_frame": window.first_frame,
+        "angleLists": (0..14).map(|j| window.angles.iter().map(|a| a[j]).collect::<Vec<f64>>()).collect::<Vec<_>>(),
+        "timeLists": vec![times; 14],
+    })
+}
+
+/// What the delivery ended with.
+struct Ending {
+    interrupted: Option<String>,
+    delivered: Value,
+}
+
+/// Waits for the runner's report, forwarding an interrupt, printing progress.
+fn wait_for_runner(sink: &mut Sink, request_wall: f64) -> Result<Ending> {
+    let Sink::Runner {
+        child,
+        stdin,
+        events,
+        ..
+    } = sink
+    else {
+        return Ok(Ending {
+            interrupted: None,
+            delivered: Value::Null,
+        });
+    };
+    let mut stop_sent = false;
+    loop {
+        if INTERRUPTED.load(Ordering::SeqCst) && !stop_sent {
+            stop_sent = true;
+            let _ = writeln!(stdin, "{}", json!({"op": "stop"})).and_then(|_| stdin.flush());
+        }
+        match events.recv_timeout(Duration::from_millis(20)) {
+            Ok(e) => match e.kind.as_str() {
+                "call" if e.fields["window"] == 0 => {
+                    let wall = e.fields["wall"].as_f64().unwrap_or(0.0);
+                    println!(
+                        "play: first motion window sent {:.0} ms after the request",
+                        (wall - request_wall) * 1000.0
+                    );
+                }
+                "done" => {
+                    let _ = child.wait();
+                    return Ok(Ending {
+                        interrupted: e.fields["interrupted"].as_str().map(str::to_string),
+                        delivered: e.fields["delivered"].clone(),
+                    });
+                }
+                "lost" | "error" => {
+                    let _ = child.wait();
+                    bail!(
+                        "delivery failed: {}; delivered so far: {}",
+                        e.fields["message"].as_str().unwrap_or("?"),
+                        e.fields["delivered"]
+                    );
+                }
+                _ => {}
+            },
+            Err(RecvTimeoutError::Timeout) => {}
+            Err(RecvTimeoutError::Disconnected) => {
+                let status = child.wait()?;
+                bail!("the qi runner ended ({status}) without reporting the delivery");
+            }
+        }
+    }
+}
+
+fn install_interrupt_handler() {
+    // A second handler cannot be installed in one process (tests call `play` once); ignore.
+    let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::SeqCst));
+}
+
+fn describe(delivered: &Value) -> String {
+    format!(
+        "{} window(s), {:.2} s of motion, speech {}",
+        delivered["windows"],
+        delivered["motion_seconds"].as_f64().unwrap_or(0.0),
+        if delivered["speech_started"] == true {
+            "started"
+        } else {
+            "not started"
+        }
+    )
+}
+
+/// Runs `rgvlmd play`.
+pub fn run_play(args: PlayArgs) -> Result<()> {
+    let request = Instant::now();
+    let request_wall = wall_now();
+    if !args.dry_run && !args.robot.starts_with("tcp://") && !args.robot.starts_with("tcps://") {
+        bail!(
+            "robot address must look like tcp://HOST:9559, found {:?}",
+            args.robot
+        );
+    }
+    if !args.speech_offset.is_finite() || args.speech_offset.abs() > 5.0 {
+        bail!(
+            "--speech-offset must be within [-5, 5] seconds, found {}",
+            args.speech_offset
+        );
+    }
+    install_interrupt_handler();
+    match &args.file {
+        Some(file) => play_file(&args, file, request_wall),
+        None => play_utterance(&args, request, request_wall),
+    }
+}
+
+fn open_sink(args: &PlayArgs) -> Result<Sink> {
+    if args.dry_run {
+        Ok(Sink::DryRun {
+            begun: None,
+            speech_at: 0.0,
+        })
+    } else {
+        Sink::runner()
+    }
+}
+
+/// Plays an export file as it is: checked against NAO's limits first.
+fn play_file(args: &PlayArgs, file: &Path, request_wall: f64) -> Result<()> {
     let text =
         std::fs::read_to_string(file).with_context(|| format!("cannot read {}", file.display()))?;
     let (trajectory, format) = parse_export(&text, &file.display().to_string())?;
     let nao = Nao::embedded()?;
     ensure_safe_for(&nao, &trajectory, format)?;
-    let python = qi_python()?;
-    let runner = tempfile::Builder::new()
-        .prefix("rgvlmd-play")
-        .suffix(".py")
-        .tempfile()?;
-    std::fs::write(runner.path(), RUNNER)?;
+    let mut sink = open_sink(args)?;
     println!(
-        "play: {} keys over {:.2} s ({format:?}) -> {url}",
+        "play: {} keys over {:.2} s ({format:?}) -> {}",
         trajectory.times().len(),
-        trajectory.duration()
+        trajectory.duration(),
+        args.robot
     );
-    let out = Command::new(&python)
-        .arg(runner.path())
-        .arg(url)
-        .arg(file)
-        .output()
-        .context("cannot run the qi runner")?;
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    if !out.status.success() {
-        let stderr = String::from_utf8_lossy(&out.stderr);
-        let reason: Vec<&str> = stderr.lines().filter(|l| !l.starts_with('[')).collect();
-        bail!("delivery to {url} failed: {}", reason.join(" "));
+    let call: Value = serde_json::from_str(&text)?;
+    let finish = args.finish.unwrap_or(Finish::Hold);
+    sink.send(&json!({
+        "op": "begin",
+        "robot": args.robot,
+        "names": UPPER_BODY,
+        "start": Value::Null,
+        "velocity": safe_speeds(&nao, trajectory.speed_fraction().clamp(0.05, 1.0)),
+        "finish": finish.name(),
+    }))?;
+    let mut window = json!({"op": "window", "index": 0, "at": 0.0});
+    if format == ExportFormat::Bezier {
+        window["kind"] = json!("angleInterpolationBezier");
+        window["names"] = call["names"].clone();
+        window["times"] = call["times"].clone();
+        window["keys"] = call["keys"].clone();
+    } else {
+        window["kind"] = json!("angleInterpolation");
+        window["names"] = call["names"].clone();
+        window["angleLists"] = call["angleLists"].clone();
+        window["timeLists"] = call["timeLists"].clone();
     }
-    match stdout.lines().find_map(|l| l.strip_prefix("RGVLMD_PLAYED")) {
-        Some(summary) => println!("play: delivered {summary}"),
-        None => bail!("the qi runner finished without reporting delivery"),
+    sink.send(&window)?;
+    sink.send(&json!({"op": "end"}))?;
+    let ending = wait_for_runner(&mut sink, request_wall)?;
+    report_ending(&ending)
+}
+
+fn report_ending(ending: &Ending) -> Result<()> {
+    if ending.delivered.is_null() {
+        return Ok(());
+    }
+    match &ending.interrupted {
+        Some(why) => {
+            println!(
+                "play: {why}; stopped the robot after {}",
+                describe(&ending.delivered)
+            );
+            std::process::exit(130);
+        }
+        None => println!("play: delivered {}", describe(&ending.delivered)),
     }
     Ok(())
+}
+
+/// Generates an utterance and delivers it window by window.
+fn play_utterance(args: &PlayArgs, request: Instant, request_wall: f64) -> Result<()> {
+    // The runner starts (Python, qi, the connection) while the models load.
+    let mut sink = open_sink(args)?;
+    let mut session: Session = crate::demo::learner_session(&args.learner)?;
+    let nao = session.nao().clone();
+    let speed_fraction = session.config().retarget.speed_fraction;
+    let start = session.start_posture()?;
+    let finish = args.finish.unwrap_or(Finish::Previous);
+    // The robot gets ready (stiffness, start posture) while the speech is synthesised.
+    sink.send(&json!({
+        "op": "begin",
+        "robot": args.robot,
+        "names": UPPER_BODY,
+        "start": start,
+        "velocity": safe_speeds(&nao, speed_fraction),
+        "finish": finish.name(),
+    }))?;
+    let (plan, utterance) = session.prepare()?;
+    let prepared = request.elapsed();
+    let save = args.save.clone();
+    if let Some(dir) = &save {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let plan_json = serde_json::to_string_pretty(&plan)?;
+        engine::io::write_atomic(&dir.join("plan.json"), plan_json.as_bytes())
+            .with_context(|| format!("cannot write {}", dir.join("plan.json").display()))?;
+    }
+    // The WAV the robot plays: in the save folder, or a temporary file kept to the end.
+    let mut _temporary_wav = None;
+    let (speech_at, motion_at) = if args.speech_offset >= 0.0 {
+        (0.0, args.speech_offset)
+    } else {
+        (-args.speech_offset, 0.0)
+    };
+    let speech = match args.voice {
+        Voice::Robot => {
+            json!({"op": "speech", "at": speech_at, "service": "ALTextToSpeech", "text": plan.speech})
+        }
+        Voice::Project => {
+            let local = match &save {
+                Some(dir) => dir.join("speech.wav"),
+                None => {
+                    let file = tempfile::Builder::new()
+                        .prefix("rgvlmd-speech")
+                        .suffix(".wav")
+                        .tempfile()?;
+                    let path = file.path().to_path_buf();
+                    _temporary_wav = Some(file);
+                    path
+                }
+            };
+            engine::speech::write_wav(&local, &utterance.audio)?;
+            let path = match &args.robot_wav {
+                Some(p) => p.clone(),
+                None => std::fs::canonicalize(&local)?.display().to_string(),
+            };
+            json!({"op": "speech", "at": speech_at, "service": "ALAudioPlayer", "path": path})
+        }
+    };
+    if let (Some(dir), Voice::Robot) = (&save, args.voice) {
+        engine::speech::write_wav(&dir.join("speech.wav"), &utterance.audio)?;
+    }
+    sink.send(&speech)?;
+    println!(
+        "play: {} ({:.2} s of speech, {}); plan ready after {:.0} ms",
+        plan.act.name(),
+        utterance.audio.duration(),
+        match args.voice {
+            Voice::Robot => "robot voice",
+            Voice::Project => "project voice",
+        },
+        prepared.as_secs_f64() * 1000.0
+    );
+    let mut sent: Vec<Value> = Vec::new();
+    let mut send_error = None;
+    let outcome = session.run_streaming(start, &mut |window| {
+        if INTERRUPTED.load(Ordering::SeqCst) {
+            return ControlFlow::Break(());
+        }
+        let message = window_message(window, motion_at);
+        if let Err(e) = sink.send(&message) {
+            send_error = Some(e);
+            return ControlFlow::Break(());
+        }
+        if window.index == 0 {
+            println!(
+                "play: first window ({} frames) generated {:.0} ms after the request",
+                window.angles.len(),
+                (prepared + window.ready_after).as_secs_f64() * 1000.0
+            );
+        }
+        sent.push(message);
+        ControlFlow::Continue(())
+    })?;
+    if let Some(e) = send_error {
+        let ending = wait_for_runner(&mut sink, request_wall);
+        return Err(e.context(match ending {
+            Err(reason) => format!("{reason:#}"),
+            Ok(_) => "the runner stopped early".into(),
+        }));
+    }
+    let generated = request.elapsed();
+    match &outcome {
+        Some(_) => {
+            println!(
+                "play: all {} windows generated {:.0} ms after the request",
+                sent.len(),
+                generated.as_secs_f64() * 1000.0
+            );
+            sink.send(&json!({"op": "end"}))?;
+        }
+        None => {
+            let _ = sink.send(&json!({"op": "stop"}));
+        }
+    }
+    if let (Some(dir), Some(outcome)) = (&save, &outcome) {
+        let windows = serde_json::to_string(&sent)?;
+        engine::io::write_atomic(&dir.join("windows.json"), windows.as_bytes())
+            .with_context(|| format!("cannot write {}", dir.join("windows.json").display()))?;
+        engine::robot::export_file(
+            &nao,
+            &outcome.retargeted.trajectory,
+            ExportFormat::Naoqi,
+            &dir.join("nao.json"),
+        )?;
+    }
+    let ending = wait_for_runner(&mut sink, request_wall)?;
+    report_ending(&ending)
 }

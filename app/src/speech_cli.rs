@@ -203,7 +203,7 @@ pub fn run_reason(command: ReasonCommand) -> Result<()> {
                             reasons.push(reason.clone());
                         }
                     }
-                    PlanSource::Template => {}
+                    PlanSource::Template | PlanSource::Authored => {}
                 }
                 if let AnyReasoner::Llm(r) = &reasoner {
                     for a in &r.last_attempts {

@@ -1,5 +1,8 @@
-//! `rgvlmd play` against a loopback qi stand-in of NAO whose ALMotion records its calls: the
-//! exact names, angles and times of the export arrive. CI provides Python with `qi`.
+//! `rgvlmd play` against a loopback qi stand-in of NAO whose ALMotion, ALTextToSpeech and
+//! ALAudioPlayer record their calls with timestamps: an export arrives exactly; an utterance
+//! arrives as speech and motion started together, window by window, with the angles the demo
+//! shows; an interrupt stops the robot and brings it back; a lost robot is reported. CI
+//! provides Python with `qi`.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -74,6 +77,25 @@ fn sample() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/motion/mocapbank_sample.bvh")
 }
 
+fn calls_of(standin: &StandIn) -> Vec<serde_json::Value> {
+    let text = std::fs::read_to_string(&standin.log).unwrap_or_else(|_| "[]".into());
+    serde_json::from_str::<serde_json::Value>(&text)
+        .unwrap()
+        .as_array()
+        .unwrap()
+        .clone()
+}
+
+/// A streamed window's call: angleInterpolation with one time list per joint (the start and
+/// finish moves have one time for all joints).
+fn is_window(call: &serde_json::Value) -> bool {
+    call["method"] == "angleInterpolation" && call["args"][2][0].is_array()
+}
+
+fn is_move(call: &serde_json::Value) -> bool {
+    call["method"] == "angleInterpolation" && call["args"][2].is_number()
+}
+
 fn rgvlmd(args: &[&str], python: &Path) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_rgvlmd"))
         .args(args)
@@ -120,10 +142,7 @@ fn play_delivers_the_exact_export_to_almotion() {
             "{stdout}{}",
             String::from_utf8_lossy(&out.stderr)
         );
-        assert!(
-            stdout.contains(&format!("\"call\": \"{method}\"")),
-            "{stdout}"
-        );
+        assert!(stdout.contains("play: delivered 1 window(s)"), "{stdout}");
 
         let sent: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(&export).unwrap()).unwrap();
@@ -244,5 +263,317 @@ fn play_refuses_unsafe_and_malformed_files_before_connecting() {
             && stderr.contains("garbage.json")
             && stderr.contains("angleInterpolation"),
         "{stderr}"
+    );
+}
+
+#[test]
+fn an_utterance_arrives_as_speech_and_motion_started_together() {
+    let Some(python) = python_with_qi() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let standin = start_standin(&python, dir.path());
+    let demo = dir.path().join("demo");
+    let out = rgvlmd(&["demo", "--out", demo.to_str().unwrap()], &python);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let save = dir.path().join("played");
+    let offset = 0.3;
+    let out = rgvlmd(
+        &[
+            "play",
+            "--robot",
+            &standin.url,
+            "--speech-offset",
+            &offset.to_string(),
+            "--save",
+            save.to_str().unwrap(),
+        ],
+        &python,
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("play: delivered"), "{stdout}");
+    let calls = calls_of(&standin);
+    let method = |c: &serde_json::Value| c["method"].as_str().unwrap_or("").to_string();
+    let position = |name: &str| calls.iter().position(|c| method(c) == name);
+
+    // The exact text of the plan, the same as the demo's.
+    let plan: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(demo.join("plan.json")).unwrap()).unwrap();
+    let say = position("say").expect("no say call");
+    assert_eq!(calls[say]["args"][0], plan["speech"]);
+
+    // The exact angles of the demo's export, window by window, times from the call.
+    let windows: Vec<&serde_json::Value> = calls.iter().filter(|c| is_window(c)).collect();
+    assert!(!windows.is_empty());
+    let demo_call: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(demo.join("nao.json")).unwrap()).unwrap();
+    for j in 0..14 {
+        let streamed: Vec<f64> = windows
+            .iter()
+            .flat_map(|w| w["args"][1][j].as_array().unwrap().iter())
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        let shown: Vec<f64> = demo_call["angleLists"][j]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        assert_eq!(streamed, shown, "joint {j} differs from the demo's export");
+    }
+    assert!((windows[0]["args"][2][0][0].as_f64().unwrap() - 1.0 / 30.0).abs() < 1e-12);
+
+    // Speech and the first window start together, the motion `offset` later.
+    let first_motion = windows[0]["time"].as_f64().unwrap();
+    let lag = first_motion - calls[say]["time"].as_f64().unwrap() - offset;
+    assert!(
+        lag.abs() <= 0.05,
+        "motion started {lag:+.3} s off the offset"
+    );
+
+    // Safe start: stiffness on and the start posture reached before anything is said.
+    let stiff = calls
+        .iter()
+        .position(|c| method(c) == "setStiffnesses" && c["args"][1] == 1.0)
+        .expect("stiffness must be switched on");
+    let start_move = calls.iter().position(is_move).expect("no start move");
+    assert!(position("getAngles").unwrap() < stiff && stiff < start_move && start_move < say);
+    // Safe finish: back to the angles read at the start (the stand-in's zeros), then the
+    // stiffness read at the start (0), as the very last call.
+    let back = calls.iter().rposition(is_move).unwrap();
+    assert!(back > start_move);
+    assert!(
+        calls[back]["args"][1]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|v| v == 0.0)
+    );
+    let last = calls.last().unwrap();
+    assert_eq!(method(last), "setStiffnesses");
+    assert!(last["args"][1].as_array().unwrap().iter().all(|v| v == 0.0));
+    assert!(!calls.iter().any(|c| method(c) == "killTasksUsingResources"));
+}
+
+/// A teacher's 20-second explanation as an authored plan file.
+fn write_long_plan(path: &Path) {
+    let segments = [
+        (
+            "explain",
+            "A fraction names equal parts of one whole. The bottom number says how many equal \
+             parts the whole is cut into, and the top number says how many of those parts we take.",
+        ),
+        ("checkin", "Does that match what you pictured?"),
+        (
+            "hint",
+            "Think of a pizza cut into eight equal slices: three slices on your plate is three \
+             eighths. You already used this idea in the last question.",
+        ),
+        (
+            "challenge",
+            "Now say which is larger, three eighths or two fifths, and tell me why.",
+        ),
+    ];
+    let speech: Vec<&str> = segments.iter().map(|s| s.1).collect();
+    let plan = serde_json::json!({
+        "act": "explain",
+        "speech": speech.join(" "),
+        "segments": segments.iter().map(|(a, t)| serde_json::json!({"act": a, "text": t})).collect::<Vec<_>>(),
+        "source": {"kind": "authored"},
+    });
+    std::fs::write(path, plan.to_string()).unwrap();
+}
+
+fn wait_for(
+    standin: &StandIn,
+    what: impl Fn(&[serde_json::Value]) -> bool,
+) -> Vec<serde_json::Value> {
+    for _ in 0..600 {
+        let calls = calls_of(standin);
+        if what(&calls) {
+            return calls;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    panic!(
+        "the stand-in never saw the expected calls: {:?}",
+        calls_of(standin)
+    );
+}
+
+#[test]
+fn interrupting_a_long_utterance_stops_the_robot_and_brings_it_back() {
+    let Some(python) = python_with_qi() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let standin = start_standin(&python, dir.path());
+    let plan = dir.path().join("long.json");
+    write_long_plan(&plan);
+    let save = dir.path().join("played");
+    let requested = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_secs_f64();
+    let child = Command::new(env!("CARGO_BIN_EXE_rgvlmd"))
+        .args([
+            "play",
+            "--plan",
+            plan.to_str().unwrap(),
+            "--voice",
+            "project",
+        ])
+        .args(["--robot", &standin.url, "--save", save.to_str().unwrap()])
+        .env("RGVLMD_QI_PYTHON", &python)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let calls = wait_for(&standin, |calls| calls.iter().any(is_window));
+    let first = calls.iter().find(|c| is_window(c)).unwrap();
+    eprintln!(
+        "first motion window reached the stand-in {:.0} ms after the request",
+        (first["time"].as_f64().unwrap() - requested) * 1000.0
+    );
+    // The project's voice: the saved WAV, loaded before and played at the start.
+    let load = calls.iter().find(|c| c["method"] == "loadFile").unwrap();
+    let wav = Path::new(load["args"][0].as_str().unwrap());
+    assert_eq!(wav.file_name().unwrap(), "speech.wav");
+    let audio = engine::speech::read_wav(wav).unwrap();
+    assert!(audio.duration() > 18.0, "{} s of speech", audio.duration());
+    assert!(calls.iter().any(|c| c["method"] == "play"));
+
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let out = child.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(
+        out.status.code(),
+        Some(130),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("interrupted; stopped the robot after"),
+        "{stdout}"
+    );
+
+    let calls = calls_of(&standin);
+    let method = |c: &serde_json::Value| c["method"].as_str().unwrap_or("").to_string();
+    let kill = calls
+        .iter()
+        .position(|c| method(c) == "killTasksUsingResources")
+        .expect("the motion must be stopped");
+    let stop_move = calls.iter().position(|c| method(c) == "stopMove").unwrap();
+    let audio_stop = calls.iter().position(|c| method(c) == "stopAll").unwrap();
+    let last_window = calls.iter().rposition(is_window).unwrap();
+    assert!(last_window < kill && kill < stop_move && stop_move < audio_stop);
+    // Well short of the utterance: 20 s of motion is at least five windows.
+    let sent = calls.iter().filter(|c| is_window(c)).count();
+    assert!(
+        sent < 5,
+        "{sent} windows reached the robot before the interrupt"
+    );
+    // Back to the posture read at the start with stiffness still on, then the old stiffness.
+    let back = calls.iter().rposition(is_move).unwrap();
+    assert!(back > audio_stop);
+    assert!(
+        calls[back]["args"][1]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|v| v == 0.0)
+    );
+    let last = calls.last().unwrap();
+    assert_eq!(method(last), "setStiffnesses");
+    assert!(last["args"][1].as_array().unwrap().iter().all(|v| v == 0.0));
+}
+
+#[test]
+fn a_lost_robot_is_reported_with_what_was_delivered() {
+    let Some(python) = python_with_qi() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let mut standin = start_standin(&python, dir.path());
+    let plan = dir.path().join("long.json");
+    write_long_plan(&plan);
+    let child = Command::new(env!("CARGO_BIN_EXE_rgvlmd"))
+        .args([
+            "play",
+            "--plan",
+            plan.to_str().unwrap(),
+            "--robot",
+            &standin.url,
+        ])
+        .env("RGVLMD_QI_PYTHON", &python)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_for(&standin, |calls| calls.iter().any(is_window));
+    standin.child.kill().unwrap();
+    standin.child.wait().unwrap();
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        stderr.contains("delivery failed") && stderr.contains("\"windows\":1"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn a_dry_run_prints_the_calls_and_their_times() {
+    let python = PathBuf::from("/nonexistent/python");
+    let out = rgvlmd(
+        &[
+            "play",
+            "--dry-run",
+            "--speech-offset",
+            "0.25",
+            "--text",
+            "I think I finally get it, but that last fraction question was really hard.",
+        ],
+        &python,
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let say = stdout
+        .lines()
+        .find(|l| l.contains("ALTextToSpeech.say("))
+        .expect("no say");
+    assert!(say.trim_start().starts_with("0.000 s"), "{say}");
+    let first = stdout
+        .lines()
+        .find(|l| l.contains("window 0"))
+        .expect("no window 0");
+    assert!(
+        first
+            .trim_start()
+            .starts_with("0.250 s ALMotion.angleInterpolation"),
+        "{first}"
+    );
+    assert!(stdout.contains("start posture"), "{stdout}");
+    assert!(
+        stdout.contains("back to the angles read before"),
+        "{stdout}"
     );
 }

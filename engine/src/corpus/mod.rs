@@ -12,7 +12,7 @@ pub use beat::{BeatClip, BeatReport, ClipName, read_beat};
 pub use labels::{ActLabels, ActPatterns};
 pub use pack::{
     PackedClip, PackedCorpus, Representation, SpeechRows, Window, WindowSampler, decode_gesture,
-    gesture_joint_indices, pack_corpus, read_packed, speech_rows,
+    decode_gesture_after, gesture_joint_indices, pack_corpus, read_packed, speech_rows,
 };
 pub use synth::{GestureStyles, SynthConfig, synthesize_corpus};
 

@@ -150,6 +150,19 @@ pub fn decode_gesture(
     rows: &[f32],
     frame_time: f64,
 ) -> Result<Clip, CorpusError> {
+    decode_gesture_after(skeleton, joints, rows, frame_time, None)
+}
+
+/// [`decode_gesture`] of frames that continue `previous` (the last decoded BVH frame, channel
+/// values): Euler angles stay on the branch nearest the previous frame's, so decoding a motion
+/// piece by piece gives the same clip as decoding it whole.
+pub fn decode_gesture_after(
+    skeleton: &Skeleton,
+    joints: &[usize],
+    rows: &[f32],
+    frame_time: f64,
+    previous: Option<&[f64]>,
+) -> Result<Clip, CorpusError> {
     let dm = joints.len() * 6 + 3;
     if rows.is_empty() || !rows.len().is_multiple_of(dm) {
         return Err(CorpusError::Layout {
@@ -161,7 +174,7 @@ pub fn decode_gesture(
     let root = joints.first().copied().unwrap_or(0);
     let origin = local_transform(skeleton, root, &rest).0;
     let mut values: Vec<f64> = Vec::with_capacity(rows.len() / dm * rest.len());
-    let mut previous: Option<Vec<f64>> = None;
+    let mut previous: Option<Vec<f64>> = previous.map(<[f64]>::to_vec);
     for row in rows.chunks(dm) {
         let mut frame = rest.clone();
         for (g, &j) in joints.iter().enumerate() {

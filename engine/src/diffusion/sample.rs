@@ -3,6 +3,8 @@
 //! the act signal, and long utterances window by window with the seed carried over and a
 //! cross-fade, as DiffuseStyleGesture+ does. Decoding gives a BVH clip on the corpus skeleton.
 
+use std::ops::ControlFlow;
+
 use burn::tensor::Tensor;
 
 use super::DiffusionError;
@@ -10,7 +12,7 @@ use super::file::RapidMotion;
 use super::model::{ActInput, Conditioning, DenoiserInput};
 use super::schedule::NoiseSchedule;
 use super::train::{condition_rows, seed_channel, tensor2, tensor3};
-use crate::corpus::{decode_gesture, gesture_joint_indices};
+use crate::corpus::{decode_gesture_after, gesture_joint_indices};
 use crate::motion::{Clip, parse_bvh};
 use crate::reasoning::ACTS;
 use crate::rng::Rng;
@@ -279,6 +281,21 @@ impl RapidMotion {
         seed: Option<&[f32]>,
         options: &SampleOptions,
     ) -> Result<Vec<f32>, DiffusionError> {
+        self.generate_streaming(c, seed, options, &mut |_, _| ControlFlow::Continue(()))
+    }
+
+    /// Generates like [`RapidMotion::generate`], handing over each run of frames as soon as no
+    /// later window can change it (the cross-fade and the smoothing filter reach back a few
+    /// frames): `on_final(first_frame, rows)`. The runs cover every frame once, in order, and
+    /// are exactly the frames `generate` returns. Breaking from `on_final` stops generation;
+    /// the frames handed over so far are returned.
+    pub fn generate_streaming(
+        &self,
+        c: &Conditions,
+        seed: Option<&[f32]>,
+        options: &SampleOptions,
+        on_final: &mut dyn FnMut(usize, &[f32]) -> ControlFlow<()>,
+    ) -> Result<Vec<f32>, DiffusionError> {
         self.check_conditions(c)?;
         let m = &self.meta;
         let dm = m.config.gesture_dim;
@@ -300,7 +317,6 @@ impl RapidMotion {
             }
             None => vec![0.0; s * dm],
         };
-        let first_seed = seed.clone();
         let rows = condition_rows(
             &c.audio,
             &c.text,
@@ -309,7 +325,11 @@ impl RapidMotion {
             &m.condition_std,
         );
         let dc = m.config.audio_dim + m.config.text_dim;
-        let mut out = vec![0.0f32; c.frames * dm];
+        // The first seed, then the raw output: the smoothing filter's input.
+        let mut joined = seed.clone();
+        joined.resize((s + c.frames) * dm, 0.0);
+        let radius = smoothing_radius(options.smoothing);
+        let mut emitted = 0usize;
         let mut start = 0usize;
         let mut written = 0usize;
         let mut index = 0u64;
@@ -333,6 +353,7 @@ impl RapidMotion {
                 &mut rng,
             );
             inertialize(&mut window, dm, s, options.seam_blend);
+            let out = &mut joined[s * dm..];
             for j in 0..l {
                 let f = start + j;
                 if f >= c.frames {
@@ -350,25 +371,35 @@ impl RapidMotion {
                 }
             }
             written = (start + l).min(c.frames);
-            if written >= c.frames {
+            let done = written >= c.frames;
+            // Frames before the next window's cross-fade are final; smoothing needs `radius`
+            // final frames after each one.
+            let ready = if done {
+                c.frames
+            } else {
+                (written - fade).saturating_sub(radius)
+            };
+            if ready > emitted {
+                let chunk = smooth_range(&joined, dm, options.smoothing, s + emitted, s + ready);
+                let first = emitted;
+                emitted = ready;
+                if on_final(first, &chunk).is_break() {
+                    break;
+                }
+            }
+            if done {
                 break;
             }
             start = written - fade;
             seed = (0..s)
                 .flat_map(|k| {
                     let f = (start + k).saturating_sub(s);
-                    out[f * dm..(f + 1) * dm].to_vec()
+                    joined[(s + f) * dm..(s + f + 1) * dm].to_vec()
                 })
                 .collect();
             index += 1;
         }
-        if options.smoothing > 0.0 {
-            let mut joined = first_seed;
-            joined.extend_from_slice(&out);
-            let smoothed = smooth(&joined, dm, options.smoothing);
-            out.copy_from_slice(&smoothed[s * dm..]);
-        }
-        Ok(out)
+        Ok(smooth_range(&joined, dm, options.smoothing, s, s + emitted))
     }
 
     /// Undoes the corpus normalisation.
@@ -391,6 +422,17 @@ impl RapidMotion {
 
     /// Decodes normalised generated motion to a clip on the corpus skeleton.
     pub fn to_clip(&self, rows: &[f32]) -> Result<Clip, DiffusionError> {
+        self.to_clip_after(rows, None)
+    }
+
+    /// Decodes normalised motion that continues the BVH frame `previous` (channel values), as
+    /// streaming does piece by piece: the pieces join into the clip [`RapidMotion::to_clip`]
+    /// gives for the whole.
+    pub fn to_clip_after(
+        &self,
+        rows: &[f32],
+        previous: Option<&[f64]>,
+    ) -> Result<Clip, DiffusionError> {
         let header = &self.meta.skeleton_bvh;
         let skeleton_clip = parse_bvh(header.as_bytes(), "the model's skeleton")
             .map_err(|e| DiffusionError::Input(e.to_string()))?;
@@ -398,11 +440,12 @@ impl RapidMotion {
         let joints = gesture_joint_indices(skeleton).map_err(|name| {
             DiffusionError::Input(format!("the model's skeleton has no {name} joint"))
         })?;
-        Ok(decode_gesture(
+        Ok(decode_gesture_after(
             skeleton,
             &joints,
             &self.denormalise(rows),
             1.0 / self.meta.representation.fps,
+            previous,
         )?)
     }
 }
@@ -429,20 +472,34 @@ fn inertialize(window: &mut [f32], dim: usize, seed: usize, blend: usize) {
     }
 }
 
-/// A Gaussian filter along time, column by column, edges held.
-fn smooth(rows: &[f32], dim: usize, sigma: f32) -> Vec<f32> {
+/// Frames on each side that the smoothing filter of standard deviation `sigma` reads.
+fn smoothing_radius(sigma: f32) -> usize {
+    if sigma > 0.0 {
+        (3.0 * sigma).ceil() as usize
+    } else {
+        0
+    }
+}
+
+/// Frames `from..to` of a Gaussian filter along time, column by column, edges held (a copy
+/// when `sigma` is 0): only rows within the filter's radius of the range are read.
+fn smooth_range(rows: &[f32], dim: usize, sigma: f32, from: usize, to: usize) -> Vec<f32> {
+    if sigma <= 0.0 {
+        return rows[from * dim..to * dim].to_vec();
+    }
     let frames = rows.len() / dim;
-    let radius = (3.0 * sigma).ceil() as isize;
+    let radius = smoothing_radius(sigma) as isize;
     let weights: Vec<f32> = (-radius..=radius)
         .map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp())
         .collect();
     let total: f32 = weights.iter().sum();
-    let mut out = vec![0.0; rows.len()];
-    for f in 0..frames {
+    let mut out = vec![0.0; (to - from) * dim];
+    for f in from..to {
+        let o = (f - from) * dim;
         for (i, w) in weights.iter().enumerate() {
             let g = (f as isize + i as isize - radius).clamp(0, frames as isize - 1) as usize;
             for k in 0..dim {
-                out[f * dim + k] += w / total * rows[g * dim + k];
+                out[o + k] += w / total * rows[g * dim + k];
             }
         }
     }
@@ -598,14 +655,14 @@ mod tests {
         let dim = 1;
         let constant = vec![3.0f32; 30];
         assert!(
-            smooth(&constant, dim, 1.5)
+            smooth_range(&constant, dim, 1.5, 0, 30)
                 .iter()
                 .all(|v| (v - 3.0).abs() < 1e-5)
         );
         let zigzag: Vec<f32> = (0..30)
             .map(|f| if f % 2 == 0 { 1.0 } else { -1.0 })
             .collect();
-        let out = smooth(&zigzag, dim, 1.5);
+        let out = smooth_range(&zigzag, dim, 1.5, 0, 30);
         assert!(
             out[5..25].iter().all(|v| v.abs() < 0.05),
             "{:?}",

@@ -11,13 +11,16 @@
 pub mod text_affect;
 
 use std::collections::HashMap;
+use std::ops::ControlFlow;
 use std::time::{Duration, Instant};
 
 use crate::diffusion::{Conditions, RapidMotion, SampleOptions};
 use crate::motion::{Clip, detect_family};
 use crate::policy::{AffectSample, Decision, Policy, TeachingAct, Thresholds};
 use crate::reasoning::{LlmConfig, LlmReasoner, Plan, Reasoner, Request, TemplateReasoner};
-use crate::robot::{Nao, RetargetConfig, Retargeted, Retargeter};
+use crate::robot::{
+    LimitEnforcer, Nao, NaoTrajectory, RetargetConfig, Retargeted, Retargeter, check_continuation,
+};
 use crate::speech::{Tts, Utterance};
 
 pub use text_affect::{TextAffect, TextEstimate, WordAffect};
@@ -187,6 +190,39 @@ impl RunLog {
             None => self.timings.push((stage, took)),
         }
         self.timings.sort_by_key(|t| t.0);
+    }
+}
+
+/// A piece of the NAO trajectory handed over while the utterance is still being generated
+/// ([`Session::run_streaming`]): frames `first_frame..first_frame + angles.len()` of the
+/// motion, safe to execute right after the piece before it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StreamedWindow {
+    /// 0 for the first piece.
+    pub index: usize,
+    /// The motion frame of the first posture.
+    pub first_frame: usize,
+    /// Seconds between frames.
+    pub frame_time: f64,
+    /// Safe postures, one per frame, in [`crate::robot::UPPER_BODY`] order.
+    pub angles: Vec<[f64; 14]>,
+    /// When the piece was ready, from the start of the run.
+    pub ready_after: Duration,
+}
+
+impl StreamedWindow {
+    /// Key times of the piece as one `angleInterpolation` call made when the frame before it
+    /// is reached: frame `first_frame + k` at `(k + 1) * frame_time`.
+    pub fn call_times(&self) -> Vec<f64> {
+        (0..self.angles.len())
+            .map(|k| (k + 1) as f64 * self.frame_time)
+            .collect()
+    }
+
+    /// The piece as a trajectory for the safety check and the exports.
+    pub fn trajectory(&self, speed_fraction: f64) -> Result<NaoTrajectory, PipelineError> {
+        NaoTrajectory::new(self.call_times(), self.angles.clone(), speed_fraction)
+            .map_err(|e| failed(Stage::Retarget)(e.to_string()))
     }
 }
 
@@ -403,7 +439,15 @@ impl Session {
                 .outcome()
                 .ok_or_else(|| failed(Stage::Affect)("no results".into()));
         };
-        for stage in Stage::ALL.into_iter().filter(|s| *s >= from) {
+        self.run_stages(from, Stage::Retarget)?;
+        self.dirty = None;
+        self.outcome()
+            .ok_or_else(|| failed(Stage::Retarget)("a stage left no result".into()))
+    }
+
+    /// Runs the stages `from..=to`, timing each; a failure leaves its stage out of date.
+    fn run_stages(&mut self, from: Stage, to: Stage) -> Result<(), PipelineError> {
+        for stage in Stage::ALL.into_iter().filter(|s| *s >= from && *s <= to) {
             let started = Instant::now();
             let result = self.run_stage(stage);
             if let Err(e) = result {
@@ -415,9 +459,183 @@ impl Session {
                 self.log.record(stage, started.elapsed());
             }
         }
+        Ok(())
+    }
+
+    /// Runs the stages up to the speech features, for a caller that needs the plan and the
+    /// speech before the motion (a delivery sends the speech first).
+    pub fn prepare(&mut self) -> Result<(Plan, Utterance), PipelineError> {
+        self.log.ran.clear();
+        self.log.cached.clear();
+        if let Some(from) = self.dirty
+            && from <= Stage::Features
+        {
+            self.run_stages(from, Stage::Features)?;
+            self.dirty = Some(Stage::Motion);
+        }
+        let missing = || failed(Stage::Features)("an earlier stage left no result".into());
+        let plan = self.partial.plan.clone().ok_or_else(missing)?;
+        let utterance = self.partial.utterance.clone().ok_or_else(missing)?;
+        Ok((plan, utterance))
+    }
+
+    /// The posture a streamed delivery starts from: the model's seed pose (the corpus mean
+    /// pose every utterance's motion starts from) on NAO, within its limits. The robot is
+    /// brought there before the first window, while the motion is being generated.
+    pub fn start_posture(&mut self) -> Result<[f64; 14], PipelineError> {
+        let err = |e: String| failed(Stage::Retarget)(e);
+        let dm = self.model.meta.config.gesture_dim;
+        let seed = self
+            .model
+            .to_clip(&vec![0.0; dm])
+            .map_err(|e| err(e.to_string()))?;
+        let retargeter = self.retargeter_for(&seed)?;
+        let raw = retargeter.raw_angles(&seed);
+        let mut enforcer = LimitEnforcer::new(
+            &self.nao,
+            seed.frame_time(),
+            self.config.retarget.speed_fraction,
+            None,
+        )
+        .map_err(|e| err(e.to_string()))?;
+        Ok(enforcer.push(&raw[0]))
+    }
+
+    /// Runs the chain like [`Session::run`], but hands the NAO trajectory over piece by piece
+    /// while the motion is generated window by window, each piece as soon as no later window
+    /// can change it. The trajectory continues from `from`, where the robot is (see
+    /// [`Session::start_posture`]), and every piece passes the safety check from the posture
+    /// before it. Breaking from `on_window` stops generation: the result is then `None` and
+    /// the motion stays out of date. The whole outcome's trajectory holds the same postures,
+    /// timed from the lead-in like [`Session::run`]'s.
+    pub fn run_streaming(
+        &mut self,
+        from: [f64; 14],
+        on_window: &mut dyn FnMut(&StreamedWindow) -> ControlFlow<()>,
+    ) -> Result<Option<Outcome>, PipelineError> {
+        let started = Instant::now();
+        self.log.ran.clear();
+        self.log.cached.clear();
+        let first = self.dirty.unwrap_or(Stage::Motion).min(Stage::Motion);
+        self.invalidate(Stage::Motion);
+        self.run_stages(first, Stage::Features)?;
+        let motion_started = Instant::now();
+        let conditions = self
+            .partial
+            .conditions
+            .clone()
+            .ok_or_else(|| failed(Stage::Features)("an earlier stage left no result".into()))?;
+        let motion_err = |e: crate::diffusion::DiffusionError| failed(Stage::Motion)(e.to_string());
+        let robot_err = |e: crate::robot::RobotError| failed(Stage::Retarget)(e.to_string());
+        let dm = self.model.meta.config.gesture_dim;
+        let probe = self.model.to_clip(&vec![0.0; dm]).map_err(motion_err)?;
+        self.retargeter_for(&probe)?;
+        let frame_time = probe.frame_time();
+        let speed_fraction = self.config.retarget.speed_fraction;
+        let mut enforcer = LimitEnforcer::new(&self.nao, frame_time, speed_fraction, Some(from))
+            .map_err(robot_err)?;
+        let (model, nao, options) = (&self.model, &self.nao, &self.config.sample);
+        let retargeter = self.retargeter.as_ref().ok_or_else(|| {
+            failed(Stage::Retarget)("no retargeter for the model's skeleton".into())
+        })?;
+        let mut values: Vec<f64> = Vec::new();
+        let mut last_frame: Option<Vec<f64>> = None;
+        let mut raw_all: Vec<[f64; 14]> = Vec::new();
+        let mut safe_all: Vec<[f64; 14]> = Vec::new();
+        let mut failure: Option<PipelineError> = None;
+        let mut retarget_time = Duration::ZERO;
+        let mut index = 0usize;
+        let mut on_rows = |first_frame: usize, rows: &[f32]| -> ControlFlow<()> {
+            let t = Instant::now();
+            let piece = match model.to_clip_after(rows, last_frame.as_deref()) {
+                Ok(c) => c,
+                Err(e) => {
+                    failure = Some(motion_err(e));
+                    return ControlFlow::Break(());
+                }
+            };
+            let raw =
+                retargeter.raw_angles_after(&piece, raw_all.last().copied().unwrap_or([0.0; 14]));
+            let before = enforcer.last().unwrap_or(from);
+            let window = StreamedWindow {
+                index,
+                first_frame,
+                frame_time,
+                angles: raw.iter().map(|r| enforcer.push(r)).collect(),
+                ready_after: Duration::ZERO,
+            };
+            let unsafe_key = window.trajectory(speed_fraction).map(|trajectory| {
+                check_continuation(nao, before, &trajectory, 1.0)
+                    .first()
+                    .map(|v| format!("window {index} key {}: {} {}", v.key, v.joint, v.what))
+            });
+            match unsafe_key {
+                Ok(None) => {}
+                Ok(Some(what)) => {
+                    failure = Some(failed(Stage::Retarget)(format!("unsafe motion: {what}")));
+                    return ControlFlow::Break(());
+                }
+                Err(e) => {
+                    failure = Some(e);
+                    return ControlFlow::Break(());
+                }
+            }
+            let width = piece.values().len() / piece.frame_count().max(1);
+            last_frame = Some(piece.values()[piece.values().len() - width..].to_vec());
+            values.extend_from_slice(piece.values());
+            raw_all.extend_from_slice(&raw);
+            safe_all.extend_from_slice(&window.angles);
+            index += 1;
+            retarget_time += t.elapsed();
+            on_window(&StreamedWindow {
+                ready_after: started.elapsed(),
+                ..window
+            })
+        };
+        let rows = model
+            .generate_streaming(&conditions, None, options, &mut on_rows)
+            .map_err(motion_err)?;
+        if let Some(e) = failure {
+            return Err(e);
+        }
+        if rows.len() < conditions.frames * dm {
+            return Ok(None);
+        }
+        let clip = Clip::new(probe.skeleton().clone(), frame_time, values)
+            .map_err(|e| failed(Stage::Motion)(e.to_string()))?;
+        let times = (0..safe_all.len()).map(|f| enforcer.time_of(f)).collect();
+        let trajectory = NaoTrajectory::new(times, safe_all, speed_fraction).map_err(robot_err)?;
+        let report = enforcer.into_report();
+        let motion_time = motion_started.elapsed().saturating_sub(retarget_time);
+        self.partial.motion = Some((rows, clip));
+        self.partial.retargeted = Some(Retargeted {
+            trajectory,
+            report,
+            raw: raw_all,
+        });
+        self.log.record(Stage::Motion, motion_time);
+        self.log.record(Stage::Retarget, retarget_time);
         self.dirty = None;
-        self.outcome()
-            .ok_or_else(|| failed(Stage::Retarget)("a stage left no result".into()))
+        Ok(self.outcome())
+    }
+
+    /// The retargeter of the model's skeleton, built on first use.
+    fn retargeter_for(&mut self, clip: &Clip) -> Result<&Retargeter, PipelineError> {
+        if self.retargeter.is_none() {
+            let err = |e: String| failed(Stage::Retarget)(e);
+            let roles = detect_family(clip.skeleton()).map_err(|e| err(e.to_string()))?;
+            let r = Retargeter::new(
+                self.nao.clone(),
+                clip.skeleton(),
+                roles,
+                self.config.retarget.clone(),
+            )
+            .map_err(|e| err(e.to_string()))?;
+            self.retargeter = Some(r);
+        }
+        self.retargeter
+            .as_ref()
+            .ok_or_else(|| failed(Stage::Retarget)("no retargeter".into()))
     }
 
     fn run_stage(&mut self, stage: Stage) -> Result<(), PipelineError> {
@@ -550,21 +768,10 @@ impl Session {
             }
             Stage::Retarget => {
                 let (_, clip) = self.partial.motion.as_ref().ok_or_else(|| missing(stage))?;
-                if self.retargeter.is_none() {
-                    let roles = detect_family(clip.skeleton())
-                        .map_err(|e| failed(Stage::Retarget)(e.to_string()))?;
-                    let r = Retargeter::new(
-                        self.nao.clone(),
-                        clip.skeleton(),
-                        roles,
-                        self.config.retarget.clone(),
-                    )
-                    .map_err(|e| failed(Stage::Retarget)(e.to_string()))?;
-                    self.retargeter = Some(r);
-                }
-                let retargeter = self.retargeter.as_ref().ok_or_else(|| missing(stage))?;
-                let result = retargeter
-                    .retarget(clip)
+                let clip = clip.clone();
+                let result = self
+                    .retargeter_for(&clip)?
+                    .retarget(&clip)
                     .map_err(|e| failed(Stage::Retarget)(e.to_string()))?;
                 self.partial.retargeted = Some(result);
             }

@@ -26,6 +26,11 @@ pub const MIN_WORDS: usize = 3;
 pub const MAX_WORDS: usize = 40;
 /// Most act-tagged segments in one utterance.
 pub const MAX_SEGMENTS: usize = 4;
+/// Most words of a plan a person wrote ([`PlanSource::Authored`]): about a minute of speech,
+/// delivered window by window. The reasoners stay within [`MAX_WORDS`].
+pub const MAX_AUTHORED_WORDS: usize = 200;
+/// Most segments of a plan a person wrote.
+pub const MAX_AUTHORED_SEGMENTS: usize = 16;
 
 /// What the reasoner is asked: the act the policy chose and the context it writes for.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -69,6 +74,9 @@ pub enum PlanSource {
         /// Why every attempt failed, attempt by attempt.
         reason: String,
     },
+    /// Written by a person (a teacher's script for a longer explanation): the same rules with
+    /// room for more words and segments.
+    Authored,
 }
 
 /// A teaching plan.
@@ -155,12 +163,17 @@ impl Plan {
 
     /// Checks the plan's rules: one to four segments, each with words, the policy's act among
     /// them, the speech equal to the segments joined, between 3 and 40 words, and no markup or
-    /// control characters (the speech goes to a TTS).
+    /// control characters (the speech goes to a TTS). An authored plan may have up to
+    /// [`MAX_AUTHORED_SEGMENTS`] segments and [`MAX_AUTHORED_WORDS`] words.
     pub fn validate(&self) -> Result<(), ReasoningError> {
         let bad = |m: String| Err(ReasoningError::Invalid(m));
-        if self.segments.is_empty() || self.segments.len() > MAX_SEGMENTS {
+        let (max_segments, max_words) = match self.source {
+            PlanSource::Authored => (MAX_AUTHORED_SEGMENTS, MAX_AUTHORED_WORDS),
+            _ => (MAX_SEGMENTS, MAX_WORDS),
+        };
+        if self.segments.is_empty() || self.segments.len() > max_segments {
             return bad(format!(
-                "{} segments, expected 1 to {MAX_SEGMENTS}",
+                "{} segments, expected 1 to {max_segments}",
                 self.segments.len()
             ));
         }
@@ -193,9 +206,9 @@ impl Plan {
             return bad("the speech is not the segments joined in order".into());
         }
         let words = self.words().len();
-        if !(MIN_WORDS..=MAX_WORDS).contains(&words) {
+        if !(MIN_WORDS..=max_words).contains(&words) {
             return bad(format!(
-                "{words} words, expected {MIN_WORDS} to {MAX_WORDS}"
+                "{words} words, expected {MIN_WORDS} to {max_words}"
             ));
         }
         if let Some(c) = self

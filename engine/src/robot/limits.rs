@@ -133,22 +133,92 @@ pub fn enforce_limits(
     frame_time: f64,
     speed_fraction: f64,
 ) -> Result<(NaoTrajectory, LimitReport), RobotError> {
-    if !(frame_time.is_finite() && frame_time > 0.0) {
-        return Err(RobotError::Trajectory(format!(
-            "frame time must be positive, found {frame_time}"
-        )));
+    let mut enforcer = LimitEnforcer::new(nao, frame_time, speed_fraction, None)?;
+    let angles: Vec<[f64; 14]> = raw.iter().map(|r| enforcer.push(r)).collect();
+    let times = (0..angles.len()).map(|f| enforcer.time_of(f)).collect();
+    let trajectory = NaoTrajectory::new(times, angles, speed_fraction)?;
+    Ok((trajectory, enforcer.into_report()))
+}
+
+/// The safety layer frame by frame, for motion that arrives in pieces (streaming): each raw
+/// posture is clamped to the joint limits and the head coupling table and moved at most one
+/// frame's velocity step from the posture before it.
+#[derive(Debug, Clone)]
+pub struct LimitEnforcer {
+    nao: Nao,
+    frame_time: f64,
+    speed_fraction: f64,
+    start: f64,
+    previous: Option<[f64; 14]>,
+    frame: usize,
+    report: LimitReport,
+}
+
+impl LimitEnforcer {
+    /// A safety layer for frames every `frame_time` seconds at `speed_fraction` of the velocity
+    /// limits. `from` is where the robot already is (the first frame is then limited by the
+    /// velocity step from it); with none, the first frame is reached over the lead-in.
+    pub fn new(
+        nao: &Nao,
+        frame_time: f64,
+        speed_fraction: f64,
+        from: Option<[f64; 14]>,
+    ) -> Result<LimitEnforcer, RobotError> {
+        if !(frame_time.is_finite() && frame_time > 0.0) {
+            return Err(RobotError::Trajectory(format!(
+                "frame time must be positive, found {frame_time}"
+            )));
+        }
+        if !(speed_fraction > 0.0 && speed_fraction <= 1.0) {
+            return Err(RobotError::Trajectory(format!(
+                "speed fraction must be in (0, 1], found {speed_fraction}"
+            )));
+        }
+        Ok(LimitEnforcer {
+            nao: nao.clone(),
+            frame_time,
+            speed_fraction,
+            start: lead_in(nao, speed_fraction),
+            previous: from,
+            frame: 0,
+            report: LimitReport::default(),
+        })
     }
-    if !(speed_fraction > 0.0 && speed_fraction <= 1.0) {
-        return Err(RobotError::Trajectory(format!(
-            "speed fraction must be in (0, 1], found {speed_fraction}"
-        )));
+
+    /// The time of frame `frame` in the whole trajectory: the lead-in, then one frame time
+    /// per frame.
+    pub fn time_of(&self, frame: usize) -> f64 {
+        self.start + frame as f64 * self.frame_time
     }
-    let start = lead_in(nao, speed_fraction);
-    let mut report = LimitReport::default();
-    let mut angles: Vec<[f64; 14]> = Vec::with_capacity(raw.len());
-    let mut times = Vec::with_capacity(raw.len());
-    for (frame, requested) in raw.iter().enumerate() {
-        let time = start + frame as f64 * frame_time;
+
+    /// Frames pushed so far.
+    pub fn frames(&self) -> usize {
+        self.frame
+    }
+
+    /// The last safe posture.
+    pub fn last(&self) -> Option<[f64; 14]> {
+        self.previous
+    }
+
+    /// What the layer changed so far.
+    pub fn report(&self) -> &LimitReport {
+        &self.report
+    }
+
+    /// What the layer changed.
+    pub fn into_report(self) -> LimitReport {
+        self.report
+    }
+
+    /// The safe posture for the next frame's raw angles.
+    pub fn push(&mut self, requested: &[f64; 14]) -> [f64; 14] {
+        let nao = &self.nao;
+        let frame = self.frame;
+        let time = self.time_of(frame);
+        let frame_time = self.frame_time;
+        let speed_fraction = self.speed_fraction;
+        let report = &mut self.report;
         let mut note = |joint: usize, kind: LimitKind, requested: f64, delivered: f64| {
             if (requested - delivered).abs() > REPORT_THRESHOLD || !requested.is_finite() {
                 report.events.push(LimitEvent {
@@ -161,21 +231,19 @@ pub fn enforce_limits(
                 });
             }
         };
+        let previous = self.previous;
         let mut out = [0.0; 14];
         for j in 0..14 {
             let l = nao.limits[j];
             let value = if requested[j].is_finite() {
                 requested[j]
             } else {
-                angles
-                    .last()
-                    .map_or(l.lower.max(0.0).min(l.upper), |p| p[j])
+                previous.map_or(l.lower.max(0.0).min(l.upper), |p| p[j])
             };
             let clamped = value.clamp(l.lower, l.upper);
             note(j, LimitKind::Position, requested[j], clamped);
             out[j] = clamped;
         }
-        let previous = angles.last().copied();
         let step = |j: usize| nao.limits[j].velocity * speed_fraction * frame_time;
         let limit_speed =
             |j: usize, target: f64, note: &mut dyn FnMut(usize, LimitKind, f64, f64)| -> f64 {
@@ -224,11 +292,10 @@ pub fn enforce_limits(
         for (j, value) in out.iter_mut().enumerate().skip(2) {
             *value = limit_speed(j, *value, &mut note);
         }
-        angles.push(out);
-        times.push(time);
+        self.previous = Some(out);
+        self.frame += 1;
+        out
     }
-    let trajectory = NaoTrajectory::new(times, angles, speed_fraction)?;
-    Ok((trajectory, report))
 }
 
 /// True when the straight segment from (yaw0, pitch0) to (yaw1, pitch1) stays within the head
@@ -268,6 +335,27 @@ pub struct Violation {
 /// interpolator's peak speed to the mean speed between keys: 1 for linear, 1.5 for the
 /// zero-slope Bezier handles of the Bezier export) and the lead-in from any in-range posture.
 pub fn check_trajectory(nao: &Nao, trajectory: &NaoTrajectory, peak_factor: f64) -> Vec<Violation> {
+    check_keys(nao, None, trajectory, peak_factor)
+}
+
+/// [`check_trajectory`] for a trajectory started where the robot is known to be, at `from`
+/// (a streamed window continuing the one before): the first key is checked for its speed and
+/// head path from `from` instead of the lead-in from any posture.
+pub fn check_continuation(
+    nao: &Nao,
+    from: [f64; 14],
+    trajectory: &NaoTrajectory,
+    peak_factor: f64,
+) -> Vec<Violation> {
+    check_keys(nao, Some(from), trajectory, peak_factor)
+}
+
+fn check_keys(
+    nao: &Nao,
+    from: Option<[f64; 14]>,
+    trajectory: &NaoTrajectory,
+    peak_factor: f64,
+) -> Vec<Violation> {
     const EPS: f64 = 1e-9;
     let mut found = Vec::new();
     let times = trajectory.times();
@@ -287,10 +375,14 @@ pub fn check_trajectory(nao: &Nao, trajectory: &NaoTrajectory, peak_factor: f64)
             } else {
                 times[k] - times[k - 1]
             };
-            let speed = if k == 0 {
-                (l.upper - l.lower) / dt
+            let before = if k == 0 {
+                from
             } else {
-                (v - trajectory.angles()[k - 1][j]).abs() / dt
+                Some(trajectory.angles()[k - 1])
+            };
+            let speed = match before {
+                Some(p) => (v - p[j]).abs() / dt,
+                None => (l.upper - l.lower) / dt,
             };
             if speed * peak_factor > l.velocity * (1.0 + 1e-9) {
                 found.push(Violation {
@@ -305,21 +397,25 @@ pub fn check_trajectory(nao: &Nao, trajectory: &NaoTrajectory, peak_factor: f64)
         }
         let (lo, hi) = head_pitch_range(key[idx::HEAD_YAW]);
         let pitch = key[idx::HEAD_PITCH];
-        if k > 0 {
-            let p = trajectory.angles()[k - 1];
-            if !segment_respects_coupling(
+        let before = if k == 0 {
+            from
+        } else {
+            Some(trajectory.angles()[k - 1])
+        };
+        if let Some(p) = before
+            && !segment_respects_coupling(
                 p[idx::HEAD_YAW],
                 p[idx::HEAD_PITCH],
                 key[idx::HEAD_YAW],
                 pitch,
-            ) {
-                found.push(Violation {
-                    joint: "HeadPitch",
-                    key: k,
-                    what: "the head path from the previous key cuts a corner of the coupling table"
-                        .into(),
-                });
-            }
+            )
+        {
+            found.push(Violation {
+                joint: "HeadPitch",
+                key: k,
+                what: "the head path from the previous key cuts a corner of the coupling table"
+                    .into(),
+            });
         }
         if pitch < lo - EPS || pitch > hi + EPS {
             found.push(Violation {

@@ -8,7 +8,8 @@ pub mod retarget;
 pub mod trajectory;
 
 pub use limits::{
-    LimitEvent, LimitKind, LimitReport, Violation, check_trajectory, enforce_limits, lead_in,
+    LimitEnforcer, LimitEvent, LimitKind, LimitReport, Violation, check_continuation,
+    check_trajectory, enforce_limits, lead_in,
 };
 pub use model::{JointKind, JointLimits, RobotModel, Shape, Transform};
 pub use nao::{NAO_URDF, Nao, UPPER_BODY, head_pitch_range};

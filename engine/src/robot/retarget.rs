@@ -335,9 +335,16 @@ impl Retargeter {
 
     /// NAO angles (before the safety layer) for every frame of `clip`.
     pub fn raw_angles(&self, clip: &Clip) -> Vec<[f64; 14]> {
+        self.raw_angles_after(clip, [0.0; 14])
+    }
+
+    /// [`Retargeter::raw_angles`] of a clip that continues frames already retargeted, the last
+    /// of which gave `previous`: angle branches (elbow and wrist yaw) follow on from it, so a
+    /// motion retargeted piece by piece gives the angles of the whole.
+    pub fn raw_angles_after(&self, clip: &Clip, previous: [f64; 14]) -> Vec<[f64; 14]> {
         let n = self.skeleton.len();
         let (mut p, mut q) = (vec![DVec3::ZERO; n], vec![DQuat::IDENTITY; n]);
-        let mut previous = [0.0; 14];
+        let mut previous = previous;
         let mut out = Vec::with_capacity(clip.frame_count());
         for frame in clip.frames() {
             forward_kinematics_into(&self.skeleton, frame, &mut p, &mut q);

@@ -229,18 +229,33 @@ impl Tts {
                 "the text contains the control character {c:?}"
             )));
         }
-        // The utterance and every word alone, two at a time on separate threads.
+        // The utterance and every word alone, the words spread over a few threads (each
+        // espeak-ng run is mostly process start-up, so more runs than cores overlap well).
+        let lone_length = |w: &str| -> Result<f64, SpeechError> {
+            let audio = self.speak(w)?;
+            let (energy, step) = frame_energy(&audio);
+            let spoken: usize = islands(&energy, 1).iter().map(|(a, b)| b - a).sum();
+            Ok((spoken.max(1)) as f64 * step)
+        };
+        let threads = std::thread::available_parallelism()
+            .map_or(2, |n| n.get() * 2)
+            .clamp(2, 8);
+        let per_thread = words.len().div_ceil(threads).max(1);
         let (audio, weights) = std::thread::scope(|scope| {
             let whole = scope.spawn(|| self.speak(text));
-            let lone: Vec<Result<f64, SpeechError>> = words
-                .iter()
-                .map(|w| {
-                    let audio = self.speak(w)?;
-                    let (energy, step) = frame_energy(&audio);
-                    let spoken: usize = islands(&energy, 1).iter().map(|(a, b)| b - a).sum();
-                    Ok((spoken.max(1)) as f64 * step)
+            let parts: Vec<_> = words
+                .chunks(per_thread)
+                .map(|chunk| {
+                    scope.spawn(move || chunk.iter().map(|w| lone_length(w)).collect::<Vec<_>>())
                 })
                 .collect();
+            let mut lone: Vec<Result<f64, SpeechError>> = Vec::with_capacity(words.len());
+            for part in parts {
+                match part.join() {
+                    Ok(lengths) => lone.extend(lengths),
+                    Err(_) => lone.push(Err(tts_error("a synthesis thread panicked"))),
+                }
+            }
             let whole = whole
                 .join()
                 .unwrap_or_else(|_| Err(tts_error("the synthesis thread panicked")));
