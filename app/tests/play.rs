@@ -44,7 +44,7 @@ impl Drop for StandIn {
 
 fn start_standin(python: &Path, dir: &Path) -> StandIn {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/interop/nao_standin.py");
-    let log = dir.join("calls.json");
+    let log = dir.join("calls.jsonl");
     let child = Command::new(python)
         .arg(script)
         .arg(&log)
@@ -52,7 +52,7 @@ fn start_standin(python: &Path, dir: &Path) -> StandIn {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let url_file = dir.join("calls.json.url");
+    let url_file = dir.join("calls.jsonl.url");
     let mut standin = StandIn {
         child,
         url: String::new(),
@@ -77,13 +77,12 @@ fn sample() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/motion/mocapbank_sample.bvh")
 }
 
+/// The stand-in's calls so far, in order (complete lines only).
 fn calls_of(standin: &StandIn) -> Vec<serde_json::Value> {
-    let text = std::fs::read_to_string(&standin.log).unwrap_or_else(|_| "[]".into());
-    serde_json::from_str::<serde_json::Value>(&text)
-        .unwrap()
-        .as_array()
-        .unwrap()
-        .clone()
+    let text = std::fs::read_to_string(&standin.log).unwrap_or_default();
+    text.lines()
+        .filter_map(|line| serde_json::from_str(line).ok())
+        .collect()
 }
 
 /// A streamed window's call: angleInterpolation with one time list per joint (the start and
@@ -146,9 +145,7 @@ fn play_delivers_the_exact_export_to_almotion() {
 
         let sent: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(&export).unwrap()).unwrap();
-        let calls: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(&standin.log).unwrap()).unwrap();
-        let calls = calls.as_array().unwrap();
+        let calls = calls_of(&standin);
         let delivered = calls
             .iter()
             .rev()
@@ -204,13 +201,10 @@ fn exported_python_script_runs_against_the_standin() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let calls: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&standin.log).unwrap()).unwrap();
+    let calls = calls_of(&standin);
     let sent: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     let call = calls
-        .as_array()
-        .unwrap()
         .iter()
         .find(|c| c["method"] == "angleInterpolation")
         .unwrap();

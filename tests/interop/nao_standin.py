@@ -5,8 +5,9 @@ Blocking calls block as on the robot: angleInterpolation until its last key time
 estimate of the speech's length, play for the WAV's length; killTasksUsingResources and stopAll
 end them early. The joints start at zero angles with stiffness 0.
 
-Usage: python nao_standin.py LOG.json
-Writes the endpoint URL to LOG.json.url (qi logs to standard output), then serves until killed.
+Usage: python nao_standin.py LOG.jsonl
+Appends one JSON object per call to LOG.jsonl, writes the endpoint URL to LOG.jsonl.url (qi
+logs to standard output), then serves until killed.
 """
 import json
 import os
@@ -18,16 +19,15 @@ import wave
 import qi
 
 LOG = sys.argv[1]
-calls = []
 lock = threading.Lock()
+log = open(LOG, "a")
 
 
 def record(service, name, *args):
+    line = json.dumps({"service": service, "method": name, "args": list(args), "time": time.time()})
     with lock:
-        calls.append({"service": service, "method": name, "args": list(args), "time": time.time()})
-        with open(LOG + ".tmp", "w") as f:
-            json.dump(calls, f)
-        os.replace(LOG + ".tmp", LOG)
+        log.write(line + "\n")
+        log.flush()
 
 
 def last_time(times):
