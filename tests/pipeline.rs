@@ -130,36 +130,13 @@ fn bad_overrides_are_refused_with_the_stage_named() {
     assert_eq!(e.stage, Stage::Reasoning);
 }
 
-/// A teacher's 20-second explanation: an authored plan, longer than the reasoners write.
+/// A teacher's 22-second explanation: the authored plan shipped as an example, longer than the
+/// reasoners write.
 fn long_plan() -> engine::reasoning::Plan {
-    use engine::reasoning::{Plan, PlanSource, Segment};
-    let segment = |act: TeachingAct, text: &str| Segment {
-        act,
-        text: text.into(),
-    };
-    Plan::from_segments(
-        TeachingAct::Explain,
-        vec![
-            segment(
-                TeachingAct::Explain,
-                "A fraction names equal parts of one whole. The bottom number says how many \
-                 equal parts the whole is cut into, and the top number says how many of those \
-                 parts we take.",
-            ),
-            segment(TeachingAct::Checkin, "Does that match what you pictured?"),
-            segment(
-                TeachingAct::Hint,
-                "Think of a pizza cut into eight equal slices: three slices on your plate is \
-                 three eighths. You already used this idea in the last question.",
-            ),
-            segment(
-                TeachingAct::Challenge,
-                "Now say which is larger, three eighths or two fifths, and tell me why.",
-            ),
-        ],
-        PlanSource::Authored,
-    )
-    .expect("an authored plan may be long")
+    let plan: engine::reasoning::Plan =
+        serde_json::from_str(include_str!("../assets/plans/fractions_explanation.json")).unwrap();
+    plan.validate().expect("an authored plan may be long");
+    plan
 }
 
 #[test]

@@ -16,7 +16,7 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use anyhow::{Context, Result, bail};
 use engine::pipeline::{Session, StreamedWindow};
-use engine::robot::{ExportFormat, Nao, UPPER_BODY, ensure_safe_for, parse_export};
+use engine::robot::{ExportFormat, Nao, RetargetConfig, UPPER_BODY, ensure_safe_for, parse_export};
 use serde_json::{Value, json};
 
 use crate::demo::LearnerArgs;
@@ -27,12 +27,20 @@ const RUNNER: &str = include_str!("../../assets/nao/play_runner.py");
 /// The `qi` release whose cp311 wheel is known to work.
 const QI_REQUIREMENT: &str = "qi==3.1.5";
 
-/// NAOqi's angleInterpolation eases in and out: its peak speed is taken as this many times the
-/// mean, as for the Bezier export, when the start and finish moves are timed.
+/// NAOqi's angleInterpolation eases in and out of a two-key move: its peak speed is taken as
+/// this many times the mean, as for the Bezier export, when the start and finish moves are
+/// timed. (The streamed windows have a key every frame and are checked at the mean speed
+/// between keys, as every NAOqi export is.)
 const EASED_PEAK: f64 = 1.5;
 
 /// Set by Ctrl-C (SIGINT) or SIGTERM: stop generating, stop the robot, report.
 static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+/// A delivery stopped by Ctrl-C or SIGTERM after the robot was brought to a safe stop; the
+/// binary exits with status 130 for it.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct Interrupted(pub String);
 
 /// Which voice speaks the utterance.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -179,6 +187,8 @@ enum Sink {
         child: Child,
         stdin: ChildStdin,
         events: Receiver<Event>,
+        /// Whether the runner has reported and ended.
+        finished: bool,
         _script: tempfile::NamedTempFile,
     },
     DryRun {
@@ -188,7 +198,8 @@ enum Sink {
 }
 
 impl Sink {
-    fn runner() -> Result<Sink> {
+    /// Starts the runner, which connects to `robot` at once.
+    fn runner(robot: &str) -> Result<Sink> {
         let python = qi_python()?;
         let script = tempfile::Builder::new()
             .prefix("rgvlmd-play")
@@ -197,6 +208,7 @@ impl Sink {
         std::fs::write(script.path(), RUNNER)?;
         let mut child = Command::new(&python)
             .arg(script.path())
+            .arg(robot)
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
@@ -222,13 +234,18 @@ impl Sink {
             child,
             stdin,
             events,
+            finished: false,
             _script: script,
         })
     }
 
     /// Sends one protocol message (or prints the calls it stands for).
     fn send(&mut self, message: &Value) -> Result<()> {
+        if message["op"] != "stop" && INTERRUPTED.load(Ordering::SeqCst) {
+            bail!(Interrupted("interrupted".into()));
+        }
         match self {
+            Sink::Runner { finished: true, .. } => bail!("the qi runner has already ended"),
             Sink::Runner { stdin, .. } => {
                 writeln!(stdin, "{message}")
                     .and_then(|_| stdin.flush())
@@ -298,26 +315,16 @@ fn print_calls(message: &Value, begun: &mut Option<Value>, speech_at: &mut f64) 
                 }
                 *speech_at = -1.0;
             }
-            let (keys, last) = match message["kind"].as_str() {
-                Some("angleInterpolationBezier") => {
-                    let times = message["times"].as_array().cloned().unwrap_or_default();
-                    let keys = times.first().and_then(Value::as_array).map_or(0, Vec::len);
-                    let last = times
-                        .iter()
-                        .filter_map(|t| t.as_array()?.last()?.as_f64())
-                        .fold(0.0, f64::max);
-                    (keys, last)
-                }
-                _ => {
-                    let times = message["timeLists"].as_array().cloned().unwrap_or_default();
-                    let keys = times.first().and_then(Value::as_array).map_or(0, Vec::len);
-                    let last = times
-                        .iter()
-                        .filter_map(|t| t.as_array()?.last()?.as_f64())
-                        .fold(0.0, f64::max);
-                    (keys, last)
-                }
+            let times_key = match message["kind"].as_str() {
+                Some("angleInterpolationBezier") => "times",
+                _ => "timeLists",
             };
+            let times = message[times_key].as_array().cloned().unwrap_or_default();
+            let keys = times.first().and_then(Value::as_array).map_or(0, Vec::len);
+            let last = times
+                .iter()
+                .filter_map(|t| t.as_array()?.last()?.as_f64())
+                .fold(0.0, f64::max);
             println!(
                 "  {:7.3} s ALMotion.{}(14 joints, {keys} keys over {last:.3} s) window {}",
                 at,
@@ -351,17 +358,17 @@ fn safe_speeds(nao: &Nao, speed_fraction: f64) -> Vec<f64> {
 }
 
 /// The `angleInterpolation` message of one streamed window, timed from the synchronised start.
-fn window_message(window: &StreamedWindow, motion_at: f64) -> Value {
-    let times = window.call_times();
-    json!({
+fn window_message(window: &StreamedWindow, motion_at: f64, speed_fraction: f64) -> Result<Value> {
+    let call = engine::robot::angle_interpolation(&window.trajectory(speed_fraction)?);
+    Ok(json!({
         "op": "window",
         "index": window.index,
         "at": motion_at + window.first_frame as f64 * window.frame_time,
         "kind": "angleInterpolation",
         "first_frame": window.first_frame,
-        "angleLists": (0..14).map(|j| window.angles.iter().map(|a| a[j]).collect::<Vec<f64>>()).collect::<Vec<_>>(),
-        "timeLists": vec![times; 14],
-    })
+        "angleLists": call.angle_lists,
+        "timeLists": call.time_lists,
+    }))
 }
 
 /// What the delivery ended with.
@@ -376,6 +383,7 @@ fn wait_for_runner(sink: &mut Sink, request_wall: f64) -> Result<Ending> {
         child,
         stdin,
         events,
+        finished,
         ..
     } = sink
     else {
@@ -384,6 +392,13 @@ fn wait_for_runner(sink: &mut Sink, request_wall: f64) -> Result<Ending> {
             delivered: Value::Null,
         });
     };
+    if *finished {
+        return Ok(Ending {
+            interrupted: None,
+            delivered: Value::Null,
+        });
+    }
+    *finished = true;
     let mut stop_sent = false;
     loop {
         if INTERRUPTED.load(Ordering::SeqCst) && !stop_sent {
@@ -409,8 +424,13 @@ fn wait_for_runner(sink: &mut Sink, request_wall: f64) -> Result<Ending> {
                 "lost" | "error" => {
                     let _ = child.wait();
                     bail!(
-                        "delivery failed: {}; delivered so far: {}",
+                        "delivery failed: {}{}; delivered so far: {}",
                         e.fields["message"].as_str().unwrap_or("?"),
+                        if e.kind == "error" {
+                            " (the robot was stopped and brought back first)"
+                        } else {
+                            ""
+                        },
                         e.fields["delivered"]
                     );
                 }
@@ -473,7 +493,7 @@ fn open_sink(args: &PlayArgs) -> Result<Sink> {
             speech_at: 0.0,
         })
     } else {
-        Sink::runner()
+        Sink::runner(&args.robot)
     }
 }
 
@@ -498,7 +518,7 @@ fn play_file(args: &PlayArgs, file: &Path, request_wall: f64) -> Result<()> {
         "robot": args.robot,
         "names": UPPER_BODY,
         "start": Value::Null,
-        "velocity": safe_speeds(&nao, trajectory.speed_fraction().clamp(0.05, 1.0)),
+        "velocity": safe_speeds(&nao, RetargetConfig::default().speed_fraction),
         "finish": finish.name(),
     }))?;
     let mut window = json!({"op": "window", "index": 0, "at": 0.0});
@@ -524,13 +544,10 @@ fn report_ending(ending: &Ending) -> Result<()> {
         return Ok(());
     }
     match &ending.interrupted {
-        Some(why) => {
-            println!(
-                "play: {why}; stopped the robot after {}",
-                describe(&ending.delivered)
-            );
-            std::process::exit(130);
-        }
+        Some(why) => bail!(Interrupted(format!(
+            "{why}; stopped the robot after {}",
+            describe(&ending.delivered)
+        ))),
         None => println!("play: delivered {}", describe(&ending.delivered)),
     }
     Ok(())
@@ -540,6 +557,30 @@ fn report_ending(ending: &Ending) -> Result<()> {
 fn play_utterance(args: &PlayArgs, request: Instant, request_wall: f64) -> Result<()> {
     // The runner starts (Python, qi, the connection) while the models load.
     let mut sink = open_sink(args)?;
+    match deliver_utterance(args, &mut sink, request, request_wall) {
+        Ok(ending) => report_ending(&ending),
+        Err(e) => {
+            let interrupted = e.is::<Interrupted>();
+            let _ = sink.send(&json!({"op": "stop"}));
+            match wait_for_runner(&mut sink, request_wall) {
+                Ok(ending) if interrupted && !ending.delivered.is_null() => report_ending(&ending),
+                Ok(ending) if !ending.delivered.is_null() => Err(e.context(format!(
+                    "stopped the robot after {}",
+                    describe(&ending.delivered)
+                ))),
+                Ok(_) => Err(e),
+                Err(reason) => Err(e.context(format!("{reason:#}"))),
+            }
+        }
+    }
+}
+
+fn deliver_utterance(
+    args: &PlayArgs,
+    sink: &mut Sink,
+    request: Instant,
+    request_wall: f64,
+) -> Result<Ending> {
     let mut session: Session = crate::demo::learner_session(&args.learner)?;
     let nao = session.nao().clone();
     let speed_fraction = session.config().retarget.speed_fraction;
@@ -612,10 +653,13 @@ fn play_utterance(args: &PlayArgs, request: Instant, request_wall: f64) -> Resul
     let mut sent: Vec<Value> = Vec::new();
     let mut send_error = None;
     let outcome = session.run_streaming(start, &mut |window| {
-        if INTERRUPTED.load(Ordering::SeqCst) {
-            return ControlFlow::Break(());
-        }
-        let message = window_message(window, motion_at);
+        let message = match window_message(window, motion_at, speed_fraction) {
+            Ok(m) => m,
+            Err(e) => {
+                send_error = Some(e);
+                return ControlFlow::Break(());
+            }
+        };
         if let Err(e) = sink.send(&message) {
             send_error = Some(e);
             return ControlFlow::Break(());
@@ -631,11 +675,7 @@ fn play_utterance(args: &PlayArgs, request: Instant, request_wall: f64) -> Resul
         ControlFlow::Continue(())
     })?;
     if let Some(e) = send_error {
-        let ending = wait_for_runner(&mut sink, request_wall);
-        return Err(e.context(match ending {
-            Err(reason) => format!("{reason:#}"),
-            Ok(_) => "the runner stopped early".into(),
-        }));
+        return Err(e);
     }
     let generated = request.elapsed();
     match &outcome {
@@ -647,9 +687,7 @@ fn play_utterance(args: &PlayArgs, request: Instant, request_wall: f64) -> Resul
             );
             sink.send(&json!({"op": "end"}))?;
         }
-        None => {
-            let _ = sink.send(&json!({"op": "stop"}));
-        }
+        None => bail!(Interrupted("interrupted".into())),
     }
     if let (Some(dir), Some(outcome)) = (&save, &outcome) {
         let windows = serde_json::to_string(&sent)?;
@@ -662,6 +700,5 @@ fn play_utterance(args: &PlayArgs, request: Instant, request_wall: f64) -> Resul
             &dir.join("nao.json"),
         )?;
     }
-    let ending = wait_for_runner(&mut sink, request_wall)?;
-    report_ending(&ending)
+    wait_for_runner(sink, request_wall)
 }

@@ -85,14 +85,14 @@ fn calls_of(standin: &StandIn) -> Vec<serde_json::Value> {
         .collect()
 }
 
-/// A streamed window's call: angleInterpolation with one time list per joint (the start and
-/// finish moves have one time for all joints).
+/// A streamed window's call: angleInterpolation with a list of key times per joint (the start
+/// and finish moves have one time per joint).
 fn is_window(call: &serde_json::Value) -> bool {
     call["method"] == "angleInterpolation" && call["args"][2][0].is_array()
 }
 
 fn is_move(call: &serde_json::Value) -> bool {
-    call["method"] == "angleInterpolation" && call["args"][2].is_number()
+    call["method"] == "angleInterpolation" && call["args"][2][0].is_number()
 }
 
 fn rgvlmd(args: &[&str], python: &Path) -> std::process::Output {
@@ -131,10 +131,12 @@ fn play_delivers_the_exact_export_to_almotion() {
             "{}",
             String::from_utf8_lossy(&out.stderr)
         );
-        let out = rgvlmd(
-            &["play", export.to_str().unwrap(), "--robot", &standin.url],
-            &python,
-        );
+        // The Bezier file also asks to be brought back to the posture it started from.
+        let mut play = vec!["play", export.to_str().unwrap(), "--robot", &standin.url];
+        if format == "bezier" {
+            play.extend(["--finish", "previous"]);
+        }
+        let out = rgvlmd(&play, &python);
         let stdout = String::from_utf8_lossy(&out.stdout);
         assert!(
             out.status.success(),
@@ -165,6 +167,11 @@ fn play_delivers_the_exact_export_to_almotion() {
             .iter()
             .any(|c| c["method"] == "setStiffnesses" && c["args"][1] == 1.0);
         assert!(stiffness, "stiffness must be switched on before moving");
+        if format == "bezier" {
+            let last = calls.last().unwrap();
+            assert_eq!(last["method"], "setStiffnesses", "{last}");
+            assert!(calls.iter().rev().skip(1).any(is_move), "no move back");
+        }
     }
 }
 
@@ -358,33 +365,9 @@ fn an_utterance_arrives_as_speech_and_motion_started_together() {
     assert!(!calls.iter().any(|c| method(c) == "killTasksUsingResources"));
 }
 
-/// A teacher's 20-second explanation as an authored plan file.
-fn write_long_plan(path: &Path) {
-    let segments = [
-        (
-            "explain",
-            "A fraction names equal parts of one whole. The bottom number says how many equal \
-             parts the whole is cut into, and the top number says how many of those parts we take.",
-        ),
-        ("checkin", "Does that match what you pictured?"),
-        (
-            "hint",
-            "Think of a pizza cut into eight equal slices: three slices on your plate is three \
-             eighths. You already used this idea in the last question.",
-        ),
-        (
-            "challenge",
-            "Now say which is larger, three eighths or two fifths, and tell me why.",
-        ),
-    ];
-    let speech: Vec<&str> = segments.iter().map(|s| s.1).collect();
-    let plan = serde_json::json!({
-        "act": "explain",
-        "speech": speech.join(" "),
-        "segments": segments.iter().map(|(a, t)| serde_json::json!({"act": a, "text": t})).collect::<Vec<_>>(),
-        "source": {"kind": "authored"},
-    });
-    std::fs::write(path, plan.to_string()).unwrap();
+/// A teacher's 22-second explanation: the authored plan shipped as an example.
+fn long_plan() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/plans/fractions_explanation.json")
 }
 
 fn wait_for(
@@ -411,8 +394,7 @@ fn interrupting_a_long_utterance_stops_the_robot_and_brings_it_back() {
     };
     let dir = tempfile::tempdir().unwrap();
     let standin = start_standin(&python, dir.path());
-    let plan = dir.path().join("long.json");
-    write_long_plan(&plan);
+    let plan = long_plan();
     let save = dir.path().join("played");
     let requested = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
@@ -444,7 +426,16 @@ fn interrupting_a_long_utterance_stops_the_robot_and_brings_it_back() {
     assert_eq!(wav.file_name().unwrap(), "speech.wav");
     let audio = engine::speech::read_wav(wav).unwrap();
     assert!(audio.duration() > 18.0, "{} s of speech", audio.duration());
-    assert!(calls.iter().any(|c| c["method"] == "play"));
+    // The WAV and the first window start together (no offset asked).
+    let play = calls
+        .iter()
+        .find(|c| c["method"] == "play")
+        .expect("no play call");
+    let lag = first["time"].as_f64().unwrap() - play["time"].as_f64().unwrap();
+    assert!(
+        lag.abs() <= 0.05,
+        "motion started {lag:+.3} s after the WAV"
+    );
 
     std::thread::sleep(std::time::Duration::from_millis(500));
     let status = Command::new("kill")
@@ -460,9 +451,10 @@ fn interrupting_a_long_utterance_stops_the_robot_and_brings_it_back() {
         "{stdout}{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
-        stdout.contains("interrupted; stopped the robot after"),
-        "{stdout}"
+        stderr.contains("interrupted; stopped the robot after 1 window(s)"),
+        "{stderr}"
     );
 
     let calls = calls_of(&standin);
@@ -503,8 +495,7 @@ fn a_lost_robot_is_reported_with_what_was_delivered() {
     };
     let dir = tempfile::tempdir().unwrap();
     let mut standin = start_standin(&python, dir.path());
-    let plan = dir.path().join("long.json");
-    write_long_plan(&plan);
+    let plan = long_plan();
     let child = Command::new(env!("CARGO_BIN_EXE_rgvlmd"))
         .args([
             "play",

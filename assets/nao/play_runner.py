@@ -1,10 +1,10 @@
 """Delivers RG-VLMD speech and motion to NAO (or a stand-in) through the `qi` SDK.
 
-Run by `rgvlmd play`: python play_runner.py. It reads JSON lines on standard input and makes
-the NAOqi calls at the times they carry; `rgvlmd` owns every decision (what, when, from where)
-and `rgvlmd play --dry-run` prints the same calls without a robot.
+Run by `rgvlmd play`: python play_runner.py URL. It connects at once, then reads JSON lines on
+standard input and makes the NAOqi calls at the times they carry; `rgvlmd` owns every decision
+(what, when, from where) and `rgvlmd play --dry-run` prints the same calls without a robot.
 
-  {"op": "begin", "robot": URL, "names": [...], "start": [angles] | null,
+  {"op": "begin", "names": [...], "start": [angles] | null,
    "velocity": [rad/s per joint, the mean speed the start and finish moves may use],
    "finish": "previous" | "rest" | "hold"}
   {"op": "speech", "at": s, "service": "ALTextToSpeech", "text": ...}
@@ -13,19 +13,22 @@ and `rgvlmd play --dry-run` prints the same calls without a robot.
    "angleLists": [...], "timeLists": [...]}
       (or "kind": "angleInterpolationBezier" with "times" and "keys")
   {"op": "end"}     every window has been sent
-  {"op": "stop"}    interrupt (also: SIGINT, or standard input closing before "end")
+  {"op": "stop"}    interrupt (also: SIGINT, SIGTERM, or standard input closing before "end")
 
-Times `at` count from the synchronised start: the moment the first window is
-here and the robot has reached the start posture.
+Times `at` count from the synchronised start: the moment the first window is here and the
+robot has reached the start posture. A window never starts before the one before it has ended
+(a late window delays the rest rather than cutting a window short, which could jump).
 
-Safe start: the joints' angles and stiffnesses are read, stiffness is switched on, and the arms
-and head move to the start posture, timed from the angles read so that no joint's mean speed
-exceeds its "velocity". Safe stop (after the last window, or on an
-interrupt): on an interrupt every motion task on the joints is killed (killTasksUsingResources,
-then stopMove) and the speech is stopped; then, with "previous", the joints go back to the
-angles they had before over the lead-in, stiffness still on, and only then get their previous
-stiffness back, so no arm ever drops mid-gesture; "rest" calls ALMotion.rest(); "hold" keeps the
-last posture with stiffness on.
+Safe start: the joints' angles and stiffnesses are read, stiffness is switched on, and the head
+and arms move to the start posture. Safe stop (after the last window, or on an interrupt or a
+failed call): on an interrupt every motion task on the joints is killed
+(killTasksUsingResources, then stopMove) and the speech is stopped; then, with "previous", the
+joints go back to the angles read at the start, stiffness still on, and only then get their
+previous stiffness back, so no arm drops mid-gesture; "rest" calls ALMotion.rest(); "hold"
+keeps the last posture with stiffness on. The start and finish moves are timed so that no
+joint's mean speed exceeds its "velocity", and move the head pitch to 0 before turning the yaw
+(pitch 0 is inside the yaw/pitch coupling range at every yaw), so the head never cuts a corner
+of that range.
 
 Each event is one line on standard output: RGVLMD {"event": ..., ...}.
 """
@@ -51,11 +54,15 @@ class Stop(Exception):
 
 
 class Lost(Exception):
-    """The robot went away."""
+    """The connection to the robot is gone: nothing more can be sent."""
+
+
+class Failed(Exception):
+    """A call failed on a robot that is still there: stop safely, then report."""
 
 
 def read_messages(messages, stop_flag, why):
-    """Queues the messages; a stop, or the input closing before the end, interrupts at once."""
+    """Queues the messages; a stop, or the input closing before "end", interrupts at once."""
     ended = False
     for line in sys.stdin:
         line = line.strip()
@@ -76,26 +83,28 @@ def read_messages(messages, stop_flag, why):
 
 
 class Delivery:
-    def __init__(self, begin, stop_flag):
-        self.begin = begin
-        self.names = begin["names"]
+    def __init__(self, url, stop_flag):
         self.stop_flag = stop_flag
+        self.lost = threading.Event()
         self.session = qi.Session()
         try:
-            self.session.connect(begin["robot"])
+            self.session.connect(url)
         except RuntimeError as error:
-            raise Lost("cannot connect to %s: %s" % (begin["robot"], error))
-        self.lost = threading.Event()
+            raise Lost("cannot connect to %s: %s" % (url, error))
         self.session.disconnected.connect(lambda *_: self.lost.set())
         self.motion = self.call_service("ALMotion")
+        self.begin = None
+        self.names = []
         self.speech = None
         self.voice = None
         self.previous_angles = None
         self.previous_stiffness = None
+        self.start_move = None
         self.tasks = []
         self.speech_future = None
         self.sent = []
         self.t0 = None
+        self.free_at = 0.0
         self.audio_id = None
         self.ended = None
 
@@ -103,13 +112,17 @@ class Delivery:
         try:
             return self.session.service(name)
         except RuntimeError as error:
-            raise Lost("the robot has no %s service: %s" % (name, error))
+            if self.lost.is_set() or not self.session.isConnected():
+                raise Lost("the connection to the robot was lost")
+            raise Failed("the robot has no %s service: %s" % (name, error))
 
     def guarded(self, what, call, *args, **kwargs):
         try:
             return call(*args, **kwargs)
         except RuntimeError as error:
-            raise Lost("%s failed: %s" % (what, error))
+            if self.lost.is_set() or not self.session.isConnected():
+                raise Lost("%s failed: the connection to the robot was lost (%s)" % (what, error))
+            raise Failed("%s failed: %s" % (what, error))
 
     def pause(self, seconds):
         """Sleeps up to `seconds`, raising on an interrupt or a lost connection."""
@@ -133,25 +146,66 @@ class Delivery:
             seconds = max(seconds, abs(b - a) / v)
         return seconds
 
-    def safe_start(self):
+    def safe_move(self, start, end, interruptible=False):
+        """Blocking moves from `start` to `end`: head pitch to 0 first when the yaw turns. An
+        interruptible move ends at the phase boundary after an interrupt."""
+        yaw, pitch = self.names.index("HeadYaw"), self.names.index("HeadPitch")
+        phases = [list(end)]
+        if abs(end[yaw] - start[yaw]) > 1e-6:
+            level_start = list(start)
+            level_start[pitch] = 0.0
+            level_end = list(end)
+            level_end[pitch] = 0.0
+            phases = [level_start, level_end, list(end)]
+        at = list(start)
+        for target in phases:
+            if interruptible and self.stop_flag.is_set():
+                return
+            seconds = self.move_time(at, target)
+            self.guarded("angleInterpolation", self.motion.angleInterpolation,
+                         self.names, target, [seconds] * len(self.names), True)
+            at = target
+
+    def safe_start(self, begin):
+        if self.stop_flag.is_set():
+            raise Stop()
+        self.begin = begin
+        self.names = begin["names"]
         m = self.motion
         self.previous_angles = self.guarded("getAngles", m.getAngles, self.names, True)
         self.previous_stiffness = self.guarded("getStiffnesses", m.getStiffnesses, self.names)
         self.guarded("setStiffnesses", m.setStiffnesses, self.names, 1.0)
-        start = self.begin.get("start")
+        start = begin.get("start")
         if start is not None:
-            seconds = self.move_time(self.previous_angles, start)
-            self.tasks.append(self.guarded(
-                "angleInterpolation", m.angleInterpolation,
-                self.names, start, seconds, True, _async=True))
-            emit("start_posture", seconds=seconds)
+            outcome = {}
+
+            def move():
+                try:
+                    self.safe_move(self.previous_angles, start, interruptible=True)
+                except Exception as error:  # reported by wait_start
+                    outcome["error"] = error
+
+            self.start_move = (threading.Thread(target=move, daemon=True), outcome)
+            self.start_move[0].start()
+            emit("start_posture")
+
+    def wait_start(self):
+        if self.start_move is None:
+            return
+        thread, outcome = self.start_move
+        while thread.is_alive():
+            self.pause(0.01)
+        self.start_move = None
+        if "error" in outcome:
+            raise outcome["error"]
 
     def wait_tasks(self):
+        self.wait_start()
         for task in self.tasks:
             while not task.isFinished():
                 self.pause(0.02)
             if task.hasError():
-                raise Lost("a motion call failed: %s" % task.error())
+                raise Failed("a motion call failed: %s" % task.error())
 
     def prepare_speech(self, speech):
         self.speech = speech
@@ -159,29 +213,29 @@ class Delivery:
         if speech["service"] == "ALAudioPlayer":
             self.audio_id = self.guarded("loadFile", self.voice.loadFile, speech["path"])
 
-    def start_speech(self):
-        if not self.speech:
+    def speech_due(self, at):
+        """Starts the speech if it is due by `at` and not started yet (waiting until its time)."""
+        if self.speech is None or self.speech_future is not None or self.t0 is None:
             return
+        speech_time = self.t0 + self.speech["at"]
+        if speech_time > at:
+            return
+        self.wait_until(speech_time)
         if self.speech["service"] == "ALTextToSpeech":
             self.speech_future = self.guarded(
                 "say", self.voice.say, self.speech["text"], _async=True)
         else:
             self.speech_future = self.guarded(
                 "play", self.voice.play, self.audio_id, _async=True)
-        emit("call", method=self.speech["service"],
-             late=time.time() - (self.t0 + self.speech["at"]))
+        emit("call", method=self.speech["service"], late=time.time() - speech_time)
 
     def send(self, window):
         if self.t0 is None:
-            self.wait_tasks()
-            self.tasks = []
+            self.wait_start()
             self.t0 = time.time()
             emit("synchronised")
-        at = self.t0 + window["at"]
-        speech_time = self.t0 + self.speech["at"] if self.speech else None
-        if self.speech and self.speech_future is None and speech_time <= at:
-            self.wait_until(speech_time)
-            self.start_speech()
+        at = max(self.t0 + window["at"], self.free_at)
+        self.speech_due(at)
         self.wait_until(at)
         m = self.motion
         if window["kind"] == "angleInterpolationBezier":
@@ -193,15 +247,16 @@ class Delivery:
                                 self.names, window["angleLists"], window["timeLists"], True,
                                 _async=True)
             last = max(t[-1] for t in window["timeLists"])
+        called = time.time()
+        self.free_at = called + last
         self.tasks.append(task)
-        self.sent.append((at, last))
-        emit("call", method=window["kind"], window=window["index"], late=time.time() - at,
-             duration=last)
+        self.sent.append((called, last))
+        emit("call", method=window["kind"], window=window["index"],
+             late=called - (self.t0 + window["at"]), duration=last)
 
     def finish_speech_and_motion(self):
-        if self.speech and self.speech_future is None and self.t0 is not None:
-            self.wait_until(self.t0 + self.speech["at"])
-            self.start_speech()
+        if self.speech is not None and self.t0 is not None:
+            self.speech_due(float("inf"))
         self.wait_tasks()
         if self.speech_future is not None:
             while not self.speech_future.isFinished():
@@ -210,20 +265,24 @@ class Delivery:
     def interrupt(self):
         self.ended = time.time()
         m = self.motion
-        self.guarded("killTasksUsingResources", m.killTasksUsingResources, self.names)
+        if self.names:
+            self.guarded("killTasksUsingResources", m.killTasksUsingResources, self.names)
         self.guarded("stopMove", m.stopMove)
         if self.speech_future is not None or self.audio_id is not None:
             self.guarded("stopAll", self.voice.stopAll)
+        if self.start_move is not None:
+            self.start_move[0].join(timeout=5.0)
 
     def safe_stop(self):
+        if self.begin is None:
+            return
         finish = self.begin.get("finish", "previous")
         m = self.motion
         if finish == "rest":
             self.guarded("rest", m.rest)
         elif finish == "previous" and self.previous_angles is not None:
             now = self.guarded("getAngles", m.getAngles, self.names, True)
-            self.guarded("angleInterpolation", m.angleInterpolation, self.names,
-                         self.previous_angles, self.move_time(now, self.previous_angles), True)
+            self.safe_move(now, self.previous_angles)
             self.guarded("setStiffnesses", m.setStiffnesses, self.names,
                          self.previous_stiffness)
         emit("finished", finish=finish)
@@ -240,6 +299,35 @@ class Delivery:
         }
 
 
+def next_message(messages, delivery):
+    """The next message; while waiting, starts the speech when it is due."""
+    while True:
+        try:
+            return messages.get(timeout=0.02)
+        except queue.Empty:
+            delivery.pause(0)
+            delivery.speech_due(time.time())
+
+
+def run(delivery, messages):
+    while True:
+        message = next_message(messages, delivery)
+        op = message.get("op")
+        if op == "begin":
+            delivery.safe_start(message)
+        elif op == "speech":
+            delivery.prepare_speech(message)
+        elif op == "window":
+            delivery.send(message)
+        elif op == "end":
+            delivery.finish_speech_and_motion()
+            return
+        elif op == "eof":
+            raise Stop()
+        else:
+            raise Failed("unexpected message %r" % message)
+
+
 def main():
     stop_flag = threading.Event()
     signal.signal(signal.SIGINT, lambda *_: stop_flag.set())
@@ -247,54 +335,35 @@ def main():
     messages = queue.Queue()
     why = []
     threading.Thread(target=read_messages, args=(messages, stop_flag, why), daemon=True).start()
-    begin = messages.get()
-    if begin.get("op") != "begin":
-        emit("error", message="the first message must be begin")
-        sys.exit(2)
-    delivery = None
-    interrupted = None
     try:
-        delivery = Delivery(begin, stop_flag)
-        emit("connected")
-        delivery.safe_start()
-        while True:
-            while True:
-                try:
-                    message = messages.get(timeout=0.05)
-                    break
-                except queue.Empty:
-                    delivery.pause(0)
-            op = message.get("op")
-            if op == "window":
-                delivery.send(message)
-            elif op == "speech":
-                delivery.prepare_speech(message)
-            elif op == "end":
-                delivery.finish_speech_and_motion()
-                break
-            elif op == "stop":
-                raise Stop()
-            elif op == "eof":
-                raise Stop()
-            else:
-                emit("error", message="unexpected message %r" % message)
-                raise Stop()
+        delivery = Delivery(sys.argv[1], stop_flag)
+    except (Lost, Failed) as error:
+        emit("lost", message=str(error), delivered=None)
+        sys.exit(4)
+    emit("connected")
+    interrupted = None
+    failure = None
+    try:
+        run(delivery, messages)
     except Stop:
         interrupted = why[0] if why else "interrupted"
-        try:
-            delivery.interrupt()
-        except Lost as error:
-            emit("lost", message=str(error), delivered=delivery.delivered())
-            sys.exit(4)
     except Lost as error:
-        emit("lost", message=str(error),
-             delivered=delivery.delivered() if delivery else None)
+        emit("lost", message=str(error), delivered=delivery.delivered())
         sys.exit(4)
+    except Exception as error:  # a failed call or a bug: still stop the robot safely
+        failure = "%s: %s" % (type(error).__name__, error)
     try:
+        if interrupted or failure:
+            delivery.interrupt()
         delivery.safe_stop()
     except Lost as error:
         emit("lost", message=str(error), delivered=delivery.delivered())
         sys.exit(4)
+    except Exception as error:
+        failure = failure or "the safe stop failed: %s" % error
+    if failure:
+        emit("error", message=failure, delivered=delivery.delivered())
+        sys.exit(5)
     emit("done", interrupted=interrupted, delivered=delivery.delivered())
 
 

@@ -484,11 +484,7 @@ impl Session {
     /// brought there before the first window, while the motion is being generated.
     pub fn start_posture(&mut self) -> Result<[f64; 14], PipelineError> {
         let err = |e: String| failed(Stage::Retarget)(e);
-        let dm = self.model.meta.config.gesture_dim;
-        let seed = self
-            .model
-            .to_clip(&vec![0.0; dm])
-            .map_err(|e| err(e.to_string()))?;
+        let seed = self.seed_clip()?;
         let retargeter = self.retargeter_for(&seed)?;
         let raw = retargeter.raw_angles(&seed);
         let mut enforcer = LimitEnforcer::new(
@@ -528,7 +524,7 @@ impl Session {
         let motion_err = |e: crate::diffusion::DiffusionError| failed(Stage::Motion)(e.to_string());
         let robot_err = |e: crate::robot::RobotError| failed(Stage::Retarget)(e.to_string());
         let dm = self.model.meta.config.gesture_dim;
-        let probe = self.model.to_clip(&vec![0.0; dm]).map_err(motion_err)?;
+        let probe = self.seed_clip()?;
         self.retargeter_for(&probe)?;
         let frame_time = probe.frame_time();
         let speed_fraction = self.config.retarget.speed_fraction;
@@ -545,6 +541,7 @@ impl Session {
         let mut failure: Option<PipelineError> = None;
         let mut retarget_time = Duration::ZERO;
         let mut index = 0usize;
+        let mut stopped = false;
         let mut on_rows = |first_frame: usize, rows: &[f32]| -> ControlFlow<()> {
             let t = Instant::now();
             let piece = match model.to_clip_after(rows, last_frame.as_deref()) {
@@ -587,10 +584,12 @@ impl Session {
             safe_all.extend_from_slice(&window.angles);
             index += 1;
             retarget_time += t.elapsed();
-            on_window(&StreamedWindow {
+            let flow = on_window(&StreamedWindow {
                 ready_after: started.elapsed(),
                 ..window
-            })
+            });
+            stopped |= flow.is_break();
+            flow
         };
         let rows = model
             .generate_streaming(&conditions, None, options, &mut on_rows)
@@ -598,7 +597,7 @@ impl Session {
         if let Some(e) = failure {
             return Err(e);
         }
-        if rows.len() < conditions.frames * dm {
+        if stopped || rows.len() < conditions.frames * dm {
             return Ok(None);
         }
         let clip = Clip::new(probe.skeleton().clone(), frame_time, values)
@@ -617,6 +616,14 @@ impl Session {
         self.log.record(Stage::Retarget, retarget_time);
         self.dirty = None;
         Ok(self.outcome())
+    }
+
+    /// One frame of the model's seed pose (the corpus mean pose) on its skeleton.
+    fn seed_clip(&self) -> Result<Clip, PipelineError> {
+        let dm = self.model.meta.config.gesture_dim;
+        self.model
+            .to_clip(&vec![0.0; dm])
+            .map_err(|e| failed(Stage::Motion)(e.to_string()))
     }
 
     /// The retargeter of the model's skeleton, built on first use.

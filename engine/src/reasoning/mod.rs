@@ -383,6 +383,20 @@ mod tests {
         let mut tampered = ok.clone();
         tampered.speech = "Well done! Now try something else.".into();
         assert!(tampered.validate().is_err());
+        // A person's script may be longer, up to its own limits; the rules stay the same.
+        let authored = |segments| Plan::from_segments(Praise, segments, PlanSource::Authored);
+        assert!(authored(vec![seg(Praise, &long)]).is_ok());
+        let five: Vec<Segment> = (0..5).map(|_| seg(Praise, "Good work there.")).collect();
+        assert!(authored(five).is_ok());
+        let too_long = "word ".repeat(201);
+        let refused = authored(vec![seg(Praise, &too_long)])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            refused.contains("201 words, expected 3 to 200"),
+            "{refused}"
+        );
+        assert!(authored(vec![seg(Praise, "Good <b> job")]).is_err());
     }
 
     #[test]
