@@ -348,21 +348,24 @@ fn an_utterance_arrives_as_speech_and_motion_started_together() {
         .expect("stiffness must be switched on");
     let start_move = calls.iter().position(is_move).expect("no start move");
     assert!(position("getAngles").unwrap() < stiff && stiff < start_move && start_move < say);
-    // Safe finish: back to the angles read at the start (the stand-in's zeros), then the
-    // stiffness read at the start (0), as the very last call.
-    let back = calls.iter().rposition(is_move).unwrap();
-    assert!(back > start_move);
-    assert!(
-        calls[back]["args"][1]
-            .as_array()
-            .unwrap()
-            .iter()
-            .all(|v| v == 0.0)
-    );
-    let last = calls.last().unwrap();
-    assert_eq!(method(last), "setStiffnesses");
-    assert!(last["args"][1].as_array().unwrap().iter().all(|v| v == 0.0));
+    assert_brought_back(&calls, start_move);
     assert!(!calls.iter().any(|c| method(c) == "killTasksUsingResources"));
+}
+
+/// The safe finish after call `after`: a move back to the angles read at the start (the
+/// stand-in's zeros) with stiffness still on, then the stiffness read at the start (0) as the
+/// very last call.
+fn assert_brought_back(calls: &[serde_json::Value], after: usize) {
+    let zeros = |v: &serde_json::Value| v.as_array().unwrap().iter().all(|x| x == 0.0);
+    let back = calls.iter().rposition(is_move).expect("no move back");
+    assert!(
+        back > after,
+        "the move back comes at {back}, before {after}"
+    );
+    assert!(zeros(&calls[back]["args"][1]), "{}", calls[back]);
+    let last = calls.last().unwrap();
+    assert_eq!(last["method"], "setStiffnesses", "{last}");
+    assert!(zeros(&last["args"][1]), "{last}");
 }
 
 /// A teacher's 22-second explanation: the authored plan shipped as an example.
@@ -473,19 +476,7 @@ fn interrupting_a_long_utterance_stops_the_robot_and_brings_it_back() {
         sent < 5,
         "{sent} windows reached the robot before the interrupt"
     );
-    // Back to the posture read at the start with stiffness still on, then the old stiffness.
-    let back = calls.iter().rposition(is_move).unwrap();
-    assert!(back > audio_stop);
-    assert!(
-        calls[back]["args"][1]
-            .as_array()
-            .unwrap()
-            .iter()
-            .all(|v| v == 0.0)
-    );
-    let last = calls.last().unwrap();
-    assert_eq!(method(last), "setStiffnesses");
-    assert!(last["args"][1].as_array().unwrap().iter().all(|v| v == 0.0));
+    assert_brought_back(&calls, audio_stop);
 }
 
 #[test]
