@@ -553,3 +553,40 @@ fn a_dry_run_prints_the_calls_and_their_times() {
         "{stdout}"
     );
 }
+
+#[test]
+fn a_refused_call_stops_and_restores_the_robot_before_the_error() {
+    let Some(python) = python_with_qi() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let standin = start_standin(&python, dir.path());
+    let out = rgvlmd(
+        &[
+            "play",
+            "--robot",
+            &standin.url,
+            "--voice",
+            "project",
+            "--robot-wav",
+            "/nonexistent/speech.wav",
+        ],
+        &python,
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        stderr.contains("loadFile failed") && stderr.contains("brought back first"),
+        "{stderr}"
+    );
+    let calls = calls_of(&standin);
+    let load = calls
+        .iter()
+        .position(|c| c["method"] == "loadFile")
+        .expect("no loadFile call");
+    assert!(
+        !calls.iter().any(is_window),
+        "no motion may follow a refused call"
+    );
+    assert_brought_back(&calls, load);
+}
