@@ -192,8 +192,10 @@ enum Sink {
         _script: tempfile::NamedTempFile,
     },
     DryRun {
+        /// The begin message (for the finish).
         begun: Option<Value>,
-        speech_at: f64,
+        /// The speech message, until its call is printed.
+        speech: Option<Value>,
     },
 }
 
@@ -251,14 +253,14 @@ impl Sink {
                     .and_then(|_| stdin.flush())
                     .context("the qi runner stopped taking calls")?;
             }
-            Sink::DryRun { begun, speech_at } => print_calls(message, begun, speech_at),
+            Sink::DryRun { begun, speech } => print_calls(message, begun, speech),
         }
         Ok(())
     }
 }
 
 /// `--dry-run`: the calls a message makes, with their times from the synchronised start.
-fn print_calls(message: &Value, begun: &mut Option<Value>, speech_at: &mut f64) {
+fn print_calls(message: &Value, begun: &mut Option<Value>, speech: &mut Option<Value>) {
     let joints = |v: &Value| v["names"].as_array().map_or(0, Vec::len);
     match message["op"].as_str().unwrap_or("") {
         "begin" => {
@@ -274,12 +276,6 @@ fn print_calls(message: &Value, begun: &mut Option<Value>, speech_at: &mut f64) 
                 "  before  ALMotion.setStiffnesses({} joints, 1.0)",
                 joints(message)
             );
-            if message["speech"]["service"] == "ALAudioPlayer" {
-                println!(
-                    "  before  ALAudioPlayer.loadFile({})",
-                    message["speech"]["path"]
-                );
-            }
             if message["start"].is_array() {
                 println!(
                     "  before  ALMotion.angleInterpolation({} joints -> the start posture, timed from the angles read)",
@@ -292,28 +288,20 @@ fn print_calls(message: &Value, begun: &mut Option<Value>, speech_at: &mut f64) 
             if message["service"] == "ALAudioPlayer" {
                 println!("  before  ALAudioPlayer.loadFile({})", message["path"]);
             }
-            *speech_at = message["at"].as_f64().unwrap_or(0.0);
-            if let Some(b) = begun.as_mut() {
-                b["speech"] = message.clone();
-            }
+            *speech = Some(message.clone());
         }
         "window" => {
             let at = message["at"].as_f64().unwrap_or(0.0);
-            if let Some(b) = begun.as_ref()
-                && b["speech"].is_object()
-                && *speech_at <= at
-                && *speech_at >= 0.0
+            let speech_at = speech.as_ref().and_then(|s| s["at"].as_f64());
+            if let Some(speech_at) = speech_at.filter(|t| *t <= at)
+                && let Some(s) = speech.take()
             {
-                match b["speech"]["service"].as_str() {
+                match s["service"].as_str() {
                     Some("ALTextToSpeech") => {
-                        println!(
-                            "  {:7.3} s ALTextToSpeech.say({})",
-                            speech_at, b["speech"]["text"]
-                        )
+                        println!("  {speech_at:7.3} s ALTextToSpeech.say({})", s["text"])
                     }
-                    _ => println!("  {:7.3} s ALAudioPlayer.play(the loaded WAV)", speech_at),
+                    _ => println!("  {speech_at:7.3} s ALAudioPlayer.play(the loaded WAV)"),
                 }
-                *speech_at = -1.0;
             }
             let times_key = match message["kind"].as_str() {
                 Some("angleInterpolationBezier") => "times",
@@ -490,7 +478,7 @@ fn open_sink(args: &PlayArgs) -> Result<Sink> {
     if args.dry_run {
         Ok(Sink::DryRun {
             begun: None,
-            speech_at: 0.0,
+            speech: None,
         })
     } else {
         Sink::runner(&args.robot)

@@ -523,7 +523,6 @@ impl Session {
             .ok_or_else(|| failed(Stage::Features)("an earlier stage left no result".into()))?;
         let motion_err = |e: crate::diffusion::DiffusionError| failed(Stage::Motion)(e.to_string());
         let robot_err = |e: crate::robot::RobotError| failed(Stage::Retarget)(e.to_string());
-        let dm = self.model.meta.config.gesture_dim;
         let probe = self.seed_clip()?;
         self.retargeter_for(&probe)?;
         let frame_time = probe.frame_time();
@@ -554,7 +553,7 @@ impl Session {
             let raw =
                 retargeter.raw_angles_after(&piece, raw_all.last().copied().unwrap_or([0.0; 14]));
             let before = enforcer.last().unwrap_or(from);
-            let window = StreamedWindow {
+            let mut window = StreamedWindow {
                 index,
                 first_frame,
                 frame_time,
@@ -577,17 +576,14 @@ impl Session {
                     return ControlFlow::Break(());
                 }
             }
-            let width = piece.values().len() / piece.frame_count().max(1);
-            last_frame = Some(piece.values()[piece.values().len() - width..].to_vec());
+            last_frame = piece.frames().last().map(<[f64]>::to_vec);
             values.extend_from_slice(piece.values());
             raw_all.extend_from_slice(&raw);
             safe_all.extend_from_slice(&window.angles);
             index += 1;
             retarget_time += t.elapsed();
-            let flow = on_window(&StreamedWindow {
-                ready_after: started.elapsed(),
-                ..window
-            });
+            window.ready_after = started.elapsed();
+            let flow = on_window(&window);
             stopped |= flow.is_break();
             flow
         };
@@ -597,7 +593,7 @@ impl Session {
         if let Some(e) = failure {
             return Err(e);
         }
-        if stopped || rows.len() < conditions.frames * dm {
+        if stopped {
             return Ok(None);
         }
         let clip = Clip::new(probe.skeleton().clone(), frame_time, values)
@@ -629,16 +625,7 @@ impl Session {
     /// The retargeter of the model's skeleton, built on first use.
     fn retargeter_for(&mut self, clip: &Clip) -> Result<&Retargeter, PipelineError> {
         if self.retargeter.is_none() {
-            let err = |e: String| failed(Stage::Retarget)(e);
-            let roles = detect_family(clip.skeleton()).map_err(|e| err(e.to_string()))?;
-            let r = Retargeter::new(
-                self.nao.clone(),
-                clip.skeleton(),
-                roles,
-                self.config.retarget.clone(),
-            )
-            .map_err(|e| err(e.to_string()))?;
-            self.retargeter = Some(r);
+            self.retargeter = Some(build_retargeter(&self.nao, &self.config.retarget, clip)?);
         }
         self.retargeter
             .as_ref()
@@ -775,16 +762,31 @@ impl Session {
             }
             Stage::Retarget => {
                 let (_, clip) = self.partial.motion.as_ref().ok_or_else(|| missing(stage))?;
-                let clip = clip.clone();
-                let result = self
-                    .retargeter_for(&clip)?
-                    .retarget(&clip)
+                if self.retargeter.is_none() {
+                    self.retargeter =
+                        Some(build_retargeter(&self.nao, &self.config.retarget, clip)?);
+                }
+                let retargeter = self.retargeter.as_ref().ok_or_else(|| missing(stage))?;
+                let result = retargeter
+                    .retarget(clip)
                     .map_err(|e| failed(Stage::Retarget)(e.to_string()))?;
                 self.partial.retargeted = Some(result);
             }
         }
         Ok(())
     }
+}
+
+/// A retargeter for the skeleton of `clip` (the model's).
+fn build_retargeter(
+    nao: &Nao,
+    config: &RetargetConfig,
+    clip: &Clip,
+) -> Result<Retargeter, PipelineError> {
+    let err = |e: String| failed(Stage::Retarget)(e);
+    let roles = detect_family(clip.skeleton()).map_err(|e| err(e.to_string()))?;
+    Retargeter::new(nao.clone(), clip.skeleton(), roles, config.clone())
+        .map_err(|e| err(e.to_string()))
 }
 
 /// The last `limit` characters of a text, starting at a word boundary where one is near.

@@ -191,19 +191,9 @@ impl LimitEnforcer {
         self.start + frame as f64 * self.frame_time
     }
 
-    /// Frames pushed so far.
-    pub fn frames(&self) -> usize {
-        self.frame
-    }
-
     /// The last safe posture.
     pub fn last(&self) -> Option<[f64; 14]> {
         self.previous
-    }
-
-    /// What the layer changed so far.
-    pub fn report(&self) -> &LimitReport {
-        &self.report
     }
 
     /// What the layer changed.
