@@ -58,6 +58,22 @@ fn the_corpus_reads_back_as_beat_with_its_acts() {
         total += pseudo.len();
     }
     assert!(agree as f64 / total as f64 > 0.85, "{agree} of {total}");
+    // Every clip, whatever its act, is a teaching turn long enough for a training window
+    // (a 1 s seed and 4 s generated at 30 fps): short utterances are continued.
+    for c in &clips {
+        assert!(
+            c.words.len() >= config.min_words,
+            "{:?}: {} words",
+            c.name,
+            c.words.len()
+        );
+        assert!(
+            c.motion.duration() >= 5.0,
+            "{:?}: {} s",
+            c.name,
+            c.motion.duration()
+        );
+    }
     // Speakers differ in size.
     let height = |k: usize| {
         let c = clips.iter().find(|c| c.name.speaker == k as u32).unwrap();

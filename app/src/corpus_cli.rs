@@ -32,6 +32,9 @@ pub enum CorpusCommand {
         /// Gesture styles per act (TOML; default assets/config/gesture_styles.toml).
         #[arg(long)]
         styles: Option<PathBuf>,
+        /// Fewest words of a clip's speech (short utterances are continued in their last act).
+        #[arg(long, default_value_t = SynthConfig::default().min_words)]
+        min_words: usize,
     },
     /// Pack a BEAT-layout folder into one HDF5 file of training arrays.
     Pack {
@@ -108,6 +111,7 @@ pub fn run(command: CorpusCommand) -> Result<()> {
             fps,
             seed,
             styles,
+            min_words,
         } => {
             if clips == 0 || !fps.is_finite() || fps <= 0.0 {
                 bail!("--clips must be at least 1 and --fps positive");
@@ -119,6 +123,7 @@ pub fn run(command: CorpusCommand) -> Result<()> {
                 fps,
                 seed,
                 styles,
+                min_words,
                 ..SynthConfig::default()
             };
             let progress = bar(clips, "synthesising");

@@ -2,10 +2,10 @@
 //! the packer and the models treat it exactly as they would treat BEAT.
 //!
 //! Each clip: a speaker (BEAT-named skeleton with its own proportions, voice pitch and pace),
-//! a teaching utterance from the template reasoner (often two acts, so the schedule changes
-//! mid-clip), espeak-ng speech with word timings, and a gesture built from phases:
-//! preparation, a stroke on stressed words, a hold, a retraction when the next stroke is far,
-//! over breathing and slow idle sway. Each act has a style shaped by the paper's Table 1 and
+//! a teaching turn from the template reasoner (the first act's utterances, often followed by
+//! a second act, so the schedule changes mid-clip), espeak-ng speech with word timings, and a
+//! gesture built from phases: preparation, a stroke on stressed words, a hold, a retraction
+//! when the next stroke is far, over breathing and slow idle sway. Each act has a style shaped by the paper's Table 1 and
 //! section 4.2: explain the largest and fastest, praise open and smooth with a large range,
 //! challenge directive, checkin monitoring (palms up, head tilts), neutral regular beats,
 //! unclear irregular and more variable, slow_down calm and low, hint small and pointed.
@@ -14,7 +14,7 @@ use super::CorpusError;
 use crate::motion::rotation::{EulerOrder, nearest_equivalent_euler, quat_to_euler};
 use crate::motion::{Clip, Proportions, Skeleton, beat_skeleton, write_bvh_file};
 use crate::policy::TeachingAct;
-use crate::reasoning::{Reasoner, Request, TemplateReasoner, normalise_word};
+use crate::reasoning::{Plan, PlanSource, Reasoner, Request, TemplateReasoner, normalise_word};
 use crate::rng::Rng;
 use crate::speech::{Tts, Word, format_textgrid, write_wav};
 use glam::{DQuat, DVec3};
@@ -36,6 +36,10 @@ pub struct SynthConfig {
     pub tts: Tts,
     /// The gesture style of each act.
     pub styles: GestureStyles,
+    /// Fewest words a clip's speech has: a clip is a teaching turn of utterances, and short
+    /// single utterances are continued in the act they end on until the turn is this long, so
+    /// that every act has clips long enough for a training window (4 s plus a 1 s seed).
+    pub min_words: usize,
 }
 
 impl Default for SynthConfig {
@@ -47,6 +51,7 @@ impl Default for SynthConfig {
             seed: 1,
             tts: Tts::default(),
             styles: GestureStyles::default(),
+            min_words: 20,
         }
     }
 }
@@ -615,6 +620,29 @@ fn semantic_rows(words: &[Word], acts: &[TeachingAct]) -> String {
     out
 }
 
+/// The speech of one clip: the reasoner's plan for the act, its first segment continued with
+/// further utterances of that act (any follow-up act stays last) while it has fewer than
+/// `min_words` words and the plan rules allow more.
+fn teaching_turn(reasoner: &mut TemplateReasoner, request: Request, min_words: usize) -> Plan {
+    let mut plan = reasoner.plan(&request);
+    let multi_act = reasoner.multi_act;
+    reasoner.multi_act = 0.0;
+    while plan.words().len() < min_words {
+        let more = reasoner.plan(&request);
+        let mut segments = plan.segments.clone();
+        for segment in more.segments {
+            segments[0].text.push(' ');
+            segments[0].text.push_str(&segment.text);
+        }
+        match Plan::from_segments(request.act, segments, PlanSource::Template) {
+            Ok(longer) => plan = longer,
+            Err(_) => break,
+        }
+    }
+    reasoner.multi_act = multi_act;
+    plan
+}
+
 /// Writes the procedural corpus into `dir` in the BEAT layout; `progress` is told after each
 /// clip.
 pub fn synthesize_corpus(
@@ -634,13 +662,17 @@ pub fn synthesize_corpus(
         let act = TeachingAct::ALL[(i + rng.below(8)) % 8];
         let mut reasoner = TemplateReasoner::new(rng.next_u64());
         reasoner.multi_act = 0.7;
-        let plan = reasoner.plan(&Request {
-            act,
-            learner_text: "I think I added the two parts".into(),
-            topic: TOPICS[rng.below(TOPICS.len())].into(),
-            valence: 0.0,
-            arousal: 0.5,
-        });
+        let plan = teaching_turn(
+            &mut reasoner,
+            Request {
+                act,
+                learner_text: "I think I added the two parts".into(),
+                topic: TOPICS[rng.below(TOPICS.len())].into(),
+                valence: 0.0,
+                arousal: 0.5,
+            },
+            config.min_words,
+        );
         let tts = Tts {
             pitch,
             speed,
@@ -696,6 +728,43 @@ pub fn synthesize_corpus(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_short_utterance_is_continued_in_its_act_with_the_follow_up_last() {
+        let request = |act| Request {
+            act,
+            learner_text: "I added the parts".into(),
+            topic: "fractions".into(),
+            valence: 0.0,
+            arousal: 0.5,
+        };
+        let mut reasoner = TemplateReasoner::new(3);
+        reasoner.multi_act = 1.0;
+        let short = reasoner.clone().plan(&request(TeachingAct::Neutral));
+        assert!(short.words().len() < 12, "{}", short.speech);
+        for seed in 0..20 {
+            let mut r = TemplateReasoner::new(seed);
+            r.multi_act = 1.0;
+            let neutral = teaching_turn(&mut r, request(TeachingAct::Neutral), 20);
+            assert!(neutral.words().len() >= 20, "{}", neutral.speech);
+            assert!(
+                neutral
+                    .segments
+                    .iter()
+                    .all(|s| s.act == TeachingAct::Neutral)
+            );
+            assert_eq!(r.multi_act, 1.0, "the reasoner's setting is restored");
+            let hint = teaching_turn(&mut r, request(TeachingAct::Hint), 20);
+            let acts: Vec<TeachingAct> = hint.segments.iter().map(|s| s.act).collect();
+            assert_eq!(
+                acts,
+                [TeachingAct::Hint, TeachingAct::Checkin],
+                "{}",
+                hint.speech
+            );
+            assert!(hint.words().len() >= 20 && hint.validate().is_ok());
+        }
+    }
 
     #[test]
     fn minimum_jerk_keys_are_reached_and_held() {
