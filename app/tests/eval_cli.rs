@@ -107,6 +107,11 @@ fn the_ablation_trains_five_variants_and_writes_its_report() {
         let png = image::open(report.join(format!("distances_{variant}.png"))).unwrap();
         assert_eq!(png.width(), 8 * 40 + 1);
     }
+    assert!(text.contains("## Findings"), "{text}");
+    assert!(
+        text.contains("- FiLM against additive: act recognised"),
+        "{text}"
+    );
     assert!(
         text.contains("--config"),
         "the reproduce command names the config"
