@@ -19,10 +19,10 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, clap::Args)]
 pub struct SampleArgs {
     /// DDIM steps.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = SampleOptions::default().steps)]
     steps: usize,
     /// Classifier-free guidance scale on the act (1 = off).
-    #[arg(long, default_value_t = 4.0)]
+    #[arg(long, default_value_t = SampleOptions::default().guidance)]
     guidance: f32,
     /// Clip-level act scale lambda_c (default: the model's).
     #[arg(long)]
@@ -31,16 +31,16 @@ pub struct SampleArgs {
     #[arg(long)]
     lambda_f: Option<f32>,
     /// Noise seed.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = SampleOptions::default().seed)]
     seed: u64,
     /// Frames cross-faded between windows.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = SampleOptions::default().fade)]
     fade: usize,
     /// Frames over which the jump at the seed seam is eased out (0 = off).
-    #[arg(long, default_value_t = 8)]
+    #[arg(long, default_value_t = SampleOptions::default().seam_blend)]
     seam_blend: usize,
     /// Temporal Gaussian smoothing of the output, standard deviation in frames (0 = off).
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = SampleOptions::default().smoothing)]
     smoothing: f32,
     /// Run the denoiser through burn on the model's device instead of the CPU sampling kernel.
     #[arg(long)]

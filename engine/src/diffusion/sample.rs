@@ -40,7 +40,8 @@ pub struct SampleOptions {
     /// frame decays (inertialization, as game animation removes blend pops; 0 turns it off).
     pub seam_blend: usize,
     /// Standard deviation (frames) of a Gaussian temporal filter over the output, the seed
-    /// as its left context (0 turns it off).
+    /// as its left context (0 turns it off). The default 0.8 brings the shipped model's mean
+    /// RMS jerk to the corpus's (ratio 0.98 in `rgvlmd motion eval`).
     pub smoothing: f32,
     /// Run the denoiser through burn on the model's device (a GPU with the `cuda` or `wgpu`
     /// features) instead of the CPU sampling kernel.
@@ -57,7 +58,7 @@ impl Default for SampleOptions {
             seed: 0,
             fade: 10,
             seam_blend: 8,
-            smoothing: 0.5,
+            smoothing: 0.8,
             burn: false,
         }
     }
