@@ -32,7 +32,7 @@ pub enum CorpusCommand {
         /// Gesture styles per act (TOML; default assets/config/gesture_styles.toml).
         #[arg(long)]
         styles: Option<PathBuf>,
-        /// Fewest words of a clip's speech (short utterances are continued in their last act).
+        /// Fewest words of a clip's speech (a short turn gets more utterances of its first act).
         #[arg(long, default_value_t = SynthConfig::default().min_words)]
         min_words: usize,
     },
