@@ -117,6 +117,11 @@ fn opt(v: Option<f64>, digits: usize) -> String {
     v.map_or("-".into(), |v| format!("{v:.digits$}"))
 }
 
+/// A share as a percentage with one decimal, or "-".
+fn pct(v: Option<f64>) -> String {
+    v.map_or("-".into(), |a| format!("{:.1}%", 100.0 * a))
+}
+
 fn act_names() -> Vec<&'static str> {
     TeachingAct::ALL.iter().map(|a| a.name()).collect()
 }
@@ -155,10 +160,9 @@ fn top_act(report: &ActReport, k: usize) -> Option<&'static str> {
 fn findings(reports: &[(&str, &str, ActReport)]) -> String {
     let mut r = String::new();
     let get = |name: &str| reports.iter().find(|(n, _, _)| *n == name).map(|v| &v.2);
-    let pct = |v: Option<f64>| v.map_or("-".into(), |a| format!("{:.1}%", 100.0 * a));
     if let Some(none) = get("none") {
         for (name, _, rep) in reports.iter().filter(|(n, _, _)| *n != "none") {
-            if let (Some(a), Some(b)) = (rep.separation, none.separation) {
+            if let (Some(a), Some(b)) = (rep.separation, none.separation.filter(|b| *b > 0.0)) {
                 let _ = writeln!(
                     r,
                     "- Separation (between/within): {name} {a:.2} against the baseline's {b:.2}, {:.2} times.",
@@ -382,10 +386,8 @@ fn write_report(
             "| {name} | {} | {} | {} | {} | {:.3} | {:.3} | {:.3} |",
             opt(rep.separation, 2),
             opt(rep.silhouette, 3),
-            rep.accuracy
-                .map_or("-".into(), |a| format!("{:.1}%", 100.0 * a)),
-            rep.frame_accuracy
-                .map_or("-".into(), |a| format!("{:.1}%", 100.0 * a)),
+            pct(rep.accuracy),
+            pct(rep.frame_accuracy),
             rep.hellinger_velocity,
             rep.hellinger_acceleration,
             rep.beat_consistency

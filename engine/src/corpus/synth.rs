@@ -5,16 +5,19 @@
 //! a teaching turn from the template reasoner (the first act's utterances, often followed by
 //! a second act, so the schedule changes mid-clip), espeak-ng speech with word timings, and a
 //! gesture built from phases: preparation, a stroke on stressed words, a hold, a retraction
-//! when the next stroke is far, over breathing and slow idle sway. Each act has a style shaped by the paper's Table 1 and
-//! section 4.2: explain the largest and fastest, praise open and smooth with a large range,
-//! challenge directive, checkin monitoring (palms up, head tilts), neutral regular beats,
-//! unclear irregular and more variable, slow_down calm and low, hint small and pointed.
+//! when the next stroke is far, over breathing and slow idle sway. Each act has a style shaped
+//! by the paper's Table 1 and section 4.2: explain the largest and fastest, praise open and
+//! smooth with a large range, challenge directive, checkin monitoring (palms up, head tilts),
+//! neutral regular beats, unclear irregular and more variable, slow_down calm and low, hint
+//! small and pointed.
 
 use super::CorpusError;
 use crate::motion::rotation::{EulerOrder, nearest_equivalent_euler, quat_to_euler};
 use crate::motion::{Clip, Proportions, Skeleton, beat_skeleton, write_bvh_file};
 use crate::policy::TeachingAct;
-use crate::reasoning::{Plan, PlanSource, Reasoner, Request, TemplateReasoner, normalise_word};
+use crate::reasoning::{
+    MAX_WORDS, Plan, PlanSource, Reasoner, Request, TemplateReasoner, normalise_word,
+};
 use crate::rng::Rng;
 use crate::speech::{Tts, Word, format_textgrid, write_wav};
 use glam::{DQuat, DVec3};
@@ -36,9 +39,11 @@ pub struct SynthConfig {
     pub tts: Tts,
     /// The gesture style of each act.
     pub styles: GestureStyles,
-    /// Fewest words a clip's speech has: a clip is a teaching turn of utterances, and short
-    /// single utterances are continued in the act they end on until the turn is this long, so
-    /// that every act has clips long enough for a training window (4 s plus a 1 s seed).
+    /// Fewest words a clip's speech has: a clip is a teaching turn, whose first act's
+    /// utterance is continued with more of that act (any follow-up act staying last) until the
+    /// turn is this long, so that every act has clips long enough for a training window (4 s
+    /// plus a 1 s seed). At most the plan limit [`MAX_WORDS`]: `synthesize_corpus` refuses
+    /// more.
     pub min_words: usize,
 }
 
@@ -629,11 +634,10 @@ fn teaching_turn(reasoner: &mut TemplateReasoner, request: Request, min_words: u
     reasoner.multi_act = 0.0;
     while plan.words().len() < min_words {
         let more = reasoner.plan(&request);
+        debug_assert_eq!(more.segments.len(), 1, "multi_act 0 gives one segment");
         let mut segments = plan.segments.clone();
-        for segment in more.segments {
-            segments[0].text.push(' ');
-            segments[0].text.push_str(&segment.text);
-        }
+        segments[0].text.push(' ');
+        segments[0].text.push_str(&more.segments[0].text);
         match Plan::from_segments(request.act, segments, PlanSource::Template) {
             Ok(longer) => plan = longer,
             Err(_) => break,
@@ -650,6 +654,15 @@ pub fn synthesize_corpus(
     config: &SynthConfig,
     progress: &mut dyn FnMut(usize),
 ) -> Result<SynthSummary, CorpusError> {
+    if config.min_words > MAX_WORDS {
+        return Err(CorpusError::Config {
+            file: "corpus settings".into(),
+            message: format!(
+                "min_words {} is above the plan limit of {MAX_WORDS} words",
+                config.min_words
+            ),
+        });
+    }
     let io = |p: &Path, e: std::io::Error| CorpusError::layout(p, e.to_string());
     std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
     let speakers = config.speakers.clamp(1, NAMES.len());
@@ -730,6 +743,18 @@ mod tests {
     use super::*;
 
     #[test]
+    fn too_many_words_per_turn_are_refused_before_anything_is_written() {
+        let dir = std::env::temp_dir().join(format!("rgvlmd-min-words-{}", std::process::id()));
+        let config = SynthConfig {
+            min_words: MAX_WORDS + 1,
+            ..SynthConfig::default()
+        };
+        let err = synthesize_corpus(&dir, &config, &mut |_| {}).unwrap_err();
+        assert!(err.to_string().contains("min_words 41"), "{err}");
+        assert!(!dir.exists(), "nothing written");
+    }
+
+    #[test]
     fn a_short_utterance_is_continued_in_its_act_with_the_follow_up_last() {
         let request = |act| Request {
             act,
@@ -754,6 +779,14 @@ mod tests {
                     .all(|s| s.act == TeachingAct::Neutral)
             );
             assert_eq!(r.multi_act, 1.0, "the reasoner's setting is restored");
+            let unchanged = r.clone().plan(&request(TeachingAct::Hint));
+            assert_eq!(
+                teaching_turn(&mut r.clone(), request(TeachingAct::Hint), 0),
+                unchanged
+            );
+            let longest = teaching_turn(&mut r.clone(), request(TeachingAct::Explain), 1000);
+            assert!(longest.validate().is_ok() && longest.words().len() <= MAX_WORDS);
+            assert!(longest.words().len() > 20, "{}", longest.speech);
             let hint = teaching_turn(&mut r, request(TeachingAct::Hint), 20);
             let acts: Vec<TeachingAct> = hint.segments.iter().map(|s| s.act).collect();
             assert_eq!(
