@@ -350,6 +350,12 @@ fn check_keys(
     let mut found = Vec::new();
     let times = trajectory.times();
     for (k, key) in trajectory.angles().iter().enumerate() {
+        // The posture this key is reached from (none known: any posture over the lead-in).
+        let (before, dt) = if k == 0 {
+            (from, times[0])
+        } else {
+            (Some(trajectory.angles()[k - 1]), times[k] - times[k - 1])
+        };
         for j in 0..14 {
             let l = nao.limits[j];
             let v = key[j];
@@ -360,16 +366,6 @@ fn check_keys(
                     what: format!("{v} outside [{}, {}]", l.lower, l.upper),
                 });
             }
-            let dt = if k == 0 {
-                times[0]
-            } else {
-                times[k] - times[k - 1]
-            };
-            let before = if k == 0 {
-                from
-            } else {
-                Some(trajectory.angles()[k - 1])
-            };
             let speed = match before {
                 Some(p) => (v - p[j]).abs() / dt,
                 None => (l.upper - l.lower) / dt,
@@ -387,11 +383,6 @@ fn check_keys(
         }
         let (lo, hi) = head_pitch_range(key[idx::HEAD_YAW]);
         let pitch = key[idx::HEAD_PITCH];
-        let before = if k == 0 {
-            from
-        } else {
-            Some(trajectory.angles()[k - 1])
-        };
         if let Some(p) = before
             && !segment_respects_coupling(
                 p[idx::HEAD_YAW],
