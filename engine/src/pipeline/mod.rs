@@ -485,7 +485,12 @@ impl Session {
     pub fn start_posture(&mut self) -> Result<[f64; 14], PipelineError> {
         let err = |e: String| failed(Stage::Retarget)(e);
         let seed = self.seed_clip()?;
-        let retargeter = self.retargeter_for(&seed)?;
+        let retargeter = retargeter_for(
+            &mut self.retargeter,
+            &self.nao,
+            &self.config.retarget,
+            &seed,
+        )?;
         let raw = retargeter.raw_angles(&seed);
         let mut enforcer = LimitEnforcer::new(
             &self.nao,
@@ -524,15 +529,12 @@ impl Session {
         let motion_err = |e: crate::diffusion::DiffusionError| failed(Stage::Motion)(e.to_string());
         let robot_err = |e: crate::robot::RobotError| failed(Stage::Retarget)(e.to_string());
         let probe = self.seed_clip()?;
-        self.retargeter_for(&probe)?;
         let frame_time = probe.frame_time();
         let speed_fraction = self.config.retarget.speed_fraction;
         let mut enforcer = LimitEnforcer::new(&self.nao, frame_time, speed_fraction, Some(from))
             .map_err(robot_err)?;
         let (model, nao, options) = (&self.model, &self.nao, &self.config.sample);
-        let retargeter = self.retargeter.as_ref().ok_or_else(|| {
-            failed(Stage::Retarget)("no retargeter for the model's skeleton".into())
-        })?;
+        let retargeter = retargeter_for(&mut self.retargeter, nao, &self.config.retarget, &probe)?;
         let mut values: Vec<f64> = Vec::new();
         let mut last_frame: Option<Vec<f64>> = None;
         let mut raw_all: Vec<[f64; 14]> = Vec::new();
@@ -620,16 +622,6 @@ impl Session {
         self.model
             .to_clip(&vec![0.0; dm])
             .map_err(|e| failed(Stage::Motion)(e.to_string()))
-    }
-
-    /// The retargeter of the model's skeleton, built on first use.
-    fn retargeter_for(&mut self, clip: &Clip) -> Result<&Retargeter, PipelineError> {
-        if self.retargeter.is_none() {
-            self.retargeter = Some(build_retargeter(&self.nao, &self.config.retarget, clip)?);
-        }
-        self.retargeter
-            .as_ref()
-            .ok_or_else(|| failed(Stage::Retarget)("no retargeter".into()))
     }
 
     fn run_stage(&mut self, stage: Stage) -> Result<(), PipelineError> {
@@ -762,11 +754,8 @@ impl Session {
             }
             Stage::Retarget => {
                 let (_, clip) = self.partial.motion.as_ref().ok_or_else(|| missing(stage))?;
-                if self.retargeter.is_none() {
-                    self.retargeter =
-                        Some(build_retargeter(&self.nao, &self.config.retarget, clip)?);
-                }
-                let retargeter = self.retargeter.as_ref().ok_or_else(|| missing(stage))?;
+                let retargeter =
+                    retargeter_for(&mut self.retargeter, &self.nao, &self.config.retarget, clip)?;
                 let result = retargeter
                     .retarget(clip)
                     .map_err(|e| failed(Stage::Retarget)(e.to_string()))?;
@@ -777,16 +766,24 @@ impl Session {
     }
 }
 
-/// A retargeter for the skeleton of `clip` (the model's).
-fn build_retargeter(
+/// The session's retargeter, built for the skeleton of `clip` (the model's) on first use.
+/// Takes the session's fields rather than the session so that callers keep other fields
+/// borrowed beside it.
+fn retargeter_for<'a>(
+    slot: &'a mut Option<Retargeter>,
     nao: &Nao,
     config: &RetargetConfig,
     clip: &Clip,
-) -> Result<Retargeter, PipelineError> {
+) -> Result<&'a Retargeter, PipelineError> {
     let err = |e: String| failed(Stage::Retarget)(e);
-    let roles = detect_family(clip.skeleton()).map_err(|e| err(e.to_string()))?;
-    Retargeter::new(nao.clone(), clip.skeleton(), roles, config.clone())
-        .map_err(|e| err(e.to_string()))
+    if slot.is_none() {
+        let roles = detect_family(clip.skeleton()).map_err(|e| err(e.to_string()))?;
+        let built = Retargeter::new(nao.clone(), clip.skeleton(), roles, config.clone())
+            .map_err(|e| err(e.to_string()))?;
+        *slot = Some(built);
+    }
+    slot.as_ref()
+        .ok_or_else(|| err("no retargeter for the model's skeleton".into()))
 }
 
 /// The last `limit` characters of a text, starting at a word boundary where one is near.
