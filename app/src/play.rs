@@ -592,41 +592,45 @@ fn deliver_utterance(
         engine::io::write_atomic(&dir.join("plan.json"), plan_json.as_bytes())
             .with_context(|| format!("cannot write {}", dir.join("plan.json").display()))?;
     }
-    // The WAV the robot plays: in the save folder, or a temporary file kept to the end.
-    let mut _temporary_wav = None;
     let (speech_at, motion_at) = if args.speech_offset >= 0.0 {
         (0.0, args.speech_offset)
     } else {
         (-args.speech_offset, 0.0)
     };
+    // The synthesised speech: kept in the save folder, or, when the robot plays it, in a
+    // temporary file kept to the end.
+    let mut _temporary_wav = None;
+    let wav = match (&save, args.voice) {
+        (Some(dir), _) => Some(dir.join("speech.wav")),
+        (None, Voice::Project) => {
+            let file = tempfile::Builder::new()
+                .prefix("rgvlmd-speech")
+                .suffix(".wav")
+                .tempfile()?;
+            let path = file.path().to_path_buf();
+            _temporary_wav = Some(file);
+            Some(path)
+        }
+        (None, Voice::Robot) => None,
+    };
+    if let Some(local) = &wav {
+        engine::speech::write_wav(local, &utterance.audio)?;
+    }
     let speech = match args.voice {
         Voice::Robot => {
             json!({"op": "speech", "at": speech_at, "service": "ALTextToSpeech", "text": plan.speech})
         }
         Voice::Project => {
-            let local = match &save {
-                Some(dir) => dir.join("speech.wav"),
-                None => {
-                    let file = tempfile::Builder::new()
-                        .prefix("rgvlmd-speech")
-                        .suffix(".wav")
-                        .tempfile()?;
-                    let path = file.path().to_path_buf();
-                    _temporary_wav = Some(file);
-                    path
-                }
-            };
-            engine::speech::write_wav(&local, &utterance.audio)?;
+            let local = wav
+                .as_ref()
+                .context("the project voice has no synthesised WAV")?;
             let path = match &args.robot_wav {
                 Some(p) => p.clone(),
-                None => std::fs::canonicalize(&local)?.display().to_string(),
+                None => std::fs::canonicalize(local)?.display().to_string(),
             };
             json!({"op": "speech", "at": speech_at, "service": "ALAudioPlayer", "path": path})
         }
     };
-    if let (Some(dir), Voice::Robot) = (&save, args.voice) {
-        engine::speech::write_wav(&dir.join("speech.wav"), &utterance.audio)?;
-    }
     sink.send(&speech)?;
     println!(
         "play: {} ({:.2} s of speech, {}); plan ready after {:.0} ms",
