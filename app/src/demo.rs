@@ -138,16 +138,8 @@ pub fn learner_session(args: &LearnerArgs) -> Result<Session> {
         session.set_act(Some(act));
     }
     if let Some(path) = &args.plan {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read {}", path.display()))?;
-        let plan: engine::reasoning::Plan = serde_json::from_str(&text).with_context(|| {
-            format!(
-                "{}: not a teaching plan (expected act, speech, segments, source)",
-                path.display()
-            )
-        })?;
         session
-            .set_plan(Some(plan))
+            .set_plan(Some(crate::speech_cli::read_plan(path)?))
             .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
     }
     Ok(session)

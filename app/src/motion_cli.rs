@@ -11,7 +11,6 @@ use engine::diffusion::{
 };
 use engine::motion::write_bvh_file;
 use engine::policy::TeachingAct;
-use engine::reasoning::Plan;
 use engine::speech::{Tts, WordVectors, write_wav};
 use std::path::{Path, PathBuf};
 
@@ -295,13 +294,7 @@ pub fn run(command: MotionCommand) -> Result<()> {
             knobs,
         } => {
             let model = load_model(model.as_deref())?;
-            let text =
-                std::fs::read_to_string(&plan).with_context(|| plan.display().to_string())?;
-            let plan_value: Plan = serde_json::from_str(&text)
-                .with_context(|| format!("{}: not a teaching plan", plan.display()))?;
-            plan_value
-                .validate()
-                .with_context(|| format!("{}: invalid plan", plan.display()))?;
+            let plan_value = crate::speech_cli::read_plan(&plan)?;
             let tts = Tts {
                 voice,
                 ..Tts::default()

@@ -112,6 +112,22 @@ impl ServerArgs {
     }
 }
 
+/// Reads a teaching plan file (JSON, as `rgvlmd reason plan` or the studio writes it) and
+/// checks its rules, the file named in every error.
+pub fn read_plan(path: &Path) -> Result<engine::reasoning::Plan> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let plan: engine::reasoning::Plan = serde_json::from_str(&text).with_context(|| {
+        format!(
+            "{}: not a teaching plan (expected act, speech, segments, source)",
+            path.display()
+        )
+    })?;
+    plan.validate()
+        .with_context(|| format!("{}: invalid plan", path.display()))?;
+    Ok(plan)
+}
+
 fn parse_act(name: &str) -> Result<TeachingAct> {
     TeachingAct::parse(name).with_context(|| {
         format!(
