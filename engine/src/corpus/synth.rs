@@ -495,7 +495,7 @@ fn gesture(
     };
     let mut values = Vec::with_capacity(frames * skeleton.channel_count());
     let mut rotations = vec![DQuat::IDENTITY; skeleton.len()];
-    let mut tilt = 0.0;
+    let (mut tilt, mut lean) = (0.0, None);
     for f in 0..frames {
         let t = f as f64 / fps;
         let act = if acts.is_empty() {
@@ -504,11 +504,16 @@ fn gesture(
             word_act(t)
         };
         let s = *styles.of(act);
+        // Posture changes between acts (lean, head tilt) are eased over about 0.4 s: the
+        // body never jumps when the act does.
+        let ease = (1.0 / (0.4 * fps)).min(1.0);
+        let lean = *lean.insert(lean.map_or(s.lean, |l: f64| l + (s.lean - l) * ease));
+        tilt += (s.tilt - tilt) * ease;
         rotations.fill(DQuat::IDENTITY);
         // Torso: breathing, lean, slow sway.
-        rotations[spine] = DQuat::from_rotation_x((breathing.at(t) + s.lean * 0.5).to_radians());
+        rotations[spine] = DQuat::from_rotation_x((breathing.at(t) + lean * 0.5).to_radians());
         rotations[spine2] = DQuat::from_rotation_y(root_sway.at(t).to_radians())
-            * DQuat::from_rotation_x((s.lean * 0.5).to_radians());
+            * DQuat::from_rotation_x((lean * 0.5).to_radians());
         // Head: nods on strokes, tilt while the act lasts (eased), slow sway.
         let nod: f64 = plan
             .nods
@@ -518,7 +523,6 @@ fn gesture(
                 amp * (-x * x).exp()
             })
             .sum();
-        tilt += (s.tilt - tilt) * (1.0 / (0.4 * fps)).min(1.0);
         rotations[neck] = DQuat::from_rotation_x((nod * 0.5).to_radians());
         rotations[head] = DQuat::from_rotation_x((nod + head_sway.at(t) * 0.5).to_radians())
             * DQuat::from_rotation_z(tilt.to_radians())
@@ -797,6 +801,49 @@ mod tests {
             );
             assert!(hint.words().len() >= 20 && hint.validate().is_ok());
         }
+    }
+
+    #[test]
+    fn the_torso_eases_into_a_new_acts_lean_instead_of_jumping() {
+        let mut styles = GestureStyles::default();
+        styles.praise.lean = -10.0;
+        styles.explain.lean = 20.0;
+        let skeleton = beat_skeleton(Proportions::default());
+        // Function words carry no strokes, so only the posture changes.
+        let words: Vec<Word> = (0..6)
+            .map(|i| Word {
+                text: "the".into(),
+                start: 0.5 * i as f64,
+                end: 0.5 * i as f64 + 0.3,
+            })
+            .collect();
+        use TeachingAct::*;
+        let acts = [Praise, Praise, Praise, Explain, Explain, Explain];
+        let fps = 120.0;
+        let clip = gesture(
+            &styles,
+            &skeleton,
+            &words,
+            &acts,
+            3.0,
+            fps,
+            &mut Rng::new(4),
+        )
+        .unwrap();
+        let spine = skeleton.channel_start(skeleton.find("Spine").unwrap());
+        // Y X Z rotation channels after the positions: the lean is about X.
+        let pitch: Vec<f64> = clip.frames().map(|frame| frame[spine + 4]).collect();
+        let largest_step = pitch
+            .windows(2)
+            .map(|w| (w[1] - w[0]).abs())
+            .fold(0.0, f64::max);
+        // A jump would be half the 30 degree lean change in one frame.
+        assert!(largest_step < 0.5, "largest step {largest_step} degrees");
+        let (before, after) = (pitch[(1.2 * fps) as usize], pitch[pitch.len() - 1]);
+        assert!(
+            after - before > 12.0,
+            "the lean still changes: {before} -> {after}"
+        );
     }
 
     #[test]
