@@ -46,6 +46,10 @@ pub enum EvalCommand {
         /// Two-act scheduled clips per variant (per-frame accuracy).
         #[arg(long, default_value_t = 16)]
         scheduled_clips: usize,
+        /// Frames at the start of each clip left out of the motion statistics (the blend out
+        /// of the seed's act; 15 = 0.5 s).
+        #[arg(long, default_value_t = AblationOptions::default().settle_frames)]
+        settle_frames: usize,
     },
 }
 
@@ -163,9 +167,21 @@ fn findings(reports: &[(&str, &str, ActReport)]) -> String {
     if let Some(none) = get("none") {
         for (name, _, rep) in reports.iter().filter(|(n, _, _)| *n != "none") {
             if let (Some(a), Some(b)) = (rep.separation, none.separation.filter(|b| *b > 0.0)) {
+                let whole = match (
+                    rep.separation_whole_window,
+                    none.separation_whole_window.filter(|b| *b > 0.0),
+                ) {
+                    (Some(wa), Some(wb)) => {
+                        format!(
+                            " (whole window: {wa:.2} against {wb:.2}, {:.2} times)",
+                            wa / wb
+                        )
+                    }
+                    _ => String::new(),
+                };
                 let _ = writeln!(
                     r,
-                    "- Separation (between/within): {name} {a:.2} against the baseline's {b:.2}, {:.2} times.",
+                    "- Separation (between/within): {name} {a:.2} against the baseline's {b:.2}, {:.2} times{whole}.",
                     a / b
                 );
             }
@@ -293,6 +309,7 @@ pub fn run(command: EvalCommand) -> Result<()> {
             steps,
             clips_per_act,
             scheduled_clips,
+            settle_frames,
         } => {
             let base = crate::motion_cli::train_config(config.as_deref(), steps, None, None, None)?;
             let corpus = read_packed(&data)?;
@@ -307,6 +324,7 @@ pub fn run(command: EvalCommand) -> Result<()> {
             let options = AblationOptions {
                 clips_per_act,
                 scheduled_clips,
+                settle_frames,
                 ..AblationOptions::default()
             };
             let reference = AblationReference::new(&models[0].2, &corpus, &options)?;
@@ -329,7 +347,8 @@ pub fn run(command: EvalCommand) -> Result<()> {
             }
             let _ = write!(
                 command,
-                " --steps {} --clips-per-act {clips_per_act} --scheduled-clips {scheduled_clips}",
+                " --steps {} --clips-per-act {clips_per_act} --scheduled-clips {scheduled_clips} \
+                 --settle-frames {settle_frames}",
                 base.steps
             );
             let text = write_report(
@@ -364,7 +383,10 @@ fn write_report(
         "Every variant: {} training steps of {} windows on `{}` (d = {}, {} blocks), sampled with \
          {} DDIM steps and guidance {} on the same held-out speech, {} clips per act and {} \
          scheduled two-act clips. Statistics are measured on world joint positions (arms, hands, \
-         neck, head relative to the pelvis, in body sizes).\n",
+         neck, head relative to the pelvis, in body sizes), leaving out the first {} frames of \
+         every clip (the blend out of the seed prefix, which comes from a window of another \
+         act; the corpus windows are trimmed alike); the whole-window separation is given \
+         beside.\n",
         base.steps,
         base.batch,
         data.display(),
@@ -373,18 +395,20 @@ fn write_report(
         options.sample.steps,
         options.sample.guidance,
         options.clips_per_act,
-        options.scheduled_clips
+        options.scheduled_clips,
+        options.settle_frames
     );
     let _ = writeln!(
         r,
-        "| variant | separation (between/within) | silhouette | act recognised | per-frame accuracy (scheduled) | Hellinger velocity | Hellinger acceleration | beat consistency |"
+        "| variant | separation (between/within) | separation (whole window) | silhouette | act recognised | per-frame accuracy (scheduled) | Hellinger velocity | Hellinger acceleration | beat consistency |"
     );
-    let _ = writeln!(r, "|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(r, "|---|---|---|---|---|---|---|---|---|");
     let row = |r: &mut String, name: &str, rep: &ActReport| {
         let _ = writeln!(
             r,
-            "| {name} | {} | {} | {} | {} | {:.3} | {:.3} | {:.3} |",
+            "| {name} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.3} |",
             opt(rep.separation, 2),
+            opt(rep.separation_whole_window, 2),
             opt(rep.silhouette, 3),
             pct(rep.accuracy),
             pct(rep.frame_accuracy),
@@ -457,6 +481,7 @@ mod tests {
             per_act,
             distances: Vec::new(),
             separation: Some(separation),
+            separation_whole_window: Some(separation / 2.0),
             silhouette: None,
             accuracy: Some(0.5),
             confusion: Vec::new(),
@@ -477,7 +502,9 @@ mod tests {
         ];
         let text = findings(&reports);
         assert!(
-            text.contains("additive 2.00 against the baseline's 0.80, 2.50 times"),
+            text.contains(
+                "additive 2.00 against the baseline's 0.80, 2.50 times (whole window: 1.00 against 0.40, 2.50 times)"
+            ),
             "{text}"
         );
         assert!(text.contains("under none: amplitude hint,"), "{text}");

@@ -39,6 +39,10 @@ pub struct AblationOptions {
     pub sample: SampleOptions,
     /// Seed of the window draws.
     pub seed: u64,
+    /// Frames at the start of every clip left out of the motion statistics: a generated clip
+    /// continues the seed of a window of another act, and its first frames are the blend out
+    /// of that act, not the act asked for. The corpus windows are trimmed alike.
+    pub settle_frames: usize,
 }
 
 impl Default for AblationOptions {
@@ -49,6 +53,7 @@ impl Default for AblationOptions {
             training_windows: 800,
             sample: SampleOptions::default(),
             seed: 11,
+            settle_frames: 15,
         }
     }
 }
@@ -83,8 +88,11 @@ pub struct ActReport {
     pub normalised: Vec<Vec<f64>>,
     /// Distances between acts on the normalised statistics.
     pub distances: Vec<Vec<f64>>,
-    /// Between-act over within-act distance of the clips' normalised statistics.
+    /// Between-act over within-act distance of the clips' normalised statistics (after the
+    /// settle frames).
     pub separation: Option<f64>,
+    /// The same ratio over the whole generated window, the blend out of the seed included.
+    pub separation_whole_window: Option<f64>,
     /// Silhouette of the clips by act.
     pub silhouette: Option<f64>,
     /// Share of clips whose act the clip-level recogniser names (None for the corpus).
@@ -119,18 +127,57 @@ fn onsets(audio: &[f32], audio_dim: usize, fps: f64) -> Vec<f64> {
         .collect()
 }
 
+/// Mean statistics per act (rows in `TeachingAct::ALL` order; NaN for an act without clips,
+/// shown as "-").
+fn act_means(stats: &[(usize, MotionStats)]) -> Vec<Vec<f64>> {
+    let mut per_act = vec![vec![0.0; STAT_NAMES.len()]; ACTS];
+    let mut counts = [0usize; ACTS];
+    for (act, s) in stats {
+        for (p, v) in per_act[*act].iter_mut().zip(stat_row(s)) {
+            *p += v;
+        }
+        counts[*act] += 1;
+    }
+    for (row, &n) in per_act.iter_mut().zip(&counts) {
+        row.iter_mut()
+            .for_each(|v| *v = if n == 0 { f64::NAN } else { *v / n as f64 });
+    }
+    per_act
+}
+
+/// Clip statistics divided by the per-column maxima of their act means (the act table's
+/// scale), with the clips' acts.
+fn normalised_clips(stats: &[(usize, MotionStats)]) -> (Vec<Vec<f64>>, Vec<usize>) {
+    let per_act = act_means(stats);
+    let max: Vec<f64> = (0..STAT_NAMES.len())
+        .map(|k| {
+            // f64::max passes over the NaN of an act without clips.
+            per_act.iter().map(|r| r[k].abs()).fold(1e-12, f64::max)
+        })
+        .collect();
+    let rows = stats
+        .iter()
+        .map(|(_, s)| stat_row(s).iter().zip(&max).map(|(v, m)| v / m).collect())
+        .collect();
+    (rows, stats.iter().map(|(a, _)| *a).collect())
+}
+
 /// Accumulates clips of one source (a model, or the corpus).
 struct Collector {
+    settle_frames: usize,
     stats: Vec<(usize, MotionStats)>,
+    whole_window: Vec<(usize, MotionStats)>,
     speeds: Vec<f64>,
     accelerations: Vec<f64>,
     beat_scores: Vec<f64>,
 }
 
 impl Collector {
-    fn new() -> Collector {
+    fn new(settle_frames: usize) -> Collector {
         Collector {
+            settle_frames,
             stats: Vec::new(),
+            whole_window: Vec::new(),
             speeds: Vec::new(),
             accelerations: Vec::new(),
             beat_scores: Vec::new(),
@@ -158,7 +205,10 @@ impl Collector {
         self.speeds.extend(&speeds);
         self.accelerations
             .extend(frame_accelerations(&trajectories, fps));
-        self.stats.push((act, motion_stats(&trajectories, fps)));
+        let settled = &trajectories[self.settle_frames.min(trajectories.len())..];
+        self.stats.push((act, motion_stats(settled, fps)));
+        self.whole_window
+            .push((act, motion_stats(&trajectories, fps)));
         Ok(())
     }
 
@@ -169,36 +219,17 @@ impl Collector {
         confusion: Vec<Vec<usize>>,
         frame_accuracy: Option<f64>,
     ) -> ActReport {
-        let mut per_act = vec![vec![0.0; STAT_NAMES.len()]; ACTS];
-        let mut counts = [0usize; ACTS];
-        for (act, s) in &self.stats {
-            for (p, v) in per_act[*act].iter_mut().zip(stat_row(s)) {
-                *p += v;
-            }
-            counts[*act] += 1;
-        }
-        for (row, &n) in per_act.iter_mut().zip(&counts) {
-            // An act without clips has no statistics (shown as "-").
-            row.iter_mut()
-                .for_each(|v| *v = if n == 0 { f64::NAN } else { *v / n as f64 });
-        }
+        let per_act = act_means(&self.stats);
         let normalised = normalise_columns(&per_act);
-        // Clip vectors normalised by the same per-column maxima as the act table.
-        let max: Vec<f64> = (0..STAT_NAMES.len())
-            .map(|k| per_act.iter().map(|r| r[k].abs()).fold(1e-12, f64::max))
-            .collect();
-        let clip_rows: Vec<Vec<f64>> = self
-            .stats
-            .iter()
-            .map(|(_, s)| stat_row(s).iter().zip(&max).map(|(v, m)| v / m).collect())
-            .collect();
-        let labels: Vec<usize> = self.stats.iter().map(|(a, _)| *a).collect();
+        let (clip_rows, labels) = normalised_clips(&self.stats);
+        let (whole_rows, whole_labels) = normalised_clips(&self.whole_window);
         let reference = reference.unwrap_or(self);
         ActReport {
             distances: crate::metrics::separation::distance_matrix(&normalised),
             per_act,
             normalised,
             separation: between_within_ratio(&clip_rows, &labels),
+            separation_whole_window: between_within_ratio(&whole_rows, &whole_labels),
             silhouette: silhouette(&clip_rows, &labels),
             accuracy,
             confusion,
@@ -265,7 +296,7 @@ impl AblationReference {
         let references: Vec<Window> = (0..per_act)
             .map(|i| test_sampler.draw_with_act(&mut rng, i % ACTS, 400))
             .collect();
-        let mut collector = Collector::new();
+        let mut collector = Collector::new(options.settle_frames);
         let fps = m.representation.fps;
         for w in &references {
             let act = w.main_act();
@@ -299,7 +330,7 @@ impl AblationReference {
         let fps = m.representation.fps;
         let per_act = options.clips_per_act * ACTS;
         let total = self.windows.len();
-        let mut collector = Collector::new();
+        let mut collector = Collector::new(options.settle_frames);
         let mut confusion = vec![vec![0usize; ACTS]; ACTS];
         for (i, w) in self.windows[..per_act].iter().enumerate() {
             let act = i % ACTS;
@@ -356,5 +387,43 @@ impl AblationReference {
             confusion,
             (frames_seen > 0).then(|| right as f64 / frames_seen as f64),
         ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::diffusion::default_device;
+
+    #[test]
+    fn the_settle_frames_are_left_out_of_the_statistics_but_not_of_the_whole_window() {
+        let model = RapidMotion::default_model(&default_device()).unwrap();
+        let dim = model.meta.config.gesture_dim;
+        // The pose moves for the first 15 frames, then stands still.
+        let rows: Vec<f32> = (0..60)
+            .flat_map(|f| (0..dim).map(move |_| 0.5 * (f.min(14) as f32 / 14.0)))
+            .collect();
+        let mut collector = Collector::new(15);
+        collector.add(&model, &rows, 2, &[]).unwrap();
+        let (settled, whole) = (collector.stats[0].1, collector.whole_window[0].1);
+        assert!(settled.velocity < 1e-9, "{settled:?}");
+        assert!(whole.velocity > 1e-3, "{whole:?}");
+        assert_eq!((settled.frames, whole.frames), (45, 60));
+    }
+
+    #[test]
+    fn clips_are_scaled_by_the_maxima_of_their_act_means() {
+        let stats = |velocity: f64| MotionStats {
+            velocity,
+            ..MotionStats::default()
+        };
+        let clips = [(0, stats(1.0)), (0, stats(3.0)), (4, stats(8.0))];
+        let means = act_means(&clips);
+        assert_eq!(means[0][1], 2.0);
+        assert!(means[1][1].is_nan(), "an act without clips has no mean");
+        let (rows, labels) = normalised_clips(&clips);
+        assert_eq!(labels, [0, 0, 4]);
+        let velocities: Vec<f64> = rows.iter().map(|r| r[1]).collect();
+        assert_eq!(velocities, [0.125, 0.375, 1.0]);
     }
 }
