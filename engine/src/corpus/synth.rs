@@ -495,7 +495,12 @@ fn gesture(
     };
     let mut values = Vec::with_capacity(frames * skeleton.channel_count());
     let mut rotations = vec![DQuat::IDENTITY; skeleton.len()];
-    let (mut tilt, mut lean) = (0.0, None);
+    // The clip starts in its first act's posture (it is cut from a continuing conversation).
+    let first_act = acts.first().copied().unwrap_or(TeachingAct::Neutral);
+    let (mut tilt, mut lean) = (0.0, styles.of(first_act).lean);
+    // Posture changes between acts (lean, head tilt) are eased over about 0.4 s: the body
+    // never jumps when the act does.
+    let ease = (1.0 / (0.4 * fps)).min(1.0);
     for f in 0..frames {
         let t = f as f64 / fps;
         let act = if acts.is_empty() {
@@ -504,10 +509,7 @@ fn gesture(
             word_act(t)
         };
         let s = *styles.of(act);
-        // Posture changes between acts (lean, head tilt) are eased over about 0.4 s: the
-        // body never jumps when the act does.
-        let ease = (1.0 / (0.4 * fps)).min(1.0);
-        let lean = *lean.insert(lean.map_or(s.lean, |l: f64| l + (s.lean - l) * ease));
+        lean += (s.lean - lean) * ease;
         tilt += (s.tilt - tilt) * ease;
         rotations.fill(DQuat::IDENTITY);
         // Torso: breathing, lean, slow sway.
