@@ -23,10 +23,10 @@ pub struct SampleArgs {
     /// Classifier-free guidance scale on the act (1 = off).
     #[arg(long, default_value_t = SampleOptions::default().guidance)]
     guidance: f32,
-    /// Clip-level act scale lambda_c (default: the model's).
+    /// Clip-level act scale lambda_c [default: 1.5; the shipped model was trained at 1].
     #[arg(long)]
     lambda_c: Option<f32>,
-    /// Frame-level act scale lambda_f (default: the model's).
+    /// Frame-level act scale lambda_f [default: 1.5; the shipped model was trained at 1].
     #[arg(long)]
     lambda_f: Option<f32>,
     /// Noise seed.
@@ -52,8 +52,8 @@ impl SampleArgs {
         SampleOptions {
             steps: self.steps,
             guidance: self.guidance,
-            lambda_c: self.lambda_c,
-            lambda_f: self.lambda_f,
+            lambda_c: self.lambda_c.or(SampleOptions::default().lambda_c),
+            lambda_f: self.lambda_f.or(SampleOptions::default().lambda_f),
             seed: self.seed,
             fade: self.fade,
             seam_blend: self.seam_blend,
@@ -341,7 +341,7 @@ pub fn run(command: MotionCommand) -> Result<()> {
             );
             let default = SampleOptions::default();
             let variants = [
-                ("CPU kernel, guidance 4 (default)", default.clone()),
+                ("CPU kernel, guidance 2 (default)", default.clone()),
                 (
                     "CPU kernel, guidance 1",
                     SampleOptions {
@@ -350,7 +350,7 @@ pub fn run(command: MotionCommand) -> Result<()> {
                     },
                 ),
                 (
-                    "burn, guidance 4",
+                    "burn, guidance 2",
                     SampleOptions {
                         burn: true,
                         ..default

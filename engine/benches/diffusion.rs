@@ -20,7 +20,7 @@ fn main() {
     .expect("model");
     let runs = if bench { 7 } else { 1 };
     let variants = [
-        ("CPU kernel, guidance 4 (default)", SampleOptions::default()),
+        ("CPU kernel, guidance 2 (default)", SampleOptions::default()),
         (
             "CPU kernel, guidance 1",
             SampleOptions {
@@ -29,7 +29,7 @@ fn main() {
             },
         ),
         (
-            "burn, guidance 4",
+            "burn, guidance 2",
             SampleOptions {
                 burn: true,
                 ..SampleOptions::default()

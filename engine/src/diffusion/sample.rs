@@ -25,10 +25,13 @@ type Predictions = (Vec<f32>, Option<Vec<f32>>);
 pub struct SampleOptions {
     /// DDIM steps.
     pub steps: usize,
-    /// Classifier-free guidance scale on the act signal (1 is plain conditional sampling; the
-    /// default 4 is what the shipped model was measured with).
+    /// Classifier-free guidance scale on the act signal (1 is plain conditional sampling).
     pub guidance: f32,
-    /// Clip-level act scale; `None` keeps the model's training value.
+    /// Clip-level act scale; `None` keeps the model's training value. The defaults (guidance
+    /// 2, both scales 1.5, over a model trained at 1) are where the shipped model's acts
+    /// separate most on the motion statistics while 96.9% of its clips stay recognised
+    /// (`rgvlmd motion eval`); a stronger act signal (guidance 4) over-shoots into jerky
+    /// motion.
     pub lambda_c: Option<f32>,
     /// Frame-level act scale; `None` keeps the model's training value.
     pub lambda_f: Option<f32>,
@@ -40,8 +43,8 @@ pub struct SampleOptions {
     /// frame decays (inertialization, as game animation removes blend pops; 0 turns it off).
     pub seam_blend: usize,
     /// Standard deviation (frames) of a Gaussian temporal filter over the output, the seed
-    /// as its left context (0 turns it off). The default 0.8 brings the shipped model's mean
-    /// RMS jerk to the corpus's (ratio 0.98 in `rgvlmd motion eval`).
+    /// as its left context (0 turns it off). The default 1.2 brings the shipped model's mean
+    /// RMS jerk to the corpus's (ratio 0.99 in `rgvlmd motion eval`).
     pub smoothing: f32,
     /// Run the denoiser through burn on the model's device (a GPU with the `cuda` or `wgpu`
     /// features) instead of the CPU sampling kernel.
@@ -52,13 +55,13 @@ impl Default for SampleOptions {
     fn default() -> SampleOptions {
         SampleOptions {
             steps: 10,
-            guidance: 4.0,
-            lambda_c: None,
-            lambda_f: None,
+            guidance: 2.0,
+            lambda_c: Some(1.5),
+            lambda_f: Some(1.5),
             seed: 0,
             fade: 10,
             seam_blend: 8,
-            smoothing: 0.8,
+            smoothing: 1.2,
             burn: false,
         }
     }
