@@ -381,8 +381,9 @@ fn write_report(
     let _ = writeln!(
         r,
         "Every variant: {} training steps of {} windows on `{}` (d = {}, {} blocks), sampled with \
-         {} DDIM steps and guidance {} on the same held-out speech, {} clips per act and {} \
-         scheduled two-act clips. Statistics are measured on world joint positions (arms, hands, \
+         {} DDIM steps, guidance {}, act scales {} (clip) and {} (frame; a scale a variant was \
+         trained at 0 stays 0) and a {}-frame temporal filter on the same held-out speech, {} \
+         clips per act and {} scheduled two-act clips. Statistics are measured on world joint positions (arms, hands, \
          neck, head relative to the pelvis, in body sizes), leaving out the first {} frames of \
          every clip (the blend out of the seed prefix, which comes from a window of another \
          act; the corpus windows are trimmed alike); the whole-window separation is given \
@@ -394,6 +395,9 @@ fn write_report(
         base.layers,
         options.sample.steps,
         options.sample.guidance,
+        opt(options.sample.lambda_c.map(f64::from), 1),
+        opt(options.sample.lambda_f.map(f64::from), 1),
+        options.sample.smoothing,
         options.clips_per_act,
         options.scheduled_clips,
         options.settle_frames

@@ -110,6 +110,25 @@ impl RapidMotion {
         Ok(())
     }
 
+    /// The clip- and frame-level act scales a sampling run uses: the options' values, or the
+    /// model's training values where the options give none. A scale the model was trained at 0
+    /// stays 0: that embedding never received a gradient, so switching it on at sampling would
+    /// add its random initial weights to the latent (the ablation's model without the
+    /// frame-level schedule is one such).
+    pub fn act_scales(&self, options: &SampleOptions) -> (f32, f32) {
+        let pick = |asked: Option<f32>, trained: f32| {
+            if trained == 0.0 {
+                0.0
+            } else {
+                asked.unwrap_or(trained)
+            }
+        };
+        (
+            pick(options.lambda_c, self.meta.lambda_c),
+            pick(options.lambda_f, self.meta.lambda_f),
+        )
+    }
+
     /// Denoises one window of `seed_frames + length` frames; returns it normalised.
     fn window(
         &self,
@@ -122,10 +141,7 @@ impl RapidMotion {
     ) -> Vec<f32> {
         let c = &self.meta.config;
         let guided = options.guidance != 1.0 && c.conditioning != Conditioning::None;
-        let lambdas = (
-            options.lambda_c.unwrap_or(self.meta.lambda_c),
-            options.lambda_f.unwrap_or(self.meta.lambda_f),
-        );
+        let lambdas = self.act_scales(options);
         if options.burn {
             let mut predict =
                 self.burn_predictor(condition, act_clip, act_frames, seed, guided, lambdas);
@@ -629,6 +645,28 @@ pub fn time_sampling(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_scale_trained_at_zero_is_not_switched_on_at_sampling() {
+        let device = burn::tensor::Device::default();
+        let mut model = RapidMotion::default_model(&device).unwrap();
+        model.meta.lambda_c = 1.0;
+        model.meta.lambda_f = 0.0;
+        let asked = SampleOptions {
+            lambda_c: Some(1.5),
+            lambda_f: Some(1.5),
+            ..SampleOptions::default()
+        };
+        assert_eq!(model.act_scales(&asked), (1.5, 0.0));
+        let trained = SampleOptions {
+            lambda_c: None,
+            lambda_f: None,
+            ..SampleOptions::default()
+        };
+        model.meta.lambda_f = 0.7;
+        assert_eq!(model.act_scales(&trained), (1.0, 0.7));
+        assert_eq!(model.act_scales(&asked), (1.5, 1.5));
+    }
 
     #[test]
     fn inertialization_removes_the_seam_jump_and_fades_out() {
