@@ -23,12 +23,12 @@ pub struct SampleArgs {
     /// Classifier-free guidance scale on the act (1 = off).
     #[arg(long, default_value_t = SampleOptions::default().guidance)]
     guidance: f32,
-    /// Clip-level act scale lambda_c [default: 1.5; the shipped model was trained at 1].
-    #[arg(long)]
-    lambda_c: Option<f32>,
-    /// Frame-level act scale lambda_f [default: 1.5; the shipped model was trained at 1].
-    #[arg(long)]
-    lambda_f: Option<f32>,
+    /// Clip-level act scale lambda_c (the shipped model was trained at 1).
+    #[arg(long, default_value_t = SampleOptions::default().lambda_c.unwrap_or(1.0))]
+    lambda_c: f32,
+    /// Frame-level act scale lambda_f (the shipped model was trained at 1).
+    #[arg(long, default_value_t = SampleOptions::default().lambda_f.unwrap_or(1.0))]
+    lambda_f: f32,
     /// Noise seed.
     #[arg(long, default_value_t = SampleOptions::default().seed)]
     seed: u64,
@@ -52,8 +52,8 @@ impl SampleArgs {
         SampleOptions {
             steps: self.steps,
             guidance: self.guidance,
-            lambda_c: self.lambda_c.or(SampleOptions::default().lambda_c),
-            lambda_f: self.lambda_f.or(SampleOptions::default().lambda_f),
+            lambda_c: Some(self.lambda_c),
+            lambda_f: Some(self.lambda_f),
             seed: self.seed,
             fade: self.fade,
             seam_blend: self.seam_blend,
