@@ -135,7 +135,7 @@ fn regeneration_latency(h: &mut Harness<'_, Studio>) {
         v[v.len() / 2]
     };
     println!(
-        "release to new motion on screen ({clip:.1} s clip, default 10 steps, guidance 2): valence moving the act {:.0} ms, lambda_c {:.0} ms (medians of 8)",
+        "release to new motion on screen ({clip:.1} s clip, default 10 steps and guidance): valence moving the act {:.0} ms, lambda_c {:.0} ms (medians of 8)",
         median(&mut act_change),
         median(&mut lambda_change)
     );

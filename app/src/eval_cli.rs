@@ -39,7 +39,10 @@ pub enum EvalCommand {
         config: Option<PathBuf>,
         /// Training steps of every variant (default: the config's).
         #[arg(long)]
-        steps: Option<usize>,
+        train_steps: Option<usize>,
+        /// Variants to train or load and measure, comma-separated (default: all five).
+        #[arg(long, value_delimiter = ',')]
+        variants: Vec<String>,
         /// Generated clips per act and variant.
         #[arg(long, default_value_t = 8)]
         clips_per_act: usize,
@@ -50,6 +53,13 @@ pub enum EvalCommand {
         /// of the seed's act; 15 = 0.5 s).
         #[arg(long, default_value_t = AblationOptions::default().settle_frames)]
         settle_frames: usize,
+        /// Seconds generated per clip after the seed, window after window (the statistics of
+        /// a style over one 4-s window depend much on the words it happens to hold).
+        #[arg(long, default_value_t = AblationOptions::default().clip_seconds)]
+        clip_seconds: f64,
+        /// How every variant is sampled.
+        #[command(flatten)]
+        sample: crate::motion_cli::SampleArgs,
     },
 }
 
@@ -73,6 +83,25 @@ fn bvh_files(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
         bail!("no .bvh files in {inputs:?}");
     }
     Ok(files)
+}
+
+/// The named variants out of `all`, in `all`'s order; every variant when `names` is empty.
+/// An unknown name is an error that lists the known ones.
+fn select_variants<T>(
+    all: Vec<(&'static str, &'static str, T)>,
+    names: &[String],
+) -> Result<Vec<(&'static str, &'static str, T)>> {
+    if let Some(unknown) = names.iter().find(|n| !all.iter().any(|(v, _, _)| v == n)) {
+        let known: Vec<&str> = all.iter().map(|(v, _, _)| *v).collect();
+        bail!(
+            "--variants: unknown variant {unknown:?}; expected some of {}",
+            known.join(", ")
+        );
+    }
+    Ok(all
+        .into_iter()
+        .filter(|(v, _, _)| names.is_empty() || names.iter().any(|n| n == v))
+        .collect())
 }
 
 /// The ablation's variants: name, what it is, and its training config.
@@ -168,12 +197,12 @@ fn findings(reports: &[(&str, &str, ActReport)]) -> String {
         for (name, _, rep) in reports.iter().filter(|(n, _, _)| *n != "none") {
             if let (Some(a), Some(b)) = (rep.separation, none.separation.filter(|b| *b > 0.0)) {
                 let whole = match (
-                    rep.separation_whole_window,
-                    none.separation_whole_window.filter(|b| *b > 0.0),
+                    rep.separation_whole_clip,
+                    none.separation_whole_clip.filter(|b| *b > 0.0),
                 ) {
                     (Some(wa), Some(wb)) => {
                         format!(
-                            " (whole window: {wa:.2} against {wb:.2}, {:.2} times)",
+                            " (whole clip: {wa:.2} against {wb:.2}, {:.2} times)",
                             wa / wb
                         )
                     }
@@ -306,18 +335,26 @@ pub fn run(command: EvalCommand) -> Result<()> {
             data,
             out,
             config,
-            steps,
+            train_steps,
+            variants: chosen,
             clips_per_act,
             scheduled_clips,
             settle_frames,
+            clip_seconds,
+            sample,
         } => {
-            let base = crate::motion_cli::train_config(config.as_deref(), steps, None, None, None)?;
+            if !(clip_seconds.is_finite() && clip_seconds > 0.0) {
+                bail!("--clip-seconds must be a positive number of seconds, got {clip_seconds}");
+            }
+            let base =
+                crate::motion_cli::train_config(config.as_deref(), train_steps, None, None, None)?;
+            let selected = select_variants(variants(&base), &chosen)?;
             let corpus = read_packed(&data)?;
             let models_dir = out.join("models");
             std::fs::create_dir_all(&models_dir)
                 .with_context(|| format!("cannot create {}", models_dir.display()))?;
             let mut models = Vec::new();
-            for (name, what, cfg) in variants(&base) {
+            for (name, what, cfg) in selected {
                 let path = models_dir.join(format!("{name}.safetensors"));
                 models.push((name, what, train_or_load(&corpus, &cfg, &path, name)?));
             }
@@ -325,6 +362,8 @@ pub fn run(command: EvalCommand) -> Result<()> {
                 clips_per_act,
                 scheduled_clips,
                 settle_frames,
+                clip_seconds,
+                sample: sample.options(),
                 ..AblationOptions::default()
             };
             let reference = AblationReference::new(&models[0].2, &corpus, &options)?;
@@ -347,19 +386,15 @@ pub fn run(command: EvalCommand) -> Result<()> {
             }
             let _ = write!(
                 command,
-                " --steps {} --clips-per-act {clips_per_act} --scheduled-clips {scheduled_clips} \
-                 --settle-frames {settle_frames}",
-                base.steps
+                " --train-steps {} --clips-per-act {clips_per_act} --scheduled-clips \
+                 {scheduled_clips} --settle-frames {settle_frames} --clip-seconds {clip_seconds}{}",
+                base.steps,
+                sample.flags()
             );
-            let text = write_report(
-                &out,
-                &data,
-                &base,
-                &options,
-                &reference.corpus,
-                &reports,
-                &command,
-            )?;
+            if !chosen.is_empty() {
+                let _ = write!(command, " --variants {}", chosen.join(","));
+            }
+            let text = write_report(&out, &data, &base, &options, &reference, &reports, &command)?;
             print!("{text}");
             println!("wrote {}", out.join("report.md").display());
             Ok(())
@@ -372,22 +407,24 @@ fn write_report(
     data: &Path,
     base: &TrainConfig,
     options: &AblationOptions,
-    corpus: &ActReport,
+    reference: &AblationReference,
     reports: &[(&str, &str, ActReport)],
     command: &str,
 ) -> Result<String> {
+    let corpus = &reference.corpus;
     let mut r = String::new();
     let _ = writeln!(r, "# RAPID-Motion conditioning ablation\n");
     let _ = writeln!(
         r,
         "Every variant: {} training steps of {} windows on `{}` (d = {}, {} blocks), sampled with \
          {} DDIM steps, guidance {}, act scales {} (clip) and {} (frame; a scale a variant was \
-         trained at 0 stays 0) and a {}-frame temporal filter on the same held-out speech, {} \
-         clips per act and {} scheduled two-act clips. Statistics are measured on world joint positions (arms, hands, \
+         trained at 0 stays 0) and a {}-frame temporal filter on the same held-out speech: {} \
+         clips per act and {} scheduled two-act clips, each {} s after a {}-frame seed, \
+         generated window after window. Statistics are measured on world joint positions (arms, hands, \
          neck, head relative to the pelvis, in body sizes), leaving out the first {} frames of \
          every clip (the blend out of the seed prefix, which comes from a window of another \
-         act; the corpus windows are trimmed alike); the whole-window separation is given \
-         beside.\n",
+         act; the corpus windows are trimmed alike); the separation over the whole clip is \
+         given beside.\n",
         base.steps,
         base.batch,
         data.display(),
@@ -400,11 +437,13 @@ fn write_report(
         options.sample.smoothing,
         options.clips_per_act,
         options.scheduled_clips,
+        options.clip_seconds,
+        reference.seed_frames,
         options.settle_frames
     );
     let _ = writeln!(
         r,
-        "| variant | separation (between/within) | separation (whole window) | silhouette | act recognised | per-frame accuracy (scheduled) | Hellinger velocity | Hellinger acceleration | beat consistency |"
+        "| variant | separation (between/within) | separation (whole clip) | silhouette | act recognised | per-frame accuracy (scheduled) | Hellinger velocity | Hellinger acceleration | beat consistency |"
     );
     let _ = writeln!(r, "|---|---|---|---|---|---|---|---|---|");
     let row = |r: &mut String, name: &str, rep: &ActReport| {
@@ -412,7 +451,7 @@ fn write_report(
             r,
             "| {name} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.3} |",
             opt(rep.separation, 2),
-            opt(rep.separation_whole_window, 2),
+            opt(rep.separation_whole_clip, 2),
             opt(rep.silhouette, 3),
             pct(rep.accuracy),
             pct(rep.frame_accuracy),
@@ -485,7 +524,7 @@ mod tests {
             per_act,
             distances: Vec::new(),
             separation: Some(separation),
-            separation_whole_window: Some(separation / 2.0),
+            separation_whole_clip: Some(separation / 2.0),
             silhouette: None,
             accuracy: Some(0.5),
             confusion: Vec::new(),
@@ -494,6 +533,25 @@ mod tests {
             hellinger_acceleration: 0.5,
             beat_consistency: 0.8,
         }
+    }
+
+    #[test]
+    fn variants_are_chosen_by_name_in_the_ablations_order() {
+        let all = vec![("none", "", 0), ("film", "", 1), ("additive", "", 2)];
+        let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect::<Vec<_>>();
+        let picked = select_variants(all.clone(), &names(&["additive", "none"])).unwrap();
+        assert_eq!(
+            picked.iter().map(|v| v.0).collect::<Vec<_>>(),
+            ["none", "additive"]
+        );
+        assert_eq!(select_variants(all.clone(), &[]).unwrap().len(), 3);
+        let err = select_variants(all, &names(&["none", "adative"]))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("\"adative\"") && err.contains("none, film, additive"),
+            "{err}"
+        );
     }
 
     #[test]
@@ -507,7 +565,7 @@ mod tests {
         let text = findings(&reports);
         assert!(
             text.contains(
-                "additive 2.00 against the baseline's 0.80, 2.50 times (whole window: 1.00 against 0.40, 2.50 times)"
+                "additive 2.00 against the baseline's 0.80, 2.50 times (whole clip: 1.00 against 0.40, 2.50 times)"
             ),
             "{text}"
         );

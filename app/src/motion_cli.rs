@@ -47,6 +47,23 @@ pub struct SampleArgs {
 }
 
 impl SampleArgs {
+    /// The knobs as command-line flags (for the commands a report prints to reproduce it).
+    pub fn flags(&self) -> String {
+        format!(
+            " --steps {} --guidance {} --lambda-c {} --lambda-f {} --seed {} --fade {} \
+             --seam-blend {} --smoothing {}{}",
+            self.steps,
+            self.guidance,
+            self.lambda_c,
+            self.lambda_f,
+            self.seed,
+            self.fade,
+            self.seam_blend,
+            self.smoothing,
+            if self.burn { " --burn" } else { "" }
+        )
+    }
+
     /// The knobs as sampling options.
     pub fn options(&self) -> SampleOptions {
         SampleOptions {
@@ -341,7 +358,7 @@ pub fn run(command: MotionCommand) -> Result<()> {
             );
             let default = SampleOptions::default();
             let variants = [
-                ("CPU kernel, guidance 2 (default)", default.clone()),
+                ("CPU kernel, default guidance", default.clone()),
                 (
                     "CPU kernel, guidance 1",
                     SampleOptions {
@@ -350,7 +367,7 @@ pub fn run(command: MotionCommand) -> Result<()> {
                     },
                 ),
                 (
-                    "burn, guidance 2",
+                    "burn, default guidance",
                     SampleOptions {
                         burn: true,
                         ..default

@@ -20,7 +20,7 @@ fn main() {
     .expect("model");
     let runs = if bench { 7 } else { 1 };
     let variants = [
-        ("CPU kernel, guidance 2 (default)", SampleOptions::default()),
+        ("CPU kernel, default guidance", SampleOptions::default()),
         (
             "CPU kernel, guidance 1",
             SampleOptions {
@@ -29,7 +29,7 @@ fn main() {
             },
         ),
         (
-            "burn, guidance 2",
+            "burn, default guidance",
             SampleOptions {
                 burn: true,
                 ..SampleOptions::default()

@@ -43,6 +43,11 @@ pub struct AblationOptions {
     /// continues the seed of a window of another act, and its first frames are the blend out
     /// of that act, not the act asked for. The corpus windows are trimmed alike.
     pub settle_frames: usize,
+    /// Seconds generated per clip after the seed, window after window. The paper measures
+    /// whole utterances; over a single 4-s model window the statistics of a style depend
+    /// much on how many stressed words the window happens to hold (the default 5 s plus the
+    /// 1-s seed fits 88% of the procedural corpus's clips).
+    pub clip_seconds: f64,
 }
 
 impl Default for AblationOptions {
@@ -54,6 +59,7 @@ impl Default for AblationOptions {
             sample: SampleOptions::default(),
             seed: 11,
             settle_frames: 15,
+            clip_seconds: 5.0,
         }
     }
 }
@@ -79,6 +85,11 @@ fn stat_row(s: &MotionStats) -> Vec<f64> {
     ]
 }
 
+/// Frames of a clip of `seconds` at `fps`, at least the per-frame recogniser's window.
+fn clip_frames(seconds: f64, fps: f64) -> usize {
+    ((seconds * fps).round().max(0.0) as usize).max(FRAME_WINDOW)
+}
+
 /// What one model (or the corpus) does with the acts.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ActReport {
@@ -91,8 +102,8 @@ pub struct ActReport {
     /// Between-act over within-act distance of the clips' normalised statistics (after the
     /// settle frames).
     pub separation: Option<f64>,
-    /// The same ratio over the whole generated window, the blend out of the seed included.
-    pub separation_whole_window: Option<f64>,
+    /// The same ratio over the whole generated clip, the blend out of the seed included.
+    pub separation_whole_clip: Option<f64>,
     /// Silhouette of the clips by act.
     pub silhouette: Option<f64>,
     /// Share of clips whose act the clip-level recogniser names (None for the corpus).
@@ -166,7 +177,7 @@ fn normalised_clips(stats: &[(usize, MotionStats)]) -> (Vec<Vec<f64>>, Vec<usize
 struct Collector {
     settle_frames: usize,
     stats: Vec<(usize, MotionStats)>,
-    whole_window: Vec<(usize, MotionStats)>,
+    whole_clip: Vec<(usize, MotionStats)>,
     speeds: Vec<f64>,
     accelerations: Vec<f64>,
     beat_scores: Vec<f64>,
@@ -177,7 +188,7 @@ impl Collector {
         Collector {
             settle_frames,
             stats: Vec::new(),
-            whole_window: Vec::new(),
+            whole_clip: Vec::new(),
             speeds: Vec::new(),
             accelerations: Vec::new(),
             beat_scores: Vec::new(),
@@ -207,7 +218,7 @@ impl Collector {
             .extend(frame_accelerations(&trajectories, fps));
         let settled = &trajectories[self.settle_frames.min(trajectories.len())..];
         self.stats.push((act, motion_stats(settled, fps)));
-        self.whole_window
+        self.whole_clip
             .push((act, motion_stats(&trajectories, fps)));
         Ok(())
     }
@@ -222,14 +233,14 @@ impl Collector {
         let per_act = act_means(&self.stats);
         let normalised = normalise_columns(&per_act);
         let (clip_rows, labels) = normalised_clips(&self.stats);
-        let (whole_rows, whole_labels) = normalised_clips(&self.whole_window);
+        let (whole_rows, whole_labels) = normalised_clips(&self.whole_clip);
         let reference = reference.unwrap_or(self);
         ActReport {
             distances: crate::metrics::separation::distance_matrix(&normalised),
             per_act,
             normalised,
             separation: between_within_ratio(&clip_rows, &labels),
-            separation_whole_window: between_within_ratio(&whole_rows, &whole_labels),
+            separation_whole_clip: between_within_ratio(&whole_rows, &whole_labels),
             silhouette: silhouette(&clip_rows, &labels),
             accuracy,
             confusion,
@@ -251,6 +262,8 @@ pub struct AblationReference {
     collector: Collector,
     /// The corpus windows' report.
     pub corpus: ActReport,
+    /// Seed frames in front of every clip (the model's).
+    pub seed_frames: usize,
 }
 
 impl AblationReference {
@@ -265,8 +278,17 @@ impl AblationReference {
         let m = &model.meta;
         let dim = m.config.gesture_dim;
         let (train, test) = super::train::hold_out(corpus, m.training.hold_out_every.max(2));
-        let train_sampler = WindowSampler::new(&train, m.length, m.seed_frames, options.seed)?;
-        let test_sampler = WindowSampler::new(&test, m.length, m.seed_frames, options.seed)?;
+        let length = clip_frames(options.clip_seconds, m.representation.fps);
+        let sampler = |part| {
+            WindowSampler::new(part, length, m.seed_frames, options.seed).map_err(|e| {
+                DiffusionError::Input(format!(
+                    "ablation clips of {} s ({length} frames after a {}-frame seed): {e}; \
+                     ask for shorter clips",
+                    options.clip_seconds, m.seed_frames
+                ))
+            })
+        };
+        let (train_sampler, test_sampler) = (sampler(&train)?, sampler(&test)?);
         let mut rng = Rng::new(options.seed);
         let (mut features, mut labels, mut frame_features, mut frame_labels) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new());
@@ -314,6 +336,7 @@ impl AblationReference {
             frame_recogniser,
             collector,
             corpus: corpus_report,
+            seed_frames: m.seed_frames,
         })
     }
 
@@ -396,7 +419,7 @@ mod tests {
     use crate::diffusion::default_device;
 
     #[test]
-    fn the_settle_frames_are_left_out_of_the_statistics_but_not_of_the_whole_window() {
+    fn the_settle_frames_are_left_out_of_the_statistics_but_not_of_the_whole_clip() {
         let model = RapidMotion::default_model(&default_device()).unwrap();
         let dim = model.meta.config.gesture_dim;
         // The pose moves for the first 15 frames, then stands still.
@@ -405,10 +428,38 @@ mod tests {
             .collect();
         let mut collector = Collector::new(15);
         collector.add(&model, &rows, 2, &[]).unwrap();
-        let (settled, whole) = (collector.stats[0].1, collector.whole_window[0].1);
+        let (settled, whole) = (collector.stats[0].1, collector.whole_clip[0].1);
         assert!(settled.velocity < 1e-9, "{settled:?}");
         assert!(whole.velocity > 1e-3, "{whole:?}");
         assert_eq!((settled.frames, whole.frames), (45, 60));
+    }
+
+    #[test]
+    fn clip_lengths_are_whole_frames_and_at_least_a_recogniser_window() {
+        assert_eq!(clip_frames(5.0, 30.0), 150);
+        assert_eq!(clip_frames(4.99, 30.0), 150);
+        assert_eq!(clip_frames(0.1, 30.0), FRAME_WINDOW);
+    }
+
+    #[test]
+    fn clips_longer_than_every_corpus_clip_are_refused_with_their_length() {
+        use crate::diffusion::train::tests::{tiny_config, toy_corpus};
+        let corpus = toy_corpus(8, 40);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("tiny.safetensors");
+        let config = tiny_config(super::super::Conditioning::Additive);
+        let device = default_device();
+        super::super::train(&corpus, &config, &path, false, None, &device, &mut |_| {}).unwrap();
+        let model = RapidMotion::load(&path, &device).unwrap();
+        let options = AblationOptions {
+            clip_seconds: 10.0,
+            ..AblationOptions::default()
+        };
+        let err = AblationReference::new(&model, &corpus, &options)
+            .err()
+            .expect("no 40-frame clip holds a 10-s clip")
+            .to_string();
+        assert!(err.contains("10 s (300 frames"), "{err}");
     }
 
     #[test]

@@ -28,10 +28,10 @@ pub struct SampleOptions {
     /// Classifier-free guidance scale on the act signal (1 is plain conditional sampling).
     pub guidance: f32,
     /// Clip-level act scale; `None` keeps the model's training value. The defaults (guidance
-    /// 2, both scales 1.5, over a model trained at 1) are where the shipped model's acts
-    /// separate most on the motion statistics while 96.9% of its clips stay recognised
-    /// (`rgvlmd motion eval`); a stronger act signal (guidance 4) over-shoots into jerky
-    /// motion.
+    /// 2.5, both scales 1.5, over a model trained at 1) are where the shipped model's per-act
+    /// statistics come closest to the corpus's (`rgvlmd eval ablation`) while 96.9% of its
+    /// clips stay recognised (`rgvlmd motion eval`); weaker guidance blurs the acts together
+    /// and stronger (guidance 4) over-shoots into jerky motion.
     pub lambda_c: Option<f32>,
     /// Frame-level act scale; `None` keeps the model's training value.
     pub lambda_f: Option<f32>,
@@ -43,8 +43,8 @@ pub struct SampleOptions {
     /// frame decays (inertialization, as game animation removes blend pops; 0 turns it off).
     pub seam_blend: usize,
     /// Standard deviation (frames) of a Gaussian temporal filter over the output, the seed
-    /// as its left context (0 turns it off). The default 1.2 brings the shipped model's mean
-    /// RMS jerk to the corpus's (ratio 0.99 in `rgvlmd motion eval`).
+    /// as its left context (0 turns it off). The default 1.4 brings the shipped model's mean
+    /// RMS jerk near the corpus's at the default guidance (ratio 0.94 in `rgvlmd motion eval`).
     pub smoothing: f32,
     /// Run the denoiser through burn on the model's device (a GPU with the `cuda` or `wgpu`
     /// features) instead of the CPU sampling kernel.
@@ -55,13 +55,13 @@ impl Default for SampleOptions {
     fn default() -> SampleOptions {
         SampleOptions {
             steps: 10,
-            guidance: 2.0,
+            guidance: 2.5,
             lambda_c: Some(1.5),
             lambda_f: Some(1.5),
             seed: 0,
             fade: 10,
             seam_blend: 8,
-            smoothing: 1.2,
+            smoothing: 1.4,
             burn: false,
         }
     }
