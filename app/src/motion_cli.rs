@@ -356,39 +356,12 @@ pub fn run(command: MotionCommand) -> Result<()> {
                 model.meta.config.conditioning.name(),
                 model.meta.seed_frames
             );
-            let default = SampleOptions::default();
-            let variants = [
-                ("CPU kernel, default guidance", default.clone()),
-                (
-                    "CPU kernel, guidance 1",
-                    SampleOptions {
-                        guidance: 1.0,
-                        ..default.clone()
-                    },
-                ),
-                (
-                    "burn, default guidance",
-                    SampleOptions {
-                        burn: true,
-                        ..default
-                    },
-                ),
-            ];
-            for (name, base) in variants {
-                let table = engine::diffusion::sample::time_sampling(
-                    &model,
-                    &[5, 10, 20, 50],
-                    runs,
-                    &base,
-                )?;
-                println!("{name}\nsteps  median ms  real-time factor");
-                for (steps, seconds) in table {
-                    println!(
-                        "{steps:>5}  {:>9.1}  {:>8.1}x",
-                        seconds * 1000.0,
-                        4.0 / seconds
-                    );
-                }
+            use engine::diffusion::sample::{
+                TIMED_STEPS, time_sampling, timed_settings, timing_table,
+            };
+            for (name, base) in timed_settings() {
+                let table = time_sampling(&model, &TIMED_STEPS, runs, &base)?;
+                print!("{name}\n{}", timing_table(&table));
             }
             Ok(())
         }

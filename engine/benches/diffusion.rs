@@ -3,7 +3,8 @@
 //! with the real-time factor. Under `cargo test` (no `--bench`) it runs each setting once as a
 //! smoke run. `rgvlmd motion bench` prints the same table.
 
-use engine::diffusion::{RapidMotion, SampleOptions, default_device, sample::time_sampling};
+use engine::diffusion::sample::{TIMED_STEPS, time_sampling, timed_settings, timing_table};
+use engine::diffusion::{RapidMotion, default_device};
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
@@ -19,36 +20,12 @@ fn main() {
     }
     .expect("model");
     let runs = if bench { 7 } else { 1 };
-    let variants = [
-        ("CPU kernel, default guidance", SampleOptions::default()),
-        (
-            "CPU kernel, guidance 1",
-            SampleOptions {
-                guidance: 1.0,
-                ..SampleOptions::default()
-            },
-        ),
-        (
-            "burn, default guidance",
-            SampleOptions {
-                burn: true,
-                ..SampleOptions::default()
-            },
-        ),
-    ];
-    for (name, base) in variants {
-        let table = time_sampling(&model, &[5, 10, 20, 50], runs, &base).expect("sampling");
+    for (name, base) in timed_settings() {
+        let table = time_sampling(&model, &TIMED_STEPS, runs, &base).expect("sampling");
         println!(
             "RAPID-Motion, 4 s clip after a {}-frame seed, {name}",
             model.meta.seed_frames
         );
-        println!("steps  median ms  real-time factor");
-        for (steps, seconds) in table {
-            println!(
-                "{steps:>5}  {:>9.1}  {:>8.1}x",
-                seconds * 1000.0,
-                4.0 / seconds
-            );
-        }
+        print!("{}", timing_table(&table));
     }
 }

@@ -612,8 +612,52 @@ pub fn synthetic_conditions(
     }
 }
 
-/// Median wall time (seconds) of generating a 4 s clip after a seed, for each DDIM step
-/// count, over `runs` runs.
+/// Seconds of the clip [`time_sampling`] generates.
+pub const TIMED_CLIP_SECONDS: f64 = 4.0;
+
+/// DDIM step counts the sampling benchmarks time.
+pub const TIMED_STEPS: [usize; 4] = [5, 10, 20, 50];
+
+/// The sampling settings the benchmarks compare, named: the defaults on the CPU kernel, the
+/// same without guidance (one denoiser pass per step instead of two), and the defaults
+/// through burn.
+pub fn timed_settings() -> [(&'static str, SampleOptions); 3] {
+    let default = SampleOptions::default();
+    [
+        ("CPU kernel, default guidance", default.clone()),
+        (
+            "CPU kernel, guidance 1",
+            SampleOptions {
+                guidance: 1.0,
+                ..default.clone()
+            },
+        ),
+        (
+            "burn, default guidance",
+            SampleOptions {
+                burn: true,
+                ..default
+            },
+        ),
+    ]
+}
+
+/// A [`time_sampling`] result as a text table: steps, median milliseconds and the real-time
+/// factor (clip seconds over wall seconds).
+pub fn timing_table(table: &[(usize, f64)]) -> String {
+    let mut out = String::from("steps  median ms  real-time factor\n");
+    for (steps, seconds) in table {
+        out.push_str(&format!(
+            "{steps:>5}  {:>9.1}  {:>8.1}x\n",
+            seconds * 1000.0,
+            TIMED_CLIP_SECONDS / seconds
+        ));
+    }
+    out
+}
+
+/// Median wall time (seconds) of generating a [`TIMED_CLIP_SECONDS`] clip after a seed, for
+/// each DDIM step count, over `runs` runs.
 pub fn time_sampling(
     model: &RapidMotion,
     steps: &[usize],
@@ -621,7 +665,7 @@ pub fn time_sampling(
     base: &SampleOptions,
 ) -> Result<Vec<(usize, f64)>, DiffusionError> {
     let m = &model.meta;
-    let frames = (4.0 * m.representation.fps).round() as usize;
+    let frames = (TIMED_CLIP_SECONDS * m.representation.fps).round() as usize;
     let conditions = synthetic_conditions(model, frames, crate::policy::TeachingAct::Explain);
     let seed = vec![0.0f32; m.seed_frames * m.config.gesture_dim];
     let mut out = Vec::new();
@@ -645,6 +689,15 @@ pub fn time_sampling(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_timing_table_gives_milliseconds_and_the_real_time_factor() {
+        let text = timing_table(&[(10, 0.1), (50, 2.0)]);
+        let rows: Vec<&str> = text.lines().collect();
+        assert_eq!(rows[0], "steps  median ms  real-time factor");
+        assert_eq!(rows[1], "   10      100.0      40.0x");
+        assert_eq!(rows[2], "   50     2000.0       2.0x");
+    }
 
     #[test]
     fn a_scale_trained_at_zero_is_not_switched_on_at_sampling() {
