@@ -6,7 +6,7 @@
 # report.md (every stage's decision and time).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/setup.sh
+bash scripts/setup.sh demo
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/rgvlmd/target}"
 # The dev profile compiles dependencies optimised and shares its cache with the tests.
 cargo build -q -p rgvlmd-app

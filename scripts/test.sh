@@ -2,7 +2,7 @@
 # Does all set-up, then runs the whole test suite.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/setup.sh
+bash scripts/setup.sh test
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/rgvlmd/target}"
 export RGVLMD_PYTHON="${RGVLMD_PYTHON:-${RGVLMD_CACHE:-$HOME/.cache/rgvlmd}/venv/bin/python}"
 if [ -z "${RGVLMD_SHARED:-}" ] && [ -d ../shared ]; then

@@ -5,6 +5,7 @@
 //! as specified.
 
 use engine::policy::TeachingAct;
+use engine::reasoning::llm::{FailureKind, MAX_SCHEMA_BOUND, answer_schema};
 use engine::reasoning::{Constraint, LlmConfig, LlmReasoner, PlanSource, Reasoner, Request};
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpListener;
@@ -20,15 +21,45 @@ enum Reply {
     Slow(Duration, String),
 }
 
+/// What the server does with a request whose response format holds a schema.
+#[derive(Clone, Copy)]
+enum Schemas {
+    /// Decodes with it.
+    Accept,
+    /// HTTP 400, as a server without constrained decoding answers.
+    Refuse,
+    /// As llama.cpp's converter: a schema with a repetition bound (string length, item count)
+    /// above this cannot be built into a grammar, and gets HTTP 500 naming the grammar.
+    GrammarBound(u64),
+}
+
+/// The largest repetition bound anywhere in a JSON schema.
+fn largest_bound(schema: &serde_json::Value) -> u64 {
+    match schema {
+        serde_json::Value::Object(map) => map
+            .iter()
+            .map(|(key, value)| match key.as_str() {
+                "maxLength" | "minLength" | "maxItems" | "minItems" => value.as_u64().unwrap_or(0),
+                _ => largest_bound(value),
+            })
+            .max()
+            .unwrap_or(0),
+        serde_json::Value::Array(items) => items.iter().map(largest_bound).max().unwrap_or(0),
+        _ => 0,
+    }
+}
+
 /// A loopback server answering `replies` in order (the last one repeats); returns its base URL
 /// and the request bodies it received.
 fn serve(replies: Vec<Reply>) -> (String, Arc<Mutex<Vec<serde_json::Value>>>) {
-    serve_with(replies, true)
+    serve_with(replies, Schemas::Accept)
 }
 
-/// As `serve`; when `schemas` is false, a request with a schema in its response format gets
-/// HTTP 400, as from a server without constrained decoding, and does not use up a reply.
-fn serve_with(replies: Vec<Reply>, schemas: bool) -> (String, Arc<Mutex<Vec<serde_json::Value>>>) {
+/// As `serve`, treating schemas as `schemas` says; a refused request does not use up a reply.
+fn serve_with(
+    replies: Vec<Reply>,
+    schemas: Schemas,
+) -> (String, Arc<Mutex<Vec<serde_json::Value>>>) {
     let listener = TcpListener::bind("127.0.0.1:0").unwrap();
     let url = format!("http://{}/v1", listener.local_addr().unwrap());
     let seen = Arc::new(Mutex::new(Vec::new()));
@@ -60,14 +91,27 @@ fn serve_with(replies: Vec<Reply>, schemas: bool) -> (String, Arc<Mutex<Vec<serd
                 reader.read_exact(&mut body).unwrap();
                 let request: serde_json::Value = serde_json::from_slice(&body).unwrap();
                 log.lock().unwrap().push(request.clone());
-                let has_schema = request["response_format"]["type"] == "json_schema"
-                    || request["response_format"].get("schema").is_some();
-                if !schemas && has_schema {
-                    let body =
-                        r#"{"error": {"message": "response_format json_schema is not supported"}}"#;
+                let format = &request["response_format"];
+                let schema = format
+                    .get("schema")
+                    .or_else(|| format["json_schema"].get("schema"));
+                let refusal = match (schemas, schema) {
+                    (_, None) | (Schemas::Accept, _) => None,
+                    (Schemas::Refuse, Some(_)) => Some((
+                        "400 Bad Request",
+                        r#"{"error": {"message": "response_format json_schema is not supported"}}"#,
+                    )),
+                    (Schemas::GrammarBound(limit), Some(schema)) => (largest_bound(schema)
+                        > limit)
+                        .then_some((
+                            "500 Internal Server Error",
+                            r#"{"error": {"message": "parse: error parsing grammar: number of repetitions exceeds sane defaults", "type": "internal_server_error"}}"#,
+                        )),
+                };
+                if let Some((status, body)) = refusal {
                     let _ = write!(
                         stream,
-                        "HTTP/1.1 400 Bad Request\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
+                        "HTTP/1.1 {status}\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
                         body.len()
                     );
                     return;
@@ -125,9 +169,9 @@ fn reasoner(url: &str, timeout_ms: u64) -> LlmReasoner {
 }
 
 #[test]
-fn defaults_are_a_two_second_timeout_and_two_retries() {
+fn defaults_are_a_thirty_second_timeout_and_two_retries() {
     let c = LlmConfig::new("http://127.0.0.1:8080/v1/");
-    assert_eq!(c.timeout, Duration::from_secs(2));
+    assert_eq!(c.timeout, Duration::from_secs(30));
     assert_eq!(c.retries, 2);
     assert_eq!(c.endpoint(), "http://127.0.0.1:8080/v1/chat/completions");
 }
@@ -183,8 +227,9 @@ fn invalid_json_is_repaired_with_the_validation_error() {
             repaired: true
         }
     );
-    let failure = r.last_attempts[0].failure.as_deref().unwrap();
-    assert!(failure.contains("not the answer JSON"), "{failure}");
+    let failure = r.last_attempts[0].failure.as_ref().unwrap();
+    assert_eq!(failure.kind, FailureKind::InvalidAnswer);
+    assert!(failure.message.contains("not the answer JSON"), "{failure}");
     assert!(r.last_attempts[1].failure.is_none() && r.last_attempts[1].repair);
     // The repair request carries the bad answer and what was wrong with it.
     let second = &seen.lock().unwrap()[1];
@@ -201,7 +246,7 @@ fn invalid_json_is_repaired_with_the_validation_error() {
 
 #[test]
 fn the_schema_is_not_sent_to_a_server_that_refuses_it() {
-    let (url, seen) = serve_with(vec![Reply::Content(VALID.into())], false);
+    let (url, seen) = serve_with(vec![Reply::Content(VALID.into())], Schemas::Refuse);
     let mut r = reasoner(&url, 2000);
     let plan = r.plan(&request());
     assert!(
@@ -338,4 +383,111 @@ fn nobody_listening_falls_back() {
         panic!("expected a fallback, got {:?}", plan.source)
     };
     assert!(reason.contains("request failed"), "{reason}");
+}
+
+/// The kinds of the last plan's failed attempts, in order (`None` for a good one).
+fn failure_kinds(r: &LlmReasoner) -> Vec<Option<FailureKind>> {
+    r.last_attempts
+        .iter()
+        .map(|a| a.failure.as_ref().map(|f| f.kind))
+        .collect()
+}
+
+#[test]
+fn the_schema_compiles_where_llama_cpp_limits_repetitions() {
+    // llama.cpp's converter expands a bound of n into n nested rules; the schema keeps every
+    // bound small, so a server with that limit decodes with it at the first attempt.
+    assert!(largest_bound(&answer_schema()) <= MAX_SCHEMA_BOUND);
+    let (url, seen) = serve_with(
+        vec![Reply::Content(VALID.into())],
+        Schemas::GrammarBound(16),
+    );
+    let mut r = reasoner(&url, 2000);
+    let plan = r.plan(&request());
+    assert_eq!(
+        plan.source,
+        PlanSource::Llm {
+            attempt: 1,
+            repaired: false
+        }
+    );
+    assert_eq!(
+        seen.lock().unwrap()[0]["response_format"]["type"],
+        "json_schema"
+    );
+}
+
+#[test]
+fn a_grammar_the_server_cannot_build_steps_down_to_a_simpler_constraint() {
+    // A stricter converter that builds no bounded repetition at all refuses both schema forms.
+    let (url, seen) = serve_with(vec![Reply::Content(VALID.into())], Schemas::GrammarBound(0));
+    let mut r = reasoner(&url, 2000);
+    let plan = r.plan(&request());
+    assert_eq!(
+        plan.source,
+        PlanSource::Llm {
+            attempt: 3,
+            repaired: false
+        }
+    );
+    assert_eq!(
+        failure_kinds(&r),
+        [
+            Some(FailureKind::GrammarRefused),
+            Some(FailureKind::GrammarRefused),
+            None
+        ]
+    );
+    let message = &r.last_attempts[0].failure.as_ref().unwrap().message;
+    assert!(
+        message.contains("HTTP 500") && message.contains("grammar"),
+        "{message}"
+    );
+    let seen = seen.lock().unwrap();
+    assert!(seen[2]["response_format"].get("schema").is_none());
+    assert_eq!(r.effective_constraint(), Constraint::JsonObject);
+}
+
+/// A server that reads one request, then dies: it stops listening and drops the connection
+/// without a byte of answer, as a crashed process does. Returns its base URL.
+fn serve_and_crash() -> String {
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let url = format!("http://{}/v1", listener.local_addr().unwrap());
+    std::thread::spawn(move || {
+        let (stream, _) = listener.accept().unwrap();
+        let mut reader = BufReader::new(stream);
+        let mut line = String::new();
+        while reader.read_line(&mut line).unwrap() > 2 {
+            line.clear();
+        }
+        drop(listener);
+        drop(reader);
+    });
+    url
+}
+
+#[test]
+fn a_server_that_dies_mid_request_is_named_a_crash_then_unreachable() {
+    let url = serve_and_crash();
+    let mut r = reasoner(&url, 2000);
+    let plan = r.plan(&request());
+    let PlanSource::Fallback { reason } = &plan.source else {
+        panic!("expected a fallback, got {:?}", plan.source)
+    };
+    assert_eq!(
+        failure_kinds(&r),
+        [
+            Some(FailureKind::Crash),
+            Some(FailureKind::Unreachable),
+            Some(FailureKind::Unreachable)
+        ],
+        "{reason}"
+    );
+    assert!(reason.contains("server crash"), "{reason}");
+    assert!(
+        reason.contains("closed the connection without answering"),
+        "{reason}"
+    );
+    // Should the server come back, the schema form it died on is not sent again.
+    assert_eq!(r.effective_constraint(), Constraint::JsonObjectSchema);
 }

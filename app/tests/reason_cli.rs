@@ -95,3 +95,45 @@ fn speak_writes_a_wav_and_its_timings() {
     let (ok, _, err) = rgvlmd(&["speak", " !? ", "--out", wav.to_str().unwrap()]);
     assert!(!ok && err.contains("nothing to say"), "{err}");
 }
+
+#[test]
+fn bench_names_a_server_crash_apart_from_the_models_answers() {
+    // A server that takes the first request, then dies without answering it.
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let url = format!("http://{}/v1", listener.local_addr().unwrap());
+    std::thread::spawn(move || {
+        use std::io::BufRead;
+        let (stream, _) = listener.accept().unwrap();
+        let mut reader = std::io::BufReader::new(stream);
+        let mut line = String::new();
+        while reader.read_line(&mut line).unwrap() > 2 {
+            line.clear();
+        }
+        drop(listener);
+    });
+    let (ok, out, err) = rgvlmd(&[
+        "reason",
+        "bench",
+        "--n",
+        "2",
+        "--llm",
+        &url,
+        "--timeout-ms",
+        "2000",
+    ]);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("server failures: server crash 1, no server (connection refused) 5"),
+        "{out}"
+    );
+    let crash = out
+        .lines()
+        .find(|l| l.starts_with("server crashed: first at plan 1, attempt 1 (JsonSchema)"))
+        .unwrap_or_else(|| panic!("no crash line in {out}"));
+    assert!(crash.contains("closed the connection"), "{crash}");
+    assert!(
+        out.contains("model's bad answers: 0 of 6 attempts"),
+        "{out}"
+    );
+    assert!(out.contains("fallbacks: 2 (100.0%)"), "{out}");
+}

@@ -7,6 +7,8 @@ use std::process::Command;
 pub fn rgvlmd(args: &[&str]) -> (bool, String, String) {
     let out = Command::new(env!("CARGO_BIN_EXE_rgvlmd"))
         .args(args)
+        // The template reasoner answers unless a test names a server.
+        .env_remove("OPENAI_BASE_URL")
         .output()
         .unwrap();
     (
