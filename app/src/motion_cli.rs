@@ -350,19 +350,10 @@ pub fn run(command: MotionCommand) -> Result<()> {
         }
         MotionCommand::Bench { model, runs } => {
             let model = load_model(model.as_deref())?;
-            println!(
-                "RAPID-Motion ({} parameters, {} conditioning): 4 s clip after a {}-frame seed, median of {runs}",
-                model.parameters(),
-                model.meta.config.conditioning.name(),
-                model.meta.seed_frames
+            print!(
+                "{}",
+                engine::diffusion::sample::sampling_report(&model, runs)?
             );
-            use engine::diffusion::sample::{
-                TIMED_STEPS, time_sampling, timed_settings, timing_table,
-            };
-            for (name, base) in timed_settings() {
-                let table = time_sampling(&model, &TIMED_STEPS, runs, &base)?;
-                print!("{name}\n{}", timing_table(&table));
-            }
             Ok(())
         }
         MotionCommand::Eval {

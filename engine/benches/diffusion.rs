@@ -1,9 +1,10 @@
 //! Benchmark of RAPID-Motion sampling: a 4 s clip (120 frames after a 30-frame seed) with 5,
 //! 10, 20 and 50 DDIM steps on the default model (or `-- --model FILE`), median of seven runs,
-//! with the real-time factor. Under `cargo test` (no `--bench`) it runs each setting once as a
-//! smoke run. `rgvlmd motion bench` prints the same table.
+//! with the real-time factor, the build and vector instructions the kernel runs with, and its
+//! GFLOP/s against a matrix-product peak measured here. Under `cargo test` (no `--bench`) it
+//! runs each setting once as a smoke run. `rgvlmd motion bench` prints the same report.
 
-use engine::diffusion::sample::{TIMED_STEPS, time_sampling, timed_settings, timing_table};
+use engine::diffusion::sample::sampling_report;
 use engine::diffusion::{RapidMotion, default_device};
 
 fn main() {
@@ -20,12 +21,5 @@ fn main() {
     }
     .expect("model");
     let runs = if bench { 7 } else { 1 };
-    for (name, base) in timed_settings() {
-        let table = time_sampling(&model, &TIMED_STEPS, runs, &base).expect("sampling");
-        println!(
-            "RAPID-Motion, 4 s clip after a {}-frame seed, {name}",
-            model.meta.seed_frames
-        );
-        print!("{}", timing_table(&table));
-    }
+    print!("{}", sampling_report(&model, runs).expect("sampling"));
 }

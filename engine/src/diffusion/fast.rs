@@ -9,8 +9,39 @@
 
 use faer::linalg::matmul::matmul;
 use faer::{Accum, MatMut, MatRef, Par};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use super::model::{Conditioning, DenoiserConfig};
+use super::simd::{add_into, gelu_in_place, layer_norm, softmax_row};
+
+/// Floating-point operations of the kernel's matrix products since the process started (two
+/// per multiply-add; the element-wise loops are not counted), for the benchmark's GFLOP/s.
+static MATMUL_FLOPS: AtomicU64 = AtomicU64::new(0);
+
+/// Floating-point operations the kernel's matrix products have run so far in this process.
+pub fn matmul_flops() -> u64 {
+    MATMUL_FLOPS.load(Ordering::Relaxed)
+}
+
+/// Counts a `rows x inner` by `inner x cols` product.
+fn count_matmul(rows: usize, inner: usize, cols: usize) {
+    MATMUL_FLOPS.fetch_add(2 * (rows * inner * cols) as u64, Ordering::Relaxed);
+}
+
+/// How the engine (and with it the kernel) was compiled and which vector instructions its loops
+/// use on this CPU, in one line.
+pub fn kernel_build() -> String {
+    let profile = match env!("RGVLMD_BUILD_PROFILE") {
+        "debug" => "dev/test",
+        other => other,
+    };
+    format!(
+        "engine built in the {profile} profile at opt-level {}, debug assertions {}; vector instructions: {}",
+        env!("RGVLMD_BUILD_OPT_LEVEL"),
+        if cfg!(debug_assertions) { "on" } else { "off" },
+        super::simd::vector_isa()
+    )
+}
 
 /// A linear layer `y = x W + b` with `W` stored `[input, output]` row-major (burn's layout).
 #[derive(Debug, Clone)]
@@ -36,6 +67,7 @@ impl Dense {
             1.0f32,
             Par::Seq,
         );
+        count_matmul(rows, self.input, self.output);
         out
     }
 }
@@ -50,16 +82,8 @@ pub(crate) struct Norm {
 
 impl Norm {
     fn forward(&self, x: &[f32]) -> Vec<f32> {
-        let d = self.gamma.len();
         let mut out = vec![0.0; x.len()];
-        for (row, o) in x.chunks_exact(d).zip(out.chunks_exact_mut(d)) {
-            let mean = row.iter().sum::<f32>() / d as f32;
-            let var = row.iter().map(|v| (v - mean) * (v - mean)).sum::<f32>() / d as f32;
-            let inv = 1.0 / (var + self.epsilon).sqrt();
-            for k in 0..d {
-                o[k] = (row[k] - mean) * inv * self.gamma[k] + self.beta[k];
-            }
-        }
+        layer_norm(x, &self.gamma, &self.beta, self.epsilon, &mut out);
         out
     }
 }
@@ -135,61 +159,8 @@ pub(crate) fn sinusoid(values: &[f32], dim: usize) -> Vec<f32> {
     data
 }
 
-/// e^x for x <= 0 to about 2e-7 relative error, in plain arithmetic (no branches, no library
-/// calls) so that loops over it vectorise; the softmax and GELU spend their time here.
-#[inline(always)]
-fn exp_nonpositive(x: f32) -> f32 {
-    const LOG2E: f32 = std::f32::consts::LOG2_E;
-    const LN2_HI: f32 = 0.693_359_4;
-    const LN2_LO: f32 = -2.121_944_4e-4;
-    // Adding and subtracting 1.5 * 2^23 rounds to the nearest integer.
-    const ROUND: f32 = 12_582_912.0;
-    let x = x.max(-87.0);
-    let n = (x * LOG2E + ROUND) - ROUND;
-    let r = x - n * LN2_HI - n * LN2_LO;
-    let p = 1.0
-        + r * (1.0
-            + r * (0.5
-                + r * (1.0 / 6.0 + r * (1.0 / 24.0 + r * (1.0 / 120.0 + r * (1.0 / 720.0))))));
-    p * f32::from_bits((((n as i32) + 127) << 23) as u32)
-}
-
-/// The error function to about 1.5e-7 (Abramowitz and Stegun 7.1.26), vectorisable.
-#[inline(always)]
-fn erf(x: f32) -> f32 {
-    let a = x.abs();
-    let t = 1.0 / (1.0 + 0.327_591_1 * a);
-    let poly = t
-        * (0.254_829_6
-            + t * (-0.284_496_74 + t * (1.421_413_8 + t * (-1.453_152_1 + t * 1.061_405_4))));
-    let y = 1.0 - poly * exp_nonpositive(-a * a);
-    y.copysign(x)
-}
-
-/// Softmax of one row in place.
-fn softmax_row(row: &mut [f32]) {
-    let max = row.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-    for v in row.iter_mut() {
-        *v = exp_nonpositive(*v - max);
-    }
-    let inv = 1.0 / row.iter().sum::<f32>();
-    for v in row.iter_mut() {
-        *v *= inv;
-    }
-}
-
-fn gelu(x: f32) -> f32 {
-    0.5 * x * (1.0 + erf(x * std::f32::consts::FRAC_1_SQRT_2))
-}
-
 fn silu(x: f32) -> f32 {
     x / (1.0 + (-x).exp())
-}
-
-fn add_into(h: &mut [f32], delta: &[f32]) {
-    for (a, b) in h.iter_mut().zip(delta) {
-        *a += b;
-    }
 }
 
 impl FastDenoiser {
@@ -318,6 +289,8 @@ impl FastDenoiser {
                     }
                 }
             }
+            count_matmul(n, dh, m);
+            count_matmul(n, m, dh);
             matmul(
                 MatMut::from_row_major_slice_mut(&mut attended, n, d).subcols_mut(cols, dh),
                 Accum::Replace,
@@ -385,7 +358,8 @@ impl FastDenoiser {
             );
             add_into(&mut h, &attended);
             let x = block.ff_norm.forward(&h);
-            let hidden: Vec<f32> = block.ff_in.forward(&x, n).into_iter().map(gelu).collect();
+            let mut hidden = block.ff_in.forward(&x, n);
+            gelu_in_place(&mut hidden);
             add_into(&mut h, &block.ff_out.forward(&hidden, n));
         }
         self.out.forward(&self.out_norm.forward(&h), n)
@@ -586,27 +560,5 @@ mod tests {
             .fold(0.0f32, f32::max);
         let spread = reference.iter().map(|v| v.abs()).fold(0.0f32, f32::max);
         assert!(worst < 1e-3, "differs by {worst} (values up to {spread})");
-    }
-
-    #[test]
-    fn the_exponential_is_accurate_where_softmax_uses_it() {
-        let mut worst = 0.0f32;
-        for i in 0..20_000 {
-            let x = -(i as f32) * 0.004;
-            let rel = (exp_nonpositive(x) - x.exp()).abs() / x.exp().max(1e-30);
-            worst = worst.max(rel);
-        }
-        assert!(worst < 1e-6, "relative error {worst}");
-        assert!(exp_nonpositive(-1e9) < 1e-37);
-        for i in -4000..4000 {
-            let x = i as f32 * 0.001;
-            let exact = libm::erf(x as f64) as f32;
-            assert!(
-                (erf(x) - exact).abs() < 5e-7,
-                "erf({x}): {} vs {exact}",
-                erf(x)
-            );
-        }
-        assert_eq!(exp_nonpositive(0.0), 1.0);
     }
 }

@@ -11,6 +11,7 @@ pub mod file;
 pub mod model;
 pub mod sample;
 pub mod schedule;
+pub mod simd;
 pub mod train;
 pub mod window;
 

@@ -642,28 +642,52 @@ pub fn timed_settings() -> [(&'static str, SampleOptions); 3] {
     ]
 }
 
-/// A [`time_sampling`] result as a text table: steps, median milliseconds and the real-time
-/// factor (clip seconds over wall seconds).
-pub fn timing_table(table: &[(usize, f64)]) -> String {
-    let mut out = String::from("steps  median ms  real-time factor\n");
-    for (steps, seconds) in table {
+/// One timed setting: the DDIM step count, the median wall time of a clip and the kernel's
+/// matrix-product work per clip.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Timing {
+    /// DDIM steps.
+    pub steps: usize,
+    /// Median wall seconds per clip.
+    pub seconds: f64,
+    /// Billions of floating-point operations of the kernel's matrix products per clip (0 when
+    /// the clip was sampled through burn, which the count does not see).
+    pub gflop: f64,
+}
+
+/// [`time_sampling`] results as a text table: steps, median milliseconds, the real-time factor
+/// (clip seconds over wall seconds), and the kernel's achieved GFLOP/s with its share of the
+/// measured matrix-product peak.
+pub fn timing_table(table: &[Timing], peak_gflops: f64) -> String {
+    let mut out = String::from("steps  median ms  real-time factor  GFLOP/s  of peak\n");
+    for t in table {
+        let rate = t.gflop / t.seconds;
+        let (rate, share) = if t.gflop > 0.0 {
+            (
+                format!("{rate:.1}"),
+                format!("{:.0}%", 100.0 * rate / peak_gflops),
+            )
+        } else {
+            ("-".into(), "-".into())
+        };
         out.push_str(&format!(
-            "{steps:>5}  {:>9.1}  {:>8.1}x\n",
-            seconds * 1000.0,
-            TIMED_CLIP_SECONDS / seconds
+            "{:>5}  {:>9.1}  {:>15.1}x  {rate:>7}  {share:>7}\n",
+            t.steps,
+            t.seconds * 1000.0,
+            TIMED_CLIP_SECONDS / t.seconds
         ));
     }
     out
 }
 
-/// Median wall time (seconds) of generating a [`TIMED_CLIP_SECONDS`] clip after a seed, for
-/// each DDIM step count, over `runs` runs.
+/// Median wall time of generating a [`TIMED_CLIP_SECONDS`] clip after a seed, for each DDIM
+/// step count, over `runs` runs, with the kernel's matrix-product work per clip.
 pub fn time_sampling(
     model: &RapidMotion,
     steps: &[usize],
     runs: usize,
     base: &SampleOptions,
-) -> Result<Vec<(usize, f64)>, DiffusionError> {
+) -> Result<Vec<Timing>, DiffusionError> {
     let m = &model.meta;
     let frames = (TIMED_CLIP_SECONDS * m.representation.fps).round() as usize;
     let conditions = synthetic_conditions(model, frames, crate::policy::TeachingAct::Explain);
@@ -674,14 +698,81 @@ pub fn time_sampling(
             steps: count,
             ..base.clone()
         };
-        let mut times = Vec::with_capacity(runs.max(1));
-        for _ in 0..runs.max(1) {
+        let runs = runs.max(1);
+        let mut times = Vec::with_capacity(runs);
+        let flops_before = super::fast::matmul_flops();
+        for _ in 0..runs {
             let started = std::time::Instant::now();
             model.generate(&conditions, Some(&seed), &options)?;
             times.push(started.elapsed().as_secs_f64());
         }
+        let flops = super::fast::matmul_flops() - flops_before;
         times.sort_by(f64::total_cmp);
-        out.push((count, times[times.len() / 2]));
+        out.push(Timing {
+            steps: count,
+            seconds: times[times.len() / 2],
+            gflop: flops as f64 / runs as f64 / 1e9,
+        });
+    }
+    Ok(out)
+}
+
+/// The matrix-product peak of this machine as the kernel can reach it: `threads` threads (the
+/// kernel's two guidance branches run on two) each multiplying 384-square f32 matrices with
+/// faer for about `seconds`, in GFLOP/s over all threads.
+pub fn matmul_peak_gflops(threads: usize, seconds: f64) -> f64 {
+    use faer::linalg::matmul::matmul;
+    use faer::{Accum, Mat, Par};
+    const N: usize = 384;
+    let started = std::time::Instant::now();
+    let products: usize = std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..threads.max(1))
+            .map(|t| {
+                scope.spawn(move || {
+                    let a =
+                        Mat::<f32>::from_fn(N, N, |i, j| ((i * 7 + j * 3 + t) % 11) as f32 * 0.1);
+                    let b = Mat::<f32>::from_fn(N, N, |i, j| ((i + j * 5) % 13) as f32 * 0.1);
+                    let mut c = Mat::<f32>::zeros(N, N);
+                    let mut count = 0usize;
+                    let begun = std::time::Instant::now();
+                    while count < 3 || begun.elapsed().as_secs_f64() < seconds {
+                        matmul(
+                            c.as_mut(),
+                            Accum::Replace,
+                            a.as_ref(),
+                            b.as_ref(),
+                            1.0,
+                            Par::Seq,
+                        );
+                        count += 1;
+                    }
+                    std::hint::black_box(c[(0, 0)]);
+                    count
+                })
+            })
+            .collect();
+        workers.into_iter().map(|w| w.join().unwrap_or(0)).sum()
+    });
+    (2 * N * N * N * products) as f64 / started.elapsed().as_secs_f64() / 1e9
+}
+
+/// The whole sampling benchmark as text: the build the kernel runs in, the matrix-product peak
+/// it is measured against, and a [`timing_table`] for each of the [`timed_settings`], the
+/// median of `runs` runs. `rgvlmd motion bench` and the `diffusion` bench print it.
+pub fn sampling_report(model: &RapidMotion, runs: usize) -> Result<String, DiffusionError> {
+    let peak = matmul_peak_gflops(2, 0.5);
+    let mut out = format!(
+        "RAPID-Motion ({} parameters, {} conditioning): {TIMED_CLIP_SECONDS} s clip after a {}-frame seed, median of {runs}\n\
+         build: {}\n\
+         matrix-product peak (faer, 384-square f32, 2 threads): {peak:.1} GFLOP/s\n",
+        model.parameters(),
+        model.meta.config.conditioning.name(),
+        model.meta.seed_frames,
+        super::fast::kernel_build(),
+    );
+    for (name, base) in timed_settings() {
+        let table = time_sampling(model, &TIMED_STEPS, runs, &base)?;
+        out.push_str(&format!("{name}\n{}", timing_table(&table, peak)));
     }
     Ok(out)
 }
@@ -692,11 +783,26 @@ mod tests {
 
     #[test]
     fn the_timing_table_gives_milliseconds_and_the_real_time_factor() {
-        let text = timing_table(&[(10, 0.1), (50, 2.0)]);
+        let timing = |steps, seconds, gflop| Timing {
+            steps,
+            seconds,
+            gflop,
+        };
+        let text = timing_table(&[timing(10, 0.1, 2.0), timing(50, 2.0, 0.0)], 40.0);
         let rows: Vec<&str> = text.lines().collect();
-        assert_eq!(rows[0], "steps  median ms  real-time factor");
-        assert_eq!(rows[1], "   10      100.0      40.0x");
-        assert_eq!(rows[2], "   50     2000.0       2.0x");
+        assert_eq!(
+            rows[0],
+            "steps  median ms  real-time factor  GFLOP/s  of peak"
+        );
+        // 2 GFLOP in 0.1 s is 20 GFLOP/s, half of a 40 GFLOP/s peak.
+        assert_eq!(
+            rows[1],
+            "   10      100.0             40.0x     20.0      50%"
+        );
+        assert_eq!(
+            rows[2],
+            "   50     2000.0              2.0x        -        -"
+        );
     }
 
     #[test]
