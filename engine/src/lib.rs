@@ -3,10 +3,12 @@
 //! Data flows one way (see DESIGN.md): affect, policy, reasoning, speech, diffusion, motion,
 //! robot. Present: `motion`, `robot`, `affect`, `policy`, `reasoning`, `speech`, `corpus` and
 //! the motion statistics of `metrics`; `diffusion` holds the noise schedule, the DDIM update
-//! and the attention window, and gains the denoiser next.
+//! and the attention window, and gains the denoiser next. `acts` is the teaching-act
+//! vocabulary every stage shares.
 
 #![warn(missing_docs)]
 
+pub mod acts;
 pub mod affect;
 pub mod corpus;
 pub mod diffusion;

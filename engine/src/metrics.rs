@@ -199,7 +199,7 @@ impl ActStatistics {
         &mut self,
         clip: &Clip,
         roles: &RoleMap,
-        schedule: &[crate::policy::TeachingAct],
+        schedule: &[crate::acts::TeachingAct],
         min_frames: usize,
     ) {
         let trajectories = gesture_trajectories(clip, roles);
@@ -235,7 +235,7 @@ impl ActStatistics {
     /// The paper's Table 1: each statistic divided by its maximum over the acts, plus the
     /// frames and variability columns.
     pub fn table(&self) -> String {
-        use crate::policy::TeachingAct;
+        use crate::acts::TeachingAct;
         let per = self.per_act();
         let max = |f: fn(&MotionStats) -> f64| {
             per.iter()

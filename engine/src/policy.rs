@@ -17,9 +17,10 @@
 //!    the last `checkin_sentences` sentences: a learner drifting away.
 //! 6. `neutral` — neutral valence and low arousal, and whatever no rule above claims.
 
-use std::fmt;
-
 use serde::{Deserialize, Serialize};
+
+// The act vocabulary lives in `crate::acts`; this path stays for existing callers.
+pub use crate::acts::TeachingAct;
 
 /// Errors of the policy module.
 #[derive(Debug, thiserror::Error)]
@@ -40,75 +41,6 @@ pub enum PolicyError {
         /// What is wrong.
         message: String,
     },
-}
-
-/// The eight teaching acts.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum TeachingAct {
-    /// Positive reinforcement.
-    Praise,
-    /// A small pointer towards the answer.
-    Hint,
-    /// Structured guidance.
-    Explain,
-    /// Asking whether the learner follows.
-    Checkin,
-    /// Calming, slowing the pace.
-    SlowDown,
-    /// Raising the difficulty.
-    Challenge,
-    /// No particular act.
-    Neutral,
-    /// The affect estimate cannot be trusted.
-    Unclear,
-}
-
-impl TeachingAct {
-    /// All acts, in the index order of act vectors.
-    pub const ALL: [TeachingAct; 8] = [
-        TeachingAct::Praise,
-        TeachingAct::Hint,
-        TeachingAct::Explain,
-        TeachingAct::Checkin,
-        TeachingAct::SlowDown,
-        TeachingAct::Challenge,
-        TeachingAct::Neutral,
-        TeachingAct::Unclear,
-    ];
-
-    /// The snake_case name.
-    pub fn name(self) -> &'static str {
-        match self {
-            TeachingAct::Praise => "praise",
-            TeachingAct::Hint => "hint",
-            TeachingAct::Explain => "explain",
-            TeachingAct::Checkin => "checkin",
-            TeachingAct::SlowDown => "slow_down",
-            TeachingAct::Challenge => "challenge",
-            TeachingAct::Neutral => "neutral",
-            TeachingAct::Unclear => "unclear",
-        }
-    }
-
-    /// Parses a snake_case name.
-    pub fn parse(name: &str) -> Option<TeachingAct> {
-        TeachingAct::ALL.into_iter().find(|a| a.name() == name)
-    }
-
-    /// Index in [`TeachingAct::ALL`] (the one-hot position).
-    pub fn index(self) -> usize {
-        TeachingAct::ALL
-            .iter()
-            .position(|&a| a == self)
-            .unwrap_or(0)
-    }
-}
-
-impl fmt::Display for TeachingAct {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
 }
 
 /// Policy settings; defaults in `assets/config/policy.toml`.

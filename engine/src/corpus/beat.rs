@@ -10,8 +10,8 @@
 
 use super::CorpusError;
 use super::labels::ActPatterns;
+use crate::acts::TeachingAct;
 use crate::motion::{Clip, read_bvh_file, resample};
-use crate::policy::TeachingAct;
 use crate::reasoning::schedule_from_words;
 use crate::speech::{Audio, Word, read_textgrid, read_wav};
 use std::collections::BTreeMap;

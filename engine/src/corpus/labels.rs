@@ -3,7 +3,7 @@
 //! hence a per-frame schedule, and a clip label by majority.
 
 use super::CorpusError;
-use crate::policy::TeachingAct;
+use crate::acts::TeachingAct;
 use crate::speech::Word;
 use serde::Deserialize;
 use std::collections::BTreeMap;

@@ -10,13 +10,12 @@
 use super::CorpusError;
 use super::beat::{BeatReport, visit_beat};
 use super::labels::ActPatterns;
+use crate::acts::{ACTS, TeachingAct, main_act, one_hot};
 use crate::motion::fk::local_transform;
 use crate::motion::rotation::{
     EulerOrder, nearest_equivalent_euler, quat_from_6d, quat_to_6d, quat_to_euler,
 };
 use crate::motion::{Clip, Skeleton, write_bvh};
-use crate::policy::TeachingAct;
-use crate::reasoning::{ACTS, main_act, one_hot};
 use crate::rng::Rng;
 use crate::speech::{FeatureParams, WordVectors, features, text_features};
 use hdf5::types::VarLenUnicode;

@@ -12,9 +12,9 @@
 //! small and pointed.
 
 use super::CorpusError;
+use crate::acts::TeachingAct;
 use crate::motion::rotation::{EulerOrder, nearest_equivalent_euler, quat_to_euler};
 use crate::motion::{Clip, Proportions, Skeleton, beat_skeleton, write_bvh_file};
-use crate::policy::TeachingAct;
 use crate::reasoning::{
     MAX_WORDS, Plan, PlanSource, Reasoner, Request, TemplateReasoner, normalise_word,
 };

@@ -14,9 +14,10 @@ use std::collections::HashMap;
 use std::ops::ControlFlow;
 use std::time::{Duration, Instant};
 
+use crate::acts::TeachingAct;
 use crate::diffusion::{Conditions, RapidMotion, SampleOptions};
 use crate::motion::{Clip, detect_family};
-use crate::policy::{AffectSample, Decision, Policy, TeachingAct, Thresholds};
+use crate::policy::{AffectSample, Decision, Policy, Thresholds};
 use crate::reasoning::{LlmConfig, LlmReasoner, Plan, Reasoner, Request, TemplateReasoner};
 use crate::robot::{
     LimitEnforcer, Nao, NaoTrajectory, RetargetConfig, Retargeted, Retargeter, check_continuation,

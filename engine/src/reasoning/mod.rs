@@ -13,12 +13,12 @@ pub mod template;
 pub use llm::{Constraint, LlmConfig, LlmReasoner};
 pub use template::TemplateReasoner;
 
-use crate::policy::TeachingAct;
+// The act vocabulary lives in `crate::acts`; these paths stay for existing callers.
+pub use crate::acts::{ACTS, main_act, one_hot};
+
+use crate::acts::TeachingAct;
 use crate::speech::Word;
 use serde::{Deserialize, Serialize};
-
-/// Number of teaching acts, the width of act vectors.
-pub const ACTS: usize = 8;
 
 /// Fewest words a teaching utterance may have.
 pub const MIN_WORDS: usize = 3;
@@ -110,27 +110,6 @@ pub enum ReasoningError {
     /// Word timings that do not belong to the plan.
     #[error("word timings do not match the plan: {0}")]
     Timing(String),
-}
-
-/// One-hot act vector.
-pub fn one_hot(act: TeachingAct) -> [f32; ACTS] {
-    let mut u = [0.0; ACTS];
-    u[act.index()] = 1.0;
-    u
-}
-
-/// The act on most rows of one-hot act rows (`rows x ACTS`, a frame schedule); ties go to the
-/// later act, none to the first.
-pub fn main_act(rows: &[f32]) -> usize {
-    let mut counts = [0.0f32; ACTS];
-    for row in rows.chunks(ACTS) {
-        for (c, v) in counts.iter_mut().zip(row) {
-            *c += v;
-        }
-    }
-    (0..ACTS)
-        .max_by(|&a, &b| counts[a].total_cmp(&counts[b]))
-        .unwrap_or(0)
 }
 
 /// Lower-cased word without surrounding punctuation, for matching words across sources.

@@ -4,7 +4,7 @@
 //! to schedule. The same seed gives the same plans.
 
 use super::{Plan, PlanSource, Reasoner, Request, Segment, normalise_word};
-use crate::policy::TeachingAct;
+use crate::acts::TeachingAct;
 use crate::rng::Rng;
 
 /// The utterances of an act; `{topic}` and `{echo}` (a few of the learner's words) are slots.
