@@ -11,77 +11,23 @@ use super::CorpusError;
 use super::beat::{BeatReport, visit_beat};
 use super::labels::ActPatterns;
 use crate::acts::{ACTS, TeachingAct, main_act, one_hot};
-use crate::motion::fk::local_transform;
-use crate::motion::rotation::{
-    EulerOrder, nearest_equivalent_euler, quat_from_6d, quat_to_6d, quat_to_euler,
-};
+use crate::motion::gesture;
 use crate::motion::{Clip, Skeleton, write_bvh};
 use crate::rng::Rng;
 use crate::speech::{FeatureParams, WordVectors, features, text_features};
 use hdf5::types::VarLenUnicode;
-use serde::{Deserialize, Serialize};
 use std::path::Path;
+
+// The gesture representation lives in `crate::motion::gesture`; these paths stay for
+// existing callers.
+pub use crate::motion::gesture::{
+    GESTURE_JOINTS, Representation, encode_gesture, gesture_joint_indices,
+};
 
 /// Format name stored in packed files.
 pub const FORMAT: &str = "rgvlmd-corpus";
 /// Format version stored in packed files.
 pub const VERSION: u32 = 1;
-
-/// The upper-body joints a gesture is made of, parents before children (BEAT names).
-pub const GESTURE_JOINTS: [&str; 16] = [
-    "Hips",
-    "Spine",
-    "Spine1",
-    "Spine2",
-    "Spine3",
-    "Neck",
-    "Neck1",
-    "Head",
-    "RightShoulder",
-    "RightArm",
-    "RightForeArm",
-    "RightHand",
-    "LeftShoulder",
-    "LeftArm",
-    "LeftForeArm",
-    "LeftHand",
-];
-
-/// What the gesture arrays hold.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Representation {
-    /// Frames per second.
-    pub fps: f64,
-    /// Joints, in column order: 6 columns each (the first two columns of the local rotation
-    /// matrix), then 3 root-position columns.
-    pub joints: Vec<String>,
-    /// Rotation encoding.
-    pub rotation: String,
-    /// Root motion encoding.
-    pub root: String,
-    /// Columns of `audio`, by block.
-    pub audio: Vec<(String, usize)>,
-    /// Columns of `text`, by block.
-    pub text: Vec<(String, usize)>,
-    /// Act order of `act_clip` and `act_frames`.
-    pub acts: Vec<String>,
-}
-
-impl Representation {
-    /// Gesture columns.
-    pub fn gesture_dim(&self) -> usize {
-        self.joints.len() * 6 + 3
-    }
-    /// Audio columns.
-    pub fn audio_dim(&self) -> usize {
-        self.audio.iter().map(|b| b.1).sum()
-    }
-    /// Text columns.
-    pub fn text_dim(&self) -> usize {
-        self.text.iter().map(|b| b.1).sum()
-    }
-}
 
 /// One packed clip.
 #[derive(Debug, Clone, PartialEq)]
@@ -119,42 +65,19 @@ pub struct PackedCorpus {
     pub clips: Vec<PackedClip>,
 }
 
-/// The gesture rows of a clip: local 6D rotations of the gesture joints and the root position
-/// relative to the first frame.
-pub fn encode_gesture(clip: &Clip, joints: &[usize]) -> Vec<f32> {
-    let skeleton = clip.skeleton();
-    let root = joints.first().copied().unwrap_or(0);
-    let origin = clip
-        .frame(0)
-        .map(|f| local_transform(skeleton, root, f).0)
-        .unwrap_or_default();
-    let mut out = Vec::with_capacity(clip.frame_count() * (joints.len() * 6 + 3));
-    for frame in clip.frames() {
-        for &j in joints {
-            let (_, q) = local_transform(skeleton, j, frame);
-            out.extend(quat_to_6d(q).map(|v| v as f32));
-        }
-        let (p, _) = local_transform(skeleton, root, frame);
-        out.extend((p - origin).to_array().map(|v| v as f32));
-    }
-    out
-}
-
-/// The inverse of [`encode_gesture`]: a clip on `skeleton` whose gesture joints take the
-/// rotations of `rows` (`frames x (joints x 6 + 3)`, unnormalised) and whose root moves by the
-/// last three columns; every other joint keeps its rest pose.
+/// [`gesture::decode_gesture`] with the corpus's error type (kept for callers that convert
+/// corpus errors).
 pub fn decode_gesture(
     skeleton: &Skeleton,
     joints: &[usize],
     rows: &[f32],
     frame_time: f64,
 ) -> Result<Clip, CorpusError> {
-    decode_gesture_after(skeleton, joints, rows, frame_time, None)
+    Ok(gesture::decode_gesture(skeleton, joints, rows, frame_time)?)
 }
 
-/// [`decode_gesture`] of frames that continue `previous` (the last decoded BVH frame, channel
-/// values): Euler angles stay on the branch nearest the previous frame's, so decoding a motion
-/// piece by piece gives the same clip as decoding it whole.
+/// [`gesture::decode_gesture_after`] with the corpus's error type (kept for callers that
+/// convert corpus errors).
 pub fn decode_gesture_after(
     skeleton: &Skeleton,
     joints: &[usize],
@@ -162,64 +85,9 @@ pub fn decode_gesture_after(
     frame_time: f64,
     previous: Option<&[f64]>,
 ) -> Result<Clip, CorpusError> {
-    let dm = joints.len() * 6 + 3;
-    if rows.is_empty() || !rows.len().is_multiple_of(dm) {
-        return Err(CorpusError::Layout {
-            path: "generated motion".into(),
-            message: format!("{} values are not whole frames of {dm} columns", rows.len()),
-        });
-    }
-    let rest = skeleton.rest_frame();
-    let root = joints.first().copied().unwrap_or(0);
-    let origin = local_transform(skeleton, root, &rest).0;
-    let mut values: Vec<f64> = Vec::with_capacity(rows.len() / dm * rest.len());
-    let mut previous: Option<Vec<f64>> = previous.map(<[f64]>::to_vec);
-    for row in rows.chunks(dm) {
-        let mut frame = rest.clone();
-        for (g, &j) in joints.iter().enumerate() {
-            let v: [f64; 6] = std::array::from_fn(|k| row[g * 6 + k] as f64);
-            let q = quat_from_6d(v);
-            let joint = &skeleton.joints()[j];
-            let start = skeleton.channel_start(j);
-            let rotations: Vec<usize> = (0..joint.channels.len())
-                .filter(|&k| joint.channels[k].is_rotation())
-                .collect();
-            if rotations.len() != 3 {
-                return Err(CorpusError::Layout {
-                    path: "skeleton".into(),
-                    message: format!(
-                        "joint {} has {} rotation channels, decoding needs 3",
-                        joint.name,
-                        rotations.len()
-                    ),
-                });
-            }
-            let order = EulerOrder::from_channels([0, 1, 2].map(|k| joint.channels[rotations[k]]))
-                .ok_or_else(|| CorpusError::Layout {
-                    path: "skeleton".into(),
-                    message: format!("joint {} has repeated rotation axes", joint.name),
-                })?;
-            let mut angles = quat_to_euler(order, q);
-            if let Some(prev) = &previous {
-                let reference = [0, 1, 2].map(|k| prev[start + rotations[k]].to_radians());
-                angles = nearest_equivalent_euler(order, angles, reference);
-            }
-            for k in 0..3 {
-                frame[start + rotations[k]] = angles[k].to_degrees();
-            }
-        }
-        let delta = glam::DVec3::new(row[dm - 3] as f64, row[dm - 2] as f64, row[dm - 1] as f64);
-        let root_joint = &skeleton.joints()[root];
-        let start = skeleton.channel_start(root);
-        for (k, c) in root_joint.channels.iter().enumerate() {
-            if !c.is_rotation() {
-                frame[start + k] = origin[c.axis()] + delta[c.axis()];
-            }
-        }
-        values.extend_from_slice(&frame);
-        previous = Some(frame);
-    }
-    Ok(Clip::new(skeleton.clone(), frame_time, values)?)
+    Ok(gesture::decode_gesture_after(
+        skeleton, joints, rows, frame_time, previous,
+    )?)
 }
 
 /// The speech condition of an utterance, frame by frame.
@@ -260,14 +128,6 @@ pub fn speech_rows(
         text: t.rows.into_iter().flatten().collect(),
         missing: t.missing,
     })
-}
-
-/// Indices of the gesture joints in a skeleton, or the first missing name.
-pub fn gesture_joint_indices(skeleton: &Skeleton) -> Result<Vec<usize>, String> {
-    GESTURE_JOINTS
-        .iter()
-        .map(|n| skeleton.find(n).ok_or_else(|| n.to_string()))
-        .collect()
 }
 
 /// Skeleton header of a clip (BVH with zero frames).

@@ -1,10 +1,12 @@
 //! Motion core: skeletons, BVH reading and writing, forward kinematics, rotation
-//! representations, resampling and skeleton families (paper 3.4.2, 3.5).
+//! representations, resampling, skeleton families and the gesture representation models
+//! learn (paper 3.4.2, 3.5).
 
 pub mod beat;
 pub mod bvh;
 pub mod family;
 pub mod fk;
+pub mod gesture;
 pub mod resample;
 pub mod rotation;
 pub mod skeleton;
@@ -15,6 +17,10 @@ pub use family::{
     Family, Role, RoleMap, detect_family, roles_from_mapping, roles_from_mapping_file,
 };
 pub use fk::{Pose, clip_poses, clip_positions, forward_kinematics, forward_kinematics_into};
+pub use gesture::{
+    GESTURE_JOINTS, Representation, decode_gesture, decode_gesture_after, encode_gesture,
+    gesture_joint_indices,
+};
 pub use resample::resample;
 pub use skeleton::{Channel, Clip, Joint, Skeleton};
 
@@ -52,6 +58,14 @@ pub enum MotionError {
     UnknownFamily {
         /// Per family, the roles not found and the names looked for.
         report: String,
+    },
+    /// Gesture rows that are not whole frames, or a skeleton they cannot be decoded on.
+    #[error("{what}: {message}")]
+    Gesture {
+        /// What holds the problem ("generated motion", "skeleton").
+        what: String,
+        /// What is wrong.
+        message: String,
     },
     /// A role mapping file that does not parse or names joints the skeleton lacks.
     #[error("{file}: {message}")]
