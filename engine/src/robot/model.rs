@@ -146,6 +146,208 @@ fn rpy(r: &[f64; 3]) -> DQuat {
     DQuat::from_euler(EulerRot::ZYX, r[2], r[1], r[0])
 }
 
+/// One URDF joint with its links resolved to indices in `links`, its type, axis, limits and
+/// origin checked; its mimic is resolved later, once every joint is known.
+fn convert_joint(
+    j: &urdf_rs::Joint,
+    links: &[Link],
+    bad: &dyn Fn(String) -> RobotError,
+) -> Result<RobotJoint, RobotError> {
+    let link_index = |name: &str| links.iter().position(|l| l.name == name);
+    let parent = link_index(&j.parent.link).ok_or_else(|| {
+        bad(format!(
+            "joint `{}` names unknown parent link `{}`",
+            j.name, j.parent.link
+        ))
+    })?;
+    let child = link_index(&j.child.link).ok_or_else(|| {
+        bad(format!(
+            "joint `{}` names unknown child link `{}`",
+            j.name, j.child.link
+        ))
+    })?;
+    let kind = match &j.joint_type {
+        urdf_rs::JointType::Revolute => JointKind::Revolute,
+        urdf_rs::JointType::Continuous => JointKind::Continuous,
+        urdf_rs::JointType::Prismatic => JointKind::Prismatic,
+        urdf_rs::JointType::Fixed => JointKind::Fixed,
+        other => {
+            return Err(bad(format!(
+                "joint `{}` has unsupported type {other:?}",
+                j.name
+            )));
+        }
+    };
+    let axis = DVec3::from_array(*j.axis.xyz);
+    if kind != JointKind::Fixed && !(axis.is_finite() && axis.length() > 1e-9) {
+        return Err(bad(format!(
+            "joint `{}` has a zero or invalid axis",
+            j.name
+        )));
+    }
+    let limits = joint_limits(j, kind, bad)?;
+    let origin = [*j.origin.xyz, *j.origin.rpy];
+    if origin.iter().flatten().any(|v| !v.is_finite()) {
+        return Err(bad(format!("joint `{}` has a non-finite origin", j.name)));
+    }
+    Ok(RobotJoint {
+        name: j.name.clone(),
+        kind,
+        parent,
+        child,
+        origin_translation: DVec3::from_array(*j.origin.xyz),
+        origin_rotation: rpy(&j.origin.rpy),
+        axis: axis.normalize_or_zero(),
+        limits,
+        mimic: None,
+    })
+}
+
+/// The limits of a URDF joint: its position range for revolute and prismatic joints (an
+/// error when it is empty or NaN), unbounded otherwise; its velocity limit, infinite when the
+/// URDF gives none.
+fn joint_limits(
+    j: &urdf_rs::Joint,
+    kind: JointKind,
+    bad: &dyn Fn(String) -> RobotError,
+) -> Result<JointLimits, RobotError> {
+    let velocity = if j.limit.velocity > 0.0 {
+        j.limit.velocity
+    } else {
+        f64::INFINITY
+    };
+    match kind {
+        JointKind::Revolute | JointKind::Prismatic => {
+            let (lower, upper) = (j.limit.lower, j.limit.upper);
+            if lower.is_nan() || upper.is_nan() || lower > upper {
+                return Err(bad(format!(
+                    "joint `{}` has lower limit {lower} above upper limit {upper}",
+                    j.name
+                )));
+            }
+            Ok(JointLimits {
+                lower,
+                upper,
+                velocity,
+            })
+        }
+        _ => Ok(JointLimits {
+            lower: f64::NEG_INFINITY,
+            upper: f64::INFINITY,
+            velocity,
+        }),
+    }
+}
+
+/// Sets each joint's mimic source: URDF names it, `joints` (in URDF order, like `urdf`) holds
+/// it as an index.
+fn resolve_mimics(
+    urdf: &[urdf_rs::Joint],
+    joints: &mut [RobotJoint],
+    bad: &dyn Fn(String) -> RobotError,
+) -> Result<(), RobotError> {
+    for (i, j) in urdf.iter().enumerate() {
+        if let Some(m) = &j.mimic {
+            let source = joints
+                .iter()
+                .position(|s| s.name == m.joint)
+                .ok_or_else(|| {
+                    bad(format!(
+                        "joint `{}` mimics unknown joint `{}`",
+                        j.name, m.joint
+                    ))
+                })?;
+            joints[i].mimic = Some((source, m.multiplier.unwrap_or(1.0), m.offset.unwrap_or(0.0)));
+        }
+    }
+    Ok(())
+}
+
+/// The root: the one link that is no joint's child; an error when a link has two parent
+/// joints or there is not exactly one root.
+fn root_link(
+    links: &[Link],
+    joints: &[RobotJoint],
+    bad: &dyn Fn(String) -> RobotError,
+) -> Result<usize, RobotError> {
+    let mut is_child = vec![false; links.len()];
+    for j in joints {
+        if is_child[j.child] {
+            return Err(bad(format!(
+                "link `{}` has two parent joints",
+                links[j.child].name
+            )));
+        }
+        is_child[j.child] = true;
+    }
+    let roots: Vec<usize> = (0..links.len()).filter(|&l| !is_child[l]).collect();
+    let [root] = roots[..] else {
+        let names: Vec<&str> = roots.iter().map(|&l| links[l].name.as_str()).collect();
+        return Err(bad(format!(
+            "expected one root link, found {}: {}",
+            roots.len(),
+            names.join(", ")
+        )));
+    };
+    Ok(root)
+}
+
+/// The joints reordered so that every joint's parent link is placed before it (the root link
+/// first), with mimic sources renumbered; an error when the joints do not form a tree below
+/// the root or a joint mimics a joint that itself mimics another.
+fn parents_first(
+    joints: Vec<RobotJoint>,
+    link_count: usize,
+    root: usize,
+    bad: &dyn Fn(String) -> RobotError,
+) -> Result<Vec<RobotJoint>, RobotError> {
+    let mut ordered = Vec::with_capacity(joints.len());
+    let mut placed = vec![false; link_count];
+    placed[root] = true;
+    let mut remaining: Vec<RobotJoint> = joints;
+    let mut remap = vec![usize::MAX; remaining.len()];
+    let original_names: Vec<String> = remaining.iter().map(|j| j.name.clone()).collect();
+    while !remaining.is_empty() {
+        let before = remaining.len();
+        let mut k = 0;
+        while k < remaining.len() {
+            if placed[remaining[k].parent] {
+                let j = remaining.remove(k);
+                placed[j.child] = true;
+                let old = original_names
+                    .iter()
+                    .position(|n| *n == j.name)
+                    .unwrap_or(0);
+                remap[old] = ordered.len();
+                ordered.push(j);
+            } else {
+                k += 1;
+            }
+        }
+        if remaining.len() == before {
+            return Err(bad(
+                "the joints do not form a tree below the root link".into()
+            ));
+        }
+    }
+    for j in &mut ordered {
+        if let Some((source, m, o)) = j.mimic {
+            j.mimic = Some((remap[source], m, o));
+        }
+    }
+    for j in &ordered {
+        if let Some((source, _, _)) = j.mimic
+            && ordered[source].mimic.is_some()
+        {
+            return Err(bad(format!(
+                "joint `{}` mimics a joint that itself mimics another",
+                j.name
+            )));
+        }
+    }
+    Ok(ordered)
+}
+
 impl RobotModel {
     /// Reads a URDF file.
     pub fn from_urdf_file(path: &Path) -> Result<RobotModel, RobotError> {
@@ -175,166 +377,14 @@ impl RobotModel {
                     .collect(),
             })
             .collect();
-        let link_index = |name: &str| links.iter().position(|l| l.name == name);
-        let mut joints = Vec::with_capacity(robot.joints.len());
-        for j in &robot.joints {
-            let parent = link_index(&j.parent.link).ok_or_else(|| {
-                bad(format!(
-                    "joint `{}` names unknown parent link `{}`",
-                    j.name, j.parent.link
-                ))
-            })?;
-            let child = link_index(&j.child.link).ok_or_else(|| {
-                bad(format!(
-                    "joint `{}` names unknown child link `{}`",
-                    j.name, j.child.link
-                ))
-            })?;
-            let kind = match &j.joint_type {
-                urdf_rs::JointType::Revolute => JointKind::Revolute,
-                urdf_rs::JointType::Continuous => JointKind::Continuous,
-                urdf_rs::JointType::Prismatic => JointKind::Prismatic,
-                urdf_rs::JointType::Fixed => JointKind::Fixed,
-                other => {
-                    return Err(bad(format!(
-                        "joint `{}` has unsupported type {other:?}",
-                        j.name
-                    )));
-                }
-            };
-            let axis = DVec3::from_array(*j.axis.xyz);
-            if kind != JointKind::Fixed && !(axis.is_finite() && axis.length() > 1e-9) {
-                return Err(bad(format!(
-                    "joint `{}` has a zero or invalid axis",
-                    j.name
-                )));
-            }
-            let limits = match kind {
-                JointKind::Revolute | JointKind::Prismatic => {
-                    let (lower, upper) = (j.limit.lower, j.limit.upper);
-                    if lower.is_nan() || upper.is_nan() || lower > upper {
-                        return Err(bad(format!(
-                            "joint `{}` has lower limit {lower} above upper limit {upper}",
-                            j.name
-                        )));
-                    }
-                    let velocity = if j.limit.velocity > 0.0 {
-                        j.limit.velocity
-                    } else {
-                        f64::INFINITY
-                    };
-                    JointLimits {
-                        lower,
-                        upper,
-                        velocity,
-                    }
-                }
-                _ => JointLimits {
-                    lower: f64::NEG_INFINITY,
-                    upper: f64::INFINITY,
-                    velocity: if j.limit.velocity > 0.0 {
-                        j.limit.velocity
-                    } else {
-                        f64::INFINITY
-                    },
-                },
-            };
-            let origin = [*j.origin.xyz, *j.origin.rpy];
-            if origin.iter().flatten().any(|v| !v.is_finite()) {
-                return Err(bad(format!("joint `{}` has a non-finite origin", j.name)));
-            }
-            joints.push(RobotJoint {
-                name: j.name.clone(),
-                kind,
-                parent,
-                child,
-                origin_translation: DVec3::from_array(*j.origin.xyz),
-                origin_rotation: rpy(&j.origin.rpy),
-                axis: axis.normalize_or_zero(),
-                limits,
-                mimic: None,
-            });
-        }
-        // Mimic joints refer to joints by name.
-        for (i, j) in robot.joints.iter().enumerate() {
-            if let Some(m) = &j.mimic {
-                let source = joints
-                    .iter()
-                    .position(|s| s.name == m.joint)
-                    .ok_or_else(|| {
-                        bad(format!(
-                            "joint `{}` mimics unknown joint `{}`",
-                            j.name, m.joint
-                        ))
-                    })?;
-                joints[i].mimic =
-                    Some((source, m.multiplier.unwrap_or(1.0), m.offset.unwrap_or(0.0)));
-            }
-        }
-        // The root is the one link that is no joint's child; order joints parents first.
-        let mut is_child = vec![false; links.len()];
-        for j in &joints {
-            if is_child[j.child] {
-                return Err(bad(format!(
-                    "link `{}` has two parent joints",
-                    links[j.child].name
-                )));
-            }
-            is_child[j.child] = true;
-        }
-        let roots: Vec<usize> = (0..links.len()).filter(|&l| !is_child[l]).collect();
-        let [root] = roots[..] else {
-            let names: Vec<&str> = roots.iter().map(|&l| links[l].name.as_str()).collect();
-            return Err(bad(format!(
-                "expected one root link, found {}: {}",
-                roots.len(),
-                names.join(", ")
-            )));
-        };
-        let mut ordered = Vec::with_capacity(joints.len());
-        let mut placed = vec![false; links.len()];
-        placed[root] = true;
-        let mut remaining: Vec<RobotJoint> = joints;
-        let mut remap = vec![usize::MAX; remaining.len()];
-        let original_names: Vec<String> = remaining.iter().map(|j| j.name.clone()).collect();
-        while !remaining.is_empty() {
-            let before = remaining.len();
-            let mut k = 0;
-            while k < remaining.len() {
-                if placed[remaining[k].parent] {
-                    let j = remaining.remove(k);
-                    placed[j.child] = true;
-                    let old = original_names
-                        .iter()
-                        .position(|n| *n == j.name)
-                        .unwrap_or(0);
-                    remap[old] = ordered.len();
-                    ordered.push(j);
-                } else {
-                    k += 1;
-                }
-            }
-            if remaining.len() == before {
-                return Err(bad(
-                    "the joints do not form a tree below the root link".into()
-                ));
-            }
-        }
-        for j in &mut ordered {
-            if let Some((source, m, o)) = j.mimic {
-                j.mimic = Some((remap[source], m, o));
-            }
-        }
-        for j in &ordered {
-            if let Some((source, _, _)) = j.mimic
-                && ordered[source].mimic.is_some()
-            {
-                return Err(bad(format!(
-                    "joint `{}` mimics a joint that itself mimics another",
-                    j.name
-                )));
-            }
-        }
+        let mut joints = robot
+            .joints
+            .iter()
+            .map(|j| convert_joint(j, &links, &bad))
+            .collect::<Result<Vec<_>, _>>()?;
+        resolve_mimics(&robot.joints, &mut joints, &bad)?;
+        let root = root_link(&links, &joints, &bad)?;
+        let ordered = parents_first(joints, links.len(), root, &bad)?;
         Ok(RobotModel {
             name: robot.name,
             links,
