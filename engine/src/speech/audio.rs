@@ -184,49 +184,14 @@ pub fn features(
         file: "audio".into(),
         message,
     };
-    if sr == 0 || audio.samples.is_empty() {
-        return Err(bad("empty audio".into()));
-    }
-    if params.mfcc > params.mels
-        || params.mels == 0
-        || params.nfft < 2
-        || params.fps.is_nan()
-        || params.fps <= 0.0
-    {
-        return Err(bad(format!(
-            "bad feature settings: {} MFCCs from {} mel filters, nfft {}, fps {}",
-            params.mfcc, params.mels, params.nfft, params.fps
-        )));
-    }
+    check_feature_input(audio, params).map_err(bad)?;
     let len = ((params.window * sr as f64) + 0.5).floor() as usize;
     let step = ((sr as f64 / params.fps) + 0.5).floor() as usize;
-    let mut emphasised = Vec::with_capacity(audio.samples.len());
-    emphasised.push(audio.samples[0]);
-    for w in audio.samples.windows(2) {
-        emphasised.push(w[1] - params.preemphasis * w[0]);
-    }
+    let emphasised = preemphasise(&audio.samples, params.preemphasis);
     let natural = frame_count(emphasised.len(), len, step);
     let total = frames.unwrap_or(natural);
     let filters = mel_filters(params.mels, params.nfft, sr);
-    let m = params.mels as f64;
-    let dct: Vec<Vec<f64>> = (0..params.mfcc)
-        .map(|n| {
-            let scale = if n == 0 {
-                (1.0 / m).sqrt()
-            } else {
-                (2.0 / m).sqrt()
-            };
-            let lifter =
-                1.0 + params.lifter / 2.0 * (std::f64::consts::PI * n as f64 / params.lifter).sin();
-            (0..params.mels)
-                .map(|j| {
-                    scale
-                        * lifter
-                        * (std::f64::consts::PI * n as f64 * (2 * j + 1) as f64 / (2.0 * m)).cos()
-                })
-                .collect()
-        })
-        .collect();
+    let dct = dct_matrix(params);
     let decimation = (sr / 8000).max(1) as usize;
     let mut planner = RealFftPlanner::<f64>::new();
     let fft = planner.plan_fft_forward(params.nfft);
@@ -251,67 +216,149 @@ pub fn features(
             .iter()
             .map(|c| c.norm_sqr() / params.nfft as f64)
             .collect();
-        let energies: Vec<f64> = filters
-            .iter()
-            .map(|(first, w)| {
-                w.iter()
-                    .zip(&power[*first..])
-                    .map(|(a, b)| a * b)
-                    .sum::<f64>()
-                    .max(f64::EPSILON)
-                    .ln()
-            })
-            .collect();
+        let energies = log_mel_energies(&filters, &power);
         let cepstrum: Vec<f64> = dct
             .iter()
             .map(|row| row.iter().zip(&energies).map(|(a, b)| a * b).sum())
             .collect();
-        // Prosody from the raw (not pre-emphasised) samples of the frame; pitch on the frame
-        // decimated to about 8 kHz (averaging), which keeps 70-400 Hz and costs a ninth.
-        let raw: Vec<f64> = (0..len)
-            .map(|i| audio.samples.get(start + i).copied().unwrap_or(0.0) as f64)
-            .collect();
-        let energy = (raw.iter().map(|v| v * v).sum::<f64>() / len.max(1) as f64)
-            .max(1e-10)
-            .ln();
-        let decimated: Vec<f64> = raw
-            .chunks(decimation)
-            .map(|c| c.iter().sum::<f64>() / c.len() as f64)
-            .collect();
-        let pitch = pitch_autocorrelation(&decimated, sr / decimation as u32);
+        let (pitch, energy) = frame_pitch_and_energy(audio, start, len, decimation);
         let (dp, de) = previous.map_or((0.0, 0.0), |(p, e)| (pitch - p, energy - e));
         previous = Some((pitch, energy));
         prosody.push([pitch, energy, dp, de]);
-        flux.push(previous_power.as_ref().map_or(0.0, |p: &Vec<f64>| {
-            power
-                .iter()
-                .zip(p)
-                .map(|(a, b)| (a.sqrt() - b.sqrt()).max(0.0))
-                .sum::<f64>()
-        }));
+        flux.push(spectral_flux(&power, previous_power.as_deref()));
         previous_power = Some(power);
         mfcc.push(cepstrum);
         log_mel.push(energies);
     }
-    // Onsets: local maxima of spectral flux above its mean plus one standard deviation.
+    Ok(AudioFeatures {
+        frames: total,
+        mfcc,
+        log_mel,
+        prosody,
+        onset: onsets(&flux),
+    })
+}
+
+/// Refuses empty audio and feature settings that cannot be computed (more MFCCs than mel
+/// filters, no filters, a transform shorter than 2, a frame rate that is not positive).
+fn check_feature_input(audio: &Audio, params: &FeatureParams) -> Result<(), String> {
+    if audio.sample_rate == 0 || audio.samples.is_empty() {
+        return Err("empty audio".into());
+    }
+    if params.mfcc > params.mels
+        || params.mels == 0
+        || params.nfft < 2
+        || params.fps.is_nan()
+        || params.fps <= 0.0
+    {
+        return Err(format!(
+            "bad feature settings: {} MFCCs from {} mel filters, nfft {}, fps {}",
+            params.mfcc, params.mels, params.nfft, params.fps
+        ));
+    }
+    Ok(())
+}
+
+/// The pre-emphasised signal `x[n] - coefficient * x[n - 1]` (the first sample kept as it
+/// is); `samples` must not be empty.
+fn preemphasise(samples: &[f32], coefficient: f32) -> Vec<f32> {
+    let mut emphasised = Vec::with_capacity(samples.len());
+    emphasised.push(samples[0]);
+    for w in samples.windows(2) {
+        emphasised.push(w[1] - coefficient * w[0]);
+    }
+    emphasised
+}
+
+/// The orthonormal DCT-II from log-mel energies to MFCCs, with sinusoidal liftering:
+/// `params.mfcc` rows of `params.mels` weights.
+fn dct_matrix(params: &FeatureParams) -> Vec<Vec<f64>> {
+    let m = params.mels as f64;
+    (0..params.mfcc)
+        .map(|n| {
+            let scale = if n == 0 {
+                (1.0 / m).sqrt()
+            } else {
+                (2.0 / m).sqrt()
+            };
+            let lifter =
+                1.0 + params.lifter / 2.0 * (std::f64::consts::PI * n as f64 / params.lifter).sin();
+            (0..params.mels)
+                .map(|j| {
+                    scale
+                        * lifter
+                        * (std::f64::consts::PI * n as f64 * (2 * j + 1) as f64 / (2.0 * m)).cos()
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// The natural log of each mel filter's energy in a power spectrum (floored at machine
+/// epsilon).
+fn log_mel_energies(filters: &[(usize, Vec<f64>)], power: &[f64]) -> Vec<f64> {
+    filters
+        .iter()
+        .map(|(first, w)| {
+            w.iter()
+                .zip(&power[*first..])
+                .map(|(a, b)| a * b)
+                .sum::<f64>()
+                .max(f64::EPSILON)
+                .ln()
+        })
+        .collect()
+}
+
+/// Pitch and log energy of the frame of `len` samples at `start`, from the raw (not
+/// pre-emphasised) samples; pitch on the frame decimated by `decimation` (averaging, to about
+/// 8 kHz), which keeps 70-400 Hz and costs a ninth.
+fn frame_pitch_and_energy(
+    audio: &Audio,
+    start: usize,
+    len: usize,
+    decimation: usize,
+) -> (f64, f64) {
+    let raw: Vec<f64> = (0..len)
+        .map(|i| audio.samples.get(start + i).copied().unwrap_or(0.0) as f64)
+        .collect();
+    let energy = (raw.iter().map(|v| v * v).sum::<f64>() / len.max(1) as f64)
+        .max(1e-10)
+        .ln();
+    let decimated: Vec<f64> = raw
+        .chunks(decimation)
+        .map(|c| c.iter().sum::<f64>() / c.len() as f64)
+        .collect();
+    let pitch = pitch_autocorrelation(&decimated, audio.sample_rate / decimation as u32);
+    (pitch, energy)
+}
+
+/// Spectral flux: the summed rise of the magnitude spectrum since the previous frame (0 for
+/// the first frame).
+fn spectral_flux(power: &[f64], previous: Option<&[f64]>) -> f64 {
+    previous.map_or(0.0, |p| {
+        power
+            .iter()
+            .zip(p)
+            .map(|(a, b)| (a.sqrt() - b.sqrt()).max(0.0))
+            .sum::<f64>()
+    })
+}
+
+/// Onsets: 1 at the local maxima of spectral flux above its mean plus one standard
+/// deviation, 0 elsewhere.
+fn onsets(flux: &[f64]) -> Vec<f64> {
     let mean = flux.iter().sum::<f64>() / flux.len().max(1) as f64;
     let sd =
         (flux.iter().map(|f| (f - mean).powi(2)).sum::<f64>() / flux.len().max(1) as f64).sqrt();
-    let onset = (0..flux.len())
+    (0..flux.len())
         .map(|k| {
             let peak = flux[k] > mean + sd
                 && (k == 0 || flux[k] >= flux[k - 1])
                 && (k + 1 == flux.len() || flux[k] >= flux[k + 1]);
             if peak { 1.0 } else { 0.0 }
         })
-        .collect();
-    Ok(AudioFeatures {
-        frames: total,
-        mfcc,
-        log_mel,
-        prosody,
-        onset,
-    })
+        .collect()
 }
 
 /// Fundamental frequency of a frame by normalised autocorrelation between 70 and 400 Hz;
