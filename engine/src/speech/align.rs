@@ -191,9 +191,45 @@ pub fn read_textgrid(text: &str, source: &str) -> Result<Vec<Word>, SpeechError>
             "not a Praat TextGrid (no `File type = \"ooTextFile\"` header)",
         ));
     }
-    // Both formats are a sequence of values (numbers, quoted strings, flags) after the
-    // header; the long format labels them (`xmin = 0`), the short format does not. Tokenise
-    // values only, keeping their line numbers.
+    let mut values = TextGridValues {
+        tokens: textgrid_tokens(text),
+        pos: 0,
+        source,
+    };
+    values.string("the file type")?;
+    values.string("the object class")?;
+    values.number("xmin")?;
+    values.number("xmax")?;
+    let (line, exists) = values.next("the tiers flag")?;
+    if exists != "exists" {
+        return Err(bad(
+            source,
+            line,
+            format!("expected `<exists>` or `tiers? <exists>`, found {exists:?}"),
+        ));
+    }
+    let tiers = values.number("the tier count")? as usize;
+    let mut chosen: Option<Vec<Word>> = None;
+    for _ in 0..tiers {
+        let (class, name, words) = values.tier()?;
+        if class == "IntervalTier" && (chosen.is_none() || name.eq_ignore_ascii_case("words")) {
+            let is_words = name.eq_ignore_ascii_case("words");
+            chosen = Some(words);
+            if is_words {
+                break;
+            }
+        }
+    }
+    let words = chosen.ok_or_else(|| bad(source, 0, "the TextGrid has no interval tier"))?;
+    validate(&words, source)?;
+    Ok(words)
+}
+
+/// The values of a TextGrid with their line numbers. Both formats are a sequence of values
+/// (numbers, quoted strings, flags) after the header; the long format labels them
+/// (`xmin = 0`), the short format does not. Quoted strings keep their opening quote, so that
+/// a string can be told from a bare value.
+fn textgrid_tokens(text: &str) -> Vec<(usize, String)> {
     let mut tokens: Vec<(usize, String)> = Vec::new();
     for (n, line) in text.lines().enumerate() {
         let mut rest = line.trim();
@@ -212,23 +248,7 @@ pub fn read_textgrid(text: &str, source: &str) -> Result<Vec<Word>, SpeechError>
         }
         while !rest.is_empty() {
             if let Some(stripped) = rest.strip_prefix('"') {
-                // Praat doubles a quote inside a string.
-                let mut value = String::new();
-                let mut chars = stripped.char_indices().peekable();
-                let mut end = stripped.len();
-                while let Some((i, c)) = chars.next() {
-                    if c == '"' {
-                        if chars.peek().is_some_and(|(_, d)| *d == '"') {
-                            value.push('"');
-                            chars.next();
-                        } else {
-                            end = i + 1;
-                            break;
-                        }
-                    } else {
-                        value.push(c);
-                    }
-                }
+                let (value, end) = quoted_value(stripped);
                 tokens.push((n + 1, format!("\"{value}")));
                 rest = stripped[end.min(stripped.len())..].trim_start();
             } else {
@@ -240,62 +260,91 @@ pub fn read_textgrid(text: &str, source: &str) -> Result<Vec<Word>, SpeechError>
             }
         }
     }
-    let mut pos = 0;
-    let mut next = |what: &str| -> Result<(usize, String), SpeechError> {
-        let t = tokens.get(pos).cloned().ok_or_else(|| {
+    tokens
+}
+
+/// The string at the start of `text` (after its opening quote) up to the closing quote, and
+/// the byte offset just past that quote (the text's length when it is unterminated). Praat
+/// doubles a quote inside a string.
+fn quoted_value(text: &str) -> (String, usize) {
+    let mut value = String::new();
+    let mut chars = text.char_indices().peekable();
+    let mut end = text.len();
+    while let Some((i, c)) = chars.next() {
+        if c == '"' {
+            if chars.peek().is_some_and(|(_, d)| *d == '"') {
+                value.push('"');
+                chars.next();
+            } else {
+                end = i + 1;
+                break;
+            }
+        } else {
+            value.push(c);
+        }
+    }
+    (value, end)
+}
+
+/// A cursor over a TextGrid's values; errors name the value expected and its line.
+struct TextGridValues<'a> {
+    tokens: Vec<(usize, String)>,
+    pos: usize,
+    source: &'a str,
+}
+
+impl TextGridValues<'_> {
+    /// The next value and its line.
+    fn next(&mut self, what: &str) -> Result<(usize, String), SpeechError> {
+        let t = self.tokens.get(self.pos).cloned().ok_or_else(|| {
             bad(
-                source,
+                self.source,
                 0,
                 format!("the file ends where {what} was expected"),
             )
         })?;
-        pos += 1;
+        self.pos += 1;
         Ok(t)
-    };
-    let number = |(line, t): (usize, String), what: &str| -> Result<f64, SpeechError> {
+    }
+
+    /// The next value, a number.
+    fn number(&mut self, what: &str) -> Result<f64, SpeechError> {
+        let (line, t) = self.next(what)?;
         t.parse::<f64>().map_err(|_| {
             bad(
-                source,
+                self.source,
                 line,
                 format!("expected {what} (a number), found {t:?}"),
             )
         })
-    };
-    let string = |(line, t): (usize, String), what: &str| -> Result<String, SpeechError> {
+    }
+
+    /// The next value, a quoted string (without its quotes).
+    fn string(&mut self, what: &str) -> Result<String, SpeechError> {
+        let (line, t) = self.next(what)?;
         t.strip_prefix('"').map(str::to_string).ok_or_else(|| {
             bad(
-                source,
+                self.source,
                 line,
                 format!("expected {what} (a quoted string), found {t:?}"),
             )
         })
-    };
-    string(next("the file type")?, "the file type")?;
-    string(next("the object class")?, "the object class")?;
-    number(next("xmin")?, "xmin")?;
-    number(next("xmax")?, "xmax")?;
-    let (line, exists) = next("the tiers flag")?;
-    if exists != "exists" {
-        return Err(bad(
-            source,
-            line,
-            format!("expected `<exists>` or `tiers? <exists>`, found {exists:?}"),
-        ));
     }
-    let tiers = number(next("the tier count")?, "the tier count")? as usize;
-    let mut chosen: Option<Vec<Word>> = None;
-    for _ in 0..tiers {
-        let class = string(next("a tier class")?, "a tier class")?;
-        let name = string(next("a tier name")?, "a tier name")?;
-        number(next("the tier xmin")?, "the tier xmin")?;
-        number(next("the tier xmax")?, "the tier xmax")?;
-        let count = number(next("the interval count")?, "the interval count")? as usize;
+
+    /// The next tier: its class, its name and, for an interval tier, its non-empty
+    /// intervals as words (a point tier's points are read and dropped).
+    fn tier(&mut self) -> Result<(String, String, Vec<Word>), SpeechError> {
+        let class = self.string("a tier class")?;
+        let name = self.string("a tier name")?;
+        self.number("the tier xmin")?;
+        self.number("the tier xmax")?;
+        let count = self.number("the interval count")? as usize;
         let mut words = Vec::new();
         for _ in 0..count {
             if class == "IntervalTier" {
-                let start = number(next("an interval xmin")?, "an interval xmin")?;
-                let end = number(next("an interval xmax")?, "an interval xmax")?;
-                let label = string(next("an interval text")?, "an interval text")?;
+                let start = self.number("an interval xmin")?;
+                let end = self.number("an interval xmax")?;
+                let label = self.string("an interval text")?;
                 if !label.trim().is_empty() {
                     words.push(Word {
                         text: label.trim().to_string(),
@@ -304,21 +353,12 @@ pub fn read_textgrid(text: &str, source: &str) -> Result<Vec<Word>, SpeechError>
                     });
                 }
             } else {
-                number(next("a point time")?, "a point time")?;
-                string(next("a point mark")?, "a point mark")?;
+                self.number("a point time")?;
+                self.string("a point mark")?;
             }
         }
-        if class == "IntervalTier" && (chosen.is_none() || name.eq_ignore_ascii_case("words")) {
-            let is_words = name.eq_ignore_ascii_case("words");
-            chosen = Some(words);
-            if is_words {
-                break;
-            }
-        }
+        Ok((class, name, words))
     }
-    let words = chosen.ok_or_else(|| bad(source, 0, "the TextGrid has no interval tier"))?;
-    validate(&words, source)?;
-    Ok(words)
 }
 
 /// For each frame at `fps`, the index of the word whose interval holds the frame's centre.
