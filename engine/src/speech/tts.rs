@@ -11,6 +11,7 @@
 
 use super::{Audio, SpeechError, Word};
 use std::io::Write;
+use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
@@ -229,8 +230,47 @@ impl Tts {
                 "the text contains the control character {c:?}"
             )));
         }
-        // The utterance and every word alone, the words spread over a few threads (each
-        // espeak-ng run is mostly process start-up, so more runs than cores overlap well).
+        let (audio, weights) = self.speak_with_lone_lengths(text, &words)?;
+        let (energy, step) = frame_energy(&audio);
+        let speech = islands(&energy, 8);
+        if speech.is_empty() {
+            return Err(tts_error(format!(
+                "espeak-ng produced silence for {text:?}"
+            )));
+        }
+        let clauses = clause_ranges(&words);
+        let spans: Vec<(Range<usize>, (usize, usize))> = if clauses.len() == speech.len() {
+            clauses.into_iter().zip(speech.iter().copied()).collect()
+        } else {
+            vec![(0..words.len(), (speech[0].0, speech[speech.len() - 1].1))]
+        };
+        let mut timed = Vec::with_capacity(words.len());
+        for (range, island) in spans {
+            let bounds = word_bounds(&weights[range.clone()], island, &energy);
+            for (k, i) in range.enumerate() {
+                let (s, e) = (bounds[k] * step, bounds[k + 1] * step);
+                timed.push(Word {
+                    text: words[i].to_string(),
+                    start: s,
+                    end: e.max(s + step),
+                });
+            }
+        }
+        keep_ordered(&mut timed, step);
+        Ok(Utterance {
+            audio,
+            words: timed,
+        })
+    }
+
+    /// The utterance and the spoken length (seconds) of every word alone, the words spread
+    /// over a few threads (each espeak-ng run is mostly process start-up, so more runs than
+    /// cores overlap well).
+    fn speak_with_lone_lengths(
+        &self,
+        text: &str,
+        words: &[&str],
+    ) -> Result<(Audio, Vec<f64>), SpeechError> {
         let lone_length = |w: &str| -> Result<f64, SpeechError> {
             let audio = self.speak(w)?;
             let (energy, step) = frame_energy(&audio);
@@ -263,71 +303,58 @@ impl Tts {
         });
         let audio = audio?;
         let weights: Vec<f64> = weights.into_iter().collect::<Result<_, _>>()?;
-        let (energy, step) = frame_energy(&audio);
-        let speech = islands(&energy, 8);
-        if speech.is_empty() {
-            return Err(tts_error(format!(
-                "espeak-ng produced silence for {text:?}"
-            )));
+        Ok((audio, weights))
+    }
+}
+
+/// Clauses: runs of words ending at punctuation (the last run ends with the last word).
+fn clause_ranges(words: &[&str]) -> Vec<Range<usize>> {
+    let mut clauses: Vec<Range<usize>> = Vec::new();
+    let mut start = 0;
+    for (i, w) in words.iter().enumerate() {
+        if w.ends_with([',', '.', ';', ':', '?', '!']) || i + 1 == words.len() {
+            clauses.push(start..i + 1);
+            start = i + 1;
         }
-        // Clauses: runs of words ending at punctuation.
-        let mut clauses: Vec<std::ops::Range<usize>> = Vec::new();
-        let mut start = 0;
-        for (i, w) in words.iter().enumerate() {
-            if w.ends_with([',', '.', ';', ':', '?', '!']) || i + 1 == words.len() {
-                clauses.push(start..i + 1);
-                start = i + 1;
-            }
-        }
-        let spans: Vec<(std::ops::Range<usize>, (usize, usize))> = if clauses.len() == speech.len()
+    }
+    clauses
+}
+
+/// The word boundaries (in energy frames) of one island of speech `(a, b)`: the island cut
+/// in proportion to the words' lone lengths `weights`, each internal boundary then moved to
+/// the quietest frame within 4 frames. One more bound than there are words.
+fn word_bounds(weights: &[f64], (a, b): (usize, usize), energy: &[f32]) -> Vec<f64> {
+    let total: f64 = weights.iter().sum();
+    let mut bounds = vec![a as f64];
+    let mut acc = 0.0;
+    for &w in weights {
+        acc += w;
+        bounds.push(a as f64 + (b - a) as f64 * acc / total);
+    }
+    let last = bounds.len() - 1;
+    for bound in bounds.iter_mut().take(last).skip(1) {
+        let centre = bound.round() as usize;
+        let lo = centre.saturating_sub(4).max(a + 1);
+        let hi = (centre + 4).min(b.saturating_sub(1));
+        if lo <= hi
+            && let Some(q) = (lo..=hi).min_by(|&x, &y| energy[x].total_cmp(&energy[y]))
         {
-            clauses.into_iter().zip(speech.iter().copied()).collect()
-        } else {
-            vec![(0..words.len(), (speech[0].0, speech[speech.len() - 1].1))]
-        };
-        let mut timed = Vec::with_capacity(words.len());
-        for (range, (a, b)) in spans {
-            let total: f64 = weights[range.clone()].iter().sum();
-            let mut bounds = vec![a as f64];
-            let mut acc = 0.0;
-            for &w in &weights[range.clone()] {
-                acc += w;
-                bounds.push(a as f64 + (b - a) as f64 * acc / total);
-            }
-            // Internal boundaries move to the quietest frame within 4 frames.
-            let last = bounds.len() - 1;
-            for bound in bounds.iter_mut().take(last).skip(1) {
-                let centre = bound.round() as usize;
-                let lo = centre.saturating_sub(4).max(a + 1);
-                let hi = (centre + 4).min(b.saturating_sub(1));
-                if lo <= hi
-                    && let Some(q) = (lo..=hi).min_by(|&x, &y| energy[x].total_cmp(&energy[y]))
-                {
-                    *bound = q as f64;
-                }
-            }
-            for (k, i) in range.enumerate() {
-                let (s, e) = (bounds[k] * step, bounds[k + 1] * step);
-                timed.push(Word {
-                    text: words[i].to_string(),
-                    start: s,
-                    end: e.max(s + step),
-                });
-            }
+            *bound = q as f64;
         }
-        // Snapping may cross two boundaries; keep the times ordered.
-        for i in 1..timed.len() {
-            if timed[i].start < timed[i - 1].end {
-                timed[i].start = timed[i - 1].end;
-            }
-            if timed[i].end <= timed[i].start {
-                timed[i].end = timed[i].start + step;
-            }
+    }
+    bounds
+}
+
+/// Snapping may cross two boundaries; moves starts and ends so that the times stay ordered
+/// and every word lasts at least `step`.
+fn keep_ordered(timed: &mut [Word], step: f64) {
+    for i in 1..timed.len() {
+        if timed[i].start < timed[i - 1].end {
+            timed[i].start = timed[i - 1].end;
         }
-        Ok(Utterance {
-            audio,
-            words: timed,
-        })
+        if timed[i].end <= timed[i].start {
+            timed[i].end = timed[i].start + step;
+        }
     }
 }
 
