@@ -246,6 +246,9 @@ struct Choreography {
     nods: Vec<(f64, f64)>,
 }
 
+/// The keyframes of a clip's strokes: one for each stressed word its act's style lets
+/// through, timed on the words, over the hands' start in the first act's gesture space and
+/// their retraction at the end.
 fn choreograph(
     styles: &GestureStyles,
     words: &[Word],
@@ -282,22 +285,7 @@ fn choreograph(
             };
         let both = rng.unit() < s.both_hands;
         beat = -beat;
-        let target = if s.every_word {
-            // Regular beats: the same stroke each time, up and down in turn.
-            ArmPose {
-                elevation: s.base.elevation + beat * amplitude,
-                elbow: s.base.elbow - beat * amplitude * 0.5,
-                ..s.base
-            }
-        } else {
-            ArmPose {
-                elevation: s.base.elevation + s.sweep.elevation,
-                azimuth: s.base.azimuth + s.sweep.azimuth,
-                elbow: s.base.elbow + s.sweep.elbow,
-                wrist: s.base.wrist + s.sweep.wrist,
-            }
-            .offset(rng, amplitude)
-        };
+        let target = stroke_target(&s, amplitude, beat, rng);
         // The stroke begins just before its word.
         let onset = (start - 0.1).max(0.05);
         for (side, keys) in arms.iter_mut().enumerate() {
@@ -310,43 +298,7 @@ fn choreograph(
             } else {
                 target
             };
-            let last = keys.last().map_or(0.0, |k| k.time);
-            if onset - last > RETRACT_GAP + s.preparation {
-                // A long pause: retract to rest, then prepare again.
-                keys.push(Key {
-                    time: last + RETRACTION,
-                    pose: ArmPose::REST,
-                });
-            }
-            let previous = keys.last().copied().unwrap_or(Key {
-                time: 0.0,
-                pose: ArmPose::REST,
-            });
-            // Moving into another gesture space takes the style's preparation time, even if
-            // the stroke then comes a little after its word.
-            let far = previous.pose.distance(s.base) > 10.0;
-            // Back to the base pose after a stroke at the stroke's own pace, then wait there.
-            let mut previous = previous;
-            if !far && previous.pose != s.base && onset - previous.time > length + 0.05 {
-                previous = Key {
-                    time: previous.time + length,
-                    pose: s.base,
-                };
-                keys.push(previous);
-            }
-            let ready = onset.max(previous.time + if far { s.preparation } else { 0.5 * length });
-            keys.push(Key {
-                time: ready,
-                pose: s.base,
-            });
-            keys.push(Key {
-                time: ready + length,
-                pose: mirror,
-            });
-            keys.push(Key {
-                time: ready + length + s.hold,
-                pose: mirror,
-            });
+            add_stroke_keys(keys, &s, onset, length, mirror);
         }
         nods.push((start + length * 0.5, s.nod));
     }
@@ -361,6 +313,70 @@ fn choreograph(
         }
     }
     Choreography { arms, nods }
+}
+
+/// Where a stroke of style `s` goes: for regular beats the same stroke each time, up and down
+/// in turn (`beat` is +1 or -1); otherwise the style's sweep from its base pose, offset at
+/// random by up to `amplitude`.
+fn stroke_target(s: &Style, amplitude: f64, beat: f64, rng: &mut Rng) -> ArmPose {
+    if s.every_word {
+        ArmPose {
+            elevation: s.base.elevation + beat * amplitude,
+            elbow: s.base.elbow - beat * amplitude * 0.5,
+            ..s.base
+        }
+    } else {
+        ArmPose {
+            elevation: s.base.elevation + s.sweep.elevation,
+            azimuth: s.base.azimuth + s.sweep.azimuth,
+            elbow: s.base.elbow + s.sweep.elbow,
+            wrist: s.base.wrist + s.sweep.wrist,
+        }
+        .offset(rng, amplitude)
+    }
+}
+
+/// Appends one arm's keys for a stroke of `length` seconds to `pose` at `onset`: a
+/// retraction to rest first after a long pause, a return to the base pose after an earlier
+/// stroke, the preparation into the gesture space, the stroke and its hold.
+fn add_stroke_keys(keys: &mut Vec<Key>, s: &Style, onset: f64, length: f64, pose: ArmPose) {
+    let last = keys.last().map_or(0.0, |k| k.time);
+    if onset - last > RETRACT_GAP + s.preparation {
+        // A long pause: retract to rest, then prepare again.
+        keys.push(Key {
+            time: last + RETRACTION,
+            pose: ArmPose::REST,
+        });
+    }
+    let previous = keys.last().copied().unwrap_or(Key {
+        time: 0.0,
+        pose: ArmPose::REST,
+    });
+    // Moving into another gesture space takes the style's preparation time, even if the
+    // stroke then comes a little after its word.
+    let far = previous.pose.distance(s.base) > 10.0;
+    // Back to the base pose after a stroke at the stroke's own pace, then wait there.
+    let mut previous = previous;
+    if !far && previous.pose != s.base && onset - previous.time > length + 0.05 {
+        previous = Key {
+            time: previous.time + length,
+            pose: s.base,
+        };
+        keys.push(previous);
+    }
+    let ready = onset.max(previous.time + if far { s.preparation } else { 0.5 * length });
+    keys.push(Key {
+        time: ready,
+        pose: s.base,
+    });
+    keys.push(Key {
+        time: ready + length,
+        pose,
+    });
+    keys.push(Key {
+        time: ready + length + s.hold,
+        pose,
+    });
 }
 
 /// Minimum-jerk interpolation of keyframes at time `t`.
@@ -464,30 +480,8 @@ fn gesture(
 ) -> Result<Clip, CorpusError> {
     let plan = choreograph(styles, words, acts, duration, rng);
     let frames = ((duration * fps).round() as usize).max(2);
-    let find = |name: &str| skeleton.find(name);
-    let joint = |name: &str| find(name).expect("BEAT joint names");
-    let (spine, spine2, neck, head) = (
-        joint("Spine"),
-        joint("Spine2"),
-        joint("Neck"),
-        joint("Head"),
-    );
-    let arms = [
-        [joint("RightArm"), joint("RightForeArm"), joint("RightHand")],
-        [joint("LeftArm"), joint("LeftForeArm"), joint("LeftHand")],
-    ];
-    let fingers: Vec<(usize, bool)> = skeleton
-        .joints()
-        .iter()
-        .enumerate()
-        .filter(|(_, j)| j.name.contains("Hand") && j.name.ends_with(char::is_numeric))
-        .map(|(i, j)| (i, j.name.starts_with("RightHandIndex")))
-        .collect();
-    let breathing = Sway::new(rng, 1.2, 0.3);
-    let sway = [Sway::new(rng, 2.0, 0.25), Sway::new(rng, 2.0, 0.25)];
-    let head_sway = Sway::new(rng, 2.5, 0.2);
-    let root_sway = Sway::new(rng, 1.0, 0.15);
-    let shiver = Sway::new(rng, 1.0, 6.0);
+    let rig = GestureRig::of(skeleton);
+    let idle = IdleMotion::new(rng);
     let rest_height = skeleton.joints()[0].offset.y;
     let word_act = |t: f64| -> TeachingAct {
         let i = words.partition_point(|w| w.start <= t);
@@ -512,51 +506,12 @@ fn gesture(
         lean += (s.lean - lean) * ease;
         tilt += (s.tilt - tilt) * ease;
         rotations.fill(DQuat::IDENTITY);
-        // Torso: breathing, lean, slow sway.
-        rotations[spine] = DQuat::from_rotation_x((breathing.at(t) + lean * 0.5).to_radians());
-        rotations[spine2] = DQuat::from_rotation_y(root_sway.at(t).to_radians())
-            * DQuat::from_rotation_x((lean * 0.5).to_radians());
-        // Head: nods on strokes, tilt while the act lasts (eased), slow sway.
-        let nod: f64 = plan
-            .nods
-            .iter()
-            .map(|&(at, amp)| {
-                let x = (t - at) / 0.18;
-                amp * (-x * x).exp()
-            })
-            .sum();
-        rotations[neck] = DQuat::from_rotation_x((nod * 0.5).to_radians());
-        rotations[head] = DQuat::from_rotation_x((nod + head_sway.at(t) * 0.5).to_radians())
-            * DQuat::from_rotation_z(tilt.to_radians())
-            * DQuat::from_rotation_y(head_sway.at(t + 7.0).to_radians());
-        for (side, joints) in arms.iter().enumerate() {
-            let mut p = pose_at(&plan.arms[side], t);
-            p.elevation += sway[side].at(t);
-            p.elbow += sway[side].at(t + 3.0);
-            if s.jitter > 0.0 {
-                p.elevation += s.jitter * shiver.at(t + side as f64);
-                p.azimuth += s.jitter * shiver.at(t + 11.0 + side as f64);
-            }
-            let sign = if side == 0 { -1.0 } else { 1.0 };
-            let [upper, forearm, hand] = arm_rotations(p, sign);
-            rotations[joints[0]] = upper;
-            rotations[joints[1]] = forearm;
-            rotations[joints[2]] = hand;
-        }
-        // Fingers relaxed; the right index straight while hinting or challenging.
-        let pointing = matches!(act, TeachingAct::Hint | TeachingAct::Challenge);
-        for &(j, index) in &fingers {
-            let sign = if skeleton.joints()[j].name.starts_with("Left") {
-                1.0
-            } else {
-                -1.0
-            };
-            let curl: f64 = if index && pointing { 2.0 } else { 18.0 };
-            rotations[j] = DQuat::from_rotation_z(-sign * curl.to_radians());
-        }
+        rig.pose_body(&mut rotations, &idle, &plan.nods, t, lean, tilt);
+        rig.pose_arms(&mut rotations, &idle, &plan.arms, t, s.jitter);
+        rig.pose_fingers(&mut rotations, skeleton, act);
         let root = DVec3::new(
-            root_sway.at(t + 5.0) * 0.6,
-            rest_height + breathing.at(t + 1.0) * 0.1,
+            idle.root.at(t + 5.0) * 0.6,
+            rest_height + idle.breathing.at(t + 1.0) * 0.1,
             0.0,
         );
         let previous = if f > 0 {
@@ -568,6 +523,138 @@ fn gesture(
         write_frame(skeleton, &rotations, root, previous.as_deref(), &mut values);
     }
     Ok(Clip::new(skeleton.clone(), 1.0 / fps, values)?)
+}
+
+/// The joints a procedural gesture moves, by index in a BEAT-named skeleton.
+struct GestureRig {
+    spine: usize,
+    spine2: usize,
+    neck: usize,
+    head: usize,
+    /// Upper arm, forearm and hand; right arm first.
+    arms: [[usize; 3]; 2],
+    /// Every finger joint, and whether it belongs to the right index finger.
+    fingers: Vec<(usize, bool)>,
+}
+
+impl GestureRig {
+    /// The rig of a skeleton built by `beat_skeleton` (which has every joint named here).
+    fn of(skeleton: &Skeleton) -> GestureRig {
+        let joint = |name: &str| skeleton.find(name).expect("BEAT joint names");
+        let fingers: Vec<(usize, bool)> = skeleton
+            .joints()
+            .iter()
+            .enumerate()
+            .filter(|(_, j)| j.name.contains("Hand") && j.name.ends_with(char::is_numeric))
+            .map(|(i, j)| (i, j.name.starts_with("RightHandIndex")))
+            .collect();
+        GestureRig {
+            spine: joint("Spine"),
+            spine2: joint("Spine2"),
+            neck: joint("Neck"),
+            head: joint("Head"),
+            arms: [
+                [joint("RightArm"), joint("RightForeArm"), joint("RightHand")],
+                [joint("LeftArm"), joint("LeftForeArm"), joint("LeftHand")],
+            ],
+            fingers,
+        }
+    }
+
+    /// Torso (breathing, lean, slow sway) and head (nods on strokes, the act's tilt, slow
+    /// sway) at time `t`.
+    fn pose_body(
+        &self,
+        rotations: &mut [DQuat],
+        idle: &IdleMotion,
+        nods: &[(f64, f64)],
+        t: f64,
+        lean: f64,
+        tilt: f64,
+    ) {
+        rotations[self.spine] =
+            DQuat::from_rotation_x((idle.breathing.at(t) + lean * 0.5).to_radians());
+        rotations[self.spine2] = DQuat::from_rotation_y(idle.root.at(t).to_radians())
+            * DQuat::from_rotation_x((lean * 0.5).to_radians());
+        let nod: f64 = nods
+            .iter()
+            .map(|&(at, amp)| {
+                let x = (t - at) / 0.18;
+                amp * (-x * x).exp()
+            })
+            .sum();
+        rotations[self.neck] = DQuat::from_rotation_x((nod * 0.5).to_radians());
+        rotations[self.head] = DQuat::from_rotation_x((nod + idle.head.at(t) * 0.5).to_radians())
+            * DQuat::from_rotation_z(tilt.to_radians())
+            * DQuat::from_rotation_y(idle.head.at(t + 7.0).to_radians());
+    }
+
+    /// Both arms at time `t`: the keyframed strokes over the idle sway, with the style's
+    /// tremor-like `jitter` (degrees).
+    fn pose_arms(
+        &self,
+        rotations: &mut [DQuat],
+        idle: &IdleMotion,
+        keys: &[Vec<Key>; 2],
+        t: f64,
+        jitter: f64,
+    ) {
+        for (side, joints) in self.arms.iter().enumerate() {
+            let mut p = pose_at(&keys[side], t);
+            p.elevation += idle.sway[side].at(t);
+            p.elbow += idle.sway[side].at(t + 3.0);
+            if jitter > 0.0 {
+                p.elevation += jitter * idle.shiver.at(t + side as f64);
+                p.azimuth += jitter * idle.shiver.at(t + 11.0 + side as f64);
+            }
+            let sign = if side == 0 { -1.0 } else { 1.0 };
+            let [upper, forearm, hand] = arm_rotations(p, sign);
+            rotations[joints[0]] = upper;
+            rotations[joints[1]] = forearm;
+            rotations[joints[2]] = hand;
+        }
+    }
+
+    /// Fingers relaxed; the right index straight while hinting or challenging.
+    fn pose_fingers(&self, rotations: &mut [DQuat], skeleton: &Skeleton, act: TeachingAct) {
+        let pointing = matches!(act, TeachingAct::Hint | TeachingAct::Challenge);
+        for &(j, index) in &self.fingers {
+            let sign = if skeleton.joints()[j].name.starts_with("Left") {
+                1.0
+            } else {
+                -1.0
+            };
+            let curl: f64 = if index && pointing { 2.0 } else { 18.0 };
+            rotations[j] = DQuat::from_rotation_z(-sign * curl.to_radians());
+        }
+    }
+}
+
+/// The slow motions under the gestures, drawn once per clip: breathing, arm sway, head sway,
+/// root sway and a fast shiver for styles with jitter.
+struct IdleMotion {
+    breathing: Sway,
+    sway: [Sway; 2],
+    head: Sway,
+    root: Sway,
+    shiver: Sway,
+}
+
+impl IdleMotion {
+    fn new(rng: &mut Rng) -> IdleMotion {
+        let breathing = Sway::new(rng, 1.2, 0.3);
+        let sway = [Sway::new(rng, 2.0, 0.25), Sway::new(rng, 2.0, 0.25)];
+        let head = Sway::new(rng, 2.5, 0.2);
+        let root = Sway::new(rng, 1.0, 0.15);
+        let shiver = Sway::new(rng, 1.0, 6.0);
+        IdleMotion {
+            breathing,
+            sway,
+            head,
+            root,
+            shiver,
+        }
+    }
 }
 
 /// Proportions, voice pitch and pace of speaker `k`.
