@@ -334,8 +334,41 @@ pub fn write_packed(path: &Path, corpus: &PackedCorpus) -> Result<(), CorpusErro
 /// difference named.
 pub fn read_packed(path: &Path) -> Result<PackedCorpus, CorpusError> {
     let err = h5(path);
-    let bad = |m: String| CorpusError::layout(path, m);
     let file = hdf5::File::open(path).map_err(&err)?;
+    let header = read_header(&file, path)?;
+    let mut names: Vec<usize> = file
+        .member_names()
+        .map_err(&err)?
+        .iter()
+        .filter_map(|n| n.parse().ok())
+        .collect();
+    names.sort_unstable();
+    let mut clips = Vec::with_capacity(names.len());
+    for i in names {
+        clips.push(read_packed_clip(&file, i, &header.representation, path)?);
+    }
+    Ok(PackedCorpus {
+        representation: header.representation,
+        skeleton_bvh: header.skeleton_bvh,
+        gesture_mean: header.gesture_mean,
+        gesture_std: header.gesture_std,
+        clips,
+    })
+}
+
+/// What a packed file's root attributes hold besides the format and version.
+struct PackedHeader {
+    representation: Representation,
+    skeleton_bvh: String,
+    gesture_mean: Vec<f32>,
+    gesture_std: Vec<f32>,
+}
+
+/// The root attributes of a packed file, checked: its format and version, the
+/// representation, and normalisation statistics of one value per gesture column.
+fn read_header(file: &hdf5::File, path: &Path) -> Result<PackedHeader, CorpusError> {
+    let err = h5(path);
+    let bad = |m: String| CorpusError::layout(path, m);
     let text = |name: &str| -> Result<String, CorpusError> {
         if !file.attr_names().map_err(&err)?.iter().any(|n| n == name) {
             return Err(bad(format!(
@@ -368,78 +401,80 @@ pub fn read_packed(path: &Path) -> Result<PackedCorpus, CorpusError> {
         file.attr(name).and_then(|a| a.read_raw()).map_err(&err)
     };
     let (gesture_mean, gesture_std) = (vec_attr("gesture_mean")?, vec_attr("gesture_std")?);
-    let (dm, da, dt) = (
-        representation.gesture_dim(),
-        representation.audio_dim(),
-        representation.text_dim(),
-    );
+    let dm = representation.gesture_dim();
     if gesture_mean.len() != dm || gesture_std.len() != dm {
         return Err(bad(format!(
             "normalisation statistics of {} columns for {dm} gesture columns",
             gesture_mean.len()
         )));
     }
-    let mut names: Vec<usize> = file
-        .member_names()
-        .map_err(&err)?
-        .iter()
-        .filter_map(|n| n.parse().ok())
-        .collect();
-    names.sort_unstable();
-    let mut clips = Vec::with_capacity(names.len());
-    for i in names {
-        let g = file.group(&i.to_string()).map_err(&err)?;
-        let read = |name: &str, cols: usize| -> Result<(usize, Vec<f32>), CorpusError> {
-            if !g.link_exists(name) {
-                return Err(bad(format!("clip {i} has no `{name}` dataset")));
-            }
-            let d = g.dataset(name).map_err(&err)?;
-            let shape = d.shape();
-            if shape.len() != 2 || shape[1] != cols {
-                return Err(bad(format!(
-                    "clip {i}: `{name}` has shape {shape:?}, expected (frames, {cols})"
-                )));
-            }
-            Ok((shape[0], d.read_raw().map_err(&err)?))
-        };
-        let (frames, gesture) = read("gesture", dm)?;
-        let (fa, audio) = read("audio", da)?;
-        let (ft, text) = read("text", dt)?;
-        let (fs, act_frames) = read("act_frames", ACTS)?;
-        if [fa, ft, fs].iter().any(|&f| f != frames) {
-            return Err(bad(format!(
-                "clip {i}: gesture, audio, text and act_frames have {frames}, {fa}, {ft} and {fs} frames"
-            )));
-        }
-        let act: Vec<f32> = g
-            .dataset("act_clip")
-            .and_then(|d| d.read_raw())
-            .map_err(&err)?;
-        let act_clip: [f32; ACTS] = act
-            .try_into()
-            .map_err(|_| bad(format!("clip {i}: act_clip is not {ACTS} values")))?;
-        let speaker_id: u32 = g
-            .dataset("speaker_id")
-            .and_then(|d| d.read_scalar())
-            .map_err(&err)?;
-        let stem: VarLenUnicode = g.attr("stem").and_then(|a| a.read_scalar()).map_err(&err)?;
-        clips.push(PackedClip {
-            stem: stem.as_str().to_string(),
-            speaker_id,
-            frames,
-            gesture,
-            audio,
-            text,
-            act_clip,
-            act_frames,
-        });
-    }
-    Ok(PackedCorpus {
+    Ok(PackedHeader {
         representation,
         skeleton_bvh,
         gesture_mean,
         gesture_std,
-        clips,
+    })
+}
+
+/// Clip `i` of a packed file: its arrays, each of the width `representation` gives and all
+/// of one frame count.
+fn read_packed_clip(
+    file: &hdf5::File,
+    i: usize,
+    representation: &Representation,
+    path: &Path,
+) -> Result<PackedClip, CorpusError> {
+    let err = h5(path);
+    let bad = |m: String| CorpusError::layout(path, m);
+    let (dm, da, dt) = (
+        representation.gesture_dim(),
+        representation.audio_dim(),
+        representation.text_dim(),
+    );
+    let g = file.group(&i.to_string()).map_err(&err)?;
+    let read = |name: &str, cols: usize| -> Result<(usize, Vec<f32>), CorpusError> {
+        if !g.link_exists(name) {
+            return Err(bad(format!("clip {i} has no `{name}` dataset")));
+        }
+        let d = g.dataset(name).map_err(&err)?;
+        let shape = d.shape();
+        if shape.len() != 2 || shape[1] != cols {
+            return Err(bad(format!(
+                "clip {i}: `{name}` has shape {shape:?}, expected (frames, {cols})"
+            )));
+        }
+        Ok((shape[0], d.read_raw().map_err(&err)?))
+    };
+    let (frames, gesture) = read("gesture", dm)?;
+    let (fa, audio) = read("audio", da)?;
+    let (ft, text) = read("text", dt)?;
+    let (fs, act_frames) = read("act_frames", ACTS)?;
+    if [fa, ft, fs].iter().any(|&f| f != frames) {
+        return Err(bad(format!(
+            "clip {i}: gesture, audio, text and act_frames have {frames}, {fa}, {ft} and {fs} frames"
+        )));
+    }
+    let act: Vec<f32> = g
+        .dataset("act_clip")
+        .and_then(|d| d.read_raw())
+        .map_err(&err)?;
+    let act_clip: [f32; ACTS] = act
+        .try_into()
+        .map_err(|_| bad(format!("clip {i}: act_clip is not {ACTS} values")))?;
+    let speaker_id: u32 = g
+        .dataset("speaker_id")
+        .and_then(|d| d.read_scalar())
+        .map_err(&err)?;
+    let stem: VarLenUnicode = g.attr("stem").and_then(|a| a.read_scalar()).map_err(&err)?;
+    Ok(PackedClip {
+        stem: stem.as_str().to_string(),
+        speaker_id,
+        frames,
+        gesture,
+        audio,
+        text,
+        act_clip,
+        act_frames,
     })
 }
 
