@@ -339,104 +339,140 @@ pub fn decide(t: &Thresholds, s: &AffectState) -> Decision {
         "v={:.3} a={:.3} dv={:+.3} da={:+.3} conf={:.2}",
         s.valence, s.arousal, s.valence_trend, s.arousal_trend, s.confidence
     );
-    let d = |act, rule, why: String| Decision {
+    let Fired { act, rule, why } = regulation_rule(t, s)
+        .or_else(|| uncertainty_rule(t, s))
+        .or_else(|| progression_rule(t, s))
+        .or_else(|| support_rule(t, s))
+        .or_else(|| checkin_rule(t, s))
+        .unwrap_or_else(|| Fired {
+            act: TeachingAct::Neutral,
+            rule: "stable: neutral valence, low arousal",
+            why: format!("arousal below {}", t.low_arousal),
+        });
+    Decision {
         act,
         rule,
         reason: format!("{why} ({values})"),
         state: *s,
-    };
-    let negative = s.valence < t.negative_valence;
-    let high = s.arousal > t.high_arousal;
-    if high && negative {
-        return d(
-            TeachingAct::SlowDown,
-            "regulation: high arousal, negative valence",
-            format!(
+    }
+}
+
+/// A rule that fired: its act, its name and the thresholds it fired on, in words.
+struct Fired {
+    act: TeachingAct,
+    rule: &'static str,
+    why: String,
+}
+
+/// Rule 1, `slow_down`: high arousal with negative valence, or arousal rising while valence
+/// falls.
+fn regulation_rule(t: &Thresholds, s: &AffectState) -> Option<Fired> {
+    if s.arousal > t.high_arousal && s.valence < t.negative_valence {
+        return Some(Fired {
+            act: TeachingAct::SlowDown,
+            rule: "regulation: high arousal, negative valence",
+            why: format!(
                 "arousal above {} with valence below {}",
                 t.high_arousal, t.negative_valence
             ),
-        );
+        });
     }
     if s.arousal_trend > t.trend && s.valence_trend < -t.trend {
-        return d(
-            TeachingAct::SlowDown,
-            "regulation: arousal rising while valence falls",
-            format!(
+        return Some(Fired {
+            act: TeachingAct::SlowDown,
+            rule: "regulation: arousal rising while valence falls",
+            why: format!(
                 "arousal trend above +{} with valence trend below -{}",
                 t.trend, t.trend
             ),
-        );
+        });
     }
+    None
+}
+
+/// Rule 2, `unclear`: low gate confidence, or experts that disagree.
+fn uncertainty_rule(t: &Thresholds, s: &AffectState) -> Option<Fired> {
     if s.confidence < t.min_confidence {
-        return d(
-            TeachingAct::Unclear,
-            "uncertainty: low confidence",
-            format!("confidence below {}", t.min_confidence),
-        );
+        return Some(Fired {
+            act: TeachingAct::Unclear,
+            rule: "uncertainty: low confidence",
+            why: format!("confidence below {}", t.min_confidence),
+        });
     }
     if s.disagreement > t.max_disagreement {
-        return d(
-            TeachingAct::Unclear,
-            "uncertainty: experts disagree",
-            format!(
+        return Some(Fired {
+            act: TeachingAct::Unclear,
+            rule: "uncertainty: experts disagree",
+            why: format!(
                 "expert spread {:.2} above {}",
                 s.disagreement, t.max_disagreement
             ),
-        );
+        });
     }
-    if s.valence > 0.0 && high && s.valence_trend > t.trend {
-        return d(
-            TeachingAct::Challenge,
-            "progression: positive, activated, improving",
-            format!(
+    None
+}
+
+/// Rule 3: `challenge` (positive, activated, improving), then `praise` (strongly positive).
+fn progression_rule(t: &Thresholds, s: &AffectState) -> Option<Fired> {
+    if s.valence > 0.0 && s.arousal > t.high_arousal && s.valence_trend > t.trend {
+        return Some(Fired {
+            act: TeachingAct::Challenge,
+            rule: "progression: positive, activated, improving",
+            why: format!(
                 "valence positive, arousal above {}, valence trend above +{}",
                 t.high_arousal, t.trend
             ),
-        );
+        });
     }
     if s.valence > t.positive_valence {
-        return d(
-            TeachingAct::Praise,
-            "reinforcement: strongly positive",
-            format!("valence above {}", t.positive_valence),
-        );
+        return Some(Fired {
+            act: TeachingAct::Praise,
+            rule: "reinforcement: strongly positive",
+            why: format!("valence above {}", t.positive_valence),
+        });
     }
+    None
+}
+
+/// Rule 4: `hint` (valence falling or negative, arousal not high), then `explain` (neutral
+/// valence, moderate arousal).
+fn support_rule(t: &Thresholds, s: &AffectState) -> Option<Fired> {
+    let negative = s.valence < t.negative_valence;
+    let high = s.arousal > t.high_arousal;
     if !high && (s.valence_trend < -t.trend || negative) {
-        return d(
-            TeachingAct::Hint,
-            "support: valence falling or negative, arousal not high",
-            format!(
+        return Some(Fired {
+            act: TeachingAct::Hint,
+            rule: "support: valence falling or negative, arousal not high",
+            why: format!(
                 "valence trend below -{} or valence below {}",
                 t.trend, t.negative_valence
             ),
-        );
+        });
     }
     let neutral_valence = !negative && s.valence <= t.positive_valence;
     if neutral_valence && s.arousal >= t.low_arousal {
-        return d(
-            TeachingAct::Explain,
-            "support: neutral valence, moderate arousal",
-            format!(
+        return Some(Fired {
+            act: TeachingAct::Explain,
+            rule: "support: neutral valence, moderate arousal",
+            why: format!(
                 "valence within [{}, {}], arousal at least {}",
                 t.negative_valence, t.positive_valence, t.low_arousal
             ),
-        );
+        });
     }
-    if s.drifting >= t.checkin_sentences.max(1) {
-        return d(
-            TeachingAct::Checkin,
-            "extension: arousal low and falling",
-            format!(
-                "{} sentences of arousal below {} and falling",
-                s.drifting, t.low_arousal
-            ),
-        );
-    }
-    d(
-        TeachingAct::Neutral,
-        "stable: neutral valence, low arousal",
-        format!("arousal below {}", t.low_arousal),
-    )
+    None
+}
+
+/// Rule 5, `checkin`: arousal low and falling over the last `checkin_sentences` sentences.
+fn checkin_rule(t: &Thresholds, s: &AffectState) -> Option<Fired> {
+    (s.drifting >= t.checkin_sentences.max(1)).then(|| Fired {
+        act: TeachingAct::Checkin,
+        rule: "extension: arousal low and falling",
+        why: format!(
+            "{} sentences of arousal below {} and falling",
+            s.drifting, t.low_arousal
+        ),
+    })
 }
 
 /// Reads a V/A sequence from CSV text: a header with `valence` and `arousal` columns and
