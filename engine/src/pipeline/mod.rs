@@ -11,18 +11,22 @@
 pub mod text_affect;
 
 use std::collections::HashMap;
+use std::fmt;
 use std::ops::ControlFlow;
 use std::time::{Duration, Instant};
 
 use crate::acts::TeachingAct;
-use crate::diffusion::{Conditions, RapidMotion, SampleOptions};
-use crate::motion::{Clip, detect_family};
-use crate::policy::{AffectSample, Decision, Policy, Thresholds};
-use crate::reasoning::{LlmConfig, LlmReasoner, Plan, Reasoner, Request, TemplateReasoner};
-use crate::robot::{
-    LimitEnforcer, Nao, NaoTrajectory, RetargetConfig, Retargeted, Retargeter, check_continuation,
+use crate::diffusion::{Conditions, DiffusionError, RapidMotion, SampleOptions};
+use crate::motion::{Clip, MotionError, detect_family};
+use crate::policy::{AffectSample, Decision, Policy, PolicyError, Thresholds};
+use crate::reasoning::{
+    LlmConfig, LlmReasoner, Plan, Reasoner, ReasoningError, Request, TemplateReasoner,
 };
-use crate::speech::{Tts, Utterance};
+use crate::robot::{
+    LimitEnforcer, Nao, NaoTrajectory, RetargetConfig, Retargeted, Retargeter, RobotError,
+    check_continuation,
+};
+use crate::speech::{SpeechError, Tts, Utterance};
 
 pub use text_affect::{TextAffect, TextEstimate, WordAffect};
 
@@ -75,18 +79,75 @@ impl Stage {
     }
 }
 
-/// A stage that failed, with what went wrong.
-#[derive(Debug, thiserror::Error, PartialEq)]
-#[error("{} stage: {message}", stage.name())]
+/// A stage that failed, and the error of the module that failed it.
+///
+/// It reads `<stage> stage: <cause>`. The cause's text is part of this error's, so
+/// [`std::error::Error::source`] continues with the cause's own source (an `{:#}` or anyhow
+/// chain then names every error once); the cause itself, typed, is [`PipelineError::cause`].
+#[derive(Debug)]
 pub struct PipelineError {
     /// The stage.
     pub stage: Stage,
-    /// What went wrong.
-    pub message: String,
+    /// What went wrong, as the failing module reported it.
+    pub cause: StageError,
 }
 
-fn failed(stage: Stage) -> impl Fn(String) -> PipelineError {
-    move |message| PipelineError { stage, message }
+impl fmt::Display for PipelineError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} stage: {}", self.stage.name(), self.cause)
+    }
+}
+
+impl std::error::Error for PipelineError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        self.cause.source()
+    }
+}
+
+/// Why a stage failed: a module's error, or a result missing from the stage before.
+#[derive(Debug, thiserror::Error)]
+pub enum StageError {
+    /// Affect or policy input out of range, or policy thresholds that do not hold together.
+    #[error(transparent)]
+    Policy(#[from] PolicyError),
+    /// A plan that breaks a rule.
+    #[error(transparent)]
+    Reasoning(#[from] ReasoningError),
+    /// Speech synthesis or alignment.
+    #[error(transparent)]
+    Speech(#[from] SpeechError),
+    /// The motion model: loading, conditioning, sampling or decoding.
+    #[error(transparent)]
+    Diffusion(#[from] DiffusionError),
+    /// A clip or skeleton (the model's skeleton's family, assembling streamed pieces).
+    #[error(transparent)]
+    Motion(#[from] MotionError),
+    /// The robot: its model, retargeting or its limits.
+    #[error(transparent)]
+    Robot(#[from] RobotError),
+    /// A streamed window that fails the safety check from the posture before it.
+    #[error("unsafe motion: {0}")]
+    UnsafeMotion(String),
+    /// A stage ran before the stage whose output it needs had produced it.
+    #[error("an earlier stage left no result")]
+    MissingInput,
+    /// Every stage had run, yet a result is missing.
+    #[error("a stage left no result")]
+    MissingResult,
+    /// Nothing was out of date, yet there were no results.
+    #[error("no results")]
+    NoResults,
+    /// The retargeter could not be kept for the model's skeleton.
+    #[error("no retargeter for the model's skeleton")]
+    NoRetargeter,
+}
+
+/// The error of a `stage` that failed with `cause`, for `map_err`.
+fn failed<E: Into<StageError>>(stage: Stage) -> impl Fn(E) -> PipelineError {
+    move |cause| PipelineError {
+        stage,
+        cause: cause.into(),
+    }
 }
 
 /// Which reasoner writes the plans.
@@ -223,7 +284,7 @@ impl StreamedWindow {
     /// The piece as a trajectory for the safety check and the exports.
     pub fn trajectory(&self, speed_fraction: f64) -> Result<NaoTrajectory, PipelineError> {
         NaoTrajectory::new(self.call_times(), self.angles.clone(), speed_fraction)
-            .map_err(|e| failed(Stage::Retarget)(e.to_string()))
+            .map_err(failed(Stage::Retarget))
     }
 }
 
@@ -267,9 +328,8 @@ impl Session {
     /// model and the embedded NAO.
     pub fn embedded(config: SessionConfig) -> Result<Session, PipelineError> {
         let device = crate::diffusion::default_device();
-        let model = RapidMotion::default_model(&device)
-            .map_err(|e| failed(Stage::Motion)(e.to_string()))?;
-        let nao = Nao::embedded().map_err(|e| failed(Stage::Retarget)(e.to_string()))?;
+        let model = RapidMotion::default_model(&device).map_err(failed(Stage::Motion))?;
+        let nao = Nao::embedded().map_err(failed(Stage::Retarget))?;
         Ok(Session::new(config, TextAffect::embedded(), model, nao))
     }
 
@@ -359,8 +419,7 @@ impl Session {
     /// Replaces (or releases) the plan; it must pass validation.
     pub fn set_plan(&mut self, plan: Option<Plan>) -> Result<(), PipelineError> {
         if let Some(p) = &plan {
-            p.validate()
-                .map_err(|e| failed(Stage::Reasoning)(e.to_string()))?;
+            p.validate().map_err(failed(Stage::Reasoning))?;
         }
         if plan != self.overrides.plan {
             self.overrides.plan = plan;
@@ -373,7 +432,7 @@ impl Session {
     pub fn set_thresholds(&mut self, thresholds: Thresholds) -> Result<(), PipelineError> {
         thresholds
             .validate("the thresholds")
-            .map_err(|e| failed(Stage::Policy)(e.to_string()))?;
+            .map_err(failed(Stage::Policy))?;
         if thresholds != self.config.thresholds {
             self.history.thresholds = thresholds.clone();
             self.config.thresholds = thresholds;
@@ -438,12 +497,12 @@ impl Session {
         let Some(from) = self.dirty else {
             return self
                 .outcome()
-                .ok_or_else(|| failed(Stage::Affect)("no results".into()));
+                .ok_or_else(|| failed(Stage::Affect)(StageError::NoResults));
         };
         self.run_stages(from, Stage::Retarget)?;
         self.dirty = None;
         self.outcome()
-            .ok_or_else(|| failed(Stage::Retarget)("a stage left no result".into()))
+            .ok_or_else(|| failed(Stage::Retarget)(StageError::MissingResult))
     }
 
     /// Runs the stages `from..=to`, timing each; a failure leaves its stage out of date.
@@ -474,7 +533,7 @@ impl Session {
             self.run_stages(from, Stage::Features)?;
             self.dirty = Some(Stage::Motion);
         }
-        let missing = || failed(Stage::Features)("an earlier stage left no result".into());
+        let missing = || failed(Stage::Features)(StageError::MissingInput);
         let plan = self.partial.plan.clone().ok_or_else(missing)?;
         let utterance = self.partial.utterance.clone().ok_or_else(missing)?;
         Ok((plan, utterance))
@@ -484,7 +543,6 @@ impl Session {
     /// pose every utterance's motion starts from) on NAO, within its limits. The robot is
     /// brought there before the first window, while the motion is being generated.
     pub fn start_posture(&mut self) -> Result<[f64; 14], PipelineError> {
-        let err = |e: String| failed(Stage::Retarget)(e);
         let seed = self.seed_clip()?;
         let retargeter = retargeter_for(
             &mut self.retargeter,
@@ -499,7 +557,7 @@ impl Session {
             self.config.retarget.speed_fraction,
             None,
         )
-        .map_err(|e| err(e.to_string()))?;
+        .map_err(failed(Stage::Retarget))?;
         Ok(enforcer.push(&raw[0]))
     }
 
@@ -526,90 +584,64 @@ impl Session {
             .partial
             .conditions
             .clone()
-            .ok_or_else(|| failed(Stage::Features)("an earlier stage left no result".into()))?;
-        let motion_err = |e: crate::diffusion::DiffusionError| failed(Stage::Motion)(e.to_string());
-        let robot_err = |e: crate::robot::RobotError| failed(Stage::Retarget)(e.to_string());
+            .ok_or_else(|| failed(Stage::Features)(StageError::MissingInput))?;
         let probe = self.seed_clip()?;
         let frame_time = probe.frame_time();
         let speed_fraction = self.config.retarget.speed_fraction;
-        let mut enforcer = LimitEnforcer::new(&self.nao, frame_time, speed_fraction, Some(from))
-            .map_err(robot_err)?;
+        let enforcer = LimitEnforcer::new(&self.nao, frame_time, speed_fraction, Some(from))
+            .map_err(failed(Stage::Retarget))?;
         let (model, nao, options) = (&self.model, &self.nao, &self.config.sample);
         let retargeter = retargeter_for(&mut self.retargeter, nao, &self.config.retarget, &probe)?;
-        let mut values: Vec<f64> = Vec::new();
-        let mut last_frame: Option<Vec<f64>> = None;
-        let mut raw_all: Vec<[f64; 14]> = Vec::new();
-        let mut safe_all: Vec<[f64; 14]> = Vec::new();
-        let mut failure: Option<PipelineError> = None;
-        let mut retarget_time = Duration::ZERO;
-        let mut index = 0usize;
-        let mut stopped = false;
-        let mut on_rows = |first_frame: usize, rows: &[f32]| -> ControlFlow<()> {
-            let t = Instant::now();
-            let piece = match model.to_clip_after(rows, last_frame.as_deref()) {
-                Ok(c) => c,
-                Err(e) => {
-                    failure = Some(motion_err(e));
-                    return ControlFlow::Break(());
-                }
-            };
-            let raw =
-                retargeter.raw_angles_after(&piece, raw_all.last().copied().unwrap_or([0.0; 14]));
-            let before = enforcer.last().unwrap_or(from);
-            let mut window = StreamedWindow {
-                index,
-                first_frame,
-                frame_time,
-                angles: raw.iter().map(|r| enforcer.push(r)).collect(),
-                ready_after: Duration::ZERO,
-            };
-            let unsafe_key = window.trajectory(speed_fraction).map(|trajectory| {
-                check_continuation(nao, before, &trajectory, 1.0)
-                    .first()
-                    .map(|v| format!("window {index} key {}: {} {}", v.key, v.joint, v.what))
-            });
-            match unsafe_key {
-                Ok(None) => {}
-                Ok(Some(what)) => {
-                    failure = Some(failed(Stage::Retarget)(format!("unsafe motion: {what}")));
-                    return ControlFlow::Break(());
-                }
-                Err(e) => {
-                    failure = Some(e);
-                    return ControlFlow::Break(());
-                }
-            }
-            last_frame = piece.frames().last().map(<[f64]>::to_vec);
-            values.extend_from_slice(piece.values());
-            raw_all.extend_from_slice(&raw);
-            safe_all.extend_from_slice(&window.angles);
-            index += 1;
-            retarget_time += t.elapsed();
-            window.ready_after = started.elapsed();
-            let flow = on_window(&window);
-            stopped |= flow.is_break();
-            flow
+        let mut stream = WindowStream {
+            model,
+            nao,
+            retargeter,
+            enforcer,
+            from,
+            frame_time,
+            speed_fraction,
+            started,
+            values: Vec::new(),
+            last_frame: None,
+            raw_all: Vec::new(),
+            safe_all: Vec::new(),
+            failure: None,
+            retarget_time: Duration::ZERO,
+            index: 0,
+            stopped: false,
         };
         let rows = model
-            .generate_streaming(&conditions, None, options, &mut on_rows)
-            .map_err(motion_err)?;
-        if let Some(e) = failure {
+            .generate_streaming(
+                &conditions,
+                None,
+                options,
+                &mut |first_frame: usize, rows: &[f32]| {
+                    stream.on_rows(first_frame, rows, on_window)
+                },
+            )
+            .map_err(failed(Stage::Motion))?;
+        if let Some(e) = stream.failure {
             return Err(e);
         }
-        if stopped {
+        if stream.stopped {
             return Ok(None);
         }
-        let clip = Clip::new(probe.skeleton().clone(), frame_time, values)
-            .map_err(|e| failed(Stage::Motion)(e.to_string()))?;
-        let times = (0..safe_all.len()).map(|f| enforcer.time_of(f)).collect();
-        let trajectory = NaoTrajectory::new(times, safe_all, speed_fraction).map_err(robot_err)?;
+        let clip = Clip::new(probe.skeleton().clone(), frame_time, stream.values)
+            .map_err(failed(Stage::Motion))?;
+        let enforcer = stream.enforcer;
+        let times = (0..stream.safe_all.len())
+            .map(|f| enforcer.time_of(f))
+            .collect();
+        let trajectory = NaoTrajectory::new(times, stream.safe_all, speed_fraction)
+            .map_err(failed(Stage::Retarget))?;
         let report = enforcer.into_report();
+        let retarget_time = stream.retarget_time;
         let motion_time = motion_started.elapsed().saturating_sub(retarget_time);
         self.partial.motion = Some((rows, clip));
         self.partial.retargeted = Some(Retargeted {
             trajectory,
             report,
-            raw: raw_all,
+            raw: stream.raw_all,
         });
         self.log.record(Stage::Motion, motion_time);
         self.log.record(Stage::Retarget, retarget_time);
@@ -622,148 +654,273 @@ impl Session {
         let dm = self.model.meta.config.gesture_dim;
         self.model
             .to_clip(&vec![0.0; dm])
-            .map_err(|e| failed(Stage::Motion)(e.to_string()))
+            .map_err(failed(Stage::Motion))
     }
 
     fn run_stage(&mut self, stage: Stage) -> Result<(), PipelineError> {
-        let missing = |s: Stage| failed(s)("an earlier stage left no result".into());
         match stage {
-            Stage::Affect => {
-                let estimate = self.text_affect.estimate(&self.learner_text);
-                let affect = match self.overrides.affect {
-                    Some(a) => {
-                        Policy::validate_sample(&a, 0)
-                            .map_err(|e| failed(Stage::Affect)(e.to_string()))?;
-                        (a, true)
-                    }
-                    None => (estimate.sample, false),
-                };
-                self.partial.text_affect = Some(estimate);
-                self.partial.affect = Some(affect);
-            }
-            Stage::Policy => {
-                let (sample, _) = self.partial.affect.ok_or_else(|| missing(stage))?;
-                let mut policy = self.history.clone();
-                let mut decision = policy.step(sample);
-                if let Some(act) = self.overrides.act
-                    && act != decision.act
-                {
-                    decision.reason = format!(
-                        "chosen by hand; the policy would say {} ({})",
-                        decision.act.name(),
-                        decision.reason
-                    );
-                    decision.act = act;
-                    decision.rule = "override: chosen by hand";
-                }
-                self.partial.decision = Some(decision);
-            }
-            Stage::Reasoning => {
-                let plan = match &self.overrides.plan {
-                    Some(p) => p.clone(),
-                    None => {
-                        let decision = self
-                            .partial
-                            .decision
-                            .as_ref()
-                            .ok_or_else(|| missing(stage))?;
-                        let request = Request {
-                            act: decision.act,
-                            learner_text: tail_chars(&self.learner_text, REASONER_TEXT_LIMIT),
-                            topic: self.config.topic.clone(),
-                            valence: decision.state.valence,
-                            arousal: decision.state.arousal,
-                        };
-                        let seed = self.config.reasoner_seed;
-                        match &self.config.reasoner {
-                            ReasonerChoice::Template => TemplateReasoner::new(seed).plan(&request),
-                            ReasonerChoice::Llm(c) => {
-                                LlmReasoner::new(c.clone(), seed).plan(&request)
-                            }
-                        }
-                    }
-                };
-                plan.validate()
-                    .map_err(|e| failed(Stage::Reasoning)(e.to_string()))?;
-                self.partial.plan = Some(plan);
-            }
-            Stage::Speech => {
-                let plan = self.partial.plan.as_ref().ok_or_else(|| missing(stage))?;
-                let key = (self.config.tts.voice.clone(), plan.speech.clone());
-                let utterance = match self.speech_cache.get(&key) {
-                    Some(u) => {
-                        self.log.cached.push(stage);
-                        u.clone()
-                    }
-                    None => {
-                        let u = self
-                            .config
-                            .tts
-                            .synthesize(&plan.speech)
-                            .map_err(|e| failed(Stage::Speech)(e.to_string()))?;
-                        bounded_insert(&mut self.speech_cache, key, u.clone());
-                        u
-                    }
-                };
-                self.partial.utterance = Some(utterance);
-            }
-            Stage::Features => {
-                let plan = self.partial.plan.as_ref().ok_or_else(|| missing(stage))?;
-                let utterance = self
-                    .partial
-                    .utterance
-                    .as_ref()
-                    .ok_or_else(|| missing(stage))?;
-                let key = format!(
-                    "{}\u{0}{}",
-                    self.config.tts.voice,
-                    serde_json::to_string(&(&plan.act, &plan.segments)).unwrap_or_default()
-                );
-                let conditions = match self.feature_cache.get(&key) {
-                    Some(c) => {
-                        self.log.cached.push(stage);
-                        c.clone()
-                    }
-                    None => {
-                        let c = Conditions::from_plan(
-                            plan,
-                            utterance,
-                            self.text_affect.vectors(),
-                            self.model.meta.representation.fps,
-                        )
-                        .map_err(|e| failed(Stage::Features)(e.to_string()))?;
-                        bounded_insert(&mut self.feature_cache, key, c.clone());
-                        c
-                    }
-                };
-                self.partial.conditions = Some(conditions);
-            }
-            Stage::Motion => {
-                let conditions = self
-                    .partial
-                    .conditions
-                    .as_ref()
-                    .ok_or_else(|| missing(stage))?;
-                let err =
-                    |e: crate::diffusion::DiffusionError| failed(Stage::Motion)(e.to_string());
-                let rows = self
-                    .model
-                    .generate(conditions, None, &self.config.sample)
-                    .map_err(err)?;
-                let clip = self.model.to_clip(&rows).map_err(err)?;
-                self.partial.motion = Some((rows, clip));
-            }
-            Stage::Retarget => {
-                let (_, clip) = self.partial.motion.as_ref().ok_or_else(|| missing(stage))?;
-                let retargeter =
-                    retargeter_for(&mut self.retargeter, &self.nao, &self.config.retarget, clip)?;
-                let result = retargeter
-                    .retarget(clip)
-                    .map_err(|e| failed(Stage::Retarget)(e.to_string()))?;
-                self.partial.retargeted = Some(result);
-            }
+            Stage::Affect => self.run_affect(),
+            Stage::Policy => self.run_policy(),
+            Stage::Reasoning => self.run_reasoning(),
+            Stage::Speech => self.run_speech(),
+            Stage::Features => self.run_features(),
+            Stage::Motion => self.run_motion(),
+            Stage::Retarget => self.run_retarget(),
         }
+    }
+
+    /// The text estimate of the learner's words, and the affect the policy sees: the
+    /// override, checked, where there is one, else the estimate.
+    fn run_affect(&mut self) -> Result<(), PipelineError> {
+        let estimate = self.text_affect.estimate(&self.learner_text);
+        let affect = match self.overrides.affect {
+            Some(a) => {
+                Policy::validate_sample(&a, 0).map_err(failed(Stage::Affect))?;
+                (a, true)
+            }
+            None => (estimate.sample, false),
+        };
+        self.partial.text_affect = Some(estimate);
+        self.partial.affect = Some(affect);
         Ok(())
+    }
+
+    /// The policy's decision on the current sentence, evaluated on a copy of the history
+    /// (see [`Session::commit_turn`]); an act chosen by hand replaces the policy's.
+    fn run_policy(&mut self) -> Result<(), PipelineError> {
+        let (sample, _) = self.partial.affect.ok_or_else(missing(Stage::Policy))?;
+        let mut policy = self.history.clone();
+        let mut decision = policy.step(sample);
+        if let Some(act) = self.overrides.act
+            && act != decision.act
+        {
+            decision.reason = format!(
+                "chosen by hand; the policy would say {} ({})",
+                decision.act.name(),
+                decision.reason
+            );
+            decision.act = act;
+            decision.rule = "override: chosen by hand";
+        }
+        self.partial.decision = Some(decision);
+        Ok(())
+    }
+
+    /// The plan: the override where there is one, else the reasoner's for the decision;
+    /// either way it must pass validation.
+    fn run_reasoning(&mut self) -> Result<(), PipelineError> {
+        let plan = match &self.overrides.plan {
+            Some(p) => p.clone(),
+            None => {
+                let decision = self
+                    .partial
+                    .decision
+                    .as_ref()
+                    .ok_or_else(missing(Stage::Reasoning))?;
+                let request = Request {
+                    act: decision.act,
+                    learner_text: tail_chars(&self.learner_text, REASONER_TEXT_LIMIT),
+                    topic: self.config.topic.clone(),
+                    valence: decision.state.valence,
+                    arousal: decision.state.arousal,
+                };
+                let seed = self.config.reasoner_seed;
+                match &self.config.reasoner {
+                    ReasonerChoice::Template => TemplateReasoner::new(seed).plan(&request),
+                    ReasonerChoice::Llm(c) => LlmReasoner::new(c.clone(), seed).plan(&request),
+                }
+            }
+        };
+        plan.validate().map_err(failed(Stage::Reasoning))?;
+        self.partial.plan = Some(plan);
+        Ok(())
+    }
+
+    /// The plan's speech, from the cache when the same voice has said the same words.
+    fn run_speech(&mut self) -> Result<(), PipelineError> {
+        let stage = Stage::Speech;
+        let plan = self.partial.plan.as_ref().ok_or_else(missing(stage))?;
+        let key = (self.config.tts.voice.clone(), plan.speech.clone());
+        let utterance = match self.speech_cache.get(&key) {
+            Some(u) => {
+                self.log.cached.push(stage);
+                u.clone()
+            }
+            None => {
+                let u = self
+                    .config
+                    .tts
+                    .synthesize(&plan.speech)
+                    .map_err(failed(stage))?;
+                bounded_insert(&mut self.speech_cache, key, u.clone());
+                u
+            }
+        };
+        self.partial.utterance = Some(utterance);
+        Ok(())
+    }
+
+    /// The diffusion conditions of the plan and its speech, from the cache when the voice,
+    /// the act and the segments are the same.
+    fn run_features(&mut self) -> Result<(), PipelineError> {
+        let stage = Stage::Features;
+        let plan = self.partial.plan.as_ref().ok_or_else(missing(stage))?;
+        let utterance = self.partial.utterance.as_ref().ok_or_else(missing(stage))?;
+        let key = format!(
+            "{}\u{0}{}",
+            self.config.tts.voice,
+            serde_json::to_string(&(&plan.act, &plan.segments)).unwrap_or_default()
+        );
+        let conditions = match self.feature_cache.get(&key) {
+            Some(c) => {
+                self.log.cached.push(stage);
+                c.clone()
+            }
+            None => {
+                let c = Conditions::from_plan(
+                    plan,
+                    utterance,
+                    self.text_affect.vectors(),
+                    self.model.meta.representation.fps,
+                )
+                .map_err(failed(stage))?;
+                bounded_insert(&mut self.feature_cache, key, c.clone());
+                c
+            }
+        };
+        self.partial.conditions = Some(conditions);
+        Ok(())
+    }
+
+    /// The generated motion and its clip on the model's skeleton.
+    fn run_motion(&mut self) -> Result<(), PipelineError> {
+        let stage = Stage::Motion;
+        let conditions = self
+            .partial
+            .conditions
+            .as_ref()
+            .ok_or_else(missing(stage))?;
+        let rows = self
+            .model
+            .generate(conditions, None, &self.config.sample)
+            .map_err(failed(stage))?;
+        let clip = self.model.to_clip(&rows).map_err(failed(stage))?;
+        self.partial.motion = Some((rows, clip));
+        Ok(())
+    }
+
+    /// The motion on NAO within its limits.
+    fn run_retarget(&mut self) -> Result<(), PipelineError> {
+        let (_, clip) = self
+            .partial
+            .motion
+            .as_ref()
+            .ok_or_else(missing(Stage::Retarget))?;
+        let retargeter =
+            retargeter_for(&mut self.retargeter, &self.nao, &self.config.retarget, clip)?;
+        let result = retargeter.retarget(clip).map_err(failed(Stage::Retarget))?;
+        self.partial.retargeted = Some(result);
+        Ok(())
+    }
+}
+
+/// The error of a `stage` that found the output of the stage before it missing, for
+/// `ok_or_else`.
+fn missing(stage: Stage) -> impl Fn() -> PipelineError {
+    move || failed(stage)(StageError::MissingInput)
+}
+
+/// The state of [`Session::run_streaming`] between windows: the models and the safety layer
+/// it runs on, and everything the windows so far have produced.
+struct WindowStream<'a> {
+    model: &'a RapidMotion,
+    nao: &'a Nao,
+    retargeter: &'a Retargeter,
+    enforcer: LimitEnforcer,
+    /// The robot's posture before the first window.
+    from: [f64; 14],
+    frame_time: f64,
+    speed_fraction: f64,
+    /// When the run started (windows report their readiness from it).
+    started: Instant,
+    /// BVH channel values of every frame decoded so far.
+    values: Vec<f64>,
+    /// The last decoded BVH frame (the next piece's Euler branches continue it).
+    last_frame: Option<Vec<f64>>,
+    /// Raw (before the limits) and safe postures of every frame so far.
+    raw_all: Vec<[f64; 14]>,
+    safe_all: Vec<[f64; 14]>,
+    /// The error that stopped the stream, if one did.
+    failure: Option<PipelineError>,
+    /// Time spent decoding, retargeting and checking windows.
+    retarget_time: Duration,
+    /// The next window's index.
+    index: usize,
+    /// Whether `on_window` stopped the stream.
+    stopped: bool,
+}
+
+impl WindowStream<'_> {
+    /// Handles the final rows of one generated window (frames from `first_frame`): decodes,
+    /// retargets and checks them, and hands the safe window to `on_window`. Breaks on a
+    /// failure (kept in `failure`) or when `on_window` breaks.
+    fn on_rows(
+        &mut self,
+        first_frame: usize,
+        rows: &[f32],
+        on_window: &mut dyn FnMut(&StreamedWindow) -> ControlFlow<()>,
+    ) -> ControlFlow<()> {
+        let t = Instant::now();
+        let (piece, raw, mut window) = match self.safe_window(first_frame, rows) {
+            Ok(done) => done,
+            Err(e) => {
+                self.failure = Some(e);
+                return ControlFlow::Break(());
+            }
+        };
+        self.last_frame = piece.frames().last().map(<[f64]>::to_vec);
+        self.values.extend_from_slice(piece.values());
+        self.raw_all.extend_from_slice(&raw);
+        self.safe_all.extend_from_slice(&window.angles);
+        self.index += 1;
+        self.retarget_time += t.elapsed();
+        window.ready_after = self.started.elapsed();
+        let flow = on_window(&window);
+        self.stopped |= flow.is_break();
+        flow
+    }
+
+    /// The decoded piece of `rows`, its raw NAO postures and the window of safe postures,
+    /// checked from the posture before it.
+    fn safe_window(
+        &mut self,
+        first_frame: usize,
+        rows: &[f32],
+    ) -> Result<(Clip, Vec<[f64; 14]>, StreamedWindow), PipelineError> {
+        let piece = self
+            .model
+            .to_clip_after(rows, self.last_frame.as_deref())
+            .map_err(failed(Stage::Motion))?;
+        let raw = self
+            .retargeter
+            .raw_angles_after(&piece, self.raw_all.last().copied().unwrap_or([0.0; 14]));
+        let before = self.enforcer.last().unwrap_or(self.from);
+        let window = StreamedWindow {
+            index: self.index,
+            first_frame,
+            frame_time: self.frame_time,
+            angles: raw.iter().map(|r| self.enforcer.push(r)).collect(),
+            ready_after: Duration::ZERO,
+        };
+        let trajectory = window.trajectory(self.speed_fraction)?;
+        if let Some(v) = check_continuation(self.nao, before, &trajectory, 1.0).first() {
+            let what = format!(
+                "window {} key {}: {} {}",
+                self.index, v.key, v.joint, v.what
+            );
+            return Err(failed(Stage::Retarget)(StageError::UnsafeMotion(what)));
+        }
+        Ok((piece, raw, window))
     }
 }
 
@@ -776,15 +933,14 @@ fn retargeter_for<'a>(
     config: &RetargetConfig,
     clip: &Clip,
 ) -> Result<&'a Retargeter, PipelineError> {
-    let err = |e: String| failed(Stage::Retarget)(e);
     if slot.is_none() {
-        let roles = detect_family(clip.skeleton()).map_err(|e| err(e.to_string()))?;
+        let roles = detect_family(clip.skeleton()).map_err(failed(Stage::Retarget))?;
         let built = Retargeter::new(nao.clone(), clip.skeleton(), roles, config.clone())
-            .map_err(|e| err(e.to_string()))?;
+            .map_err(failed(Stage::Retarget))?;
         *slot = Some(built);
     }
     slot.as_ref()
-        .ok_or_else(|| err("no retargeter for the model's skeleton".into()))
+        .ok_or_else(|| failed(Stage::Retarget)(StageError::NoRetargeter))
 }
 
 /// The last `limit` characters of a text, starting at a word boundary where one is near.
