@@ -968,6 +968,29 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_stage_error_reads_as_before_and_keeps_its_cause() {
+        use std::error::Error;
+        let cause = Policy::validate_sample(&AffectSample::new(3.0, 0.5), 0).unwrap_err();
+        let text = cause.to_string();
+        let e = failed(Stage::Affect)(cause);
+        assert_eq!(e.to_string(), format!("affect stage: {text}"));
+        assert!(matches!(
+            e.cause,
+            StageError::Policy(PolicyError::Input { index: 0, .. })
+        ));
+        assert!(e.source().is_none(), "the cause's text is not repeated");
+        let io = MotionError::Io {
+            file: "x.bvh".into(),
+            source: std::io::Error::other("gone"),
+        };
+        let e = failed(Stage::Motion)(io);
+        let chain: Vec<String> = std::iter::successors(Some(&e as &dyn Error), |&e| e.source())
+            .map(|e| e.to_string())
+            .collect();
+        assert_eq!(chain, ["motion stage: x.bvh: gone", "gone"]);
+    }
+
+    #[test]
     fn the_tail_of_a_long_text_is_cut_at_a_word() {
         let text = "word ".repeat(500);
         let tail = tail_chars(&text, 100);
