@@ -10,79 +10,24 @@
 use super::CorpusError;
 use super::beat::{BeatReport, visit_beat};
 use super::labels::ActPatterns;
-use crate::motion::fk::local_transform;
-use crate::motion::rotation::{
-    EulerOrder, nearest_equivalent_euler, quat_from_6d, quat_to_6d, quat_to_euler,
-};
+use crate::acts::{ACTS, TeachingAct, main_act, one_hot};
+use crate::motion::gesture;
 use crate::motion::{Clip, Skeleton, write_bvh};
-use crate::policy::TeachingAct;
-use crate::reasoning::{ACTS, main_act, one_hot};
 use crate::rng::Rng;
 use crate::speech::{FeatureParams, WordVectors, features, text_features};
 use hdf5::types::VarLenUnicode;
-use serde::{Deserialize, Serialize};
 use std::path::Path;
+
+// The gesture representation lives in `crate::motion::gesture`; these paths stay for
+// existing callers.
+pub use crate::motion::gesture::{
+    GESTURE_JOINTS, Representation, encode_gesture, gesture_joint_indices,
+};
 
 /// Format name stored in packed files.
 pub const FORMAT: &str = "rgvlmd-corpus";
 /// Format version stored in packed files.
 pub const VERSION: u32 = 1;
-
-/// The upper-body joints a gesture is made of, parents before children (BEAT names).
-pub const GESTURE_JOINTS: [&str; 16] = [
-    "Hips",
-    "Spine",
-    "Spine1",
-    "Spine2",
-    "Spine3",
-    "Neck",
-    "Neck1",
-    "Head",
-    "RightShoulder",
-    "RightArm",
-    "RightForeArm",
-    "RightHand",
-    "LeftShoulder",
-    "LeftArm",
-    "LeftForeArm",
-    "LeftHand",
-];
-
-/// What the gesture arrays hold.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Representation {
-    /// Frames per second.
-    pub fps: f64,
-    /// Joints, in column order: 6 columns each (the first two columns of the local rotation
-    /// matrix), then 3 root-position columns.
-    pub joints: Vec<String>,
-    /// Rotation encoding.
-    pub rotation: String,
-    /// Root motion encoding.
-    pub root: String,
-    /// Columns of `audio`, by block.
-    pub audio: Vec<(String, usize)>,
-    /// Columns of `text`, by block.
-    pub text: Vec<(String, usize)>,
-    /// Act order of `act_clip` and `act_frames`.
-    pub acts: Vec<String>,
-}
-
-impl Representation {
-    /// Gesture columns.
-    pub fn gesture_dim(&self) -> usize {
-        self.joints.len() * 6 + 3
-    }
-    /// Audio columns.
-    pub fn audio_dim(&self) -> usize {
-        self.audio.iter().map(|b| b.1).sum()
-    }
-    /// Text columns.
-    pub fn text_dim(&self) -> usize {
-        self.text.iter().map(|b| b.1).sum()
-    }
-}
 
 /// One packed clip.
 #[derive(Debug, Clone, PartialEq)]
@@ -120,42 +65,19 @@ pub struct PackedCorpus {
     pub clips: Vec<PackedClip>,
 }
 
-/// The gesture rows of a clip: local 6D rotations of the gesture joints and the root position
-/// relative to the first frame.
-pub fn encode_gesture(clip: &Clip, joints: &[usize]) -> Vec<f32> {
-    let skeleton = clip.skeleton();
-    let root = joints.first().copied().unwrap_or(0);
-    let origin = clip
-        .frame(0)
-        .map(|f| local_transform(skeleton, root, f).0)
-        .unwrap_or_default();
-    let mut out = Vec::with_capacity(clip.frame_count() * (joints.len() * 6 + 3));
-    for frame in clip.frames() {
-        for &j in joints {
-            let (_, q) = local_transform(skeleton, j, frame);
-            out.extend(quat_to_6d(q).map(|v| v as f32));
-        }
-        let (p, _) = local_transform(skeleton, root, frame);
-        out.extend((p - origin).to_array().map(|v| v as f32));
-    }
-    out
-}
-
-/// The inverse of [`encode_gesture`]: a clip on `skeleton` whose gesture joints take the
-/// rotations of `rows` (`frames x (joints x 6 + 3)`, unnormalised) and whose root moves by the
-/// last three columns; every other joint keeps its rest pose.
+/// [`gesture::decode_gesture`] with the corpus's error type (kept for callers that convert
+/// corpus errors).
 pub fn decode_gesture(
     skeleton: &Skeleton,
     joints: &[usize],
     rows: &[f32],
     frame_time: f64,
 ) -> Result<Clip, CorpusError> {
-    decode_gesture_after(skeleton, joints, rows, frame_time, None)
+    Ok(gesture::decode_gesture(skeleton, joints, rows, frame_time)?)
 }
 
-/// [`decode_gesture`] of frames that continue `previous` (the last decoded BVH frame, channel
-/// values): Euler angles stay on the branch nearest the previous frame's, so decoding a motion
-/// piece by piece gives the same clip as decoding it whole.
+/// [`gesture::decode_gesture_after`] with the corpus's error type (kept for callers that
+/// convert corpus errors).
 pub fn decode_gesture_after(
     skeleton: &Skeleton,
     joints: &[usize],
@@ -163,64 +85,9 @@ pub fn decode_gesture_after(
     frame_time: f64,
     previous: Option<&[f64]>,
 ) -> Result<Clip, CorpusError> {
-    let dm = joints.len() * 6 + 3;
-    if rows.is_empty() || !rows.len().is_multiple_of(dm) {
-        return Err(CorpusError::Layout {
-            path: "generated motion".into(),
-            message: format!("{} values are not whole frames of {dm} columns", rows.len()),
-        });
-    }
-    let rest = skeleton.rest_frame();
-    let root = joints.first().copied().unwrap_or(0);
-    let origin = local_transform(skeleton, root, &rest).0;
-    let mut values: Vec<f64> = Vec::with_capacity(rows.len() / dm * rest.len());
-    let mut previous: Option<Vec<f64>> = previous.map(<[f64]>::to_vec);
-    for row in rows.chunks(dm) {
-        let mut frame = rest.clone();
-        for (g, &j) in joints.iter().enumerate() {
-            let v: [f64; 6] = std::array::from_fn(|k| row[g * 6 + k] as f64);
-            let q = quat_from_6d(v);
-            let joint = &skeleton.joints()[j];
-            let start = skeleton.channel_start(j);
-            let rotations: Vec<usize> = (0..joint.channels.len())
-                .filter(|&k| joint.channels[k].is_rotation())
-                .collect();
-            if rotations.len() != 3 {
-                return Err(CorpusError::Layout {
-                    path: "skeleton".into(),
-                    message: format!(
-                        "joint {} has {} rotation channels, decoding needs 3",
-                        joint.name,
-                        rotations.len()
-                    ),
-                });
-            }
-            let order = EulerOrder::from_channels([0, 1, 2].map(|k| joint.channels[rotations[k]]))
-                .ok_or_else(|| CorpusError::Layout {
-                    path: "skeleton".into(),
-                    message: format!("joint {} has repeated rotation axes", joint.name),
-                })?;
-            let mut angles = quat_to_euler(order, q);
-            if let Some(prev) = &previous {
-                let reference = [0, 1, 2].map(|k| prev[start + rotations[k]].to_radians());
-                angles = nearest_equivalent_euler(order, angles, reference);
-            }
-            for k in 0..3 {
-                frame[start + rotations[k]] = angles[k].to_degrees();
-            }
-        }
-        let delta = glam::DVec3::new(row[dm - 3] as f64, row[dm - 2] as f64, row[dm - 1] as f64);
-        let root_joint = &skeleton.joints()[root];
-        let start = skeleton.channel_start(root);
-        for (k, c) in root_joint.channels.iter().enumerate() {
-            if !c.is_rotation() {
-                frame[start + k] = origin[c.axis()] + delta[c.axis()];
-            }
-        }
-        values.extend_from_slice(&frame);
-        previous = Some(frame);
-    }
-    Ok(Clip::new(skeleton.clone(), frame_time, values)?)
+    Ok(gesture::decode_gesture_after(
+        skeleton, joints, rows, frame_time, previous,
+    )?)
 }
 
 /// The speech condition of an utterance, frame by frame.
@@ -261,14 +128,6 @@ pub fn speech_rows(
         text: t.rows.into_iter().flatten().collect(),
         missing: t.missing,
     })
-}
-
-/// Indices of the gesture joints in a skeleton, or the first missing name.
-pub fn gesture_joint_indices(skeleton: &Skeleton) -> Result<Vec<usize>, String> {
-    GESTURE_JOINTS
-        .iter()
-        .map(|n| skeleton.find(n).ok_or_else(|| n.to_string()))
-        .collect()
 }
 
 /// Skeleton header of a clip (BVH with zero frames).
@@ -475,8 +334,41 @@ pub fn write_packed(path: &Path, corpus: &PackedCorpus) -> Result<(), CorpusErro
 /// difference named.
 pub fn read_packed(path: &Path) -> Result<PackedCorpus, CorpusError> {
     let err = h5(path);
-    let bad = |m: String| CorpusError::layout(path, m);
     let file = hdf5::File::open(path).map_err(&err)?;
+    let header = read_header(&file, path)?;
+    let mut names: Vec<usize> = file
+        .member_names()
+        .map_err(&err)?
+        .iter()
+        .filter_map(|n| n.parse().ok())
+        .collect();
+    names.sort_unstable();
+    let mut clips = Vec::with_capacity(names.len());
+    for i in names {
+        clips.push(read_packed_clip(&file, i, &header.representation, path)?);
+    }
+    Ok(PackedCorpus {
+        representation: header.representation,
+        skeleton_bvh: header.skeleton_bvh,
+        gesture_mean: header.gesture_mean,
+        gesture_std: header.gesture_std,
+        clips,
+    })
+}
+
+/// What a packed file's root attributes hold besides the format and version.
+struct PackedHeader {
+    representation: Representation,
+    skeleton_bvh: String,
+    gesture_mean: Vec<f32>,
+    gesture_std: Vec<f32>,
+}
+
+/// The root attributes of a packed file, checked: its format and version, the
+/// representation, and normalisation statistics of one value per gesture column.
+fn read_header(file: &hdf5::File, path: &Path) -> Result<PackedHeader, CorpusError> {
+    let err = h5(path);
+    let bad = |m: String| CorpusError::layout(path, m);
     let text = |name: &str| -> Result<String, CorpusError> {
         if !file.attr_names().map_err(&err)?.iter().any(|n| n == name) {
             return Err(bad(format!(
@@ -509,78 +401,80 @@ pub fn read_packed(path: &Path) -> Result<PackedCorpus, CorpusError> {
         file.attr(name).and_then(|a| a.read_raw()).map_err(&err)
     };
     let (gesture_mean, gesture_std) = (vec_attr("gesture_mean")?, vec_attr("gesture_std")?);
-    let (dm, da, dt) = (
-        representation.gesture_dim(),
-        representation.audio_dim(),
-        representation.text_dim(),
-    );
+    let dm = representation.gesture_dim();
     if gesture_mean.len() != dm || gesture_std.len() != dm {
         return Err(bad(format!(
             "normalisation statistics of {} columns for {dm} gesture columns",
             gesture_mean.len()
         )));
     }
-    let mut names: Vec<usize> = file
-        .member_names()
-        .map_err(&err)?
-        .iter()
-        .filter_map(|n| n.parse().ok())
-        .collect();
-    names.sort_unstable();
-    let mut clips = Vec::with_capacity(names.len());
-    for i in names {
-        let g = file.group(&i.to_string()).map_err(&err)?;
-        let read = |name: &str, cols: usize| -> Result<(usize, Vec<f32>), CorpusError> {
-            if !g.link_exists(name) {
-                return Err(bad(format!("clip {i} has no `{name}` dataset")));
-            }
-            let d = g.dataset(name).map_err(&err)?;
-            let shape = d.shape();
-            if shape.len() != 2 || shape[1] != cols {
-                return Err(bad(format!(
-                    "clip {i}: `{name}` has shape {shape:?}, expected (frames, {cols})"
-                )));
-            }
-            Ok((shape[0], d.read_raw().map_err(&err)?))
-        };
-        let (frames, gesture) = read("gesture", dm)?;
-        let (fa, audio) = read("audio", da)?;
-        let (ft, text) = read("text", dt)?;
-        let (fs, act_frames) = read("act_frames", ACTS)?;
-        if [fa, ft, fs].iter().any(|&f| f != frames) {
-            return Err(bad(format!(
-                "clip {i}: gesture, audio, text and act_frames have {frames}, {fa}, {ft} and {fs} frames"
-            )));
-        }
-        let act: Vec<f32> = g
-            .dataset("act_clip")
-            .and_then(|d| d.read_raw())
-            .map_err(&err)?;
-        let act_clip: [f32; ACTS] = act
-            .try_into()
-            .map_err(|_| bad(format!("clip {i}: act_clip is not {ACTS} values")))?;
-        let speaker_id: u32 = g
-            .dataset("speaker_id")
-            .and_then(|d| d.read_scalar())
-            .map_err(&err)?;
-        let stem: VarLenUnicode = g.attr("stem").and_then(|a| a.read_scalar()).map_err(&err)?;
-        clips.push(PackedClip {
-            stem: stem.as_str().to_string(),
-            speaker_id,
-            frames,
-            gesture,
-            audio,
-            text,
-            act_clip,
-            act_frames,
-        });
-    }
-    Ok(PackedCorpus {
+    Ok(PackedHeader {
         representation,
         skeleton_bvh,
         gesture_mean,
         gesture_std,
-        clips,
+    })
+}
+
+/// Clip `i` of a packed file: its arrays, each of the width `representation` gives and all
+/// of one frame count.
+fn read_packed_clip(
+    file: &hdf5::File,
+    i: usize,
+    representation: &Representation,
+    path: &Path,
+) -> Result<PackedClip, CorpusError> {
+    let err = h5(path);
+    let bad = |m: String| CorpusError::layout(path, m);
+    let (dm, da, dt) = (
+        representation.gesture_dim(),
+        representation.audio_dim(),
+        representation.text_dim(),
+    );
+    let g = file.group(&i.to_string()).map_err(&err)?;
+    let read = |name: &str, cols: usize| -> Result<(usize, Vec<f32>), CorpusError> {
+        if !g.link_exists(name) {
+            return Err(bad(format!("clip {i} has no `{name}` dataset")));
+        }
+        let d = g.dataset(name).map_err(&err)?;
+        let shape = d.shape();
+        if shape.len() != 2 || shape[1] != cols {
+            return Err(bad(format!(
+                "clip {i}: `{name}` has shape {shape:?}, expected (frames, {cols})"
+            )));
+        }
+        Ok((shape[0], d.read_raw().map_err(&err)?))
+    };
+    let (frames, gesture) = read("gesture", dm)?;
+    let (fa, audio) = read("audio", da)?;
+    let (ft, text) = read("text", dt)?;
+    let (fs, act_frames) = read("act_frames", ACTS)?;
+    if [fa, ft, fs].iter().any(|&f| f != frames) {
+        return Err(bad(format!(
+            "clip {i}: gesture, audio, text and act_frames have {frames}, {fa}, {ft} and {fs} frames"
+        )));
+    }
+    let act: Vec<f32> = g
+        .dataset("act_clip")
+        .and_then(|d| d.read_raw())
+        .map_err(&err)?;
+    let act_clip: [f32; ACTS] = act
+        .try_into()
+        .map_err(|_| bad(format!("clip {i}: act_clip is not {ACTS} values")))?;
+    let speaker_id: u32 = g
+        .dataset("speaker_id")
+        .and_then(|d| d.read_scalar())
+        .map_err(&err)?;
+    let stem: VarLenUnicode = g.attr("stem").and_then(|a| a.read_scalar()).map_err(&err)?;
+    Ok(PackedClip {
+        stem: stem.as_str().to_string(),
+        speaker_id,
+        frames,
+        gesture,
+        audio,
+        text,
+        act_clip,
+        act_frames,
     })
 }
 
