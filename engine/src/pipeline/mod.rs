@@ -389,6 +389,26 @@ impl Session {
         }
     }
 
+    /// Sets the retargeting settings (retargeting only); they must pass validation.
+    pub fn set_retarget_config(&mut self, config: RetargetConfig) -> Result<(), PipelineError> {
+        config
+            .validate()
+            .map_err(|e| failed(Stage::Retarget)(e.to_string()))?;
+        if config != self.config.retarget {
+            self.config.retarget = config;
+            self.retargeter = None;
+            self.invalidate(Stage::Retarget);
+        }
+        Ok(())
+    }
+
+    /// Retargets to another robot from now on (retargeting only).
+    pub fn set_nao(&mut self, nao: Nao) {
+        self.nao = nao;
+        self.retargeter = None;
+        self.invalidate(Stage::Retarget);
+    }
+
     /// Sets the reasoner's seed (a new wording of the same act).
     pub fn set_reasoner_seed(&mut self, seed: u64) {
         if seed != self.config.reasoner_seed {
