@@ -65,7 +65,9 @@ fn play_pause_and_frame_steps_move_the_timeline() {
 fn regeneration_runs_in_the_background_and_keeps_the_old_result() {
     let mut h = harness(Some(sample()));
     let before = h.state().loaded.as_ref().unwrap().result.clone();
-    h.state_mut().config.speed_fraction = 0.2;
+    let mut config = h.state().retarget_config().clone();
+    config.speed_fraction = 0.2;
+    h.state_mut().set_retarget_config(config);
     h.state_mut().regenerate();
     assert!(h.state().busy());
     assert!(
@@ -169,6 +171,11 @@ fn releasing_the_valence_slider_regenerates_a_new_act_and_motion() {
     h.run_steps(2);
     let first = h.state().generated.clone().expect("a first gesture");
     assert_eq!(first.decision.act, engine::policy::TeachingAct::SlowDown);
+    assert_eq!(
+        h.state().retargetings(),
+        1,
+        "the first gesture, retargeted once"
+    );
     let first_clip = h.state().loaded.as_ref().unwrap().clip.clone();
     h.get_by_label_contains("act: slow_down (regulation");
 
@@ -218,6 +225,29 @@ fn releasing_the_valence_slider_regenerates_a_new_act_and_motion() {
         second.decision.rule
     ));
     assert!(h.state().last_regeneration.is_some());
+    assert_eq!(
+        h.state().retargetings(),
+        2,
+        "the release retargeted the new gesture once (by the session, not again by the studio)"
+    );
+
+    // A retargeting change on the generated gesture reruns the session's retarget stage, once.
+    let mut config = h.state().retarget_config().clone();
+    config.speed_fraction = 0.3;
+    h.state_mut().set_retarget_config(config);
+    h.state_mut().regenerate();
+    h.state_mut().wait_for_generation();
+    h.run_steps(2);
+    assert_eq!(h.state().retargetings(), 3);
+    let loaded = h.state().loaded.as_ref().unwrap();
+    assert!(loaded.generated);
+    assert_eq!(
+        loaded.clip.values(),
+        second_clip.values(),
+        "the same motion"
+    );
+    assert_eq!(loaded.result.trajectory.speed_fraction(), 0.3);
+    h.get_by_label_contains("ran: retarget ");
 
     // Export writes the BVH, the NAO files and a screenshot.
     let dir = tempfile::tempdir().unwrap();

@@ -1,0 +1,69 @@
+//! Export of the motion on screen: the BVH, the NAO files (within the session's robot's
+//! limits) and a screenshot of the side-by-side view.
+
+use std::path::{Path, PathBuf};
+
+use engine::robot::{ExportFormat, export_file};
+
+use super::state::State;
+use crate::render::Renderer;
+
+/// Draws the export row: a folder and the button.
+pub fn export_ui(state: &mut State, renderer: Option<&mut Renderer>, ui: &mut egui::Ui) {
+    ui.horizontal(|ui| {
+        let label = ui.label("export to");
+        ui.add(egui::TextEdit::singleline(&mut state.export_dir).desired_width(120.0))
+            .labelled_by(label.id);
+        if ui.button("Export").clicked() {
+            let dir = PathBuf::from(state.export_dir.trim());
+            match export(state, renderer, &dir) {
+                Ok(files) => {
+                    state.export_status = Some(format!(
+                        "exported {} files to {}",
+                        files.len(),
+                        dir.display()
+                    ));
+                }
+                Err(e) => state.message = Some(e),
+            }
+        }
+    });
+    if let Some(status) = &state.export_status {
+        ui.small(status);
+    }
+}
+
+/// Writes the motion on screen as BVH, NAO exports and (with a renderer) a screenshot into
+/// `dir`; returns the files written.
+pub fn export(
+    state: &mut State,
+    renderer: Option<&mut Renderer>,
+    dir: &Path,
+) -> Result<Vec<PathBuf>, String> {
+    let Some(l) = state.loaded.clone() else {
+        return Err("nothing to export: open or generate a clip first".into());
+    };
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let bvh = dir.join("gesture.bvh");
+    engine::motion::write_bvh_file(&l.clip, &bvh).map_err(|e| e.to_string())?;
+    let mut written = vec![bvh];
+    for (name, format) in [
+        ("nao.json", ExportFormat::Naoqi),
+        ("nao_bezier.json", ExportFormat::Bezier),
+        ("nao.py", ExportFormat::Python),
+    ] {
+        let path = dir.join(name);
+        export_file(state.nao(), &l.result.trajectory, format, &path).map_err(|e| e.to_string())?;
+        written.push(path);
+    }
+    let views = state.views();
+    if let Some(renderer) = renderer {
+        let image = renderer
+            .render(&views, 1280, 720)
+            .map_err(|e| e.to_string())?;
+        let path = dir.join("screenshot.png");
+        crate::render::cli::save_png(&image, &path).map_err(|e| format!("{e:#}"))?;
+        written.push(path);
+    }
+    Ok(written)
+}

@@ -1,0 +1,155 @@
+//! The generation controls: the learner's sentence, the act, the sampling knobs, the plan's
+//! segment acts, and what the last generation decided. A released control asks for new motion.
+
+use engine::policy::TeachingAct;
+
+use super::jobs::Generated;
+use super::state::State;
+use super::widgets::released;
+
+/// Draws the generation controls.
+pub fn generation_ui(state: &mut State, ui: &mut egui::Ui) {
+    ui.heading("Gesture generation");
+    let mut changed = sentence_and_act_ui(state, ui);
+    changed |= sampling_ui(state, ui);
+    if let Some(generated) = state.generated.clone() {
+        changed |= decided_ui(state, &generated, ui);
+    }
+    if let Some(t) = state.last_regeneration {
+        ui.small(format!(
+            "release to new motion: {:.0} ms",
+            t.as_secs_f64() * 1000.0
+        ));
+    }
+    ui.horizontal(|ui| {
+        if ui.button("Generate").clicked() {
+            changed = true;
+        }
+        if state.generating() {
+            ui.spinner();
+        }
+    });
+    if changed {
+        let new_sentence = state
+            .shown_settings()
+            .is_some_and(|s| s.text != state.generation.text);
+        let g = &mut state.generation;
+        if g.plan
+            .as_ref()
+            .is_some_and(|p| g.act.is_some_and(|a| a != p.act) || new_sentence)
+        {
+            // A new act or sentence asks for a new plan.
+            g.plan = None;
+        }
+        state.request_generation();
+    }
+}
+
+/// The learner's sentence (a change counts when the box loses focus) and the act; returns
+/// whether either changed.
+fn sentence_and_act_ui(state: &mut State, ui: &mut egui::Ui) -> bool {
+    let mut changed = false;
+    let label = ui.label("learner says");
+    let edit = ui
+        .add(egui::TextEdit::multiline(&mut state.generation.text).desired_rows(2))
+        .labelled_by(label.id);
+    if edit.lost_focus() {
+        changed |= state
+            .shown_settings()
+            .is_none_or(|s| s.text != state.generation.text);
+    }
+    let g = &mut state.generation;
+    let act_name = g.act.map_or("policy decides", |a| a.name());
+    egui::ComboBox::from_label("teaching act")
+        .selected_text(act_name)
+        .show_ui(ui, |ui| {
+            changed |= ui
+                .selectable_value(&mut g.act, None, "policy decides")
+                .clicked();
+            for act in TeachingAct::ALL {
+                changed |= ui
+                    .selectable_value(&mut g.act, Some(act), act.name())
+                    .clicked();
+            }
+        });
+    changed
+}
+
+/// The sampling knobs; returns whether one was released.
+fn sampling_ui(state: &mut State, ui: &mut egui::Ui) -> bool {
+    let o = &mut state.generation.sample;
+    let mut knob_released = false;
+    let mut watch = |r: egui::Response| {
+        knob_released |= released(&r);
+    };
+    watch(ui.add(egui::Slider::new(&mut o.steps, 1..=50).text("DDIM steps")));
+    watch(ui.add(egui::Slider::new(&mut o.guidance, 1.0..=8.0).text("guidance")));
+    let mut lambda_c = o.lambda_c.unwrap_or(1.0);
+    let mut lambda_f = o.lambda_f.unwrap_or(1.0);
+    let rc = ui.add(egui::Slider::new(&mut lambda_c, 0.0..=3.0).text("lambda_c (clip act)"));
+    let rf = ui.add(egui::Slider::new(&mut lambda_f, 0.0..=3.0).text("lambda_f (frame act)"));
+    if rc.changed() {
+        o.lambda_c = Some(lambda_c);
+    }
+    if rf.changed() {
+        o.lambda_f = Some(lambda_f);
+    }
+    watch(rc);
+    watch(rf);
+    watch(ui.add(egui::Slider::new(&mut o.seed, 0..=99).text("noise seed")));
+    knob_released
+}
+
+/// What the last generation decided: the act, the plan's segments (each act editable: an
+/// edited plan), the stages that ran; returns whether the plan was edited.
+fn decided_ui(state: &mut State, generated: &Generated, ui: &mut egui::Ui) -> bool {
+    ui.label(format!(
+        "act: {} ({})",
+        generated.decision.act.name(),
+        generated.decision.rule
+    ));
+    ui.small("plan segments (change an act to edit the schedule):");
+    let mut plan = state
+        .generation
+        .plan
+        .clone()
+        .unwrap_or(generated.plan.clone());
+    let mut edited = false;
+    for (i, segment) in plan.segments.iter_mut().enumerate() {
+        ui.horizontal(|ui| {
+            egui::ComboBox::from_id_salt(("segment act", i))
+                .selected_text(segment.act.name())
+                .width(90.0)
+                .show_ui(ui, |ui| {
+                    for act in TeachingAct::ALL {
+                        edited |= ui
+                            .selectable_value(&mut segment.act, act, act.name())
+                            .clicked();
+                    }
+                });
+            ui.small(&segment.text);
+        });
+    }
+    if edited {
+        // The clip act must be one of the segments' (plan validation): it follows the first
+        // segment when the edit removed it.
+        if !plan.segments.iter().any(|s| s.act == plan.act)
+            && let Some(first) = plan.segments.first()
+        {
+            plan.act = first.act;
+            // A hand-chosen act follows the edit (else the edit would be dropped for a plan of
+            // the chosen act).
+            if state.generation.act.is_some() {
+                state.generation.act = Some(plan.act);
+            }
+        }
+        state.generation.plan = Some(plan);
+    }
+    let stages: Vec<String> = generated
+        .stages
+        .iter()
+        .map(|(n, t)| format!("{n} {:.0} ms", t.as_secs_f64() * 1000.0))
+        .collect();
+    ui.small(format!("ran: {}", stages.join(", ")));
+    edited
+}

@@ -1,0 +1,53 @@
+//! Joint-limit warnings of the clip on screen: a summary per joint, then every event, each a
+//! button that jumps to its frame.
+
+use egui::Color32;
+use engine::robot::{LimitKind, UPPER_BODY};
+
+use super::state::State;
+
+/// Draws the warnings.
+pub fn warnings_ui(state: &mut State, ui: &mut egui::Ui) {
+    ui.heading("Joint-limit warnings");
+    let Some(l) = &state.loaded else { return };
+    let report = &l.result.report;
+    if report.is_clean() {
+        ui.label("The safety layer changed nothing.");
+        return;
+    }
+    for (name, frames, worst) in report.summary() {
+        ui.colored_label(
+            Color32::from_rgb(200, 30, 20),
+            format!("{name}: {frames} frames, up to {:.1}°", worst.to_degrees()),
+        );
+    }
+    let fps = l.clip.fps();
+    let mut jump = None;
+    egui::ScrollArea::vertical()
+        .max_height(180.0)
+        .show(ui, |ui| {
+            let mut last = None;
+            for e in &report.events {
+                if last == Some((e.frame, e.joint)) {
+                    continue;
+                }
+                last = Some((e.frame, e.joint));
+                let kind = match e.kind {
+                    LimitKind::Position => "range",
+                    LimitKind::Velocity => "speed",
+                    LimitKind::HeadCoupling => "coupling",
+                };
+                let text = format!(
+                    "{:>7.2}s {} {kind}",
+                    e.frame as f64 / fps,
+                    UPPER_BODY[e.joint]
+                );
+                if ui.small_button(text).clicked() {
+                    jump = Some(e.frame);
+                }
+            }
+        });
+    if let Some(frame) = jump {
+        state.seek(frame as f64 / fps);
+    }
+}
