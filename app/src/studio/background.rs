@@ -27,8 +27,8 @@ impl State {
     }
 
     /// Retargets the clip on screen again with the session's robot and settings, in the
-    /// background: a generated clip by the session (which reruns only its retarget stage), a
-    /// file's clip on its own.
+    /// background: a generated clip by the session (which reruns only the stages a change
+    /// touched: after a retargeting change, its retarget stage alone), a file's clip on its own.
     pub fn regenerate(&mut self) {
         let Some(loaded) = &self.loaded else { return };
         if loaded.generated {
