@@ -5,7 +5,7 @@
 #[path = "common/golden.rs"]
 mod golden;
 
-use app::render::{Renderer, cli::frame_views, cli::retarget_for_display, scene};
+use app::render::{Renderer, frames::frame_views, frames::retarget_for_display, scene};
 use engine::motion::{Clip, Proportions, beat_skeleton, read_bvh_file};
 use engine::robot::Nao;
 

@@ -4,7 +4,7 @@
 
 use std::hint::black_box;
 
-use app::render::{Renderer, cli::frame_views, cli::retarget_for_display};
+use app::render::{Renderer, frames::frame_views, frames::retarget_for_display};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use engine::motion::read_bvh_file;
 

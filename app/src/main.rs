@@ -6,7 +6,7 @@ fn main() -> std::process::ExitCode {
     let cli = app::cli::Cli::parse();
     match app::cli::run(cli) {
         Ok(()) => std::process::ExitCode::SUCCESS,
-        Err(error) => match error.downcast_ref::<app::play::Interrupted>() {
+        Err(error) => match error.downcast_ref::<app::qi_runner::Interrupted>() {
             // Stopped by Ctrl-C after a safe stop: the shell's convention for SIGINT.
             Some(stopped) => {
                 eprintln!("rgvlmd: {stopped}");

@@ -3,7 +3,7 @@
 //! sharing one frame. The same renderer draws offscreen to an image (PNG, golden tests) and
 //! into the studio.
 
-pub mod cli;
+pub mod frames;
 pub mod mesh;
 pub mod scene;
 

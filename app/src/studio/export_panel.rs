@@ -62,7 +62,7 @@ pub fn export(
             .render(&views, 1280, 720)
             .map_err(|e| e.to_string())?;
         let path = dir.join("screenshot.png");
-        crate::render::cli::save_png(&image, &path).map_err(|e| format!("{e:#}"))?;
+        crate::render::frames::save_png(&image, &path).map_err(|e| format!("{e:#}"))?;
         written.push(path);
     }
     Ok(written)

@@ -263,6 +263,6 @@ pub fn run(file: Option<&Path>, urdf: Option<&Path>, measure: Option<f64>) -> an
 fn window_size() -> [f32; 2] {
     std::env::var("RGVLMD_STUDIO_SIZE")
         .ok()
-        .and_then(|s| crate::render::cli::parse_size(&s).ok())
+        .and_then(|s| crate::render::frames::parse_size(&s).ok())
         .map_or([1400.0, 860.0], |(w, h)| [w as f32, h as f32])
 }

@@ -11,7 +11,7 @@ use engine::robot::{Nao, RetargetConfig};
 
 use super::jobs::{Generated, Generation, JobOutput, Loaded, RobotSettings};
 use super::worker::Worker;
-use crate::render::{OrbitCamera, View, cli::frame_views};
+use crate::render::{OrbitCamera, View, frames::frame_views};
 
 /// The worker's lanes: a request replaces the earlier requests of its lane.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -3,55 +3,16 @@
 //! picture and a report of each stage's decision and timing.
 
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result, bail};
-use engine::pipeline::{Outcome, ReasonerChoice, Session, SessionConfig, Stage};
-use engine::policy::{AffectSample, TeachingAct};
+use anyhow::{Context, Result};
+use engine::pipeline::{Outcome, Session, Stage};
 use engine::robot::ExportFormat;
 
-use crate::motion_cli::SampleArgs;
-
-/// The sentence the demo answers when none is given.
-pub const DEFAULT_LEARNER_TEXT: &str =
-    "I think I finally get it, but that last fraction question was really hard.";
-
-/// What the chain answers and how: the learner's words, hand-set stages, the reasoner and
-/// the sampling knobs. Shared by `rgvlmd demo` and `rgvlmd play`.
-#[derive(Debug, clap::Args)]
-pub struct LearnerArgs {
-    /// What the learner said (default: a sentence about a hard fraction question).
-    #[arg(long, conflicts_with = "text_file")]
-    pub text: Option<String>,
-    /// A UTF-8 text file holding what the learner said.
-    #[arg(long)]
-    pub text_file: Option<PathBuf>,
-    /// Force the teaching act (praise, hint, explain, checkin, slow_down, challenge, neutral,
-    /// unclear) instead of the policy's choice.
-    #[arg(long)]
-    pub act: Option<String>,
-    /// Valence in [-1, 1] instead of the text estimate (needs --arousal).
-    #[arg(long, requires = "arousal", allow_hyphen_values = true)]
-    pub valence: Option<f64>,
-    /// Arousal in [0, 1] instead of the text estimate (needs --valence).
-    #[arg(long, requires = "valence")]
-    pub arousal: Option<f64>,
-    /// A teaching plan (JSON, as `rgvlmd reason plan` or the studio writes it) to speak
-    /// instead of the reasoner's; `"source": {"kind": "authored"}` allows long scripts.
-    #[arg(long)]
-    pub plan: Option<PathBuf>,
-    /// The lesson topic.
-    #[arg(long, default_value = "fractions")]
-    pub topic: String,
-    /// Seed of the reasoner's wording.
-    #[arg(long, default_value_t = 1)]
-    pub reasoner_seed: u64,
-    #[command(flatten)]
-    pub knobs: SampleArgs,
-    #[command(flatten)]
-    pub server: crate::speech_cli::ServerArgs,
-}
+use super::shared::LearnerArgs;
+use crate::learner::learner_session;
+use crate::render::frames::{frame_views, parse_size, save_png};
 
 /// Arguments of `rgvlmd demo`.
 #[derive(Debug, clap::Args)]
@@ -72,19 +33,6 @@ pub struct DemoArgs {
     pub rerun_connect: bool,
 }
 
-/// Reads a learner's text file, refusing anything that is not UTF-8 with the byte offset.
-pub fn read_learner_file(path: &Path) -> Result<String> {
-    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
-    match String::from_utf8(bytes) {
-        Ok(text) => Ok(text),
-        Err(e) => bail!(
-            "{}: not UTF-8 text (invalid byte at offset {}); save the file as UTF-8",
-            path.display(),
-            e.utf8_error().valid_up_to()
-        ),
-    }
-}
-
 /// The frame where NAO is farthest from its first pose: the gesture's peak, for the picture.
 pub fn peak_frame(outcome: &Outcome) -> usize {
     let angles = outcome.retargeted.trajectory.angles();
@@ -102,53 +50,10 @@ pub fn peak_frame(outcome: &Outcome) -> usize {
         .map_or(0, |(i, _)| i)
 }
 
-/// Builds the session of the learner arguments.
-pub fn learner_session(args: &LearnerArgs) -> Result<Session> {
-    let reasoner = match crate::speech_cli::llm_config(&args.server)? {
-        Some(c) => ReasonerChoice::Llm(c),
-        None => ReasonerChoice::Template,
-    };
-    let config = SessionConfig {
-        topic: args.topic.clone(),
-        reasoner,
-        reasoner_seed: args.reasoner_seed,
-        sample: args.knobs.options(),
-        ..SessionConfig::default()
-    };
-    let mut session = Session::embedded(config)?;
-    let text = match (&args.text, &args.text_file) {
-        (_, Some(path)) => read_learner_file(path)?,
-        (Some(t), None) => t.clone(),
-        (None, None) => DEFAULT_LEARNER_TEXT.to_string(),
-    };
-    session.set_learner_text(&text);
-    if let (Some(v), Some(a)) = (args.valence, args.arousal) {
-        let sample = AffectSample::new(v, a);
-        engine::policy::Policy::validate_sample(&sample, 0)
-            .map_err(|e| anyhow::anyhow!("--valence/--arousal: {e}"))?;
-        session.set_affect(Some(sample));
-    }
-    if let Some(name) = &args.act {
-        let act = TeachingAct::parse(name).with_context(|| {
-            format!(
-                "--act {name:?}: not a teaching act; expected one of {}",
-                TeachingAct::ALL.map(|a| a.name()).join(", ")
-            )
-        })?;
-        session.set_act(Some(act));
-    }
-    if let Some(path) = &args.plan {
-        session
-            .set_plan(Some(crate::speech_cli::read_plan(path)?))
-            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-    }
-    Ok(session)
-}
-
 /// Runs `rgvlmd demo`.
-pub fn run_demo(args: DemoArgs) -> Result<()> {
+pub fn run(args: DemoArgs) -> Result<()> {
     let started = Instant::now();
-    let (width, height) = crate::render::cli::parse_size(&args.size)?;
+    let (width, height) = parse_size(&args.size)?;
     let mut session = learner_session(&args.learner)?;
     let setup = started.elapsed();
     let outcome = session.run()?;
@@ -168,10 +73,10 @@ pub fn run_demo(args: DemoArgs) -> Result<()> {
     let files = write_started.elapsed();
     let render_started = Instant::now();
     let frame = peak_frame(&outcome);
-    let views = crate::render::cli::frame_views(&outcome.clip, nao, &outcome.retargeted, frame);
+    let views = frame_views(&outcome.clip, nao, &outcome.retargeted, frame);
     let mut renderer = crate::render::Renderer::new()?;
     let image = renderer.render(&views, width, height)?;
-    crate::render::cli::save_png(&image, &out.join("side_by_side.png"))?;
+    save_png(&image, &out.join("side_by_side.png"))?;
     let render = render_started.elapsed();
     let mut rerun_time = None;
     if args.rerun.is_some() || args.rerun_connect {
@@ -230,45 +135,16 @@ pub fn report_text(
     let time = |s: Stage| log.time(s).map_or("-".into(), ms);
     let mut r = String::new();
     let _ = writeln!(r, "# RG-VLMD demo\n");
-    let text = session.learner_text();
-    let shown: String = text.chars().take(300).collect();
-    let _ = writeln!(
-        r,
-        "Learner: \"{}{}\" ({} words)\n",
-        shown.replace('\n', " "),
-        if shown.len() < text.len() { "..." } else { "" },
-        text.split_whitespace().count()
-    );
+    let _ = writeln!(r, "{}\n", learner_line(session.learner_text()));
     let _ = writeln!(r, "| stage | decision | time |\n|---|---|---|");
     let a = &outcome.affect;
-    let t = &outcome.text_affect;
-    let drivers: Vec<String> = {
-        let mut w = t.words.clone();
-        w.sort_by(|x, y| y.valence.abs().total_cmp(&x.valence.abs()));
-        w.iter()
-            .take(3)
-            .map(|w| format!("{} {:+.1}", w.word, w.valence))
-            .collect()
-    };
     let _ = writeln!(
         r,
         "| affect | valence {:+.3}, arousal {:.3}, confidence {:.2} ({}) | {} |",
         a.valence,
         a.arousal,
         a.confidence,
-        if outcome.affect_overridden {
-            "set by hand".to_string()
-        } else {
-            format!(
-                "from the words: {}; {}",
-                if drivers.is_empty() {
-                    "none known".into()
-                } else {
-                    drivers.join(", ")
-                },
-                t.confidence_reason
-            )
-        },
+        affect_source(outcome),
         time(Stage::Affect)
     );
     let d = &outcome.decision;
@@ -300,6 +176,66 @@ pub fn report_text(
         outcome.conditions.frames,
         time(Stage::Features)
     );
+    motion_rows(&mut r, session, outcome, &time);
+    for (name, took) in extra {
+        let detail = if name.starts_with("side") {
+            format!("frame {frame} (the gesture's peak)")
+        } else {
+            String::new()
+        };
+        let _ = writeln!(r, "| {name} | {detail} | {} |", ms(*took));
+    }
+    if let Some(t) = rerun {
+        let _ = writeln!(r, "| rerun recording | | {} |", ms(t));
+    }
+    let _ = writeln!(r, "| **total** | | **{}** |", ms(total));
+    r
+}
+
+/// The report's line quoting the learner (the first 300 characters) with a word count.
+fn learner_line(text: &str) -> String {
+    let shown: String = text.chars().take(300).collect();
+    format!(
+        "Learner: \"{}{}\" ({} words)",
+        shown.replace('\n', " "),
+        if shown.len() < text.len() { "..." } else { "" },
+        text.split_whitespace().count()
+    )
+}
+
+/// Where the affect came from: set by hand, or the words that drove the text estimate most.
+fn affect_source(outcome: &Outcome) -> String {
+    if outcome.affect_overridden {
+        return "set by hand".to_string();
+    }
+    let t = &outcome.text_affect;
+    let drivers: Vec<String> = {
+        let mut w = t.words.clone();
+        w.sort_by(|x, y| y.valence.abs().total_cmp(&x.valence.abs()));
+        w.iter()
+            .take(3)
+            .map(|w| format!("{} {:+.1}", w.word, w.valence))
+            .collect()
+    };
+    format!(
+        "from the words: {}; {}",
+        if drivers.is_empty() {
+            "none known".into()
+        } else {
+            drivers.join(", ")
+        },
+        t.confidence_reason
+    )
+}
+
+/// The motion and retarget rows: the clip with its sampling settings, NAO's keys and what
+/// the safety layer changed.
+fn motion_rows(
+    r: &mut String,
+    session: &Session,
+    outcome: &Outcome,
+    time: &dyn Fn(Stage) -> String,
+) {
     let o = &session.config().sample;
     let _ = writeln!(
         r,
@@ -324,17 +260,4 @@ pub fn report_text(
         },
         time(Stage::Retarget)
     );
-    for (name, took) in extra {
-        let detail = if name.starts_with("side") {
-            format!("frame {frame} (the gesture's peak)")
-        } else {
-            String::new()
-        };
-        let _ = writeln!(r, "| {name} | {detail} | {} |", ms(*took));
-    }
-    if let Some(t) = rerun {
-        let _ = writeln!(r, "| rerun recording | | {} |", ms(t));
-    }
-    let _ = writeln!(r, "| **total** | | **{}** |", ms(total));
-    r
 }

@@ -1,13 +1,15 @@
 //! `rgvlmd corpus ...`: the procedural BEAT-layout corpus, packing BEAT-layout folders into
 //! HDF5, the packed file's description, and the per-act motion statistics (the paper's Table 1).
 
-use crate::progress::bar;
+use std::path::{Path, PathBuf};
+
 use anyhow::{Context, Result, bail};
 use clap::Subcommand;
 use engine::corpus::{ActPatterns, SynthConfig, pack_corpus, read_packed, synthesize_corpus};
 use engine::metrics::ActStatistics;
 use engine::speech::WordVectors;
-use std::path::{Path, PathBuf};
+
+use crate::progress::bar;
 
 /// `rgvlmd corpus ...` commands.
 #[derive(Debug, Subcommand)]
@@ -73,6 +75,7 @@ pub enum CorpusCommand {
     },
 }
 
+/// The speaker ids of a comma-separated list.
 fn parse_speakers(list: Option<&str>) -> Result<Option<Vec<u32>>> {
     list.map(|l| {
         l.split(',')
@@ -126,20 +129,7 @@ pub fn run(command: CorpusCommand) -> Result<()> {
                 min_words,
                 ..SynthConfig::default()
             };
-            let progress = bar(clips, "synthesising");
-            let started = std::time::Instant::now();
-            let summary = synthesize_corpus(&out, &config, &mut |done| {
-                progress.set_position(done as u64)
-            })?;
-            progress.finish_and_clear();
-            println!(
-                "{} clips, {:.1} min of speech and motion, in {:.1} s -> {}",
-                summary.clips,
-                summary.seconds / 60.0,
-                started.elapsed().as_secs_f64(),
-                out.display()
-            );
-            Ok(())
+            synth(&out, &config)
         }
         CorpusCommand::Pack {
             dir,
@@ -147,79 +137,115 @@ pub fn run(command: CorpusCommand) -> Result<()> {
             fps,
             speakers,
             vectors,
-            patterns: pattern_file,
-        } => {
-            let speakers = parse_speakers(speakers.as_deref())?;
-            let vectors = match &vectors {
-                Some(p) => WordVectors::read_vec(p)?,
-                None => WordVectors::embedded(),
-            };
-            let patterns = config(pattern_file.as_deref(), ActPatterns::from_toml)?;
-            let progress = bar(0, "packing");
-            let started = std::time::Instant::now();
-            let (report, corpus) = pack_corpus(
-                &dir,
-                &out,
-                fps,
-                &vectors,
-                &patterns,
-                speakers.as_deref(),
-                &mut |done, total| {
-                    progress.set_length(total as u64);
-                    progress.set_position(done as u64);
-                },
-            )?;
-            progress.finish_and_clear();
-            print!("{report}");
-            print!("{}", corpus.summary());
-            println!(
-                "packed in {:.1} s -> {}",
-                started.elapsed().as_secs_f64(),
-                out.display()
-            );
-            Ok(())
-        }
+            patterns,
+        } => pack(
+            &dir,
+            &out,
+            fps,
+            speakers.as_deref(),
+            vectors.as_deref(),
+            patterns.as_deref(),
+        ),
         CorpusCommand::Info { file } => {
             let corpus = read_packed(&file)?;
             print!("{}", corpus.summary());
             Ok(())
         }
-        CorpusCommand::Stats { dir, speakers } => {
-            let speakers = parse_speakers(speakers.as_deref())?;
-            let patterns = ActPatterns::default();
-            let mut stats = ActStatistics::default();
-            let progress = bar(0, "measuring");
-            let mut family_error = None;
-            let (_, report) = engine::corpus::beat::visit_beat(
-                &dir,
-                speakers.as_deref(),
-                30.0,
-                &patterns,
-                &mut |done, total| {
-                    progress.set_length(total as u64);
-                    progress.set_position(done as u64);
-                },
-                |clip, _| {
-                    match engine::motion::detect_family(clip.motion.skeleton()) {
-                        Ok(roles) => stats.add(&clip.motion, &roles, &clip.schedule, 15),
-                        Err(e) => {
-                            family_error.get_or_insert(e);
-                        }
-                    }
-                    Ok(())
-                },
-            )?;
-            progress.finish_and_clear();
-            if let Some(e) = family_error {
-                return Err(e.into());
-            }
-            println!(
-                "{} clips measured ({} skipped); statistics at 30 fps over stretches of one act, normalised by the maximum over acts",
-                report.read,
-                report.skipped.len()
-            );
-            print!("{}", stats.table());
-            Ok(())
-        }
+        CorpusCommand::Stats { dir, speakers } => stats(&dir, speakers.as_deref()),
     }
+}
+
+/// `rgvlmd corpus synth`: writes the procedural corpus with a progress bar.
+fn synth(out: &Path, config: &SynthConfig) -> Result<()> {
+    let progress = bar(config.clips, "synthesising");
+    let started = std::time::Instant::now();
+    let summary = synthesize_corpus(out, config, &mut |done| progress.set_position(done as u64))?;
+    progress.finish_and_clear();
+    println!(
+        "{} clips, {:.1} min of speech and motion, in {:.1} s -> {}",
+        summary.clips,
+        summary.seconds / 60.0,
+        started.elapsed().as_secs_f64(),
+        out.display()
+    );
+    Ok(())
+}
+
+/// `rgvlmd corpus pack`: packs a BEAT-layout folder and prints what was read and packed.
+fn pack(
+    dir: &Path,
+    out: &Path,
+    fps: f64,
+    speakers: Option<&str>,
+    vectors: Option<&Path>,
+    pattern_file: Option<&Path>,
+) -> Result<()> {
+    let speakers = parse_speakers(speakers)?;
+    let vectors = match vectors {
+        Some(p) => WordVectors::read_vec(p)?,
+        None => WordVectors::embedded(),
+    };
+    let patterns = config(pattern_file, ActPatterns::from_toml)?;
+    let progress = bar(0, "packing");
+    let started = std::time::Instant::now();
+    let (report, corpus) = pack_corpus(
+        dir,
+        out,
+        fps,
+        &vectors,
+        &patterns,
+        speakers.as_deref(),
+        &mut |done, total| {
+            progress.set_length(total as u64);
+            progress.set_position(done as u64);
+        },
+    )?;
+    progress.finish_and_clear();
+    print!("{report}");
+    print!("{}", corpus.summary());
+    println!(
+        "packed in {:.1} s -> {}",
+        started.elapsed().as_secs_f64(),
+        out.display()
+    );
+    Ok(())
+}
+
+/// `rgvlmd corpus stats`: the per-act motion statistics table of a BEAT-layout folder.
+fn stats(dir: &Path, speakers: Option<&str>) -> Result<()> {
+    let speakers = parse_speakers(speakers)?;
+    let patterns = ActPatterns::default();
+    let mut stats = ActStatistics::default();
+    let progress = bar(0, "measuring");
+    let mut family_error = None;
+    let (_, report) = engine::corpus::beat::visit_beat(
+        dir,
+        speakers.as_deref(),
+        30.0,
+        &patterns,
+        &mut |done, total| {
+            progress.set_length(total as u64);
+            progress.set_position(done as u64);
+        },
+        |clip, _| {
+            match engine::motion::detect_family(clip.motion.skeleton()) {
+                Ok(roles) => stats.add(&clip.motion, &roles, &clip.schedule, 15),
+                Err(e) => {
+                    family_error.get_or_insert(e);
+                }
+            }
+            Ok(())
+        },
+    )?;
+    progress.finish_and_clear();
+    if let Some(e) = family_error {
+        return Err(e.into());
+    }
+    println!(
+        "{} clips measured ({} skipped); statistics at 30 fps over stretches of one act, normalised by the maximum over acts",
+        report.read,
+        report.skipped.len()
+    );
+    print!("{}", stats.table());
+    Ok(())
 }

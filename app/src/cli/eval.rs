@@ -13,6 +13,7 @@ use engine::diffusion::{Conditioning, RapidMotion, TrainConfig, default_device, 
 use engine::metrics::{gesture_trajectories, motion_stats};
 use engine::policy::TeachingAct;
 
+use super::shared::{SampleArgs, train_config};
 use crate::progress::bar;
 
 /// `rgvlmd eval ...` commands.
@@ -59,7 +60,7 @@ pub enum EvalCommand {
         clip_seconds: f64,
         /// How every variant is sampled.
         #[command(flatten)]
-        sample: crate::motion_cli::SampleArgs,
+        sample: SampleArgs,
     },
 }
 
@@ -306,102 +307,147 @@ fn train_or_load(
 /// Runs an `eval` command.
 pub fn run(command: EvalCommand) -> Result<()> {
     match command {
-        EvalCommand::Stats { inputs } => {
-            let files = bvh_files(&inputs)?;
-            println!(
-                "{:<40} {:>7} {:>10} {:>9} {:>9} {:>11} {:>9} {:>7}",
-                "file", "frames", "amplitude", "velocity", "jerk", "avg jerk", "energy", "range"
-            );
-            for file in files {
-                let clip = engine::motion::read_bvh_file(&file)?;
-                let roles = engine::motion::detect_family(clip.skeleton())
-                    .with_context(|| format!("{}: cannot measure", file.display()))?;
-                let s = motion_stats(&gesture_trajectories(&clip, &roles), clip.fps());
-                let name = file
-                    .file_name()
-                    .map(|n| n.to_string_lossy().into_owned())
-                    .unwrap_or_default();
-                println!(
-                    "{name:<40} {:>7} {:>10.5} {:>9.4} {:>9.2} {:>11.2} {:>9.4} {:>7.4}",
-                    s.frames, s.amplitude, s.velocity, s.jerk, s.average_jerk, s.energy, s.range
-                );
-            }
-            println!(
-                "units: body sizes (hips to head at rest); velocity /s, jerk /s^3, energy /s^2"
-            );
-            Ok(())
-        }
+        EvalCommand::Stats { inputs } => stats(&inputs),
         EvalCommand::Ablation {
             data,
             out,
             config,
             train_steps,
-            variants: chosen,
+            variants,
             clips_per_act,
             scheduled_clips,
             settle_frames,
             clip_seconds,
             sample,
-        } => {
-            if !(clip_seconds.is_finite() && clip_seconds > 0.0) {
-                bail!("--clip-seconds must be a positive number of seconds, got {clip_seconds}");
-            }
-            let base =
-                crate::motion_cli::train_config(config.as_deref(), train_steps, None, None, None)?;
-            let selected = select_variants(variants(&base), &chosen)?;
-            let corpus = read_packed(&data)?;
-            let models_dir = out.join("models");
-            std::fs::create_dir_all(&models_dir)
-                .with_context(|| format!("cannot create {}", models_dir.display()))?;
-            let mut models = Vec::new();
-            for (name, what, cfg) in selected {
-                let path = models_dir.join(format!("{name}.safetensors"));
-                models.push((name, what, train_or_load(&corpus, &cfg, &path, name)?));
-            }
-            let options = AblationOptions {
-                clips_per_act,
-                scheduled_clips,
-                settle_frames,
-                clip_seconds,
-                sample: sample.options(),
-                ..AblationOptions::default()
-            };
-            let reference = AblationReference::new(&models[0].2, &corpus, &options)?;
-            let mut reports = Vec::new();
-            for (name, what, model) in &models {
-                let total = clips_per_act * TeachingAct::ALL.len() + scheduled_clips;
-                let progress = bar(total, &format!("measure {name}"));
-                let report = reference
-                    .measure(model, &options, &mut |i, _| progress.set_position(i as u64))?;
-                progress.finish_and_clear();
-                reports.push((*name, *what, report));
-            }
-            let mut command = format!(
-                "rgvlmd eval ablation --data {} --out {}",
-                data.display(),
-                out.display()
-            );
-            if let Some(c) = &config {
-                let _ = write!(command, " --config {}", c.display());
-            }
-            let _ = write!(
-                command,
-                " --train-steps {} --clips-per-act {clips_per_act} --scheduled-clips \
-                 {scheduled_clips} --settle-frames {settle_frames} --clip-seconds {clip_seconds}{}",
-                base.steps,
-                sample.flags()
-            );
-            if !chosen.is_empty() {
-                let _ = write!(command, " --variants {}", chosen.join(","));
-            }
-            let text = write_report(&out, &data, &base, &options, &reference, &reports, &command)?;
-            print!("{text}");
-            println!("wrote {}", out.join("report.md").display());
-            Ok(())
-        }
+        } => ablation(&AblationArgs {
+            data,
+            out,
+            config,
+            train_steps,
+            variants,
+            clips_per_act,
+            scheduled_clips,
+            settle_frames,
+            clip_seconds,
+            sample,
+        }),
     }
 }
 
+/// `rgvlmd eval stats`: one line of motion statistics per BVH file.
+fn stats(inputs: &[PathBuf]) -> Result<()> {
+    let files = bvh_files(inputs)?;
+    println!(
+        "{:<40} {:>7} {:>10} {:>9} {:>9} {:>11} {:>9} {:>7}",
+        "file", "frames", "amplitude", "velocity", "jerk", "avg jerk", "energy", "range"
+    );
+    for file in files {
+        let clip = engine::motion::read_bvh_file(&file)?;
+        let roles = engine::motion::detect_family(clip.skeleton())
+            .with_context(|| format!("{}: cannot measure", file.display()))?;
+        let s = motion_stats(&gesture_trajectories(&clip, &roles), clip.fps());
+        let name = file
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        println!(
+            "{name:<40} {:>7} {:>10.5} {:>9.4} {:>9.2} {:>11.2} {:>9.4} {:>7.4}",
+            s.frames, s.amplitude, s.velocity, s.jerk, s.average_jerk, s.energy, s.range
+        );
+    }
+    println!("units: body sizes (hips to head at rest); velocity /s, jerk /s^3, energy /s^2");
+    Ok(())
+}
+
+/// The flags of `rgvlmd eval ablation`, gathered for its steps.
+struct AblationArgs {
+    data: PathBuf,
+    out: PathBuf,
+    config: Option<PathBuf>,
+    train_steps: Option<usize>,
+    variants: Vec<String>,
+    clips_per_act: usize,
+    scheduled_clips: usize,
+    settle_frames: usize,
+    clip_seconds: f64,
+    sample: SampleArgs,
+}
+
+/// `rgvlmd eval ablation`: trains or loads the variants, measures each against the corpus
+/// reference and writes the report.
+fn ablation(args: &AblationArgs) -> Result<()> {
+    if !(args.clip_seconds.is_finite() && args.clip_seconds > 0.0) {
+        bail!(
+            "--clip-seconds must be a positive number of seconds, got {}",
+            args.clip_seconds
+        );
+    }
+    let base = train_config(args.config.as_deref(), args.train_steps, None, None, None)?;
+    let selected = select_variants(variants(&base), &args.variants)?;
+    let corpus = read_packed(&args.data)?;
+    let models_dir = args.out.join("models");
+    std::fs::create_dir_all(&models_dir)
+        .with_context(|| format!("cannot create {}", models_dir.display()))?;
+    let mut models = Vec::new();
+    for (name, what, cfg) in selected {
+        let path = models_dir.join(format!("{name}.safetensors"));
+        models.push((name, what, train_or_load(&corpus, &cfg, &path, name)?));
+    }
+    let options = AblationOptions {
+        clips_per_act: args.clips_per_act,
+        scheduled_clips: args.scheduled_clips,
+        settle_frames: args.settle_frames,
+        clip_seconds: args.clip_seconds,
+        sample: args.sample.options(),
+        ..AblationOptions::default()
+    };
+    let reference = AblationReference::new(&models[0].2, &corpus, &options)?;
+    let mut reports = Vec::new();
+    for (name, what, model) in &models {
+        let total = args.clips_per_act * TeachingAct::ALL.len() + args.scheduled_clips;
+        let progress = bar(total, &format!("measure {name}"));
+        let report =
+            reference.measure(model, &options, &mut |i, _| progress.set_position(i as u64))?;
+        progress.finish_and_clear();
+        reports.push((*name, *what, report));
+    }
+    let command = reproduce_command(args, &base);
+    let text = write_report(
+        &args.out, &args.data, &base, &options, &reference, &reports, &command,
+    )?;
+    print!("{text}");
+    println!("wrote {}", args.out.join("report.md").display());
+    Ok(())
+}
+
+/// The command line that reproduces the ablation, every default written out.
+fn reproduce_command(args: &AblationArgs, base: &TrainConfig) -> String {
+    let mut command = format!(
+        "rgvlmd eval ablation --data {} --out {}",
+        args.data.display(),
+        args.out.display()
+    );
+    if let Some(c) = &args.config {
+        let _ = write!(command, " --config {}", c.display());
+    }
+    let _ = write!(
+        command,
+        " --train-steps {} --clips-per-act {} --scheduled-clips {} --settle-frames {} \
+         --clip-seconds {}{}",
+        base.steps,
+        args.clips_per_act,
+        args.scheduled_clips,
+        args.settle_frames,
+        args.clip_seconds,
+        args.sample.flags()
+    );
+    if !args.variants.is_empty() {
+        let _ = write!(command, " --variants {}", args.variants.join(","));
+    }
+    command
+}
+
+/// Writes `OUT/report.md` (and the distance heatmaps beside it) and returns its text.
 fn write_report(
     out: &Path,
     data: &Path,
@@ -414,8 +460,39 @@ fn write_report(
     let corpus = &reference.corpus;
     let mut r = String::new();
     let _ = writeln!(r, "# RAPID-Motion conditioning ablation\n");
+    let _ = writeln!(r, "{}", method_paragraph(data, base, options, reference));
+    summary_table(&mut r, corpus, reports);
+    let _ = writeln!(r, "\n## Findings\n\n{}", findings(reports));
+    let max_distance = reports
+        .iter()
+        .map(|(_, _, rep)| &rep.distances)
+        .chain(std::iter::once(&corpus.distances))
+        .flatten()
+        .flatten()
+        .copied()
+        .fold(0.0, f64::max);
+    let mut sections = vec![("corpus", "the corpus windows the variants continue", corpus)];
+    sections.extend(reports.iter().map(|(n, w, rep)| (*n, *w, rep)));
+    for (name, what, rep) in sections {
+        variant_section(&mut r, out, name, what, rep, max_distance)?;
+    }
     let _ = writeln!(
         r,
+        "## Reproduce\n\n```sh\nrgvlmd corpus synth --out beat/ --clips 1200 --seed 1   # the corpus, if data.h5 is the procedural one\nrgvlmd corpus pack beat/ --out data.h5\n{command}\n```"
+    );
+    engine::io::write_atomic(&out.join("report.md"), r.as_bytes())
+        .with_context(|| format!("cannot write {}", out.join("report.md").display()))?;
+    Ok(r)
+}
+
+/// How every variant was trained, sampled and measured (the report's first paragraph).
+fn method_paragraph(
+    data: &Path,
+    base: &TrainConfig,
+    options: &AblationOptions,
+    reference: &AblationReference,
+) -> String {
+    format!(
         "Every variant: {} training steps of {} windows on `{}` (d = {}, {} blocks), sampled with \
          {} DDIM steps, guidance {}, act scales {} (clip) and {} (frame; a scale a variant was \
          trained at 0 stays 0) and a {}-frame temporal filter on the same held-out speech: {} \
@@ -440,7 +517,12 @@ fn write_report(
         options.clip_seconds,
         reference.seed_frames,
         options.settle_frames
-    );
+    )
+}
+
+/// The table of every variant's separation, recognition and distribution distances, the
+/// corpus first.
+fn summary_table(r: &mut String, corpus: &ActReport, reports: &[(&str, &str, ActReport)]) {
     let _ = writeln!(
         r,
         "| variant | separation (between/within) | separation (whole clip) | silhouette | act recognised | per-frame accuracy (scheduled) | Hellinger velocity | Hellinger acceleration | beat consistency |"
@@ -460,55 +542,48 @@ fn write_report(
             rep.beat_consistency
         );
     };
-    row(&mut r, "corpus (reference)", corpus);
+    row(r, "corpus (reference)", corpus);
     for (name, _, rep) in reports {
-        row(&mut r, name, rep);
+        row(r, name, rep);
     }
-    let _ = writeln!(r, "\n## Findings\n\n{}", findings(reports));
-    let max_distance = reports
-        .iter()
-        .map(|(_, _, rep)| &rep.distances)
-        .chain(std::iter::once(&corpus.distances))
-        .flatten()
-        .flatten()
-        .copied()
-        .fold(0.0, f64::max);
-    let mut sections = vec![("corpus", "the corpus windows the variants continue", corpus)];
-    sections.extend(reports.iter().map(|(n, w, rep)| (*n, *w, rep)));
-    for (name, what, rep) in sections {
-        let _ = writeln!(r, "## {name}: {what}\n");
-        let _ = writeln!(
-            r,
-            "Per-act statistics, each column divided by its maximum over the acts:\n"
-        );
-        table_of(rep, &mut r);
-        let png = format!("distances_{name}.png");
-        crate::render::cli::save_png(
-            &crate::plot::heatmap(&rep.distances, max_distance, 40),
-            &out.join(&png),
-        )?;
-        let _ = writeln!(
-            r,
-            "\nDistances between acts on those statistics (rows and columns: {}; white 0, dark {:.2}):\n\n![{name} distances]({png})\n",
-            act_names().join(", "),
-            max_distance
-        );
-        if !rep.confusion.is_empty() {
-            let _ = writeln!(
-                r,
-                "Act recognition (clip-level recogniser trained on the corpus):\n"
-            );
-            confusion_of(rep, &mut r);
-            let _ = writeln!(r);
-        }
-    }
+}
+
+/// One variant's section: its per-act table, its distance heatmap (written as a PNG beside
+/// the report) and its confusion matrix.
+fn variant_section(
+    r: &mut String,
+    out: &Path,
+    name: &str,
+    what: &str,
+    rep: &ActReport,
+    max_distance: f64,
+) -> Result<()> {
+    let _ = writeln!(r, "## {name}: {what}\n");
     let _ = writeln!(
         r,
-        "## Reproduce\n\n```sh\nrgvlmd corpus synth --out beat/ --clips 1200 --seed 1   # the corpus, if data.h5 is the procedural one\nrgvlmd corpus pack beat/ --out data.h5\n{command}\n```"
+        "Per-act statistics, each column divided by its maximum over the acts:\n"
     );
-    engine::io::write_atomic(&out.join("report.md"), r.as_bytes())
-        .with_context(|| format!("cannot write {}", out.join("report.md").display()))?;
-    Ok(r)
+    table_of(rep, r);
+    let png = format!("distances_{name}.png");
+    crate::render::frames::save_png(
+        &crate::plot::heatmap(&rep.distances, max_distance, 40),
+        &out.join(&png),
+    )?;
+    let _ = writeln!(
+        r,
+        "\nDistances between acts on those statistics (rows and columns: {}; white 0, dark {:.2}):\n\n![{name} distances]({png})\n",
+        act_names().join(", "),
+        max_distance
+    );
+    if !rep.confusion.is_empty() {
+        let _ = writeln!(
+            r,
+            "Act recognition (clip-level recogniser trained on the corpus):\n"
+        );
+        confusion_of(rep, r);
+        let _ = writeln!(r);
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -1,0 +1,371 @@
+//! `rgvlmd motion ...`: training RAPID-Motion on a packed corpus, sampling a BVH gesture for a
+//! teaching plan, and measuring a model (act controllability, smoothness, seam continuity).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::Subcommand;
+use engine::corpus::read_packed;
+use engine::diffusion::{
+    Conditions, CurvePoint, EvalOptions, EvalReport, RapidMotion, TrainConfig, default_device,
+    evaluate, train,
+};
+use engine::motion::write_bvh_file;
+use engine::policy::TeachingAct;
+use engine::speech::{Tts, WordVectors, write_wav};
+
+use super::shared::{SampleArgs, read_plan, train_config};
+use crate::progress::bar;
+
+/// `rgvlmd motion ...` commands.
+#[derive(Debug, Subcommand)]
+pub enum MotionCommand {
+    /// Train a model on a packed corpus (from `rgvlmd corpus pack`).
+    Train {
+        /// The packed HDF5 corpus.
+        data: PathBuf,
+        /// Training config (TOML; every field optional, see assets/config/rapid_motion.toml).
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// The model file to write (safetensors); the checkpoint goes to MODEL.ckpt/.
+        #[arg(long)]
+        out: PathBuf,
+        /// Continue from the checkpoint beside --out.
+        #[arg(long)]
+        resume: bool,
+        /// Override the config's optimiser steps.
+        #[arg(long)]
+        steps: Option<usize>,
+        /// Override the config's seed.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Override the conditioning mode: none, film or additive.
+        #[arg(long)]
+        conditioning: Option<String>,
+        /// Override the prediction target: epsilon, x0 or v.
+        #[arg(long)]
+        prediction: Option<String>,
+        /// Stop after this many steps of this call (the checkpoint allows --resume).
+        #[arg(long)]
+        stop_after: Option<usize>,
+    },
+    /// Generate the gesture of a teaching plan (JSON from `rgvlmd reason plan`) as BVH.
+    Sample {
+        /// The model file (default: the embedded default model).
+        model: Option<PathBuf>,
+        /// The plan.
+        #[arg(long)]
+        plan: PathBuf,
+        /// The BVH file to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// Also write the synthesised speech here (WAV).
+        #[arg(long)]
+        wav: Option<PathBuf>,
+        /// Play this act throughout instead of the plan's schedule.
+        #[arg(long)]
+        act: Option<String>,
+        /// espeak-ng voice.
+        #[arg(long, default_value = "en-us")]
+        voice: String,
+        #[command(flatten)]
+        knobs: SampleArgs,
+    },
+    /// Time sampling a 4 s clip with 5, 10, 20 and 50 DDIM steps (median of --runs).
+    Bench {
+        /// The model file (default: the embedded default model).
+        model: Option<PathBuf>,
+        /// Runs per setting.
+        #[arg(long, default_value_t = 7)]
+        runs: usize,
+    },
+    /// Measure a model on its corpus: act recognition, jerk, seam continuity.
+    Eval {
+        /// The model file (default: the embedded default model).
+        model: Option<PathBuf>,
+        /// The packed corpus the model was trained on.
+        #[arg(long)]
+        data: PathBuf,
+        /// Generated clips.
+        #[arg(long, default_value_t = 64)]
+        clips: usize,
+        #[command(flatten)]
+        knobs: SampleArgs,
+    },
+}
+
+/// Loads the named model or the embedded default.
+pub fn load_model(model: Option<&Path>) -> Result<RapidMotion> {
+    let device = default_device();
+    Ok(match model {
+        Some(path) => RapidMotion::load(path, &device)?,
+        None => RapidMotion::default_model(&device)?,
+    })
+}
+
+/// Writes the curve as CSV and PNG beside the model.
+fn write_curve(out: &Path, curve: &[CurvePoint]) -> Result<(PathBuf, PathBuf)> {
+    let csv_path = PathBuf::from(format!("{}.curve.csv", out.display()));
+    let png_path = PathBuf::from(format!("{}.curve.png", out.display()));
+    let mut text = String::from("step,train,reconstruction,act,validation\n");
+    for p in curve {
+        text.push_str(&format!(
+            "{},{},{},{},{}\n",
+            p.step,
+            p.train,
+            p.reconstruction,
+            p.act,
+            p.validation.map(|v| v.to_string()).unwrap_or_default()
+        ));
+    }
+    std::fs::write(&csv_path, text).with_context(|| csv_path.display().to_string())?;
+    let train: Vec<f64> = curve.iter().map(|p| p.reconstruction as f64).collect();
+    let valid: Vec<f64> = curve
+        .iter()
+        .map(|p| p.validation.unwrap_or(p.reconstruction) as f64)
+        .collect();
+    let top = train.iter().chain(&valid).cloned().fold(0.0, f64::max);
+    let img = crate::plot::line_plot(
+        &[(&train, [40, 90, 200]), (&valid, [220, 80, 40])],
+        (0.0, top * 1.05),
+        720,
+        360,
+    );
+    img.save(&png_path)
+        .with_context(|| png_path.display().to_string())?;
+    Ok((csv_path, png_path))
+}
+
+/// Runs a motion command.
+pub fn run(command: MotionCommand) -> Result<()> {
+    match command {
+        MotionCommand::Train {
+            data,
+            config,
+            out,
+            resume,
+            steps,
+            seed,
+            conditioning,
+            prediction,
+            stop_after,
+        } => {
+            let cfg = train_config(
+                config.as_deref(),
+                steps,
+                seed,
+                conditioning.as_deref(),
+                prediction.as_deref(),
+            )?;
+            train_model(&data, &cfg, &out, resume, stop_after)
+        }
+        MotionCommand::Sample {
+            model,
+            plan,
+            out,
+            wav,
+            act,
+            voice,
+            knobs,
+        } => sample(
+            model.as_deref(),
+            &plan,
+            &out,
+            wav.as_deref(),
+            act.as_deref(),
+            voice,
+            &knobs,
+        ),
+        MotionCommand::Bench { model, runs } => {
+            let model = load_model(model.as_deref())?;
+            print!(
+                "{}",
+                engine::diffusion::sample::sampling_report(&model, runs)?
+            );
+            Ok(())
+        }
+        MotionCommand::Eval {
+            model,
+            data,
+            clips,
+            knobs,
+        } => eval(model.as_deref(), &data, clips, &knobs),
+    }
+}
+
+/// `rgvlmd motion train`: trains with a progress bar, writes the model and its loss curve.
+fn train_model(
+    data: &Path,
+    cfg: &TrainConfig,
+    out: &Path,
+    resume: bool,
+    stop_after: Option<usize>,
+) -> Result<()> {
+    let corpus = read_packed(data)?;
+    println!(
+        "training {} / {} on {} clips of {}: {} steps of {} windows ({}+{} frames)",
+        cfg.conditioning.name(),
+        serde_json::to_string(&cfg.prediction)?.trim_matches('"'),
+        corpus.clips.len(),
+        data.display(),
+        cfg.steps,
+        cfg.batch,
+        cfg.seed_frames,
+        cfg.length
+    );
+    let progress = bar(cfg.steps, "train");
+    let started = std::time::Instant::now();
+    let outcome = train(
+        &corpus,
+        cfg,
+        out,
+        resume,
+        stop_after,
+        &default_device(),
+        &mut |p| {
+            progress.set_position(p.step as u64);
+            progress.set_message(match p.validation {
+                Some(v) => format!("loss {:.4} val {:.4}", p.loss, v),
+                None => format!("loss {:.4}", p.loss),
+            });
+        },
+    )?;
+    progress.finish_and_clear();
+    let (csv, png) = write_curve(out, &outcome.curve)?;
+    let first = outcome.curve.first();
+    let last = outcome.curve.last();
+    println!(
+        "{} steps in {:.1} s; reconstruction loss {:.4} -> {:.4}, validation {}",
+        outcome.steps_run,
+        started.elapsed().as_secs_f64(),
+        first.map_or(f32::NAN, |p| p.reconstruction),
+        last.map_or(f32::NAN, |p| p.reconstruction),
+        last.and_then(|p| p.validation)
+            .map_or("-".into(), |v| format!("{v:.4}"))
+    );
+    println!(
+        "wrote {} ({} parameters), {} and {}",
+        out.display(),
+        outcome.model.parameters(),
+        csv.display(),
+        png.display()
+    );
+    Ok(())
+}
+
+/// `rgvlmd motion sample`: the plan's speech and gesture, the gesture written as BVH.
+fn sample(
+    model: Option<&Path>,
+    plan: &Path,
+    out: &Path,
+    wav: Option<&Path>,
+    act: Option<&str>,
+    voice: String,
+    knobs: &SampleArgs,
+) -> Result<()> {
+    let model = load_model(model)?;
+    let plan_value = read_plan(plan)?;
+    let tts = Tts {
+        voice,
+        ..Tts::default()
+    };
+    let utterance = tts.synthesize(&plan_value.speech)?;
+    let vectors = WordVectors::embedded();
+    let mut conditions = Conditions::from_plan(
+        &plan_value,
+        &utterance,
+        &vectors,
+        model.meta.representation.fps,
+    )?;
+    if let Some(name) = act {
+        let a = TeachingAct::parse(name)
+            .with_context(|| format!("--act {name:?}: not a teaching act"))?;
+        conditions = conditions.with_act(a);
+    }
+    let started = std::time::Instant::now();
+    let rows = model.generate(&conditions, None, &knobs.options())?;
+    let took = started.elapsed();
+    let clip = model.to_clip(&rows)?;
+    write_bvh_file(&clip, out)?;
+    if let Some(w) = wav {
+        write_wav(w, &utterance.audio)?;
+    }
+    println!(
+        "{}: {} frames ({:.2} s) of {} in {:.0} ms with {} DDIM steps",
+        out.display(),
+        clip.frame_count(),
+        clip.duration(),
+        plan_value.act.name(),
+        took.as_secs_f64() * 1000.0,
+        knobs.steps
+    );
+    Ok(())
+}
+
+/// `rgvlmd motion eval`: generates `clips` clips and measures them against the corpus.
+fn eval(model: Option<&Path>, data: &Path, clips: usize, knobs: &SampleArgs) -> Result<()> {
+    let model = load_model(model)?;
+    let corpus = read_packed(data)?;
+    if clips == 0 {
+        bail!("--clips must be at least 1");
+    }
+    let progress = bar(clips, "generate");
+    let report = evaluate(
+        &model,
+        &corpus,
+        &EvalOptions {
+            clips,
+            sample: knobs.options(),
+            ..EvalOptions::default()
+        },
+        &mut |i, _| progress.set_position(i as u64),
+    )?;
+    progress.finish_and_clear();
+    println!(
+        "model: {} conditioning, {} DDIM steps, guidance {}",
+        model.meta.config.conditioning.name(),
+        knobs.steps,
+        knobs.guidance
+    );
+    print_recognition(&report);
+    println!(
+        "requested act recognised: {:.1}% (the recogniser on held-out corpus windows: {:.1}%; chance 12.5%)",
+        100.0 * report.act_accuracy,
+        100.0 * report.corpus_accuracy
+    );
+    println!(
+        "mean RMS jerk: generated {:.3}, corpus {:.3} (ratio {:.2})",
+        report.jerk_generated,
+        report.jerk_corpus,
+        report.jerk_generated / report.jerk_corpus.max(1e-12)
+    );
+    println!(
+        "seed seam step {:.3}; corpus frame-to-frame steps mean {:.3}, 95th percentile {:.3}",
+        report.seam_step, report.corpus_step_mean, report.corpus_step_p95
+    );
+    Ok(())
+}
+
+/// One line per act: clips, the share recognised as that act, and the act most often taken.
+fn print_recognition(report: &EvalReport) {
+    println!("act            clips  recognised  most often taken for");
+    for (k, act) in TeachingAct::ALL.iter().enumerate() {
+        let (n, r) = report.per_act[k];
+        let confused = (0..TeachingAct::ALL.len())
+            .filter(|&j| j != k && report.confusion[k][j] > 0)
+            .max_by_key(|&j| report.confusion[k][j])
+            .map_or(String::new(), |j| {
+                format!(
+                    "{} ({})",
+                    TeachingAct::ALL[j].name(),
+                    report.confusion[k][j]
+                )
+            });
+        println!(
+            "{:<14} {:>5}  {:>9.1}%  {confused}",
+            act.name(),
+            n,
+            100.0 * r as f64 / n.max(1) as f64
+        );
+    }
+}

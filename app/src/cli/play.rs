@@ -1,0 +1,442 @@
+//! `rgvlmd play`: delivers an utterance to NAO, speech and gesture together, through the `qi`
+//! Python SDK (in a virtual environment this command creates on first use).
+//!
+//! The motion is generated window by window and each window is sent the moment it is final,
+//! so the robot starts before the utterance is generated. This module decides every call and
+//! its time; `assets/nao/play_runner.py` (driven by `crate::qi_runner`) only makes the calls
+//! (see its docstring for the protocol), and `--dry-run` prints them instead.
+
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
+use std::time::{Instant, SystemTime, UNIX_EPOCH};
+
+use anyhow::{Context, Result, bail};
+use engine::pipeline::{Outcome, Session, StreamedWindow};
+use engine::reasoning::Plan;
+use engine::robot::{ExportFormat, Nao, RetargetConfig, UPPER_BODY, ensure_safe_for, parse_export};
+use serde_json::{Value, json};
+
+use super::shared::LearnerArgs;
+use crate::learner::learner_session;
+use crate::qi_runner::{Ending, Interrupted, Sink, install_interrupt_handler, wait_for_runner};
+
+/// NAOqi's angleInterpolation eases in and out of a two-key move: its peak speed is taken as
+/// this many times the mean, as for the Bezier export, when the start and finish moves are
+/// timed. (The streamed windows have a key every frame and are checked at the mean speed
+/// between keys, as every NAOqi export is.)
+const EASED_PEAK: f64 = 1.5;
+
+/// Which voice speaks the utterance.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Voice {
+    /// The robot's own TTS: `ALTextToSpeech.say` with the plan's text.
+    Robot,
+    /// The project's synthesised WAV through `ALAudioPlayer` (word timings match the gesture).
+    Project,
+}
+
+/// What the robot does once the utterance is over or interrupted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Finish {
+    /// Back to the posture it had before, then its previous stiffness.
+    Previous,
+    /// `ALMotion.rest()`: the rest posture, stiffness off.
+    Rest,
+    /// Stay in the last posture with stiffness on.
+    Hold,
+}
+
+impl Finish {
+    fn name(self) -> &'static str {
+        match self {
+            Finish::Previous => "previous",
+            Finish::Rest => "rest",
+            Finish::Hold => "hold",
+        }
+    }
+}
+
+/// Arguments of `rgvlmd play`.
+#[derive(Debug, clap::Args)]
+pub struct PlayArgs {
+    /// A NAO export (angleInterpolation or Bezier JSON) to play as it is, instead of
+    /// generating an utterance.
+    pub file: Option<PathBuf>,
+    #[command(flatten)]
+    pub learner: LearnerArgs,
+    /// The robot's address.
+    #[arg(long, default_value = "tcp://127.0.0.1:9559")]
+    pub robot: String,
+    /// Who speaks: the robot's TTS, or the project's WAV through ALAudioPlayer.
+    #[arg(long, value_enum, default_value = "robot")]
+    pub voice: Voice,
+    /// Where the robot finds the WAV for `--voice project` (copy it there first, e.g. with
+    /// scp); default: the local path, right for a robot on this machine or a shared folder.
+    #[arg(long)]
+    pub robot_wav: Option<String>,
+    /// Seconds from the speech call to the first motion call: the robot's speech start-up
+    /// (negative: the motion starts first).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub speech_offset: f64,
+    /// What the robot does afterwards (default: previous for an utterance, hold for a file).
+    #[arg(long, value_enum)]
+    pub finish: Option<Finish>,
+    /// Print the calls and their times instead of connecting to a robot.
+    #[arg(long)]
+    pub dry_run: bool,
+    /// Write plan.json, speech.wav, nao.json (the whole delivered trajectory) and
+    /// windows.json (each call as sent) into this folder.
+    #[arg(long)]
+    pub save: Option<PathBuf>,
+}
+
+/// Seconds since the Unix epoch: the clock the runner stamps its events with.
+fn wall_now() -> f64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64())
+}
+
+/// The per-joint mean speeds (rad/s) the runner may use for its start and finish moves.
+fn safe_speeds(nao: &Nao, speed_fraction: f64) -> Vec<f64> {
+    nao.limits
+        .iter()
+        .map(|l| l.velocity * speed_fraction / EASED_PEAK)
+        .collect()
+}
+
+/// The `angleInterpolation` message of one streamed window, timed from the synchronised start.
+fn window_message(window: &StreamedWindow, motion_at: f64, speed_fraction: f64) -> Result<Value> {
+    let call = engine::robot::angle_interpolation(&window.trajectory(speed_fraction)?);
+    Ok(json!({
+        "op": "window",
+        "index": window.index,
+        "at": motion_at + window.first_frame as f64 * window.frame_time,
+        "kind": "angleInterpolation",
+        "first_frame": window.first_frame,
+        "angleLists": call.angle_lists,
+        "timeLists": call.time_lists,
+    }))
+}
+
+/// What the runner delivered, in words.
+fn describe(delivered: &Value) -> String {
+    format!(
+        "{} window(s), {:.2} s of motion, speech {}",
+        delivered["windows"],
+        delivered["motion_seconds"].as_f64().unwrap_or(0.0),
+        if delivered["speech_started"] == true {
+            "started"
+        } else {
+            "not started"
+        }
+    )
+}
+
+/// Runs `rgvlmd play`.
+pub fn run(args: PlayArgs) -> Result<()> {
+    let request = Instant::now();
+    let request_wall = wall_now();
+    if !args.dry_run && !args.robot.starts_with("tcp://") && !args.robot.starts_with("tcps://") {
+        bail!(
+            "robot address must look like tcp://HOST:9559, found {:?}",
+            args.robot
+        );
+    }
+    if !args.speech_offset.is_finite() || args.speech_offset.abs() > 5.0 {
+        bail!(
+            "--speech-offset must be within [-5, 5] seconds, found {}",
+            args.speech_offset
+        );
+    }
+    install_interrupt_handler();
+    match &args.file {
+        Some(file) => play_file(&args, file, request_wall),
+        None => play_utterance(&args, request, request_wall),
+    }
+}
+
+/// Where this run's calls go: printed for `--dry-run`, else to the runner.
+fn open_sink(args: &PlayArgs) -> Result<Sink> {
+    if args.dry_run {
+        Ok(Sink::dry_run())
+    } else {
+        Sink::runner(&args.robot)
+    }
+}
+
+/// The first message of a delivery: the robot, its joints, the start posture (none for a
+/// file), the speeds for the start and finish moves, and what to do afterwards.
+fn begin_message(robot: &str, start: Value, velocity: Vec<f64>, finish: Finish) -> Value {
+    json!({
+        "op": "begin",
+        "robot": robot,
+        "names": UPPER_BODY,
+        "start": start,
+        "velocity": velocity,
+        "finish": finish.name(),
+    })
+}
+
+/// Plays an export file as it is: checked against NAO's limits first.
+fn play_file(args: &PlayArgs, file: &Path, request_wall: f64) -> Result<()> {
+    let text =
+        std::fs::read_to_string(file).with_context(|| format!("cannot read {}", file.display()))?;
+    let (trajectory, format) = parse_export(&text, &file.display().to_string())?;
+    let nao = Nao::embedded()?;
+    ensure_safe_for(&nao, &trajectory, format)?;
+    let mut sink = open_sink(args)?;
+    println!(
+        "play: {} keys over {:.2} s ({format:?}) -> {}",
+        trajectory.times().len(),
+        trajectory.duration(),
+        args.robot
+    );
+    let call: Value = serde_json::from_str(&text)?;
+    let finish = args.finish.unwrap_or(Finish::Hold);
+    sink.send(&begin_message(
+        &args.robot,
+        Value::Null,
+        safe_speeds(&nao, RetargetConfig::default().speed_fraction),
+        finish,
+    ))?;
+    let mut window = json!({"op": "window", "index": 0, "at": 0.0});
+    if format == ExportFormat::Bezier {
+        window["kind"] = json!("angleInterpolationBezier");
+        window["names"] = call["names"].clone();
+        window["times"] = call["times"].clone();
+        window["keys"] = call["keys"].clone();
+    } else {
+        window["kind"] = json!("angleInterpolation");
+        window["names"] = call["names"].clone();
+        window["angleLists"] = call["angleLists"].clone();
+        window["timeLists"] = call["timeLists"].clone();
+    }
+    sink.send(&window)?;
+    sink.send(&json!({"op": "end"}))?;
+    let ending = wait_for_runner(&mut sink, request_wall)?;
+    report_ending(&ending)
+}
+
+/// Prints what was delivered, or fails with [`Interrupted`] when the runner was stopped.
+fn report_ending(ending: &Ending) -> Result<()> {
+    if ending.delivered.is_null() {
+        return Ok(());
+    }
+    match &ending.interrupted {
+        Some(why) => bail!(Interrupted(format!(
+            "{why}; stopped the robot after {}",
+            describe(&ending.delivered)
+        ))),
+        None => println!("play: delivered {}", describe(&ending.delivered)),
+    }
+    Ok(())
+}
+
+/// Generates an utterance and delivers it window by window.
+fn play_utterance(args: &PlayArgs, request: Instant, request_wall: f64) -> Result<()> {
+    // The runner starts (Python, qi, the connection) while the models load.
+    let mut sink = open_sink(args)?;
+    match deliver_utterance(args, &mut sink, request, request_wall) {
+        Ok(ending) => report_ending(&ending),
+        Err(e) => {
+            let interrupted = e.is::<Interrupted>();
+            let _ = sink.send(&json!({"op": "stop"}));
+            match wait_for_runner(&mut sink, request_wall) {
+                Ok(ending) if interrupted && !ending.delivered.is_null() => report_ending(&ending),
+                Ok(ending) if !ending.delivered.is_null() => Err(e.context(format!(
+                    "stopped the robot after {}",
+                    describe(&ending.delivered)
+                ))),
+                Ok(_) => Err(e),
+                Err(reason) => Err(e.context(format!("{reason:#}"))),
+            }
+        }
+    }
+}
+
+/// The whole delivery of a generated utterance: the robot readied while the speech is
+/// synthesised, the speech call, each motion window as it is generated, the saved files.
+fn deliver_utterance(
+    args: &PlayArgs,
+    sink: &mut Sink,
+    request: Instant,
+    request_wall: f64,
+) -> Result<Ending> {
+    let mut session: Session = learner_session(&args.learner)?;
+    let nao = session.nao().clone();
+    let speed_fraction = session.config().retarget.speed_fraction;
+    let start = session.start_posture()?;
+    let finish = args.finish.unwrap_or(Finish::Previous);
+    // The robot gets ready (stiffness, start posture) while the speech is synthesised.
+    sink.send(&begin_message(
+        &args.robot,
+        json!(start),
+        safe_speeds(&nao, speed_fraction),
+        finish,
+    ))?;
+    let (plan, utterance) = session.prepare()?;
+    let prepared = request.elapsed();
+    let save = args.save.clone();
+    if let Some(dir) = &save {
+        save_plan(dir, &plan)?;
+    }
+    let (speech_at, motion_at) = if args.speech_offset >= 0.0 {
+        (0.0, args.speech_offset)
+    } else {
+        (-args.speech_offset, 0.0)
+    };
+    // The synthesised speech: kept in the save folder, or, when the robot plays it, in a
+    // temporary file kept to the end.
+    let (wav, _temporary_wav) = speech_wav_path(save.as_deref(), args.voice)?;
+    if let Some(local) = &wav {
+        engine::speech::write_wav(local, &utterance.audio)?;
+    }
+    sink.send(&speech_message(args, &plan, wav.as_deref(), speech_at)?)?;
+    println!(
+        "play: {} ({:.2} s of speech, {}); plan ready after {:.0} ms",
+        plan.act.name(),
+        utterance.audio.duration(),
+        match args.voice {
+            Voice::Robot => "robot voice",
+            Voice::Project => "project voice",
+        },
+        prepared.as_secs_f64() * 1000.0
+    );
+    let stream = Stream {
+        motion_at,
+        speed_fraction,
+        prepared,
+    };
+    let (outcome, sent) = stream.run(&mut session, start, sink)?;
+    let generated = request.elapsed();
+    match &outcome {
+        Some(_) => {
+            println!(
+                "play: all {} windows generated {:.0} ms after the request",
+                sent.len(),
+                generated.as_secs_f64() * 1000.0
+            );
+            sink.send(&json!({"op": "end"}))?;
+        }
+        None => bail!(Interrupted("interrupted".into())),
+    }
+    if let (Some(dir), Some(outcome)) = (&save, &outcome) {
+        save_delivery(dir, &sent, &nao, outcome)?;
+    }
+    wait_for_runner(sink, request_wall)
+}
+
+/// Writes the plan into the save folder (created here).
+fn save_plan(dir: &Path, plan: &Plan) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let plan_json = serde_json::to_string_pretty(plan)?;
+    engine::io::write_atomic(&dir.join("plan.json"), plan_json.as_bytes())
+        .with_context(|| format!("cannot write {}", dir.join("plan.json").display()))
+}
+
+/// Where the synthesised speech is written: the save folder's `speech.wav`, a temporary file
+/// (returned too, so that it lives to the end) when the project voice plays it, or nowhere.
+fn speech_wav_path(
+    save: Option<&Path>,
+    voice: Voice,
+) -> Result<(Option<PathBuf>, Option<tempfile::NamedTempFile>)> {
+    Ok(match (save, voice) {
+        (Some(dir), _) => (Some(dir.join("speech.wav")), None),
+        (None, Voice::Project) => {
+            let file = tempfile::Builder::new()
+                .prefix("rgvlmd-speech")
+                .suffix(".wav")
+                .tempfile()?;
+            (Some(file.path().to_path_buf()), Some(file))
+        }
+        (None, Voice::Robot) => (None, None),
+    })
+}
+
+/// The speech message: the robot's TTS saying the plan's text, or ALAudioPlayer playing the
+/// WAV at the path the robot sees.
+fn speech_message(
+    args: &PlayArgs,
+    plan: &Plan,
+    wav: Option<&Path>,
+    speech_at: f64,
+) -> Result<Value> {
+    Ok(match args.voice {
+        Voice::Robot => {
+            json!({"op": "speech", "at": speech_at, "service": "ALTextToSpeech", "text": plan.speech})
+        }
+        Voice::Project => {
+            let local = wav.context("the project voice has no synthesised WAV")?;
+            let path = match &args.robot_wav {
+                Some(p) => p.clone(),
+                None => std::fs::canonicalize(local)?.display().to_string(),
+            };
+            json!({"op": "speech", "at": speech_at, "service": "ALAudioPlayer", "path": path})
+        }
+    })
+}
+
+/// How the streamed windows are timed and checked.
+struct Stream {
+    /// Seconds from the synchronised start to the first motion call.
+    motion_at: f64,
+    /// The share of NAO's velocity limits a window may use.
+    speed_fraction: f64,
+    /// When the plan and speech were ready, from the request.
+    prepared: std::time::Duration,
+}
+
+impl Stream {
+    /// Generates the motion from `start`, sending each window the moment it is final; the
+    /// outcome (none when interrupted) and the messages sent.
+    fn run(
+        &self,
+        session: &mut Session,
+        start: [f64; 14],
+        sink: &mut Sink,
+    ) -> Result<(Option<Outcome>, Vec<Value>)> {
+        let mut sent: Vec<Value> = Vec::new();
+        let mut send_error = None;
+        let outcome = session.run_streaming(start, &mut |window| {
+            let message = match window_message(window, self.motion_at, self.speed_fraction) {
+                Ok(m) => m,
+                Err(e) => {
+                    send_error = Some(e);
+                    return ControlFlow::Break(());
+                }
+            };
+            if let Err(e) = sink.send(&message) {
+                send_error = Some(e);
+                return ControlFlow::Break(());
+            }
+            if window.index == 0 {
+                println!(
+                    "play: first window ({} frames) generated {:.0} ms after the request",
+                    window.angles.len(),
+                    (self.prepared + window.ready_after).as_secs_f64() * 1000.0
+                );
+            }
+            sent.push(message);
+            ControlFlow::Continue(())
+        })?;
+        if let Some(e) = send_error {
+            return Err(e);
+        }
+        Ok((outcome, sent))
+    }
+}
+
+/// Writes each call as sent (`windows.json`) and the whole delivered trajectory (`nao.json`).
+fn save_delivery(dir: &Path, sent: &[Value], nao: &Nao, outcome: &Outcome) -> Result<()> {
+    let windows = serde_json::to_string(sent)?;
+    engine::io::write_atomic(&dir.join("windows.json"), windows.as_bytes())
+        .with_context(|| format!("cannot write {}", dir.join("windows.json").display()))?;
+    engine::robot::export_file(
+        nao,
+        &outcome.retargeted.trajectory,
+        ExportFormat::Naoqi,
+        &dir.join("nao.json"),
+    )?;
+    Ok(())
+}

@@ -1,0 +1,157 @@
+//! `rgvlmd render`: a clip and its NAO retargeting side by side, offscreen, as PNG files (a
+//! frame, or a frame range with an MP4 when ffmpeg is installed).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use engine::motion;
+
+use crate::render::Renderer;
+use crate::render::frames::{frame_views, parse_size, retarget_for_display, save_png};
+
+/// Arguments of `rgvlmd render`.
+#[derive(Debug, clap::Args)]
+pub struct RenderArgs {
+    /// The input BVH file.
+    pub input: PathBuf,
+    /// The frame to draw (0-based).
+    #[arg(long, conflicts_with = "frames")]
+    pub frame: Option<usize>,
+    /// A frame range `A..B` (end excluded) to write as a PNG sequence into the `--out` folder.
+    #[arg(long)]
+    pub frames: Option<String>,
+    /// The PNG file (or folder, with --frames).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Image size `WIDTHxHEIGHT`.
+    #[arg(long, default_value = "1280x720")]
+    pub size: String,
+    /// A role mapping (TOML) for a skeleton of no known family.
+    #[arg(long)]
+    pub mapping: Option<PathBuf>,
+}
+
+/// Runs `rgvlmd render`.
+pub fn run(args: RenderArgs) -> Result<()> {
+    let RenderArgs {
+        input,
+        frame,
+        frames,
+        out,
+        size,
+        mapping,
+    } = args;
+    let (input, frames, out, mapping) = (
+        input.as_path(),
+        frames.as_deref(),
+        out.as_path(),
+        mapping.as_deref(),
+    );
+    let (width, height) = parse_size(&size)?;
+    let clip = motion::read_bvh_file(input)?;
+    if clip.frame_count() == 0 {
+        bail!("{}: the clip has no frames to render", input.display());
+    }
+    let (nao, result) = retarget_for_display(&clip, mapping)?;
+    let mut renderer = Renderer::new()?;
+    let range = match frames {
+        Some(text) => parse_range(text, clip.frame_count())?,
+        None => {
+            let f = frame.unwrap_or(0);
+            if f >= clip.frame_count() {
+                bail!(
+                    "--frame {f} is past the clip's last frame {}",
+                    clip.frame_count() - 1
+                );
+            }
+            f..f + 1
+        }
+    };
+    if frames.is_some() {
+        std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    }
+    for f in range.clone() {
+        let views = frame_views(&clip, &nao, &result, f);
+        let image = renderer.render(&views, width, height)?;
+        let path = if frames.is_some() {
+            out.join(format!("frame_{f:05}.png"))
+        } else {
+            out.to_path_buf()
+        };
+        save_png(&image, &path)?;
+    }
+    println!(
+        "{}: rendered {} frame(s) at {width}x{height} on {} -> {}",
+        input.display(),
+        range.len(),
+        renderer.adapter(),
+        out.display()
+    );
+    if frames.is_some() {
+        encode_mp4(out, range.start, clip.fps())?;
+    }
+    Ok(())
+}
+
+/// Parses `A..B` (end excluded).
+pub fn parse_range(text: &str, frames: usize) -> Result<std::ops::Range<usize>> {
+    let parsed = text
+        .split_once("..")
+        .and_then(|(a, b)| Some(a.trim().parse::<usize>().ok()?..b.trim().parse::<usize>().ok()?));
+    match parsed {
+        Some(r) if r.start < r.end && r.end <= frames => Ok(r),
+        _ => bail!(
+            "--frames must be A..B with A < B <= {frames} (the clip's frame count), found {text:?}"
+        ),
+    }
+}
+
+/// Encodes `DIR/frame_NNNNN.png` from `first` on into `DIR/clip.mp4` when ffmpeg is installed.
+fn encode_mp4(dir: &Path, first: usize, fps: f64) -> Result<()> {
+    let has_ffmpeg = std::process::Command::new("ffmpeg")
+        .arg("-version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !has_ffmpeg {
+        println!("ffmpeg not found: PNG frames only (install ffmpeg for clip.mp4)");
+        return Ok(());
+    }
+    let target = dir.join("clip.mp4");
+    let partial = dir.join(".clip.partial.mp4");
+    let out = std::process::Command::new("ffmpeg")
+        .args([
+            "-y",
+            "-loglevel",
+            "error",
+            "-framerate",
+            &format!("{fps:.6}"),
+            "-start_number",
+            &first.to_string(),
+            "-i",
+        ])
+        .arg(dir.join("frame_%05d.png"))
+        .args([
+            "-c:v",
+            "libx264",
+            "-pix_fmt",
+            "yuv420p",
+            "-vf",
+            "pad=ceil(iw/2)*2:ceil(ih/2)*2",
+            "-f",
+            "mp4",
+        ])
+        .arg(&partial)
+        .output()
+        .context("cannot run ffmpeg")?;
+    if !out.status.success() {
+        let _ = std::fs::remove_file(&partial);
+        bail!(
+            "ffmpeg failed: {}",
+            String::from_utf8_lossy(&out.stderr).trim()
+        );
+    }
+    std::fs::rename(&partial, &target)
+        .with_context(|| format!("cannot write {}", target.display()))?;
+    println!("video -> {}", target.display());
+    Ok(())
+}

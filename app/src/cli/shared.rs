@@ -1,0 +1,225 @@
+//! Flags and readers several commands share: the sampling knobs, the LLM server, the learner's
+//! input, teaching plans and acts, and the training config with its command-line overrides.
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use anyhow::{Context, Result, bail};
+use engine::diffusion::{Conditioning, Prediction, SampleOptions, TrainConfig};
+use engine::policy::TeachingAct;
+use engine::reasoning::{Constraint, LlmConfig, Plan};
+
+/// Sampling knobs shared by `motion sample`, `motion eval`, `eval ablation`, `demo` and `play`.
+#[derive(Debug, clap::Args)]
+pub struct SampleArgs {
+    /// DDIM steps.
+    #[arg(long, default_value_t = SampleOptions::default().steps)]
+    pub steps: usize,
+    /// Classifier-free guidance scale on the act (1 = off).
+    #[arg(long, default_value_t = SampleOptions::default().guidance)]
+    pub guidance: f32,
+    /// Clip-level act scale lambda_c (the shipped model was trained at 1).
+    #[arg(long, default_value_t = SampleOptions::default().lambda_c.unwrap_or(1.0))]
+    pub lambda_c: f32,
+    /// Frame-level act scale lambda_f (the shipped model was trained at 1).
+    #[arg(long, default_value_t = SampleOptions::default().lambda_f.unwrap_or(1.0))]
+    pub lambda_f: f32,
+    /// Noise seed.
+    #[arg(long, default_value_t = SampleOptions::default().seed)]
+    pub seed: u64,
+    /// Frames cross-faded between windows.
+    #[arg(long, default_value_t = SampleOptions::default().fade)]
+    pub fade: usize,
+    /// Frames over which the jump at the seed seam is eased out (0 = off).
+    #[arg(long, default_value_t = SampleOptions::default().seam_blend)]
+    pub seam_blend: usize,
+    /// Temporal Gaussian smoothing of the output, standard deviation in frames (0 = off).
+    #[arg(long, default_value_t = SampleOptions::default().smoothing)]
+    pub smoothing: f32,
+    /// Run the denoiser through burn on the model's device instead of the CPU sampling kernel.
+    #[arg(long)]
+    pub burn: bool,
+}
+
+impl SampleArgs {
+    /// The knobs as command-line flags (for the commands a report prints to reproduce it).
+    pub fn flags(&self) -> String {
+        format!(
+            " --steps {} --guidance {} --lambda-c {} --lambda-f {} --seed {} --fade {} \
+             --seam-blend {} --smoothing {}{}",
+            self.steps,
+            self.guidance,
+            self.lambda_c,
+            self.lambda_f,
+            self.seed,
+            self.fade,
+            self.seam_blend,
+            self.smoothing,
+            if self.burn { " --burn" } else { "" }
+        )
+    }
+
+    /// The knobs as sampling options.
+    pub fn options(&self) -> SampleOptions {
+        SampleOptions {
+            steps: self.steps,
+            guidance: self.guidance,
+            lambda_c: Some(self.lambda_c),
+            lambda_f: Some(self.lambda_f),
+            seed: self.seed,
+            fade: self.fade,
+            seam_blend: self.seam_blend,
+            smoothing: self.smoothing,
+            burn: self.burn,
+        }
+    }
+}
+
+/// Which LLM server to use, if any.
+#[derive(Debug, clap::Args)]
+pub struct ServerArgs {
+    /// Base URL of an OpenAI-compatible server, http or https (for example
+    /// http://127.0.0.1:8080/v1); default: $OPENAI_BASE_URL. Without either the template
+    /// reasoner answers. The bearer token is $OPENAI_API_KEY (or $RGVLMD_LLM_KEY).
+    #[arg(long)]
+    pub llm: Option<String>,
+    /// Model name for the server.
+    #[arg(long, default_value = "default")]
+    pub model: String,
+    /// Time limit of one attempt, milliseconds (a small model on a CPU needs seconds).
+    #[arg(long, default_value_t = LlmConfig::DEFAULT_TIMEOUT.as_millis() as u64)]
+    pub timeout_ms: u64,
+    /// Retries after a failed request (timeouts, HTTP errors).
+    #[arg(long, default_value_t = 2)]
+    pub retries: usize,
+    /// How decoding is constrained: auto (the JSON schema in the first form the server
+    /// takes), json-schema, json-object-schema (llama-cpp-python), ollama, json-object or none
+    /// (the prompt alone).
+    #[arg(long, default_value = "auto")]
+    pub constrain: String,
+    /// Do not send an invalid answer back for repair.
+    #[arg(long)]
+    pub no_repair: bool,
+}
+
+/// What the chain answers and how: the learner's words, hand-set stages, the reasoner and
+/// the sampling knobs. Shared by `rgvlmd demo` and `rgvlmd play`.
+#[derive(Debug, clap::Args)]
+pub struct LearnerArgs {
+    /// What the learner said (default: a sentence about a hard fraction question).
+    #[arg(long, conflicts_with = "text_file")]
+    pub text: Option<String>,
+    /// A UTF-8 text file holding what the learner said.
+    #[arg(long)]
+    pub text_file: Option<PathBuf>,
+    /// Force the teaching act (praise, hint, explain, checkin, slow_down, challenge, neutral,
+    /// unclear) instead of the policy's choice.
+    #[arg(long)]
+    pub act: Option<String>,
+    /// Valence in [-1, 1] instead of the text estimate (needs --arousal).
+    #[arg(long, requires = "arousal", allow_hyphen_values = true)]
+    pub valence: Option<f64>,
+    /// Arousal in [0, 1] instead of the text estimate (needs --valence).
+    #[arg(long, requires = "valence")]
+    pub arousal: Option<f64>,
+    /// A teaching plan (JSON, as `rgvlmd reason plan` or the studio writes it) to speak
+    /// instead of the reasoner's; `"source": {"kind": "authored"}` allows long scripts.
+    #[arg(long)]
+    pub plan: Option<PathBuf>,
+    /// The lesson topic.
+    #[arg(long, default_value = "fractions")]
+    pub topic: String,
+    /// Seed of the reasoner's wording.
+    #[arg(long, default_value_t = 1)]
+    pub reasoner_seed: u64,
+    #[command(flatten)]
+    pub knobs: SampleArgs,
+    #[command(flatten)]
+    pub server: ServerArgs,
+}
+
+/// A non-empty environment variable.
+fn env_value(name: &str) -> Option<String> {
+    std::env::var(name).ok().filter(|v| !v.trim().is_empty())
+}
+
+/// The LLM client settings of the flags and the environment every OpenAI-compatible tool
+/// reads (`OPENAI_BASE_URL`, `OPENAI_API_KEY`), or `None` when no server is given.
+pub fn llm_config(args: &ServerArgs) -> Result<Option<LlmConfig>> {
+    let Some(url) = args.llm.clone().or_else(|| env_value("OPENAI_BASE_URL")) else {
+        return Ok(None);
+    };
+    if !(url.starts_with("http://") || url.starts_with("https://")) {
+        bail!("LLM server URL {url:?} must start with http:// or https://");
+    }
+    let mut config = LlmConfig::new(&url);
+    config.model = args.model.clone();
+    config.timeout = Duration::from_millis(args.timeout_ms);
+    config.retries = args.retries;
+    config.api_key = env_value("RGVLMD_LLM_KEY").or_else(|| env_value("OPENAI_API_KEY"));
+    config.constraint = Constraint::parse(&args.constrain).with_context(|| {
+        format!(
+            "unknown --constrain {:?}; expected auto, json-schema, json-object-schema, ollama, json-object or none",
+            args.constrain
+        )
+    })?;
+    config.repair = !args.no_repair;
+    Ok(Some(config))
+}
+
+/// Reads a teaching plan file (JSON, as `rgvlmd reason plan` or the studio writes it) and
+/// checks its rules, the file named in every error.
+pub fn read_plan(path: &Path) -> Result<Plan> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let plan: Plan = serde_json::from_str(&text).with_context(|| {
+        format!(
+            "{}: not a teaching plan (expected act, speech, segments, source)",
+            path.display()
+        )
+    })?;
+    plan.validate()
+        .with_context(|| format!("{}: invalid plan", path.display()))?;
+    Ok(plan)
+}
+
+/// A teaching act by name, the error listing every act.
+pub fn parse_act(name: &str) -> Result<TeachingAct> {
+    TeachingAct::parse(name).with_context(|| {
+        format!(
+            "unknown teaching act {name:?}; expected one of {}",
+            TeachingAct::ALL.map(|a| a.name()).join(", ")
+        )
+    })
+}
+
+/// The training config of a file (or the defaults) with the command line's overrides
+/// (`motion train`, `eval ablation`).
+pub fn train_config(
+    config: Option<&Path>,
+    steps: Option<usize>,
+    seed: Option<u64>,
+    conditioning: Option<&str>,
+    prediction: Option<&str>,
+) -> Result<TrainConfig> {
+    let mut cfg = match config {
+        Some(path) => TrainConfig::from_toml_file(path)?,
+        None => TrainConfig::default(),
+    };
+    if let Some(s) = steps {
+        cfg.steps = s;
+    }
+    if let Some(s) = seed {
+        cfg.seed = s;
+    }
+    if let Some(c) = conditioning {
+        cfg.conditioning = Conditioning::parse(c)
+            .with_context(|| format!("--conditioning {c:?}: expected none, film or additive"))?;
+    }
+    if let Some(p) = prediction {
+        cfg.prediction = Prediction::parse(p)
+            .with_context(|| format!("--prediction {p:?}: expected epsilon, x0 or v"))?;
+    }
+    cfg.check().map_err(anyhow::Error::msg)?;
+    Ok(cfg)
+}

@@ -1,0 +1,71 @@
+//! The learner's side of a session, shared by `rgvlmd demo`, `rgvlmd play` and the studio:
+//! the default sentence, reading a learner's text file, and the session the learner flags
+//! set up.
+
+use std::path::Path;
+
+use anyhow::{Context, Result, bail};
+use engine::pipeline::{ReasonerChoice, Session, SessionConfig};
+use engine::policy::{AffectSample, TeachingAct};
+
+use crate::cli::shared::{LearnerArgs, llm_config, read_plan};
+
+/// The sentence the demo answers when none is given.
+pub const DEFAULT_LEARNER_TEXT: &str =
+    "I think I finally get it, but that last fraction question was really hard.";
+
+/// Reads a learner's text file, refusing anything that is not UTF-8 with the byte offset.
+pub fn read_learner_file(path: &Path) -> Result<String> {
+    let bytes = std::fs::read(path).with_context(|| format!("cannot read {}", path.display()))?;
+    match String::from_utf8(bytes) {
+        Ok(text) => Ok(text),
+        Err(e) => bail!(
+            "{}: not UTF-8 text (invalid byte at offset {}); save the file as UTF-8",
+            path.display(),
+            e.utf8_error().valid_up_to()
+        ),
+    }
+}
+
+/// Builds the session of the learner arguments.
+pub fn learner_session(args: &LearnerArgs) -> Result<Session> {
+    let reasoner = match llm_config(&args.server)? {
+        Some(c) => ReasonerChoice::Llm(c),
+        None => ReasonerChoice::Template,
+    };
+    let config = SessionConfig {
+        topic: args.topic.clone(),
+        reasoner,
+        reasoner_seed: args.reasoner_seed,
+        sample: args.knobs.options(),
+        ..SessionConfig::default()
+    };
+    let mut session = Session::embedded(config)?;
+    let text = match (&args.text, &args.text_file) {
+        (_, Some(path)) => read_learner_file(path)?,
+        (Some(t), None) => t.clone(),
+        (None, None) => DEFAULT_LEARNER_TEXT.to_string(),
+    };
+    session.set_learner_text(&text);
+    if let (Some(v), Some(a)) = (args.valence, args.arousal) {
+        let sample = AffectSample::new(v, a);
+        engine::policy::Policy::validate_sample(&sample, 0)
+            .map_err(|e| anyhow::anyhow!("--valence/--arousal: {e}"))?;
+        session.set_affect(Some(sample));
+    }
+    if let Some(name) = &args.act {
+        let act = TeachingAct::parse(name).with_context(|| {
+            format!(
+                "--act {name:?}: not a teaching act; expected one of {}",
+                TeachingAct::ALL.map(|a| a.name()).join(", ")
+            )
+        })?;
+        session.set_act(Some(act));
+    }
+    if let Some(path) = &args.plan {
+        session
+            .set_plan(Some(read_plan(path)?))
+            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    }
+    Ok(session)
+}

@@ -1,0 +1,352 @@
+//! The qi runner: a Python process (`assets/nao/play_runner.py`, embedded) that makes the
+//! NAOqi calls `rgvlmd play` decides, or, for `--dry-run`, standard output printing them.
+//! Also the Python environment with `qi`, and the interrupt (Ctrl-C, SIGTERM) that stops a
+//! delivery.
+
+use std::io::{BufRead, BufReader, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Child, ChildStdin, Command, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
+use std::time::Duration;
+
+use anyhow::{Context, Result, bail};
+use serde_json::{Value, json};
+
+/// The runner script, embedded so the binary needs no files beside it.
+const RUNNER: &str = include_str!("../../assets/nao/play_runner.py");
+
+/// The `qi` release whose cp311 wheel is known to work.
+const QI_REQUIREMENT: &str = "qi==3.1.5";
+
+/// Set by Ctrl-C (SIGINT) or SIGTERM: stop generating, stop the robot, report.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+/// A delivery stopped by Ctrl-C or SIGTERM after the robot was brought to a safe stop; the
+/// binary exits with status 130 for it.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct Interrupted(pub String);
+
+/// The cache folder shared with `scripts/setup.sh`.
+fn cache_dir() -> PathBuf {
+    if let Some(dir) = std::env::var_os("RGVLMD_CACHE") {
+        return PathBuf::from(dir);
+    }
+    let home = std::env::var_os("HOME")
+        .map(PathBuf::from)
+        .unwrap_or_else(std::env::temp_dir);
+    home.join(".cache/rgvlmd")
+}
+
+fn imports_qi(python: &Path) -> bool {
+    Command::new(python)
+        .args(["-c", "import qi"])
+        .output()
+        .is_ok_and(|o| o.status.success())
+}
+
+/// A Python interpreter that can `import qi`: `RGVLMD_QI_PYTHON`, or the project's virtual
+/// environment, created and provisioned here when missing.
+pub fn qi_python() -> Result<PathBuf> {
+    if let Some(python) = std::env::var_os("RGVLMD_QI_PYTHON") {
+        let python = PathBuf::from(python);
+        if !imports_qi(&python) {
+            bail!("RGVLMD_QI_PYTHON={} cannot import qi", python.display());
+        }
+        return Ok(python);
+    }
+    let venv = cache_dir().join("venv");
+    let python = venv.join("bin/python");
+    if imports_qi(&python) {
+        return Ok(python);
+    }
+    if !python.exists() {
+        eprintln!("play: creating a Python environment in {}", venv.display());
+        let status = Command::new("python3")
+            .args(["-m", "venv"])
+            .arg(&venv)
+            .status()
+            .context("cannot run python3 to create a virtual environment (install python3 and python3-venv)")?;
+        if !status.success() {
+            bail!("python3 -m venv {} failed", venv.display());
+        }
+    }
+    eprintln!("play: installing {QI_REQUIREMENT} (wheels exist for CPython 3.8 to 3.12 on x86_64)");
+    let status = Command::new(&python)
+        .args([
+            "-m",
+            "pip",
+            "install",
+            "-q",
+            "--disable-pip-version-check",
+            QI_REQUIREMENT,
+        ])
+        .status()
+        .context("cannot run pip")?;
+    if !status.success() || !imports_qi(&python) {
+        bail!("could not install {QI_REQUIREMENT} into {}", venv.display());
+    }
+    Ok(python)
+}
+
+/// One event line of the runner.
+#[derive(Debug, Clone)]
+pub struct Event {
+    /// The event's name (`call`, `done`, `lost`, `error`).
+    pub kind: String,
+    /// The whole event object.
+    pub fields: Value,
+}
+
+/// Where the calls go: the qi runner, or standard output for `--dry-run`.
+pub enum Sink {
+    /// The runner process, its pipes and the script file it runs.
+    Runner {
+        /// The Python process.
+        child: Child,
+        /// Where the protocol messages go.
+        stdin: ChildStdin,
+        /// The runner's event lines, read on a thread.
+        events: Receiver<Event>,
+        /// Whether the runner has reported and ended.
+        finished: bool,
+        /// The runner script, kept on disk while the runner runs.
+        _script: tempfile::NamedTempFile,
+    },
+    /// `--dry-run`: the calls printed to standard output.
+    DryRun {
+        /// The begin message (for the finish).
+        begun: Option<Value>,
+        /// The speech message, until its call is printed.
+        speech: Option<Value>,
+    },
+}
+
+impl Sink {
+    /// Standard output: the calls printed with their times, nothing connected.
+    pub fn dry_run() -> Sink {
+        Sink::DryRun {
+            begun: None,
+            speech: None,
+        }
+    }
+
+    /// Starts the runner, which connects to `robot` at once.
+    pub fn runner(robot: &str) -> Result<Sink> {
+        let python = qi_python()?;
+        let script = tempfile::Builder::new()
+            .prefix("rgvlmd-play")
+            .suffix(".py")
+            .tempfile()?;
+        std::fs::write(script.path(), RUNNER)?;
+        let mut child = Command::new(&python)
+            .arg(script.path())
+            .arg(robot)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .with_context(|| format!("cannot run {}", python.display()))?;
+        let stdin = child.stdin.take().context("no pipe to the runner")?;
+        let stdout = child.stdout.take().context("no pipe from the runner")?;
+        let (send, events) = channel();
+        std::thread::spawn(move || {
+            for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+                let Some(body) = line.strip_prefix("RGVLMD ") else {
+                    continue;
+                };
+                if let Ok(fields) = serde_json::from_str::<Value>(body) {
+                    let kind = fields["event"].as_str().unwrap_or("").to_string();
+                    if send.send(Event { kind, fields }).is_err() {
+                        break;
+                    }
+                }
+            }
+        });
+        Ok(Sink::Runner {
+            child,
+            stdin,
+            events,
+            finished: false,
+            _script: script,
+        })
+    }
+
+    /// Sends one protocol message (or prints the calls it stands for).
+    pub fn send(&mut self, message: &Value) -> Result<()> {
+        if message["op"] != "stop" && INTERRUPTED.load(Ordering::SeqCst) {
+            bail!(Interrupted("interrupted".into()));
+        }
+        match self {
+            Sink::Runner { finished: true, .. } => bail!("the qi runner has already ended"),
+            Sink::Runner { stdin, .. } => {
+                writeln!(stdin, "{message}")
+                    .and_then(|_| stdin.flush())
+                    .context("the qi runner stopped taking calls")?;
+            }
+            Sink::DryRun { begun, speech } => print_calls(message, begun, speech),
+        }
+        Ok(())
+    }
+}
+
+/// `--dry-run`: the calls a message makes, with their times from the synchronised start.
+fn print_calls(message: &Value, begun: &mut Option<Value>, speech: &mut Option<Value>) {
+    let joints = |v: &Value| v["names"].as_array().map_or(0, Vec::len);
+    match message["op"].as_str().unwrap_or("") {
+        "begin" => {
+            println!(
+                "dry run: calls to {}",
+                message["robot"].as_str().unwrap_or("?")
+            );
+            println!(
+                "  before  ALMotion.getAngles({} joints, True), getStiffnesses",
+                joints(message)
+            );
+            println!(
+                "  before  ALMotion.setStiffnesses({} joints, 1.0)",
+                joints(message)
+            );
+            if message["start"].is_array() {
+                println!(
+                    "  before  ALMotion.angleInterpolation({} joints -> the start posture, timed from the angles read)",
+                    joints(message)
+                );
+            }
+            *begun = Some(message.clone());
+        }
+        "speech" => {
+            if message["service"] == "ALAudioPlayer" {
+                println!("  before  ALAudioPlayer.loadFile({})", message["path"]);
+            }
+            *speech = Some(message.clone());
+        }
+        "window" => {
+            let at = message["at"].as_f64().unwrap_or(0.0);
+            let speech_at = speech.as_ref().and_then(|s| s["at"].as_f64());
+            if let Some(speech_at) = speech_at.filter(|t| *t <= at)
+                && let Some(s) = speech.take()
+            {
+                match s["service"].as_str() {
+                    Some("ALTextToSpeech") => {
+                        println!("  {speech_at:7.3} s ALTextToSpeech.say({})", s["text"])
+                    }
+                    _ => println!("  {speech_at:7.3} s ALAudioPlayer.play(the loaded WAV)"),
+                }
+            }
+            let times_key = match message["kind"].as_str() {
+                Some("angleInterpolationBezier") => "times",
+                _ => "timeLists",
+            };
+            let times = message[times_key].as_array().cloned().unwrap_or_default();
+            let keys = times.first().and_then(Value::as_array).map_or(0, Vec::len);
+            let last = times
+                .iter()
+                .filter_map(|t| t.as_array()?.last()?.as_f64())
+                .fold(0.0, f64::max);
+            println!(
+                "  {:7.3} s ALMotion.{}(14 joints, {keys} keys over {last:.3} s) window {}",
+                at,
+                message["kind"].as_str().unwrap_or("?"),
+                message["index"]
+            );
+        }
+        "end" => {
+            let finish = begun
+                .as_ref()
+                .and_then(|b| b["finish"].as_str().map(str::to_string))
+                .unwrap_or_default();
+            match finish.as_str() {
+                "previous" => println!(
+                    "  after   ALMotion.angleInterpolation(back to the angles read before, eased), then setStiffnesses(the stiffnesses read before)"
+                ),
+                "rest" => println!("  after   ALMotion.rest()"),
+                _ => println!("  after   nothing: the last posture is held, stiffness on"),
+            }
+        }
+        _ => {}
+    }
+}
+
+/// What the delivery ended with.
+pub struct Ending {
+    /// Why the runner stopped early, if it did.
+    pub interrupted: Option<String>,
+    /// The runner's account of what it delivered (null for a dry run).
+    pub delivered: Value,
+}
+
+/// Waits for the runner's report, forwarding an interrupt, printing progress.
+pub fn wait_for_runner(sink: &mut Sink, request_wall: f64) -> Result<Ending> {
+    let Sink::Runner {
+        child,
+        stdin,
+        events,
+        finished,
+        ..
+    } = sink
+    else {
+        return Ok(Ending {
+            interrupted: None,
+            delivered: Value::Null,
+        });
+    };
+    if *finished {
+        return Ok(Ending {
+            interrupted: None,
+            delivered: Value::Null,
+        });
+    }
+    *finished = true;
+    let mut stop_sent = false;
+    loop {
+        if INTERRUPTED.load(Ordering::SeqCst) && !stop_sent {
+            stop_sent = true;
+            let _ = writeln!(stdin, "{}", json!({"op": "stop"})).and_then(|_| stdin.flush());
+        }
+        match events.recv_timeout(Duration::from_millis(20)) {
+            Ok(e) => match e.kind.as_str() {
+                "call" if e.fields["window"] == 0 => {
+                    let wall = e.fields["wall"].as_f64().unwrap_or(0.0);
+                    println!(
+                        "play: first motion window sent {:.0} ms after the request",
+                        (wall - request_wall) * 1000.0
+                    );
+                }
+                "done" => {
+                    let _ = child.wait();
+                    return Ok(Ending {
+                        interrupted: e.fields["interrupted"].as_str().map(str::to_string),
+                        delivered: e.fields["delivered"].clone(),
+                    });
+                }
+                "lost" | "error" => {
+                    let _ = child.wait();
+                    bail!(
+                        "delivery failed: {}{}; delivered so far: {}",
+                        e.fields["message"].as_str().unwrap_or("?"),
+                        if e.kind == "error" {
+                            " (the robot was stopped and brought back first)"
+                        } else {
+                            ""
+                        },
+                        e.fields["delivered"]
+                    );
+                }
+                _ => {}
+            },
+            Err(RecvTimeoutError::Timeout) => {}
+            Err(RecvTimeoutError::Disconnected) => {
+                let status = child.wait()?;
+                bail!("the qi runner ended ({status}) without reporting the delivery");
+            }
+        }
+    }
+}
+
+/// Makes Ctrl-C (SIGINT) and SIGTERM stop a delivery safely instead of killing the process.
+pub fn install_interrupt_handler() {
+    // A second handler cannot be installed in one process (tests call `play` once); ignore.
+    let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::SeqCst));
+}
