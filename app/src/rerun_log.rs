@@ -59,14 +59,27 @@ pub fn log_outcome(outcome: &Outcome, nao: &Nao, path: Option<&Path>, connect: b
     }
 }
 
+/// An act as a plottable number (its index).
 fn act_index(act: TeachingAct) -> f64 {
     act.index() as f64
 }
 
+/// Logs everything of one run into `rec`, in the order of the data flow.
 fn log_to(
     rec: &rerun::RecordingStream,
     outcome: &Outcome,
     nao: &Nao,
+) -> rerun::RecordingStreamResult<()> {
+    log_decision(rec, outcome)?;
+    log_skeleton(rec, outcome)?;
+    log_nao(rec, outcome, nao)?;
+    log_limits(rec, outcome)
+}
+
+/// At time 0: the affect (raw and smoothed), the act with its rule and reason, the plan.
+fn log_decision(
+    rec: &rerun::RecordingStream,
+    outcome: &Outcome,
 ) -> rerun::RecordingStreamResult<()> {
     let d = &outcome.decision;
     rec.set_duration_secs(TIMELINE, 0.0);
@@ -95,8 +108,14 @@ fn log_to(
     rec.log(
         "plan/segments",
         &rerun::TextLog::new(outcome.plan.tagged_text()),
-    )?;
+    )
+}
 
+/// Per frame of the clip: the scheduled act, the skeleton's joints and bones.
+fn log_skeleton(
+    rec: &rerun::RecordingStream,
+    outcome: &Outcome,
+) -> rerun::RecordingStreamResult<()> {
     let clip = &outcome.clip;
     let fps = clip.fps();
     let skeleton = clip.skeleton();
@@ -105,7 +124,6 @@ fn log_to(
         .conditions
         .act_frames
         .chunks(engine::reasoning::ACTS);
-    let trajectory = &outcome.retargeted.trajectory;
     for (f, schedule) in (0..clip.frame_count()).zip(acts) {
         rec.set_duration_secs(TIMELINE, f as f64 / fps);
         let scheduled = engine::reasoning::main_act(schedule);
@@ -127,6 +145,17 @@ fn log_to(
             .collect();
         rec.log("skeleton/bones", &rerun::LineStrips3D::new(bones))?;
     }
+    Ok(())
+}
+
+/// Per key of NAO's trajectory: each joint's angle and each link's transform.
+fn log_nao(
+    rec: &rerun::RecordingStream,
+    outcome: &Outcome,
+    nao: &Nao,
+) -> rerun::RecordingStreamResult<()> {
+    let fps = outcome.clip.fps();
+    let trajectory = &outcome.retargeted.trajectory;
     for (k, angles) in trajectory.angles().iter().enumerate() {
         let t = trajectory.times().get(k).copied().unwrap_or(k as f64 / fps);
         rec.set_duration_secs(TIMELINE, t);
@@ -148,6 +177,11 @@ fn log_to(
             )?;
         }
     }
+    Ok(())
+}
+
+/// The safety layer's summary at time 0, then each adjustment at its time.
+fn log_limits(rec: &rerun::RecordingStream, outcome: &Outcome) -> rerun::RecordingStreamResult<()> {
     let report = &outcome.retargeted.report;
     rec.set_duration_secs(TIMELINE, 0.0);
     rec.log(

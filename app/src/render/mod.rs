@@ -215,6 +215,198 @@ pub struct Renderer {
 /// The scene shader source, from `shaders/`.
 pub const SCENE_SHADER: &str = include_str!("../../../shaders/scene.wgsl");
 
+/// A view's instances in the frame's instance buffer: a range per mesh.
+type MeshRanges = Vec<(MeshKind, std::ops::Range<u32>)>;
+
+/// Every view's instances as GPU rows, grouped by mesh within each view, with the range of
+/// each view's meshes.
+fn instances_by_mesh(views: &[View]) -> (Vec<InstanceRaw>, Vec<MeshRanges>) {
+    let mut raw = Vec::new();
+    let mut ranges = Vec::new();
+    for view in views {
+        let mut sorted: Vec<&Instance> = view.instances.iter().collect();
+        sorted.sort_by_key(|i| i.mesh);
+        let mut per_mesh = Vec::new();
+        for kind in [MeshKind::Sphere, MeshKind::Cylinder, MeshKind::Cube] {
+            let start = raw.len() as u32;
+            for inst in sorted.iter().filter(|i| i.mesh == kind) {
+                let normal = Mat3::from_mat4(inst.model).inverse().transpose();
+                raw.push(InstanceRaw {
+                    model: inst.model.to_cols_array_2d(),
+                    normal: normal.to_cols_array_2d(),
+                    color: inst.color,
+                });
+            }
+            per_mesh.push((kind, start..raw.len() as u32));
+        }
+        ranges.push(per_mesh);
+    }
+    (raw, ranges)
+}
+
+/// The cameras' uniform buffer (one slot per view, read at a dynamic offset), its layout
+/// and its bind group.
+fn camera_bindings(
+    device: &wgpu::Device,
+) -> (wgpu::BindGroupLayout, wgpu::Buffer, wgpu::BindGroup) {
+    let camera_layout =
+        device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("camera"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: true,
+                    min_binding_size: wgpu::BufferSize::new(
+                        std::mem::size_of::<CameraUniform>() as u64
+                    ),
+                },
+                count: None,
+            }],
+        });
+    let camera_buffer = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("cameras"),
+        size: UNIFORM_STRIDE * MAX_VIEWS as u64,
+        usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
+    let camera_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("cameras"),
+        layout: &camera_layout,
+        entries: &[wgpu::BindGroupEntry {
+            binding: 0,
+            resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
+                buffer: &camera_buffer,
+                offset: 0,
+                size: wgpu::BufferSize::new(std::mem::size_of::<CameraUniform>() as u64),
+            }),
+        }],
+    });
+    (camera_layout, camera_buffer, camera_group)
+}
+
+/// The two pipelines: shaded instanced meshes (back faces culled) and the ground grid (a
+/// full-screen pass with no vertex buffers).
+fn scene_pipelines(
+    device: &wgpu::Device,
+    layout: &wgpu::PipelineLayout,
+    shader: &wgpu::ShaderModule,
+) -> (wgpu::RenderPipeline, wgpu::RenderPipeline) {
+    let vertex_attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3];
+    let instance_attributes = wgpu::vertex_attr_array![
+        2 => Float32x4, 3 => Float32x4, 4 => Float32x4, 5 => Float32x4,
+        6 => Float32x3, 7 => Float32x3, 8 => Float32x3, 9 => Float32x4
+    ];
+    let buffers = [
+        Some(wgpu::VertexBufferLayout {
+            array_stride: std::mem::size_of::<mesh::Vertex>() as u64,
+            step_mode: wgpu::VertexStepMode::Vertex,
+            attributes: &vertex_attributes,
+        }),
+        Some(wgpu::VertexBufferLayout {
+            array_stride: std::mem::size_of::<InstanceRaw>() as u64,
+            step_mode: wgpu::VertexStepMode::Instance,
+            attributes: &instance_attributes,
+        }),
+    ];
+    let stage = PipelineStage {
+        device,
+        layout,
+        shader,
+    };
+    let shaded = stage.pipeline(
+        "shaded",
+        "vs_main",
+        "fs_main",
+        &buffers,
+        Some(wgpu::Face::Back),
+    );
+    let grid = stage.pipeline("grid", "vs_grid", "fs_grid", &[], None);
+    (shaded, grid)
+}
+
+/// What every scene pipeline shares: the device, the layout and the shader module.
+struct PipelineStage<'a> {
+    device: &'a wgpu::Device,
+    layout: &'a wgpu::PipelineLayout,
+    shader: &'a wgpu::ShaderModule,
+}
+
+impl PipelineStage<'_> {
+    /// A pipeline of the scene shader's `vs` and `fs` entry points: depth-tested and written,
+    /// multisampled, into the colour format, without blending.
+    fn pipeline(
+        &self,
+        label: &str,
+        vs: &str,
+        fs: &str,
+        buffers: &[Option<wgpu::VertexBufferLayout>],
+        cull: Option<wgpu::Face>,
+    ) -> wgpu::RenderPipeline {
+        self.device
+            .create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(label),
+                layout: Some(self.layout),
+                vertex: wgpu::VertexState {
+                    module: self.shader,
+                    entry_point: Some(vs),
+                    compilation_options: Default::default(),
+                    buffers,
+                },
+                primitive: wgpu::PrimitiveState {
+                    cull_mode: cull,
+                    ..Default::default()
+                },
+                depth_stencil: Some(wgpu::DepthStencilState {
+                    format: DEPTH_FORMAT,
+                    depth_write_enabled: Some(true),
+                    depth_compare: Some(wgpu::CompareFunction::Less),
+                    stencil: wgpu::StencilState::default(),
+                    bias: wgpu::DepthBiasState::default(),
+                }),
+                multisample: wgpu::MultisampleState {
+                    count: SAMPLES,
+                    ..Default::default()
+                },
+                fragment: Some(wgpu::FragmentState {
+                    module: self.shader,
+                    entry_point: Some(fs),
+                    compilation_options: Default::default(),
+                    targets: &[Some(wgpu::ColorTargetState {
+                        format: COLOR_FORMAT,
+                        blend: None,
+                        write_mask: wgpu::ColorWrites::ALL,
+                    })],
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+    }
+}
+
+/// The unit sphere, cylinder and cube, uploaded (in `MeshKind` order).
+fn unit_meshes(device: &wgpu::Device) -> [GpuMesh; 3] {
+    let upload = |m: mesh::MeshData| GpuMesh {
+        vertices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("mesh vertices"),
+            contents: bytemuck::cast_slice(&m.vertices),
+            usage: wgpu::BufferUsages::VERTEX,
+        }),
+        indices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("mesh indices"),
+            contents: bytemuck::cast_slice(&m.indices),
+            usage: wgpu::BufferUsages::INDEX,
+        }),
+        count: m.indices.len() as u32,
+    };
+    [
+        upload(mesh::sphere(20, 12)),
+        upload(mesh::cylinder(20)),
+        upload(mesh::cube()),
+    ]
+}
+
 impl Renderer {
     /// Opens a headless device: the first adapter wgpu finds (set `WGPU_BACKEND` to choose),
     /// falling back to a software adapter.
@@ -250,133 +442,14 @@ impl Renderer {
             label: Some("scene.wgsl"),
             source: wgpu::ShaderSource::Wgsl(SCENE_SHADER.into()),
         });
-        let camera_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("camera"),
-            entries: &[wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
-                ty: wgpu::BindingType::Buffer {
-                    ty: wgpu::BufferBindingType::Uniform,
-                    has_dynamic_offset: true,
-                    min_binding_size: wgpu::BufferSize::new(
-                        std::mem::size_of::<CameraUniform>() as u64
-                    ),
-                },
-                count: None,
-            }],
-        });
-        let camera_buffer = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("cameras"),
-            size: UNIFORM_STRIDE * MAX_VIEWS as u64,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
-        let camera_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("cameras"),
-            layout: &camera_layout,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
-                    buffer: &camera_buffer,
-                    offset: 0,
-                    size: wgpu::BufferSize::new(std::mem::size_of::<CameraUniform>() as u64),
-                }),
-            }],
-        });
+        let (camera_layout, camera_buffer, camera_group) = camera_bindings(&device);
         let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("scene"),
             bind_group_layouts: &[Some(&camera_layout)],
             immediate_size: 0,
         });
-        let vertex_attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3];
-        let instance_attributes = wgpu::vertex_attr_array![
-            2 => Float32x4, 3 => Float32x4, 4 => Float32x4, 5 => Float32x4,
-            6 => Float32x3, 7 => Float32x3, 8 => Float32x3, 9 => Float32x4
-        ];
-        let buffers = [
-            Some(wgpu::VertexBufferLayout {
-                array_stride: std::mem::size_of::<mesh::Vertex>() as u64,
-                step_mode: wgpu::VertexStepMode::Vertex,
-                attributes: &vertex_attributes,
-            }),
-            Some(wgpu::VertexBufferLayout {
-                array_stride: std::mem::size_of::<InstanceRaw>() as u64,
-                step_mode: wgpu::VertexStepMode::Instance,
-                attributes: &instance_attributes,
-            }),
-        ];
-        let depth = |write: bool| {
-            Some(wgpu::DepthStencilState {
-                format: DEPTH_FORMAT,
-                depth_write_enabled: Some(write),
-                depth_compare: Some(wgpu::CompareFunction::Less),
-                stencil: wgpu::StencilState::default(),
-                bias: wgpu::DepthBiasState::default(),
-            })
-        };
-        let pipeline = |label: &str,
-                        vs: &str,
-                        fs: &str,
-                        buffers: &[Option<wgpu::VertexBufferLayout>],
-                        cull: Option<wgpu::Face>| {
-            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some(label),
-                layout: Some(&layout),
-                vertex: wgpu::VertexState {
-                    module: &shader,
-                    entry_point: Some(vs),
-                    compilation_options: Default::default(),
-                    buffers,
-                },
-                primitive: wgpu::PrimitiveState {
-                    cull_mode: cull,
-                    ..Default::default()
-                },
-                depth_stencil: depth(true),
-                multisample: wgpu::MultisampleState {
-                    count: SAMPLES,
-                    ..Default::default()
-                },
-                fragment: Some(wgpu::FragmentState {
-                    module: &shader,
-                    entry_point: Some(fs),
-                    compilation_options: Default::default(),
-                    targets: &[Some(wgpu::ColorTargetState {
-                        format: COLOR_FORMAT,
-                        blend: None,
-                        write_mask: wgpu::ColorWrites::ALL,
-                    })],
-                }),
-                multiview_mask: None,
-                cache: None,
-            })
-        };
-        let shaded = pipeline(
-            "shaded",
-            "vs_main",
-            "fs_main",
-            &buffers,
-            Some(wgpu::Face::Back),
-        );
-        let grid = pipeline("grid", "vs_grid", "fs_grid", &[], None);
-        let upload = |m: mesh::MeshData| GpuMesh {
-            vertices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("mesh vertices"),
-                contents: bytemuck::cast_slice(&m.vertices),
-                usage: wgpu::BufferUsages::VERTEX,
-            }),
-            indices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-                label: Some("mesh indices"),
-                contents: bytemuck::cast_slice(&m.indices),
-                usage: wgpu::BufferUsages::INDEX,
-            }),
-            count: m.indices.len() as u32,
-        };
-        let meshes = [
-            upload(mesh::sphere(20, 12)),
-            upload(mesh::cylinder(20)),
-            upload(mesh::cube()),
-        ];
+        let (shaded, grid) = scene_pipelines(&device, &layout, &shader);
+        let meshes = unit_meshes(&device);
         Renderer {
             device,
             queue,
@@ -469,43 +542,9 @@ impl Renderer {
     pub fn draw(&mut self, views: &[View], width: u32, height: u32) -> Result<(), RenderError> {
         self.ensure_targets(width, height)?;
         let views = &views[..views.len().min(MAX_VIEWS)];
-        for (k, view) in views.iter().enumerate() {
-            let aspect = (view.rect[2] * width as f32) / (view.rect[3] * height as f32).max(1.0);
-            let light = Vec3::new(0.45, 0.85, 0.55).normalize();
-            let g = view.ground;
-            let uniform = CameraUniform {
-                view_proj: view.camera.view_proj(aspect).to_cols_array_2d(),
-                eye: view.camera.eye().extend(1.0).to_array(),
-                light: [light.x, light.y, light.z, g.cell],
-                ground: [g.extent, g.height, g.center[0], g.center[1]],
-            };
-            self.queue.write_buffer(
-                &self.camera_buffer,
-                k as u64 * UNIFORM_STRIDE,
-                bytemuck::bytes_of(&uniform),
-            );
-        }
+        self.write_cameras(views, width, height);
         // One instance buffer per frame, instances grouped by mesh.
-        let mut raw = Vec::new();
-        let mut ranges = Vec::new();
-        for view in views {
-            let mut sorted: Vec<&Instance> = view.instances.iter().collect();
-            sorted.sort_by_key(|i| i.mesh);
-            let mut per_mesh = Vec::new();
-            for kind in [MeshKind::Sphere, MeshKind::Cylinder, MeshKind::Cube] {
-                let start = raw.len() as u32;
-                for inst in sorted.iter().filter(|i| i.mesh == kind) {
-                    let normal = Mat3::from_mat4(inst.model).inverse().transpose();
-                    raw.push(InstanceRaw {
-                        model: inst.model.to_cols_array_2d(),
-                        normal: normal.to_cols_array_2d(),
-                        color: inst.color,
-                    });
-                }
-                per_mesh.push((kind, start..raw.len() as u32));
-            }
-            ranges.push(per_mesh);
-        }
+        let (raw, ranges) = instances_by_mesh(views);
         let instance_buffer = self
             .device
             .create_buffer_init(&wgpu::util::BufferInitDescriptor {
@@ -551,36 +590,68 @@ impl Renderer {
                 occlusion_query_set: None,
                 multiview_mask: None,
             });
-            for (k, view) in views.iter().enumerate() {
-                let [x, y, w, h] = view.rect;
-                let (fw, fh) = (width as f32, height as f32);
-                let vx = (x * fw).floor();
-                let vy = (y * fh).floor();
-                let vw = ((x + w) * fw).floor() - vx;
-                let vh = ((y + h) * fh).floor() - vy;
-                if vw < 1.0 || vh < 1.0 {
-                    continue;
-                }
-                pass.set_viewport(vx, vy, vw, vh, 0.0, 1.0);
-                pass.set_scissor_rect(vx as u32, vy as u32, vw as u32, vh as u32);
-                pass.set_bind_group(0, &self.camera_group, &[(k as u64 * UNIFORM_STRIDE) as u32]);
-                pass.set_pipeline(&self.grid);
-                pass.draw(0..6, 0..1);
-                pass.set_pipeline(&self.shaded);
-                pass.set_vertex_buffer(1, instance_buffer.slice(..));
-                for (kind, range) in &ranges[k] {
-                    if range.is_empty() {
-                        continue;
-                    }
-                    let mesh = &self.meshes[*kind as usize];
-                    pass.set_vertex_buffer(0, mesh.vertices.slice(..));
-                    pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
-                    pass.draw_indexed(0..mesh.count, 0, range.clone());
-                }
-            }
+            self.draw_views(&mut pass, views, &ranges, &instance_buffer, (width, height));
         }
         self.queue.submit([encoder.finish()]);
         Ok(())
+    }
+
+    /// Writes each view's camera, light and ground into its uniform slot.
+    fn write_cameras(&self, views: &[View], width: u32, height: u32) {
+        for (k, view) in views.iter().enumerate() {
+            let aspect = (view.rect[2] * width as f32) / (view.rect[3] * height as f32).max(1.0);
+            let light = Vec3::new(0.45, 0.85, 0.55).normalize();
+            let g = view.ground;
+            let uniform = CameraUniform {
+                view_proj: view.camera.view_proj(aspect).to_cols_array_2d(),
+                eye: view.camera.eye().extend(1.0).to_array(),
+                light: [light.x, light.y, light.z, g.cell],
+                ground: [g.extent, g.height, g.center[0], g.center[1]],
+            };
+            self.queue.write_buffer(
+                &self.camera_buffer,
+                k as u64 * UNIFORM_STRIDE,
+                bytemuck::bytes_of(&uniform),
+            );
+        }
+    }
+
+    /// Records each view in its viewport: the grid, then its instances mesh by mesh.
+    fn draw_views(
+        &self,
+        pass: &mut wgpu::RenderPass<'_>,
+        views: &[View],
+        ranges: &[MeshRanges],
+        instance_buffer: &wgpu::Buffer,
+        (width, height): (u32, u32),
+    ) {
+        for (k, view) in views.iter().enumerate() {
+            let [x, y, w, h] = view.rect;
+            let (fw, fh) = (width as f32, height as f32);
+            let vx = (x * fw).floor();
+            let vy = (y * fh).floor();
+            let vw = ((x + w) * fw).floor() - vx;
+            let vh = ((y + h) * fh).floor() - vy;
+            if vw < 1.0 || vh < 1.0 {
+                continue;
+            }
+            pass.set_viewport(vx, vy, vw, vh, 0.0, 1.0);
+            pass.set_scissor_rect(vx as u32, vy as u32, vw as u32, vh as u32);
+            pass.set_bind_group(0, &self.camera_group, &[(k as u64 * UNIFORM_STRIDE) as u32]);
+            pass.set_pipeline(&self.grid);
+            pass.draw(0..6, 0..1);
+            pass.set_pipeline(&self.shaded);
+            pass.set_vertex_buffer(1, instance_buffer.slice(..));
+            for (kind, range) in &ranges[k] {
+                if range.is_empty() {
+                    continue;
+                }
+                let mesh = &self.meshes[*kind as usize];
+                pass.set_vertex_buffer(0, mesh.vertices.slice(..));
+                pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+                pass.draw_indexed(0..mesh.count, 0, range.clone());
+            }
+        }
     }
 
     /// The offscreen frame's texture (for the studio to show).
