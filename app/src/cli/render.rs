@@ -33,21 +33,27 @@ pub struct RenderArgs {
 
 /// Runs `rgvlmd render`.
 pub fn run(args: RenderArgs) -> Result<()> {
-    let RenderArgs {
-        input,
-        frame,
-        frames,
-        out,
-        size,
-        mapping,
-    } = args;
-    let (input, frames, out, mapping) = (
-        input.as_path(),
-        frames.as_deref(),
-        out.as_path(),
-        mapping.as_deref(),
-    );
-    let (width, height) = parse_size(&size)?;
+    render(
+        &args.input,
+        args.frame,
+        args.frames.as_deref(),
+        &args.out,
+        &args.size,
+        args.mapping.as_deref(),
+    )
+}
+
+/// Renders `frame` (default 0) to the PNG `out`, or the range `frames` into the folder `out`
+/// with an MP4 beside when ffmpeg is installed.
+fn render(
+    input: &Path,
+    frame: Option<usize>,
+    frames: Option<&str>,
+    out: &Path,
+    size: &str,
+    mapping: Option<&Path>,
+) -> Result<()> {
+    let (width, height) = parse_size(size)?;
     let clip = motion::read_bvh_file(input)?;
     if clip.frame_count() == 0 {
         bail!("{}: the clip has no frames to render", input.display());
