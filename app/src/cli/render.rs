@@ -1,80 +1,51 @@
-//! `rgvlmd render`: a clip and its NAO retargeting side by side, offscreen, as PNG files.
+//! `rgvlmd render`: a clip and its NAO retargeting side by side, offscreen, as PNG files (a
+//! frame, or a frame range with an MP4 when ffmpeg is installed).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use engine::motion::{self, Clip};
-use engine::robot::{Nao, RetargetConfig, Retargeted, Retargeter};
+use engine::motion;
 
-use super::{Renderer, scene};
+use crate::render::Renderer;
+use crate::render::frames::{frame_views, parse_size, retarget_for_display, save_png};
 
-/// Parses `WIDTHxHEIGHT`.
-pub fn parse_size(text: &str) -> Result<(u32, u32)> {
-    let parsed = text
-        .split_once(['x', 'X'])
-        .and_then(|(w, h)| Some((w.trim().parse::<u32>().ok()?, h.trim().parse::<u32>().ok()?)));
-    match parsed {
-        Some((w, h)) if (1..=8192).contains(&w) && (1..=8192).contains(&h) => Ok((w, h)),
-        _ => bail!("--size must be WIDTHxHEIGHT with sides from 1 to 8192, found {text:?}"),
-    }
-}
-
-/// Parses `A..B` (end excluded).
-pub fn parse_range(text: &str, frames: usize) -> Result<std::ops::Range<usize>> {
-    let parsed = text
-        .split_once("..")
-        .and_then(|(a, b)| Some(a.trim().parse::<usize>().ok()?..b.trim().parse::<usize>().ok()?));
-    match parsed {
-        Some(r) if r.start < r.end && r.end <= frames => Ok(r),
-        _ => bail!(
-            "--frames must be A..B with A < B <= {frames} (the clip's frame count), found {text:?}"
-        ),
-    }
-}
-
-/// Retargets a clip for display, with the joints the safety layer changed at each frame.
-pub fn retarget_for_display(clip: &Clip, mapping: Option<&Path>) -> Result<(Nao, Retargeted)> {
-    let roles = match mapping {
-        Some(m) => motion::roles_from_mapping_file(clip.skeleton(), m)?,
-        None => motion::detect_family(clip.skeleton())?,
-    };
-    let nao = Nao::embedded()?;
-    let retargeter = Retargeter::new(
-        nao.clone(),
-        clip.skeleton(),
-        roles,
-        RetargetConfig::default(),
-    )?;
-    Ok((nao, retargeter.retarget(clip)?))
-}
-
-/// Joints (indices in UPPER_BODY) the safety layer changed at `frame`.
-pub fn warned_at(result: &Retargeted, frame: usize) -> Vec<usize> {
-    let mut joints: Vec<usize> = result
-        .report
-        .events
-        .iter()
-        .filter(|e| e.frame == frame)
-        .map(|e| e.joint)
-        .collect();
-    joints.dedup();
-    joints
-}
-
-/// The side-by-side views of `frame`: the clip, and NAO at that frame of the retargeting with
-/// the links the safety layer changed highlighted.
-pub fn frame_views(clip: &Clip, nao: &Nao, result: &Retargeted, frame: usize) -> Vec<super::View> {
-    scene::side_by_side(
-        clip,
-        frame,
-        nao,
-        &result.trajectory.angles()[frame],
-        &warned_at(result, frame),
-    )
+/// Arguments of `rgvlmd render`.
+#[derive(Debug, clap::Args)]
+pub struct RenderArgs {
+    /// The input BVH file.
+    pub input: PathBuf,
+    /// The frame to draw (0-based).
+    #[arg(long, conflicts_with = "frames")]
+    pub frame: Option<usize>,
+    /// A frame range `A..B` (end excluded) to write as a PNG sequence into the `--out` folder.
+    #[arg(long)]
+    pub frames: Option<String>,
+    /// The PNG file (or folder, with --frames).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Image size `WIDTHxHEIGHT`.
+    #[arg(long, default_value = "1280x720")]
+    pub size: String,
+    /// A role mapping (TOML) for a skeleton of no known family.
+    #[arg(long)]
+    pub mapping: Option<PathBuf>,
 }
 
 /// Runs `rgvlmd render`.
-pub fn render_command(
+pub fn run(args: RenderArgs) -> Result<()> {
+    render(
+        &args.input,
+        args.frame,
+        args.frames.as_deref(),
+        &args.out,
+        &args.size,
+        args.mapping.as_deref(),
+    )
+}
+
+/// Renders `frame` (default 0) to the PNG `out`, or the range `frames` into the folder `out`
+/// with an MP4 beside when ffmpeg is installed.
+fn render(
     input: &Path,
     frame: Option<usize>,
     frames: Option<&str>,
@@ -128,6 +99,19 @@ pub fn render_command(
     Ok(())
 }
 
+/// Parses `A..B` (end excluded).
+pub fn parse_range(text: &str, frames: usize) -> Result<std::ops::Range<usize>> {
+    let parsed = text
+        .split_once("..")
+        .and_then(|(a, b)| Some(a.trim().parse::<usize>().ok()?..b.trim().parse::<usize>().ok()?));
+    match parsed {
+        Some(r) if r.start < r.end && r.end <= frames => Ok(r),
+        _ => bail!(
+            "--frames must be A..B with A < B <= {frames} (the clip's frame count), found {text:?}"
+        ),
+    }
+}
+
 /// Encodes `DIR/frame_NNNNN.png` from `first` on into `DIR/clip.mp4` when ffmpeg is installed.
 fn encode_mp4(dir: &Path, first: usize, fps: f64) -> Result<()> {
     let has_ffmpeg = std::process::Command::new("ffmpeg")
@@ -176,17 +160,4 @@ fn encode_mp4(dir: &Path, first: usize, fps: f64) -> Result<()> {
         .with_context(|| format!("cannot write {}", target.display()))?;
     println!("video -> {}", target.display());
     Ok(())
-}
-
-/// Writes a PNG atomically.
-pub fn save_png(image: &image::RgbaImage, path: &Path) -> Result<()> {
-    let mut bytes = Vec::new();
-    image
-        .write_to(
-            &mut std::io::Cursor::new(&mut bytes),
-            image::ImageFormat::Png,
-        )
-        .context("cannot encode PNG")?;
-    engine::io::write_atomic(path, &bytes)
-        .with_context(|| format!("cannot write {}", path.display()))
 }
