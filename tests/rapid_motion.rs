@@ -70,7 +70,10 @@ fn the_default_model_continues_its_seed_and_its_windows_without_a_jump() {
 #[test]
 fn the_act_changes_the_motion_more_than_the_noise_seed_does() {
     let model = RapidMotion::default_model(&default_device()).unwrap();
-    assert_eq!(model.meta.config.conditioning, Conditioning::Additive);
+    assert_eq!(
+        model.meta.config.network.conditioning,
+        Conditioning::Additive
+    );
     let frames = model.meta.length;
     let run = |act: TeachingAct, seed: u64| {
         model
@@ -114,10 +117,8 @@ fn bad_conditioning_and_mismatched_checkpoints_are_refused() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("model.safetensors");
     model.save(&path).unwrap();
-    let expected = DenoiserConfig {
-        layers: model.meta.config.layers + 1,
-        ..model.meta.config.clone()
-    };
+    let mut expected: DenoiserConfig = model.meta.config.clone();
+    expected.network.layers += 1;
     let err = RapidMotion::load_expecting(&path, &expected, &model.meta.representation, &device)
         .unwrap_err();
     assert!(err.to_string().contains("layers"), "{err}");

@@ -8,8 +8,10 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use clap::Subcommand;
 use engine::corpus::read_packed;
-use engine::diffusion::ablation::{AblationOptions, AblationReference, ActReport, STAT_NAMES};
-use engine::diffusion::{Conditioning, RapidMotion, TrainConfig, default_device, train};
+use engine::diffusion::{RapidMotion, TrainConfig, default_device, train};
+use engine::experiments::ablation::{
+    AblationOptions, AblationReference, ActReport, STAT_NAMES, variants,
+};
 use engine::metrics::{gesture_trajectories, motion_stats};
 use engine::policy::TeachingAct;
 
@@ -102,48 +104,6 @@ fn select_variants<T>(
         .into_iter()
         .filter(|(v, _, _)| names.is_empty() || names.iter().any(|n| n == v))
         .collect())
-}
-
-/// The ablation's variants: name, what it is, and its training config.
-pub fn variants(base: &TrainConfig) -> Vec<(&'static str, &'static str, TrainConfig)> {
-    let with = |f: &dyn Fn(&mut TrainConfig)| {
-        let mut c = base.clone();
-        f(&mut c);
-        c
-    };
-    vec![
-        (
-            "none",
-            "baseline: no act signal (DiffuseStyleGesture+-style)",
-            with(&|c| c.conditioning = Conditioning::None),
-        ),
-        (
-            "film",
-            "FiLM modulation by the act embeddings",
-            with(&|c| c.conditioning = Conditioning::Film),
-        ),
-        (
-            "additive",
-            "additive latent conditioning (the paper)",
-            with(&|c| c.conditioning = Conditioning::Additive),
-        ),
-        (
-            "additive_no_schedule",
-            "additive, clip act only (lambda_f = 0: no frame-level schedule)",
-            with(&|c| {
-                c.conditioning = Conditioning::Additive;
-                c.lambda_f = 0.0;
-            }),
-        ),
-        (
-            "additive_no_head",
-            "additive without the auxiliary act head (lambda_act = 0)",
-            with(&|c| {
-                c.conditioning = Conditioning::Additive;
-                c.lambda_act = 0.0;
-            }),
-        ),
-    ]
 }
 
 fn opt(v: Option<f64>, digits: usize) -> String {
@@ -428,8 +388,8 @@ fn write_report(
         base.steps,
         base.batch,
         data.display(),
-        base.d_model,
-        base.layers,
+        base.network.d_model,
+        base.network.layers,
         options.sample.steps,
         options.sample.guidance,
         opt(options.sample.lambda_c.map(f64::from), 1),

@@ -6,9 +6,10 @@ use anyhow::{Context, Result, bail};
 use clap::Subcommand;
 use engine::corpus::read_packed;
 use engine::diffusion::{
-    Conditioning, Conditions, CurvePoint, EvalOptions, Prediction, RapidMotion, SampleOptions,
-    TrainConfig, default_device, evaluate, train,
+    Conditioning, Conditions, CurvePoint, Prediction, RapidMotion, SampleOptions, TrainConfig,
+    default_device, train,
 };
+use engine::experiments::{EvalOptions, evaluate};
 use engine::motion::write_bvh_file;
 use engine::policy::TeachingAct;
 use engine::speech::{Tts, WordVectors, write_wav};
@@ -185,11 +186,11 @@ pub(crate) fn train_config(
         cfg.seed = s;
     }
     if let Some(c) = conditioning {
-        cfg.conditioning = Conditioning::parse(c)
+        cfg.network.conditioning = Conditioning::parse(c)
             .with_context(|| format!("--conditioning {c:?}: expected none, film or additive"))?;
     }
     if let Some(p) = prediction {
-        cfg.prediction = Prediction::parse(p)
+        cfg.network.prediction = Prediction::parse(p)
             .with_context(|| format!("--prediction {p:?}: expected epsilon, x0 or v"))?;
     }
     cfg.check().map_err(anyhow::Error::msg)?;
@@ -253,8 +254,8 @@ pub fn run(command: MotionCommand) -> Result<()> {
             let corpus = read_packed(&data)?;
             println!(
                 "training {} / {} on {} clips of {}: {} steps of {} windows ({}+{} frames)",
-                cfg.conditioning.name(),
-                serde_json::to_string(&cfg.prediction)?.trim_matches('"'),
+                cfg.network.conditioning.name(),
+                serde_json::to_string(&cfg.network.prediction)?.trim_matches('"'),
                 corpus.clips.len(),
                 data.display(),
                 cfg.steps,
@@ -381,7 +382,7 @@ pub fn run(command: MotionCommand) -> Result<()> {
             progress.finish_and_clear();
             println!(
                 "model: {} conditioning, {} DDIM steps, guidance {}",
-                model.meta.config.conditioning.name(),
+                model.meta.config.network.conditioning.name(),
                 knobs.steps,
                 knobs.guidance
             );

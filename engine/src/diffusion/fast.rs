@@ -11,8 +11,12 @@ use faer::linalg::matmul::matmul;
 use faer::{Accum, MatMut, MatRef, Par};
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use super::model::{Conditioning, DenoiserConfig};
+use super::config::{Conditioning, DenoiserConfig};
+use super::input::sinusoid;
+use super::model::{Attention, Denoiser};
 use super::simd::{add_into, gelu_in_place, layer_norm, softmax_row};
+use burn::nn::{LayerNorm, Linear};
+use burn::tensor::Tensor;
 
 /// Floating-point operations of the kernel's matrix products since the process started (two
 /// per multiply-add; the element-wise loops are not counted), for the benchmark's GFLOP/s.
@@ -141,26 +145,80 @@ struct Memory<'a> {
     len: usize,
 }
 
-/// Sinusoidal features of positions or diffusion steps (first half sines, second half
-/// cosines, rates 10000^(-i / half)), shared with the burn model.
-pub(crate) fn sinusoid(values: &[f32], dim: usize) -> Vec<f32> {
-    let half = dim / 2;
-    let mut data = Vec::with_capacity(values.len() * dim);
-    for &v in values {
-        for i in 0..half {
-            let rate = (-(10_000f32.ln()) * i as f32 / half as f32).exp();
-            data.push((v * rate).sin());
-        }
-        for i in 0..half {
-            let rate = (-(10_000f32.ln()) * i as f32 / half as f32).exp();
-            data.push((v * rate).cos());
-        }
-    }
-    data
-}
-
 fn silu(x: f32) -> f32 {
     x / (1.0 + (-x).exp())
+}
+
+/// A tensor's values on the host.
+fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+    t.into_data()
+        .convert::<f32>()
+        .try_to_vec::<f32>()
+        .unwrap_or_default()
+}
+
+fn dense(layer: &Linear) -> Dense {
+    let [input, output] = layer.weight.val().dims();
+    Dense {
+        weight: values(layer.weight.val()),
+        bias: layer
+            .bias
+            .as_ref()
+            .map_or_else(|| vec![0.0; output], |b| values(b.val())),
+        input,
+        output,
+    }
+}
+
+fn norm(layer: &LayerNorm) -> Norm {
+    let gamma = values(layer.gamma.val());
+    Norm {
+        beta: layer
+            .beta
+            .as_ref()
+            .map_or_else(|| vec![0.0; gamma.len()], |b| values(b.val())),
+        gamma,
+        // The default of LayerNormConfig, which every norm here is built with.
+        epsilon: 1e-5,
+    }
+}
+
+fn attention_weights(a: &Attention) -> AttentionWeights {
+    AttentionWeights {
+        query: dense(&a.query),
+        key: dense(&a.key),
+        value: dense(&a.value),
+        output: dense(&a.output),
+    }
+}
+
+/// The same weights on plain buffers, for fast sampling on the CPU.
+impl From<&Denoiser> for FastDenoiser {
+    fn from(net: &Denoiser) -> FastDenoiser {
+        FastDenoiser {
+            config: net.config.clone(),
+            motion_in: dense(&net.motion_in),
+            condition_in: dense(&net.condition_in),
+            time_hidden: dense(&net.time_hidden),
+            time_out: dense(&net.time_out),
+            act: net.act.as_ref().map(|a| (dense(&a.clip), dense(&a.frame))),
+            blocks: net
+                .blocks
+                .iter()
+                .map(|b| BlockWeights {
+                    self_norm: norm(&b.self_norm),
+                    self_attention: attention_weights(&b.self_attention),
+                    cross_norm: norm(&b.cross_norm),
+                    cross_attention: attention_weights(&b.cross_attention),
+                    ff_norm: norm(&b.ff_norm),
+                    ff_in: dense(&b.ff_in),
+                    ff_out: dense(&b.ff_out),
+                })
+                .collect(),
+            out_norm: norm(&net.out_norm),
+            out: dense(&net.out),
+        }
+    }
 }
 
 impl FastDenoiser {
@@ -172,7 +230,7 @@ impl FastDenoiser {
     /// Prepares the speech side of a window: `condition` is `cond_len x (audio + text)`
     /// normalised rows; `frames` motion frames attend to it.
     pub fn condition_cache(&self, condition: &[f32], frames: usize) -> FastCache {
-        let d = self.config.d_model;
+        let d = self.config.network.d_model;
         let dc = self.condition_in.input;
         let cond_len = condition.len() / dc.max(1);
         let span = frames.max(cond_len);
@@ -221,8 +279,8 @@ impl FastDenoiser {
     }
 
     fn condition_on_act(&self, h: &mut [f32], signal: &[f32]) {
-        let d = self.config.d_model;
-        match self.config.conditioning {
+        let d = self.config.network.d_model;
+        match self.config.network.conditioning {
             Conditioning::None => {}
             Conditioning::Additive => add_into(h, signal),
             Conditioning::Film => {
@@ -250,8 +308,8 @@ impl FastDenoiser {
             values,
             len: m,
         } = memory;
-        let d = self.config.d_model;
-        let h = self.config.heads;
+        let d = self.config.network.d_model;
+        let h = self.config.network.heads;
         let dh = d / h;
         let scale = 1.0 / (dh as f32).sqrt();
         let q = weights.query.forward(queries, n);
@@ -313,7 +371,7 @@ impl FastDenoiser {
         cache: &FastCache,
         act_signal: Option<&[f32]>,
     ) -> Vec<f32> {
-        let d = self.config.d_model;
+        let d = self.config.network.d_model;
         let n = cache.frames;
         let time = {
             let hidden: Vec<f32> = self
@@ -354,7 +412,7 @@ impl FastDenoiser {
                 &x,
                 n,
                 speech,
-                Some(self.config.window),
+                Some(self.config.network.window),
             );
             add_into(&mut h, &attended);
             let x = block.ff_norm.forward(&h);
@@ -370,8 +428,8 @@ impl FastDenoiser {
 mod tests {
     use super::*;
     use crate::diffusion::RapidMotion;
+    use crate::diffusion::input::{tensor2, tensor3};
     use crate::diffusion::model::{ActInput, DenoiserInput};
-    use crate::diffusion::train::{tensor2, tensor3};
     use crate::rng::Rng;
 
     fn burn_values(t: burn::tensor::Tensor<3>) -> Vec<f32> {
@@ -407,7 +465,7 @@ mod tests {
                 row
             })
             .collect();
-        let fast = model.net.to_fast();
+        let fast = FastDenoiser::from(&model.net);
         let cache = fast.condition_cache(&condition, n);
         let mut input = Vec::new();
         for f in 0..n {
@@ -457,7 +515,8 @@ mod tests {
     /// what the ablation samples through the kernel).
     #[test]
     fn the_kernel_matches_burn_in_every_conditioning_mode() {
-        use crate::diffusion::model::{Conditioning, Denoiser};
+        use crate::diffusion::config::Conditioning;
+        use crate::diffusion::model::Denoiser;
         let device = burn::tensor::Device::default();
         for mode in [
             Conditioning::None,
@@ -469,17 +528,19 @@ mod tests {
                 audio_dim: 5,
                 text_dim: 3,
                 acts: 8,
-                d_model: 16,
-                heads: 2,
-                layers: 3,
-                ff: 24,
-                window: 3,
-                conditioning: mode,
-                prediction: crate::diffusion::Prediction::X0,
-                diffusion_steps: 100,
+                network: crate::diffusion::NetworkShape {
+                    d_model: 16,
+                    heads: 2,
+                    layers: 3,
+                    ff: 24,
+                    window: 3,
+                    conditioning: mode,
+                    prediction: crate::diffusion::Prediction::X0,
+                    diffusion_steps: 100,
+                },
             };
             let net = Denoiser::seeded(&config, 4, &device).unwrap();
-            let fast = net.to_fast();
+            let fast = FastDenoiser::from(&net);
             let n = 20;
             let mut rng = Rng::new(8);
             let mut draw =

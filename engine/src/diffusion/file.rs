@@ -11,8 +11,8 @@ use burn::tensor::Device;
 use serde::{Deserialize, Serialize};
 
 use super::DiffusionError;
-use super::model::{Denoiser, DenoiserConfig};
-use super::train::TrainConfig;
+use super::config::{DenoiserConfig, TrainConfig};
+use super::model::Denoiser;
 use crate::corpus::{PackedCorpus, Representation};
 
 /// The `format` value of a model file's metadata.
@@ -289,7 +289,7 @@ impl RapidMotion {
     /// A model from its metadata and network.
     pub fn from_parts(meta: ModelMeta, net: Denoiser, device: Device) -> RapidMotion {
         RapidMotion {
-            fast: net.to_fast(),
+            fast: super::fast::FastDenoiser::from(&net),
             meta,
             net,
             device,

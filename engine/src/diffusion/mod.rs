@@ -4,10 +4,10 @@
 //! engine features of those names). Sampling runs the same weights through a CPU kernel
 //! (`fast`), or through burn on the model's device when asked (`SampleOptions::burn`).
 
-pub mod ablation;
-pub mod eval;
+pub mod config;
 pub mod fast;
 pub mod file;
+pub(crate) mod input;
 pub mod model;
 pub mod sample;
 pub mod schedule;
@@ -15,12 +15,12 @@ pub mod simd;
 pub mod train;
 pub mod window;
 
-pub use eval::{EvalOptions, EvalReport, evaluate};
+pub use config::{Conditioning, DenoiserConfig, NetworkShape, TrainConfig};
 pub use file::{ModelMeta, RapidMotion};
-pub use model::{Conditioning, Denoiser, DenoiserConfig};
+pub use model::Denoiser;
 pub use sample::{Conditions, SampleOptions};
 pub use schedule::{NoiseSchedule, Prediction};
-pub use train::{CurvePoint, TrainConfig, TrainOutcome, TrainProgress, train};
+pub use train::{CurvePoint, TrainOutcome, TrainProgress, train};
 pub use window::cross_attention_mask;
 
 /// Why a model could not be trained, loaded or sampled.

@@ -2,116 +2,21 @@
 //! speech condition tokens inside a local window, takes the diffusion step and a seed prefix,
 //! and is steered by the teaching act through one of three conditioning modes.
 
+use super::config::{Conditioning, DenoiserConfig};
+use super::window::cross_attention_mask;
 use burn::module::Module;
 use burn::nn::{LayerNorm, LayerNormConfig, Linear, LinearConfig};
 use burn::tensor::{Device, Tensor, TensorData, activation};
-use serde::{Deserialize, Serialize};
-
-use super::schedule::Prediction;
-use super::window::cross_attention_mask;
-
-/// How the teaching act reaches the denoiser, chosen per model (the ablation of section 4.3).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Conditioning {
-    /// No act signal: the DiffuseStyleGesture+-style baseline.
-    None,
-    /// FiLM: the act embeddings scale and shift the motion latent.
-    Film,
-    /// Additive latent conditioning, h' = h + lambda_c e_c + lambda_f e_t (section 3.4.3).
-    Additive,
-}
-
-impl Conditioning {
-    /// Parses `none`, `film` or `additive`.
-    pub fn parse(text: &str) -> Option<Conditioning> {
-        match text {
-            "none" => Some(Conditioning::None),
-            "film" => Some(Conditioning::Film),
-            "additive" => Some(Conditioning::Additive),
-            _ => None,
-        }
-    }
-
-    /// The mode's name as the configs spell it.
-    pub fn name(self) -> &'static str {
-        match self {
-            Conditioning::None => "none",
-            Conditioning::Film => "film",
-            Conditioning::Additive => "additive",
-        }
-    }
-}
-
-/// The shape of a denoiser: what a checkpoint must match to be loaded into it.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct DenoiserConfig {
-    /// Columns of a gesture frame.
-    pub gesture_dim: usize,
-    /// Columns of an audio feature frame.
-    pub audio_dim: usize,
-    /// Columns of a text feature frame.
-    pub text_dim: usize,
-    /// Teaching acts.
-    pub acts: usize,
-    /// Width of the latent.
-    pub d_model: usize,
-    /// Attention heads.
-    pub heads: usize,
-    /// Transformer blocks.
-    pub layers: usize,
-    /// Hidden width of the feed-forward layers.
-    pub ff: usize,
-    /// Half-width W of the cross-attention window, frames.
-    pub window: usize,
-    /// Act conditioning mode.
-    pub conditioning: Conditioning,
-    /// What the network predicts.
-    pub prediction: Prediction,
-    /// Training diffusion steps T.
-    pub diffusion_steps: usize,
-}
-
-impl DenoiserConfig {
-    /// Checks that the sizes make a network (heads divide the width, nothing is zero).
-    pub fn validate(&self) -> Result<(), String> {
-        let sizes = [
-            ("gesture_dim", self.gesture_dim),
-            ("audio_dim + text_dim", self.audio_dim + self.text_dim),
-            ("acts", self.acts),
-            ("d_model", self.d_model),
-            ("heads", self.heads),
-            ("layers", self.layers),
-            ("ff", self.ff),
-            ("diffusion_steps", self.diffusion_steps),
-        ];
-        if let Some((name, _)) = sizes.iter().find(|(_, v)| *v == 0) {
-            return Err(format!("{name} must be at least 1"));
-        }
-        if !self.d_model.is_multiple_of(self.heads) || !self.d_model.is_multiple_of(2) {
-            return Err(format!(
-                "d_model {} must be even and divisible by heads {}",
-                self.d_model, self.heads
-            ));
-        }
-        Ok(())
-    }
-
-    /// The block whose output feeds the auxiliary act classifier (the middle one).
-    pub fn act_head_block(&self) -> usize {
-        (self.layers.saturating_sub(1)) / 2
-    }
-}
 
 /// Multi-head attention with an additive float mask.
 #[derive(Module, Debug)]
 pub struct Attention {
-    query: Linear,
-    key: Linear,
-    value: Linear,
-    output: Linear,
+    pub(crate) query: Linear,
+    pub(crate) key: Linear,
+    pub(crate) value: Linear,
+    pub(crate) output: Linear,
     #[module(skip)]
-    heads: usize,
+    pub(crate) heads: usize,
 }
 
 impl Attention {
@@ -180,26 +85,26 @@ pub struct ConditionCache {
 /// the speech condition, feed-forward.
 #[derive(Module, Debug)]
 pub struct Block {
-    self_norm: LayerNorm,
-    self_attention: Attention,
-    cross_norm: LayerNorm,
-    cross_attention: Attention,
-    ff_norm: LayerNorm,
-    ff_in: Linear,
-    ff_out: Linear,
+    pub(crate) self_norm: LayerNorm,
+    pub(crate) self_attention: Attention,
+    pub(crate) cross_norm: LayerNorm,
+    pub(crate) cross_attention: Attention,
+    pub(crate) ff_norm: LayerNorm,
+    pub(crate) ff_in: Linear,
+    pub(crate) ff_out: Linear,
 }
 
 impl Block {
     fn new(config: &DenoiserConfig, device: &Device) -> Block {
-        let d = config.d_model;
+        let d = config.network.d_model;
         Block {
             self_norm: LayerNormConfig::new(d).init(device),
-            self_attention: Attention::new(d, config.heads, device),
+            self_attention: Attention::new(d, config.network.heads, device),
             cross_norm: LayerNormConfig::new(d).init(device),
-            cross_attention: Attention::new(d, config.heads, device),
+            cross_attention: Attention::new(d, config.network.heads, device),
             ff_norm: LayerNormConfig::new(d).init(device),
-            ff_in: LinearConfig::new(d, config.ff).init(device),
-            ff_out: LinearConfig::new(config.ff, d).init(device),
+            ff_in: LinearConfig::new(d, config.network.ff).init(device),
+            ff_out: LinearConfig::new(config.network.ff, d).init(device),
         }
     }
 
@@ -217,66 +122,24 @@ impl Block {
 /// The act pathway: embeddings of the clip act and of each frame's scheduled act.
 #[derive(Module, Debug)]
 pub struct ActEmbedding {
-    clip: Linear,
-    frame: Linear,
-}
-
-fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
-    t.into_data()
-        .convert::<f32>()
-        .try_to_vec::<f32>()
-        .unwrap_or_default()
-}
-
-fn dense(layer: &Linear) -> super::fast::Dense {
-    let [input, output] = layer.weight.val().dims();
-    super::fast::Dense {
-        weight: values(layer.weight.val()),
-        bias: layer
-            .bias
-            .as_ref()
-            .map_or_else(|| vec![0.0; output], |b| values(b.val())),
-        input,
-        output,
-    }
-}
-
-fn norm(layer: &LayerNorm) -> super::fast::Norm {
-    let gamma = values(layer.gamma.val());
-    super::fast::Norm {
-        beta: layer
-            .beta
-            .as_ref()
-            .map_or_else(|| vec![0.0; gamma.len()], |b| values(b.val())),
-        gamma,
-        // The default of LayerNormConfig, which every norm here is built with.
-        epsilon: 1e-5,
-    }
-}
-
-fn attention_weights(a: &Attention) -> super::fast::AttentionWeights {
-    super::fast::AttentionWeights {
-        query: dense(&a.query),
-        key: dense(&a.key),
-        value: dense(&a.value),
-        output: dense(&a.output),
-    }
+    pub(crate) clip: Linear,
+    pub(crate) frame: Linear,
 }
 
 /// The denoiser network.
 #[derive(Module, Debug)]
 pub struct Denoiser {
-    motion_in: Linear,
-    condition_in: Linear,
-    time_hidden: Linear,
-    time_out: Linear,
-    act: Option<ActEmbedding>,
-    blocks: Vec<Block>,
-    act_head: Option<Linear>,
-    out_norm: LayerNorm,
-    out: Linear,
+    pub(crate) motion_in: Linear,
+    pub(crate) condition_in: Linear,
+    pub(crate) time_hidden: Linear,
+    pub(crate) time_out: Linear,
+    pub(crate) act: Option<ActEmbedding>,
+    pub(crate) blocks: Vec<Block>,
+    pub(crate) act_head: Option<Linear>,
+    pub(crate) out_norm: LayerNorm,
+    pub(crate) out: Linear,
     #[module(skip)]
-    config: DenoiserConfig,
+    pub(crate) config: DenoiserConfig,
 }
 
 /// The teaching-act inputs of one batch.
@@ -324,7 +187,7 @@ pub struct DenoiserOutput {
 
 /// Sinusoidal features of positions or steps, `[len, dim]`.
 fn sinusoid(values: &[f32], dim: usize, device: &Device) -> Tensor<2> {
-    let data = super::fast::sinusoid(values, dim);
+    let data = super::input::sinusoid(values, dim);
     Tensor::from_data(TensorData::new(data, [values.len(), dim]), device)
 }
 
@@ -391,9 +254,9 @@ impl Denoiser {
     /// A freshly initialised network from the device's generator.
     pub fn new(config: &DenoiserConfig, device: &Device) -> Result<Denoiser, String> {
         config.validate()?;
-        let d = config.d_model;
+        let d = config.network.d_model;
         let k = config.acts;
-        let act_width = match config.conditioning {
+        let act_width = match config.network.conditioning {
             Conditioning::None => 0,
             Conditioning::Additive => d,
             Conditioning::Film => 2 * d,
@@ -407,10 +270,10 @@ impl Denoiser {
                 clip: LinearConfig::new(k, act_width).init(device),
                 frame: LinearConfig::new(k, act_width).init(device),
             }),
-            blocks: (0..config.layers)
+            blocks: (0..config.network.layers)
                 .map(|_| Block::new(config, device))
                 .collect(),
-            act_head: (config.conditioning != Conditioning::None)
+            act_head: (config.network.conditioning != Conditioning::None)
                 .then(|| LinearConfig::new(d, k).init(device)),
             out_norm: LayerNormConfig::new(d).init(device),
             out: LinearConfig::new(d, config.gesture_dim).init(device),
@@ -423,33 +286,6 @@ impl Denoiser {
         &self.config
     }
 
-    /// The same weights on plain buffers, for fast sampling on the CPU.
-    pub fn to_fast(&self) -> super::fast::FastDenoiser {
-        super::fast::FastDenoiser {
-            config: self.config.clone(),
-            motion_in: dense(&self.motion_in),
-            condition_in: dense(&self.condition_in),
-            time_hidden: dense(&self.time_hidden),
-            time_out: dense(&self.time_out),
-            act: self.act.as_ref().map(|a| (dense(&a.clip), dense(&a.frame))),
-            blocks: self
-                .blocks
-                .iter()
-                .map(|b| super::fast::BlockWeights {
-                    self_norm: norm(&b.self_norm),
-                    self_attention: attention_weights(&b.self_attention),
-                    cross_norm: norm(&b.cross_norm),
-                    cross_attention: attention_weights(&b.cross_attention),
-                    ff_norm: norm(&b.ff_norm),
-                    ff_in: dense(&b.ff_in),
-                    ff_out: dense(&b.ff_out),
-                })
-                .collect(),
-            out_norm: norm(&self.out_norm),
-            out: dense(&self.out),
-        }
-    }
-
     /// Applies the act signal to the latent `h [B, N, d]` according to the mode.
     fn condition_on_act(&self, h: Tensor<3>, act: &ActInput) -> Tensor<3> {
         let Some(embed) = &self.act else {
@@ -459,11 +295,11 @@ impl Denoiser {
         let clip = embed.clip.forward(act.clip.clone()).unsqueeze_dim::<3>(1) * keep.clone();
         let frame = embed.frame.forward(act.frames.clone()) * keep;
         let signal = clip.mul_scalar(act.lambda_c) + frame.mul_scalar(act.lambda_f);
-        match self.config.conditioning {
+        match self.config.network.conditioning {
             Conditioning::None => h,
             Conditioning::Additive => h + signal,
             Conditioning::Film => {
-                let d = self.config.d_model;
+                let d = self.config.network.d_model;
                 let gamma = signal.clone().narrow(2, 0, d);
                 let beta = signal.narrow(2, d, d);
                 h.clone() * gamma + h + beta
@@ -474,13 +310,13 @@ impl Denoiser {
     /// The speech side of a call for `frames` motion frames (see [`ConditionCache`]).
     pub fn condition_cache(&self, condition: Tensor<3>, frames: usize) -> ConditionCache {
         let device = condition.device();
-        let d = self.config.d_model;
+        let d = self.config.network.d_model;
         let cond_len = condition.dims()[1];
         let span = frames.max(cond_len);
         let positions: Vec<f32> = (0..span).map(|i| i as f32).collect();
         let position = sinusoid(&positions, d, &device).unsqueeze_dim::<3>(0);
         let tokens = self.condition_in.forward(condition) + position.clone().narrow(1, 0, cond_len);
-        let mask: Vec<f32> = cross_attention_mask(frames, cond_len, self.config.window)
+        let mask: Vec<f32> = cross_attention_mask(frames, cond_len, self.config.network.window)
             .into_iter()
             .map(|v| if v.is_finite() { v } else { -1e9 })
             .collect();
@@ -506,7 +342,7 @@ impl Denoiser {
     pub fn forward_cached(&self, input: DenoiserInput, cache: &ConditionCache) -> DenoiserOutput {
         let device = input.motion.device();
         let [b, n, _] = input.motion.dims();
-        let d = self.config.d_model;
+        let d = self.config.network.d_model;
         let steps: Vec<f32> = input.steps.iter().map(|&s| s as f32).collect();
         let time = self.time_out.forward(activation::silu(
             self.time_hidden.forward(sinusoid(&steps, d, &device)),

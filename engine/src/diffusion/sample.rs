@@ -8,10 +8,11 @@ use std::ops::ControlFlow;
 use burn::tensor::Tensor;
 
 use super::DiffusionError;
+use super::config::Conditioning;
 use super::file::RapidMotion;
-use super::model::{ActInput, Conditioning, DenoiserInput};
+use super::input::{condition_rows, seed_channel, tensor2, tensor3};
+use super::model::{ActInput, DenoiserInput};
 use super::schedule::NoiseSchedule;
-use super::train::{condition_rows, seed_channel, tensor2, tensor3};
 use crate::corpus::{decode_gesture_after, gesture_joint_indices};
 use crate::motion::{Clip, parse_bvh};
 use crate::reasoning::ACTS;
@@ -140,7 +141,7 @@ impl RapidMotion {
         rng: &mut Rng,
     ) -> Vec<f32> {
         let c = &self.meta.config;
-        let guided = options.guidance != 1.0 && c.conditioning != Conditioning::None;
+        let guided = options.guidance != 1.0 && c.network.conditioning != Conditioning::None;
         let lambdas = self.act_scales(options);
         if options.burn {
             let mut predict =
@@ -168,7 +169,7 @@ impl RapidMotion {
         let dm = c.gesture_dim;
         let s = self.meta.seed_frames;
         let n = s + self.meta.length;
-        let schedule = NoiseSchedule::cosine(c.diffusion_steps);
+        let schedule = NoiseSchedule::cosine(c.network.diffusion_steps);
         let seed_noise: Vec<f32> = (0..s * dm).map(|_| rng.normal() as f32).collect();
         let mut x: Vec<f32> = (0..n * dm).map(|_| rng.normal() as f32).collect();
         let steps = schedule.ddim_steps(options.steps);
@@ -184,7 +185,7 @@ impl RapidMotion {
                 (cond, None) => cond,
             };
             let next = steps.get(i + 1).copied().unwrap_or(0);
-            x = schedule.ddim_step(c.prediction, &x, &prediction, t, next);
+            x = schedule.ddim_step(c.network.prediction, &x, &prediction, t, next);
         }
         x[..s * dm].copy_from_slice(seed);
         x
@@ -259,7 +260,7 @@ impl RapidMotion {
         let seed_tensor = tensor3(repeat(&self.seed_rows(seed)), [b, n, dm + 1], device);
         let condition = tensor3(repeat(condition), [b, n, dc], device);
         let cache = self.net.condition_cache(condition.clone(), n);
-        let act = (c.conditioning != Conditioning::None).then(|| ActInput {
+        let act = (c.network.conditioning != Conditioning::None).then(|| ActInput {
             clip: tensor2(repeat(act_clip), [b, ACTS], device),
             frames: tensor3(repeat(act_frames), [b, n, ACTS], device),
             keep: tensor2(
@@ -326,17 +327,7 @@ impl RapidMotion {
             ));
         }
         let fade = options.fade.min(l.saturating_sub(1));
-        let mut seed: Vec<f32> = match seed {
-            Some(v) if v.len() == s * dm => v.to_vec(),
-            Some(v) => {
-                return Err(DiffusionError::Input(format!(
-                    "the seed has {} values; {s} frames of {dm} columns need {}",
-                    v.len(),
-                    s * dm
-                )));
-            }
-            None => vec![0.0; s * dm],
-        };
+        let mut seed = self.seed_or_rest(seed)?;
         let rows = condition_rows(
             &c.audio,
             &c.text,
@@ -373,23 +364,16 @@ impl RapidMotion {
                 &mut rng,
             );
             inertialize(&mut window, dm, s, options.seam_blend);
-            let out = &mut joined[s * dm..];
-            for j in 0..l {
-                let f = start + j;
-                if f >= c.frames {
-                    break;
-                }
-                let new = &window[(s + j) * dm..(s + j + 1) * dm];
-                let row = &mut out[f * dm..(f + 1) * dm];
-                if f < written {
-                    let w = (j + 1) as f32 / (fade + 1) as f32;
-                    for (o, n) in row.iter_mut().zip(new) {
-                        *o = (1.0 - w) * *o + w * n;
-                    }
-                } else {
-                    row.copy_from_slice(new);
-                }
-            }
+            let generated = &window[s * dm..];
+            cross_fade_into(
+                &mut joined[s * dm..],
+                generated,
+                dm,
+                start,
+                written,
+                fade,
+                c.frames,
+            );
             written = (start + l).min(c.frames);
             let done = written >= c.frames;
             // Frames before the next window's cross-fade are final; smoothing needs `radius`
@@ -420,6 +404,20 @@ impl RapidMotion {
             index += 1;
         }
         Ok(smooth_range(&joined, dm, options.smoothing, s, s + emitted))
+    }
+
+    /// The seed prefix given, checked against the model's seed length, or rest (zeros).
+    fn seed_or_rest(&self, seed: Option<&[f32]>) -> Result<Vec<f32>, DiffusionError> {
+        let (s, dm) = (self.meta.seed_frames, self.meta.config.gesture_dim);
+        match seed {
+            Some(v) if v.len() == s * dm => Ok(v.to_vec()),
+            Some(v) => Err(DiffusionError::Input(format!(
+                "the seed has {} values; {s} frames of {dm} columns need {}",
+                v.len(),
+                s * dm
+            ))),
+            None => Ok(vec![0.0; s * dm]),
+        }
     }
 
     /// Undoes the corpus normalisation.
@@ -580,6 +578,35 @@ impl Conditions {
             act_clip: one,
             act_frames: (0..self.frames).flat_map(|_| one).collect(),
             ..self.clone()
+        }
+    }
+}
+
+/// Writes a window's generated frames (`rows`, `dm` columns each) into the clip's output from
+/// frame `start` on, stopping at `frames`: frames before `written` (those the last window
+/// already wrote) are cross-faded over `fade` frames, the rest copied.
+fn cross_fade_into(
+    out: &mut [f32],
+    rows: &[f32],
+    dm: usize,
+    start: usize,
+    written: usize,
+    fade: usize,
+    frames: usize,
+) {
+    for (j, new) in rows.chunks_exact(dm).enumerate() {
+        let f = start + j;
+        if f >= frames {
+            break;
+        }
+        let row = &mut out[f * dm..(f + 1) * dm];
+        if f < written {
+            let w = (j + 1) as f32 / (fade + 1) as f32;
+            for (o, n) in row.iter_mut().zip(new) {
+                *o = (1.0 - w) * *o + w * n;
+            }
+        } else {
+            row.copy_from_slice(new);
         }
     }
 }
@@ -766,7 +793,7 @@ pub fn sampling_report(model: &RapidMotion, runs: usize) -> Result<String, Diffu
          build: {}\n\
          matrix-product peak (faer, 384-square f32, 2 threads): {peak:.1} GFLOP/s\n",
         model.parameters(),
-        model.meta.config.conditioning.name(),
+        model.meta.config.network.conditioning.name(),
         model.meta.seed_frames,
         super::fast::kernel_build(),
     );

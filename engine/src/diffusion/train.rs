@@ -7,169 +7,18 @@ use std::path::{Path, PathBuf};
 
 use burn::module::{Module, ModuleMapper, ModuleVisitor, Param, ParamId};
 use burn::optim::{AdamWConfig, GradientsParams};
-use burn::tensor::{Device, Tensor, TensorData, activation};
+use burn::tensor::{Device, Tensor, activation};
 use serde::{Deserialize, Serialize};
 
 use super::DiffusionError;
+use super::config::{Conditioning, TrainConfig};
 use super::file::{ModelMeta, RapidMotion, write_atomic};
-use super::model::{ActInput, Conditioning, Denoiser, DenoiserConfig, DenoiserInput};
+use super::input::{condition_rows, seed_channel, tensor2, tensor3};
+use super::model::{ActInput, Denoiser, DenoiserInput};
 use super::schedule::{NoiseSchedule, Prediction};
 use crate::corpus::{PackedCorpus, Window, WindowSampler};
 use crate::reasoning::ACTS;
 use crate::rng::Rng;
-
-/// Everything a training run is given (a TOML file; every field has a default).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct TrainConfig {
-    /// Latent width.
-    pub d_model: usize,
-    /// Attention heads.
-    pub heads: usize,
-    /// Transformer blocks.
-    pub layers: usize,
-    /// Feed-forward width.
-    pub ff: usize,
-    /// Cross-attention half-window W, frames.
-    pub window: usize,
-    /// Act conditioning mode.
-    pub conditioning: Conditioning,
-    /// Network target.
-    pub prediction: Prediction,
-    /// Training diffusion steps T.
-    pub diffusion_steps: usize,
-    /// Frames generated per window.
-    pub length: usize,
-    /// Seed-prefix frames before them.
-    pub seed_frames: usize,
-    /// Optimiser steps.
-    pub steps: usize,
-    /// Windows per step.
-    pub batch: usize,
-    /// Peak learning rate.
-    pub learning_rate: f64,
-    /// Linear warm-up steps.
-    pub warmup: usize,
-    /// AdamW decoupled weight decay.
-    pub weight_decay: f32,
-    /// Gradient-norm clip (0 turns it off).
-    pub grad_clip: f32,
-    /// EMA decay of the weights the model file keeps.
-    pub ema_decay: f32,
-    /// Weight of the auxiliary act loss.
-    pub lambda_act: f32,
-    /// Clip-level act scale in training (and the default at sampling).
-    pub lambda_c: f32,
-    /// Frame-level act scale in training (and the default at sampling).
-    pub lambda_f: f32,
-    /// Probability of dropping the act signal for a window (for guidance).
-    pub act_dropout: f32,
-    /// Weight of a velocity loss on the clean-motion estimate (0 is the paper's plain loss).
-    pub velocity_weight: f32,
-    /// Draw each batch's windows cycling through the acts (by the act on most of a window's
-    /// frames), so that rare acts are learned as well as common ones.
-    pub balance_acts: bool,
-    /// Every how many steps the validation loss is measured (and a checkpoint written).
-    pub validate_every: usize,
-    /// Held-out windows in the validation loss.
-    pub validation_windows: usize,
-    /// Every how many clips one is held out for validation.
-    pub hold_out_every: usize,
-    /// Seed of the initial weights and of every draw.
-    pub seed: u64,
-}
-
-impl Default for TrainConfig {
-    fn default() -> TrainConfig {
-        TrainConfig {
-            d_model: 128,
-            heads: 4,
-            layers: 4,
-            ff: 256,
-            window: 15,
-            conditioning: Conditioning::Additive,
-            prediction: Prediction::Epsilon,
-            diffusion_steps: 1000,
-            length: 120,
-            seed_frames: 30,
-            steps: 3000,
-            batch: 16,
-            learning_rate: 1e-3,
-            warmup: 100,
-            weight_decay: 1e-4,
-            grad_clip: 1.0,
-            ema_decay: 0.995,
-            lambda_act: 0.1,
-            lambda_c: 1.0,
-            lambda_f: 1.0,
-            act_dropout: 0.1,
-            velocity_weight: 0.0,
-            balance_acts: false,
-            validate_every: 250,
-            validation_windows: 32,
-            hold_out_every: 10,
-            seed: 1,
-        }
-    }
-}
-
-impl TrainConfig {
-    /// Reads a TOML config, naming the file and the bad field.
-    pub fn from_toml_file(path: &Path) -> Result<TrainConfig, DiffusionError> {
-        let text = std::fs::read_to_string(path).map_err(|e| DiffusionError::Config {
-            file: path.display().to_string(),
-            message: e.to_string(),
-        })?;
-        let config: TrainConfig = toml::from_str(&text).map_err(|e| DiffusionError::Config {
-            file: path.display().to_string(),
-            message: e.to_string(),
-        })?;
-        config.check().map_err(|message| DiffusionError::Config {
-            file: path.display().to_string(),
-            message,
-        })?;
-        Ok(config)
-    }
-
-    /// Range checks beyond the types.
-    pub fn check(&self) -> Result<(), String> {
-        if self.steps == 0 || self.batch == 0 || self.length == 0 {
-            return Err("steps, batch and length must be at least 1".into());
-        }
-        if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
-            return Err(format!(
-                "learning_rate must be positive, not {}",
-                self.learning_rate
-            ));
-        }
-        if !(0.0..1.0).contains(&self.ema_decay) || !(0.0..1.0).contains(&self.act_dropout) {
-            return Err("ema_decay and act_dropout must lie in [0, 1)".into());
-        }
-        if self.validate_every == 0 || self.hold_out_every < 2 {
-            return Err("validate_every must be at least 1 and hold_out_every at least 2".into());
-        }
-        Ok(())
-    }
-
-    /// The network shape this config gives on a corpus.
-    pub fn denoiser(&self, corpus: &PackedCorpus) -> DenoiserConfig {
-        let r = &corpus.representation;
-        DenoiserConfig {
-            gesture_dim: r.gesture_dim(),
-            audio_dim: r.audio_dim(),
-            text_dim: r.text_dim(),
-            acts: ACTS,
-            d_model: self.d_model,
-            heads: self.heads,
-            layers: self.layers,
-            ff: self.ff,
-            window: self.window,
-            conditioning: self.conditioning,
-            prediction: self.prediction,
-            diffusion_steps: self.diffusion_steps,
-        }
-    }
-}
 
 /// One point of the training curve.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -246,38 +95,6 @@ pub(crate) struct HostBatch {
     pub clean: Vec<f32>,
 }
 
-/// Rows of the seed channel: the seed motion in place plus a flag column.
-pub(crate) fn seed_channel(gesture: &[f32], dm: usize, frames: usize, seed: usize) -> Vec<f32> {
-    let mut out = vec![0.0; frames * (dm + 1)];
-    for f in 0..seed.min(frames) {
-        out[f * (dm + 1)..f * (dm + 1) + dm].copy_from_slice(&gesture[f * dm..(f + 1) * dm]);
-        out[f * (dm + 1) + dm] = 1.0;
-    }
-    out
-}
-
-/// `[a || t]` rows, normalised by the model's statistics.
-pub(crate) fn condition_rows(
-    audio: &[f32],
-    text: &[f32],
-    frames: usize,
-    mean: &[f32],
-    std: &[f32],
-) -> Vec<f32> {
-    let da = audio.len() / frames.max(1);
-    let dt = text.len() / frames.max(1);
-    let mut out = Vec::with_capacity(frames * (da + dt));
-    for f in 0..frames {
-        let row = audio[f * da..(f + 1) * da]
-            .iter()
-            .chain(&text[f * dt..(f + 1) * dt]);
-        for (k, &v) in row.enumerate() {
-            out.push((v - mean[k]) / std[k]);
-        }
-    }
-    out
-}
-
 fn assemble(
     windows: &[Window],
     meta: &ModelMeta,
@@ -305,7 +122,7 @@ fn assemble(
         let noise: Vec<f32> = (0..w.gesture.len()).map(|_| rng.normal() as f32).collect();
         b.motion.extend(schedule.add_noise(&w.gesture, &noise, t));
         b.target
-            .extend(schedule.target(meta.config.prediction, &w.gesture, &noise, t));
+            .extend(schedule.target(meta.config.network.prediction, &w.gesture, &noise, t));
         b.clean.extend_from_slice(&w.gesture);
         b.seed.extend(seed_channel(&w.gesture, dm, frames, w.seed));
         b.condition.extend(condition_rows(
@@ -327,14 +144,6 @@ fn assemble(
     b
 }
 
-pub(crate) fn tensor3(data: Vec<f32>, shape: [usize; 3], device: &Device) -> Tensor<3> {
-    Tensor::from_data(TensorData::new(data, shape), device)
-}
-
-pub(crate) fn tensor2(data: Vec<f32>, shape: [usize; 2], device: &Device) -> Tensor<2> {
-    Tensor::from_data(TensorData::new(data, shape), device)
-}
-
 /// The losses of one batch: (total, reconstruction, act).
 fn batch_loss(
     net: &Denoiser,
@@ -347,7 +156,7 @@ fn batch_loss(
     let c = &meta.config;
     let (b, n, dm) = (batch.size, batch.frames, c.gesture_dim);
     let seed = meta.seed_frames.min(n - 1);
-    let act = (c.conditioning != Conditioning::None).then(|| ActInput {
+    let act = (c.network.conditioning != Conditioning::None).then(|| ActInput {
         clip: tensor2(batch.act_clip.clone(), [b, ACTS], device),
         frames: tensor3(batch.act_frames, [b, n, ACTS], device),
         keep: tensor2(batch.keep, [b, 1], device),
@@ -381,7 +190,7 @@ fn batch_loss(
             [b, 1, 1],
             device,
         );
-        let x0 = match c.prediction {
+        let x0 = match c.network.prediction {
             Prediction::X0 => output.prediction.clone(),
             Prediction::Epsilon => (motion - output.prediction.clone() * sn) / sa.clamp_min(0.05),
             Prediction::V => motion * sa - output.prediction.clone() * sn,
@@ -522,6 +331,84 @@ pub(crate) fn hold_out(corpus: &PackedCorpus, every: usize) -> (PackedCorpus, Pa
     (train, valid)
 }
 
+/// The run state of the checkpoint in `ckpt`, if it was made with `config`.
+fn resumable_state(ckpt: &Path, config: &TrainConfig) -> Result<RunState, DiffusionError> {
+    let state: RunState = read_json(&ckpt.join("state.json"))?;
+    if state.config != *config {
+        return Err(DiffusionError::Mismatch {
+            file: ckpt.display().to_string(),
+            message: format!(
+                "the checkpoint was made with another config ({})",
+                config_difference(&state.config, config)
+            ),
+        });
+    }
+    Ok(state)
+}
+
+/// The fixed held-out windows of a run's validation loss.
+fn validation_windows(sampler: &WindowSampler<'_>, config: &TrainConfig) -> Vec<Window> {
+    let mut rng = Rng::new(config.seed ^ 0x005E_ED0F_7A11);
+    (0..config.validation_windows.max(1))
+        .map(|_| sampler.draw(&mut rng))
+        .collect()
+}
+
+/// The EMA weights after optimiser step `step` of the live network `net`.
+fn ema_step(net: &Denoiser, ema: Denoiser, config: &TrainConfig, step: usize) -> Denoiser {
+    let decay = config
+        .ema_decay
+        .min((1.0 + step as f32) / (10.0 + step as f32));
+    // The live weights are read through `valid()`: taken from the autodiff module itself,
+    // the EMA tensors stayed on the autodiff device and every step slowed the next.
+    let live = paired(&net.valid(), &ema);
+    ema.map(&mut EmaUpdate { live, decay })
+}
+
+/// AdamW with the config's weight decay and gradient-norm clip.
+fn new_optimizer(config: &TrainConfig) -> burn::optim::ModuleOptimizer {
+    AdamWConfig::new()
+        .with_weight_decay(config.weight_decay)
+        .with_grad_clipping((config.grad_clip > 0.0).then_some(
+            burn::grad_clipping::GradientClippingConfig::Norm(config.grad_clip),
+        ))
+        .init()
+}
+
+/// The optimiser state saved in a checkpoint file, the file named in the error.
+fn load_optimizer(
+    optimizer: burn::optim::ModuleOptimizer,
+    path: &Path,
+) -> Result<burn::optim::ModuleOptimizer, DiffusionError> {
+    let err = |message: String| DiffusionError::Checkpoint {
+        file: path.display().to_string(),
+        message,
+    };
+    let bytes = std::fs::read(path).map_err(|e| err(e.to_string()))?;
+    optimizer
+        .from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes))
+        .map_err(|e| err(format!("{e:?}")))
+}
+
+/// The training windows of one step: drawn at random, or cycling through the acts when the
+/// config balances them.
+fn batch_windows(
+    sampler: &WindowSampler<'_>,
+    config: &TrainConfig,
+    step: usize,
+    rng: &mut Rng,
+) -> Vec<Window> {
+    (0..config.batch)
+        .map(|i| {
+            if config.balance_acts {
+                sampler.draw_with_act(rng, (step * config.batch + i) % ACTS, 64)
+            } else {
+                sampler.draw(rng)
+            }
+        })
+        .collect()
+}
+
 /// Trains a model on a packed corpus and writes it to `out` (safetensors, EMA weights). With
 /// `resume`, continues from the checkpoint beside `out`; a checkpoint made with another config
 /// is refused. `stop_after` ends the call early (after that many steps), leaving a checkpoint.
@@ -544,7 +431,7 @@ pub fn train(
         WindowSampler::new(&valid_set, config.length, config.seed_frames, config.seed)?;
     let (condition_mean, condition_std) = condition_statistics(corpus);
     let meta = ModelMeta::new(config, corpus, condition_mean, condition_std);
-    let schedule = NoiseSchedule::cosine(meta.config.diffusion_steps);
+    let schedule = NoiseSchedule::cosine(meta.config.network.diffusion_steps);
     let train_device = device.clone().autodiff();
     let mut net =
         Denoiser::seeded(&meta.config, config.seed, &train_device).map_err(|message| {
@@ -553,74 +440,33 @@ pub fn train(
                 message,
             }
         })?;
-    let mut optimizer = AdamWConfig::new()
-        .with_weight_decay(config.weight_decay)
-        .with_grad_clipping((config.grad_clip > 0.0).then_some(
-            burn::grad_clipping::GradientClippingConfig::Norm(config.grad_clip),
-        ))
-        .init();
+    let mut optimizer = new_optimizer(config);
     let mut ema = net.valid();
     let mut curve = Vec::new();
     let mut start = 0;
     let ckpt = checkpoint_dir(out);
     if resume {
-        let state: RunState = read_json(&ckpt.join("state.json"))?;
-        if state.config != *config {
-            return Err(DiffusionError::Mismatch {
-                file: ckpt.display().to_string(),
-                message: format!(
-                    "the checkpoint was made with another config ({})",
-                    config_difference(&state.config, config)
-                ),
-            });
-        }
+        let state = resumable_state(&ckpt, config)?;
         net = super::file::load_burnpack(net, &ckpt.join("live.bpk"))?;
         ema = super::file::load_weights(ema, &ckpt.join("ema.safetensors"))?;
-        let bytes =
-            std::fs::read(ckpt.join("optimizer.bin")).map_err(|e| DiffusionError::Checkpoint {
-                file: ckpt.join("optimizer.bin").display().to_string(),
-                message: e.to_string(),
-            })?;
-        optimizer = optimizer
-            .from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes))
-            .map_err(|e| DiffusionError::Checkpoint {
-                file: ckpt.join("optimizer.bin").display().to_string(),
-                message: format!("{e:?}"),
-            })?;
+        optimizer = load_optimizer(optimizer, &ckpt.join("optimizer.bin"))?;
         start = state.step;
         curve = state.curve;
     }
     // Validation windows, noise and steps are fixed for the whole run.
-    let mut vrng = Rng::new(config.seed ^ 0x005E_ED0F_7A11);
-    let valid_windows: Vec<Window> = (0..config.validation_windows.max(1))
-        .map(|_| valid_sampler.draw(&mut vrng))
-        .collect();
+    let valid_windows = validation_windows(&valid_sampler, config);
     let mut validation = curve.iter().rev().find_map(|p: &CurvePoint| p.validation);
     let end = stop_after.map_or(config.steps, |s| (start + s).min(config.steps));
     let (mut sum, mut sum_rec, mut sum_act, mut count) = (0.0f32, 0.0f32, 0.0f32, 0usize);
     for step in start..end {
         let mut rng = Rng::new(config.seed ^ (step as u64 + 1).wrapping_mul(0x9E37_79B9));
-        let windows: Vec<Window> = (0..config.batch)
-            .map(|i| {
-                if config.balance_acts {
-                    sampler.draw_with_act(&mut rng, (step * config.batch + i) % ACTS, 64)
-                } else {
-                    sampler.draw(&mut rng)
-                }
-            })
-            .collect();
+        let windows = batch_windows(&sampler, config, step, &mut rng);
         let batch = assemble(&windows, &meta, &schedule, &mut rng, config.act_dropout);
         let (loss, rec, act) = batch_loss(&net, batch, &meta, config, &schedule, &train_device);
         let grads = GradientsParams::from_grads(loss.backward(), &net);
         let loss_value = scalar(loss);
         net = optimizer.step(learning_rate(config, step), net, grads);
-        let decay = config
-            .ema_decay
-            .min((1.0 + step as f32) / (10.0 + step as f32));
-        // The live weights are read through `valid()`: taken from the autodiff module itself,
-        // the EMA tensors stayed on the autodiff device and every step slowed the next.
-        let live = paired(&net.valid(), &ema);
-        ema = ema.map(&mut EmaUpdate { live, decay });
+        ema = ema_step(&net, ema, config, step);
         sum += loss_value;
         sum_rec += scalar(rec);
         sum_act += scalar(act);
@@ -638,16 +484,14 @@ pub fn train(
                     device,
                 ));
             }
+            let measured = done % config.validate_every == 0 || last;
+            let n = count as f32;
             curve.push(CurvePoint {
                 step: done,
-                train: sum / count as f32,
-                reconstruction: sum_rec / count as f32,
-                act: sum_act / count as f32,
-                validation: if done % config.validate_every == 0 || last {
-                    validation
-                } else {
-                    None
-                },
+                train: sum / n,
+                reconstruction: sum_rec / n,
+                act: sum_act / n,
+                validation: if measured { validation } else { None },
             });
             (sum, sum_rec, sum_act, count) = (0.0, 0.0, 0.0, 0);
             write_checkpoint(&ckpt, &net, &ema, &optimizer, done, config, &curve)?;
@@ -744,6 +588,7 @@ fn config_difference(a: &TrainConfig, b: &TrainConfig) -> String {
 pub(crate) mod tests {
     use super::*;
     use crate::corpus::{PackedClip, Representation};
+    use crate::diffusion::NetworkShape;
     use crate::policy::TeachingAct;
     use crate::reasoning::one_hot;
 
@@ -809,13 +654,16 @@ pub(crate) mod tests {
 
     pub(crate) fn tiny_config(conditioning: Conditioning) -> TrainConfig {
         TrainConfig {
-            d_model: 32,
-            heads: 2,
-            layers: 2,
-            ff: 64,
-            window: 3,
-            conditioning,
-            diffusion_steps: 100,
+            network: NetworkShape {
+                d_model: 32,
+                heads: 2,
+                layers: 2,
+                ff: 64,
+                window: 3,
+                conditioning,
+                diffusion_steps: 100,
+                ..NetworkShape::default()
+            },
             length: 12,
             seed_frames: 4,
             steps: 6,
@@ -836,7 +684,7 @@ pub(crate) mod tests {
         let sampler = WindowSampler::new(corpus, config.length, config.seed_frames, 3).unwrap();
         let mut rng = Rng::new(11);
         let windows: Vec<Window> = (0..4).map(|_| sampler.draw(&mut rng)).collect();
-        let schedule = NoiseSchedule::cosine(meta.config.diffusion_steps);
+        let schedule = NoiseSchedule::cosine(meta.config.network.diffusion_steps);
         assemble(&windows, meta, &schedule, &mut rng, 0.0)
     }
 
@@ -943,8 +791,11 @@ pub(crate) mod tests {
         // fitted until the loss falls below 1% of its start.
         let corpus = toy_corpus(4, 24);
         let config = TrainConfig {
-            d_model: 64,
-            ff: 128,
+            network: NetworkShape {
+                d_model: 64,
+                ff: 128,
+                ..NetworkShape::default()
+            },
             learning_rate: 3e-3,
             warmup: 10,
             steps: 400,
@@ -1011,10 +862,8 @@ pub(crate) mod tests {
             .fold(0.0, f32::max);
         assert!(worst < 1e-6, "EMA weights differ by {worst}");
         // A checkpoint made with another config is refused, naming the field.
-        let other = TrainConfig {
-            layers: 3,
-            ..config.clone()
-        };
+        let mut other = config.clone();
+        other.network.layers = 3;
         let err = train(&corpus, &other, &split, true, None, &dev, &mut |_| {}).unwrap_err();
         assert!(err.to_string().contains("layers: 2 -> 3"), "{err}");
     }

@@ -5,10 +5,10 @@
 //! (velocity and acceleration histograms against the corpus, beat consistency with the
 //! speech's onsets) are reported. The same measures on the corpus windows give the reference.
 
-use super::DiffusionError;
-use super::file::RapidMotion;
-use super::sample::{Conditions, SampleOptions};
 use crate::corpus::{PackedCorpus, Window, WindowSampler};
+use crate::diffusion::RapidMotion;
+use crate::diffusion::{Conditioning, DiffusionError, TrainConfig};
+use crate::diffusion::{Conditions, SampleOptions};
 use crate::metrics::realism::{
     beat_consistency, frame_accelerations, frame_speeds, hellinger_of, motion_beats,
 };
@@ -277,7 +277,8 @@ impl AblationReference {
     ) -> Result<AblationReference, DiffusionError> {
         let m = &model.meta;
         let dim = m.config.gesture_dim;
-        let (train, test) = super::train::hold_out(corpus, m.training.hold_out_every.max(2));
+        let (train, test) =
+            crate::diffusion::train::hold_out(corpus, m.training.hold_out_every.max(2));
         let length = clip_frames(options.clip_seconds, m.representation.fps);
         let sampler = |part| {
             WindowSampler::new(part, length, m.seed_frames, options.seed).map_err(|e| {
@@ -413,6 +414,48 @@ impl AblationReference {
     }
 }
 
+/// The ablation's variants: name, what it is, and its training config.
+pub fn variants(base: &TrainConfig) -> Vec<(&'static str, &'static str, TrainConfig)> {
+    let with = |f: &dyn Fn(&mut TrainConfig)| {
+        let mut c = base.clone();
+        f(&mut c);
+        c
+    };
+    vec![
+        (
+            "none",
+            "baseline: no act signal (DiffuseStyleGesture+-style)",
+            with(&|c| c.network.conditioning = Conditioning::None),
+        ),
+        (
+            "film",
+            "FiLM modulation by the act embeddings",
+            with(&|c| c.network.conditioning = Conditioning::Film),
+        ),
+        (
+            "additive",
+            "additive latent conditioning (the paper)",
+            with(&|c| c.network.conditioning = Conditioning::Additive),
+        ),
+        (
+            "additive_no_schedule",
+            "additive, clip act only (lambda_f = 0: no frame-level schedule)",
+            with(&|c| {
+                c.network.conditioning = Conditioning::Additive;
+                c.lambda_f = 0.0;
+            }),
+        ),
+        (
+            "additive_no_head",
+            "additive without the auxiliary act head (lambda_act = 0)",
+            with(&|c| {
+                c.network.conditioning = Conditioning::Additive;
+                c.lambda_act = 0.0;
+            }),
+        ),
+    ]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -447,9 +490,10 @@ mod tests {
         let corpus = toy_corpus(8, 40);
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("tiny.safetensors");
-        let config = tiny_config(super::super::Conditioning::Additive);
+        let config = tiny_config(crate::diffusion::Conditioning::Additive);
         let device = default_device();
-        super::super::train(&corpus, &config, &path, false, None, &device, &mut |_| {}).unwrap();
+        crate::diffusion::train(&corpus, &config, &path, false, None, &device, &mut |_| {})
+            .unwrap();
         let model = RapidMotion::load(&path, &device).unwrap();
         let options = AblationOptions {
             clip_seconds: 10.0,

@@ -3,10 +3,10 @@
 //! continuity at the seed seam (the first generated step against the corpus's
 //! frame-to-frame steps).
 
-use super::DiffusionError;
-use super::file::RapidMotion;
-use super::sample::{Conditions, SampleOptions};
 use crate::corpus::{PackedCorpus, WindowSampler};
+use crate::diffusion::DiffusionError;
+use crate::diffusion::RapidMotion;
+use crate::diffusion::{Conditions, SampleOptions};
 use crate::metrics::{ActRecogniser, gesture_trajectories, motion_stats, window_features};
 use crate::motion::detect_family;
 use crate::policy::TeachingAct;
@@ -91,7 +91,7 @@ pub fn evaluate(
         });
     }
     let every = m.training.hold_out_every.max(2);
-    let (train, test) = super::train::hold_out(corpus, every);
+    let (train, test) = crate::diffusion::train::hold_out(corpus, every);
     let train_sampler = WindowSampler::new(&train, m.length, m.seed_frames, options.seed)?;
     let test_sampler = WindowSampler::new(&test, m.length, m.seed_frames, options.seed)?;
     let mut rng = Rng::new(options.seed);

@@ -1,0 +1,321 @@
+//! The configuration types of RAPID-Motion: the conditioning mode, the network's shape, the
+//! denoiser's full configuration (shape plus the corpus's column counts) and the training
+//! config, which embeds the same shape. Nothing here depends on burn.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::DiffusionError;
+use super::schedule::Prediction;
+use crate::corpus::PackedCorpus;
+use crate::reasoning::ACTS;
+
+/// How the teaching act reaches the denoiser, chosen per model (the ablation of section 4.3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Conditioning {
+    /// No act signal: the DiffuseStyleGesture+-style baseline.
+    None,
+    /// FiLM: the act embeddings scale and shift the motion latent.
+    Film,
+    /// Additive latent conditioning, h' = h + lambda_c e_c + lambda_f e_t (section 3.4.3).
+    Additive,
+}
+
+impl Conditioning {
+    /// Parses `none`, `film` or `additive`.
+    pub fn parse(text: &str) -> Option<Conditioning> {
+        match text {
+            "none" => Some(Conditioning::None),
+            "film" => Some(Conditioning::Film),
+            "additive" => Some(Conditioning::Additive),
+            _ => None,
+        }
+    }
+
+    /// The mode's name as the configs spell it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Conditioning::None => "none",
+            Conditioning::Film => "film",
+            Conditioning::Additive => "additive",
+        }
+    }
+}
+
+/// The shape of a denoiser: what a checkpoint must match to be loaded into it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DenoiserConfig {
+    /// Columns of a gesture frame.
+    pub gesture_dim: usize,
+    /// Columns of an audio feature frame.
+    pub audio_dim: usize,
+    /// Columns of a text feature frame.
+    pub text_dim: usize,
+    /// Teaching acts.
+    pub acts: usize,
+    /// The corpus-independent shape, as a training config gives it.
+    #[serde(flatten)]
+    pub network: NetworkShape,
+}
+
+impl DenoiserConfig {
+    /// Checks that the sizes make a network (heads divide the width, nothing is zero).
+    pub fn validate(&self) -> Result<(), String> {
+        let sizes = [
+            ("gesture_dim", self.gesture_dim),
+            ("audio_dim + text_dim", self.audio_dim + self.text_dim),
+            ("acts", self.acts),
+            ("d_model", self.network.d_model),
+            ("heads", self.network.heads),
+            ("layers", self.network.layers),
+            ("ff", self.network.ff),
+            ("diffusion_steps", self.network.diffusion_steps),
+        ];
+        if let Some((name, _)) = sizes.iter().find(|(_, v)| *v == 0) {
+            return Err(format!("{name} must be at least 1"));
+        }
+        if !self.network.d_model.is_multiple_of(self.network.heads)
+            || !self.network.d_model.is_multiple_of(2)
+        {
+            return Err(format!(
+                "d_model {} must be even and divisible by heads {}",
+                self.network.d_model, self.network.heads
+            ));
+        }
+        Ok(())
+    }
+
+    /// The block whose output feeds the auxiliary act classifier (the middle one).
+    pub fn act_head_block(&self) -> usize {
+        (self.network.layers.saturating_sub(1)) / 2
+    }
+}
+
+/// The network's shape apart from the corpus's column counts: what a training config chooses
+/// and a model file records. [`DenoiserConfig`] and [`TrainConfig`] both embed it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct NetworkShape {
+    /// Width of the latent.
+    pub d_model: usize,
+    /// Attention heads.
+    pub heads: usize,
+    /// Transformer blocks.
+    pub layers: usize,
+    /// Hidden width of the feed-forward layers.
+    pub ff: usize,
+    /// Half-width W of the cross-attention window, frames.
+    pub window: usize,
+    /// Act conditioning mode.
+    pub conditioning: Conditioning,
+    /// What the network predicts.
+    pub prediction: Prediction,
+    /// Training diffusion steps T.
+    pub diffusion_steps: usize,
+}
+
+impl Default for NetworkShape {
+    fn default() -> NetworkShape {
+        NetworkShape {
+            d_model: 128,
+            heads: 4,
+            layers: 4,
+            ff: 256,
+            window: 15,
+            conditioning: Conditioning::Additive,
+            prediction: Prediction::Epsilon,
+            diffusion_steps: 1000,
+        }
+    }
+}
+
+/// Everything a training run is given (a TOML file; every field has a default).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct TrainConfig {
+    /// The network's shape (the same keys as before, at the top level of the file).
+    #[serde(flatten)]
+    pub network: NetworkShape,
+    /// Frames generated per window.
+    pub length: usize,
+    /// Seed-prefix frames before them.
+    pub seed_frames: usize,
+    /// Optimiser steps.
+    pub steps: usize,
+    /// Windows per step.
+    pub batch: usize,
+    /// Peak learning rate.
+    pub learning_rate: f64,
+    /// Linear warm-up steps.
+    pub warmup: usize,
+    /// AdamW decoupled weight decay.
+    pub weight_decay: f32,
+    /// Gradient-norm clip (0 turns it off).
+    pub grad_clip: f32,
+    /// EMA decay of the weights the model file keeps.
+    pub ema_decay: f32,
+    /// Weight of the auxiliary act loss.
+    pub lambda_act: f32,
+    /// Clip-level act scale in training (and the default at sampling).
+    pub lambda_c: f32,
+    /// Frame-level act scale in training (and the default at sampling).
+    pub lambda_f: f32,
+    /// Probability of dropping the act signal for a window (for guidance).
+    pub act_dropout: f32,
+    /// Weight of a velocity loss on the clean-motion estimate (0 is the paper's plain loss).
+    pub velocity_weight: f32,
+    /// Draw each batch's windows cycling through the acts (by the act on most of a window's
+    /// frames), so that rare acts are learned as well as common ones.
+    pub balance_acts: bool,
+    /// Every how many steps the validation loss is measured (and a checkpoint written).
+    pub validate_every: usize,
+    /// Held-out windows in the validation loss.
+    pub validation_windows: usize,
+    /// Every how many clips one is held out for validation.
+    pub hold_out_every: usize,
+    /// Seed of the initial weights and of every draw.
+    pub seed: u64,
+}
+
+impl Default for TrainConfig {
+    fn default() -> TrainConfig {
+        TrainConfig {
+            network: NetworkShape::default(),
+            length: 120,
+            seed_frames: 30,
+            steps: 3000,
+            batch: 16,
+            learning_rate: 1e-3,
+            warmup: 100,
+            weight_decay: 1e-4,
+            grad_clip: 1.0,
+            ema_decay: 0.995,
+            lambda_act: 0.1,
+            lambda_c: 1.0,
+            lambda_f: 1.0,
+            act_dropout: 0.1,
+            velocity_weight: 0.0,
+            balance_acts: false,
+            validate_every: 250,
+            validation_windows: 32,
+            hold_out_every: 10,
+            seed: 1,
+        }
+    }
+}
+
+impl TrainConfig {
+    /// Reads a TOML config, naming the file and the bad field.
+    pub fn from_toml_file(path: &Path) -> Result<TrainConfig, DiffusionError> {
+        let text = std::fs::read_to_string(path).map_err(|e| DiffusionError::Config {
+            file: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        let config =
+            TrainConfig::from_toml_str(&text).map_err(|message| DiffusionError::Config {
+                file: path.display().to_string(),
+                message,
+            })?;
+        config.check().map_err(|message| DiffusionError::Config {
+            file: path.display().to_string(),
+            message,
+        })?;
+        Ok(config)
+    }
+
+    /// Parses a config's TOML text; a key that is no field of the config is an error that
+    /// names it and the known keys.
+    pub fn from_toml_str(text: &str) -> Result<TrainConfig, String> {
+        let table: toml::Table = toml::from_str(text).map_err(|e| e.to_string())?;
+        let known = toml::Table::try_from(TrainConfig::default()).map_err(|e| e.to_string())?;
+        if let Some(key) = table.keys().find(|k| !known.contains_key(*k)) {
+            let names: Vec<&str> = known.keys().map(String::as_str).collect();
+            return Err(format!(
+                "unknown field `{key}`, expected one of {}",
+                names.join(", ")
+            ));
+        }
+        table.try_into().map_err(|e: toml::de::Error| e.to_string())
+    }
+
+    /// Range checks beyond the types.
+    pub fn check(&self) -> Result<(), String> {
+        if self.steps == 0 || self.batch == 0 || self.length == 0 {
+            return Err("steps, batch and length must be at least 1".into());
+        }
+        if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
+            return Err(format!(
+                "learning_rate must be positive, not {}",
+                self.learning_rate
+            ));
+        }
+        if !(0.0..1.0).contains(&self.ema_decay) || !(0.0..1.0).contains(&self.act_dropout) {
+            return Err("ema_decay and act_dropout must lie in [0, 1)".into());
+        }
+        if self.validate_every == 0 || self.hold_out_every < 2 {
+            return Err("validate_every must be at least 1 and hold_out_every at least 2".into());
+        }
+        Ok(())
+    }
+
+    /// The network shape this config gives on a corpus.
+    pub fn denoiser(&self, corpus: &PackedCorpus) -> DenoiserConfig {
+        let r = &corpus.representation;
+        DenoiserConfig {
+            gesture_dim: r.gesture_dim(),
+            audio_dim: r.audio_dim(),
+            text_dim: r.text_dim(),
+            acts: ACTS,
+            network: self.network.clone(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn training_configs_keep_their_flat_keys_and_refuse_unknown_ones() {
+        // The shipped config names the network's shape at the top level, as before the shape
+        // became a struct of its own.
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/config/rapid_motion.toml");
+        let shipped = TrainConfig::from_toml_file(&path).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        let d_model: usize = text
+            .lines()
+            .find_map(|l| l.strip_prefix("d_model = "))
+            .and_then(|v| v.trim().parse().ok())
+            .expect("the shipped config sets d_model");
+        assert_eq!(shipped.network.d_model, d_model);
+        let config = TrainConfig::from_toml_str("layers = 2\nsteps = 5\n").unwrap();
+        assert_eq!(config.network.layers, 2);
+        assert_eq!(config.steps, 5);
+        assert_eq!(config.network.heads, NetworkShape::default().heads);
+        let err = TrainConfig::from_toml_str("layers = 2\nlayer_count = 3\n").unwrap_err();
+        assert!(
+            err.contains("unknown field `layer_count`") && err.contains("d_model"),
+            "{err}"
+        );
+        let err = TrainConfig::from_toml_str("heads = \"four\"\n").unwrap_err();
+        assert!(
+            err.contains("heads") || err.contains("invalid type"),
+            "{err}"
+        );
+        // Written back, the keys stay flat, so a model file's training record reads as before.
+        let table = toml::Table::try_from(&shipped).unwrap();
+        assert!(table.contains_key("d_model") && !table.contains_key("network"));
+        let json = serde_json::to_value(DenoiserConfig {
+            gesture_dim: 3,
+            audio_dim: 2,
+            text_dim: 1,
+            acts: ACTS,
+            network: shipped.network.clone(),
+        })
+        .unwrap();
+        assert_eq!(json["d_model"], d_model);
+        assert!(json.get("network").is_none());
+    }
+}

@@ -1,0 +1,8 @@
+//! Experiments on RAPID-Motion models, outside the model library itself: the evaluation of one
+//! model on its corpus (act recognition, jerk, seam continuity) and the conditioning ablation
+//! of the paper's section 4.3 with its list of variants.
+
+pub mod ablation;
+pub mod eval;
+
+pub use eval::{EvalOptions, EvalReport, evaluate};
