@@ -6,10 +6,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use clap::Subcommand;
 use engine::corpus::read_packed;
-use engine::diffusion::{
-    Conditions, CurvePoint, EvalOptions, EvalReport, RapidMotion, TrainConfig, default_device,
-    evaluate, train,
-};
+use engine::diffusion::{Conditions, CurvePoint, RapidMotion, TrainConfig, default_device, train};
+use engine::experiments::{EvalOptions, EvalReport, evaluate};
 use engine::motion::write_bvh_file;
 use engine::policy::TeachingAct;
 use engine::speech::{Tts, WordVectors, write_wav};
@@ -204,8 +202,8 @@ fn train_model(
     let corpus = read_packed(data)?;
     println!(
         "training {} / {} on {} clips of {}: {} steps of {} windows ({}+{} frames)",
-        cfg.conditioning.name(),
-        serde_json::to_string(&cfg.prediction)?.trim_matches('"'),
+        cfg.network.conditioning.name(),
+        serde_json::to_string(&cfg.network.prediction)?.trim_matches('"'),
         corpus.clips.len(),
         data.display(),
         cfg.steps,
@@ -323,7 +321,7 @@ fn eval(model: Option<&Path>, data: &Path, clips: usize, knobs: &SampleArgs) -> 
     progress.finish_and_clear();
     println!(
         "model: {} conditioning, {} DDIM steps, guidance {}",
-        model.meta.config.conditioning.name(),
+        model.meta.config.network.conditioning.name(),
         knobs.steps,
         knobs.guidance
     );

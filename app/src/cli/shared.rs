@@ -213,11 +213,11 @@ pub fn train_config(
         cfg.seed = s;
     }
     if let Some(c) = conditioning {
-        cfg.conditioning = Conditioning::parse(c)
+        cfg.network.conditioning = Conditioning::parse(c)
             .with_context(|| format!("--conditioning {c:?}: expected none, film or additive"))?;
     }
     if let Some(p) = prediction {
-        cfg.prediction = Prediction::parse(p)
+        cfg.network.prediction = Prediction::parse(p)
             .with_context(|| format!("--prediction {p:?}: expected epsilon, x0 or v"))?;
     }
     cfg.check().map_err(anyhow::Error::msg)?;
