@@ -451,9 +451,7 @@ impl Session {
 
     /// Sets the retargeting settings (retargeting only); they must pass validation.
     pub fn set_retarget_config(&mut self, config: RetargetConfig) -> Result<(), PipelineError> {
-        config
-            .validate()
-            .map_err(|e| failed(Stage::Retarget)(e.to_string()))?;
+        config.validate().map_err(failed(Stage::Retarget))?;
         if config != self.config.retarget {
             self.config.retarget = config;
             self.retargeter = None;
