@@ -215,3 +215,88 @@ fn streaming_hands_over_the_motion_of_the_whole_run_window_by_window() {
     assert_eq!(count, 1);
     assert!(s.outcome().is_none());
 }
+
+/// A small experts+gate estimator trained on generated data (visual, audio and text features
+/// of 6, 5 and 4 values), and the data.
+fn tiny_estimator() -> (engine::affect::Estimator, engine::affect::Dataset) {
+    use engine::affect::synth::{SynthParams, generate};
+    use engine::affect::{Estimator, EstimatorParams, GateParams, GbdtParams};
+    let data = generate(&SynthParams {
+        segments: 200,
+        dims: [6, 5, 4],
+        ..SynthParams::default()
+    });
+    let params = EstimatorParams {
+        expert: GbdtParams {
+            max_trees: 20,
+            ..GbdtParams::default()
+        },
+        gate: GateParams {
+            iterations: 50,
+            ..GateParams::default()
+        },
+        ..EstimatorParams::default()
+    };
+    (Estimator::train(&data, &data, &params), data)
+}
+
+#[test]
+fn a_trained_estimator_replaces_the_text_estimate_and_an_override_still_wins() {
+    use engine::affect::ModalityFeatures;
+    use engine::pipeline::TextAffect;
+    let text = "This is way too hard, I keep getting it wrong.";
+    let mut s = session();
+    s.set_learner_text(text);
+    let by_text = s.run().expect("text run");
+    // The default is the text estimate, as before the estimators shared a trait.
+    assert_eq!(by_text.affect, TextAffect::embedded().estimate(text).sample);
+    assert_eq!(by_text.affect, by_text.text_affect.sample);
+    assert_eq!(by_text.affect_estimator, "text");
+    assert!(!by_text.affect_overridden);
+
+    let (estimator, data) = tiny_estimator();
+    let row = 3;
+    let features = ModalityFeatures {
+        rows: std::array::from_fn(|m| data.features[m].row(row).to_vec()),
+        reliability: data.reliability[row],
+    };
+    let expected = estimator
+        .sample(&features)
+        .expect("features of the right size");
+    s.set_affect_estimator(Some(Box::new(estimator)));
+    s.set_affect_features(Some(features.clone()));
+    let by_experts = s.run().expect("experts run");
+    assert_eq!(s.log().ran[0], Stage::Affect);
+    assert_eq!(by_experts.affect, expected);
+    assert_ne!(by_experts.affect, by_text.affect);
+    assert_eq!(by_experts.affect_estimator, "experts+gate");
+    assert_eq!(
+        by_experts.text_affect, by_text.text_affect,
+        "the text report stays"
+    );
+    assert_eq!(by_experts.decision.state.valence, expected.valence);
+
+    // A hand-set affect still replaces the estimator's.
+    let slider = AffectSample::new(0.9, 0.3);
+    s.set_affect(Some(slider));
+    let overridden = s.run().expect("override");
+    assert_eq!(overridden.affect, slider);
+    assert!(overridden.affect_overridden);
+
+    // Features the experts were not trained on are refused, with the modality named.
+    s.set_affect(None);
+    s.set_affect_features(Some(ModalityFeatures {
+        rows: [vec![0.0; 6], vec![0.0; 2], vec![0.0; 4]],
+        reliability: [1.0; 3],
+    }));
+    let e = s.run().expect_err("two audio values for five");
+    assert_eq!(e.stage, Stage::Affect);
+    assert!(e.to_string().contains("audio features"), "{e}");
+
+    // Back to the text estimate: the first run's affect again.
+    s.set_affect_features(None);
+    s.set_affect_estimator(None);
+    let again = s.run().expect("text again");
+    assert_eq!(again.affect, by_text.affect);
+    assert_eq!(again.affect_estimator, "text");
+}

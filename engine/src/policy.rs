@@ -21,6 +21,9 @@ use serde::{Deserialize, Serialize};
 
 // The act vocabulary lives in `crate::acts`; this path stays for existing callers.
 pub use crate::acts::TeachingAct;
+// Every affect estimator produces samples, so the type lives in `crate::affect`; this path
+// stays for existing callers.
+pub use crate::affect::AffectSample;
 
 /// Errors of the policy module.
 #[derive(Debug, thiserror::Error)]
@@ -189,31 +192,6 @@ impl Default for CalibrationPercentiles {
             negative: 25.0,
             high: 75.0,
             low: 25.0,
-        }
-    }
-}
-
-/// One sentence's affect estimate.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct AffectSample {
-    /// Valence in [-1, 1].
-    pub valence: f64,
-    /// Arousal in [0, 1].
-    pub arousal: f64,
-    /// Gate confidence in [0, 1] (1 when unknown).
-    pub confidence: f64,
-    /// Spread of the experts' valence predictions (0 when unknown).
-    pub disagreement: f64,
-}
-
-impl AffectSample {
-    /// A sample with full confidence and no disagreement.
-    pub fn new(valence: f64, arousal: f64) -> AffectSample {
-        AffectSample {
-            valence,
-            arousal,
-            confidence: 1.0,
-            disagreement: 0.0,
         }
     }
 }

@@ -2,17 +2,21 @@
 //! softmax reliability gate (Stage B) into valence and arousal. This release holds the
 //! estimator, its training (out-of-fold expert predictions for the gate, modality masking),
 //! the metrics, and a generator of MOSEI-shaped data with a known hidden relation; the
-//! CMU-SDK `.csd` reader, calibration and the CLI come next.
+//! CMU-SDK `.csd` reader, calibration and the CLI come next. [`AffectEstimator`] is the one
+//! interface of every estimator (these experts and the pipeline's text estimate), and
+//! [`AffectSample`] what each produces for the policy.
 
 pub mod csd;
 pub mod gate;
 pub mod gbdt;
+pub mod sample;
 pub mod synth;
 
 use serde::{Deserialize, Serialize};
 
 pub use gate::{Gate, GateExample, GateParams, MODALITIES};
 pub use gbdt::{Gbdt, GbdtParams, Loss, Matrix};
+pub use sample::{AffectEstimator, AffectInput, AffectSample, ModalityFeatures};
 
 /// Modality names, in the order of every per-modality array.
 pub const MODALITY_NAMES: [&str; MODALITIES] = ["visual", "audio", "text"];
@@ -120,6 +124,30 @@ pub enum AffectError {
         file: String,
         /// What did not match.
         message: String,
+    },
+    /// A modality's feature row of another size than its experts were trained on.
+    #[error("{modality} features: {found} values, the experts expect {expected}")]
+    Features {
+        /// The modality.
+        modality: &'static str,
+        /// Values the experts were trained on.
+        expected: usize,
+        /// Values given.
+        found: usize,
+    },
+    /// A reliability outside [0, 1].
+    #[error("{modality} reliability must be in [0, 1], found {value}")]
+    Reliability {
+        /// The modality.
+        modality: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// An estimator built by hand with another number of expert pairs than modalities.
+    #[error("the estimator has {found} expert pairs, expected {MODALITIES}")]
+    Experts {
+        /// Expert pairs found.
+        found: usize,
     },
 }
 

@@ -7,6 +7,11 @@
 //! words) replaces the reasoner's. Speech and speech features are cached by their text, so
 //! editing a segment's act re-uses the synthesised voice, and a new lambda only resamples the
 //! motion.
+//!
+//! The affect comes from the session's [`AffectEstimator`]: the word-vector estimate
+//! ([`TextAffect`]) unless [`Session::set_affect_estimator`] sets another, such as the trained
+//! experts and gate of [`crate::affect::Estimator`] reading the features given with
+//! [`Session::set_affect_features`].
 
 pub mod text_affect;
 
@@ -16,6 +21,7 @@ use std::ops::ControlFlow;
 use std::time::{Duration, Instant};
 
 use crate::acts::TeachingAct;
+use crate::affect::{AffectError, AffectEstimator, AffectInput, ModalityFeatures};
 use crate::diffusion::{Conditions, DiffusionError, RapidMotion, SampleOptions};
 use crate::motion::{Clip, MotionError, detect_family};
 use crate::policy::{AffectSample, Decision, Policy, PolicyError, Thresholds};
@@ -107,6 +113,9 @@ impl std::error::Error for PipelineError {
 /// Why a stage failed: a module's error, or a result missing from the stage before.
 #[derive(Debug, thiserror::Error)]
 pub enum StageError {
+    /// The affect estimator refused the learner's input (features of the wrong size).
+    #[error(transparent)]
+    Affect(#[from] AffectError),
     /// Affect or policy input out of range, or policy thresholds that do not hold together.
     #[error(transparent)]
     Policy(#[from] PolicyError),
@@ -195,7 +204,7 @@ impl Default for SessionConfig {
 /// Hand-set values that replace a stage's output.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Overrides {
-    /// Valence, arousal (and confidence) instead of the text estimate.
+    /// Valence, arousal (and confidence) instead of the estimator's.
     pub affect: Option<AffectSample>,
     /// The teaching act instead of the policy's.
     pub act: Option<TeachingAct>,
@@ -206,12 +215,15 @@ pub struct Overrides {
 /// Everything one run produced, stage by stage.
 #[derive(Debug, Clone)]
 pub struct Outcome {
-    /// The text estimate (also present when the affect was overridden, for the report).
+    /// The text estimate, for the report (present also when the affect was overridden or came
+    /// from another estimator).
     pub text_affect: TextEstimate,
-    /// The affect the policy saw.
+    /// The affect the policy saw: the session's estimator's, or the override.
     pub affect: AffectSample,
     /// Whether `affect` came from an override.
     pub affect_overridden: bool,
+    /// The name of the session's affect estimator ([`AffectEstimator::name`]).
+    pub affect_estimator: String,
     /// The policy's decision (its rule reads "chosen by hand" for an overridden act).
     pub decision: Decision,
     /// The teaching plan.
@@ -304,7 +316,12 @@ struct Partial {
 /// A tutoring session: the models, the learner's current sentence, overrides and caches.
 pub struct Session {
     config: SessionConfig,
+    /// The text model: the word vectors of the speech features and the text report.
     text_affect: TextAffect,
+    /// What turns the learner's input into the affect (the text model unless set).
+    affect_estimator: Box<dyn AffectEstimator>,
+    /// Per-modality features of the current sentence, for a trained estimator.
+    affect_features: Option<ModalityFeatures>,
     model: RapidMotion,
     nao: Nao,
     retargeter: Option<Retargeter>,
@@ -343,6 +360,8 @@ impl Session {
         let history = Policy::new(config.thresholds.clone());
         Session {
             config,
+            affect_estimator: Box::new(text_affect.clone()),
+            affect_features: None,
             text_affect,
             model,
             nao,
@@ -398,6 +417,32 @@ impl Session {
             self.learner_text = text.to_string();
             self.invalidate(Stage::Affect);
         }
+    }
+
+    /// Estimates the affect with `estimator` from now on; `None` goes back to the text
+    /// estimate. An affect override still replaces whatever it estimates.
+    pub fn set_affect_estimator(&mut self, estimator: Option<Box<dyn AffectEstimator>>) {
+        self.affect_estimator = estimator.unwrap_or_else(|| Box::new(self.text_affect.clone()));
+        self.invalidate(Stage::Affect);
+    }
+
+    /// The affect estimator in use.
+    pub fn affect_estimator(&self) -> &dyn AffectEstimator {
+        self.affect_estimator.as_ref()
+    }
+
+    /// Sets (or clears) the per-modality features of the current sentence, for an estimator
+    /// that reads them; [`Session::commit_turn`] clears them with the sentence.
+    pub fn set_affect_features(&mut self, features: Option<ModalityFeatures>) {
+        if features != self.affect_features {
+            self.affect_features = features;
+            self.invalidate(Stage::Affect);
+        }
+    }
+
+    /// The per-modality features of the current sentence.
+    pub fn affect_features(&self) -> Option<&ModalityFeatures> {
+        self.affect_features.as_ref()
     }
 
     /// Replaces (or, with `None`, stops replacing) the affect estimate.
@@ -485,6 +530,7 @@ impl Session {
             self.history.observe(sample);
         }
         self.learner_text.clear();
+        self.affect_features = None;
         self.invalidate(Stage::Affect);
     }
 
@@ -498,6 +544,7 @@ impl Session {
             text_affect: p.text_affect.clone()?,
             affect: p.affect?.0,
             affect_overridden: p.affect?.1,
+            affect_estimator: self.affect_estimator.name().to_string(),
             decision: p.decision.clone()?,
             plan: p.plan.clone()?,
             utterance: p.utterance.clone()?,
@@ -687,8 +734,8 @@ impl Session {
         }
     }
 
-    /// The text estimate of the learner's words, and the affect the policy sees: the
-    /// override, checked, where there is one, else the estimate.
+    /// The text estimate of the learner's words (for the report), and the affect the policy
+    /// sees: the override, checked, where there is one, else the estimator's.
     fn run_affect(&mut self) -> Result<(), PipelineError> {
         let estimate = self.text_affect.estimate(&self.learner_text);
         let affect = match self.overrides.affect {
@@ -696,7 +743,18 @@ impl Session {
                 Policy::validate_sample(&a, 0).map_err(failed(Stage::Affect))?;
                 (a, true)
             }
-            None => (estimate.sample, false),
+            None => {
+                let input = AffectInput {
+                    text: &self.learner_text,
+                    features: self.affect_features.as_ref(),
+                };
+                let sample = self
+                    .affect_estimator
+                    .estimate(&input)
+                    .map_err(failed(Stage::Affect))?;
+                Policy::validate_sample(&sample, 0).map_err(failed(Stage::Affect))?;
+                (sample, false)
+            }
         };
         self.partial.text_affect = Some(estimate);
         self.partial.affect = Some(affect);

@@ -11,8 +11,9 @@
 //! with question-only sentences and with words the vectors do not know: the policy's
 //! `unclear` rule then fires, as it would on a low gate confidence.
 
-use crate::policy::AffectSample;
+use crate::affect::{AffectError, AffectEstimator, AffectInput, AffectSample};
 use crate::speech::{WordVectors, vocabulary_key};
+use std::sync::Arc;
 
 /// Seed words of the axes: positive / negative valence, high / low arousal.
 const POSITIVE: [&str; 14] = [
@@ -88,10 +89,12 @@ const AROUSAL_GAIN: f64 = 0.8;
 /// Arousal added per exclamation mark (at most two count).
 const EXCLAMATION_AROUSAL: f64 = 0.08;
 
-/// The text affect model: two standardised axes over the embedded word vectors.
+/// The text affect model: two standardised axes over the embedded word vectors. The vectors
+/// are shared, so a clone (the pipeline keeps one for its text report and one as its default
+/// estimator) costs no copy of them.
 #[derive(Debug, Clone)]
 pub struct TextAffect {
-    vectors: WordVectors,
+    vectors: Arc<WordVectors>,
     valence_axis: Vec<f32>,
     arousal_axis: Vec<f32>,
     /// Mean and standard deviation of every vocabulary word's cosine with each axis.
@@ -186,7 +189,7 @@ impl TextAffect {
             arousal_stats: stats(&arousal_axis),
             valence_axis,
             arousal_axis,
-            vectors,
+            vectors: Arc::new(vectors),
         })
     }
 
@@ -292,6 +295,18 @@ impl TextAffect {
             unknown,
             confidence_reason,
         }
+    }
+}
+
+/// The word-vector estimate reads the text only; per-modality features are for the trained
+/// estimator and are ignored here. It never fails.
+impl AffectEstimator for TextAffect {
+    fn name(&self) -> &str {
+        "text"
+    }
+
+    fn estimate(&self, input: &AffectInput<'_>) -> Result<AffectSample, AffectError> {
+        Ok(TextAffect::estimate(self, input.text).sample)
     }
 }
 
