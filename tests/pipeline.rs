@@ -300,3 +300,93 @@ fn a_trained_estimator_replaces_the_text_estimate_and_an_override_still_wins() {
     assert_eq!(again.affect, by_text.affect);
     assert_eq!(again.affect_estimator, "text");
 }
+
+#[test]
+fn the_bundle_writes_the_bytes_the_demo_and_the_studio_write_today() {
+    use engine::pipeline::bundle::{BundleParts, RobotParts, write_bundle};
+    use engine::robot::{ExportFormat, export_file};
+    let mut s = session();
+    let fresh = tempfile::tempdir().unwrap();
+    let e = s
+        .write_bundle(fresh.path(), &[ExportFormat::Naoqi])
+        .expect_err("no results yet");
+    assert!(e.to_string().contains("no up-to-date results"), "{e}");
+    s.set_learner_text("I got it right, this is great!");
+    let out = s.run().expect("run");
+
+    // The demo's calls, as `run_demo` makes them, and the studio export's Bezier file.
+    let today = tempfile::tempdir().unwrap();
+    let t = today.path();
+    let plan_json = serde_json::to_string_pretty(&out.plan).unwrap();
+    engine::io::write_atomic(&t.join("plan.json"), plan_json.as_bytes()).unwrap();
+    engine::speech::write_wav(&t.join("speech.wav"), &out.utterance.audio).unwrap();
+    engine::motion::write_bvh_file(&out.clip, &t.join("gesture.bvh")).unwrap();
+    let (nao, trajectory) = (s.nao(), &out.retargeted.trajectory);
+    export_file(nao, trajectory, ExportFormat::Naoqi, &t.join("nao.json")).unwrap();
+    export_file(nao, trajectory, ExportFormat::Python, &t.join("nao.py")).unwrap();
+    export_file(
+        nao,
+        trajectory,
+        ExportFormat::Bezier,
+        &t.join("nao_bezier.json"),
+    )
+    .unwrap();
+
+    // The session's bundle, into a folder that does not exist yet.
+    let root = tempfile::tempdir().unwrap();
+    let dir = root.path().join("new/bundle");
+    let demo = [ExportFormat::Naoqi, ExportFormat::Python];
+    let written = s.write_bundle(&dir, &demo).expect("bundle");
+    let names: Vec<String> = written
+        .iter()
+        .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "plan.json",
+            "speech.wav",
+            "gesture.bvh",
+            "nao.json",
+            "nao.py"
+        ]
+    );
+    for name in &names {
+        let ours = std::fs::read(dir.join(name)).unwrap();
+        assert!(
+            ours == std::fs::read(t.join(name)).unwrap(),
+            "{name} differs from the demo's"
+        );
+    }
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), names.len());
+
+    // The studio's parts: the clip and three NAO exports, nothing else.
+    let studio = root.path().join("studio");
+    let formats = [
+        ExportFormat::Naoqi,
+        ExportFormat::Bezier,
+        ExportFormat::Python,
+    ];
+    let parts = BundleParts {
+        clip: Some(&out.clip),
+        robot: Some(RobotParts {
+            nao,
+            trajectory,
+            formats: &formats,
+        }),
+        ..BundleParts::default()
+    };
+    let written = write_bundle(&studio, &parts).expect("studio bundle");
+    assert_eq!(written.len(), 4);
+    for name in ["gesture.bvh", "nao.json", "nao_bezier.json", "nao.py"] {
+        let ours = std::fs::read(studio.join(name)).unwrap();
+        assert!(ours == std::fs::read(t.join(name)).unwrap(), "{name}");
+    }
+    assert!(!studio.join("plan.json").exists());
+
+    // A folder that cannot be made is named in the error.
+    let blocked = root.path().join("file");
+    std::fs::write(&blocked, "not a folder").unwrap();
+    let e = write_bundle(&blocked.join("inside"), &parts).expect_err("a file in the way");
+    assert!(e.to_string().contains("inside"), "{e}");
+}

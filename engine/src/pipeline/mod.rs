@@ -13,11 +13,13 @@
 //! experts and gate of [`crate::affect::Estimator`] reading the features given with
 //! [`Session::set_affect_features`].
 
+pub mod bundle;
 pub mod text_affect;
 
 use std::collections::HashMap;
 use std::fmt;
 use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use crate::acts::TeachingAct;
@@ -29,11 +31,12 @@ use crate::reasoning::{
     LlmConfig, LlmReasoner, Plan, Reasoner, ReasoningError, Request, TemplateReasoner,
 };
 use crate::robot::{
-    LimitEnforcer, Nao, NaoTrajectory, RetargetConfig, Retargeted, Retargeter, RobotError,
-    check_continuation,
+    ExportFormat, LimitEnforcer, Nao, NaoTrajectory, RetargetConfig, Retargeted, Retargeter,
+    RobotError, check_continuation,
 };
 use crate::speech::{SpeechError, Tts, Utterance};
 
+pub use bundle::{BundleError, BundleFileError, BundleParts, RobotParts, write_bundle};
 pub use text_affect::{TextAffect, TextEstimate, WordAffect};
 
 /// Most characters of the learner's text handed to the reasoner (the end of it: the latest
@@ -553,6 +556,33 @@ impl Session {
             clip: p.motion.as_ref()?.1.clone(),
             retargeted: p.retargeted.clone()?,
         })
+    }
+
+    /// Writes the current results into `dir` with [`write_bundle`]: the plan, the speech, the
+    /// gesture and the NAO trajectory on the session's robot in `formats` (`rgvlmd demo`
+    /// passes `[Naoqi, Python]`). Refused while a run is due.
+    pub fn write_bundle(
+        &self,
+        dir: &Path,
+        formats: &[ExportFormat],
+    ) -> Result<Vec<PathBuf>, BundleError> {
+        let p = &self.partial;
+        let (Some(plan), Some(utterance), Some((_, clip)), Some(retargeted), None) =
+            (&p.plan, &p.utterance, &p.motion, &p.retargeted, self.dirty)
+        else {
+            return Err(BundleError::NoResults);
+        };
+        let parts = BundleParts {
+            plan: Some(plan),
+            audio: Some(&utterance.audio),
+            clip: Some(clip),
+            robot: Some(RobotParts {
+                nao: &self.nao,
+                trajectory: &retargeted.trajectory,
+                formats,
+            }),
+        };
+        write_bundle(dir, &parts)
     }
 
     /// Runs every out-of-date stage and returns the results.

@@ -13,7 +13,7 @@ pub use align::{
 pub use audio::{Audio, AudioFeatures, FeatureParams, features, read_wav};
 pub use external::{ExternalFeatures, read_external_features};
 pub use text::{TextFeatures, WordVectors, text_features, vocabulary_key};
-pub use tts::{Tts, Utterance, write_wav};
+pub use tts::{Tts, Utterance, wav_bytes, write_wav};
 
 /// Everything that can go wrong reading speech data.
 #[derive(Debug, thiserror::Error)]

@@ -109,6 +109,13 @@ pub fn write_wav(path: &Path, audio: &Audio) -> Result<(), SpeechError> {
         file: path.display().to_string(),
         message: m,
     };
+    let bytes = wav_bytes(audio).map_err(|e| err(e.to_string()))?;
+    crate::io::write_atomic(path, &bytes).map_err(|e| err(e.to_string()))
+}
+
+/// The bytes of [`write_wav`]'s file: mono audio as 16-bit PCM WAV, samples clipped to
+/// [-1, 1]. Apart so that a bundle can encode every file before it writes any.
+pub fn wav_bytes(audio: &Audio) -> Result<Vec<u8>, hound::Error> {
     let spec = hound::WavSpec {
         channels: 1,
         sample_rate: audio.sample_rate,
@@ -117,14 +124,14 @@ pub fn write_wav(path: &Path, audio: &Audio) -> Result<(), SpeechError> {
     };
     let mut bytes = std::io::Cursor::new(Vec::new());
     {
-        let mut writer = hound::WavWriter::new(&mut bytes, spec).map_err(|e| err(e.to_string()))?;
+        let mut writer = hound::WavWriter::new(&mut bytes, spec)?;
         for &s in &audio.samples {
             let v = (s.clamp(-1.0, 1.0) * 32767.0).round() as i16;
-            writer.write_sample(v).map_err(|e| err(e.to_string()))?;
+            writer.write_sample(v)?;
         }
-        writer.finalize().map_err(|e| err(e.to_string()))?;
+        writer.finalize()?;
     }
-    crate::io::write_atomic(path, bytes.get_ref()).map_err(|e| err(e.to_string()))
+    Ok(bytes.into_inner())
 }
 
 /// Root-mean-square energy of 10 ms frames.
