@@ -215,3 +215,178 @@ fn streaming_hands_over_the_motion_of_the_whole_run_window_by_window() {
     assert_eq!(count, 1);
     assert!(s.outcome().is_none());
 }
+
+/// A small experts+gate estimator trained on generated data (visual, audio and text features
+/// of 6, 5 and 4 values), and the data.
+fn tiny_estimator() -> (engine::affect::Estimator, engine::affect::Dataset) {
+    use engine::affect::synth::{SynthParams, generate};
+    use engine::affect::{Estimator, EstimatorParams, GateParams, GbdtParams};
+    let data = generate(&SynthParams {
+        segments: 200,
+        dims: [6, 5, 4],
+        ..SynthParams::default()
+    });
+    let params = EstimatorParams {
+        expert: GbdtParams {
+            max_trees: 20,
+            ..GbdtParams::default()
+        },
+        gate: GateParams {
+            iterations: 50,
+            ..GateParams::default()
+        },
+        ..EstimatorParams::default()
+    };
+    (Estimator::train(&data, &data, &params), data)
+}
+
+#[test]
+fn a_trained_estimator_replaces_the_text_estimate_and_an_override_still_wins() {
+    use engine::affect::ModalityFeatures;
+    use engine::pipeline::TextAffect;
+    let text = "This is way too hard, I keep getting it wrong.";
+    let mut s = session();
+    s.set_learner_text(text);
+    let by_text = s.run().expect("text run");
+    // The default is the text estimate, as before the estimators shared a trait.
+    assert_eq!(by_text.affect, TextAffect::embedded().estimate(text).sample);
+    assert_eq!(by_text.affect, by_text.text_affect.sample);
+    assert_eq!(by_text.affect_estimator, "text");
+    assert!(!by_text.affect_overridden);
+
+    let (estimator, data) = tiny_estimator();
+    let row = 3;
+    let features = ModalityFeatures {
+        rows: std::array::from_fn(|m| data.features[m].row(row).to_vec()),
+        reliability: data.reliability[row],
+    };
+    let expected = estimator
+        .sample(&features)
+        .expect("features of the right size");
+    s.set_affect_estimator(Some(Box::new(estimator)));
+    s.set_affect_features(Some(features.clone()));
+    let by_experts = s.run().expect("experts run");
+    assert_eq!(s.log().ran[0], Stage::Affect);
+    assert_eq!(by_experts.affect, expected);
+    assert_ne!(by_experts.affect, by_text.affect);
+    assert_eq!(by_experts.affect_estimator, "experts+gate");
+    assert_eq!(
+        by_experts.text_affect, by_text.text_affect,
+        "the text report stays"
+    );
+    assert_eq!(by_experts.decision.state.valence, expected.valence);
+
+    // A hand-set affect still replaces the estimator's.
+    let slider = AffectSample::new(0.9, 0.3);
+    s.set_affect(Some(slider));
+    let overridden = s.run().expect("override");
+    assert_eq!(overridden.affect, slider);
+    assert!(overridden.affect_overridden);
+
+    // Features the experts were not trained on are refused, with the modality named.
+    s.set_affect(None);
+    s.set_affect_features(Some(ModalityFeatures {
+        rows: [vec![0.0; 6], vec![0.0; 2], vec![0.0; 4]],
+        reliability: [1.0; 3],
+    }));
+    let e = s.run().expect_err("two audio values for five");
+    assert_eq!(e.stage, Stage::Affect);
+    assert!(e.to_string().contains("audio features"), "{e}");
+
+    // Back to the text estimate: the first run's affect again.
+    s.set_affect_features(None);
+    s.set_affect_estimator(None);
+    let again = s.run().expect("text again");
+    assert_eq!(again.affect, by_text.affect);
+    assert_eq!(again.affect_estimator, "text");
+}
+
+#[test]
+fn the_bundle_writes_the_bytes_the_demo_and_the_studio_write_today() {
+    use engine::pipeline::bundle::{BundleParts, RobotParts, write_bundle};
+    use engine::robot::{ExportFormat, export_file};
+    let mut s = session();
+    let fresh = tempfile::tempdir().unwrap();
+    let e = s
+        .write_bundle(fresh.path(), &[ExportFormat::Naoqi])
+        .expect_err("no results yet");
+    assert!(e.to_string().contains("no up-to-date results"), "{e}");
+    s.set_learner_text("I got it right, this is great!");
+    let out = s.run().expect("run");
+
+    // The demo's calls, as `run_demo` makes them, and the studio export's Bezier file.
+    let today = tempfile::tempdir().unwrap();
+    let t = today.path();
+    let plan_json = serde_json::to_string_pretty(&out.plan).unwrap();
+    engine::io::write_atomic(&t.join("plan.json"), plan_json.as_bytes()).unwrap();
+    engine::speech::write_wav(&t.join("speech.wav"), &out.utterance.audio).unwrap();
+    engine::motion::write_bvh_file(&out.clip, &t.join("gesture.bvh")).unwrap();
+    let (nao, trajectory) = (s.nao(), &out.retargeted.trajectory);
+    export_file(nao, trajectory, ExportFormat::Naoqi, &t.join("nao.json")).unwrap();
+    export_file(nao, trajectory, ExportFormat::Python, &t.join("nao.py")).unwrap();
+    export_file(
+        nao,
+        trajectory,
+        ExportFormat::Bezier,
+        &t.join("nao_bezier.json"),
+    )
+    .unwrap();
+
+    // The session's bundle, into a folder that does not exist yet.
+    let root = tempfile::tempdir().unwrap();
+    let dir = root.path().join("new/bundle");
+    let demo = [ExportFormat::Naoqi, ExportFormat::Python];
+    let written = s.write_bundle(&dir, &demo).expect("bundle");
+    let names: Vec<String> = written
+        .iter()
+        .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "plan.json",
+            "speech.wav",
+            "gesture.bvh",
+            "nao.json",
+            "nao.py"
+        ]
+    );
+    for name in &names {
+        let ours = std::fs::read(dir.join(name)).unwrap();
+        assert!(
+            ours == std::fs::read(t.join(name)).unwrap(),
+            "{name} differs from the demo's"
+        );
+    }
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), names.len());
+
+    // The studio's parts: the clip and three NAO exports, nothing else.
+    let studio = root.path().join("studio");
+    let formats = [
+        ExportFormat::Naoqi,
+        ExportFormat::Bezier,
+        ExportFormat::Python,
+    ];
+    let parts = BundleParts {
+        clip: Some(&out.clip),
+        robot: Some(RobotParts {
+            nao,
+            trajectory,
+            formats: &formats,
+        }),
+        ..BundleParts::default()
+    };
+    let written = write_bundle(&studio, &parts).expect("studio bundle");
+    assert_eq!(written.len(), 4);
+    for name in ["gesture.bvh", "nao.json", "nao_bezier.json", "nao.py"] {
+        let ours = std::fs::read(studio.join(name)).unwrap();
+        assert!(ours == std::fs::read(t.join(name)).unwrap(), "{name}");
+    }
+    assert!(!studio.join("plan.json").exists());
+
+    // A folder that cannot be made is named in the error.
+    let blocked = root.path().join("file");
+    std::fs::write(&blocked, "not a folder").unwrap();
+    let e = write_bundle(&blocked.join("inside"), &parts).expect_err("a file in the way");
+    assert!(e.to_string().contains("inside"), "{e}");
+}
