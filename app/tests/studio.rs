@@ -39,7 +39,13 @@ fn studio_window_matches_its_golden() {
     );
     h.get_by_label_contains("mocapbank | 19 joints | 455 frames");
     h.get_by_label_contains("HeadPitch:");
+    // The 3D views are rasterised by lavapipe, whose anti-aliased edges differ by a shade
+    // between CPUs (AVX2 and AVX-512 builds of llvmpipe): on the floor grid's and the
+    // skeletons' edges a few pixels differ by up to 2 of the comparison's units. A changed
+    // widget, label or digit changes far more pixels by far more.
     let options = SnapshotOptions::new()
+        .threshold(1.5)
+        .failed_pixel_count_threshold(24)
         .output_path(Path::new(env!("CARGO_MANIFEST_DIR")).join("../screenshots"));
     h.snapshot_options("studio", &options);
 }

@@ -57,19 +57,10 @@ pub fn run(args: DemoArgs) -> Result<()> {
     let mut session = learner_session(&args.learner)?;
     let setup = started.elapsed();
     let outcome = session.run()?;
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("cannot create {}", args.out.display()))?;
     let write_started = Instant::now();
     let out = &args.out;
-    let plan_json = serde_json::to_string_pretty(&outcome.plan)?;
-    engine::io::write_atomic(&out.join("plan.json"), plan_json.as_bytes())
-        .with_context(|| format!("cannot write {}", out.join("plan.json").display()))?;
-    engine::speech::write_wav(&out.join("speech.wav"), &outcome.utterance.audio)?;
-    engine::motion::write_bvh_file(&outcome.clip, &out.join("gesture.bvh"))?;
+    session.write_bundle(out, &[ExportFormat::Naoqi, ExportFormat::Python])?;
     let nao = session.nao();
-    let trajectory = &outcome.retargeted.trajectory;
-    engine::robot::export_file(nao, trajectory, ExportFormat::Naoqi, &out.join("nao.json"))?;
-    engine::robot::export_file(nao, trajectory, ExportFormat::Python, &out.join("nao.py"))?;
     let files = write_started.elapsed();
     let render_started = Instant::now();
     let frame = peak_frame(&outcome);

@@ -6,6 +6,7 @@
 //! its time; `assets/nao/play_runner.py` (driven by `crate::qi_runner`) only makes the calls
 //! (see its docstring for the protocol), and `--dry-run` prints them instead.
 
+use engine::pipeline::bundle::{BundleParts, RobotParts, write_bundle};
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::time::{Instant, SystemTime, UNIX_EPOCH};
@@ -327,12 +328,14 @@ fn deliver_utterance(
     wait_for_runner(sink, request_wall)
 }
 
-/// Writes the plan into the save folder (created here).
+/// Writes the plan into the save folder (created here), as the export bundle writes it.
 fn save_plan(dir: &Path, plan: &Plan) -> Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let plan_json = serde_json::to_string_pretty(plan)?;
-    engine::io::write_atomic(&dir.join("plan.json"), plan_json.as_bytes())
-        .with_context(|| format!("cannot write {}", dir.join("plan.json").display()))
+    let parts = BundleParts {
+        plan: Some(plan),
+        ..BundleParts::default()
+    };
+    write_bundle(dir, &parts)?;
+    Ok(())
 }
 
 /// Where the synthesised speech is written: the save folder's `speech.wav`, a temporary file
@@ -432,11 +435,14 @@ fn save_delivery(dir: &Path, sent: &[Value], nao: &Nao, outcome: &Outcome) -> Re
     let windows = serde_json::to_string(sent)?;
     engine::io::write_atomic(&dir.join("windows.json"), windows.as_bytes())
         .with_context(|| format!("cannot write {}", dir.join("windows.json").display()))?;
-    engine::robot::export_file(
-        nao,
-        &outcome.retargeted.trajectory,
-        ExportFormat::Naoqi,
-        &dir.join("nao.json"),
-    )?;
+    let parts = BundleParts {
+        robot: Some(RobotParts {
+            nao,
+            trajectory: &outcome.retargeted.trajectory,
+            formats: &[ExportFormat::Naoqi],
+        }),
+        ..BundleParts::default()
+    };
+    write_bundle(dir, &parts)?;
     Ok(())
 }

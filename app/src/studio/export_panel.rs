@@ -3,7 +3,8 @@
 
 use std::path::{Path, PathBuf};
 
-use engine::robot::{ExportFormat, export_file};
+use engine::pipeline::bundle::{BundleParts, RobotParts, write_bundle};
+use engine::robot::ExportFormat;
 
 use super::state::State;
 use crate::render::Renderer;
@@ -43,19 +44,20 @@ pub fn export(
     let Some(l) = state.loaded.clone() else {
         return Err("nothing to export: open or generate a clip first".into());
     };
-    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
-    let bvh = dir.join("gesture.bvh");
-    engine::motion::write_bvh_file(&l.clip, &bvh).map_err(|e| e.to_string())?;
-    let mut written = vec![bvh];
-    for (name, format) in [
-        ("nao.json", ExportFormat::Naoqi),
-        ("nao_bezier.json", ExportFormat::Bezier),
-        ("nao.py", ExportFormat::Python),
-    ] {
-        let path = dir.join(name);
-        export_file(state.nao(), &l.result.trajectory, format, &path).map_err(|e| e.to_string())?;
-        written.push(path);
-    }
+    let parts = BundleParts {
+        clip: Some(&l.clip),
+        robot: Some(RobotParts {
+            nao: state.nao(),
+            trajectory: &l.result.trajectory,
+            formats: &[
+                ExportFormat::Naoqi,
+                ExportFormat::Bezier,
+                ExportFormat::Python,
+            ],
+        }),
+        ..BundleParts::default()
+    };
+    let mut written = write_bundle(dir, &parts).map_err(|e| format!("{e:#}"))?;
     let views = state.views();
     if let Some(renderer) = renderer {
         let image = renderer
