@@ -45,7 +45,7 @@ fn studio_window_matches_its_golden() {
     // widget, label or digit changes far more pixels by far more.
     let options = SnapshotOptions::new()
         .threshold(1.5)
-        .failed_pixel_count_threshold(24)
+        .max_failed_pixels(24)
         .output_path(Path::new(env!("CARGO_MANIFEST_DIR")).join("../screenshots"));
     h.snapshot_options("studio", &options);
 }

@@ -1,12 +1,17 @@
 //! The robot: NAO's model from URDF, kinematics, retargeting of human clips, the safety layer
 //! (joint, velocity and head-coupling limits) and the exports NAOqi executes (paper 4.1).
 
+pub mod export;
 pub mod limits;
 pub mod model;
 pub mod nao;
 pub mod retarget;
 pub mod trajectory;
 
+pub use export::{
+    AngleInterpolation, ExportFormat, angle_interpolation, ensure_safe_for, export_file,
+    export_text, parse_export,
+};
 pub use limits::{
     LimitEnforcer, LimitEvent, LimitKind, LimitReport, Violation, check_continuation,
     check_trajectory, enforce_limits, lead_in,
@@ -14,10 +19,7 @@ pub use limits::{
 pub use model::{JointKind, JointLimits, RobotModel, Shape, Transform};
 pub use nao::{NAO_URDF, Nao, UPPER_BODY, head_pitch_range};
 pub use retarget::{RetargetConfig, Retargeted, Retargeter};
-pub use trajectory::{
-    AngleInterpolation, ExportFormat, NaoTrajectory, angle_interpolation, ensure_safe_for,
-    export_file, export_text, parse_export,
-};
+pub use trajectory::NaoTrajectory;
 
 /// Everything that can go wrong in the robot module.
 #[derive(Debug, thiserror::Error)]
