@@ -2,7 +2,6 @@
 //! studio, robot delivery through qi, and small plots.
 
 pub mod cli;
-pub mod learner;
 pub mod plot;
 pub mod progress;
 pub mod qi_runner;

@@ -10,8 +10,8 @@ use anyhow::{Context, Result};
 use engine::pipeline::{Outcome, Session, Stage};
 use engine::robot::ExportFormat;
 
+use super::learner::learner_session;
 use super::shared::LearnerArgs;
-use crate::learner::learner_session;
 use crate::render::frames::{frame_views, parse_size, save_png};
 
 /// Arguments of `rgvlmd demo`.

@@ -7,6 +7,7 @@ pub mod bvh;
 pub mod corpus;
 pub mod demo;
 pub mod eval;
+pub mod learner;
 pub mod motion;
 pub mod play;
 pub mod policy;

@@ -17,8 +17,8 @@ use engine::reasoning::Plan;
 use engine::robot::{ExportFormat, Nao, RetargetConfig, UPPER_BODY, ensure_safe_for, parse_export};
 use serde_json::{Value, json};
 
+use super::learner::learner_session;
 use super::shared::LearnerArgs;
-use crate::learner::learner_session;
 use crate::qi_runner::{Ending, Interrupted, Sink, install_interrupt_handler, wait_for_runner};
 
 /// NAOqi's angleInterpolation eases in and out of a two-key move: its peak speed is taken as

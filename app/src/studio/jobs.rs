@@ -46,7 +46,7 @@ pub struct Generation {
 impl Default for Generation {
     fn default() -> Self {
         Generation {
-            text: crate::learner::DEFAULT_LEARNER_TEXT.to_string(),
+            text: engine::pipeline::DEFAULT_LEARNER_TEXT.to_string(),
             use_sliders: false,
             act: None,
             sample: SampleOptions::default(),

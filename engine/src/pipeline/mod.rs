@@ -39,6 +39,10 @@ use crate::speech::{SpeechError, Tts, Utterance};
 pub use bundle::{BundleError, BundleFileError, BundleParts, RobotParts, write_bundle};
 pub use text_affect::{TextAffect, TextEstimate, WordAffect};
 
+/// The sentence the demo, `play` and the studio answer when no learner text is given.
+pub const DEFAULT_LEARNER_TEXT: &str =
+    "I think I finally get it, but that last fraction question was really hard.";
+
 /// Most characters of the learner's text handed to the reasoner (the end of it: the latest
 /// words). The affect estimate reads the whole text.
 pub const REASONER_TEXT_LIMIT: usize = 1_000;

@@ -8,11 +8,7 @@ use anyhow::{Context, Result, bail};
 use engine::pipeline::{ReasonerChoice, Session, SessionConfig};
 use engine::policy::{AffectSample, TeachingAct};
 
-use crate::cli::shared::{LearnerArgs, llm_config, read_plan};
-
-/// The sentence the demo answers when none is given.
-pub const DEFAULT_LEARNER_TEXT: &str =
-    "I think I finally get it, but that last fraction question was really hard.";
+use super::shared::{LearnerArgs, llm_config, read_plan};
 
 /// Reads a learner's text file, refusing anything that is not UTF-8 with the byte offset.
 pub fn read_learner_file(path: &Path) -> Result<String> {
@@ -44,7 +40,7 @@ pub fn learner_session(args: &LearnerArgs) -> Result<Session> {
     let text = match (&args.text, &args.text_file) {
         (_, Some(path)) => read_learner_file(path)?,
         (Some(t), None) => t.clone(),
-        (None, None) => DEFAULT_LEARNER_TEXT.to_string(),
+        (None, None) => engine::pipeline::DEFAULT_LEARNER_TEXT.to_string(),
     };
     session.set_learner_text(&text);
     if let (Some(v), Some(a)) = (args.valence, args.arousal) {
