@@ -216,30 +216,6 @@ fn streaming_hands_over_the_motion_of_the_whole_run_window_by_window() {
     assert!(s.outcome().is_none());
 }
 
-/// A small experts+gate estimator trained on generated data (visual, audio and text features
-/// of 6, 5 and 4 values), and the data.
-fn tiny_estimator() -> (engine::affect::Estimator, engine::affect::Dataset) {
-    use engine::affect::synth::{SynthParams, generate};
-    use engine::affect::{Estimator, EstimatorParams, GateParams, GbdtParams};
-    let data = generate(&SynthParams {
-        segments: 200,
-        dims: [6, 5, 4],
-        ..SynthParams::default()
-    });
-    let params = EstimatorParams {
-        expert: GbdtParams {
-            max_trees: 20,
-            ..GbdtParams::default()
-        },
-        gate: GateParams {
-            iterations: 50,
-            ..GateParams::default()
-        },
-        ..EstimatorParams::default()
-    };
-    (Estimator::train(&data, &data, &params), data)
-}
-
 #[test]
 fn a_trained_estimator_replaces_the_text_estimate_and_an_override_still_wins() {
     use engine::affect::ModalityFeatures;
@@ -254,7 +230,7 @@ fn a_trained_estimator_replaces_the_text_estimate_and_an_override_still_wins() {
     assert_eq!(by_text.affect_estimator, "text");
     assert!(!by_text.affect_overridden);
 
-    let (estimator, data) = tiny_estimator();
+    let (estimator, data) = engine::affect::synth::small_trained_estimator();
     let row = 3;
     let features = ModalityFeatures {
         rows: std::array::from_fn(|m| data.features[m].row(row).to_vec()),

@@ -30,40 +30,7 @@ pub enum EvalCommand {
     },
     /// The conditioning ablation: none, film, additive, additive without the frame schedule,
     /// additive without the act head; writes REPORT_DIR/report.md with tables and heatmaps.
-    Ablation {
-        /// The packed corpus.
-        #[arg(long)]
-        data: PathBuf,
-        /// Report folder (the trained variants go to its `models/`).
-        #[arg(long)]
-        out: PathBuf,
-        /// Base training config (default: assets/config/rapid_motion.toml's values).
-        #[arg(long)]
-        config: Option<PathBuf>,
-        /// Training steps of every variant (default: the config's).
-        #[arg(long)]
-        train_steps: Option<usize>,
-        /// Variants to train or load and measure, comma-separated (default: all five).
-        #[arg(long, value_delimiter = ',')]
-        variants: Vec<String>,
-        /// Generated clips per act and variant.
-        #[arg(long, default_value_t = 8)]
-        clips_per_act: usize,
-        /// Two-act scheduled clips per variant (per-frame accuracy).
-        #[arg(long, default_value_t = 16)]
-        scheduled_clips: usize,
-        /// Frames at the start of each clip left out of the motion statistics (the blend out
-        /// of the seed's act; 15 = 0.5 s).
-        #[arg(long, default_value_t = AblationOptions::default().settle_frames)]
-        settle_frames: usize,
-        /// Seconds generated per clip after the seed, window after window (the statistics of
-        /// a style over one 4-s window depend much on the words it happens to hold).
-        #[arg(long, default_value_t = AblationOptions::default().clip_seconds)]
-        clip_seconds: f64,
-        /// How every variant is sampled.
-        #[command(flatten)]
-        sample: SampleArgs,
-    },
+    Ablation(AblationArgs),
 }
 
 /// The BVH files named, folders expanded (sorted).
@@ -268,29 +235,7 @@ fn train_or_load(
 pub fn run(command: EvalCommand) -> Result<()> {
     match command {
         EvalCommand::Stats { inputs } => stats(&inputs),
-        EvalCommand::Ablation {
-            data,
-            out,
-            config,
-            train_steps,
-            variants,
-            clips_per_act,
-            scheduled_clips,
-            settle_frames,
-            clip_seconds,
-            sample,
-        } => ablation(&AblationArgs {
-            data,
-            out,
-            config,
-            train_steps,
-            variants,
-            clips_per_act,
-            scheduled_clips,
-            settle_frames,
-            clip_seconds,
-            sample,
-        }),
+        EvalCommand::Ablation(args) => ablation(&args),
     }
 }
 
@@ -320,17 +265,40 @@ fn stats(inputs: &[PathBuf]) -> Result<()> {
 }
 
 /// The flags of `rgvlmd eval ablation`, gathered for its steps.
-struct AblationArgs {
-    data: PathBuf,
-    out: PathBuf,
-    config: Option<PathBuf>,
-    train_steps: Option<usize>,
-    variants: Vec<String>,
-    clips_per_act: usize,
-    scheduled_clips: usize,
-    settle_frames: usize,
-    clip_seconds: f64,
-    sample: SampleArgs,
+#[derive(Debug, clap::Args)]
+pub struct AblationArgs {
+    /// The packed corpus.
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Report folder (the trained variants go to its `models/`).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Base training config (default: assets/config/rapid_motion.toml's values).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Training steps of every variant (default: the config's).
+    #[arg(long)]
+    pub train_steps: Option<usize>,
+    /// Variants to train or load and measure, comma-separated (default: all five).
+    #[arg(long, value_delimiter = ',')]
+    pub variants: Vec<String>,
+    /// Generated clips per act and variant.
+    #[arg(long, default_value_t = 8)]
+    pub clips_per_act: usize,
+    /// Two-act scheduled clips per variant (per-frame accuracy).
+    #[arg(long, default_value_t = 16)]
+    pub scheduled_clips: usize,
+    /// Frames at the start of each clip left out of the motion statistics (the blend out
+    /// of the seed's act; 15 = 0.5 s).
+    #[arg(long, default_value_t = AblationOptions::default().settle_frames)]
+    pub settle_frames: usize,
+    /// Seconds generated per clip after the seed, window after window (the statistics of
+    /// a style over one 4-s window depend much on the words it happens to hold).
+    #[arg(long, default_value_t = AblationOptions::default().clip_seconds)]
+    pub clip_seconds: f64,
+    /// How every variant is sampled.
+    #[command(flatten)]
+    pub sample: SampleArgs,
 }
 
 /// `rgvlmd eval ablation`: trains or loads the variants, measures each against the corpus

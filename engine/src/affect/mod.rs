@@ -489,23 +489,7 @@ mod tests {
 
     #[test]
     fn save_and_load_round_trip_and_refuse_other_files() {
-        let data = synth::generate(&synth::SynthParams {
-            segments: 200,
-            dims: [6, 5, 4],
-            ..Default::default()
-        });
-        let params = EstimatorParams {
-            expert: GbdtParams {
-                max_trees: 20,
-                ..GbdtParams::default()
-            },
-            gate: GateParams {
-                iterations: 50,
-                ..GateParams::default()
-            },
-            ..EstimatorParams::default()
-        };
-        let estimator = Estimator::train(&data, &data, &params);
+        let (estimator, data) = synth::small_trained_estimator();
         let dir = tempfile::tempdir().unwrap();
         estimator.save(dir.path()).unwrap();
         let loaded = Estimator::load(dir.path()).unwrap();

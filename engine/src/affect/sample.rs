@@ -137,27 +137,9 @@ impl AffectEstimator for Estimator {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::affect::synth::{SynthParams, generate};
-    use crate::affect::{EstimatorParams, GateParams, GbdtParams};
 
     fn tiny() -> (Estimator, crate::affect::Dataset) {
-        let data = generate(&SynthParams {
-            segments: 200,
-            dims: [6, 5, 4],
-            ..SynthParams::default()
-        });
-        let params = EstimatorParams {
-            expert: GbdtParams {
-                max_trees: 20,
-                ..GbdtParams::default()
-            },
-            gate: GateParams {
-                iterations: 50,
-                ..GateParams::default()
-            },
-            ..EstimatorParams::default()
-        };
-        (Estimator::train(&data, &data, &params), data)
+        crate::affect::synth::small_trained_estimator()
     }
 
     #[test]

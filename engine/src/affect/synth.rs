@@ -88,3 +88,26 @@ pub fn generate(p: &SynthParams) -> Dataset {
         arousal,
     }
 }
+/// A small experts+gate estimator trained on generated data (200 segments of 6, 5 and 4
+/// values; 20 trees an expert, 50 gate iterations) and that data: a trained estimator in a
+/// second, for tests and examples.
+pub fn small_trained_estimator() -> (super::Estimator, Dataset) {
+    use super::{Estimator, EstimatorParams, GateParams, GbdtParams};
+    let data = generate(&SynthParams {
+        segments: 200,
+        dims: [6, 5, 4],
+        ..SynthParams::default()
+    });
+    let params = EstimatorParams {
+        expert: GbdtParams {
+            max_trees: 20,
+            ..GbdtParams::default()
+        },
+        gate: GateParams {
+            iterations: 50,
+            ..GateParams::default()
+        },
+        ..EstimatorParams::default()
+    };
+    (Estimator::train(&data, &data, &params), data)
+}
