@@ -489,7 +489,7 @@ mod tests {
 
     #[test]
     fn save_and_load_round_trip_and_refuse_other_files() {
-        let (estimator, data) = synth::small_trained_estimator();
+        let (estimator, _) = synth::small_trained_estimator();
         let dir = tempfile::tempdir().unwrap();
         estimator.save(dir.path()).unwrap();
         let loaded = Estimator::load(dir.path()).unwrap();

@@ -237,7 +237,19 @@ impl TrainConfig {
                 names.join(", ")
             ));
         }
-        table.try_into().map_err(|e: toml::de::Error| e.to_string())
+        table.clone().try_into().map_err(|e: toml::de::Error| {
+            // Beside a flattened struct, serde's error no longer names the key; the key whose
+            // value alone fails is the one to name.
+            let culprit = table.iter().find(|(key, value)| {
+                let mut one = toml::Table::new();
+                one.insert((*key).clone(), (*value).clone());
+                one.try_into::<TrainConfig>().is_err()
+            });
+            match culprit {
+                Some((key, _)) => format!("field `{key}`: {e}"),
+                None => e.to_string(),
+            }
+        })
     }
 
     /// Range checks beyond the types.
@@ -299,11 +311,8 @@ mod tests {
             err.contains("unknown field `layer_count`") && err.contains("d_model"),
             "{err}"
         );
-        let err = TrainConfig::from_toml_str("heads = \"four\"\n").unwrap_err();
-        assert!(
-            err.contains("heads") || err.contains("invalid type"),
-            "{err}"
-        );
+        let err = TrainConfig::from_toml_str("steps = 3\nheads = \"four\"\n").unwrap_err();
+        assert!(err.contains("field `heads`"), "{err}");
         // Written back, the keys stay flat, so a model file's training record reads as before.
         let table = toml::Table::try_from(&shipped).unwrap();
         assert!(table.contains_key("d_model") && !table.contains_key("network"));

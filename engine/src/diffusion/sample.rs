@@ -141,15 +141,19 @@ impl RapidMotion {
         rng: &mut Rng,
     ) -> Vec<f32> {
         let c = &self.meta.config;
-        let guided = options.guidance != 1.0 && c.network.conditioning != Conditioning::None;
-        let lambdas = self.act_scales(options);
+        let inputs = WindowInputs {
+            condition,
+            act_clip,
+            act_frames,
+            seed,
+            guided: options.guidance != 1.0 && c.network.conditioning != Conditioning::None,
+            lambdas: self.act_scales(options),
+        };
         if options.burn {
-            let mut predict =
-                self.burn_predictor(condition, act_clip, act_frames, seed, guided, lambdas);
+            let mut predict = self.burn_predictor(&inputs);
             self.denoise(seed, options, rng, &mut predict)
         } else {
-            let mut predict =
-                self.fast_predictor(condition, act_clip, act_frames, seed, guided, lambdas);
+            let mut predict = self.fast_predictor(&inputs);
             self.denoise(seed, options, rng, &mut predict)
         }
     }
@@ -204,19 +208,16 @@ impl RapidMotion {
     /// The denoiser on the CPU sampling kernel; the guidance branches run on two threads.
     fn fast_predictor<'a>(
         &'a self,
-        condition: &[f32],
-        act_clip: &[f32; ACTS],
-        act_frames: &[f32],
-        seed: &[f32],
-        guided: bool,
-        (lambda_c, lambda_f): (f32, f32),
+        inputs: &WindowInputs<'_>,
     ) -> impl FnMut(&[f32], usize) -> Predictions + 'a {
         let dm = self.meta.config.gesture_dim;
         let n = self.meta.seed_frames + self.meta.length;
         let fast = &self.fast;
-        let seed_rows = self.seed_rows(seed);
-        let cache = fast.condition_cache(condition, n);
-        let signal = fast.act_signal(act_clip, act_frames, n, lambda_c, lambda_f);
+        let guided = inputs.guided;
+        let (lambda_c, lambda_f) = inputs.lambdas;
+        let seed_rows = self.seed_rows(inputs.seed);
+        let cache = fast.condition_cache(inputs.condition, n);
+        let signal = fast.act_signal(inputs.act_clip, inputs.act_frames, n, lambda_c, lambda_f);
         move |x, t| {
             let mut input = Vec::with_capacity(n * (2 * dm + 1));
             for f in 0..n {
@@ -242,13 +243,16 @@ impl RapidMotion {
     /// two, the second with the act signal dropped.
     fn burn_predictor<'a>(
         &'a self,
-        condition: &[f32],
-        act_clip: &[f32; ACTS],
-        act_frames: &[f32],
-        seed: &[f32],
-        guided: bool,
-        (lambda_c, lambda_f): (f32, f32),
+        inputs: &WindowInputs<'_>,
     ) -> impl FnMut(&[f32], usize) -> Predictions + 'a {
+        let WindowInputs {
+            condition,
+            act_clip,
+            act_frames,
+            seed,
+            guided,
+            lambdas: (lambda_c, lambda_f),
+        } = *inputs;
         let c = &self.meta.config;
         let dm = c.gesture_dim;
         let s = self.meta.seed_frames;
@@ -580,6 +584,19 @@ impl Conditions {
             ..self.clone()
         }
     }
+}
+
+/// What one window is denoised from, whichever runs the denoiser: the normalised speech rows,
+/// the clip act vector and frame schedule, the seed prefix, whether guidance runs the
+/// unconditioned branch too, and the act scales (lambda_c, lambda_f).
+#[derive(Clone, Copy)]
+struct WindowInputs<'a> {
+    condition: &'a [f32],
+    act_clip: &'a [f32; ACTS],
+    act_frames: &'a [f32],
+    seed: &'a [f32],
+    guided: bool,
+    lambdas: (f32, f32),
 }
 
 /// Writes a window's generated frames (`rows`, `dm` columns each) into the clip's output from
