@@ -280,7 +280,7 @@ fn deliver_utterance(
     let prepared = request.elapsed();
     let save = args.save.clone();
     if let Some(dir) = &save {
-        save_plan(dir, &plan)?;
+        save_prepared(dir, &plan, &utterance.audio)?;
     }
     let (speech_at, motion_at) = if args.speech_offset >= 0.0 {
         (0.0, args.speech_offset)
@@ -289,9 +289,9 @@ fn deliver_utterance(
     };
     // The synthesised speech: kept in the save folder, or, when the robot plays it, in a
     // temporary file kept to the end.
-    let (wav, _temporary_wav) = speech_wav_path(save.as_deref(), args.voice)?;
-    if let Some(local) = &wav {
-        engine::speech::write_wav(local, &utterance.audio)?;
+    let (wav, temporary_wav) = speech_wav_path(save.as_deref(), args.voice)?;
+    if let Some(file) = &temporary_wav {
+        engine::speech::write_wav(file.path(), &utterance.audio)?;
     }
     sink.send(&speech_message(args, &plan, wav.as_deref(), speech_at)?)?;
     println!(
@@ -328,10 +328,12 @@ fn deliver_utterance(
     wait_for_runner(sink, request_wall)
 }
 
-/// Writes the plan into the save folder (created here), as the export bundle writes it.
-fn save_plan(dir: &Path, plan: &Plan) -> Result<()> {
+/// Writes the plan and its speech into the save folder (created here) through the export
+/// bundle, before any motion exists.
+fn save_prepared(dir: &Path, plan: &Plan, audio: &engine::speech::Audio) -> Result<()> {
     let parts = BundleParts {
         plan: Some(plan),
+        audio: Some(audio),
         ..BundleParts::default()
     };
     write_bundle(dir, &parts)?;
