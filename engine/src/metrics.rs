@@ -294,6 +294,21 @@ pub fn window_features(rows: &[f32], dim: usize) -> Vec<f64> {
     out
 }
 
+/// The posture part of [`window_features`]: each column's mean over the window, nothing
+/// else. A recogniser on it tells how much of an act a corpus gives away in posture alone.
+pub fn posture_features(rows: &[f32], dim: usize) -> Vec<f64> {
+    let mut all = window_features(rows, dim);
+    all.truncate(dim);
+    all
+}
+
+/// The dynamics part of [`window_features`]: each column's standard deviation and mean
+/// absolute change, which a constant posture offset leaves unchanged, so that an offset
+/// alone cannot score with a recogniser on them.
+pub fn dynamics_features(rows: &[f32], dim: usize) -> Vec<f64> {
+    window_features(rows, dim).split_off(dim)
+}
+
 /// A teaching-act recogniser on window features: standardised inputs and multinomial
 /// logistic regression with an L2 penalty. It tells whether generated motion shows the act
 /// that was asked for.
@@ -392,6 +407,36 @@ fn softmax_scores(weights: &[Vec<f64>], x: &[f64]) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn dynamics_features_ignore_a_constant_posture_offset_and_posture_features_see_it() {
+        let dim = 3;
+        let rows: Vec<f32> = (0..40)
+            .flat_map(|f| (0..dim).map(move |k| ((f as f32) * 0.3 + k as f32).sin()))
+            .collect();
+        let shifted: Vec<f32> = rows
+            .iter()
+            .enumerate()
+            .map(|(i, v)| v + [2.0, -1.5, 0.25][i % dim])
+            .collect();
+        let (a, b) = (
+            dynamics_features(&rows, dim),
+            dynamics_features(&shifted, dim),
+        );
+        assert_eq!(a.len(), 2 * dim);
+        for (x, y) in a.iter().zip(&b) {
+            assert!((x - y).abs() < 1e-5, "{a:?} vs {b:?}");
+        }
+        let (p, q) = (
+            posture_features(&rows, dim),
+            posture_features(&shifted, dim),
+        );
+        assert_eq!(p.len(), dim);
+        assert!((q[0] - p[0] - 2.0).abs() < 1e-5 && (q[1] - p[1] + 1.5).abs() < 1e-5);
+        let mut whole = p.clone();
+        whole.extend(&a);
+        assert_eq!(whole, window_features(&rows, dim));
+    }
 
     #[test]
     fn statistics_of_known_motions() {

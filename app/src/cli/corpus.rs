@@ -5,7 +5,11 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::Subcommand;
-use engine::corpus::{ActPatterns, SynthConfig, pack_corpus, read_packed, synthesize_corpus};
+use engine::corpus::{
+    ActPatterns, GestureStyles, ListeningConfig, ListeningStyles, Split, SynthConfig, pack_corpus,
+    read_packed, synthesize_corpus, synthesize_listening_corpus,
+};
+use engine::experiments::{ProbeOptions, probe};
 use engine::metrics::ActStatistics;
 use engine::speech::WordVectors;
 
@@ -22,21 +26,24 @@ pub enum CorpusCommand {
         /// Clips.
         #[arg(long, default_value_t = 64)]
         clips: usize,
-        /// Speakers (1 to 8).
-        #[arg(long, default_value_t = 4)]
-        speakers: usize,
+        /// Speakers (1 to 8; v1 only: v2 has its ten speakers with their splits).
+        #[arg(long)]
+        speakers: Option<usize>,
         /// BVH frame rate (BEAT: 120).
         #[arg(long, default_value_t = 120.0)]
         fps: f64,
         /// Seed.
         #[arg(long, default_value_t = 1)]
         seed: u64,
-        /// Gesture styles per act (TOML; default assets/config/gesture_styles.toml).
+        /// The corpus generator and its act styles: `v2` (speech-driven strokes, ten speakers,
+        /// train/dev/test splits; assets/config/gesture_styles_v2.toml), `v1` (the first
+        /// corpus, one posture per act; assets/config/gesture_styles.toml), or a styles TOML
+        /// file (`version = 2` at its top makes it a v2 file).
+        #[arg(long, default_value = "v2")]
+        styles: String,
+        /// Fewest words of a clip's speech (default: 20 for v1, 18 for v2's main act).
         #[arg(long)]
-        styles: Option<PathBuf>,
-        /// Fewest words of a clip's speech (a short turn gets more utterances of its first act).
-        #[arg(long, default_value_t = SynthConfig::default().min_words)]
-        min_words: usize,
+        min_words: Option<usize>,
     },
     /// Pack a BEAT-layout folder into one HDF5 file of training arrays.
     Pack {
@@ -63,6 +70,22 @@ pub enum CorpusCommand {
     Info {
         /// The packed file.
         file: PathBuf,
+    },
+    /// What a packed corpus gives away: act recognition from posture only, from posture and
+    /// dynamics, and from dynamics only, and whether its motion beats follow its speech's
+    /// prosodic prominences (against the prominences shifted in time).
+    Probe {
+        /// The packed file.
+        file: PathBuf,
+        /// The split probed (the recognisers learn from train).
+        #[arg(long, default_value = "test")]
+        split: String,
+        /// Windows the recognisers learn from.
+        #[arg(long, default_value_t = ProbeOptions::default().training_windows)]
+        training_windows: usize,
+        /// Windows recognised.
+        #[arg(long, default_value_t = ProbeOptions::default().windows)]
+        windows: usize,
     },
     /// Motion statistics per teaching act of a BEAT-layout folder, normalised as in the paper's
     /// Table 1.
@@ -115,22 +138,7 @@ pub fn run(command: CorpusCommand) -> Result<()> {
             seed,
             styles,
             min_words,
-        } => {
-            if clips == 0 || !fps.is_finite() || fps <= 0.0 {
-                bail!("--clips must be at least 1 and --fps positive");
-            }
-            let styles = config(styles.as_deref(), engine::corpus::GestureStyles::from_toml)?;
-            let config = SynthConfig {
-                clips,
-                speakers,
-                fps,
-                seed,
-                styles,
-                min_words,
-                ..SynthConfig::default()
-            };
-            synth(&out, &config)
-        }
+        } => synth_command(&out, clips, speakers, fps, seed, &styles, min_words),
         CorpusCommand::Pack {
             dir,
             out,
@@ -152,14 +160,134 @@ pub fn run(command: CorpusCommand) -> Result<()> {
             Ok(())
         }
         CorpusCommand::Stats { dir, speakers } => stats(&dir, speakers.as_deref()),
+        CorpusCommand::Probe {
+            file,
+            split,
+            training_windows,
+            windows,
+        } => probe_command(&file, &split, training_windows, windows),
     }
 }
 
-/// `rgvlmd corpus synth`: writes the procedural corpus with a progress bar.
-fn synth(out: &Path, config: &SynthConfig) -> Result<()> {
-    let progress = bar(config.clips, "synthesising");
+/// `rgvlmd corpus probe`: what a packed corpus gives away.
+fn probe_command(file: &Path, split: &str, training_windows: usize, windows: usize) -> Result<()> {
+    let split = Split::parse(split)
+        .with_context(|| format!("--split {split:?}: expected train, dev or test"))?;
+    let corpus = read_packed(file)?;
+    if !corpus.has_splits() {
+        println!(
+            "{} has no split table: probing every clip (the recognisers learn from the same clips)",
+            file.display()
+        );
+    }
+    let options = ProbeOptions {
+        split,
+        training_windows,
+        windows,
+        ..ProbeOptions::default()
+    };
+    print!("{}", probe(&corpus, &options)?.text());
+    Ok(())
+}
+
+/// `rgvlmd corpus synth`: the generator `--styles` names, with its settings.
+fn synth_command(
+    out: &Path,
+    clips: usize,
+    speakers: Option<usize>,
+    fps: f64,
+    seed: u64,
+    styles: &str,
+    min_words: Option<usize>,
+) -> Result<()> {
+    if clips == 0 || !fps.is_finite() || fps <= 0.0 {
+        bail!("--clips must be at least 1 and --fps positive");
+    }
+    let generator = Generator::of(styles)?;
+    match generator {
+        Generator::V1(styles) => {
+            let defaults = SynthConfig::default();
+            synth(out, clips, &mut |path, progress| {
+                synthesize_corpus(
+                    path,
+                    &SynthConfig {
+                        clips,
+                        speakers: speakers.unwrap_or(defaults.speakers),
+                        fps,
+                        seed,
+                        styles: (*styles).clone(),
+                        min_words: min_words.unwrap_or(defaults.min_words),
+                        ..SynthConfig::default()
+                    },
+                    progress,
+                )
+            })
+        }
+        Generator::V2(styles) => {
+            if speakers.is_some() {
+                bail!(
+                    "--speakers applies to --styles v1 only: v2 has ten speakers, each in a fixed split"
+                );
+            }
+            let defaults = ListeningConfig::default();
+            synth(out, clips, &mut |path, progress| {
+                synthesize_listening_corpus(
+                    path,
+                    &ListeningConfig {
+                        clips,
+                        fps,
+                        seed,
+                        styles: (*styles).clone(),
+                        min_words: min_words.unwrap_or(defaults.min_words),
+                        ..ListeningConfig::default()
+                    },
+                    progress,
+                )
+            })
+        }
+    }
+}
+
+/// The generator `--styles` names.
+enum Generator {
+    V1(Box<GestureStyles>),
+    V2(Box<ListeningStyles>),
+}
+
+impl Generator {
+    /// `v1`, `v2`, or a styles file (v2 when it declares `version = 2`).
+    fn of(styles: &str) -> Result<Generator> {
+        Ok(match styles {
+            "v1" => Generator::V1(Box::default()),
+            "v2" => Generator::V2(Box::default()),
+            path => {
+                let text = std::fs::read_to_string(path)
+                    .with_context(|| format!("--styles {path}: not v1, v2 or a readable file"))?;
+                let declares_v2 = text.lines().any(|l| {
+                    l.split('#').next().unwrap_or("").trim().replace(' ', "") == "version=2"
+                });
+                if declares_v2 {
+                    Generator::V2(Box::new(ListeningStyles::from_toml(&text, path)?))
+                } else {
+                    Generator::V1(Box::new(GestureStyles::from_toml(&text, path)?))
+                }
+            }
+        })
+    }
+}
+
+/// A corpus generator run into a folder with a progress callback.
+type Synthesis<'a> = dyn FnMut(
+        &Path,
+        &mut dyn FnMut(usize),
+    ) -> Result<engine::corpus::SynthSummary, engine::corpus::CorpusError>
+    + 'a;
+
+/// `rgvlmd corpus synth`: writes a procedural corpus with a progress bar.
+fn synth(out: &Path, clips: usize, run: &mut Synthesis) -> Result<()> {
+    let progress = bar(clips, "synthesising");
     let started = std::time::Instant::now();
-    let summary = synthesize_corpus(out, config, &mut |done| progress.set_position(done as u64))?;
+    let summary = run(out, &mut |done| progress.set_position(done as u64))?;
     progress.finish_and_clear();
     println!(
         "{} clips, {:.1} min of speech and motion, in {:.1} s -> {}",

@@ -87,6 +87,9 @@ pub enum MotionCommand {
         /// Generated clips.
         #[arg(long, default_value_t = 64)]
         clips: usize,
+        /// The split generated for: dev (tuning) or test (final reports).
+        #[arg(long, default_value = "dev")]
+        split: String,
         #[command(flatten)]
         knobs: SampleArgs,
     },
@@ -186,8 +189,13 @@ pub fn run(command: MotionCommand) -> Result<()> {
             model,
             data,
             clips,
+            split,
             knobs,
-        } => eval(model.as_deref(), &data, clips, &knobs),
+        } => {
+            let split = engine::corpus::Split::parse(&split)
+                .with_context(|| format!("--split {split:?}: expected dev or test"))?;
+            eval(model.as_deref(), &data, clips, split, &knobs)
+        }
     }
 }
 
@@ -301,7 +309,13 @@ fn sample(
 }
 
 /// `rgvlmd motion eval`: generates `clips` clips and measures them against the corpus.
-fn eval(model: Option<&Path>, data: &Path, clips: usize, knobs: &SampleArgs) -> Result<()> {
+fn eval(
+    model: Option<&Path>,
+    data: &Path,
+    clips: usize,
+    split: engine::corpus::Split,
+    knobs: &SampleArgs,
+) -> Result<()> {
     let model = load_model(model)?;
     let corpus = read_packed(data)?;
     if clips == 0 {
@@ -314,16 +328,22 @@ fn eval(model: Option<&Path>, data: &Path, clips: usize, knobs: &SampleArgs) -> 
         &EvalOptions {
             clips,
             sample: knobs.options(),
+            split,
             ..EvalOptions::default()
         },
         &mut |i, _| progress.set_position(i as u64),
     )?;
     progress.finish_and_clear();
     println!(
-        "model: {} conditioning, {} DDIM steps, guidance {}",
+        "model: {} conditioning, {} DDIM steps, guidance {}; split {split}{}",
         model.meta.config.network.conditioning.name(),
         knobs.steps,
-        knobs.guidance
+        knobs.guidance,
+        if corpus.has_splits() {
+            ""
+        } else {
+            " (no split table: the clips held out of training)"
+        }
     );
     print_recognition(&report);
     println!(
@@ -340,6 +360,15 @@ fn eval(model: Option<&Path>, data: &Path, clips: usize, knobs: &SampleArgs) -> 
     println!(
         "seed seam step {:.3}; corpus frame-to-frame steps mean {:.3}, 95th percentile {:.3}",
         report.seam_step, report.corpus_step_mean, report.corpus_step_p95
+    );
+    println!(
+        "beat consistency with the speech's prominences (sigma {} s): generated {:.3}, shifted by {} s {:.3}; corpus {:.3}, shifted {:.3}",
+        engine::experiments::probe::PROMINENCE_SIGMA,
+        report.beat_generated.0,
+        engine::experiments::probe::CONTROL_SHIFT,
+        report.beat_generated.1,
+        report.beat_corpus.0,
+        report.beat_corpus.1
     );
     Ok(())
 }

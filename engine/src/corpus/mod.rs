@@ -3,18 +3,25 @@
 //! from transcripts, and packing into one HDF5 file of frame-aligned training arrays with a
 //! window sampler.
 
+mod animate;
 pub mod beat;
 pub mod labels;
+pub mod lessons;
+pub mod listening;
 pub mod pack;
+pub mod speakers;
+pub mod split;
 pub mod synth;
 
 pub use beat::{BeatClip, BeatReport, ClipName, read_beat};
 pub use labels::{ActLabels, ActPatterns};
+pub use listening::{ListeningConfig, ListeningStyles, synthesize_listening_corpus};
 pub use pack::{
     PackedClip, PackedCorpus, Representation, SpeechRows, Window, WindowSampler, decode_gesture,
     decode_gesture_after, gesture_joint_indices, pack_corpus, read_packed, speech_rows,
 };
-pub use synth::{GestureStyles, SynthConfig, synthesize_corpus};
+pub use split::Split;
+pub use synth::{GestureStyles, SynthConfig, SynthSummary, synthesize_corpus};
 
 /// Everything that can go wrong with a corpus.
 #[derive(Debug, thiserror::Error)]

@@ -10,6 +10,7 @@
 use super::CorpusError;
 use super::beat::{BeatReport, visit_beat};
 use super::labels::ActPatterns;
+use super::split::{SPLIT_FILE, Split, read_split_table};
 use crate::acts::{ACTS, TeachingAct, main_act, one_hot};
 use crate::motion::gesture;
 use crate::motion::{Clip, Skeleton, write_bvh};
@@ -48,6 +49,8 @@ pub struct PackedClip {
     pub act_clip: [f32; ACTS],
     /// `frames x ACTS`.
     pub act_frames: Vec<f32>,
+    /// The split the clip is in (train when the corpus has no split table).
+    pub split: Split,
 }
 
 /// A packed corpus in memory.
@@ -161,7 +164,15 @@ pub fn pack_corpus(
         ..FeatureParams::default()
     };
     let mut skeleton_bvh = None;
+    let split_table = read_split_table(dir)?;
     let (clips, report) = visit_beat(dir, speakers, fps, patterns, progress, |c, notes| {
+        let split = match &split_table {
+            Some(table) => table.get(&c.name.stem).copied().unwrap_or_else(|| {
+                notes.push(format!("not in {SPLIT_FILE}: packed as train"));
+                Split::Train
+            }),
+            None => Split::Train,
+        };
         let joints = gesture_joint_indices(c.motion.skeleton())
             .map_err(|n| format!("the skeleton has no {n} joint (not BEAT-named)"))?;
         let frames = c.motion.frame_count();
@@ -189,6 +200,7 @@ pub fn pack_corpus(
             text,
             act_clip: one_hot(c.clip_act),
             act_frames: c.schedule.iter().flat_map(|&a| one_hot(a)).collect(),
+            split,
         })
     })?;
     if clips.is_empty() {
@@ -215,10 +227,32 @@ pub fn pack_corpus(
             .collect(),
     };
     let dm = representation.gesture_dim();
-    let total: usize = clips.iter().map(|c| c.frames).sum();
+    let (gesture_mean, gesture_std) = normalisation(&clips, dm);
+    let corpus = PackedCorpus {
+        representation,
+        skeleton_bvh: skeleton_bvh.unwrap_or_default(),
+        gesture_mean,
+        gesture_std,
+        clips,
+    };
+    write_packed(out, &corpus)?;
+    Ok((report, corpus))
+}
+
+/// Per-column gesture mean and standard deviation (at least 1e-4) of the training clips
+/// (all clips when none is marked train), so that nothing about the held-out motion leaks
+/// into them.
+fn normalisation(clips: &[PackedClip], dm: usize) -> (Vec<f32>, Vec<f32>) {
+    let has_train = clips.iter().any(|c| c.split == Split::Train);
+    let statistics_clips = || {
+        clips
+            .iter()
+            .filter(move |c| !has_train || c.split == Split::Train)
+    };
+    let total: usize = statistics_clips().map(|c| c.frames).sum();
     let mut mean = vec![0.0f64; dm];
     let mut sq = vec![0.0f64; dm];
-    for c in &clips {
+    for c in statistics_clips() {
         for row in c.gesture.chunks(dm) {
             for k in 0..dm {
                 mean[k] += row[k] as f64;
@@ -233,15 +267,7 @@ pub fn pack_corpus(
             ((sq[k] / total as f64 - m * m).max(0.0).sqrt() as f32).max(1e-4)
         })
         .collect();
-    let corpus = PackedCorpus {
-        representation,
-        skeleton_bvh: skeleton_bvh.unwrap_or_default(),
-        gesture_mean,
-        gesture_std,
-        clips,
-    };
-    write_packed(out, &corpus)?;
-    Ok((report, corpus))
+    (gesture_mean, gesture_std)
 }
 
 fn h5(file: &Path) -> impl Fn(hdf5::Error) -> CorpusError + '_ {
@@ -296,6 +322,7 @@ pub fn write_packed(path: &Path, corpus: &PackedCorpus) -> Result<(), CorpusErro
         for (i, c) in corpus.clips.iter().enumerate() {
             let g = file.create_group(&i.to_string()).map_err(&err)?;
             text_attr(&g, "stem", &c.stem, path)?;
+            text_attr(&g, "split", c.split.name(), path)?;
             for (name, data, cols) in [
                 ("gesture", &c.gesture, dm),
                 ("audio", &c.audio, da),
@@ -466,6 +493,21 @@ fn read_packed_clip(
         .and_then(|d| d.read_scalar())
         .map_err(&err)?;
     let stem: VarLenUnicode = g.attr("stem").and_then(|a| a.read_scalar()).map_err(&err)?;
+    // Files packed before splits existed have no split attribute: all their clips are train.
+    let split = if g.attr_names().map_err(&err)?.iter().any(|n| n == "split") {
+        let name: VarLenUnicode = g
+            .attr("split")
+            .and_then(|a| a.read_scalar())
+            .map_err(&err)?;
+        Split::parse(name.as_str()).ok_or_else(|| {
+            bad(format!(
+                "clip {i}: split {:?} is not train, dev or test",
+                name.as_str()
+            ))
+        })?
+    } else {
+        Split::Train
+    };
     Ok(PackedClip {
         stem: stem.as_str().to_string(),
         speaker_id,
@@ -475,11 +517,57 @@ fn read_packed_clip(
         text,
         act_clip,
         act_frames,
+        split,
     })
 }
 
 impl PackedCorpus {
-    /// A human-readable summary: representation, sizes, act shares.
+    /// Whether any clip is marked dev or test (else every clip is train).
+    pub fn has_splits(&self) -> bool {
+        self.clips.iter().any(|c| c.split != Split::Train)
+    }
+
+    /// The same corpus with only the clips of `split`.
+    pub fn only(&self, split: Split) -> PackedCorpus {
+        PackedCorpus {
+            representation: self.representation.clone(),
+            skeleton_bvh: self.skeleton_bvh.clone(),
+            gesture_mean: self.gesture_mean.clone(),
+            gesture_std: self.gesture_std.clone(),
+            clips: self
+                .clips
+                .iter()
+                .filter(|c| c.split == split)
+                .cloned()
+                .collect(),
+        }
+    }
+
+    /// One line per split: clips, minutes and speaker ids (nothing for an unsplit corpus).
+    fn split_summary(&self) -> String {
+        if !self.has_splits() {
+            return "splits: none (every clip is train)\n".into();
+        }
+        let mut out = String::from("splits:\n");
+        for split in Split::ALL {
+            let clips: Vec<&PackedClip> = self.clips.iter().filter(|c| c.split == split).collect();
+            let frames: usize = clips.iter().map(|c| c.frames).sum();
+            let mut speakers: Vec<u32> = clips.iter().map(|c| c.speaker_id).collect();
+            speakers.sort_unstable();
+            speakers.dedup();
+            let ids: Vec<String> = speakers.iter().map(|s| s.to_string()).collect();
+            out.push_str(&format!(
+                "  {:<5} {} clips, {:.1} min, speakers {}\n",
+                split.name(),
+                clips.len(),
+                frames as f64 / self.representation.fps / 60.0,
+                ids.join(",")
+            ));
+        }
+        out
+    }
+
+    /// A human-readable summary: representation, sizes, splits, act shares.
     pub fn summary(&self) -> String {
         let r = &self.representation;
         let frames: usize = self.clips.iter().map(|c| c.frames).sum();
@@ -525,6 +613,7 @@ impl PackedCorpus {
             r.text_dim(),
             blocks(&r.text)
         ));
+        out.push_str(&self.split_summary());
         out.push_str("frames per act:");
         for (k, name) in r.acts.iter().enumerate() {
             out.push_str(&format!(

@@ -306,10 +306,18 @@ pub struct TrainOutcome {
     pub steps_run: usize,
 }
 
-/// Splits a corpus into (training, held-out) clips: every `every`-th clip is held out; a
-/// corpus too small to spare one validates on its training clips. Evaluation uses the same
-/// split, so it never generates for clips the model was trained on.
+/// Splits a corpus into (training, held-out) clips: a corpus with a split table trains on
+/// its train clips and validates on its dev clips (test stays untouched); otherwise every
+/// `every`-th clip is held out, and a corpus too small to spare one validates on its
+/// training clips. Evaluation without a split uses the same division, so it never generates
+/// for clips the model was trained on.
 pub(crate) fn hold_out(corpus: &PackedCorpus, every: usize) -> (PackedCorpus, PackedCorpus) {
+    if corpus.has_splits() {
+        let dev = corpus.only(crate::corpus::Split::Dev);
+        if !dev.clips.is_empty() {
+            return (corpus.only(crate::corpus::Split::Train), dev);
+        }
+    }
     let empty = || PackedCorpus {
         representation: corpus.representation.clone(),
         skeleton_bvh: corpus.skeleton_bvh.clone(),
@@ -633,6 +641,7 @@ pub(crate) mod tests {
                     text,
                     act_clip: one_hot(act),
                     act_frames: (0..frames).flat_map(|_| one_hot(act)).collect(),
+                    split: crate::corpus::Split::Train,
                 }
             })
             .collect::<Vec<_>>();

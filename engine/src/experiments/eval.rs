@@ -3,10 +3,12 @@
 //! continuity at the seed seam (the first generated step against the corpus's
 //! frame-to-frame steps).
 
-use crate::corpus::{PackedCorpus, WindowSampler};
+use super::probe::{CONTROL_SHIFT, PROMINENCE_SIGMA, aligned_and_shifted, row_prominences};
+use crate::corpus::{PackedCorpus, Split, WindowSampler};
 use crate::diffusion::DiffusionError;
 use crate::diffusion::RapidMotion;
 use crate::diffusion::{Conditions, SampleOptions};
+use crate::metrics::realism::{frame_speeds, motion_beats};
 use crate::metrics::{ActRecogniser, gesture_trajectories, motion_stats, window_features};
 use crate::motion::detect_family;
 use crate::policy::TeachingAct;
@@ -24,6 +26,10 @@ pub struct EvalOptions {
     pub sample: SampleOptions,
     /// Seed of the window draws.
     pub seed: u64,
+    /// The split generation is measured on, for a corpus with a split table (the recogniser
+    /// learns from train). Without a table the held-out clips of training are used, and only
+    /// dev may be asked for.
+    pub split: Split,
 }
 
 impl Default for EvalOptions {
@@ -33,6 +39,7 @@ impl Default for EvalOptions {
             training_windows: 800,
             sample: SampleOptions::default(),
             seed: 7,
+            split: Split::Dev,
         }
     }
 }
@@ -58,6 +65,11 @@ pub struct EvalReport {
     pub corpus_step_mean: f64,
     /// 95th percentile of the corpus's frame-to-frame steps.
     pub corpus_step_p95: f64,
+    /// Beat consistency of generated motion with the prosodic prominences of its speech,
+    /// and with those prominences shifted by [`CONTROL_SHIFT`] (kernel [`PROMINENCE_SIGMA`]).
+    pub beat_generated: (f64, f64),
+    /// The same for the corpus windows whose speech was used.
+    pub beat_corpus: (f64, f64),
 }
 
 fn step_norm(rows: &[f32], dim: usize, f: usize) -> f64 {
@@ -67,11 +79,47 @@ fn step_norm(rows: &[f32], dim: usize, f: usize) -> f64 {
         .sqrt()
 }
 
-fn clip_jerk(model: &RapidMotion, rows: &[f32]) -> Result<f64, DiffusionError> {
+/// RMS jerk of normalised motion rows, and its beat consistency with `prominences` aligned
+/// and shifted.
+fn clip_motion(
+    model: &RapidMotion,
+    rows: &[f32],
+    prominences: &[f64],
+) -> Result<(f64, (f64, f64)), DiffusionError> {
     let clip = model.to_clip(rows)?;
     let roles = detect_family(clip.skeleton()).map_err(|e| DiffusionError::Input(e.to_string()))?;
     let trajectories = gesture_trajectories(&clip, &roles);
-    Ok(motion_stats(&trajectories, clip.fps()).jerk)
+    let fps = clip.fps();
+    let beats = motion_beats(&frame_speeds(&trajectories, fps), fps);
+    let length = clip.frame_count() as f64 / fps;
+    let beat = aligned_and_shifted(&beats, prominences, length, CONTROL_SHIFT, PROMINENCE_SIGMA);
+    Ok((motion_stats(&trajectories, fps).jerk, beat))
+}
+
+/// The (recogniser training, generation) clips of an evaluation on `split`.
+pub fn evaluation_split(
+    corpus: &PackedCorpus,
+    hold_out_every: usize,
+    split: Split,
+) -> Result<(PackedCorpus, PackedCorpus), DiffusionError> {
+    if corpus.has_splits() {
+        let chosen = corpus.only(split);
+        if chosen.clips.is_empty() || split == Split::Train {
+            return Err(DiffusionError::Input(format!(
+                "the corpus has no {split} clips to evaluate on (dev or test)"
+            )));
+        }
+        return Ok((corpus.only(Split::Train), chosen));
+    }
+    if split != Split::Dev {
+        return Err(DiffusionError::Input(format!(
+            "the corpus has no split table, so it has no {split} split: only dev (its held-out clips) can be evaluated"
+        )));
+    }
+    Ok(crate::diffusion::train::hold_out(
+        corpus,
+        hold_out_every.max(2),
+    ))
 }
 
 /// Measures a model on a packed corpus (the one it was trained on: held-out clips are used
@@ -90,8 +138,7 @@ pub fn evaluate(
             message: "the corpus representation differs from the model's".into(),
         });
     }
-    let every = m.training.hold_out_every.max(2);
-    let (train, test) = crate::diffusion::train::hold_out(corpus, every);
+    let (train, test) = evaluation_split(corpus, m.training.hold_out_every, options.split)?;
     let train_sampler = WindowSampler::new(&train, m.length, m.seed_frames, options.seed)?;
     let test_sampler = WindowSampler::new(&test, m.length, m.seed_frames, options.seed)?;
     let mut rng = Rng::new(options.seed);
@@ -116,6 +163,7 @@ pub fn evaluate(
     let mut per_act = [(0usize, 0usize); ACTS];
     let mut confusion = [[0usize; ACTS]; ACTS];
     let (mut jerk_gen, mut jerk_corpus, mut seam) = (0.0, 0.0, 0.0);
+    let (mut beat_gen, mut beat_corpus) = ((0.0, 0.0), (0.0, 0.0));
     let clips = options.clips.max(1);
     for i in 0..clips {
         let w = test_sampler.draw(&mut rng);
@@ -139,11 +187,19 @@ pub fn evaluate(
         let mut joined = w.gesture[..s * dim].to_vec();
         joined.extend_from_slice(&generated);
         seam += step_norm(&joined, dim, s);
-        jerk_gen += clip_jerk(model, &generated)?;
-        jerk_corpus += clip_jerk(model, w.generated_gesture(dim))?;
+        let da = corpus.representation.audio_dim();
+        let prominences = row_prominences(&corpus.representation, &w.audio[s * da..])
+            .map_err(|e| DiffusionError::Input(e.to_string()))?;
+        let (jerk, beat) = clip_motion(model, &generated, &prominences)?;
+        jerk_gen += jerk;
+        beat_gen = (beat_gen.0 + beat.0, beat_gen.1 + beat.1);
+        let (jerk, beat) = clip_motion(model, w.generated_gesture(dim), &prominences)?;
+        jerk_corpus += jerk;
+        beat_corpus = (beat_corpus.0 + beat.0, beat_corpus.1 + beat.1);
         progress(i + 1, clips);
     }
     steps.sort_by(f64::total_cmp);
+    let n = clips as f64;
     let right: usize = per_act.iter().map(|p| p.1).sum();
     Ok(EvalReport {
         act_accuracy: right as f64 / clips as f64,
@@ -158,5 +214,7 @@ pub fn evaluate(
             .get((steps.len() as f64 * 0.95) as usize)
             .copied()
             .unwrap_or(0.0),
+        beat_generated: (beat_gen.0 / n, beat_gen.1 / n),
+        beat_corpus: (beat_corpus.0 / n, beat_corpus.1 / n),
     })
 }

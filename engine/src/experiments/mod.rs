@@ -1,8 +1,11 @@
 //! Experiments on RAPID-Motion models, outside the model library itself: the evaluation of one
 //! model on its corpus (act recognition, jerk, seam continuity) and the conditioning ablation
-//! of the paper's section 4.3 with its list of variants.
+//! of the paper's section 4.3 with its list of variants, and the probe of what a corpus gives
+//! away before any model is trained on it.
 
 pub mod ablation;
 pub mod eval;
+pub mod probe;
 
 pub use eval::{EvalOptions, EvalReport, evaluate};
+pub use probe::{ProbeOptions, ProbeReport, probe};

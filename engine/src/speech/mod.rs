@@ -4,6 +4,7 @@
 pub mod align;
 pub mod audio;
 pub mod external;
+pub mod prosody;
 pub mod text;
 pub mod tts;
 
@@ -12,6 +13,7 @@ pub use align::{
 };
 pub use audio::{Audio, AudioFeatures, FeatureParams, features, read_wav};
 pub use external::{ExternalFeatures, read_external_features};
+pub use prosody::{Pause, Prominence, ProsodicEvents, prosodic_events};
 pub use text::{TextFeatures, WordVectors, text_features, vocabulary_key};
 pub use tts::{Tts, Utterance, wav_bytes, write_wav};
 
