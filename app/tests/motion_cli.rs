@@ -101,6 +101,66 @@ fn train_resume_sample_and_eval_a_small_model() {
     ]);
     assert!(ok, "{err}");
     assert!(out.contains("requested act recognised"), "{out}");
+    assert!(
+        out.contains("split dev") && out.contains("beat consistency"),
+        "{out}"
+    );
+    let (ok, out, err) = rgvlmd(&[
+        "motion", "eval", m, "--data", p, "--clips", "8", "--steps", "2", "--split", "test",
+    ]);
+    assert!(ok && out.contains("split test"), "{err}");
+    // The matched protocol asks each clip for its speech's own act; every figure comes with
+    // an interval that holds it.
+    let (ok, out, err) = rgvlmd(&[
+        "motion",
+        "eval",
+        m,
+        "--data",
+        p,
+        "--clips",
+        "8",
+        "--steps",
+        "2",
+        "--protocol",
+        "matched",
+    ]);
+    assert!(ok && out.contains("matched protocol"), "{err}{out}");
+    let line = out
+        .lines()
+        .find(|l| l.starts_with("requested act recognised"))
+        .unwrap();
+    let numbers: Vec<f64> = line
+        .split(|c: char| !(c.is_ascii_digit() || c == '.'))
+        .filter_map(|t| t.parse().ok())
+        .collect();
+    let (share, lo, hi) = (numbers[0], numbers[2], numbers[3]);
+    assert!(lo <= share && share <= hi && hi <= 100.0, "{line}");
+    assert!(out.contains("diversity") && out.contains("FGD"), "{out}");
+    let (ok, _, err) = rgvlmd(&["motion", "eval", m, "--data", p, "--protocol", "paired"]);
+    assert!(!ok && err.contains("expected crossed or matched"), "{err}");
+    // Tuning runs on dev, one row per setting, and refuses test.
+    let (ok, out, err) = rgvlmd(&[
+        "motion",
+        "tune",
+        m,
+        "--data",
+        p,
+        "--clips",
+        "8",
+        "--steps",
+        "2",
+        "--guidance-grid",
+        "1,3",
+        "--smoothing-grid",
+        "0",
+    ]);
+    assert!(ok, "{err}");
+    assert_eq!(out.lines().count(), 3, "a header and two settings: {out}");
+    let (ok, _, err) = rgvlmd(&["motion", "tune", m, "--data", p, "--split", "test"]);
+    assert!(
+        !ok && err.contains("tuning on the test split is refused"),
+        "{err}"
+    );
 
     // Bad input: a plan that is not one, an unknown act, a file that is not a model.
     std::fs::write(&plan, "{\"act\": 3}").unwrap();

@@ -4,6 +4,7 @@
 //! from neutral motion. Positions are divided by the speaker's body size (hips to head at
 //! rest) so speakers of different heights compare.
 
+pub mod frechet;
 pub mod realism;
 pub mod separation;
 

@@ -296,6 +296,9 @@ pub struct AblationArgs {
     /// a style over one 4-s window depend much on the words it happens to hold).
     #[arg(long, default_value_t = AblationOptions::default().clip_seconds)]
     pub clip_seconds: f64,
+    /// The split generated for: dev (tuning) or test (the final report).
+    #[arg(long, default_value = "dev")]
+    pub split: String,
     /// How every variant is sampled.
     #[command(flatten)]
     pub sample: SampleArgs,
@@ -327,6 +330,8 @@ fn ablation(args: &AblationArgs) -> Result<()> {
         settle_frames: args.settle_frames,
         clip_seconds: args.clip_seconds,
         sample: args.sample.options(),
+        split: engine::corpus::Split::parse(&args.split)
+            .with_context(|| format!("--split {:?}: expected dev or test", args.split))?,
         ..AblationOptions::default()
     };
     let reference = AblationReference::new(&models[0].2, &corpus, &options)?;
@@ -360,8 +365,9 @@ fn reproduce_command(args: &AblationArgs, base: &TrainConfig) -> String {
     }
     let _ = write!(
         command,
-        " --train-steps {} --clips-per-act {} --scheduled-clips {} --settle-frames {} \
+        " --split {} --train-steps {} --clips-per-act {} --scheduled-clips {} --settle-frames {} \
          --clip-seconds {}{}",
+        args.split,
         base.steps,
         args.clips_per_act,
         args.scheduled_clips,
@@ -406,7 +412,7 @@ fn write_report(
     }
     let _ = writeln!(
         r,
-        "## Reproduce\n\n```sh\nrgvlmd corpus synth --out beat/ --clips 1200 --seed 1   # the corpus, if data.h5 is the procedural one\nrgvlmd corpus pack beat/ --out data.h5\n{command}\n```"
+        "## Reproduce\n\n```sh\nrgvlmd corpus synth --out beat/ --clips 1200 --seed 1 --styles v2   # the corpus, if data.h5 is the procedural one (v1: the first corpus)\nrgvlmd corpus pack beat/ --out data.h5\n{command}\n```"
     );
     engine::io::write_atomic(&out.join("report.md"), r.as_bytes())
         .with_context(|| format!("cannot write {}", out.join("report.md").display()))?;

@@ -77,6 +77,30 @@ pub enum MotionCommand {
         #[arg(long, default_value_t = 7)]
         runs: usize,
     },
+    /// Tune sampling settings on the dev split: every combination of the guidance and
+    /// smoothing values, measured as `motion eval` measures (test is refused: tune on dev,
+    /// report on test).
+    Tune {
+        /// The model file (default: the embedded default model).
+        model: Option<PathBuf>,
+        /// The packed corpus the model was trained on.
+        #[arg(long)]
+        data: PathBuf,
+        /// Generated clips per setting.
+        #[arg(long, default_value_t = 64)]
+        clips: usize,
+        /// Guidance scales to try (comma-separated).
+        #[arg(long, value_delimiter = ',', default_value = "1,2,2.5,4")]
+        guidance_grid: Vec<f32>,
+        /// Temporal smoothing widths to try, frames (comma-separated).
+        #[arg(long, value_delimiter = ',', default_value = "0,1.4")]
+        smoothing_grid: Vec<f32>,
+        /// The split tuned on: only dev is accepted.
+        #[arg(long, default_value = "dev")]
+        split: String,
+        #[command(flatten)]
+        knobs: SampleArgs,
+    },
     /// Measure a model on its corpus: act recognition, jerk, seam continuity.
     Eval {
         /// The model file (default: the embedded default model).
@@ -90,6 +114,11 @@ pub enum MotionCommand {
         /// The split generated for: dev (tuning) or test (final reports).
         #[arg(long, default_value = "dev")]
         split: String,
+        /// crossed: the eight acts in turn on random speech (control beyond the words);
+        /// matched: each clip asked for its speech's own act (a model may infer it from the
+        /// words).
+        #[arg(long, default_value = "crossed")]
+        protocol: String,
         #[command(flatten)]
         knobs: SampleArgs,
     },
@@ -185,16 +214,35 @@ pub fn run(command: MotionCommand) -> Result<()> {
             );
             Ok(())
         }
+        MotionCommand::Tune {
+            model,
+            data,
+            clips,
+            guidance_grid,
+            smoothing_grid,
+            split,
+            knobs,
+        } => tune(
+            model.as_deref(),
+            &data,
+            clips,
+            &split,
+            (&guidance_grid, &smoothing_grid),
+            &knobs,
+        ),
         MotionCommand::Eval {
             model,
             data,
             clips,
             split,
+            protocol,
             knobs,
         } => {
             let split = engine::corpus::Split::parse(&split)
                 .with_context(|| format!("--split {split:?}: expected dev or test"))?;
-            eval(model.as_deref(), &data, clips, split, &knobs)
+            let protocol = engine::experiments::Protocol::parse(&protocol)
+                .with_context(|| format!("--protocol {protocol:?}: expected crossed or matched"))?;
+            eval(model.as_deref(), &data, clips, (split, protocol), &knobs)
         }
     }
 }
@@ -208,11 +256,25 @@ fn train_model(
     stop_after: Option<usize>,
 ) -> Result<()> {
     let corpus = read_packed(data)?;
+    let clips = if corpus.has_splits() {
+        let of = |s| corpus.clips.iter().filter(|c| c.split == s).count();
+        format!(
+            "the {} train clips (validating on the {} dev clips; the {} test clips untouched)",
+            of(engine::corpus::Split::Train),
+            of(engine::corpus::Split::Dev),
+            of(engine::corpus::Split::Test)
+        )
+    } else {
+        format!(
+            "{} clips (every {}th held out)",
+            corpus.clips.len(),
+            cfg.hold_out_every
+        )
+    };
     println!(
-        "training {} / {} on {} clips of {}: {} steps of {} windows ({}+{} frames)",
+        "training {} / {} on {clips} of {}: {} steps of {} windows ({}+{} frames)",
         cfg.network.conditioning.name(),
         serde_json::to_string(&cfg.network.prediction)?.trim_matches('"'),
-        corpus.clips.len(),
         data.display(),
         cfg.steps,
         cfg.batch,
@@ -308,12 +370,67 @@ fn sample(
     Ok(())
 }
 
+/// `rgvlmd motion tune`: a sweep of sampling settings on dev, one row per setting.
+fn tune(
+    model: Option<&Path>,
+    data: &Path,
+    clips: usize,
+    split: &str,
+    (guidance, smoothing): (&[f32], &[f32]),
+    knobs: &SampleArgs,
+) -> Result<()> {
+    match engine::corpus::Split::parse(split) {
+        Some(engine::corpus::Split::Dev) => {}
+        Some(engine::corpus::Split::Test) => bail!(
+            "--split test: tuning on the test split is refused; tune on dev and report on test once (motion eval --split test)"
+        ),
+        _ => bail!("--split {split:?}: tuning runs on dev"),
+    }
+    if clips == 0 || guidance.is_empty() || smoothing.is_empty() {
+        bail!("--clips, --guidance-grid and --smoothing-grid need at least one value");
+    }
+    let model = load_model(model)?;
+    let corpus = read_packed(data)?;
+    println!("guidance  smoothing  recognised  jerk ratio  seam step  beats aligned / shifted");
+    for &g in guidance {
+        for &w in smoothing {
+            let sample = engine::diffusion::SampleOptions {
+                guidance: g,
+                smoothing: w,
+                ..knobs.options()
+            };
+            let progress = bar(clips, &format!("guidance {g}, smoothing {w}"));
+            let report = evaluate(
+                &model,
+                &corpus,
+                &EvalOptions {
+                    clips,
+                    sample,
+                    split: engine::corpus::Split::Dev,
+                    ..EvalOptions::default()
+                },
+                &mut |i, _| progress.set_position(i as u64),
+            )?;
+            progress.finish_and_clear();
+            println!(
+                "{g:>8}  {w:>9}  {:>9.1}%  {:>10.2}  {:>9.3}  {:.3} / {:.3}",
+                100.0 * report.act_accuracy,
+                report.jerk_generated / report.jerk_corpus.max(1e-12),
+                report.seam_step,
+                report.beat_generated.0,
+                report.beat_generated.1
+            );
+        }
+    }
+    Ok(())
+}
+
 /// `rgvlmd motion eval`: generates `clips` clips and measures them against the corpus.
 fn eval(
     model: Option<&Path>,
     data: &Path,
     clips: usize,
-    split: engine::corpus::Split,
+    (split, protocol): (engine::corpus::Split, engine::experiments::Protocol),
     knobs: &SampleArgs,
 ) -> Result<()> {
     let model = load_model(model)?;
@@ -329,16 +446,18 @@ fn eval(
             clips,
             sample: knobs.options(),
             split,
+            protocol,
             ..EvalOptions::default()
         },
         &mut |i, _| progress.set_position(i as u64),
     )?;
     progress.finish_and_clear();
     println!(
-        "model: {} conditioning, {} DDIM steps, guidance {}; split {split}{}",
+        "model: {} conditioning, {} DDIM steps, guidance {}; split {split}, {} protocol{}",
         model.meta.config.network.conditioning.name(),
         knobs.steps,
         knobs.guidance,
+        protocol.name(),
         if corpus.has_splits() {
             ""
         } else {
@@ -347,15 +466,25 @@ fn eval(
     );
     print_recognition(&report);
     println!(
-        "requested act recognised: {:.1}% (the recogniser on held-out corpus windows: {:.1}%; chance 12.5%)",
+        "requested act recognised: {:.1}%, 95% interval [{:.1}, {:.1}] (the recogniser on held-out corpus windows: {:.1}%; chance 12.5%)",
         100.0 * report.act_accuracy,
+        100.0 * report.act_interval.0,
+        100.0 * report.act_interval.1,
         100.0 * report.corpus_accuracy
     );
     println!(
-        "mean RMS jerk: generated {:.3}, corpus {:.3} (ratio {:.2})",
+        "requested act recognised by the dynamics-only recogniser (blind to the mean posture): {:.1}%, 95% interval [{:.1}, {:.1}]",
+        100.0 * report.dynamics_accuracy,
+        100.0 * report.dynamics_interval.0,
+        100.0 * report.dynamics_interval.1
+    );
+    println!(
+        "mean RMS jerk: generated {:.3}, corpus {:.3} (ratio {:.2}, 95% interval [{:.2}, {:.2}])",
         report.jerk_generated,
         report.jerk_corpus,
-        report.jerk_generated / report.jerk_corpus.max(1e-12)
+        report.jerk_generated / report.jerk_corpus.max(1e-12),
+        report.jerk_ratio_interval.0,
+        report.jerk_ratio_interval.1
     );
     println!(
         "seed seam step {:.3}; corpus frame-to-frame steps mean {:.3}, 95th percentile {:.3}",
@@ -370,6 +499,21 @@ fn eval(
         report.beat_corpus.0,
         report.beat_corpus.1
     );
+    println!(
+        "beat margin of the generated clips (aligned minus shifted): 95% interval [{:.3}, {:.3}]",
+        report.beat_margin_interval.0, report.beat_margin_interval.1
+    );
+    println!(
+        "diversity (mean per-frame distance between two clips, normalised units): generated {:.3}, corpus {:.3}",
+        report.diversity.0, report.diversity.1
+    );
+    match report.fgd {
+        Some((generated, floor)) => println!(
+            "FGD (linear autoencoder of {} latents fitted on train windows): generated {generated:.2}; floor, corpus against corpus {floor:.2}",
+            engine::experiments::eval::FGD_LATENT
+        ),
+        None => println!("FGD: not computed (too few windows)"),
+    }
     Ok(())
 }
 

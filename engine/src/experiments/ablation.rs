@@ -48,6 +48,9 @@ pub struct AblationOptions {
     /// much on how many stressed words the window happens to hold (the default 5 s plus the
     /// 1-s seed fits 88% of the procedural corpus's clips).
     pub clip_seconds: f64,
+    /// The split generated for (dev for tuning, test for the final report); the recognisers
+    /// learn from train. A corpus without a split table has only dev, its held-out clips.
+    pub split: crate::corpus::Split,
 }
 
 impl Default for AblationOptions {
@@ -60,6 +63,7 @@ impl Default for AblationOptions {
             seed: 11,
             settle_frames: 15,
             clip_seconds: 5.0,
+            split: crate::corpus::Split::Dev,
         }
     }
 }
@@ -267,7 +271,8 @@ pub struct AblationReference {
 }
 
 impl AblationReference {
-    /// Draws held-out windows (training's split) and trains the recognisers on the others.
+    /// Draws windows of the options' split (or, without a split table, training's held-out
+    /// clips) and trains the recognisers on the training clips.
     /// `model` fixes the window shape and decodes rows; any variant trained on the corpus will
     /// do.
     pub fn new(
@@ -278,7 +283,7 @@ impl AblationReference {
         let m = &model.meta;
         let dim = m.config.gesture_dim;
         let (train, test) =
-            crate::diffusion::train::hold_out(corpus, m.training.hold_out_every.max(2));
+            super::eval::evaluation_split(corpus, m.training.hold_out_every, options.split)?;
         let length = clip_frames(options.clip_seconds, m.representation.fps);
         let sampler = |part| {
             WindowSampler::new(part, length, m.seed_frames, options.seed).map_err(|e| {

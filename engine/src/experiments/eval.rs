@@ -1,19 +1,70 @@
 //! How well a model does what it is asked: act controllability (a recogniser trained on the
 //! corpus names the act of generated clips), smoothness (jerk against the corpus's) and
 //! continuity at the seed seam (the first generated step against the corpus's
-//! frame-to-frame steps).
+//! frame-to-frame steps), each with a bootstrap interval over the clips, on either protocol
+//! of the evaluation: the act crossed with the speech or matched to it.
 
+use super::interval::{mean_interval, ratio_interval};
 use super::probe::{CONTROL_SHIFT, PROMINENCE_SIGMA, aligned_and_shifted, row_prominences};
-use crate::corpus::{PackedCorpus, Split, WindowSampler};
+use crate::corpus::{PackedCorpus, Split, Window, WindowSampler};
 use crate::diffusion::DiffusionError;
 use crate::diffusion::RapidMotion;
 use crate::diffusion::{Conditions, SampleOptions};
+use crate::metrics::frechet::LinearEncoder;
 use crate::metrics::realism::{frame_speeds, motion_beats};
-use crate::metrics::{ActRecogniser, gesture_trajectories, motion_stats, window_features};
+use crate::metrics::{
+    ActRecogniser, dynamics_features, gesture_trajectories, motion_stats, window_features,
+};
 use crate::motion::detect_family;
 use crate::policy::TeachingAct;
 use crate::reasoning::ACTS;
 use crate::rng::Rng;
+
+/// Which act a generated clip is asked for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Protocol {
+    /// The act is drawn independently of the speech (the eight acts in turn on random
+    /// windows): control beyond what the words say, where a model that ignores the act
+    /// request sits near chance.
+    #[default]
+    Crossed,
+    /// The act is the speech's own (windows drawn per act, asked for their own main act): a
+    /// model without act conditioning may still infer it from the words, which is the
+    /// paper's baseline comparison.
+    Matched,
+}
+
+impl Protocol {
+    /// Parses `crossed` or `matched`.
+    pub fn parse(text: &str) -> Option<Protocol> {
+        match text {
+            "crossed" => Some(Protocol::Crossed),
+            "matched" => Some(Protocol::Matched),
+            _ => None,
+        }
+    }
+
+    /// The window of the `i`-th clip of an evaluation cycling through the acts, and the act
+    /// it is asked for.
+    fn draw(self, sampler: &WindowSampler<'_>, rng: &mut Rng, turn: usize) -> (Window, usize) {
+        match self {
+            Protocol::Crossed => (sampler.draw(rng), turn),
+            Protocol::Matched => {
+                let w = sampler.draw_with_act(rng, turn, 400);
+                let own = w.main_act();
+                (w, own)
+            }
+        }
+    }
+
+    /// The name `parse` reads.
+    pub fn name(self) -> &'static str {
+        match self {
+            Protocol::Crossed => "crossed",
+            Protocol::Matched => "matched",
+        }
+    }
+}
 
 /// What to measure on.
 #[derive(Debug, Clone)]
@@ -30,6 +81,8 @@ pub struct EvalOptions {
     /// learns from train). Without a table the held-out clips of training are used, and only
     /// dev may be asked for.
     pub split: Split,
+    /// How the requested act relates to the speech.
+    pub protocol: Protocol,
 }
 
 impl Default for EvalOptions {
@@ -40,6 +93,7 @@ impl Default for EvalOptions {
             sample: SampleOptions::default(),
             seed: 7,
             split: Split::Dev,
+            protocol: Protocol::Crossed,
         }
     }
 }
@@ -49,6 +103,12 @@ impl Default for EvalOptions {
 pub struct EvalReport {
     /// Share of generated clips recognised as the requested act.
     pub act_accuracy: f64,
+    /// 95% bootstrap interval of `act_accuracy` over the clips.
+    pub act_interval: (f64, f64),
+    /// Share recognised as the requested act by the dynamics-only recogniser.
+    pub dynamics_accuracy: f64,
+    /// 95% bootstrap interval of `dynamics_accuracy`.
+    pub dynamics_interval: (f64, f64),
     /// Per act: (clips, recognised).
     pub per_act: [(usize, usize); ACTS],
     /// Confusion counts: `confusion[requested][recognised]`.
@@ -59,6 +119,9 @@ pub struct EvalReport {
     pub jerk_generated: f64,
     /// RMS jerk of the corpus windows they continue.
     pub jerk_corpus: f64,
+    /// 95% bootstrap interval of the jerk ratio, generated over corpus (clips resampled
+    /// with their corpus windows).
+    pub jerk_ratio_interval: (f64, f64),
     /// Mean step at the seed seam (normalised units, L2 over the columns).
     pub seam_step: f64,
     /// Mean frame-to-frame step in the corpus (same units).
@@ -68,8 +131,39 @@ pub struct EvalReport {
     /// Beat consistency of generated motion with the prosodic prominences of its speech,
     /// and with those prominences shifted by [`CONTROL_SHIFT`] (kernel [`PROMINENCE_SIGMA`]).
     pub beat_generated: (f64, f64),
+    /// 95% bootstrap interval of the generated clips' mean margin, aligned minus shifted.
+    pub beat_margin_interval: (f64, f64),
     /// The same for the corpus windows whose speech was used.
     pub beat_corpus: (f64, f64),
+    /// Diversity: the mean per-frame distance between two generated clips (normalised
+    /// units, over every pair), and the same over the corpus windows they continue.
+    pub diversity: (f64, f64),
+    /// FGD of the generated clips against the corpus windows they continue, and the floor:
+    /// the FGD between those corpus windows and as many others drawn from the same split
+    /// (latents of a linear autoencoder fitted on training windows, [`FGD_LATENT`] wide).
+    pub fgd: Option<(f64, f64)>,
+}
+
+/// Mean over all pairs of clips of their mean per-frame L2 distance (normalised rows of
+/// `dim` columns, equal lengths).
+fn mean_pairwise_distance(clips: &[Vec<f32>], dim: usize) -> f64 {
+    let (mut sum, mut pairs) = (0.0, 0usize);
+    for (i, a) in clips.iter().enumerate() {
+        for b in &clips[i + 1..] {
+            let frames = a.len().min(b.len()) / dim;
+            let d: f64 = (0..frames)
+                .map(|f| {
+                    (0..dim)
+                        .map(|k| ((a[f * dim + k] - b[f * dim + k]) as f64).powi(2))
+                        .sum::<f64>()
+                        .sqrt()
+                })
+                .sum();
+            sum += d / frames.max(1) as f64;
+            pairs += 1;
+        }
+    }
+    sum / pairs.max(1) as f64
 }
 
 fn step_norm(rows: &[f32], dim: usize, f: usize) -> f64 {
@@ -94,6 +188,48 @@ fn clip_motion(
     let length = clip.frame_count() as f64 / fps;
     let beat = aligned_and_shifted(&beats, prominences, length, CONTROL_SHIFT, PROMINENCE_SIGMA);
     Ok((motion_stats(&trajectories, fps).jerk, beat))
+}
+
+/// The mean and the 95th percentile of `values` (sorted in place); zeros for none.
+fn mean_and_p95(values: &mut [f64]) -> (f64, f64) {
+    values.sort_by(f64::total_cmp);
+    let mean = values.iter().sum::<f64>() / values.len().max(1) as f64;
+    let p95 = values
+        .get((values.len() as f64 * 0.95) as usize)
+        .copied()
+        .unwrap_or(0.0);
+    (mean, p95)
+}
+
+/// Aligned minus shifted, per clip.
+fn margins(beats: &[(f64, f64)]) -> Vec<f64> {
+    beats.iter().map(|b| b.0 - b.1).collect()
+}
+
+/// The mean of pairs, element by element.
+fn mean_pair(pairs: &[(f64, f64)]) -> (f64, f64) {
+    let n = pairs.len().max(1) as f64;
+    let (a, b) = pairs.iter().fold((0.0, 0.0), |s, p| (s.0 + p.0, s.1 + p.1));
+    (a / n, b / n)
+}
+
+/// [`clip_motion`] of a generated clip and of the corpus window whose speech it was given.
+type MotionPair = ((f64, (f64, f64)), (f64, (f64, f64)));
+
+fn generated_and_corpus_motion(
+    model: &RapidMotion,
+    corpus: &PackedCorpus,
+    w: &Window,
+    generated: &[f32],
+) -> Result<MotionPair, DiffusionError> {
+    let (s, da) = (w.seed, corpus.representation.audio_dim());
+    let prominences = row_prominences(&corpus.representation, &w.audio[s * da..])
+        .map_err(|e| DiffusionError::Input(e.to_string()))?;
+    let dim = model.meta.config.gesture_dim;
+    Ok((
+        clip_motion(model, generated, &prominences)?,
+        clip_motion(model, w.generated_gesture(dim), &prominences)?,
+    ))
 }
 
 /// The (recogniser training, generation) clips of an evaluation on `split`.
@@ -122,6 +258,74 @@ pub fn evaluation_split(
     ))
 }
 
+/// What generated clips are measured against, learnt from training windows.
+struct Reference {
+    /// The act recogniser on means, deviations and mean absolute change.
+    full: ActRecogniser,
+    /// The act recogniser on deviations and mean absolute change only (blind to a constant
+    /// posture offset, so an act's mean posture alone cannot score).
+    dynamics: ActRecogniser,
+    /// Frame-to-frame steps of the training windows (the seam is compared with them).
+    steps: Vec<f64>,
+    /// The FGD encoder.
+    encoder: Option<LinearEncoder>,
+}
+
+/// Learns the reference from training windows, the same number of each act.
+fn learn_reference(
+    sampler: &WindowSampler<'_>,
+    dim: usize,
+    options: &EvalOptions,
+    rng: &mut Rng,
+) -> Reference {
+    let mut windows = Vec::new();
+    let mut features = Vec::new();
+    let mut labels = Vec::new();
+    let mut steps = Vec::new();
+    // The recogniser learns every act from as many windows as it can find of each: the acts
+    // are unevenly common (neutral is the main act of few 4 s windows), and a recogniser that
+    // has barely seen an act could not name it in generated motion.
+    for i in 0..options.training_windows.max(ACTS) {
+        let w = sampler.draw_with_act(rng, i % ACTS, 400);
+        let t = w.generated_gesture(dim);
+        features.push(window_features(t, dim));
+        labels.push(w.main_act());
+        for f in 1..t.len() / dim {
+            steps.push(step_norm(t, dim, f));
+        }
+        windows.push(t.to_vec());
+    }
+    let dynamics: Vec<Vec<f64>> = windows.iter().map(|t| dynamics_features(t, dim)).collect();
+    Reference {
+        full: ActRecogniser::fit(&features, &labels, ACTS),
+        dynamics: ActRecogniser::fit(&dynamics, &labels, ACTS),
+        steps,
+        encoder: LinearEncoder::fit(&windows, FGD_LATENT.min(windows.len() - 1)),
+    }
+}
+
+/// Latent width of the FGD encoder.
+pub const FGD_LATENT: usize = 32;
+
+/// FGD of generated clips against the corpus windows they continue, and the floor: those
+/// windows against as many others drawn from the same sampler.
+fn fgd_with_floor(
+    encoder: &LinearEncoder,
+    sampler: &WindowSampler<'_>,
+    dim: usize,
+    (generated, corpus): (&[Vec<f32>], &[Vec<f32>]),
+    seed: u64,
+) -> Option<(f64, f64)> {
+    let mut rng = Rng::new(seed ^ 0x0F6D);
+    let others: Vec<Vec<f32>> = (0..corpus.len())
+        .map(|_| sampler.draw(&mut rng).generated_gesture(dim).to_vec())
+        .collect();
+    Some((
+        encoder.fgd(generated, corpus)?,
+        encoder.fgd(corpus, &others)?,
+    ))
+}
+
 /// Measures a model on a packed corpus (the one it was trained on: held-out clips are used
 /// for generation, the others train the recogniser).
 pub fn evaluate(
@@ -142,34 +346,26 @@ pub fn evaluate(
     let train_sampler = WindowSampler::new(&train, m.length, m.seed_frames, options.seed)?;
     let test_sampler = WindowSampler::new(&test, m.length, m.seed_frames, options.seed)?;
     let mut rng = Rng::new(options.seed);
-    let mut features = Vec::new();
-    let mut labels = Vec::new();
-    let mut steps = Vec::new();
-    // The recogniser learns every act from as many windows as it can find of each: the acts
-    // are unevenly common (neutral is the main act of few 4 s windows), and a recogniser that
-    // has barely seen an act could not name it in generated motion.
-    for i in 0..options.training_windows.max(ACTS) {
-        let w = train_sampler.draw_with_act(&mut rng, i % ACTS, 400);
-        let t = w.generated_gesture(dim);
-        features.push(window_features(t, dim));
-        labels.push(w.main_act());
-        for f in 1..t.len() / dim {
-            steps.push(step_norm(t, dim, f));
-        }
-    }
-    let recogniser = ActRecogniser::fit(&features, &labels, ACTS);
-    let mut corpus_features = Vec::new();
-    let mut corpus_labels = Vec::new();
-    let mut per_act = [(0usize, 0usize); ACTS];
+    let Reference {
+        full: recogniser,
+        dynamics,
+        mut steps,
+        encoder,
+    } = learn_reference(&train_sampler, dim, options, &mut rng);
+    let mut dynamics_hits = Vec::with_capacity(options.clips);
+    let (mut corpus_features, mut corpus_labels) = (Vec::new(), Vec::new());
     let mut confusion = [[0usize; ACTS]; ACTS];
-    let (mut jerk_gen, mut jerk_corpus, mut seam) = (0.0, 0.0, 0.0);
-    let (mut beat_gen, mut beat_corpus) = ((0.0, 0.0), (0.0, 0.0));
+    let mut seam = 0.0;
+    let (mut beats, mut corpus_beats) = (Vec::new(), Vec::new());
     let clips = options.clips.max(1);
+    let mut hits = Vec::with_capacity(clips);
+    let (mut jerks, mut corpus_jerks) = (Vec::new(), Vec::new());
+    let (mut generated_clips, mut corpus_clips) = (Vec::new(), Vec::new());
     for i in 0..clips {
-        let w = test_sampler.draw(&mut rng);
+        let (w, k) = options.protocol.draw(&test_sampler, &mut rng, i % ACTS);
         corpus_features.push(window_features(w.generated_gesture(dim), dim));
         corpus_labels.push(w.main_act());
-        let act = TeachingAct::ALL[i % ACTS];
+        let act = TeachingAct::ALL[k];
         let s = w.seed;
         let conditions = Conditions::continuing(&w).with_act(act);
         let sample = SampleOptions {
@@ -177,44 +373,56 @@ pub fn evaluate(
             ..options.sample.clone()
         };
         let generated = model.generate(&conditions, Some(&w.gesture[..s * dim]), &sample)?;
-        let k = i % ACTS;
         let recognised = recogniser.predict(&window_features(&generated, dim));
-        per_act[k].0 += 1;
         confusion[k][recognised] += 1;
-        if recognised == k {
-            per_act[k].1 += 1;
-        }
+        hits.push(f64::from(u8::from(recognised == k)));
+        let by_dynamics = dynamics.predict(&dynamics_features(&generated, dim));
+        dynamics_hits.push(f64::from(u8::from(by_dynamics == k)));
         let mut joined = w.gesture[..s * dim].to_vec();
         joined.extend_from_slice(&generated);
         seam += step_norm(&joined, dim, s);
-        let da = corpus.representation.audio_dim();
-        let prominences = row_prominences(&corpus.representation, &w.audio[s * da..])
-            .map_err(|e| DiffusionError::Input(e.to_string()))?;
-        let (jerk, beat) = clip_motion(model, &generated, &prominences)?;
-        jerk_gen += jerk;
-        beat_gen = (beat_gen.0 + beat.0, beat_gen.1 + beat.1);
-        let (jerk, beat) = clip_motion(model, w.generated_gesture(dim), &prominences)?;
-        jerk_corpus += jerk;
-        beat_corpus = (beat_corpus.0 + beat.0, beat_corpus.1 + beat.1);
+        let ((jerk, beat), (jerk_c, beat_c)) =
+            generated_and_corpus_motion(model, corpus, &w, &generated)?;
+        jerks.push(jerk);
+        corpus_jerks.push(jerk_c);
+        beats.push(beat);
+        corpus_beats.push(beat_c);
+        corpus_clips.push(w.generated_gesture(dim).to_vec());
+        generated_clips.push(generated);
         progress(i + 1, clips);
     }
-    steps.sort_by(f64::total_cmp);
+    let (corpus_step_mean, corpus_step_p95) = mean_and_p95(&mut steps);
     let n = clips as f64;
-    let right: usize = per_act.iter().map(|p| p.1).sum();
+    let per_act = std::array::from_fn(|k| (confusion[k].iter().sum(), confusion[k][k]));
     Ok(EvalReport {
-        act_accuracy: right as f64 / clips as f64,
+        act_accuracy: hits.iter().sum::<f64>() / n,
+        act_interval: mean_interval(&hits, options.seed),
+        dynamics_accuracy: dynamics_hits.iter().sum::<f64>() / n,
+        dynamics_interval: mean_interval(&dynamics_hits, options.seed),
         per_act,
         confusion,
         corpus_accuracy: recogniser.accuracy(&corpus_features, &corpus_labels),
-        jerk_generated: jerk_gen / clips as f64,
-        jerk_corpus: jerk_corpus / clips as f64,
-        seam_step: seam / clips as f64,
-        corpus_step_mean: steps.iter().sum::<f64>() / steps.len().max(1) as f64,
-        corpus_step_p95: steps
-            .get((steps.len() as f64 * 0.95) as usize)
-            .copied()
-            .unwrap_or(0.0),
-        beat_generated: (beat_gen.0 / n, beat_gen.1 / n),
-        beat_corpus: (beat_corpus.0 / n, beat_corpus.1 / n),
+        jerk_generated: jerks.iter().sum::<f64>() / n,
+        jerk_corpus: corpus_jerks.iter().sum::<f64>() / n,
+        jerk_ratio_interval: ratio_interval(&jerks, &corpus_jerks, options.seed),
+        seam_step: seam / n,
+        corpus_step_mean,
+        corpus_step_p95,
+        beat_generated: mean_pair(&beats),
+        beat_margin_interval: mean_interval(&margins(&beats), options.seed),
+        beat_corpus: mean_pair(&corpus_beats),
+        diversity: (
+            mean_pairwise_distance(&generated_clips, dim),
+            mean_pairwise_distance(&corpus_clips, dim),
+        ),
+        fgd: encoder.and_then(|e| {
+            fgd_with_floor(
+                &e,
+                &test_sampler,
+                dim,
+                (&generated_clips, &corpus_clips),
+                options.seed,
+            )
+        }),
     })
 }

@@ -5,7 +5,8 @@
 
 pub mod ablation;
 pub mod eval;
+pub mod interval;
 pub mod probe;
 
-pub use eval::{EvalOptions, EvalReport, evaluate};
+pub use eval::{EvalOptions, EvalReport, Protocol, evaluate};
 pub use probe::{ProbeOptions, ProbeReport, probe};
