@@ -368,6 +368,36 @@ pub(super) fn act_rows(words: &[Word], acts: &[TeachingAct]) -> String {
     out
 }
 
+/// Writes one corpus clip in the BEAT layout, each file atomically:
+/// `<dir>/<stem>.{bvh,wav,TextGrid,txt,acts.csv}`. `semantic` is the `.txt` file's rows (each
+/// generator writes its own annotation there) and `acts` the `.acts.csv` rows.
+pub(super) fn write_clip_files(
+    dir: &std::path::Path,
+    stem: &str,
+    (clip, utterance): (&crate::motion::Clip, &crate::speech::Utterance),
+    semantic: String,
+    acts: String,
+) -> Result<(), super::CorpusError> {
+    let io = |p: &std::path::Path, e: std::io::Error| super::CorpusError::layout(p, e.to_string());
+    std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
+    let path = |ext: &str| dir.join(format!("{stem}.{ext}"));
+    crate::motion::write_bvh_file(clip, &path("bvh"))?;
+    crate::speech::write_wav(&path("wav"), &utterance.audio)?;
+    let duration = utterance.audio.duration();
+    for (ext, text) in [
+        (
+            "TextGrid",
+            crate::speech::format_textgrid(&utterance.words, duration),
+        ),
+        ("txt", semantic),
+        ("acts.csv", acts),
+    ] {
+        let p = path(ext);
+        crate::io::write_atomic(&p, text.as_bytes()).map_err(|e| io(&p, e))?;
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -8,20 +8,19 @@
 //! (voice), topic and sentence frame, in BEAT's `train_test_split.csv`.
 
 use super::CorpusError;
-use super::animate::{ArmPose, GestureRig, HandShape, IdleMotion, Key, act_rows, write_frame};
+use super::animate::{
+    ArmPose, GestureRig, HandShape, IdleMotion, Key, act_rows, write_clip_files, write_frame,
+};
 use super::lessons::{self, Topic};
 use super::speakers::{Speaker, speaker_stem, speakers};
 use super::split::{SPLIT_FILE, Split, format_split_table};
 use crate::acts::TeachingAct;
-use crate::motion::{Clip, Skeleton, beat_skeleton, write_bvh_file};
+use crate::motion::{Clip, Skeleton, beat_skeleton};
 use crate::rng::Rng;
-use crate::speech::{
-    FeatureParams, Pause, ProsodicEvents, Tts, Word, features, format_textgrid, prosodic_events,
-    write_wav,
-};
+use crate::speech::{FeatureParams, Pause, ProsodicEvents, Tts, Word, features, prosodic_events};
 use glam::{DQuat, DVec3};
 use serde::Deserialize;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Settings of the second corpus.
 #[derive(Debug, Clone)]
@@ -701,21 +700,14 @@ pub fn synthesize_listening_corpus(
         };
         let skeleton = beat_skeleton(speaker.proportions);
         let (clip, strokes) = gesture(&config.styles, &skeleton, &plan, config.fps, &mut rng)?;
-        let speaker_dir = dir.join(speaker.id.to_string());
-        std::fs::create_dir_all(&speaker_dir).map_err(|e| io(&speaker_dir, e))?;
         let stem = speaker_stem(speaker, i);
-        let path = |ext: &str| -> PathBuf { speaker_dir.join(format!("{stem}.{ext}")) };
-        write_bvh_file(&clip, &path("bvh"))?;
-        write_wav(&path("wav"), &utterance.audio)?;
-        let write = |p: PathBuf, text: String| -> Result<(), CorpusError> {
-            crate::io::write_atomic(&p, text.as_bytes()).map_err(|e| io(&p, e))
-        };
-        write(
-            path("TextGrid"),
-            format_textgrid(&utterance.words, duration),
+        write_clip_files(
+            &dir.join(speaker.id.to_string()),
+            &stem,
+            (&clip, &utterance),
+            stroke_rows(&strokes, &utterance.words),
+            act_rows(&utterance.words, &acts),
         )?;
-        write(path("txt"), stroke_rows(&strokes, &utterance.words))?;
-        write(path("acts.csv"), act_rows(&utterance.words, &acts))?;
         splits.push((stem, speaker.split));
         seconds += duration;
         progress(i + 1);

@@ -12,17 +12,19 @@
 //! small and pointed.
 
 use super::CorpusError;
-use super::animate::{ArmPose, GestureRig, HandShape, IdleMotion, Key, act_rows, write_frame};
+use super::animate::{
+    ArmPose, GestureRig, HandShape, IdleMotion, Key, act_rows, write_clip_files, write_frame,
+};
 use crate::acts::TeachingAct;
-use crate::motion::{Clip, Proportions, Skeleton, beat_skeleton, write_bvh_file};
+use crate::motion::{Clip, Proportions, Skeleton, beat_skeleton};
 use crate::reasoning::{
     MAX_WORDS, Plan, PlanSource, Reasoner, Request, TemplateReasoner, normalise_word,
 };
 use crate::rng::Rng;
-use crate::speech::{Tts, Word, format_textgrid, write_wav};
+use crate::speech::{Tts, Word};
 use glam::{DQuat, DVec3};
 use serde::Deserialize;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Corpus settings.
 #[derive(Debug, Clone)]
@@ -515,21 +517,14 @@ pub fn synthesize_corpus(
             config.fps,
             &mut rng,
         )?;
-        let speaker_dir = dir.join((k + 1).to_string());
-        std::fs::create_dir_all(&speaker_dir).map_err(|e| io(&speaker_dir, e))?;
         let stem = clip_stem(k, i);
-        let path = |ext: &str| -> PathBuf { speaker_dir.join(format!("{stem}.{ext}")) };
-        write_bvh_file(&clip, &path("bvh"))?;
-        write_wav(&path("wav"), &utterance.audio)?;
-        let write = |p: PathBuf, text: String| -> Result<(), CorpusError> {
-            crate::io::write_atomic(&p, text.as_bytes()).map_err(|e| io(&p, e))
-        };
-        write(
-            path("TextGrid"),
-            format_textgrid(&utterance.words, duration),
+        write_clip_files(
+            &dir.join((k + 1).to_string()),
+            &stem,
+            (&clip, &utterance),
+            semantic_rows(&utterance.words, &acts),
+            act_rows(&utterance.words, &acts),
         )?;
-        write(path("txt"), semantic_rows(&utterance.words, &acts))?;
-        write(path("acts.csv"), act_rows(&utterance.words, &acts))?;
         seconds += duration;
         progress(i + 1);
     }
