@@ -370,6 +370,21 @@ fn sample(
     Ok(())
 }
 
+/// [`evaluate`] with a progress bar over the generated clips, cleared when done.
+fn evaluate_with_bar(
+    model: &RapidMotion,
+    corpus: &engine::corpus::PackedCorpus,
+    options: &EvalOptions,
+    label: &str,
+) -> Result<EvalReport> {
+    let progress = bar(options.clips, label);
+    let report = evaluate(model, corpus, options, &mut |i, _| {
+        progress.set_position(i as u64)
+    })?;
+    progress.finish_and_clear();
+    Ok(report)
+}
+
 /// `rgvlmd motion tune`: a sweep of sampling settings on dev, one row per setting.
 fn tune(
     model: Option<&Path>,
@@ -399,19 +414,14 @@ fn tune(
                 smoothing: w,
                 ..knobs.options()
             };
-            let progress = bar(clips, &format!("guidance {g}, smoothing {w}"));
-            let report = evaluate(
-                &model,
-                &corpus,
-                &EvalOptions {
-                    clips,
-                    sample,
-                    split: engine::corpus::Split::Dev,
-                    ..EvalOptions::default()
-                },
-                &mut |i, _| progress.set_position(i as u64),
-            )?;
-            progress.finish_and_clear();
+            let options = EvalOptions {
+                clips,
+                sample,
+                split: engine::corpus::Split::Dev,
+                ..EvalOptions::default()
+            };
+            let label = format!("guidance {g}, smoothing {w}");
+            let report = evaluate_with_bar(&model, &corpus, &options, &label)?;
             println!(
                 "{g:>8}  {w:>9}  {:>9.1}%  {:>10.2}  {:>9.3}  {:.3} / {:.3}",
                 100.0 * report.act_accuracy,
@@ -438,20 +448,14 @@ fn eval(
     if clips == 0 {
         bail!("--clips must be at least 1");
     }
-    let progress = bar(clips, "generate");
-    let report = evaluate(
-        &model,
-        &corpus,
-        &EvalOptions {
-            clips,
-            sample: knobs.options(),
-            split,
-            protocol,
-            ..EvalOptions::default()
-        },
-        &mut |i, _| progress.set_position(i as u64),
-    )?;
-    progress.finish_and_clear();
+    let options = EvalOptions {
+        clips,
+        sample: knobs.options(),
+        split,
+        protocol,
+        ..EvalOptions::default()
+    };
+    let report = evaluate_with_bar(&model, &corpus, &options, "generate")?;
     println!(
         "model: {} conditioning, {} DDIM steps, guidance {}; split {split}, {} protocol{}",
         model.meta.config.network.conditioning.name(),
