@@ -8,7 +8,7 @@ mod common;
 use engine::motion::{
     Clip, Proportions, Role, RoleMap, Skeleton, beat_skeleton, detect_family, forward_kinematics,
 };
-use engine::robot::{Nao, RetargetConfig, Retargeter, UPPER_BODY};
+use engine::robot::{LimitKind, Nao, RetargetConfig, Retargeter, UPPER_BODY};
 use glam::{DQuat, DVec3};
 
 /// A pose: world directions (Y up, facing +Z, left +X) of the left upper arm and forearm (the
@@ -140,7 +140,30 @@ fn check_family(skeleton: Skeleton) {
         let frame = posed(&skeleton, &roles, &spec);
         let clip = Clip::new(skeleton.clone(), 1.0 / 30.0, frame).unwrap();
         let result = retargeter.retarget(&clip).unwrap();
-        let got = result.trajectory.angles()[0].map(f64::to_degrees);
+        // The retargeting's own angles, before the safety layer corrects any self-collision.
+        let got = result.raw[0].map(f64::to_degrees);
+        let nao = retargeter.nao();
+        let delivered = nao.contact(&result.trajectory.angles()[0]);
+        assert!(
+            delivered.distance >= nao.collision.clearance,
+            "{family} {}: the {} is {:.1} mm from the {}",
+            spec.name,
+            delivered.part.name(),
+            delivered.distance * 1000.0,
+            delivered.other.name()
+        );
+        if spec.name == "hand raised to the head" {
+            // The human's hand touches the head: on NAO that is a collision, corrected.
+            let raw = nao.contact(&result.raw[0]);
+            assert!(raw.distance < 0.0, "{raw:?}");
+            assert!(
+                result
+                    .report
+                    .events
+                    .iter()
+                    .any(|e| e.kind == LimitKind::SelfCollision)
+            );
+        }
         let mut failures = Vec::new();
         for (k, expected) in spec.expected.iter().enumerate() {
             let Some(e) = expected else { continue };

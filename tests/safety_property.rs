@@ -1,7 +1,7 @@
 //! Safety property: over 10,000 generated motions (random, noisy, extreme, with spikes and
 //! non-finite values, and human clips through the retargeter), every exported trajectory keeps
-//! every joint limit, velocity limit and the head coupling table, checked here on the exported
-//! JSON itself, sampled densely along the curve NAOqi interpolates.
+//! every joint limit, velocity limit, the head coupling table and the self-collision clearance,
+//! checked here on the exported JSON itself, sampled densely along the curve NAOqi interpolates.
 
 #![allow(clippy::needless_range_loop)] // parallel per-joint arrays read clearer by index
 
@@ -9,7 +9,8 @@ mod common;
 
 use engine::motion::{Clip, Proportions, beat_skeleton, detect_family};
 use engine::robot::{
-    ExportFormat, Nao, RetargetConfig, Retargeter, UPPER_BODY, enforce_limits, export_text,
+    ExportFormat, LimitKind, LimitReport, Nao, RetargetConfig, Retargeter, UPPER_BODY,
+    enforce_limits, export_text,
 };
 use serde_json::Value;
 
@@ -130,7 +131,13 @@ fn samples(format: ExportFormat, json: &Value, j: usize, start: f64) -> Vec<(f64
     out
 }
 
-fn violations(format: ExportFormat, text: &str, limits: &Limits, rng: &mut Rng) -> Vec<String> {
+fn violations(
+    nao: &Nao,
+    format: ExportFormat,
+    text: &str,
+    limits: &Limits,
+    rng: &mut Rng,
+) -> Vec<String> {
     let json: Value = serde_json::from_str(text).unwrap();
     let names: Vec<&str> = json["names"]
         .as_array()
@@ -171,6 +178,23 @@ fn violations(format: ExportFormat, text: &str, limits: &Limits, rng: &mut Rng) 
         .unwrap()[0]
         .as_f64()
         .unwrap();
+    // Self-collision clearance at every sample along the curve (all joints share the times).
+    for i in 1..curves[0].len() {
+        if curves[0][i].0 < first_key - 1e-12 {
+            continue;
+        }
+        let posture: [f64; 14] = std::array::from_fn(|j| curves[j][i].1);
+        let contact = nao.contact(&posture);
+        if contact.distance < nao.collision.clearance - 1e-9 {
+            found.push(format!(
+                "{} {:.2} mm from the {} at {}",
+                contact.part.name(),
+                contact.distance * 1000.0,
+                contact.other.name(),
+                curves[0][i].0
+            ));
+        }
+    }
     for (&(_, yaw), &(t, pitch)) in curves[0].iter().zip(&curves[1]).skip(1) {
         if t < first_key - 1e-12 {
             continue;
@@ -211,6 +235,14 @@ fn generated_raw(rng: &mut Rng, kind: usize) -> Vec<[f64; 14]> {
         .collect()
 }
 
+fn count_collisions(report: &LimitReport) -> usize {
+    report
+        .events
+        .iter()
+        .filter(|e| e.kind == LimitKind::SelfCollision)
+        .count()
+}
+
 #[test]
 fn ten_thousand_generated_motions_export_without_a_violation() {
     let nao = Nao::embedded().unwrap();
@@ -223,6 +255,7 @@ fn ten_thousand_generated_motions_export_without_a_violation() {
     let frame_times = [1.0 / 30.0, 1.0 / 60.0, 1.0 / 120.0, 0.1];
     let mut total = Vec::new();
     let mut changed = 0usize;
+    let mut collisions = 0usize;
     for motion in 0..10_000 {
         let frame_time = frame_times[rng.below(4)];
         let kind = motion % 5;
@@ -246,16 +279,18 @@ fn ten_thousand_generated_motions_export_without_a_violation() {
             let clip = Clip::new(skeleton.clone(), frame_time, values).unwrap();
             let out = retargeter.retarget(&clip).unwrap();
             changed += out.report.events.len();
+            collisions += count_collisions(&out.report);
             out.trajectory
         } else {
             let raw = generated_raw(&mut rng, kind);
             let (trajectory, report) = enforce_limits(&nao, &raw, frame_time, 0.6).unwrap();
             changed += report.events.len();
+            collisions += count_collisions(&report);
             trajectory
         };
         for format in [ExportFormat::Naoqi, ExportFormat::Bezier] {
             let text = export_text(&nao, &trajectory, format).unwrap();
-            for v in violations(format, &text, &limits, &mut rng) {
+            for v in violations(&nao, format, &text, &limits, &mut rng) {
                 total.push(format!("motion {motion} ({format:?}): {v}"));
             }
         }
@@ -264,6 +299,11 @@ fn ten_thousand_generated_motions_export_without_a_violation() {
         changed > 10_000,
         "the generators must exercise the safety layer (only {changed} changes)"
     );
+    assert!(
+        collisions > 1_000,
+        "the generators must exercise the collision correction (only {collisions} changes)"
+    );
+    eprintln!("{changed} changes by the safety layer, {collisions} of them for self-collision");
     assert!(
         total.is_empty(),
         "{} violations; first: {:?}",

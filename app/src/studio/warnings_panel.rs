@@ -36,6 +36,7 @@ pub fn warnings_ui(state: &mut State, ui: &mut egui::Ui) {
                     LimitKind::Position => "range",
                     LimitKind::Velocity => "speed",
                     LimitKind::HeadCoupling => "coupling",
+                    LimitKind::SelfCollision => "collision",
                 };
                 let text = format!(
                     "{:>7.2}s {} {kind}",

@@ -365,6 +365,11 @@ impl Session {
         nao: Nao,
     ) -> Session {
         let history = Policy::new(config.thresholds.clone());
+        // The config's clearance was validated with it, so the robot always accepts it.
+        let nao = nao
+            .clone()
+            .with_clearance(config.retarget.clearance)
+            .unwrap_or(nao);
         Session {
             config,
             affect_estimator: Box::new(text_affect.clone()),
@@ -505,6 +510,11 @@ impl Session {
     pub fn set_retarget_config(&mut self, config: RetargetConfig) -> Result<(), PipelineError> {
         config.validate().map_err(failed(Stage::Retarget))?;
         if config != self.config.retarget {
+            self.nao = self
+                .nao
+                .clone()
+                .with_clearance(config.clearance)
+                .map_err(failed(Stage::Retarget))?;
             self.config.retarget = config;
             self.retargeter = None;
             self.invalidate(Stage::Retarget);
@@ -512,9 +522,13 @@ impl Session {
         Ok(())
     }
 
-    /// Retargets to another robot from now on (retargeting only).
+    /// Retargets to another robot from now on (retargeting only), keeping the configured
+    /// clearance.
     pub fn set_nao(&mut self, nao: Nao) {
-        self.nao = nao;
+        self.nao = nao
+            .clone()
+            .with_clearance(self.config.retarget.clearance)
+            .unwrap_or(nao);
         self.retargeter = None;
         self.invalidate(Stage::Retarget);
     }

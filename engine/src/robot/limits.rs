@@ -29,6 +29,8 @@ pub enum LimitKind {
     Velocity,
     /// The head yaw/pitch coupling table.
     HeadCoupling,
+    /// The self-collision clearance between body parts.
+    SelfCollision,
 }
 
 impl fmt::Display for LimitKind {
@@ -37,6 +39,7 @@ impl fmt::Display for LimitKind {
             LimitKind::Position => "position limit",
             LimitKind::Velocity => "velocity limit",
             LimitKind::HeadCoupling => "head coupling",
+            LimitKind::SelfCollision => "self-collision clearance",
         })
     }
 }
@@ -150,6 +153,9 @@ pub struct LimitEnforcer {
     speed_fraction: f64,
     start: f64,
     previous: Option<[f64; 14]>,
+    /// The least clearance the next move may come to: the configured clearance, or less while
+    /// the robot is still inside it after starting there (`from`); it never decreases.
+    collision_floor: f64,
     frame: usize,
     report: LimitReport,
 }
@@ -180,6 +186,11 @@ impl LimitEnforcer {
             speed_fraction,
             start: lead_in(nao, speed_fraction),
             previous: from,
+            collision_floor: from.map_or(nao.collision.clearance, |p| {
+                nao.collision
+                    .clearance
+                    .min(nao.contact(&p).distance - FLOOR_SLACK)
+            }),
             frame: 0,
             report: LimitReport::default(),
         })
@@ -234,6 +245,7 @@ impl LimitEnforcer {
             note(j, LimitKind::Position, requested[j], clamped);
             out[j] = clamped;
         }
+        let mut out = clear_of_collision(nao, out, &mut note);
         let step = |j: usize| nao.limits[j].velocity * speed_fraction * frame_time;
         let limit_speed =
             |j: usize, target: f64, note: &mut dyn FnMut(usize, LimitKind, f64, f64)| -> f64 {
@@ -282,10 +294,117 @@ impl LimitEnforcer {
         for (j, value) in out.iter_mut().enumerate().skip(2) {
             *value = limit_speed(j, *value, &mut note);
         }
+        let steps: [f64; 14] = std::array::from_fn(step);
+        let out = keep_path_clear(
+            nao,
+            previous,
+            out,
+            (self.collision_floor, &steps),
+            &mut note,
+        );
+        self.collision_floor = nao.collision.clearance.min(
+            self.collision_floor
+                .max(nao.contact(&out).distance - FLOOR_SLACK),
+        );
         self.previous = Some(out);
         self.frame += 1;
         out
     }
+}
+
+/// Margin (metres) above the clearance that collision corrections aim for, so that the paths
+/// between corrected keys stay clear.
+const COLLISION_MARGIN: f64 = 0.002;
+
+/// The arms' joints: the only ones a collision correction changes.
+const ARM_JOINTS: std::ops::Range<usize> = idx::LEFT_ARM..idx::RIGHT_ARM + 6;
+
+/// The posture nearest `posture` that keeps the clearance plus a margin (the gesture's
+/// direction kept by the least joint change); `posture` itself when it is clear or no such
+/// posture is found nearby (the path check after the velocity limit then holds the robot).
+fn clear_of_collision(
+    nao: &Nao,
+    posture: [f64; 14],
+    note: &mut dyn FnMut(usize, LimitKind, f64, f64),
+) -> [f64; 14] {
+    let target = nao.collision.clearance + COLLISION_MARGIN;
+    if nao.contact(&posture).distance >= target {
+        return posture;
+    }
+    let Some(clear) = nao.resolve_collision(&posture, target) else {
+        return posture;
+    };
+    for j in ARM_JOINTS {
+        note(j, LimitKind::SelfCollision, posture[j], clear[j]);
+    }
+    clear
+}
+
+/// A posture whose arms hang beside the body, clear of it: where a first key is inside the
+/// clearance and no correction is found, its arms are replaced by these.
+const ARMS_AT_REST: [f64; 12] = [
+    1.57, 0.15, 0.0, -0.035, 0.0, 0.0, 1.57, -0.15, 0.0, 0.035, 0.0, 0.0,
+];
+
+/// How much closer than its starting distance a robot that starts inside the clearance may
+/// come on its way out (numerical slack, metres).
+const FLOOR_SLACK: f64 = 1e-6;
+
+/// The move from `previous` toward `next` that keeps at least `floor` all the way, each joint
+/// moving at most its `steps` entry: the whole move when its straight path is clear; else
+/// `next` pushed out of the clearance and limited to the steps again (sliding along the other
+/// body part instead of through it); else the longest clear fraction of the move (halving),
+/// else no move. A first key (no `previous`) inside the clearance gets resting arms.
+fn keep_path_clear(
+    nao: &Nao,
+    previous: Option<[f64; 14]>,
+    next: [f64; 14],
+    (floor, steps): (f64, &[f64; 14]),
+    note: &mut dyn FnMut(usize, LimitKind, f64, f64),
+) -> [f64; 14] {
+    let clearance = nao.collision.clearance;
+    let chosen = match previous {
+        None if nao.contact(&next).distance < clearance => {
+            let mut rest = next;
+            for (k, j) in ARM_JOINTS.enumerate() {
+                if j != idx::LEFT_ARM + idx::HAND && j != idx::RIGHT_ARM + idx::HAND {
+                    rest[j] = ARMS_AT_REST[k];
+                }
+            }
+            rest
+        }
+        None => next,
+        Some(p) if nao.path_clear(&p, &next, floor) => next,
+        Some(p) => {
+            // Part of the way there, pushed out of the clearance from where it is: the side of
+            // the other body part the robot is on, not the side the target is on.
+            let slid = [1.0, 0.5, 0.25, 0.125].into_iter().find_map(|s| {
+                let part: [f64; 14] = std::array::from_fn(|j| p[j] + s * (next[j] - p[j]));
+                nao.resolve_collision(&part, clearance + COLLISION_MARGIN)
+                    .map(|c| -> [f64; 14] {
+                        std::array::from_fn(|j| c[j].clamp(p[j] - steps[j], p[j] + steps[j]))
+                    })
+                    .filter(|c| nao.path_clear(&p, c, floor))
+            });
+            if let Some(slid) = slid {
+                for j in 0..14 {
+                    note(j, LimitKind::SelfCollision, next[j], slid[j]);
+                }
+                return slid;
+            }
+            let toward =
+                |s: f64| -> [f64; 14] { std::array::from_fn(|j| p[j] + s * (next[j] - p[j])) };
+            let mut s = 1.0;
+            while s > 1e-3 && !nao.path_clear(&p, &toward(s), floor) {
+                s *= 0.5;
+            }
+            if s > 1e-3 { toward(s) } else { p }
+        }
+    };
+    for j in 0..14 {
+        note(j, LimitKind::SelfCollision, next[j], chosen[j]);
+    }
+    chosen
 }
 
 /// True when the straight segment from (yaw0, pitch0) to (yaw1, pitch1) stays within the head
@@ -312,7 +431,7 @@ pub fn segment_respects_coupling(yaw0: f64, pitch0: f64, yaw1: f64, pitch1: f64)
 /// One broken limit found by [`check_trajectory`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Violation {
-    /// Joint name.
+    /// Joint name (for a self-collision, the body part that comes too close).
     pub joint: &'static str,
     /// Key index.
     pub key: usize,
@@ -340,6 +459,38 @@ pub fn check_continuation(
     check_keys(nao, Some(from), trajectory, peak_factor)
 }
 
+/// The clearance broken on the way to `key` (from the posture before it, along the straight
+/// joint-space path both interpolations follow) or at `key` itself when nothing came before;
+/// `floor` is the least distance allowed (below the clearance only while a continuation that
+/// started inside it gets out).
+fn collision_violation(
+    nao: &Nao,
+    before: Option<[f64; 14]>,
+    key: &[f64; 14],
+    k: usize,
+    floor: f64,
+) -> Option<Violation> {
+    let clear = match before {
+        Some(p) => nao.path_clear(&p, key, floor),
+        None => nao.contact(key).distance >= floor,
+    };
+    if clear {
+        return None;
+    }
+    let at = nao.contact(key);
+    Some(Violation {
+        joint: at.part.name(),
+        key: k,
+        what: format!(
+            "comes closer to the {} than the {:.1} mm clearance on the way to this key \
+             ({:.1} mm at the key)",
+            at.other.name(),
+            nao.collision.clearance * 1000.0,
+            at.distance * 1000.0,
+        ),
+    })
+}
+
 fn check_keys(
     nao: &Nao,
     from: Option<[f64; 14]>,
@@ -349,6 +500,11 @@ fn check_keys(
     const EPS: f64 = 1e-9;
     let mut found = Vec::new();
     let times = trajectory.times();
+    // The checker's clearance floor follows the safety layer's, with slack for rounding.
+    let clearance = nao.collision.clearance - 1e-9;
+    let mut floor = from.map_or(clearance, |p| {
+        clearance.min(nao.contact(&p).distance - 2.0 * FLOOR_SLACK)
+    });
     for (k, key) in trajectory.angles().iter().enumerate() {
         // The posture this key is reached from (none known: any posture over the lead-in).
         let (before, dt) = if k == 0 {
@@ -381,6 +537,10 @@ fn check_keys(
                 });
             }
         }
+        if let Some(v) = collision_violation(nao, before, key, k, floor) {
+            found.push(v);
+        }
+        floor = clearance.min(floor.max(nao.contact(key).distance - 2.0 * FLOOR_SLACK));
         let (lo, hi) = head_pitch_range(key[idx::HEAD_YAW]);
         let pitch = key[idx::HEAD_PITCH];
         if let Some(p) = before

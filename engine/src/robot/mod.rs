@@ -1,6 +1,7 @@
 //! The robot: NAO's model from URDF, kinematics, retargeting of human clips, the safety layer
-//! (joint, velocity and head-coupling limits) and the exports NAOqi executes (paper 4.1).
+//! (joint, velocity, head-coupling and self-collision limits) and the exports NAOqi executes (paper 4.1).
 
+pub mod collision;
 pub mod export;
 pub mod limits;
 pub mod model;
@@ -8,6 +9,7 @@ pub mod nao;
 pub mod retarget;
 pub mod trajectory;
 
+pub use collision::{BodyPart, CollisionModel, Contact, DEFAULT_CLEARANCE};
 pub use export::{
     AngleInterpolation, ExportFormat, angle_interpolation, ensure_safe_for, export_file,
     export_text, parse_export,

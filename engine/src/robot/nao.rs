@@ -2,6 +2,7 @@
 //! coupling table and the hands' open fraction.
 
 use super::RobotError;
+use super::collision::CollisionModel;
 use super::model::{JointLimits, RobotModel};
 
 /// The project's NAO H25 V5/V6 URDF, embedded so the engine works with no files beside it.
@@ -91,6 +92,8 @@ pub struct Nao {
     pub joints: [usize; 14],
     /// Limits of each [`UPPER_BODY`] joint (hands: open fraction 0..1).
     pub limits: [JointLimits; 14],
+    /// The self-collision model and the clearance every posture keeps.
+    pub collision: CollisionModel,
 }
 
 impl Nao {
@@ -116,11 +119,25 @@ impl Nao {
                 });
             }
         }
+        let collision = CollisionModel::new(&model, &joints)?;
         Ok(Nao {
             model,
             joints,
             limits,
+            collision,
         })
+    }
+
+    /// The same robot keeping `clearance` metres between body parts (at least 0, at most
+    /// 5 cm: more would forbid NAO's own rest posture).
+    pub fn with_clearance(mut self, clearance: f64) -> Result<Nao, RobotError> {
+        if !(clearance.is_finite() && (0.0..=0.05).contains(&clearance)) {
+            return Err(RobotError::Config(format!(
+                "clearance must be between 0 and 0.05 m, found {clearance}"
+            )));
+        }
+        self.collision.clearance = clearance;
+        Ok(self)
     }
 
     /// Full joint vector of the model for one upper-body posture (other joints at zero).

@@ -29,6 +29,8 @@ pub struct RetargetConfig {
     pub closed_curl: f64,
     /// Refine arm angles by damped least squares where a limit binds.
     pub refine: bool,
+    /// Least distance (metres) between an arm and another body part or the other arm.
+    pub clearance: f64,
 }
 
 impl Default for RetargetConfig {
@@ -38,6 +40,7 @@ impl Default for RetargetConfig {
             default_hand_open: 0.5,
             closed_curl: 1.2,
             refine: true,
+            clearance: super::collision::DEFAULT_CLEARANCE,
         }
     }
 }
@@ -62,6 +65,9 @@ impl RetargetConfig {
                 "a positive angle in radians",
                 self.closed_curl,
             );
+        }
+        if !(self.clearance.is_finite() && (0.0..=0.05).contains(&self.clearance)) {
+            return bad("clearance", "in [0, 0.05] metres", self.clearance);
         }
         Ok(())
     }
@@ -319,6 +325,7 @@ impl Retargeter {
         config: RetargetConfig,
     ) -> Result<Retargeter, RobotError> {
         config.validate()?;
+        let nao = nao.with_clearance(config.clearance)?;
         let calibration = calibrate(skeleton, roles)?;
         Ok(Retargeter {
             nao,
