@@ -12,15 +12,14 @@
 //!
 //! A joint's rotation by `d` radians moves no point of the shapes it carries by more than
 //! [`LIPSCHITZ`] times `|d|`, so the clearance along a straight joint-space path (what both
-//! NAOqi interpolations follow between keys) is bounded from its ends; [`Nao::path_clear`]
+//! NAOqi interpolations follow between keys) is bounded from its ends; [`CollisionModel::path_clear`]
 //! bisects until that bound proves the path clear or a sample is found inside the clearance.
 
 use faer::prelude::Solve;
 use glam::DVec3;
 
 use super::RobotError;
-use super::model::{JointKind, RobotModel, Transform};
-use super::nao::{Nao, idx};
+use super::model::{JointKind, JointLimits, RobotModel, Transform};
 
 /// Minimum distance (metres) between an arm segment and another body part, by default.
 pub const DEFAULT_CLEARANCE: f64 = 0.01;
@@ -33,19 +32,9 @@ const LIPSCHITZ: f64 = 0.3;
 /// The upper-body joints that move geometry (the hands' open fraction moves none).
 const GEOMETRY_JOINTS: [usize; 12] = [0, 1, 2, 3, 4, 5, 6, 8, 9, 10, 11, 12];
 
-/// The arm joints a collision correction may change: shoulder, elbow and wrist of both arms.
-const ARM_JOINTS: [usize; 10] = [
-    idx::LEFT_ARM,
-    idx::LEFT_ARM + 1,
-    idx::LEFT_ARM + 2,
-    idx::LEFT_ARM + 3,
-    idx::LEFT_ARM + 4,
-    idx::RIGHT_ARM,
-    idx::RIGHT_ARM + 1,
-    idx::RIGHT_ARM + 2,
-    idx::RIGHT_ARM + 3,
-    idx::RIGHT_ARM + 4,
-];
+/// The arm joints a collision correction may change: shoulder pitch and roll, elbow yaw and
+/// roll and wrist yaw of both arms (indices in [`super::UPPER_BODY`]).
+const ARM_JOINTS: [usize; 10] = [2, 3, 4, 5, 6, 8, 9, 10, 11, 12];
 
 /// A part of NAO's body in the collision model.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -445,12 +434,7 @@ pub fn segment_distance(p1: DVec3, q1: DVec3, p2: DVec3, q2: DVec3) -> f64 {
 }
 
 /// Collision queries on upper-body postures (the 14 joints of [`super::UPPER_BODY`]).
-impl Nao {
-    /// The closest checked pair in `posture`.
-    pub fn contact(&self, posture: &[f64; 14]) -> Contact {
-        self.collision.contact(posture)
-    }
-
+impl CollisionModel {
     /// True when every posture on the straight joint-space path from `from` to `to` keeps at
     /// least `clearance`: proved by bisection with the Lipschitz bound, false as soon as a
     /// sample is inside, or when 12 halvings have not decided it.
@@ -492,7 +476,12 @@ impl Nao {
     /// elbows and wrists within their ranges so that the arms' segment directions change least
     /// (the gesture keeps pointing where it pointed): Gauss-Newton steps on the closest pair's
     /// distance in the metric of the direction Jacobian. `None` when 60 steps do not reach it.
-    pub fn resolve_collision(&self, posture: &[f64; 14], target: f64) -> Option<[f64; 14]> {
+    pub fn resolve(
+        &self,
+        limits: &[JointLimits; 14],
+        posture: &[f64; 14],
+        target: f64,
+    ) -> Option<[f64; 14]> {
         const DELTA: f64 = 1e-5;
         const MAX_STEP: f64 = 0.15;
         // Joint-change cost beside the direction change: keeps the metric invertible (the
@@ -501,7 +490,7 @@ impl Nao {
         let n = ARM_JOINTS.len();
         let mut q = *posture;
         for _ in 0..60 {
-            let (contact, dirs) = self.collision.contact_and_directions(&q);
+            let (contact, dirs) = self.contact_and_directions(&q);
             let d = contact.distance;
             if d >= target {
                 return Some(q);
@@ -511,7 +500,7 @@ impl Nao {
             for (col, &j) in ARM_JOINTS.iter().enumerate() {
                 let mut probe = q;
                 probe[j] += DELTA;
-                let (c, moved) = self.collision.contact_and_directions(&probe);
+                let (c, moved) = self.contact_and_directions(&probe);
                 gradient[(col, 0)] = (c.distance - d) / DELTA;
                 for (seg, (m, o)) in moved.iter().zip(&dirs).enumerate() {
                     let change = (*m - *o) / DELTA;
@@ -542,7 +531,7 @@ impl Nao {
                 scale *= MAX_STEP / length;
             }
             for (col, &j) in ARM_JOINTS.iter().enumerate() {
-                let l = self.limits[j];
+                let l = limits[j];
                 q[j] = (q[j] + scale * direction[(col, 0)]).clamp(l.lower, l.upper);
             }
         }
@@ -586,6 +575,8 @@ mod tests {
         }
         best
     }
+
+    use crate::robot::Nao;
 
     #[test]
     fn contact_agrees_with_the_full_forward_kinematics() {

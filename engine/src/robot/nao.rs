@@ -2,7 +2,7 @@
 //! coupling table and the hands' open fraction.
 
 use super::RobotError;
-use super::collision::CollisionModel;
+use super::collision::{CollisionModel, Contact};
 use super::model::{JointLimits, RobotModel};
 
 /// The project's NAO H25 V5/V6 URDF, embedded so the engine works with no files beside it.
@@ -138,6 +138,23 @@ impl Nao {
         }
         self.collision.clearance = clearance;
         Ok(self)
+    }
+
+    /// The closest pair of body parts in an upper-body posture.
+    pub fn contact(&self, posture: &[f64; 14]) -> Contact {
+        self.collision.contact(posture)
+    }
+
+    /// True when the straight joint-space path from `from` to `to` keeps `clearance` metres
+    /// between every checked pair of body parts ([`CollisionModel::path_clear`]).
+    pub fn path_clear(&self, from: &[f64; 14], to: &[f64; 14], clearance: f64) -> bool {
+        self.collision.path_clear(from, to, clearance)
+    }
+
+    /// The in-range posture near `posture` that keeps `target` metres of clearance with the
+    /// least change of the arms' directions ([`CollisionModel::resolve`]).
+    pub fn resolve_collision(&self, posture: &[f64; 14], target: f64) -> Option<[f64; 14]> {
+        self.collision.resolve(&self.limits, posture, target)
     }
 
     /// Full joint vector of the model for one upper-body posture (other joints at zero).
