@@ -39,10 +39,11 @@ fn resample_and_positions_write_files() {
         bvh.to_str().unwrap(),
     ]);
     assert!(ok, "{err}");
-    // 454 intervals of 0.033333 s last 15.1332 s: 227 frames at 15 fps fit in it, not 228.
+    // 0.033333 s is 30 fps written to six decimals: 454 intervals of 1/30 s hold 228 frames
+    // at 15 fps, the last on the source's last frame.
     let (ok, out, _) = rgvlmd(&["bvh", "info", bvh.to_str().unwrap()]);
     assert!(
-        ok && out.contains("frames:    227") && out.contains("fps:       15.000"),
+        ok && out.contains("frames:    228") && out.contains("fps:       15.000"),
         "{out}"
     );
 
@@ -61,6 +62,35 @@ fn resample_and_positions_write_files() {
     assert!(header.starts_with("frame,time,Hips_x,Hips_y,Hips_z,Chest_x"));
     assert_eq!(header.split(',').count(), 2 + 19 * 3);
     assert_eq!(lines.count(), 455);
+}
+
+#[test]
+fn resampling_a_rounded_30_fps_file_to_30_fps_is_the_identity() {
+    // The sample is the shared mocapbank file (`Frame Time: 0.033333`, 455 frames).
+    let dir = tempfile::tempdir().unwrap();
+    let bvh = dir.path().join("same.bvh");
+    let (ok, _, err) = rgvlmd(&[
+        "bvh",
+        "resample",
+        &sample(),
+        "--fps",
+        "30",
+        "--out",
+        bvh.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let source = engine::motion::read_bvh_file(Path::new(&sample())).unwrap();
+    let written = engine::motion::read_bvh_file(&bvh).unwrap();
+    assert_eq!(written.frame_count(), 455);
+    for k in 0..455 {
+        let (a, b) = (source.frame(k).unwrap(), written.frame(k).unwrap());
+        let worst = a
+            .iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-6, "frame {k} moved by {worst}");
+    }
 }
 
 #[test]

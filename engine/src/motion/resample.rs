@@ -176,6 +176,22 @@ mod tests {
     }
 
     #[test]
+    fn rounded_frame_times_are_their_common_rate() {
+        // BEAT writes 120 fps as 0.008333: 121 frames to 30 fps keep the last one.
+        let exact = clip_120();
+        let rounded = Clip::new(skeleton(), 0.008333, exact.values().to_vec()).unwrap();
+        let out = resample(&rounded, 30.0).unwrap();
+        assert_eq!(out.frame_count(), 31);
+        assert_eq!(out.frame(30).unwrap(), exact.frame(120).unwrap());
+        // To its own (rounded) rate, a clip is copied frame for frame.
+        let same = resample(&rounded, 120.0).unwrap();
+        assert_eq!(same.values(), exact.values());
+        // 29.97 fps (NTSC) is not rounded to 30.
+        let ntsc = Clip::new(skeleton(), 1.0 / 29.97, exact.values().to_vec()).unwrap();
+        assert!((ntsc.fps() - 29.97).abs() < 1e-9);
+    }
+
+    #[test]
     fn bad_rates_are_refused() {
         assert!(resample(&clip_120(), 0.0).is_err());
         assert!(resample(&clip_120(), f64::NAN).is_err());

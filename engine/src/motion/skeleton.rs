@@ -271,9 +271,10 @@ impl Clip {
         self.frame_time
     }
 
-    /// Frames per second.
+    /// Frames per second: a frame time within rounding of a common rate (0.033333 s, written
+    /// for 30 fps to six decimals) counts as that rate, so resampling to it is the identity.
     pub fn fps(&self) -> f64 {
-        1.0 / self.frame_time
+        nominal_rate(self.frame_time)
     }
 
     /// Number of frames.
@@ -286,7 +287,7 @@ impl Clip {
 
     /// Duration from the first to the last frame, in seconds.
     pub fn duration(&self) -> f64 {
-        self.frame_count().saturating_sub(1) as f64 * self.frame_time
+        self.frame_count().saturating_sub(1) as f64 / self.fps()
     }
 
     /// Channel values of frame `index`, or `None` past the end.
@@ -305,4 +306,20 @@ impl Clip {
         self.values
             .chunks_exact(self.skeleton.channel_count().max(1))
     }
+}
+
+/// The frame rates capture and animation tools write, against which a rounded frame time is
+/// matched.
+const COMMON_RATES: [f64; 11] = [
+    24.0, 25.0, 30.0, 48.0, 50.0, 60.0, 72.0, 90.0, 100.0, 120.0, 240.0,
+];
+
+/// `1 / frame_time`, or the common rate it is within 0.02% of (BVH frame times are written
+/// rounded: 0.033333 is 30 fps, 0.008333 is 120 fps; NTSC's 29.97 fps stays itself).
+pub fn nominal_rate(frame_time: f64) -> f64 {
+    let rate = 1.0 / frame_time;
+    COMMON_RATES
+        .into_iter()
+        .find(|r| ((rate - r) / r).abs() < 2e-4)
+        .unwrap_or(rate)
 }
