@@ -96,6 +96,9 @@ pub fn run(args: DemoArgs) -> Result<()> {
     engine::io::write_atomic(&out.join("report.md"), report.as_bytes())
         .with_context(|| format!("cannot write {}", out.join("report.md").display()))?;
     print!("{report}");
+    if let Some(notice) = outcome.plan.source.fallback_notice() {
+        println!("warning: {notice}");
+    }
     println!(
         "wrote plan.json speech.wav gesture.bvh nao.json nao.py side_by_side.png report.md{} in {} ({:.2} s)",
         if args.rerun.is_some() {

@@ -90,6 +90,9 @@ fn plan(act: &str, text: String, topic: String, seed: u64, server: &ServerArgs) 
         arousal: 0.5,
     };
     let plan = AnyReasoner::of(server, seed)?.plan(&request);
+    if let Some(notice) = plan.source.fallback_notice() {
+        eprintln!("warning: {notice}");
+    }
     println!("{}", serde_json::to_string_pretty(&plan)?);
     Ok(())
 }

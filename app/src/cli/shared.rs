@@ -157,6 +157,12 @@ pub fn llm_config(args: &ServerArgs) -> Result<Option<LlmConfig>> {
     config.timeout = Duration::from_millis(args.timeout_ms);
     config.retries = args.retries;
     config.api_key = env_value("RGVLMD_LLM_KEY").or_else(|| env_value("OPENAI_API_KEY"));
+    // The certificate bundle every OpenSSL-style client honours, for a private https server.
+    if let Some(file) = env_value("SSL_CERT_FILE") {
+        let pem = std::fs::read(&file)
+            .with_context(|| format!("cannot read the certificates in SSL_CERT_FILE ({file})"))?;
+        config.trust_pem(&pem, &file).map_err(anyhow::Error::msg)?;
+    }
     config.constraint = Constraint::parse(&args.constrain).with_context(|| {
         format!(
             "unknown --constrain {:?}; expected auto, json-schema, json-object-schema, ollama, json-object or none",
@@ -172,15 +178,7 @@ pub fn llm_config(args: &ServerArgs) -> Result<Option<LlmConfig>> {
 pub fn read_plan(path: &Path) -> Result<Plan> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let plan: Plan = serde_json::from_str(&text).with_context(|| {
-        format!(
-            "{}: not a teaching plan (expected act, speech, segments, source)",
-            path.display()
-        )
-    })?;
-    plan.validate()
-        .with_context(|| format!("{}: invalid plan", path.display()))?;
-    Ok(plan)
+    Ok(Plan::from_json(&text, &path.display().to_string())?)
 }
 
 /// A teaching act by name, the error listing every act.

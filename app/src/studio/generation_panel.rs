@@ -108,6 +108,9 @@ fn decided_ui(state: &mut State, generated: &Generated, ui: &mut egui::Ui) -> bo
         generated.decision.act.name(),
         generated.decision.rule
     ));
+    if let Some(notice) = generated.plan.source.fallback_notice() {
+        ui.colored_label(egui::Color32::from_rgb(200, 120, 0), notice);
+    }
     ui.small("plan segments (change an act to edit the schedule):");
     let mut plan = state
         .generation

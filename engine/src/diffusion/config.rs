@@ -65,7 +65,10 @@ impl DenoiserConfig {
     pub fn validate(&self) -> Result<(), String> {
         let sizes = [
             ("gesture_dim", self.gesture_dim),
-            ("audio_dim + text_dim", self.audio_dim + self.text_dim),
+            (
+                "audio_dim + text_dim",
+                self.audio_dim.saturating_add(self.text_dim),
+            ),
             ("acts", self.acts),
             ("d_model", self.network.d_model),
             ("heads", self.network.heads),
@@ -75,6 +78,11 @@ impl DenoiserConfig {
         ];
         if let Some((name, _)) = sizes.iter().find(|(_, v)| *v == 0) {
             return Err(format!("{name} must be at least 1"));
+        }
+        // Far beyond any model of this kind; a file claiming more is damaged or hostile.
+        const MOST: usize = 1 << 16;
+        if let Some((name, v)) = sizes.iter().find(|(_, v)| *v > MOST) {
+            return Err(format!("{name} is {v}, more than {MOST}"));
         }
         if !self.network.d_model.is_multiple_of(self.network.heads)
             || !self.network.d_model.is_multiple_of(2)

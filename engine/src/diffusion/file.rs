@@ -333,6 +333,35 @@ impl RapidMotion {
             ));
         }
         meta.check().map_err(|m| checkpoint_err(name, m))?;
+        // A header may claim any shape: the network is only built when the file holds at
+        // least the weights of its attention and feed-forward blocks.
+        let (c, n) = (&meta.config, &meta.config.network);
+        let inputs = c
+            .gesture_dim
+            .saturating_add(c.audio_dim)
+            .saturating_add(c.text_dim);
+        let least = n
+            .layers
+            .saturating_mul(n.d_model)
+            .saturating_mul(
+                n.d_model
+                    .saturating_mul(4)
+                    .saturating_add(n.ff.saturating_mul(2)),
+            )
+            .saturating_add(inputs.saturating_mul(n.d_model));
+        if least > bytes.len() / 4 {
+            return Err(checkpoint_err(
+                name,
+                format!(
+                    "the metadata describes a network of at least {least} weights \
+                     ({} layers of width {} and feed-forward {}), but the file holds {} bytes",
+                    n.layers,
+                    n.d_model,
+                    n.ff,
+                    bytes.len()
+                ),
+            ));
+        }
         let mut net = Denoiser::new(&meta.config, device).map_err(|m| checkpoint_err(name, m))?;
         apply_weights(&mut net, bytes, name)?;
         Ok(RapidMotion::from_parts(meta, net.valid(), device.clone()))

@@ -107,6 +107,9 @@ pub struct LlmConfig {
     pub constraint: Constraint,
     /// Whether an invalid answer is sent back once with its validation error.
     pub repair: bool,
+    /// Certificates (DER) to trust for an https server instead of the bundled Mozilla roots:
+    /// a private or self-signed server's, read from a PEM file (`SSL_CERT_FILE`).
+    pub root_certificates: Vec<Vec<u8>>,
 }
 
 impl LlmConfig {
@@ -127,7 +130,25 @@ impl LlmConfig {
             max_tokens: 320,
             constraint: Constraint::Auto,
             repair: true,
+            root_certificates: Vec::new(),
         }
+    }
+
+    /// Trusts the certificates of a PEM file (as `SSL_CERT_FILE` names one) in place of the
+    /// bundled roots; `source` names the file in errors. Returns how many were read.
+    pub fn trust_pem(&mut self, pem: &[u8], source: &str) -> Result<usize, String> {
+        let mut found = 0;
+        for item in ureq::tls::parse_pem(pem) {
+            let item = item.map_err(|e| format!("{source}: not a PEM certificate file: {e}"))?;
+            if let ureq::tls::PemItem::Certificate(cert) = item {
+                self.root_certificates.push(cert.der().to_vec());
+                found += 1;
+            }
+        }
+        if found == 0 {
+            return Err(format!("{source}: holds no PEM certificate"));
+        }
+        Ok(found)
     }
 
     /// The chat-completions endpoint.
@@ -344,11 +365,22 @@ impl LlmReasoner {
     /// A reasoner for the server in `config`, falling back to a template reasoner seeded with
     /// `seed`.
     pub fn new(config: LlmConfig, seed: u64) -> LlmReasoner {
-        let agent = ureq::Agent::config_builder()
+        let mut builder = ureq::Agent::config_builder()
             .timeout_global(Some(config.timeout))
-            .http_status_as_error(false)
-            .build()
-            .into();
+            .http_status_as_error(false);
+        if !config.root_certificates.is_empty() {
+            let roots: Vec<ureq::tls::Certificate<'static>> = config
+                .root_certificates
+                .iter()
+                .map(|der| ureq::tls::Certificate::from_der(der).to_owned())
+                .collect();
+            builder = builder.tls_config(
+                ureq::tls::TlsConfig::builder()
+                    .root_certs(ureq::tls::RootCerts::new_with_certs(&roots))
+                    .build(),
+            );
+        }
+        let agent = builder.build().into();
         LlmReasoner {
             config,
             agent,

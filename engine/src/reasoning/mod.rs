@@ -79,6 +79,19 @@ pub enum PlanSource {
     Authored,
 }
 
+impl PlanSource {
+    /// One line for the user when the template answered in place of a configured LLM server
+    /// (too slow, unreachable or wrong), so that a fallback is never silent.
+    pub fn fallback_notice(&self) -> Option<String> {
+        match self {
+            PlanSource::Fallback { reason } => Some(format!(
+                "the LLM server gave no valid plan, so the template reasoner answered ({reason})"
+            )),
+            _ => None,
+        }
+    }
+}
+
 /// A teaching plan.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Plan {
@@ -144,6 +157,21 @@ impl Plan {
     /// them, the speech equal to the segments joined, between 3 and 40 words, and no markup or
     /// control characters (the speech goes to a TTS). An authored plan may have up to
     /// [`MAX_AUTHORED_SEGMENTS`] segments and [`MAX_AUTHORED_WORDS`] words.
+    /// A plan from the JSON that `rgvlmd reason plan` and the studio write, checked against
+    /// the plan rules; `source` names the file in errors.
+    pub fn from_json(text: &str, source: &str) -> Result<Plan, ReasoningError> {
+        let plan: Plan = serde_json::from_str(text).map_err(|e| {
+            ReasoningError::Invalid(format!(
+                "{source}: not a teaching plan (expected act, speech, segments, source): {e}"
+            ))
+        })?;
+        plan.validate()
+            .map_err(|e| ReasoningError::Invalid(format!("{source}: {e}")))?;
+        Ok(plan)
+    }
+
+    /// Checks the plan rules: segment and word counts, acts, and that the segments' words
+    /// make the speech.
     pub fn validate(&self) -> Result<(), ReasoningError> {
         let bad = |m: String| Err(ReasoningError::Invalid(m));
         let (max_segments, max_words) = match self.source {

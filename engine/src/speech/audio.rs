@@ -30,12 +30,28 @@ impl Audio {
 
 /// Reads a PCM WAV file (8, 16, 24 or 32-bit integer, or 32-bit float; channels averaged).
 pub fn read_wav(path: &Path) -> Result<Audio, SpeechError> {
-    let err = |message: String| SpeechError::Audio {
+    let file = std::fs::File::open(path).map_err(|e| SpeechError::Audio {
         file: path.display().to_string(),
+        message: e.to_string(),
+    })?;
+    decode_wav(std::io::BufReader::new(file), &path.display().to_string())
+}
+
+/// [`read_wav`] on the bytes of a WAV file called `source` in errors.
+pub fn parse_wav(bytes: &[u8], source: &str) -> Result<Audio, SpeechError> {
+    decode_wav(std::io::Cursor::new(bytes), source)
+}
+
+fn decode_wav<R: std::io::Read>(input: R, source: &str) -> Result<Audio, SpeechError> {
+    let err = |message: String| SpeechError::Audio {
+        file: source.to_string(),
         message,
     };
-    let mut reader = hound::WavReader::open(path).map_err(|e| err(e.to_string()))?;
+    let mut reader = hound::WavReader::new(input).map_err(|e| err(e.to_string()))?;
     let spec = reader.spec();
+    if spec.sample_rate == 0 {
+        return Err(err("the WAV header gives a sample rate of 0".into()));
+    }
     let channels = spec.channels.max(1) as usize;
     let interleaved: Vec<f32> = match (spec.sample_format, spec.bits_per_sample) {
         (hound::SampleFormat::Float, 32) => reader

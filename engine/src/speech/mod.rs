@@ -11,7 +11,7 @@ pub mod tts;
 pub use align::{
     Word, format_textgrid, format_tsv, read_gentle_json, read_textgrid, read_tsv, word_per_frame,
 };
-pub use audio::{Audio, AudioFeatures, FeatureParams, features, read_wav};
+pub use audio::{Audio, AudioFeatures, FeatureParams, features, parse_wav, read_wav};
 pub use external::{ExternalFeatures, read_external_features};
 pub use prosody::{Pause, Prominence, ProsodicEvents, prosodic_events};
 pub use text::{TextFeatures, WordVectors, text_features, vocabulary_key};
