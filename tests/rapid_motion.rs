@@ -191,3 +191,90 @@ fn a_streamed_piece_does_not_depend_on_speech_after_its_window() {
         "the later speech must change the later motion"
     );
 }
+
+/// The default model file with its safetensors header changed by `edit` (header JSON in,
+/// header JSON out), padded with spaces to keep the data aligned as the format asks.
+fn with_header(edit: impl Fn(&mut serde_json::Value)) -> Vec<u8> {
+    let bytes = engine::diffusion::file::DEFAULT_MODEL;
+    let len = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
+    let mut header: serde_json::Value = serde_json::from_slice(&bytes[8..8 + len]).unwrap();
+    edit(&mut header);
+    let mut text = header.to_string();
+    while text.len() % 8 != 0 {
+        text.push(' ');
+    }
+    let mut out = (text.len() as u64).to_le_bytes().to_vec();
+    out.extend_from_slice(text.as_bytes());
+    out.extend_from_slice(&bytes[8 + len..]);
+    out
+}
+
+/// Edits the model metadata (the JSON string under `rgvlmd.model`).
+fn with_meta(edit: impl Fn(&mut serde_json::Value)) -> Vec<u8> {
+    with_header(|h| {
+        let meta = &mut h["__metadata__"]["rgvlmd.model"];
+        let mut value: serde_json::Value = serde_json::from_str(meta.as_str().unwrap()).unwrap();
+        edit(&mut value);
+        *meta = serde_json::Value::String(value.to_string());
+    })
+}
+
+#[test]
+fn a_model_file_whose_header_lies_is_refused_with_the_reason() {
+    let device = default_device();
+    let load = |bytes: Vec<u8>| {
+        RapidMotion::from_bytes(bytes, "lying.safetensors", &device)
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default()
+    };
+    // The unchanged header loads (so each refusal below is the edit's doing).
+    assert_eq!(load(with_header(|_| {})), "");
+    // A width that would need gigabytes of weights the file does not hold.
+    let err = load(with_meta(|m| m["config"]["d_model"] = 60_000.into()));
+    assert!(
+        err.contains("lying.safetensors") && err.contains("weights"),
+        "{err}"
+    );
+    // Sizes beyond any model.
+    let err = load(with_meta(|m| {
+        m["config"]["layers"] = 1_000_000_000_000u64.into()
+    }));
+    assert!(err.contains("layers") && err.contains("more than"), "{err}");
+    let err = load(with_meta(|m| {
+        m["config"]["diffusion_steps"] = u64::MAX.into()
+    }));
+    assert!(err.contains("diffusion_steps"), "{err}");
+    // Wrong metadata: another format, a missing field.
+    let err = load(with_meta(|m| m["format"] = "someone-else".into()));
+    assert!(err.contains("someone-else"), "{err}");
+    let err = load(with_meta(|m| {
+        m.as_object_mut().unwrap().remove("config");
+    }));
+    assert!(err.contains("metadata"), "{err}");
+    // A tensor whose declared shape disagrees with the network, and one whose data run past
+    // the end of the file.
+    let first_tensor = |h: &serde_json::Value| {
+        h.as_object()
+            .unwrap()
+            .keys()
+            .find(|k| *k != "__metadata__")
+            .unwrap()
+            .clone()
+    };
+    let err = load(with_header(|h| {
+        let name = first_tensor(h);
+        h[&name]["shape"] = serde_json::json!([3, 5]);
+    }));
+    assert!(err.contains("lying.safetensors"), "{err}");
+    let err = load(with_header(|h| {
+        let name = first_tensor(h);
+        h[&name]["data_offsets"] = serde_json::json!([0, u64::MAX / 2]);
+    }));
+    assert!(err.contains("lying.safetensors"), "{err}");
+    // A header length far beyond the file.
+    let mut huge = engine::diffusion::file::DEFAULT_MODEL.to_vec();
+    huge[..8].copy_from_slice(&(u64::MAX / 4).to_le_bytes());
+    let err = load(huge);
+    assert!(err.contains("lying.safetensors"), "{err}");
+}
