@@ -46,6 +46,36 @@ fn imports_qi(python: &Path) -> bool {
         .is_ok_and(|o| o.status.success())
 }
 
+/// Refuses an interpreter that `qi` publishes no wheel for (CPython 3.8 to 3.12), naming its
+/// version and the way out, before anything is installed.
+fn require_qi_python_version(python: &Path) -> Result<()> {
+    let out = Command::new(python)
+        .args(["-c", "import sys; print('%d.%d' % sys.version_info[:2])"])
+        .output()
+        .with_context(|| {
+            format!(
+                "cannot run {} (install python3 and python3-venv)",
+                python.display()
+            )
+        })?;
+    let version = String::from_utf8_lossy(&out.stdout).trim().to_string();
+    let supported = version
+        .split_once('.')
+        .and_then(|(major, minor)| Some((major.parse::<u32>().ok()?, minor.parse::<u32>().ok()?)))
+        .is_some_and(|v| ((3, 8)..=(3, 12)).contains(&v));
+    if !supported {
+        bail!(
+            "the qi package (NAO's Python SDK, which play uses) has wheels for CPython 3.8 to \
+             3.12 only, and {} is Python {version}; install python3.12 and point \
+             RGVLMD_QI_PYTHON at an interpreter that can import qi, or remove {} after \
+             installing it",
+            python.display(),
+            cache_dir().join("venv").display()
+        );
+    }
+    Ok(())
+}
+
 /// A Python interpreter that can `import qi`: `RGVLMD_QI_PYTHON`, or the project's virtual
 /// environment, created and provisioned here when missing.
 pub fn qi_python() -> Result<PathBuf> {
@@ -62,6 +92,7 @@ pub fn qi_python() -> Result<PathBuf> {
         return Ok(python);
     }
     if !python.exists() {
+        require_qi_python_version(Path::new("python3"))?;
         eprintln!("play: creating a Python environment in {}", venv.display());
         let status = Command::new("python3")
             .args(["-m", "venv"])
@@ -72,6 +103,7 @@ pub fn qi_python() -> Result<PathBuf> {
             bail!("python3 -m venv {} failed", venv.display());
         }
     }
+    require_qi_python_version(&python)?;
     eprintln!("play: installing {QI_REQUIREMENT} (wheels exist for CPython 3.8 to 3.12 on x86_64)");
     let status = Command::new(&python)
         .args([

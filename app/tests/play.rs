@@ -590,3 +590,37 @@ fn a_refused_call_stops_and_restores_the_robot_before_the_error() {
     );
     assert_brought_back(&calls, load);
 }
+
+#[test]
+fn play_on_a_python_without_qi_wheels_names_the_versions_that_work() {
+    // A `python3` that is 3.13, as on a newer distribution: qi has no wheel for it.
+    let dir = tempfile::tempdir().unwrap();
+    let bin = dir.path().join("bin");
+    std::fs::create_dir(&bin).unwrap();
+    let shim = bin.join("python3");
+    std::fs::write(&shim, "#!/bin/sh\necho 3.13\n").unwrap();
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(&shim, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let path = format!(
+        "{}:{}",
+        bin.display(),
+        std::env::var("PATH").unwrap_or_default()
+    );
+    let out = Command::new(env!("CARGO_BIN_EXE_rgvlmd"))
+        .args(["play", "--text", "hello", "--robot", "tcp://127.0.0.1:9"])
+        .env("PATH", path)
+        .env("RGVLMD_CACHE", dir.path().join("cache"))
+        .env_remove("RGVLMD_QI_PYTHON")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        stderr.contains("CPython 3.8 to 3.12") && stderr.contains("Python 3.13"),
+        "{stderr}"
+    );
+    assert!(
+        !dir.path().join("cache/venv").exists(),
+        "nothing is installed for an unsupported Python"
+    );
+}
