@@ -1,5 +1,5 @@
-//! Joint-limit warnings of the clip on screen: a summary per joint, then every event, each a
-//! button that jumps to its frame.
+//! Joint-limit warnings of the clip on screen: the least self-collision clearance, a summary
+//! per joint, then every event, each a button that jumps to its frame.
 
 use egui::Color32;
 use engine::robot::{LimitKind, UPPER_BODY};
@@ -10,9 +10,37 @@ use super::state::State;
 pub fn warnings_ui(state: &mut State, ui: &mut egui::Ui) {
     ui.heading("Joint-limit warnings");
     let Some(l) = &state.loaded else { return };
+    let fps = l.clip.fps();
+    // The closest two body parts come in the delivered motion; a click jumps there.
+    let nao = state.nao();
+    let closest = l
+        .result
+        .trajectory
+        .angles()
+        .iter()
+        .map(|q| nao.contact(q))
+        .enumerate()
+        .min_by(|a, b| a.1.distance.total_cmp(&b.1.distance));
+    let mut jump = None;
+    if let Some((frame, c)) = closest {
+        let text = format!(
+            "least clearance {:.1} mm ({} to {}) at {:.2}s; kept: {:.0} mm",
+            c.distance * 1000.0,
+            c.part.name(),
+            c.other.name(),
+            frame as f64 / fps,
+            nao.collision.clearance * 1000.0
+        );
+        if ui.small_button(text).clicked() {
+            jump = Some(frame);
+        }
+    }
     let report = &l.result.report;
     if report.is_clean() {
         ui.label("The safety layer changed nothing.");
+        if let Some(frame) = jump {
+            state.seek(frame as f64 / fps);
+        }
         return;
     }
     for (name, frames, worst) in report.summary() {
@@ -21,8 +49,6 @@ pub fn warnings_ui(state: &mut State, ui: &mut egui::Ui) {
             format!("{name}: {frames} frames, up to {:.1}°", worst.to_degrees()),
         );
     }
-    let fps = l.clip.fps();
-    let mut jump = None;
     egui::ScrollArea::vertical()
         .max_height(180.0)
         .show(ui, |ui| {
