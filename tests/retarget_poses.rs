@@ -5,9 +5,7 @@
 
 mod common;
 
-use engine::motion::{
-    Clip, Proportions, Role, RoleMap, Skeleton, beat_skeleton, detect_family, forward_kinematics,
-};
+use engine::motion::{Clip, Proportions, Role, RoleMap, Skeleton, beat_skeleton, detect_family};
 use engine::robot::{LimitKind, Nao, RetargetConfig, Retargeter, UPPER_BODY};
 use glam::{DQuat, DVec3};
 
@@ -88,37 +86,9 @@ fn poses() -> Vec<PoseSpec> {
     ]
 }
 
-fn mirror(v: DVec3) -> DVec3 {
-    DVec3::new(-v.x, v.y, v.z)
-}
-
-/// The frame that puts the skeleton in `spec` (every joint's rest world orientation is the
-/// identity, so world swings are local rotations of the shoulder; the elbow's is relative).
+/// The frame that puts the skeleton in `spec`.
 fn posed(skeleton: &Skeleton, roles: &RoleMap, spec: &PoseSpec) -> Vec<f64> {
-    let rest = forward_kinematics(skeleton, &common::frame_with_rotations(skeleton, &[]));
-    let p = |r: Role| rest.positions[roles.joint(r)];
-    let mut rotations = Vec::new();
-    for (shoulder, elbow, wrist, mirrored) in [
-        (Role::LeftUpperArm, Role::LeftForearm, Role::LeftHand, false),
-        (
-            Role::RightUpperArm,
-            Role::RightForearm,
-            Role::RightHand,
-            true,
-        ),
-    ] {
-        let (u, f) = if mirrored {
-            (mirror(spec.upper), mirror(spec.fore))
-        } else {
-            (spec.upper, spec.fore)
-        };
-        let rest_u = (p(elbow) - p(shoulder)).normalize();
-        let rest_f = (p(wrist) - p(elbow)).normalize();
-        let r_u = DQuat::from_rotation_arc(rest_u, u.normalize());
-        let world_f = DQuat::from_rotation_arc(r_u * rest_f, f.normalize()) * r_u;
-        rotations.push((roles.joint(shoulder), r_u));
-        rotations.push((roles.joint(elbow), r_u.inverse() * world_f));
-    }
+    let mut rotations = common::arm_rotations(skeleton, roles, spec.upper, spec.fore);
     // Turning left is about +Y (up); nodding down is about +X (the left axis).
     let head = DQuat::from_rotation_y(spec.head_yaw.to_radians())
         * DQuat::from_rotation_x(spec.head_nod.to_radians());

@@ -7,46 +7,11 @@
 mod common;
 
 use engine::diffusion::SampleOptions;
-use engine::motion::{
-    Clip, Proportions, Role, RoleMap, Skeleton, beat_skeleton, detect_family, forward_kinematics,
-    read_bvh_file,
-};
+use engine::motion::{Clip, Proportions, beat_skeleton, detect_family, read_bvh_file};
 use engine::pipeline::{Session, SessionConfig};
 use engine::policy::TeachingAct;
 use engine::robot::{LimitKind, Nao, NaoTrajectory, RetargetConfig, Retargeter};
-use glam::{DQuat, DVec3};
-
-/// A frame in which the upper arms point along `upper` and the forearms along `fore` (world
-/// axes of the BEAT skeleton: Y up, facing +Z, the character's left +X), the right arm
-/// mirrored.
-fn posed(skeleton: &Skeleton, roles: &RoleMap, upper: DVec3, fore: DVec3) -> Vec<f64> {
-    let rest = forward_kinematics(skeleton, &common::frame_with_rotations(skeleton, &[]));
-    let p = |r: Role| rest.positions[roles.joint(r)];
-    let mirror = |v: DVec3| DVec3::new(-v.x, v.y, v.z);
-    let mut rotations = Vec::new();
-    for (shoulder, elbow, wrist, mirrored) in [
-        (Role::LeftUpperArm, Role::LeftForearm, Role::LeftHand, false),
-        (
-            Role::RightUpperArm,
-            Role::RightForearm,
-            Role::RightHand,
-            true,
-        ),
-    ] {
-        let (u, f) = if mirrored {
-            (mirror(upper), mirror(fore))
-        } else {
-            (upper, fore)
-        };
-        let rest_u = (p(elbow) - p(shoulder)).normalize();
-        let rest_f = (p(wrist) - p(elbow)).normalize();
-        let r_u = DQuat::from_rotation_arc(rest_u, u.normalize());
-        let world_f = DQuat::from_rotation_arc(r_u * rest_f, f.normalize()) * r_u;
-        rotations.push((roles.joint(shoulder), r_u));
-        rotations.push((roles.joint(elbow), r_u.inverse() * world_f));
-    }
-    common::frame_with_rotations(skeleton, &rotations)
-}
+use glam::DVec3;
 
 /// The least clearance over every key and along the straight path between keys, sampled
 /// 16 times per interval.
@@ -89,7 +54,10 @@ fn forearms_folded_across_the_chest_are_moved_apart_and_keep_their_direction() {
         let s = ((f as f64 - 15.0) / 20.0).clamp(0.0, 1.0);
         let u = down.lerp(upper.normalize(), s);
         let fo = down.lerp(fore.normalize(), s);
-        values.extend(posed(&skeleton, &roles, u, fo));
+        values.extend(common::frame_with_rotations(
+            &skeleton,
+            &common::arm_rotations(&skeleton, &roles, u, fo),
+        ));
     }
     let clip = Clip::new(skeleton.clone(), 1.0 / 30.0, values).unwrap();
     let retargeter = Retargeter::new(

@@ -173,3 +173,43 @@ pub fn espeak_tts() -> Option<engine::speech::Tts> {
         ..engine::speech::Tts::default()
     })
 }
+
+/// The shoulder and elbow rotations that point a skeleton's left upper arm along `upper` and
+/// its forearm along `fore` (world directions), the right arm mirrored left to right (the
+/// skeleton's left is +X). For skeletons whose joints have the identity as rest world
+/// orientation: world swings are then local rotations of the shoulder, the elbow's relative.
+pub fn arm_rotations(
+    skeleton: &engine::motion::Skeleton,
+    roles: &engine::motion::RoleMap,
+    upper: glam::DVec3,
+    fore: glam::DVec3,
+) -> Vec<(usize, glam::DQuat)> {
+    use engine::motion::Role;
+    use glam::{DQuat, DVec3};
+    let rest = engine::motion::forward_kinematics(skeleton, &frame_with_rotations(skeleton, &[]));
+    let p = |r: Role| rest.positions[roles.joint(r)];
+    let mirror = |v: DVec3| DVec3::new(-v.x, v.y, v.z);
+    let mut rotations = Vec::new();
+    for (shoulder, elbow, wrist, mirrored) in [
+        (Role::LeftUpperArm, Role::LeftForearm, Role::LeftHand, false),
+        (
+            Role::RightUpperArm,
+            Role::RightForearm,
+            Role::RightHand,
+            true,
+        ),
+    ] {
+        let (u, f) = if mirrored {
+            (mirror(upper), mirror(fore))
+        } else {
+            (upper, fore)
+        };
+        let rest_u = (p(elbow) - p(shoulder)).normalize();
+        let rest_f = (p(wrist) - p(elbow)).normalize();
+        let r_u = DQuat::from_rotation_arc(rest_u, u.normalize());
+        let world_f = DQuat::from_rotation_arc(r_u * rest_f, f.normalize()) * r_u;
+        rotations.push((roles.joint(shoulder), r_u));
+        rotations.push((roles.joint(elbow), r_u.inverse() * world_f));
+    }
+    rotations
+}
