@@ -176,3 +176,51 @@ fn shared_clips_and_the_default_models_gestures_keep_the_clearance() {
         );
     }
 }
+
+#[test]
+fn a_robot_that_starts_inside_the_clearance_is_brought_out_without_coming_closer() {
+    use engine::robot::{LimitEnforcer, check_continuation};
+    let nao = Nao::embedded().unwrap();
+    // Both forearms across the chest, the hands through each other (where a robot moved by
+    // hand, or by another program, may be when a delivery starts).
+    let mut inside = [0.0; 14];
+    inside[2..7].copy_from_slice(&[0.6, -0.31, -0.68, -1.24, 0.0]);
+    inside[8..13].copy_from_slice(&[0.6, 0.31, 0.68, 1.24, 0.0]);
+    let start = nao.contact(&inside).distance;
+    assert!(start < 0.0, "{start}");
+    // Asked to go on holding the crossed arms, then to open them.
+    let mut open = inside;
+    open[2..7].copy_from_slice(&[1.2, 0.3, -1.0, -0.5, 0.0]);
+    open[8..13].copy_from_slice(&[1.2, -0.3, 1.0, 0.5, 0.0]);
+    let frame_time = 1.0 / 30.0;
+    let mut enforcer = LimitEnforcer::new(&nao, frame_time, 0.6, Some(inside)).unwrap();
+    let mut angles = Vec::new();
+    for f in 0..90 {
+        angles.push(enforcer.push(if f < 30 { &inside } else { &open }));
+    }
+    let times: Vec<f64> = (1..=angles.len()).map(|k| k as f64 * frame_time).collect();
+    let trajectory = NaoTrajectory::new(times, angles.clone(), 0.6).unwrap();
+    let violations = check_continuation(&nao, inside, &trajectory, 1.0);
+    assert!(
+        violations.is_empty(),
+        "{:?}",
+        &violations[..violations.len().min(3)]
+    );
+    let distances: Vec<f64> = angles.iter().map(|q| nao.contact(q).distance).collect();
+    let least = distances.iter().copied().fold(f64::INFINITY, f64::min);
+    assert!(least >= start - 1e-5, "came closer: {least} from {start}");
+    let last = *distances.last().unwrap();
+    assert!(
+        last >= nao.collision.clearance,
+        "still inside after 3 s: {last}"
+    );
+    eprintln!(
+        "started {:.1} mm inside, least {:.1} mm, out of the clearance after frame {}",
+        -start * 1000.0,
+        least * 1000.0,
+        distances
+            .iter()
+            .position(|d| *d >= nao.collision.clearance)
+            .unwrap_or(usize::MAX)
+    );
+}

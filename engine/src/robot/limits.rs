@@ -347,14 +347,19 @@ const ARMS_AT_REST: [f64; 12] = [
 ];
 
 /// How much closer than its starting distance a robot that starts inside the clearance may
-/// come on its way out (numerical slack, metres).
-const FLOOR_SLACK: f64 = 1e-6;
+/// come on its way out (metres): room for the path bound to prove a move out.
+const FLOOR_SLACK: f64 = 2e-3;
 
-/// The move from `previous` toward `next` that keeps at least `floor` all the way, each joint
-/// moving at most its `steps` entry: the whole move when its straight path is clear; else
-/// `next` pushed out of the clearance and limited to the steps again (sliding along the other
-/// body part instead of through it); else the longest clear fraction of the move (halving),
-/// else no move. A first key (no `previous`) inside the clearance gets resting arms.
+/// How far above the path floor every key stays (metres): a path from a key exactly at the
+/// floor could never be proven clear by the Lipschitz bound, and the robot would freeze.
+const KEY_MARGIN: f64 = 1e-3;
+
+/// The move from `previous` toward `next` whose keys stay [`KEY_MARGIN`] above `floor` and
+/// whose straight path stays above `floor` all the way, each joint moving at most its `steps`
+/// entry: the whole move when that holds; else `next` pushed out of the clearance from part of
+/// the way there and limited to the steps again (sliding along the other body part instead of
+/// through it); else the longest such fraction of the move (halving), else no move. A first
+/// key (no `previous`) inside the clearance gets resting arms.
 fn keep_path_clear(
     nao: &Nao,
     previous: Option<[f64; 14]>,
@@ -364,7 +369,7 @@ fn keep_path_clear(
 ) -> [f64; 14] {
     let clearance = nao.collision.clearance;
     let chosen = match previous {
-        None if nao.contact(&next).distance < clearance => {
+        None if nao.contact(&next).distance < floor + KEY_MARGIN => {
             let mut rest = next;
             for (k, j) in ARM_JOINTS.enumerate() {
                 if j != idx::LEFT_ARM + idx::HAND && j != idx::RIGHT_ARM + idx::HAND {
@@ -374,31 +379,35 @@ fn keep_path_clear(
             rest
         }
         None => next,
-        Some(p) if nao.path_clear(&p, &next, floor) => next,
         Some(p) => {
+            let fits = |c: &[f64; 14]| {
+                nao.contact(c).distance >= floor + KEY_MARGIN && nao.path_clear(&p, c, floor)
+            };
+            let toward =
+                |s: f64| -> [f64; 14] { std::array::from_fn(|j| p[j] + s * (next[j] - p[j])) };
             // Part of the way there, pushed out of the clearance from where it is: the side of
             // the other body part the robot is on, not the side the target is on.
-            let slid = [1.0, 0.5, 0.25, 0.125].into_iter().find_map(|s| {
-                let part: [f64; 14] = std::array::from_fn(|j| p[j] + s * (next[j] - p[j]));
-                nao.resolve_collision(&part, clearance + COLLISION_MARGIN)
+            let slide = |s: f64| {
+                nao.resolve_collision(&toward(s), clearance + COLLISION_MARGIN)
                     .map(|c| -> [f64; 14] {
                         std::array::from_fn(|j| c[j].clamp(p[j] - steps[j], p[j] + steps[j]))
                     })
-                    .filter(|c| nao.path_clear(&p, c, floor))
-            });
-            if let Some(slid) = slid {
-                for j in 0..14 {
-                    note(j, LimitKind::SelfCollision, next[j], slid[j]);
-                }
-                return slid;
+                    .filter(fits)
+            };
+            let halving = || {
+                (1..=10)
+                    .map(|k| toward(0.5f64.powi(k)))
+                    .find(|c| fits(c))
+                    .unwrap_or(p)
+            };
+            if fits(&next) {
+                next
+            } else {
+                [1.0, 0.5, 0.25, 0.125]
+                    .into_iter()
+                    .find_map(slide)
+                    .unwrap_or_else(halving)
             }
-            let toward =
-                |s: f64| -> [f64; 14] { std::array::from_fn(|j| p[j] + s * (next[j] - p[j])) };
-            let mut s = 1.0;
-            while s > 1e-3 && !nao.path_clear(&p, &toward(s), floor) {
-                s *= 0.5;
-            }
-            if s > 1e-3 { toward(s) } else { p }
         }
     };
     for j in 0..14 {
@@ -503,7 +512,7 @@ fn check_keys(
     // The checker's clearance floor follows the safety layer's, with slack for rounding.
     let clearance = nao.collision.clearance - 1e-9;
     let mut floor = from.map_or(clearance, |p| {
-        clearance.min(nao.contact(&p).distance - 2.0 * FLOOR_SLACK)
+        clearance.min(nao.contact(&p).distance - FLOOR_SLACK - 1e-6)
     });
     for (k, key) in trajectory.angles().iter().enumerate() {
         // The posture this key is reached from (none known: any posture over the lead-in).
@@ -540,7 +549,7 @@ fn check_keys(
         if let Some(v) = collision_violation(nao, before, key, k, floor) {
             found.push(v);
         }
-        floor = clearance.min(floor.max(nao.contact(key).distance - 2.0 * FLOOR_SLACK));
+        floor = clearance.min(floor.max(nao.contact(key).distance - FLOOR_SLACK - 1e-6));
         let (lo, hi) = head_pitch_range(key[idx::HEAD_YAW]);
         let pitch = key[idx::HEAD_PITCH];
         if let Some(p) = before
