@@ -365,11 +365,10 @@ impl Session {
         nao: Nao,
     ) -> Session {
         let history = Policy::new(config.thresholds.clone());
-        // The config's clearance was validated with it, so the robot always accepts it.
-        let nao = nao
-            .clone()
-            .with_clearance(config.retarget.clearance)
-            .unwrap_or(nao);
+        // A clearance out of range keeps the robot's own; the retargeter refuses that config
+        // with the reason when it is built.
+        let mut nao = nao;
+        let _ = nao.set_clearance(config.retarget.clearance);
         Session {
             config,
             affect_estimator: Box::new(text_affect.clone()),
@@ -510,10 +509,8 @@ impl Session {
     pub fn set_retarget_config(&mut self, config: RetargetConfig) -> Result<(), PipelineError> {
         config.validate().map_err(failed(Stage::Retarget))?;
         if config != self.config.retarget {
-            self.nao = self
-                .nao
-                .clone()
-                .with_clearance(config.clearance)
+            self.nao
+                .set_clearance(config.clearance)
                 .map_err(failed(Stage::Retarget))?;
             self.config.retarget = config;
             self.retargeter = None;
@@ -525,10 +522,9 @@ impl Session {
     /// Retargets to another robot from now on (retargeting only), keeping the configured
     /// clearance.
     pub fn set_nao(&mut self, nao: Nao) {
-        self.nao = nao
-            .clone()
-            .with_clearance(self.config.retarget.clearance)
-            .unwrap_or(nao);
+        self.nao = nao;
+        // The config was validated when it was set, so its clearance is in range.
+        let _ = self.nao.set_clearance(self.config.retarget.clearance);
         self.retargeter = None;
         self.invalidate(Stage::Retarget);
     }

@@ -24,6 +24,9 @@ use super::model::{JointKind, JointLimits, RobotModel, Transform};
 /// Minimum distance (metres) between an arm segment and another body part, by default.
 pub const DEFAULT_CLEARANCE: f64 = 0.01;
 
+/// The largest clearance accepted (metres): more would forbid NAO's own rest posture.
+pub const MAX_CLEARANCE: f64 = 0.05;
+
 /// An upper bound (metres per radian) on how far any joint's rotation moves a point of the
 /// shapes it carries: the shoulder to the far end of the hand capsule (15 + 105 + 55.95 +
 /// 70 mm of segments plus a 22 mm radius) is 0.27 m, and the head's far corner is nearer.
@@ -34,7 +37,7 @@ const GEOMETRY_JOINTS: [usize; 12] = [0, 1, 2, 3, 4, 5, 6, 8, 9, 10, 11, 12];
 
 /// The arm joints a collision correction may change: shoulder pitch and roll, elbow yaw and
 /// roll and wrist yaw of both arms (indices in [`super::UPPER_BODY`]).
-const ARM_JOINTS: [usize; 10] = [2, 3, 4, 5, 6, 8, 9, 10, 11, 12];
+pub(crate) const ARM_JOINTS: [usize; 10] = [2, 3, 4, 5, 6, 8, 9, 10, 11, 12];
 
 /// A part of NAO's body in the collision model.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -225,7 +228,7 @@ pub struct Contact {
 }
 
 /// Most links the collision model places (the torso, head and arm chains, and the legs' links
-/// down to the thighs).
+/// down to the thighs), and most capsules (11 in [`PARTS`]).
 const MAX_SLOTS: usize = 32;
 
 /// One joint on the way from the root to a link the collision model needs.
@@ -269,20 +272,24 @@ impl CollisionModel {
                 part.name()
             ),
         };
-        // The joints on the path from the root to every capsule's link.
-        let mut needed = vec![false; robot.joints.len()];
-        for (part, capsules) in PARTS {
-            for c in capsules {
-                let mut link = robot
+        let mut placed_on = Vec::new();
+        for (part, shapes) in PARTS {
+            for c in shapes {
+                let link = robot
                     .link_index(c.link)
                     .ok_or_else(|| missing(c.link, part))?;
-                while let Some(j) = robot.joints.iter().position(|j| j.child == link) {
-                    if needed[j] {
-                        break;
-                    }
-                    needed[j] = true;
-                    link = robot.joints[j].parent;
+                placed_on.push((part, link, *c));
+            }
+        }
+        // The joints on the path from the root to every capsule's link.
+        let mut needed = vec![false; robot.joints.len()];
+        for &(_, mut link, _) in &placed_on {
+            while let Some(j) = robot.joints.iter().position(|j| j.child == link) {
+                if needed[j] {
+                    break;
                 }
+                needed[j] = true;
+                link = robot.joints[j].parent;
             }
         }
         let mut slot_of = vec![None; robot.links.len()];
@@ -316,24 +323,20 @@ impl CollisionModel {
                 ),
             });
         }
-        let mut capsules = Vec::new();
-        for (part, shapes) in PARTS {
-            for c in shapes {
-                let link = robot
-                    .link_index(c.link)
-                    .ok_or_else(|| missing(c.link, part))?;
-                capsules.push((part, slot_of[link].unwrap_or(0), *c));
-            }
-        }
-        let mut segment_slots = [0; 4];
-        for (slot, link) in segment_slots
-            .iter_mut()
-            .zip(["LBicep", "LForeArm", "RBicep", "RForeArm"])
-        {
-            let part = BodyPart::LeftUpperArm;
-            let index = robot.link_index(link).ok_or_else(|| missing(link, part))?;
-            *slot = slot_of[index].unwrap_or(0);
-        }
+        let capsules: Vec<(BodyPart, usize, Capsule)> = placed_on
+            .iter()
+            .map(|&(part, link, c)| (part, slot_of[link].unwrap_or(0), c))
+            .collect();
+        // The upper-arm and forearm capsules sit on the bicep and forearm links.
+        let slot_of_part =
+            |part: BodyPart| capsules.iter().find(|c| c.0 == part).map_or(0, |c| c.1);
+        let segment_slots = [
+            BodyPart::LeftUpperArm,
+            BodyPart::LeftForearm,
+            BodyPart::RightUpperArm,
+            BodyPart::RightForearm,
+        ]
+        .map(slot_of_part);
         let mut pairs = Vec::new();
         for (a, b) in checked_pairs() {
             for (i, _) in capsules.iter().enumerate().filter(|(_, c)| c.0 == a) {
@@ -396,45 +399,7 @@ impl CollisionModel {
             .map(|slot| world[slot].rotation * DVec3::X);
         (best, directions)
     }
-}
 
-/// Shortest distance between the segments `p1`-`q1` and `p2`-`q2` (closest points clamped
-/// to both segments).
-pub fn segment_distance(p1: DVec3, q1: DVec3, p2: DVec3, q2: DVec3) -> f64 {
-    const EPS: f64 = 1e-12;
-    let (d1, d2, r) = (q1 - p1, q2 - p2, p1 - p2);
-    let (a, e, f) = (d1.dot(d1), d2.dot(d2), d2.dot(r));
-    let (s, t) = if a <= EPS && e <= EPS {
-        (0.0, 0.0)
-    } else if a <= EPS {
-        (0.0, (f / e).clamp(0.0, 1.0))
-    } else {
-        let c = d1.dot(r);
-        if e <= EPS {
-            ((-c / a).clamp(0.0, 1.0), 0.0)
-        } else {
-            let b = d1.dot(d2);
-            let denom = a * e - b * b;
-            let s = if denom > EPS {
-                ((b * f - c * e) / denom).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
-            let t = (b * s + f) / e;
-            if t < 0.0 {
-                ((-c / a).clamp(0.0, 1.0), 0.0)
-            } else if t > 1.0 {
-                (((b - c) / a).clamp(0.0, 1.0), 1.0)
-            } else {
-                (s, t)
-            }
-        }
-    };
-    ((p1 + d1 * s) - (p2 + d2 * t)).length()
-}
-
-/// Collision queries on upper-body postures (the 14 joints of [`super::UPPER_BODY`]).
-impl CollisionModel {
     /// True when every posture on the straight joint-space path from `from` to `to` keeps at
     /// least `clearance`: proved by bisection with the Lipschitz bound, false as soon as a
     /// sample is inside, or when 12 halvings have not decided it.
@@ -537,6 +502,41 @@ impl CollisionModel {
         }
         (self.contact(&q).distance >= target).then_some(q)
     }
+}
+
+/// Shortest distance between the segments `p1`-`q1` and `p2`-`q2` (closest points clamped
+/// to both segments).
+pub fn segment_distance(p1: DVec3, q1: DVec3, p2: DVec3, q2: DVec3) -> f64 {
+    const EPS: f64 = 1e-12;
+    let (d1, d2, r) = (q1 - p1, q2 - p2, p1 - p2);
+    let (a, e, f) = (d1.dot(d1), d2.dot(d2), d2.dot(r));
+    let (s, t) = if a <= EPS && e <= EPS {
+        (0.0, 0.0)
+    } else if a <= EPS {
+        (0.0, (f / e).clamp(0.0, 1.0))
+    } else {
+        let c = d1.dot(r);
+        if e <= EPS {
+            ((-c / a).clamp(0.0, 1.0), 0.0)
+        } else {
+            let b = d1.dot(d2);
+            let denom = a * e - b * b;
+            let s = if denom > EPS {
+                ((b * f - c * e) / denom).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let t = (b * s + f) / e;
+            if t < 0.0 {
+                ((-c / a).clamp(0.0, 1.0), 0.0)
+            } else if t > 1.0 {
+                (((b - c) / a).clamp(0.0, 1.0), 1.0)
+            } else {
+                (s, t)
+            }
+        }
+    };
+    ((p1 + d1 * s) - (p2 + d2 * t)).length()
 }
 
 #[cfg(test)]

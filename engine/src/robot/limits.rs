@@ -13,6 +13,7 @@
 use std::fmt;
 
 use super::RobotError;
+use super::collision::ARM_JOINTS;
 use super::nao::{Nao, UPPER_BODY, head_pitch_range, idx};
 use super::trajectory::NaoTrajectory;
 
@@ -187,9 +188,13 @@ impl LimitEnforcer {
             start: lead_in(nao, speed_fraction),
             previous: from,
             collision_floor: from.map_or(nao.collision.clearance, |p| {
-                nao.collision
-                    .clearance
-                    .min(nao.contact(&p).distance - FLOOR_SLACK)
+                let distance = nao.contact(&p).distance;
+                raised_floor(
+                    nao.collision.clearance,
+                    f64::NEG_INFINITY,
+                    distance,
+                    FLOOR_SLACK,
+                )
             }),
             frame: 0,
             report: LimitReport::default(),
@@ -210,6 +215,17 @@ impl LimitEnforcer {
     /// What the layer changed.
     pub fn into_report(self) -> LimitReport {
         self.report
+    }
+
+    /// Raises the collision floor after the key `out` (once at the clearance it stays there,
+    /// and no distance is needed).
+    fn raise_collision_floor(&mut self, out: &[f64; 14]) {
+        let clearance = self.nao.collision.clearance;
+        if self.collision_floor < clearance {
+            let distance = self.nao.contact(out).distance;
+            self.collision_floor =
+                raised_floor(clearance, self.collision_floor, distance, FLOOR_SLACK);
+        }
     }
 
     /// The safe posture for the next frame's raw angles.
@@ -302,10 +318,7 @@ impl LimitEnforcer {
             (self.collision_floor, &steps),
             &mut note,
         );
-        self.collision_floor = nao.collision.clearance.min(
-            self.collision_floor
-                .max(nao.contact(&out).distance - FLOOR_SLACK),
-        );
+        self.raise_collision_floor(&out);
         self.previous = Some(out);
         self.frame += 1;
         out
@@ -316,12 +329,10 @@ impl LimitEnforcer {
 /// between corrected keys stay clear.
 const COLLISION_MARGIN: f64 = 0.002;
 
-/// The arms' joints: the only ones a collision correction changes.
-const ARM_JOINTS: std::ops::Range<usize> = idx::LEFT_ARM..idx::RIGHT_ARM + 6;
-
-/// The posture nearest `posture` that keeps the clearance plus a margin (the gesture's
-/// direction kept by the least joint change); `posture` itself when it is clear or no such
-/// posture is found nearby (the path check after the velocity limit then holds the robot).
+/// The posture near `posture` that keeps the clearance plus a margin, the arms pointing as
+/// nearly as they can where they pointed ([`Nao::resolve_collision`]); `posture` itself when
+/// it is clear or no such posture is found nearby (the path check after the velocity limit
+/// then holds the robot).
 fn clear_of_collision(
     nao: &Nao,
     posture: [f64; 14],
@@ -340,11 +351,16 @@ fn clear_of_collision(
     clear
 }
 
-/// A posture whose arms hang beside the body, clear of it: where a first key is inside the
-/// clearance and no correction is found, its arms are replaced by these.
-const ARMS_AT_REST: [f64; 12] = [
-    1.57, 0.15, 0.0, -0.035, 0.0, 0.0, 1.57, -0.15, 0.0, 0.035, 0.0, 0.0,
-];
+/// The collision floor after a key at `distance` from the nearest body part: it only rises,
+/// `slack` below the distance reached, and never above `clearance`. From no key (`floor` minus
+/// infinity) it is the starting floor of a robot that may begin inside the clearance.
+fn raised_floor(clearance: f64, floor: f64, distance: f64, slack: f64) -> f64 {
+    clearance.min(floor.max(distance - slack))
+}
+
+/// The arms hanging beside the body, clear of it (values of [`ARM_JOINTS`]): where a first
+/// key is inside the clearance and no correction is found, its arms are replaced by these.
+const ARMS_AT_REST: [f64; 10] = [1.57, 0.15, 0.0, -0.035, 0.0, 1.57, -0.15, 0.0, 0.035, 0.0];
 
 /// How much closer than its starting distance a robot that starts inside the clearance may
 /// come on its way out (metres): room for the path bound to prove a move out.
@@ -371,10 +387,8 @@ fn keep_path_clear(
     let chosen = match previous {
         None if nao.contact(&next).distance < floor + KEY_MARGIN => {
             let mut rest = next;
-            for (k, j) in ARM_JOINTS.enumerate() {
-                if j != idx::LEFT_ARM + idx::HAND && j != idx::RIGHT_ARM + idx::HAND {
-                    rest[j] = ARMS_AT_REST[k];
-                }
+            for (&j, &value) in ARM_JOINTS.iter().zip(&ARMS_AT_REST) {
+                rest[j] = value;
             }
             rest
         }
@@ -511,8 +525,14 @@ fn check_keys(
     let times = trajectory.times();
     // The checker's clearance floor follows the safety layer's, with slack for rounding.
     let clearance = nao.collision.clearance - 1e-9;
+    let slack = FLOOR_SLACK + 1e-6;
     let mut floor = from.map_or(clearance, |p| {
-        clearance.min(nao.contact(&p).distance - FLOOR_SLACK - 1e-6)
+        raised_floor(
+            clearance,
+            f64::NEG_INFINITY,
+            nao.contact(&p).distance,
+            slack,
+        )
     });
     for (k, key) in trajectory.angles().iter().enumerate() {
         // The posture this key is reached from (none known: any posture over the lead-in).
@@ -549,7 +569,9 @@ fn check_keys(
         if let Some(v) = collision_violation(nao, before, key, k, floor) {
             found.push(v);
         }
-        floor = clearance.min(floor.max(nao.contact(key).distance - FLOOR_SLACK - 1e-6));
+        if floor < clearance {
+            floor = raised_floor(clearance, floor, nao.contact(key).distance, slack);
+        }
         let (lo, hi) = head_pitch_range(key[idx::HEAD_YAW]);
         let pitch = key[idx::HEAD_PITCH];
         if let Some(p) = before

@@ -2,7 +2,7 @@
 //! coupling table and the hands' open fraction.
 
 use super::RobotError;
-use super::collision::{CollisionModel, Contact};
+use super::collision::{CollisionModel, Contact, MAX_CLEARANCE};
 use super::model::{JointLimits, RobotModel};
 
 /// The project's NAO H25 V5/V6 URDF, embedded so the engine works with no files beside it.
@@ -128,16 +128,16 @@ impl Nao {
         })
     }
 
-    /// The same robot keeping `clearance` metres between body parts (at least 0, at most
-    /// 5 cm: more would forbid NAO's own rest posture).
-    pub fn with_clearance(mut self, clearance: f64) -> Result<Nao, RobotError> {
-        if !(clearance.is_finite() && (0.0..=0.05).contains(&clearance)) {
+    /// Keeps `clearance` metres between body parts from now on (at least 0, at most
+    /// [`MAX_CLEARANCE`]); a value out of range is refused and the clearance stays as it was.
+    pub fn set_clearance(&mut self, clearance: f64) -> Result<(), RobotError> {
+        if !(clearance.is_finite() && (0.0..=MAX_CLEARANCE).contains(&clearance)) {
             return Err(RobotError::Config(format!(
-                "clearance must be between 0 and 0.05 m, found {clearance}"
+                "clearance must be between 0 and {MAX_CLEARANCE} m, found {clearance}"
             )));
         }
         self.collision.clearance = clearance;
-        Ok(self)
+        Ok(())
     }
 
     /// The closest pair of body parts in an upper-body posture.

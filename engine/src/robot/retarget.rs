@@ -66,8 +66,13 @@ impl RetargetConfig {
                 self.closed_curl,
             );
         }
-        if !(self.clearance.is_finite() && (0.0..=0.05).contains(&self.clearance)) {
-            return bad("clearance", "in [0, 0.05] metres", self.clearance);
+        let most = super::collision::MAX_CLEARANCE;
+        if !(self.clearance.is_finite() && (0.0..=most).contains(&self.clearance)) {
+            return bad(
+                "clearance",
+                &format!("in [0, {most}] metres"),
+                self.clearance,
+            );
         }
         Ok(())
     }
@@ -325,7 +330,8 @@ impl Retargeter {
         config: RetargetConfig,
     ) -> Result<Retargeter, RobotError> {
         config.validate()?;
-        let nao = nao.with_clearance(config.clearance)?;
+        let mut nao = nao;
+        nao.set_clearance(config.clearance)?;
         let calibration = calibrate(skeleton, roles)?;
         Ok(Retargeter {
             nao,
