@@ -21,4 +21,5 @@ pub mod policy;
 pub mod reasoning;
 pub mod rng;
 pub mod robot;
+pub mod sandbox;
 pub mod speech;

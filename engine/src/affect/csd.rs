@@ -36,6 +36,9 @@ pub enum CsdError {
         /// What is missing or wrong.
         message: String,
     },
+    /// A file refused by its isolated trial read.
+    #[error(transparent)]
+    Trial(#[from] crate::sandbox::TrialError),
 }
 
 /// One video's frames of a stream.
@@ -65,8 +68,15 @@ fn h5err(file: &Path) -> impl Fn(hdf5::Error) -> CsdError + '_ {
     }
 }
 
-/// Reads a `.csd` stream.
+/// Reads a `.csd` stream, first in an isolated child ([`crate::sandbox`]), so a damaged file
+/// that crashes libhdf5 is an error, not a crash of this process.
 pub fn read_stream(path: &Path) -> Result<Stream, CsdError> {
+    crate::sandbox::trial_read(path, || read_stream_here(path).map(drop))?;
+    read_stream_here(path)
+}
+
+/// [`read_stream`] in this process.
+fn read_stream_here(path: &Path) -> Result<Stream, CsdError> {
     let err = h5err(path);
     let layout = |message: String| CsdError::Layout {
         file: path.display().to_string(),

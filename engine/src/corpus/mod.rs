@@ -56,6 +56,9 @@ pub enum CorpusError {
         /// The HDF5 library's message.
         message: String,
     },
+    /// A file refused by its isolated trial read.
+    #[error(transparent)]
+    Trial(#[from] crate::sandbox::TrialError),
 }
 
 impl CorpusError {

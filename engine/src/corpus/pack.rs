@@ -358,8 +358,15 @@ pub fn write_packed(path: &Path, corpus: &PackedCorpus) -> Result<(), CorpusErro
 }
 
 /// Reads a packed corpus, refusing files of another format, version or layout with the
-/// difference named.
+/// difference named. The file is first read in an isolated child ([`crate::sandbox`]), so a
+/// damaged file that crashes libhdf5 is an error, not a crash of this process.
 pub fn read_packed(path: &Path) -> Result<PackedCorpus, CorpusError> {
+    crate::sandbox::trial_read(path, || read_packed_here(path).map(drop))?;
+    read_packed_here(path)
+}
+
+/// [`read_packed`] in this process.
+fn read_packed_here(path: &Path) -> Result<PackedCorpus, CorpusError> {
     let err = h5(path);
     let file = hdf5::File::open(path).map_err(&err)?;
     let header = read_header(&file, path)?;

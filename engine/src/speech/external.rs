@@ -121,20 +121,8 @@ pub fn read_external_features(
         }
         "h5" | "hdf5" => {
             let name = dataset.unwrap_or("features");
-            let h5 = |e: hdf5::Error| data_error(path, e.to_string());
-            let file = hdf5::File::open(path).map_err(h5)?;
-            if !file.link_exists(name) {
-                return Err(data_error(path, format!("no dataset {name:?}")));
-            }
-            let ds = file.dataset(name).map_err(h5)?;
-            let shape = ds.shape();
-            let [rows, cols] = shape[..] else {
-                return Err(data_error(
-                    path,
-                    format!("dataset {name:?} has shape {shape:?}, expected frames x features"),
-                ));
-            };
-            (rows, cols, ds.read_raw::<f32>().map_err(h5)?)
+            crate::sandbox::trial_read(path, || read_hdf5_features(path, name).map(drop))?;
+            read_hdf5_features(path, name)?
         }
         other => {
             return Err(data_error(
@@ -164,6 +152,24 @@ pub fn read_external_features(
         dim: cols,
         data,
     })
+}
+
+/// The 2-D `f32` dataset `name` of an HDF5 file, as rows, columns and data.
+fn read_hdf5_features(path: &Path, name: &str) -> Result<(usize, usize, Vec<f32>), SpeechError> {
+    let h5 = |e: hdf5::Error| data_error(path, e.to_string());
+    let file = hdf5::File::open(path).map_err(h5)?;
+    if !file.link_exists(name) {
+        return Err(data_error(path, format!("no dataset {name:?}")));
+    }
+    let ds = file.dataset(name).map_err(h5)?;
+    let shape = ds.shape();
+    let [rows, cols] = shape[..] else {
+        return Err(data_error(
+            path,
+            format!("dataset {name:?} has shape {shape:?}, expected frames x features"),
+        ));
+    };
+    Ok((rows, cols, ds.read_raw::<f32>().map_err(h5)?))
 }
 
 impl ExternalFeatures {

@@ -48,4 +48,7 @@ pub enum SpeechError {
         /// What is wrong.
         message: String,
     },
+    /// A file refused by its isolated trial read.
+    #[error(transparent)]
+    Trial(#[from] crate::sandbox::TrialError),
 }
