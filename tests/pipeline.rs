@@ -366,3 +366,37 @@ fn the_bundle_writes_the_bytes_the_demo_and_the_studio_write_today() {
     let e = write_bundle(&blocked.join("inside"), &parts).expect_err("a file in the way");
     assert!(e.to_string().contains("inside"), "{e}");
 }
+
+#[test]
+fn a_model_of_other_speech_columns_is_refused_and_a_variant_replays_the_turn() {
+    let mut s = session();
+    s.set_learner_text("Could you show me that step again?");
+    let own = s.run().expect("run");
+    let device = engine::diffusion::default_device();
+    let mut other = engine::diffusion::RapidMotion::default_model(&device).unwrap();
+    other.meta.representation.audio[0].0 = "wav2vec".into();
+    let e = s
+        .set_model(other, "other.safetensors")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("other.safetensors"), "{e}");
+    assert!(e.contains("audio columns [wav2vec 40"), "{e}");
+    assert!(s.run().is_ok(), "the session keeps its own model");
+
+    // The same model and options replay the turn exactly; other scales give other motion.
+    let options = s.config().sample.clone();
+    let same = s.variant(None, &options).expect("variant");
+    assert_eq!(same.motion, own.motion);
+    let stronger = SampleOptions {
+        lambda_c: Some(3.0),
+        ..options
+    };
+    let b = s.variant(None, &stronger).expect("variant");
+    assert_eq!(
+        b.motion.len(),
+        own.motion.len(),
+        "the same speech, so as many frames"
+    );
+    assert_ne!(b.motion, own.motion);
+    assert!(check_trajectory(s.nao(), &b.retargeted.trajectory, 1.0).is_empty());
+}

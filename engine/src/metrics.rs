@@ -6,6 +6,7 @@
 
 pub mod frechet;
 pub mod realism;
+pub mod recogniser_file;
 pub mod separation;
 
 use crate::motion::{Clip, RoleMap, clip_positions, forward_kinematics};
@@ -313,7 +314,8 @@ pub fn dynamics_features(rows: &[f32], dim: usize) -> Vec<f64> {
 /// A teaching-act recogniser on window features: standardised inputs and multinomial
 /// logistic regression with an L2 penalty. It tells whether generated motion shows the act
 /// that was asked for.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ActRecogniser {
     mean: Vec<f64>,
     std: Vec<f64>,
@@ -367,6 +369,49 @@ impl ActRecogniser {
             }
         }
         ActRecogniser { mean, std, weights }
+    }
+
+    /// What is wrong with the recogniser's shape for `features` inputs and `classes` classes
+    /// (a file read from disk may hold anything), or None.
+    pub fn shape_problem(&self, features: usize, classes: usize) -> Option<String> {
+        if self.mean.len() != features || self.std.len() != features {
+            return Some(format!(
+                "{} means and {} deviations, expected {features}",
+                self.mean.len(),
+                self.std.len()
+            ));
+        }
+        if self.weights.len() != classes {
+            return Some(format!(
+                "{} classes, expected {classes}",
+                self.weights.len()
+            ));
+        }
+        if let Some(row) = self.weights.iter().position(|w| w.len() != features + 1) {
+            return Some(format!(
+                "class {row} has {} weights, expected {}",
+                self.weights[row].len(),
+                features + 1
+            ));
+        }
+        let finite = |v: &f64| v.is_finite();
+        if !(self.mean.iter().all(finite)
+            && self.std.iter().all(|v| v.is_finite() && *v > 0.0)
+            && self.weights.iter().flatten().all(finite))
+        {
+            return Some("non-finite weights or non-positive deviations".into());
+        }
+        None
+    }
+
+    /// The class probabilities of a feature vector.
+    pub fn probabilities(&self, features: &[f64]) -> Vec<f64> {
+        let x: Vec<f64> = features
+            .iter()
+            .zip(self.mean.iter().zip(&self.std))
+            .map(|(v, (m, s))| (v - m) / s)
+            .collect();
+        softmax_scores(&self.weights, &x)
     }
 
     /// The most likely class of a feature vector.

@@ -31,6 +31,21 @@ pub enum EvalCommand {
     /// The conditioning ablation: none, film, additive, additive without the frame schedule,
     /// additive without the act head; writes REPORT_DIR/report.md with tables and heatmaps.
     Ablation(AblationArgs),
+    /// Fit the act recogniser of `motion eval` on a packed corpus's training clips and save it
+    /// (JSON), with its accuracy on the dev clips; the studio's A/B view judges motion with it.
+    Recogniser {
+        /// The packed HDF5 corpus.
+        data: PathBuf,
+        /// The recogniser file to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// Training windows (as many dev windows measure it).
+        #[arg(long, default_value_t = 800)]
+        windows: usize,
+        /// Seed of the window draws.
+        #[arg(long, default_value_t = 7)]
+        seed: u64,
+    },
 }
 
 /// The BVH files named, folders expanded (sorted).
@@ -236,7 +251,43 @@ pub fn run(command: EvalCommand) -> Result<()> {
     match command {
         EvalCommand::Stats { inputs } => stats(&inputs),
         EvalCommand::Ablation(args) => ablation(&args),
+        EvalCommand::Recogniser {
+            data,
+            out,
+            windows,
+            seed,
+        } => recogniser(&data, &out, windows, seed),
     }
+}
+
+/// `rgvlmd eval recogniser`: fits and writes the act recogniser of a corpus, windows as long
+/// as the default training config's.
+fn recogniser(data: &Path, out: &Path, windows: usize, seed: u64) -> Result<()> {
+    let corpus = read_packed(data)?;
+    let config = TrainConfig::default();
+    let name = data.file_name().map_or_else(
+        || data.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    );
+    let saved = engine::experiments::eval::fit_recogniser(
+        &corpus,
+        &name,
+        (config.length, config.seed_frames),
+        windows,
+        config.hold_out_every,
+        seed,
+    )?;
+    engine::io::write_atomic(out, saved.to_json().as_bytes())
+        .with_context(|| format!("cannot write {}", out.display()))?;
+    println!(
+        "act recogniser: {} windows of {} frames from {}; dev accuracy {:.1}%; wrote {}",
+        saved.windows,
+        saved.window,
+        saved.corpus,
+        saved.held_out_accuracy * 100.0,
+        out.display()
+    );
+    Ok(())
 }
 
 /// `rgvlmd eval stats`: one line of motion statistics per BVH file.

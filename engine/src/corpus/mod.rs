@@ -17,8 +17,9 @@ pub use beat::{BeatClip, BeatReport, ClipName, read_beat};
 pub use labels::{ActLabels, ActPatterns};
 pub use listening::{ListeningConfig, ListeningStyles, synthesize_listening_corpus};
 pub use pack::{
-    PackedClip, PackedCorpus, Representation, SpeechRows, Window, WindowSampler, decode_gesture,
-    decode_gesture_after, gesture_joint_indices, pack_corpus, read_packed, speech_rows,
+    PackedClip, PackedCorpus, Representation, SpeechLayout, SpeechRows, Window, WindowSampler,
+    decode_gesture, decode_gesture_after, gesture_joint_indices, pack_corpus, pipeline_difference,
+    read_packed, speech_layout, speech_rows,
 };
 pub use split::Split;
 pub use synth::{GestureStyles, SynthConfig, SynthSummary, synthesize_corpus};

@@ -133,6 +133,70 @@ pub fn speech_rows(
     })
 }
 
+/// The speech columns [`speech_rows`] makes with `vectors`, by block: the audio and the text
+/// layout a packed corpus records and a model must have been trained on to be conditioned by
+/// this pipeline.
+pub fn speech_layout(vectors: &WordVectors) -> SpeechLayout {
+    let params = FeatureParams::default();
+    SpeechLayout {
+        audio: vec![
+            ("mfcc".into(), params.mfcc),
+            ("log_mel".into(), params.mels),
+            ("prosody".into(), 4),
+            ("onset".into(), 1),
+        ],
+        text: vec![("word_vector".into(), vectors.dim), ("no_word".into(), 1)],
+    }
+}
+
+/// Columns of the speech conditions, by block (name, width).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpeechLayout {
+    /// Audio blocks.
+    pub audio: Vec<(String, usize)>,
+    /// Text blocks.
+    pub text: Vec<(String, usize)>,
+}
+
+/// Why motion of representation `r` cannot be generated from this pipeline's speech (made with
+/// `vectors`) and acts: the first difference in words, or None when it can.
+pub fn pipeline_difference(r: &Representation, vectors: &WordVectors) -> Option<String> {
+    let layout = speech_layout(vectors);
+    let blocks = |b: &[(String, usize)]| {
+        b.iter()
+            .map(|(n, w)| format!("{n} {w}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let acts: Vec<String> = TeachingAct::ALL
+        .iter()
+        .map(|a| a.name().to_string())
+        .collect();
+    if r.audio != layout.audio {
+        Some(format!(
+            "it reads audio columns [{}], this pipeline makes [{}]",
+            blocks(&r.audio),
+            blocks(&layout.audio)
+        ))
+    } else if r.text != layout.text {
+        Some(format!(
+            "it reads text columns [{}], this pipeline makes [{}]",
+            blocks(&r.text),
+            blocks(&layout.text)
+        ))
+    } else if r.acts != acts {
+        Some(format!(
+            "its acts are [{}], this pipeline's are [{}]",
+            r.acts.join(", "),
+            acts.join(", ")
+        ))
+    } else if !(10.0..=240.0).contains(&r.fps) {
+        Some(format!("its frame rate {} is outside 10 to 240 fps", r.fps))
+    } else {
+        None
+    }
+}
+
 /// Skeleton header of a clip (BVH with zero frames).
 fn skeleton_header(clip: &Clip) -> String {
     let one = Clip::rest(clip.skeleton().clone(), clip.frame_time(), 1)
@@ -159,10 +223,6 @@ pub fn pack_corpus(
     speakers: Option<&[u32]>,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<(BeatReport, PackedCorpus), CorpusError> {
-    let params = FeatureParams {
-        fps,
-        ..FeatureParams::default()
-    };
     let mut skeleton_bvh = None;
     let split_table = read_split_table(dir)?;
     let (clips, report) = visit_beat(dir, speakers, fps, patterns, progress, |c, notes| {
@@ -209,18 +269,14 @@ pub fn pack_corpus(
             format!("no clip could be packed\n{report}"),
         ));
     }
+    let layout = speech_layout(vectors);
     let representation = Representation {
         fps,
         joints: GESTURE_JOINTS.iter().map(|s| s.to_string()).collect(),
         rotation: "6d: the first two columns of each joint's local rotation matrix".into(),
         root: "root position minus its first-frame value, file units".into(),
-        audio: vec![
-            ("mfcc".into(), params.mfcc),
-            ("log_mel".into(), params.mels),
-            ("prosody".into(), 4),
-            ("onset".into(), 1),
-        ],
-        text: vec![("word_vector".into(), vectors.dim), ("no_word".into(), 1)],
+        audio: layout.audio,
+        text: layout.text,
         acts: TeachingAct::ALL
             .iter()
             .map(|a| a.name().to_string())

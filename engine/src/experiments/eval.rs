@@ -12,6 +12,7 @@ use crate::diffusion::RapidMotion;
 use crate::diffusion::{Conditions, SampleOptions};
 use crate::metrics::frechet::LinearEncoder;
 use crate::metrics::realism::{frame_speeds, motion_beats};
+use crate::metrics::recogniser_file::{RECOGNISER_FORMAT, RECOGNISER_VERSION, SavedRecogniser};
 use crate::metrics::{
     ActRecogniser, dynamics_features, gesture_trajectories, motion_stats, window_features,
 };
@@ -302,6 +303,52 @@ fn learn_reference(
         steps,
         encoder: LinearEncoder::fit(&windows, FGD_LATENT.min(windows.len() - 1)),
     }
+}
+
+/// Fits the act recogniser [`evaluate`] uses on a corpus's training clips, as a file that
+/// tools without the corpus can load: `windows` training windows of `length` frames (after a
+/// `seed_frames` prefix, as a model generates them), the eight acts in turn, and its accuracy
+/// on as many dev windows (a corpus without a split table holds every `hold_out_every`-th
+/// clip out instead). `corpus_name` says in the file what it learnt from.
+pub fn fit_recogniser(
+    corpus: &PackedCorpus,
+    corpus_name: &str,
+    (length, seed_frames): (usize, usize),
+    windows: usize,
+    hold_out_every: usize,
+    seed: u64,
+) -> Result<SavedRecogniser, DiffusionError> {
+    let (train, dev) = evaluation_split(corpus, hold_out_every, Split::Dev)?;
+    let dim = corpus.representation.gesture_dim();
+    let draw = |part: &PackedCorpus, rng_seed: u64| -> Result<_, DiffusionError> {
+        let sampler = WindowSampler::new(part, length, seed_frames, rng_seed)?;
+        let mut rng = Rng::new(rng_seed);
+        let (mut features, mut labels) = (Vec::new(), Vec::new());
+        for i in 0..windows.max(ACTS) {
+            let w = sampler.draw_with_act(&mut rng, i % ACTS, 400);
+            features.push(window_features(w.generated_gesture(dim), dim));
+            labels.push(w.main_act());
+        }
+        Ok((features, labels))
+    };
+    let (features, labels) = draw(&train, seed)?;
+    let recogniser = ActRecogniser::fit(&features, &labels, ACTS);
+    let (dev_features, dev_labels) = draw(&dev, seed ^ 0xDE7)?;
+    Ok(SavedRecogniser {
+        format: RECOGNISER_FORMAT.into(),
+        version: RECOGNISER_VERSION,
+        corpus: format!(
+            "{corpus_name}: {} training clips, accuracy on {} dev clips",
+            train.clips.len(),
+            dev.clips.len()
+        ),
+        joints: corpus.representation.joints.clone(),
+        fps: corpus.representation.fps,
+        window: length,
+        windows: features.len(),
+        held_out_accuracy: recogniser.accuracy(&dev_features, &dev_labels),
+        recogniser,
+    })
 }
 
 /// Latent width of the FGD encoder.

@@ -320,6 +320,17 @@ struct Partial {
     retargeted: Option<Retargeted>,
 }
 
+/// Motion of another model or other settings for the same turn ([`Session::variant`]).
+#[derive(Debug, Clone)]
+pub struct Variant {
+    /// Generated gesture rows (normalised).
+    pub motion: Vec<f32>,
+    /// The motion as a clip on the model's skeleton.
+    pub clip: Clip,
+    /// The clip on NAO within its limits.
+    pub retargeted: Retargeted,
+}
+
 /// A tutoring session: the models, the learner's current sentence, overrides and caches.
 pub struct Session {
     config: SessionConfig,
@@ -527,6 +538,80 @@ impl Session {
         let _ = self.nao.set_clearance(self.config.retarget.clearance);
         self.retargeter = None;
         self.invalidate(Stage::Retarget);
+    }
+
+    /// Generates with `model` from now on (`name` for messages). A model whose speech or act
+    /// columns are not the ones this pipeline makes is refused with the first difference, and
+    /// the session keeps its model.
+    pub fn set_model(&mut self, model: RapidMotion, name: &str) -> Result<(), PipelineError> {
+        if let Some(difference) = crate::corpus::pipeline_difference(
+            &model.meta.representation,
+            self.text_affect.vectors(),
+        ) {
+            return Err(failed(Stage::Motion)(DiffusionError::Mismatch {
+                file: name.to_string(),
+                message: difference,
+            }));
+        }
+        let same_skeleton = model.meta.skeleton_bvh == self.model.meta.skeleton_bvh;
+        let same_fps = model.meta.representation.fps == self.model.meta.representation.fps;
+        self.model = model;
+        if !same_skeleton {
+            self.retargeter = None;
+        }
+        if !same_fps {
+            self.feature_cache.clear();
+            self.invalidate(Stage::Features);
+        }
+        self.invalidate(Stage::Motion);
+        Ok(())
+    }
+
+    /// The motion `model` makes with `options` for the turn of the last run (its plan, speech
+    /// and the options' noise seed), retargeted through this session's safety layer; the
+    /// session's own results stay as they are. For comparing models or settings on equal
+    /// input. Fails with [`StageError::MissingInput`] before a run.
+    pub fn variant(
+        &mut self,
+        model: Option<&RapidMotion>,
+        options: &SampleOptions,
+    ) -> Result<Variant, PipelineError> {
+        let model = model.unwrap_or(&self.model);
+        let plan = self
+            .partial
+            .plan
+            .as_ref()
+            .ok_or_else(missing(Stage::Motion))?;
+        let utterance = self
+            .partial
+            .utterance
+            .as_ref()
+            .ok_or_else(missing(Stage::Motion))?;
+        let fps = model.meta.representation.fps;
+        let conditions = match &self.partial.conditions {
+            Some(c) if fps == self.model.meta.representation.fps => c.clone(),
+            _ => Conditions::from_plan(plan, utterance, self.text_affect.vectors(), fps)
+                .map_err(failed(Stage::Features))?,
+        };
+        let motion = model
+            .generate(&conditions, None, options)
+            .map_err(failed(Stage::Motion))?;
+        let clip = model.to_clip(&motion).map_err(failed(Stage::Motion))?;
+        let mut own = None;
+        let slot = if model.meta.skeleton_bvh == self.model.meta.skeleton_bvh {
+            &mut self.retargeter
+        } else {
+            &mut own
+        };
+        let retargeter = retargeter_for(slot, &self.nao, &self.config.retarget, &clip)?;
+        let retargeted = retargeter
+            .retarget(&clip)
+            .map_err(failed(Stage::Retarget))?;
+        Ok(Variant {
+            motion,
+            clip,
+            retargeted,
+        })
     }
 
     /// Sets the reasoner's seed (a new wording of the same act).
