@@ -278,3 +278,24 @@ fn a_model_file_whose_header_lies_is_refused_with_the_reason() {
     let err = load(huge);
     assert!(err.contains("lying.safetensors"), "{err}");
 }
+
+#[test]
+fn the_shipped_models_are_the_default_models_corpus_with_the_conditioning_their_names_say() {
+    use engine::diffusion::{Conditioning, RapidMotion, SHIPPED_MODELS, default_device};
+    let device = default_device();
+    let default = RapidMotion::default_model(&device).unwrap();
+    let modes: Vec<Conditioning> = SHIPPED_MODELS
+        .iter()
+        .map(|(name, bytes)| {
+            let m = RapidMotion::from_bytes(bytes.to_vec(), name, &device).unwrap();
+            assert_eq!(m.meta.representation, default.meta.representation, "{name}");
+            assert_eq!(
+                m.meta.gesture_mean, default.meta.gesture_mean,
+                "{name}: trained on the default model's corpus"
+            );
+            assert_eq!(m.meta.training.seed, default.meta.training.seed, "{name}");
+            m.meta.config.network.conditioning
+        })
+        .collect();
+    assert_eq!(modes, [Conditioning::Additive, Conditioning::Film]);
+}

@@ -9,13 +9,15 @@
 //! - `skeleton/joints` (points), `skeleton/bones` (line strips)
 //! - `nao/joints/<JointName>` (radians), `nao/links/<link name>` (transforms, NAO frame)
 //! - `nao/limits` (one text entry per adjustment)
+//!
+//! A studio session ([`log_studio_session`]) holds an A/B pair and a valence/arousal trace.
 
 use std::path::Path;
 
 use anyhow::{Context, Result};
 use engine::motion::forward_kinematics;
 use engine::pipeline::Outcome;
-use engine::policy::TeachingAct;
+use engine::policy::{AffectSample, Decision, TeachingAct};
 use engine::robot::{Nao, UPPER_BODY};
 
 /// The timeline everything is logged on.
@@ -25,29 +27,10 @@ pub const TIMELINE: &str = "time";
 /// file beside it, renamed once complete); with `connect`, it streams to a viewer at the
 /// default address.
 pub fn log_outcome(outcome: &Outcome, nao: &Nao, path: Option<&Path>, connect: bool) -> Result<()> {
-    let builder = rerun::RecordingStreamBuilder::new("rgvlmd");
     match (path, connect) {
-        (Some(p), _) => {
-            let name = p
-                .file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_else(|| "recording.rrd".into());
-            let partial = p.with_file_name(format!(".{name}.{}.partial", std::process::id()));
-            let written = (|| -> Result<()> {
-                let rec = builder.save(&partial)?;
-                log_to(&rec, outcome, nao)?;
-                rec.flush_blocking()?;
-                drop(rec);
-                std::fs::rename(&partial, p)?;
-                Ok(())
-            })();
-            if written.is_err() {
-                let _ = std::fs::remove_file(&partial);
-            }
-            written.with_context(|| format!("cannot write the rerun recording {}", p.display()))
-        }
+        (Some(p), _) => save(p, |rec| log_to(rec, outcome, nao)),
         (None, true) => {
-            let rec = builder
+            let rec = rerun::RecordingStreamBuilder::new("rgvlmd")
                 .connect_grpc()
                 .context("cannot connect to a rerun viewer (start one with `rerun`)")?;
             log_to(&rec, outcome, nao).context("cannot log to the rerun viewer")?;
@@ -57,6 +40,91 @@ pub fn log_outcome(outcome: &Outcome, nao: &Nao, path: Option<&Path>, connect: b
         }
         (None, false) => anyhow::bail!("no rerun destination given"),
     }
+}
+
+/// Writes a recording made by `log` to `path` atomically (a temporary file beside it, renamed
+/// once complete).
+fn save(
+    path: &Path,
+    log: impl FnOnce(&rerun::RecordingStream) -> rerun::RecordingStreamResult<()>,
+) -> Result<()> {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "recording.rrd".into());
+    let partial = path.with_file_name(format!(".{name}.{}.partial", std::process::id()));
+    let written = (|| -> Result<()> {
+        let rec = rerun::RecordingStreamBuilder::new("rgvlmd").save(&partial)?;
+        log(&rec)?;
+        rec.flush_blocking()?;
+        drop(rec);
+        std::fs::rename(&partial, path)?;
+        Ok(())
+    })();
+    if written.is_err() {
+        let _ = std::fs::remove_file(&partial);
+    }
+    written.with_context(|| format!("cannot write the rerun recording {}", path.display()))
+}
+
+/// One side of an A/B comparison, as the recording holds it.
+pub struct RecordedSide<'a> {
+    /// "A" or "B".
+    pub name: &'a str,
+    /// What it was generated with, what the recogniser saw and what the safety layer did.
+    pub summary: String,
+    /// Its NAO trajectory.
+    pub trajectory: &'a engine::robot::NaoTrajectory,
+}
+
+/// Writes a studio session to `path`: each side of an A/B pair under `ab/A` and `ab/B`
+/// (`summary` text, `nao/<Joint>` angles on the `time` timeline), and a valence/arousal trace
+/// under `trace/` (`valence`, `arousal`, `valence_smoothed`, `arousal_smoothed`,
+/// `act_index`, and `act` text with the rule) on the `sentence` timeline.
+pub fn log_studio_session(
+    path: &Path,
+    sides: &[RecordedSide<'_>],
+    trace: Option<(&[AffectSample], &[Decision])>,
+) -> Result<()> {
+    save(path, |rec| {
+        for side in sides {
+            rec.set_duration_secs(TIMELINE, 0.0);
+            rec.log(
+                format!("ab/{}/summary", side.name),
+                &rerun::TextLog::new(side.summary.clone()),
+            )?;
+            for (angles, t) in side.trajectory.angles().iter().zip(side.trajectory.times()) {
+                rec.set_duration_secs(TIMELINE, *t);
+                for (joint, angle) in UPPER_BODY.iter().zip(angles) {
+                    rec.log(
+                        format!("ab/{}/nao/{joint}", side.name),
+                        &rerun::Scalars::new([*angle]),
+                    )?;
+                }
+            }
+        }
+        if let Some((samples, decisions)) = trace {
+            for (i, (s, d)) in samples.iter().zip(decisions).enumerate() {
+                rec.set_time_sequence("sentence", i as i64);
+                rec.log("trace/valence", &rerun::Scalars::new([s.valence]))?;
+                rec.log("trace/arousal", &rerun::Scalars::new([s.arousal]))?;
+                rec.log(
+                    "trace/valence_smoothed",
+                    &rerun::Scalars::new([d.state.valence]),
+                )?;
+                rec.log(
+                    "trace/arousal_smoothed",
+                    &rerun::Scalars::new([d.state.arousal]),
+                )?;
+                rec.log("trace/act_index", &rerun::Scalars::new([act_index(d.act)]))?;
+                rec.log(
+                    "trace/act",
+                    &rerun::TextLog::new(format!("{}: {}; {}", d.act.name(), d.rule, d.reason)),
+                )?;
+            }
+        }
+        Ok(())
+    })
 }
 
 /// An act as a plottable number (its index).

@@ -84,6 +84,21 @@ fn synthesise_train_and_evaluate() {
     let image = image::open(&plot).unwrap();
     assert_eq!((image.width(), image.height()), (900, 300));
 
+    // The test fold's predictions as a trace that the policy (and the studio) read.
+    let trace = dir.path().join("predictions.csv");
+    let t = trace.to_str().unwrap();
+    let (ok, _, err) = rgvlmd(&["affect", "eval", m, "--mosei", d, "--predictions", t]);
+    assert!(ok, "{err}");
+    let (ok, decided, err) = rgvlmd(&["policy", "run", t]);
+    assert!(ok, "{err}");
+    let rows = std::fs::read_to_string(&trace).unwrap().lines().count() - 1;
+    assert!(rows > 100, "{rows} test segments");
+    assert_eq!(
+        decided.lines().count() - 1,
+        rows,
+        "one decision per segment"
+    );
+
     let (ok, _, err) = rgvlmd(&[
         "affect",
         "train",

@@ -3,30 +3,10 @@
 //! and clear errors for bad learner input.
 
 mod common;
-use common::{espeak_available, rgvlmd};
-use std::path::{Path, PathBuf};
+use common::{espeak_available, rerun_python, rgvlmd};
+use std::path::Path;
 
 /// The Python with rerun-sdk (scripts/setup.sh installs it); under CI it must be there.
-fn rerun_python() -> Option<PathBuf> {
-    let python = std::env::var_os("RGVLMD_PYTHON")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from("python3"));
-    let works = std::process::Command::new(&python)
-        .args(["-c", "import rerun"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if works {
-        return Some(python);
-    }
-    assert!(
-        std::env::var_os("CI").is_none(),
-        "{} cannot import rerun under CI (scripts/setup.sh installs rerun-sdk)",
-        python.display()
-    );
-    eprintln!("rerun-sdk not installed: the recording is not read back");
-    None
-}
-
 fn check_outputs(dir: &Path) {
     for name in [
         "plan.json",

@@ -311,6 +311,13 @@ impl Policy {
     }
 }
 
+/// The decision for every sentence of a V/A sequence, from no history: what `rgvlmd policy
+/// run` prints and the studio's trace view plots.
+pub fn decide_all(thresholds: &Thresholds, samples: &[AffectSample]) -> Vec<Decision> {
+    let mut policy = Policy::new(thresholds.clone());
+    samples.iter().map(|s| policy.step(*s)).collect()
+}
+
 /// The prioritised rules on a smoothed state.
 pub fn decide(t: &Thresholds, s: &AffectState) -> Decision {
     let values = format!(

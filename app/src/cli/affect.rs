@@ -61,6 +61,11 @@ pub enum AffectCommand {
         /// Where to write the plot of true vs predicted valence for one test video.
         #[arg(long)]
         plot: Option<PathBuf>,
+        /// Where to write the test fold's predictions as a valence/arousal trace (CSV: segment,
+        /// valence, arousal, confidence, disagreement, clamped to the policy's ranges), which
+        /// `rgvlmd policy run` and the studio's trace view read.
+        #[arg(long)]
+        predictions: Option<PathBuf>,
     },
 }
 
@@ -125,12 +130,13 @@ pub fn run(command: AffectCommand) -> Result<()> {
             folds,
             plot,
             arousal_mapping,
+            predictions,
         } => eval(
             &model,
             &mosei,
             folds.as_deref(),
             arousal_mapping.as_deref(),
-            plot.as_deref(),
+            (plot.as_deref(), predictions.as_deref()),
         ),
     }
 }
@@ -199,7 +205,7 @@ fn eval(
     mosei: &Path,
     folds: Option<&Path>,
     arousal_mapping: Option<&Path>,
-    plot: Option<&Path>,
+    (plot, predictions): (Option<&Path>, Option<&Path>),
 ) -> Result<()> {
     let estimator = Estimator::load(model)?;
     let (all, folds, [_, _, test]) = load(mosei, folds, arousal_mapping)?;
@@ -222,6 +228,31 @@ fn eval(
     if let Some(plot) = plot {
         write_plot(&estimator, &all, &folds.test, plot)?;
     }
+    if let Some(path) = predictions {
+        write_predictions(&estimates, path)?;
+    }
+    Ok(())
+}
+
+/// The estimates as a trace CSV, one segment a row in test-fold order.
+fn write_predictions(estimates: &[Estimate], path: &Path) -> Result<()> {
+    let mut text = String::from("segment,valence,arousal,confidence,disagreement\n");
+    for (i, e) in estimates.iter().enumerate() {
+        text.push_str(&format!(
+            "{i},{:.4},{:.4},{:.4},{:.4}\n",
+            e.valence.clamp(-1.0, 1.0),
+            e.arousal.clamp(0.0, 1.0),
+            e.confidence.clamp(0.0, 1.0),
+            e.disagreement.clamp(0.0, 2.0)
+        ));
+    }
+    engine::io::write_atomic(path, text.as_bytes())
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    println!(
+        "wrote {} predictions to {}",
+        estimates.len(),
+        path.display()
+    );
     Ok(())
 }
 

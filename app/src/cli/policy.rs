@@ -4,7 +4,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use clap::Subcommand;
-use engine::policy::{Policy, Thresholds};
+use engine::policy::Thresholds;
 
 /// `rgvlmd policy ...` commands.
 #[derive(Debug, Subcommand)]
@@ -39,13 +39,12 @@ fn run_policy(file: &Path, thresholds: Option<&Path>) -> Result<()> {
         }
         None => Thresholds::default(),
     };
-    let mut policy = Policy::new(thresholds);
+    let decisions = engine::policy::decide_all(&thresholds, &samples);
     println!(
         "{:>4} {:>7} {:>7} {:>7} {:>7}  {:<10} reason",
         "#", "valence", "arousal", "v_s", "a_s", "act"
     );
-    for (i, sample) in samples.iter().enumerate() {
-        let d = policy.step(*sample);
+    for (i, (sample, d)) in samples.iter().zip(&decisions).enumerate() {
         println!(
             "{i:>4} {:>7.3} {:>7.3} {:>7.3} {:>7.3}  {:<10} {}: {}",
             sample.valence,

@@ -12,6 +12,13 @@ pub struct StudioArgs {
     /// A robot URDF to use instead of the embedded NAO.
     #[arg(long)]
     pub urdf: Option<PathBuf>,
+    /// A RAPID-Motion model file to generate with (added to the model menu beside the shipped
+    /// ones; `rgvlmd motion train` writes them).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// A valence/arousal trace (the CSV `rgvlmd policy run` reads) to tune the thresholds on.
+    #[arg(long)]
+    pub trace: Option<PathBuf>,
     /// Measure the frame rate for this many seconds (half idle, half while retargeting
     /// runs in the background), print it and close.
     #[arg(long)]
@@ -20,5 +27,24 @@ pub struct StudioArgs {
 
 /// Runs `rgvlmd studio`.
 pub fn run(args: StudioArgs) -> Result<()> {
-    crate::studio::run(args.file.as_deref(), args.urdf.as_deref(), args.measure)
+    // A model or trace that cannot be used is an error here, before a window opens.
+    let model = args
+        .model
+        .as_deref()
+        .map(crate::studio::models::ModelEntry::open)
+        .transpose()
+        .map_err(anyhow::Error::msg)?;
+    let trace = args
+        .trace
+        .as_deref()
+        .map(crate::studio::trace::Trace::open)
+        .transpose()
+        .map_err(anyhow::Error::msg)?;
+    crate::studio::run(crate::studio::Launch {
+        file: args.file,
+        urdf: args.urdf,
+        model,
+        trace,
+        measure: args.measure,
+    })
 }

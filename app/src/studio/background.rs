@@ -156,8 +156,12 @@ impl State {
                         request,
                         result,
                         retargetings,
+                        session_model,
                     } = *run;
                     self.retargetings += retargetings;
+                    if let Some(index) = session_model {
+                        self.session_model = index;
+                    }
                     self.session = SessionPlace::Home(session);
                     self.receive_generation(finished.request, finished.freshness, request, result);
                 }
@@ -228,6 +232,11 @@ impl State {
                 }
                 self.loaded = Some(loaded);
                 self.time = self.time.min(duration);
+                if self.comparison.is_some() != generated.comparison.is_some() {
+                    // The views change from skeleton and NAO to A and B (or back): frame anew.
+                    self.cameras = None;
+                }
+                self.comparison = generated.comparison.clone();
                 self.generated = Some(generated);
                 self.shown_settings = Some(asked.settings);
                 self.last_regeneration = Some(asked.requested.elapsed());
@@ -256,6 +265,7 @@ impl State {
             Ok(mut session) => {
                 session.set_nao(robot.nao);
                 self.session = SessionPlace::Home(Box::new(session));
+                self.session_model = 0;
                 "the generation stopped without a result".into()
             }
             Err(e) => format!("the generation stopped without a result, and {NO_SESSION}: {e}"),
@@ -276,11 +286,21 @@ impl State {
         let affect = settings
             .use_sliders
             .then(|| AffectSample::new(self.affect.0, self.affect.1));
+        let entry = self.model_entry().clone();
+        let model = (self.model != self.session_model).then(|| (self.model, entry.clone()));
+        let compare = self.compare.as_ref().map(|c| {
+            let b = &self.models[c.model.min(self.models.len() - 1)];
+            let own = b.same_model(&entry);
+            ((!own).then(|| b.clone()), b.name.clone(), c.sample.clone())
+        });
         let request = GenerationRequest {
             settings,
             thresholds: self.thresholds.clone(),
             affect,
             requested,
+            model,
+            model_name: entry.name,
+            compare,
         };
         self.worker.submit(Lane::Generation, "generating", move || {
             jobs::generate(session, request)

@@ -29,6 +29,20 @@ pub fn export_ui(state: &mut State, renderer: Option<&mut Renderer>, ui: &mut eg
             }
         }
     });
+    if ui
+        .button("Save session (.rrd)")
+        .on_hover_text("the A/B pair and the trace as a rerun recording, in the export folder")
+        .clicked()
+    {
+        let path = PathBuf::from(state.export_dir.trim()).join("session.rrd");
+        let saved = std::fs::create_dir_all(PathBuf::from(state.export_dir.trim()))
+            .map_err(|e| e.to_string())
+            .and_then(|()| state.record_session(&path));
+        state.export_status = Some(match saved {
+            Ok(()) => format!("recorded {}", path.display()),
+            Err(e) => format!("not recorded: {e}"),
+        });
+    }
     if let Some(status) = &state.export_status {
         ui.small(status);
     }

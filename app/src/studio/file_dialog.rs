@@ -26,7 +26,8 @@ impl FileDialog {
         dialog
     }
 
-    /// Reads the folder: sub-folders first, then `.bvh` files, each sorted by name.
+    /// Reads the folder: sub-folders first, then the files the studio opens (`.bvh` clips,
+    /// `.safetensors` models, `.csv` traces), each sorted by name.
     fn refresh(&mut self) {
         self.entries.clear();
         self.error = None;
@@ -35,9 +36,11 @@ impl FileDialog {
                 for entry in read.flatten() {
                     let path = entry.path();
                     let is_dir = path.is_dir();
-                    let is_bvh = path
-                        .extension()
-                        .is_some_and(|e| e.eq_ignore_ascii_case("bvh"));
+                    let is_bvh = path.extension().is_some_and(|e| {
+                        ["bvh", "safetensors", "csv"]
+                            .iter()
+                            .any(|k| e.eq_ignore_ascii_case(k))
+                    });
                     let name = entry.file_name().to_string_lossy().into_owned();
                     if (is_dir || is_bvh) && !name.starts_with('.') {
                         self.entries.push((name, path, is_dir));
@@ -87,7 +90,7 @@ impl FileDialog {
                             }
                         }
                         if self.entries.is_empty() {
-                            ui.label("no folders or .bvh files here");
+                            ui.label("no folders, .bvh, .safetensors or .csv files here");
                         }
                     });
                 match go {

@@ -10,6 +10,7 @@ use super::widgets::released;
 /// Draws the generation controls.
 pub fn generation_ui(state: &mut State, ui: &mut egui::Ui) {
     ui.heading("Gesture generation");
+    model_ui(state, ui);
     let mut changed = sentence_and_act_ui(state, ui);
     changed |= sampling_ui(state, ui);
     if let Some(generated) = state.generated.clone() {
@@ -75,27 +76,57 @@ fn sentence_and_act_ui(state: &mut State, ui: &mut egui::Ui) -> bool {
     changed
 }
 
-/// The sampling knobs; returns whether one was released.
+/// The model menu (the shipped models and files opened) and what the chosen one is.
+fn model_ui(state: &mut State, ui: &mut egui::Ui) {
+    let mut chosen = state.model;
+    egui::ComboBox::from_label("model")
+        .selected_text(state.model_entry().name.clone())
+        .show_ui(ui, |ui| {
+            for (i, entry) in state.models.iter().enumerate() {
+                ui.selectable_value(&mut chosen, i, entry.name.as_str());
+            }
+        });
+    state.select_model(chosen);
+    ui.small("open a .safetensors model with the file box above or by dropping it here");
+    egui::CollapsingHeader::new("about this model")
+        .default_open(false)
+        .show(ui, |ui| {
+            for line in &state.model_entry().description {
+                ui.small(line);
+            }
+        });
+}
+
+/// The sampling knobs, with the act scales the chosen model has; returns whether one was
+/// released.
 fn sampling_ui(state: &mut State, ui: &mut egui::Ui) -> bool {
+    let labels = state.model_entry().scale_labels();
     let o = &mut state.generation.sample;
     let mut knob_released = false;
     let mut watch = |r: egui::Response| {
         knob_released |= released(&r);
     };
     watch(ui.add(egui::Slider::new(&mut o.steps, 1..=50).text("DDIM steps")));
-    watch(ui.add(egui::Slider::new(&mut o.guidance, 1.0..=8.0).text("guidance")));
-    let mut lambda_c = o.lambda_c.unwrap_or(1.0);
-    let mut lambda_f = o.lambda_f.unwrap_or(1.0);
-    let rc = ui.add(egui::Slider::new(&mut lambda_c, 0.0..=3.0).text("lambda_c (clip act)"));
-    let rf = ui.add(egui::Slider::new(&mut lambda_f, 0.0..=3.0).text("lambda_f (frame act)"));
-    if rc.changed() {
-        o.lambda_c = Some(lambda_c);
+    match labels {
+        Some([clip, frame]) => {
+            watch(ui.add(egui::Slider::new(&mut o.guidance, 1.0..=8.0).text("guidance")));
+            let mut lambda_c = o.lambda_c.unwrap_or(1.0);
+            let mut lambda_f = o.lambda_f.unwrap_or(1.0);
+            let rc = ui.add(egui::Slider::new(&mut lambda_c, 0.0..=3.0).text(clip));
+            let rf = ui.add(egui::Slider::new(&mut lambda_f, 0.0..=3.0).text(frame));
+            if rc.changed() {
+                o.lambda_c = Some(lambda_c);
+            }
+            if rf.changed() {
+                o.lambda_f = Some(lambda_f);
+            }
+            watch(rc);
+            watch(rf);
+        }
+        None => {
+            ui.small("this model takes no act: no guidance or conditioning scales");
+        }
     }
-    if rf.changed() {
-        o.lambda_f = Some(lambda_f);
-    }
-    watch(rc);
-    watch(rf);
     watch(ui.add(egui::Slider::new(&mut o.seed, 0..=99).text("noise seed")));
     knob_released
 }
@@ -153,6 +184,10 @@ fn decided_ui(state: &mut State, generated: &Generated, ui: &mut egui::Ui) -> bo
         .iter()
         .map(|(n, t)| format!("{n} {:.0} ms", t.as_secs_f64() * 1000.0))
         .collect();
-    ui.small(format!("ran: {}", stages.join(", ")));
+    if stages.is_empty() {
+        ui.small("ran: no stage (nothing had changed)");
+    } else {
+        ui.small(format!("ran: {}", stages.join(", ")));
+    }
     edited
 }

@@ -7,6 +7,9 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use engine::diffusion::SampleOptions;
+
+use super::compare::{Comparison, Measure};
+use super::models::ModelEntry;
 use engine::motion::{self, Clip};
 use engine::pipeline::{Session, Stage};
 use engine::policy::{AffectSample, Decision, TeachingAct, Thresholds};
@@ -64,6 +67,8 @@ pub struct Generated {
     pub plan: Plan,
     /// Time of each pipeline stage that ran.
     pub stages: Vec<(&'static str, Duration)>,
+    /// The A/B comparison, when one was asked for.
+    pub comparison: Option<Comparison>,
 }
 
 /// The session's robot and retargeting settings as a file job takes them: a file's clip is
@@ -97,6 +102,12 @@ pub struct GenerationRequest {
     pub affect: Option<AffectSample>,
     /// When the change that asked for it was made.
     pub requested: Instant,
+    /// The model to give the session first (its menu index), when it holds another.
+    pub model: Option<(usize, ModelEntry)>,
+    /// The name of the model generation uses, for labels.
+    pub model_name: String,
+    /// Side B of a comparison: its model (None: the session's) and settings.
+    pub compare: Option<(Option<ModelEntry>, String, SampleOptions)>,
 }
 
 /// What a finished job hands back to the studio's state.
@@ -123,8 +134,10 @@ pub struct GenerationRun {
     pub request: GenerationRequest,
     /// The motion and what the stages decided, or why there is none.
     pub result: Result<(Loaded, Generated), String>,
-    /// Retargetings the run ran (the session's retarget stage).
+    /// Retargetings the run ran (the session's retarget stage and a comparison's side B).
     pub retargetings: usize,
+    /// The menu entry the session was given, when the run changed its model.
+    pub session_model: Option<usize>,
 }
 
 /// Reads a BVH file and retargets it.
@@ -172,14 +185,25 @@ fn retarget_clip(path: PathBuf, clip: Arc<Clip>, robot: RobotSettings) -> Result
 /// Runs the pipeline with the studio's settings; the session retargets the motion with its own
 /// robot and settings, and nothing retargets it again.
 pub fn generate(mut session: Box<Session>, request: GenerationRequest) -> JobOutput {
-    let result = run_session(&mut session, &request);
+    let mut session_model = None;
+    let result = match &request.model {
+        Some((index, entry)) => entry
+            .load()
+            .and_then(|m| session.set_model(m, &entry.name).map_err(|e| e.to_string()))
+            .map(|()| session_model = Some(*index)),
+        None => Ok(()),
+    }
+    .and_then(|()| run_session(&mut session, &request));
     let retargetings = match &result {
-        Ok(_) => session
-            .log()
-            .ran
-            .iter()
-            .filter(|s| **s == Stage::Retarget)
-            .count(),
+        Ok((_, generated)) => {
+            session
+                .log()
+                .ran
+                .iter()
+                .filter(|s| **s == Stage::Retarget)
+                .count()
+                + usize::from(generated.comparison.is_some())
+        }
         Err(_) => 0,
     };
     JobOutput::Generation(Box::new(GenerationRun {
@@ -187,6 +211,7 @@ pub fn generate(mut session: Box<Session>, request: GenerationRequest) -> JobOut
         request,
         result,
         retargetings,
+        session_model,
     }))
 }
 
@@ -212,6 +237,10 @@ fn run_session(
         .iter()
         .filter_map(|s| session.log().time(*s).map(|t| (s.name(), t)))
         .collect();
+    let comparison = match &request.compare {
+        Some(b) => Some(compare(session, &outcome, request, b)?),
+        None => None,
+    };
     Ok((
         Loaded {
             path: PathBuf::from(format!("generated {}", outcome.decision.act.name())),
@@ -224,6 +253,47 @@ fn run_session(
             decision: outcome.decision,
             plan: outcome.plan,
             stages,
+            comparison,
         },
     ))
+}
+
+/// Side B on the turn just generated (same plan, speech and noise seed), and both sides
+/// measured.
+fn compare(
+    session: &mut Session,
+    outcome: &engine::pipeline::Outcome,
+    request: &GenerationRequest,
+    (entry, name, sample): &(Option<ModelEntry>, String, SampleOptions),
+) -> Result<Comparison, String> {
+    let model = entry.as_ref().map(ModelEntry::load).transpose()?;
+    let sample = SampleOptions {
+        seed: request.settings.sample.seed,
+        ..sample.clone()
+    };
+    let b = session
+        .variant(model.as_ref(), &sample)
+        .map_err(|e| e.to_string())?;
+    let measure = Measure {
+        plan: &outcome.plan,
+        words: &outcome.utterance.words,
+        nao: session.nao(),
+    };
+    let a_representation = &session.model().meta.representation;
+    let b_representation = model
+        .as_ref()
+        .map_or(a_representation, |m| &m.meta.representation);
+    let a = measure.side(
+        format!("A: {}", request.model_name),
+        (&outcome.motion, a_representation),
+        outcome.clip.clone(),
+        outcome.retargeted.clone(),
+    );
+    let b = measure.side(
+        format!("B: {name}"),
+        (&b.motion, b_representation),
+        b.clip,
+        b.retargeted,
+    );
+    Ok(Comparison { sides: [a, b] })
 }

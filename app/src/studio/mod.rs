@@ -13,17 +13,23 @@
 //! is the one owner of the robot and the retargeting settings.
 
 mod background;
+pub mod compare;
+mod compare_panel;
 mod export_panel;
 pub mod file_dialog;
 mod generation_panel;
 mod jobs;
 mod measure;
+pub mod models;
 mod playback_panel;
 mod policy_panel;
+mod research;
 mod retargeting_panel;
 mod state;
 mod timeline_panel;
 mod top_bar;
+pub mod trace;
+mod trace_panel;
 mod viewport;
 mod warnings_panel;
 mod widgets;
@@ -101,7 +107,7 @@ impl Studio {
             studio.load_urdf(&urdf);
         }
         if let Some(file) = file {
-            studio.open(file);
+            studio.open_any(file);
         }
         studio
     }
@@ -132,8 +138,12 @@ impl Studio {
                 .map(|f| f.path().to_path_buf())
                 .collect()
         });
-        if let Some(path) = dropped.into_iter().next() {
-            self.state.open(path);
+        for path in dropped {
+            self.state.open_any(path);
+        }
+        let typing = ui.ctx().egui_wants_keyboard_input();
+        if !typing && ui.input(|i| i.key_pressed(egui::Key::X)) {
+            self.state.swap_ab();
         }
         self.tick(ui.ctx());
         egui::Panel::top("top bar").show(ui, |ui| {
@@ -154,11 +164,18 @@ impl Studio {
             .show(ui, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| {
                     generation_panel::generation_ui(state, ui);
+                    ui.separator();
+                    compare_panel::compare_ui(state, ui);
+                    ui.separator();
                     export_panel::export_ui(state, viewport.renderer.as_mut(), ui);
                 });
             });
         egui::Panel::bottom("timeline").show(ui, |ui| timeline_panel::timeline_ui(state, ui));
-        egui::CentralPanel::default().show(ui, |ui| viewport.ui(state, ui, render_state));
+        egui::CentralPanel::default().show(ui, |ui| {
+            viewport.ui(state, ui, render_state);
+            compare_panel::side_labels(state, ui);
+        });
+        trace_panel::trace_ui(state, ui.ctx());
         if self.state.playing
             || self.state.busy()
             || self.state.generating()
@@ -196,7 +213,7 @@ impl Studio {
         match dialog.show(ctx) {
             Some(Ok(path)) => {
                 self.dialog = None;
-                self.state.open(path);
+                self.state.open_any(path);
             }
             Some(Err(())) => self.dialog = None,
             None => {}
@@ -222,8 +239,30 @@ impl eframe::App for Studio {
     }
 }
 
+/// What the studio opens with (`rgvlmd studio`): a file, a robot, a model and a trace, each
+/// already read where it can fail.
+pub struct Launch {
+    /// A BVH clip (or model or trace file) to open.
+    pub file: Option<PathBuf>,
+    /// A robot URDF instead of the embedded NAO.
+    pub urdf: Option<PathBuf>,
+    /// A model to add to the menu and generate with.
+    pub model: Option<models::ModelEntry>,
+    /// A valence/arousal trace to tune the thresholds on.
+    pub trace: Option<trace::Trace>,
+    /// Seconds of a frame-rate measurement, then close.
+    pub measure: Option<f64>,
+}
+
 /// Opens the studio window (`rgvlmd studio [FILE]`).
-pub fn run(file: Option<&Path>, urdf: Option<&Path>, measure: Option<f64>) -> anyhow::Result<()> {
+pub fn run(launch: Launch) -> anyhow::Result<()> {
+    let Launch {
+        file,
+        urdf,
+        model,
+        trace,
+        measure,
+    } = launch;
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_title("RG-VLMD Studio")
@@ -241,13 +280,15 @@ pub fn run(file: Option<&Path>, urdf: Option<&Path>, measure: Option<f64>) -> an
         },
         ..Default::default()
     };
-    let file = file.map(Path::to_path_buf);
-    let urdf = urdf.map(Path::to_path_buf);
     eframe::run_native(
         "RG-VLMD Studio",
         options,
         Box::new(move |cc| {
             let mut studio = Studio::with_robot(cc, file, urdf);
+            if let Some(model) = model {
+                studio.add_model(model);
+            }
+            studio.trace = trace;
             if let Some(seconds) = measure {
                 studio.measure(seconds);
             }

@@ -18,6 +18,24 @@ pub fn policy_ui(state: &mut State, ui: &mut egui::Ui) {
     thresholds_released |= slider(ui, &mut t.negative_valence, -1.0..=0.0, "negative valence");
     thresholds_released |= slider(ui, &mut t.high_arousal, 0.0..=1.0, "high arousal");
     thresholds_released |= slider(ui, &mut t.low_arousal, 0.0..=1.0, "low arousal");
+    egui::CollapsingHeader::new("smoothing and confidence")
+        .default_open(false)
+        .show(ui, |ui| {
+            thresholds_released |= slider(ui, &mut t.alpha, 0.0..=1.0, "smoothing alpha");
+            thresholds_released |= slider(ui, &mut t.trend, 0.0..=0.5, "trend");
+            thresholds_released |= slider(ui, &mut t.min_confidence, 0.0..=1.0, "least confidence");
+            thresholds_released |=
+                slider(ui, &mut t.max_disagreement, 0.0..=2.0, "most disagreement");
+            let mut checkin = t.checkin_sentences as f64;
+            thresholds_released |= slider(ui, &mut checkin, 1.0..=10.0, "check-in sentences");
+            t.checkin_sentences = checkin.round() as usize;
+        });
+    if let Err(e) = t.validate("the sliders") {
+        ui.colored_label(egui::Color32::from_rgb(200, 120, 0), e.to_string());
+    }
+    if state.trace.is_none() {
+        ui.small("open a valence/arousal trace (.csv) to tune the thresholds on a whole session");
+    }
     ui.checkbox(
         &mut state.generation.use_sliders,
         "the sliders drive the generation",

@@ -9,7 +9,10 @@ use engine::pipeline::{Session, SessionConfig};
 use engine::policy::{AffectSample, Decision, Policy, Thresholds};
 use engine::robot::{Nao, RetargetConfig};
 
+use super::compare::{CompareSettings, Comparison};
 use super::jobs::{Generated, Generation, JobOutput, Loaded, RobotSettings};
+use super::models::ModelEntry;
+use super::trace::Trace;
 use super::worker::Worker;
 use crate::render::{OrbitCamera, View, frames::frame_views};
 
@@ -77,6 +80,24 @@ pub struct State {
     pub(super) shown_settings: Option<Generation>,
     /// Retargetings run so far (files and the session's retarget stage).
     pub(super) retargetings: usize,
+    /// The model menu: the shipped models, then files opened.
+    pub models: Vec<ModelEntry>,
+    /// The menu entry generation uses (side A of a comparison).
+    pub model: usize,
+    /// The menu entry the session holds now.
+    pub(super) session_model: usize,
+    /// Side B's settings while the A/B comparison is on.
+    pub compare: Option<CompareSettings>,
+    /// The last comparison's two sides.
+    pub comparison: Option<Comparison>,
+    /// The A/B view shows the human skeletons instead of the two NAOs.
+    pub ab_show_human: bool,
+    /// The valence/arousal trace being tuned on, if one is open.
+    pub trace: Option<Trace>,
+    /// Where the thresholds are saved.
+    pub policy_path: String,
+    /// What the last save of the thresholds did.
+    pub policy_status: Option<String>,
 }
 
 impl Default for State {
@@ -113,6 +134,15 @@ impl State {
             pending: None,
             shown_settings: None,
             retargetings: 0,
+            models: ModelEntry::shipped(),
+            model: 0,
+            session_model: 0,
+            compare: None,
+            comparison: None,
+            ab_show_human: false,
+            trace: None,
+            policy_path: "policy.toml".into(),
+            policy_status: None,
         }
     }
 
@@ -210,7 +240,10 @@ impl State {
             return Vec::new();
         };
         let frame = self.frame();
-        let mut views = frame_views(&l.clip, self.nao(), &l.result, frame);
+        let mut views = match self.shown_comparison() {
+            Some(c) => c.views(self.nao(), frame, self.ab_show_human),
+            None => frame_views(&l.clip, self.nao(), &l.result, frame),
+        };
         let cameras = self
             .cameras
             .get_or_insert([views[0].camera, views[1].camera]);

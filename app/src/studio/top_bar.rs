@@ -11,14 +11,14 @@ use super::state::State;
 pub fn top_bar_ui(state: &mut State, ui: &mut egui::Ui) -> bool {
     let mut browse = false;
     ui.horizontal(|ui| {
-        let label = ui.label("BVH file");
+        let label = ui.label("file (BVH, model, trace)");
         let edit = ui
             .add(egui::TextEdit::singleline(&mut state.path_input).desired_width(360.0))
             .labelled_by(label.id);
         let enter = edit.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
         if ui.button("Open").clicked() || enter {
             let path = PathBuf::from(state.path_input.trim());
-            state.open(path);
+            state.open_any(path);
         }
         browse = ui.button("Browse...").clicked();
         if let Some((what, elapsed)) = state.file_job() {

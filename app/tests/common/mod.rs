@@ -30,3 +30,25 @@ pub fn espeak_available(what: &str) -> bool {
     eprintln!("espeak-ng not installed: {what} not tested");
     false
 }
+
+/// The Python that reads rerun recordings (`RGVLMD_PYTHON`, else `python3`), when it has
+/// rerun-sdk; under CI its absence fails the test instead.
+pub fn rerun_python() -> Option<std::path::PathBuf> {
+    let python = std::env::var_os("RGVLMD_PYTHON")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| std::path::PathBuf::from("python3"));
+    let works = std::process::Command::new(&python)
+        .args(["-c", "import rerun"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if works {
+        return Some(python);
+    }
+    assert!(
+        std::env::var_os("CI").is_none(),
+        "{} cannot import rerun under CI (scripts/setup.sh installs rerun-sdk)",
+        python.display()
+    );
+    eprintln!("rerun-sdk not installed: the recording is not read back");
+    None
+}

@@ -178,6 +178,17 @@ pub struct RapidMotion {
 /// training curve are beside it in `assets/models/`).
 pub const DEFAULT_MODEL: &[u8] = include_bytes!("../../../assets/models/rapid-motion.safetensors");
 
+/// The models shipped with the default, embedded so that comparisons work out of the box: the
+/// conditioning ablation's FiLM and `none` variants of the default model (the same corpus,
+/// config and training seed; `assets/models/README.md`). Name and file bytes, the default first.
+pub const SHIPPED_MODELS: [(&str, &[u8]); 2] = [
+    ("default (additive)", DEFAULT_MODEL),
+    (
+        "FiLM",
+        include_bytes!("../../../assets/models/rapid-motion-film.safetensors"),
+    ),
+];
+
 fn checkpoint_err(file: &str, message: impl Into<String>) -> DiffusionError {
     DiffusionError::Checkpoint {
         file: file.to_string(),
