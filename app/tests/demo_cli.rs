@@ -3,7 +3,7 @@
 //! and clear errors for bad learner input.
 
 mod common;
-use common::{espeak_available, rerun_python, rgvlmd};
+use common::{espeak_available, rgvlmd, rrd_entity_paths};
 use std::path::Path;
 
 /// The Python with rerun-sdk (scripts/setup.sh installs it); under CI it must be there.
@@ -122,19 +122,9 @@ fn the_demo_writes_every_file_and_a_readable_recording() {
         assert_eq!(keyed as usize, clip.frame_count());
     }
 
-    let Some(python) = rerun_python() else { return };
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/rrd_entities.py");
-    let listed = std::process::Command::new(python)
-        .arg(&script)
-        .arg(&rrd)
-        .output()
-        .unwrap();
-    assert!(
-        listed.status.success(),
-        "{}",
-        String::from_utf8_lossy(&listed.stderr)
-    );
-    let paths = String::from_utf8_lossy(&listed.stdout);
+    let Some(paths) = rrd_entity_paths(&rrd) else {
+        return;
+    };
     for expected in [
         "/affect/valence",
         "/affect/arousal",

@@ -6,8 +6,11 @@
 use std::path::{Path, PathBuf};
 
 use app::studio::Studio;
+use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
-use egui_kittest::{Harness, SnapshotOptions};
+
+mod common;
+use common::{drag, snapshot};
 
 /// Relative to the package folder (the tests' working directory), so the path shown in the
 /// window, and so the snapshot, do not depend on where the repository is checked out.
@@ -39,15 +42,7 @@ fn studio_window_matches_its_golden() {
     );
     h.get_by_label_contains("mocapbank | 19 joints | 455 frames");
     h.get_by_label_contains("HeadPitch:");
-    // The 3D views are rasterised by lavapipe, whose anti-aliased edges differ by a shade
-    // between CPUs (AVX2 and AVX-512 builds of llvmpipe): on the floor grid's and the
-    // skeletons' edges a few pixels differ by up to 2 of the comparison's units. A changed
-    // widget, label or digit changes far more pixels by far more.
-    let options = SnapshotOptions::new()
-        .threshold(1.5)
-        .max_failed_pixels(24)
-        .output_path(Path::new(env!("CARGO_MANIFEST_DIR")).join("../screenshots"));
-    h.snapshot_options("studio", &options);
+    snapshot(&mut h, "studio");
 }
 
 #[test]
@@ -196,22 +191,7 @@ fn releasing_the_valence_slider_regenerates_a_new_act_and_motion() {
         .expect("the valence slider");
     let from = egui::pos2(rail.left() + 0.2 * rail.width(), rail.center().y);
     let to = egui::pos2(rail.right() + 40.0, rail.center().y);
-    let button = |pos, pressed| egui::Event::PointerButton {
-        pos,
-        button: egui::PointerButton::Primary,
-        pressed,
-        modifiers: egui::Modifiers::NONE,
-    };
-    h.event(egui::Event::PointerMoved(from));
-    h.run_steps(1);
-    h.event(button(from, true));
-    h.run_steps(1);
-    for k in 1..=4 {
-        h.event(egui::Event::PointerMoved(from.lerp(to, k as f32 / 4.0)));
-        h.run_steps(1);
-    }
-    h.event(button(to, false));
-    h.run_steps(1);
+    drag(&mut h, from, to);
     assert!(h.state().affect.0 > 0.9, "{:?}", h.state().affect);
     assert!(h.state().generating(), "the release asks for new motion");
     assert!(h.state().loaded.is_some());

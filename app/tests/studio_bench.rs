@@ -8,7 +8,7 @@ mod common;
 use std::path::{Path, PathBuf};
 
 use app::studio::{State, Studio};
-use common::{rerun_python, rgvlmd};
+use common::{drag, rgvlmd, rrd_entity_paths, snapshot};
 use egui_kittest::Harness;
 use egui_kittest::kittest::Queryable;
 use engine::diffusion::{RapidMotion, SHIPPED_MODELS, default_device};
@@ -32,22 +32,7 @@ fn drag_slider(h: &mut Harness<'static, Studio>, label: &str) {
         .unwrap_or_else(|| panic!("a slider labelled {label:?}"));
     let from = egui::pos2(rail.left() + 0.2 * rail.width(), rail.center().y);
     let to = egui::pos2(rail.left() + 0.9 * rail.width(), rail.center().y);
-    let button = |pos, pressed| egui::Event::PointerButton {
-        pos,
-        button: egui::PointerButton::Primary,
-        pressed,
-        modifiers: egui::Modifiers::NONE,
-    };
-    h.event(egui::Event::PointerMoved(from));
-    h.run_steps(1);
-    h.event(button(from, true));
-    h.run_steps(1);
-    for k in 1..=4 {
-        h.event(egui::Event::PointerMoved(from.lerp(to, k as f32 / 4.0)));
-        h.run_steps(1);
-    }
-    h.event(button(to, false));
-    h.run_steps(1);
+    drag(h, from, to);
 }
 
 /// The shipped FiLM model written to a file of its own, as a user would have it.
@@ -110,14 +95,12 @@ fn a_film_model_shows_its_own_scales_regenerates_and_compares_with_the_default()
         h.get_by_label_contains(&side.verdict);
     }
     assert_eq!(h.state_mut().views().len(), 2, "the two NAOs side by side");
-    // The golden of the A/B view (the file box cleared: it shows the temporary folder).
+    // The golden of the A/B view, without what differs between runs: the file box (it shows
+    // the temporary folder) and the measured release-to-motion time.
     h.state_mut().path_input.clear();
+    h.state_mut().last_regeneration = None;
     h.run_steps(2);
-    let options = egui_kittest::SnapshotOptions::new()
-        .threshold(1.5)
-        .max_failed_pixels(24)
-        .output_path(Path::new(env!("CARGO_MANIFEST_DIR")).join("../screenshots"));
-    h.snapshot_options("studio_ab", &options);
+    snapshot(&mut h, "studio_ab");
 
     // The swap key exchanges the sides and the models they are generated with.
     h.key_press(egui::Key::X);
@@ -138,19 +121,9 @@ fn a_film_model_shows_its_own_scales_regenerates_and_compares_with_the_default()
     h.state_mut().open_any(csv);
     let rrd = dir.path().join("session.rrd");
     h.state_mut().record_session(&rrd).expect("recorded");
-    let Some(python) = rerun_python() else { return };
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/rrd_entities.py");
-    let listed = std::process::Command::new(python)
-        .arg(&script)
-        .arg(&rrd)
-        .output()
-        .unwrap();
-    assert!(
-        listed.status.success(),
-        "{}",
-        String::from_utf8_lossy(&listed.stderr)
-    );
-    let paths = String::from_utf8_lossy(&listed.stdout);
+    let Some(paths) = rrd_entity_paths(&rrd) else {
+        return;
+    };
     for expected in [
         "/ab/A/summary",
         "/ab/B/summary",
@@ -211,15 +184,8 @@ fn a_trace_is_re_decided_by_the_thresholds_and_its_saved_policy_decides_the_same
         .collect();
     state.policy_path = dir.path().join("policy.toml").display().to_string();
     state.save_policy();
-    assert!(
-        state
-            .policy_status
-            .as_deref()
-            .unwrap_or("")
-            .starts_with("saved"),
-        "{:?}",
-        state.policy_status
-    );
+    let status = state.policy_status.clone().unwrap_or_default();
+    assert!(status.starts_with("saved"), "{status}");
     let (ok, out, err) = rgvlmd(&[
         "policy",
         "run",
@@ -238,15 +204,8 @@ fn a_trace_is_re_decided_by_the_thresholds_and_its_saved_policy_decides_the_same
     // Thresholds that do not hold together are not saved.
     state.thresholds.low_arousal = 0.9;
     state.save_policy();
-    assert!(
-        state
-            .policy_status
-            .as_deref()
-            .unwrap_or("")
-            .starts_with("not saved"),
-        "{:?}",
-        state.policy_status
-    );
+    let status = state.policy_status.clone().unwrap_or_default();
+    assert!(status.starts_with("not saved"), "{status}");
 }
 
 #[test]
@@ -306,11 +265,7 @@ fn the_trace_window_plots_the_session_and_names_the_rule_under_the_pointer() {
     let middle = egui::pos2(title.center().x, legend.bottom() + 60.0);
     h.event(egui::Event::PointerMoved(middle));
     h.run_steps(3);
-    let options = egui_kittest::SnapshotOptions::new()
-        .threshold(1.5)
-        .max_failed_pixels(24)
-        .output_path(Path::new(env!("CARGO_MANIFEST_DIR")).join("../screenshots"));
-    h.snapshot_options("studio_trace", &options);
+    snapshot(&mut h, "studio_trace");
     h.get_by_label_contains("trends ");
     h.get_by_label_contains("\nact ");
 }

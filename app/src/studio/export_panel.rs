@@ -3,8 +3,9 @@
 
 use std::path::{Path, PathBuf};
 
+use engine::motion::Clip;
 use engine::pipeline::bundle::{BundleParts, RobotParts, write_bundle};
-use engine::robot::ExportFormat;
+use engine::robot::{ExportFormat, Nao, NaoTrajectory};
 
 use super::state::State;
 use crate::render::Renderer;
@@ -58,20 +59,7 @@ pub fn export(
     let Some(l) = state.loaded.clone() else {
         return Err("nothing to export: open or generate a clip first".into());
     };
-    let parts = BundleParts {
-        clip: Some(&l.clip),
-        robot: Some(RobotParts {
-            nao: state.nao(),
-            trajectory: &l.result.trajectory,
-            formats: &[
-                ExportFormat::Naoqi,
-                ExportFormat::Bezier,
-                ExportFormat::Python,
-            ],
-        }),
-        ..BundleParts::default()
-    };
-    let mut written = write_bundle(dir, &parts).map_err(|e| format!("{e:#}"))?;
+    let mut written = write_motion(dir, &l.clip, state.nao(), &l.result.trajectory)?;
     let views = state.views();
     if let Some(renderer) = renderer {
         let image = renderer
@@ -82,4 +70,28 @@ pub fn export(
         written.push(path);
     }
     Ok(written)
+}
+
+/// Writes a clip as BVH and its NAO trajectory as NAOqi, Bezier and qi-script files into `dir`;
+/// returns the files written.
+pub(super) fn write_motion(
+    dir: &Path,
+    clip: &Clip,
+    nao: &Nao,
+    trajectory: &NaoTrajectory,
+) -> Result<Vec<PathBuf>, String> {
+    let parts = BundleParts {
+        clip: Some(clip),
+        robot: Some(RobotParts {
+            nao,
+            trajectory,
+            formats: &[
+                ExportFormat::Naoqi,
+                ExportFormat::Bezier,
+                ExportFormat::Python,
+            ],
+        }),
+        ..BundleParts::default()
+    };
+    write_bundle(dir, &parts).map_err(|e| format!("{e:#}"))
 }

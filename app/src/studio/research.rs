@@ -4,10 +4,8 @@
 
 use std::path::{Path, PathBuf};
 
-use engine::pipeline::bundle::{BundleParts, RobotParts, write_bundle};
-use engine::robot::ExportFormat;
-
 use super::compare::{CompareSettings, Comparison};
+use super::export_panel::write_motion;
 use super::jobs::Loaded;
 use super::models::ModelEntry;
 use super::state::State;
@@ -124,22 +122,13 @@ impl State {
         };
         let mut written = 0;
         for (side, name) in comparison.sides.iter().zip(["A", "B"]) {
-            let parts = BundleParts {
-                clip: Some(&side.clip),
-                robot: Some(RobotParts {
-                    nao: self.nao(),
-                    trajectory: &side.result.trajectory,
-                    formats: &[
-                        ExportFormat::Naoqi,
-                        ExportFormat::Bezier,
-                        ExportFormat::Python,
-                    ],
-                }),
-                ..BundleParts::default()
-            };
-            written += write_bundle(&dir.join(name), &parts)
-                .map_err(|e| format!("{e:#}"))?
-                .len();
+            written += write_motion(
+                &dir.join(name),
+                &side.clip,
+                self.nao(),
+                &side.result.trajectory,
+            )?
+            .len();
         }
         Ok(written)
     }

@@ -52,3 +52,54 @@ pub fn rerun_python() -> Option<std::path::PathBuf> {
     eprintln!("rerun-sdk not installed: the recording is not read back");
     None
 }
+
+/// The entity paths of a rerun recording, one per line, read back with rerun-sdk; None when no
+/// Python with rerun-sdk is at hand outside CI.
+pub fn rrd_entity_paths(rrd: &std::path::Path) -> Option<String> {
+    let python = rerun_python()?;
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/rrd_entities.py");
+    let listed = Command::new(python).arg(&script).arg(rrd).output().unwrap();
+    assert!(
+        listed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&listed.stderr)
+    );
+    Some(String::from_utf8_lossy(&listed.stdout).into_owned())
+}
+
+/// Drags the mouse from `from` to `to` with the primary button held, in four moves, and lets
+/// go (a slider's handle, in the studio tests).
+pub fn drag(
+    h: &mut egui_kittest::Harness<'_, app::studio::Studio>,
+    from: egui::Pos2,
+    to: egui::Pos2,
+) {
+    let button = |pos, pressed| egui::Event::PointerButton {
+        pos,
+        button: egui::PointerButton::Primary,
+        pressed,
+        modifiers: egui::Modifiers::NONE,
+    };
+    h.event(egui::Event::PointerMoved(from));
+    h.run_steps(1);
+    h.event(button(from, true));
+    h.run_steps(1);
+    for k in 1..=4 {
+        h.event(egui::Event::PointerMoved(from.lerp(to, k as f32 / 4.0)));
+        h.run_steps(1);
+    }
+    h.event(button(to, false));
+    h.run_steps(1);
+}
+
+/// Compares the window with its golden in `screenshots/`. The 3D views are rasterised by
+/// lavapipe, whose anti-aliased edges differ by a shade between CPUs (AVX2 and AVX-512 builds
+/// of llvmpipe): on the floor grid's and the skeletons' edges a few pixels differ by up to 2 of
+/// the comparison's units; a changed widget, label or digit changes far more pixels by far more.
+pub fn snapshot(h: &mut egui_kittest::Harness<'_, app::studio::Studio>, name: &str) {
+    let options = egui_kittest::SnapshotOptions::new()
+        .threshold(1.5)
+        .max_failed_pixels(24)
+        .output_path(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../screenshots"));
+    h.snapshot_options(name, &options);
+}
