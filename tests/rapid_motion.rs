@@ -297,5 +297,12 @@ fn the_shipped_models_are_the_default_models_corpus_with_the_conditioning_their_
             m.meta.config.network.conditioning
         })
         .collect();
-    assert_eq!(modes, [Conditioning::Additive, Conditioning::Film]);
+    assert_eq!(
+        modes,
+        [
+            Conditioning::Additive,
+            Conditioning::Film,
+            Conditioning::None
+        ]
+    );
 }

@@ -140,6 +140,33 @@ fn a_film_model_shows_its_own_scales_regenerates_and_compares_with_the_default()
     }
 }
 
+#[test]
+fn the_shipped_none_model_generates_without_act_controls() {
+    let mut h = harness();
+    h.state_mut().generation.sample.steps = 4;
+    let index = SHIPPED_MODELS
+        .iter()
+        .position(|(name, _)| name.starts_with("none"))
+        .expect("the none model ships");
+    h.state_mut().select_model(index);
+    h.run_steps(1);
+    h.state_mut().wait_for_generation();
+    h.run_steps(3);
+    assert!(h.state().model_entry().name.starts_with("none"));
+    assert!(h.state().loaded.as_ref().is_some_and(|l| l.generated));
+    h.get_by_label_contains("this model takes no act");
+    assert!(
+        h.query_by_label("guidance").is_none(),
+        "no guidance slider for the none model"
+    );
+    for hidden in ["lambda_c (clip act)", "FiLM scale"] {
+        assert!(
+            h.query_by_label_contains(hidden).is_none(),
+            "no {hidden} slider for the none model"
+        );
+    }
+}
+
 /// A trace CSV of `n` sentences that wanders over the valence/arousal plane.
 fn write_trace(path: &Path, n: usize) {
     let mut text = String::from("valence,arousal,confidence\n");

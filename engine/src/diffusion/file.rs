@@ -181,11 +181,15 @@ pub const DEFAULT_MODEL: &[u8] = include_bytes!("../../../assets/models/rapid-mo
 /// The models shipped with the default, embedded so that comparisons work out of the box: the
 /// conditioning ablation's FiLM and `none` variants of the default model (the same corpus,
 /// config and training seed; `assets/models/README.md`). Name and file bytes, the default first.
-pub const SHIPPED_MODELS: [(&str, &[u8]); 2] = [
+pub const SHIPPED_MODELS: [(&str, &[u8]); 3] = [
     ("default (additive)", DEFAULT_MODEL),
     (
         "FiLM",
         include_bytes!("../../../assets/models/rapid-motion-film.safetensors"),
+    ),
+    (
+        "none (speech only)",
+        include_bytes!("../../../assets/models/rapid-motion-none.safetensors"),
     ),
 ];
 
