@@ -2,8 +2,8 @@
 # The main job on the embedded defaults, into ./out/: a learner's sentence (or the one given as
 # arguments, e.g. `bash scripts/demo.sh --text "I don't get it"`) goes through affect, the
 # teaching-act policy, the reasoner, espeak-ng speech, RAPID-Motion and NAO retargeting; the
-# demo writes plan.json, speech.wav, gesture.bvh, nao.json, nao.py, side_by_side.png and
-# report.md (every stage's decision and time).
+# demo writes plan.json, speech.wav, gesture.bvh, nao.json, nao.py, side_by_side.png,
+# preview.mp4 (side by side, with the speech) and report.md (every stage's decision and time).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh demo

@@ -315,7 +315,7 @@ fn the_bundle_writes_the_bytes_the_demo_and_the_studio_write_today() {
     let written = s.write_bundle(&dir, &demo).expect("bundle");
     let names: Vec<String> = written
         .iter()
-        .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+        .map(|p| p.strip_prefix(&dir).unwrap().display().to_string())
         .collect();
     assert_eq!(
         names,
@@ -324,17 +324,30 @@ fn the_bundle_writes_the_bytes_the_demo_and_the_studio_write_today() {
             "speech.wav",
             "gesture.bvh",
             "nao.json",
-            "nao.py"
+            "nao.py",
+            "choregraphe/gesture.pml",
+            "choregraphe/manifest.xml",
+            "choregraphe/behavior_1/behavior.xar",
+            "choregraphe/behavior_1/speech.wav",
         ]
     );
-    for name in &names {
+    for name in &names[..5] {
         let ours = std::fs::read(dir.join(name)).unwrap();
         assert!(
             ours == std::fs::read(t.join(name)).unwrap(),
             "{name} differs from the demo's"
         );
     }
-    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), names.len());
+    assert!(
+        std::fs::read(dir.join("choregraphe/behavior_1/speech.wav")).unwrap()
+            == std::fs::read(t.join("speech.wav")).unwrap(),
+        "the Choregraphe project plays the same speech"
+    );
+    assert_eq!(
+        std::fs::read_dir(&dir).unwrap().count(),
+        6,
+        "five files and the project's folder"
+    );
 
     // The studio's parts: the clip and three NAO exports, nothing else.
     let studio = root.path().join("studio");

@@ -259,6 +259,66 @@ fn render_writes_a_png_and_a_sequence_with_video() {
     }
 }
 
+/// A tone of `seconds` as a 16 kHz WAV file.
+fn tone(path: &Path, seconds: f64) {
+    let samples = (0..(16_000.0 * seconds) as usize)
+        .map(|i| 0.3 * (i as f32 * 440.0 * std::f32::consts::TAU / 16_000.0).sin())
+        .collect();
+    let audio = engine::speech::Audio {
+        sample_rate: 16_000,
+        samples,
+    };
+    engine::speech::write_wav(path, &audio).unwrap();
+}
+
+#[test]
+fn a_rendered_video_carries_the_speech_and_lasts_as_long_as_the_longer_of_speech_and_motion() {
+    let dir = tempfile::tempdir().unwrap();
+    // 30 frames at the sample's 30 fps: one second of motion.
+    for (speech_seconds, expected) in [(0.5, 1.0), (1.6, 1.6)] {
+        let wav = dir.path().join(format!("speech_{speech_seconds}.wav"));
+        tone(&wav, speech_seconds);
+        let seq = dir.path().join(format!("seq_{speech_seconds}"));
+        let (ok, out, err) = rgvlmd(&[
+            "render",
+            &sample(),
+            "--frames",
+            "0..30",
+            "--out",
+            seq.to_str().unwrap(),
+            "--size",
+            "160x90",
+            "--wav",
+            wav.to_str().unwrap(),
+        ]);
+        assert!(ok, "{err}");
+        let Some(streams) = common::probe_streams(&seq.join("clip.mp4")) else {
+            assert!(out.contains("ffmpeg not found"), "{out}");
+            return;
+        };
+        let kinds: Vec<&str> = streams.iter().map(|(k, _)| k.as_str()).collect();
+        assert_eq!(kinds, ["video", "audio"], "{streams:?}");
+        for (kind, seconds) in &streams {
+            assert!(
+                (seconds - expected).abs() < 0.1,
+                "speech of {speech_seconds} s: the {kind} stream lasts {seconds} s, expected {expected}"
+            );
+        }
+    }
+    let (ok, _, err) = rgvlmd(&[
+        "render",
+        &sample(),
+        "--frames",
+        "0..3",
+        "--out",
+        dir.path().join("bad").to_str().unwrap(),
+        "--wav",
+        dir.path().join("missing.wav").to_str().unwrap(),
+    ]);
+    assert!(!ok && err.contains("missing.wav"), "{err}");
+    assert!(!dir.path().join("bad/clip.mp4").exists());
+}
+
 #[test]
 fn render_bad_arguments_are_clear_errors() {
     let dir = tempfile::tempdir().unwrap();
@@ -304,4 +364,45 @@ fn policy_run_prints_an_act_and_a_reason_per_sentence() {
         !ok && err.contains("va.csv: line 2") && err.contains("column `arousal`"),
         "{err}"
     );
+}
+
+#[test]
+fn a_training_curve_is_redrawn_from_its_csv_and_a_bad_row_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("m.curve.csv");
+    let mut text = String::from("step,train,reconstruction,act,validation\n");
+    for i in 1..=8 {
+        let loss = 1.0 / i as f64;
+        let validation = if i % 2 == 0 {
+            format!("{}", 1.1 * loss)
+        } else {
+            String::new()
+        };
+        text.push_str(&format!("{},{loss},{loss},0.1,{validation}\n", 250 * i));
+    }
+    std::fs::write(&csv, &text).unwrap();
+    let (ok, out, err) = rgvlmd(&["motion", "curve", csv.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    assert!(out.contains("8 points"), "{out}");
+    let png = image::open(dir.path().join("m.curve.png"))
+        .unwrap()
+        .to_rgba8();
+    assert_eq!(png.dimensions(), (720, 360));
+    let has = |c: [u8; 3]| png.pixels().any(|p| p.0[..3] == c);
+    assert!(has([40, 90, 200]) && has([220, 80, 40]), "both lines drawn");
+
+    std::fs::write(&csv, text.replace("500,0.5,", "500,half,")).unwrap();
+    let out_png = dir.path().join("bad.png");
+    let (ok, _, err) = rgvlmd(&[
+        "motion",
+        "curve",
+        csv.to_str().unwrap(),
+        "--out",
+        out_png.to_str().unwrap(),
+    ]);
+    assert!(
+        !ok && err.contains("line 3") && err.contains("train is not a number"),
+        "{err}"
+    );
+    assert!(!out_png.exists());
 }

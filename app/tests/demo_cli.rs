@@ -3,7 +3,7 @@
 //! and clear errors for bad learner input.
 
 mod common;
-use common::{espeak_available, rgvlmd, rrd_entity_paths};
+use common::{espeak_available, probe_streams, rgvlmd, rrd_entity_paths};
 use std::path::Path;
 
 /// The Python with rerun-sdk (scripts/setup.sh installs it); under CI it must be there.
@@ -16,8 +16,28 @@ fn check_outputs(dir: &Path) {
         "nao.py",
         "side_by_side.png",
         "report.md",
+        "choregraphe/gesture.pml",
+        "choregraphe/manifest.xml",
+        "choregraphe/behavior_1/behavior.xar",
+        "choregraphe/behavior_1/speech.wav",
     ] {
         assert!(dir.join(name).is_file(), "{name} missing");
+    }
+    // The Choregraphe timeline holds every joint's keys, as the NAOqi export does.
+    let xar = std::fs::read_to_string(dir.join("choregraphe/behavior_1/behavior.xar")).unwrap();
+    let timeline = engine::robot::choregraphe::read_timeline(&xar, "behavior.xar").unwrap();
+    let from_xar = timeline.angle_interpolation("behavior.xar").unwrap();
+    let naoqi: engine::robot::AngleInterpolation =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("nao.json")).unwrap()).unwrap();
+    assert_eq!(from_xar.names, naoqi.names);
+    for (a, b) in from_xar.angle_lists.iter().zip(&naoqi.angle_lists) {
+        assert_eq!(a.len(), b.len());
+        let worst = a
+            .iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+        assert!(worst.to_degrees() < 0.1, "{worst} rad");
     }
     let plan: engine::reasoning::Plan =
         serde_json::from_str(&std::fs::read_to_string(dir.join("plan.json")).unwrap()).unwrap();
@@ -44,6 +64,27 @@ fn check_outputs(dir: &Path) {
         image.pixels().filter(|p| **p != first).count() > 1000,
         "the picture shows something"
     );
+    // The preview video: one video and one audio stream, each as long as the utterance.
+    if let Some(streams) = probe_streams(&dir.join("preview.mp4")) {
+        let kinds: Vec<&str> = streams.iter().map(|(k, _)| k.as_str()).collect();
+        assert_eq!(
+            kinds.iter().filter(|k| **k == "video").count(),
+            1,
+            "{streams:?}"
+        );
+        assert_eq!(
+            kinds.iter().filter(|k| **k == "audio").count(),
+            1,
+            "{streams:?}"
+        );
+        for (kind, seconds) in &streams {
+            assert!(
+                (seconds - wav.duration()).abs() < 0.1,
+                "the {kind} stream lasts {seconds} s, the utterance {} s",
+                wav.duration()
+            );
+        }
+    }
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
     for stage in [
         "affect",

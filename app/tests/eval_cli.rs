@@ -105,7 +105,12 @@ fn the_ablation_trains_five_variants_and_writes_its_report() {
                 .is_file()
         );
         let png = image::open(report.join(format!("distances_{variant}.png"))).unwrap();
-        assert_eq!(png.width(), 8 * 40 + 1);
+        assert!(
+            png.width() > 8 * 40 && png.height() > 8 * 40,
+            "eight acts' cells with their names and a colour bar: {}x{}",
+            png.width(),
+            png.height()
+        );
     }
     assert!(text.contains("## Findings"), "{text}");
     assert!(

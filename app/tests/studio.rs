@@ -233,21 +233,39 @@ fn releasing_the_valence_slider_regenerates_a_new_act_and_motion() {
         "the same motion"
     );
     assert_eq!(loaded.result.trajectory.speed_fraction(), 0.3);
+    let loaded_duration = loaded.clip.duration();
     h.get_by_label_contains("ran: retarget ");
 
-    // Export writes the BVH, the NAO files and a screenshot.
+    // Export writes the plan, the speech, the BVH, the NAO files, a screenshot and the preview
+    // video with the speech in it.
     let dir = tempfile::tempdir().unwrap();
     let files = h.state_mut().export(dir.path()).expect("export");
     for name in [
+        "plan.json",
+        "speech.wav",
         "gesture.bvh",
         "nao.json",
         "nao_bezier.json",
         "nao.py",
         "screenshot.png",
+        "choregraphe/gesture.pml",
+        "choregraphe/behavior_1/behavior.xar",
+        "choregraphe/behavior_1/speech.wav",
     ] {
         assert!(
             files.iter().any(|f| f.ends_with(name)) && dir.path().join(name).is_file(),
             "{name} missing from {files:?}"
         );
+    }
+    let plan = std::fs::read_to_string(dir.path().join("plan.json")).unwrap();
+    engine::reasoning::Plan::from_json(&plan, "plan.json").expect("the exported plan reads back");
+    let speech = engine::speech::read_wav(&dir.path().join("speech.wav")).unwrap();
+    assert!(
+        (speech.duration() - loaded_duration).abs() < 0.1,
+        "the speech lasts as long as the gesture"
+    );
+    if let Some(streams) = common::probe_streams(&dir.path().join("preview.mp4")) {
+        let kinds: Vec<&str> = streams.iter().map(|(k, _)| k.as_str()).collect();
+        assert_eq!(kinds, ["video", "audio"], "{streams:?}");
     }
 }

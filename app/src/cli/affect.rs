@@ -343,12 +343,35 @@ fn write_plot(
         .iter()
         .map(|&i| estimator.estimate(&mosei.data, i).valence)
         .collect();
+    let indexed = |values: &[f64]| -> Vec<(f64, f64)> {
+        values
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| (i as f64, v))
+            .collect()
+    };
+    let title = format!("valence of video {video}, true against predicted");
     let image = crate::plot::line_plot(
-        &[(&truth, [20, 20, 20]), (&pred, [40, 100, 220])],
-        (-1.0, 1.0),
-        900,
-        300,
-    );
+        &[
+            crate::plot::Series {
+                name: "true (annotated)",
+                points: indexed(&truth),
+                color: [20, 20, 20],
+            },
+            crate::plot::Series {
+                name: "predicted (gated experts)",
+                points: indexed(&pred),
+                color: [40, 100, 220],
+            },
+        ],
+        crate::plot::Labels {
+            title: &title,
+            x: "segment of the video",
+            y: "valence (-1 to 1)",
+        },
+        Some((-1.0, 1.0)),
+        (900, 300),
+    )?;
     crate::render::frames::save_png(&image, path)?;
     println!(
         "valence plot of video {video} ({} segments; black: true, blue: predicted) -> {}",

@@ -13,6 +13,7 @@ use engine::robot::ExportFormat;
 use super::learner::learner_session;
 use super::shared::LearnerArgs;
 use crate::render::frames::{frame_views, parse_size, save_png};
+use crate::render::video;
 
 /// Arguments of `rgvlmd demo`.
 #[derive(Debug, clap::Args)]
@@ -69,6 +70,17 @@ pub fn run(args: DemoArgs) -> Result<()> {
     let image = renderer.render(&views, width, height)?;
     save_png(&image, &out.join("side_by_side.png"))?;
     let render = render_started.elapsed();
+    let video_started = Instant::now();
+    let preview = video::write_preview(
+        &mut renderer,
+        &outcome.clip,
+        nao,
+        &outcome.retargeted,
+        Some(&out.join("speech.wav")),
+        (width, height),
+        &out.join("preview.mp4"),
+    )?;
+    let video_time = video_started.elapsed();
     let mut rerun_time = None;
     if args.rerun.is_some() || args.rerun_connect {
         let t = Instant::now();
@@ -89,6 +101,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
             ("set-up (models)", setup),
             ("files", files),
             ("side-by-side picture", render),
+            ("preview video", video_time),
         ],
         rerun_time,
         total,
@@ -99,8 +112,16 @@ pub fn run(args: DemoArgs) -> Result<()> {
     if let Some(notice) = outcome.plan.source.fallback_notice() {
         println!("warning: {notice}");
     }
+    if preview.is_none() {
+        println!("{}", video::FFMPEG_MISSING);
+    }
     println!(
-        "wrote plan.json speech.wav gesture.bvh nao.json nao.py side_by_side.png report.md{} in {} ({:.2} s)",
+        "wrote plan.json speech.wav gesture.bvh nao.json nao.py choregraphe/ side_by_side.png{} report.md{} in {} ({:.2} s)",
+        if preview.is_some() {
+            " preview.mp4"
+        } else {
+            ""
+        },
         if args.rerun.is_some() {
             " and the .rrd"
         } else {

@@ -550,8 +550,16 @@ fn variant_section(
     );
     table_of(rep, r);
     let png = format!("distances_{name}.png");
+    let names = act_names();
+    let title = format!("{name}: distances between acts");
     crate::render::frames::save_png(
-        &crate::plot::heatmap(&rep.distances, max_distance, 40),
+        &crate::plot::heatmap(
+            &rep.distances,
+            &names,
+            max_distance,
+            &title,
+            "distance (normalised statistics)",
+        )?,
         &out.join(&png),
     )?;
     let _ = writeln!(

@@ -69,6 +69,14 @@ pub enum MotionCommand {
         #[command(flatten)]
         knobs: SampleArgs,
     },
+    /// Draw a training curve (MODEL.curve.csv, as `motion train` writes it) as a PNG plot.
+    Curve {
+        /// The curve CSV.
+        csv: PathBuf,
+        /// The PNG to write (default: the CSV's name with .png).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Time sampling a 4 s clip with 5, 10, 20 and 50 DDIM steps (median of --runs).
     Bench {
         /// The model file (default: the embedded default model).
@@ -148,22 +156,88 @@ fn write_curve(out: &Path, curve: &[CurvePoint]) -> Result<(PathBuf, PathBuf)> {
             p.validation.map(|v| v.to_string()).unwrap_or_default()
         ));
     }
-    std::fs::write(&csv_path, text).with_context(|| csv_path.display().to_string())?;
-    let train: Vec<f64> = curve.iter().map(|p| p.reconstruction as f64).collect();
-    let valid: Vec<f64> = curve
-        .iter()
-        .map(|p| p.validation.unwrap_or(p.reconstruction) as f64)
-        .collect();
-    let top = train.iter().chain(&valid).cloned().fold(0.0, f64::max);
-    let img = crate::plot::line_plot(
-        &[(&train, [40, 90, 200]), (&valid, [220, 80, 40])],
-        (0.0, top * 1.05),
-        720,
-        360,
-    );
-    img.save(&png_path)
-        .with_context(|| png_path.display().to_string())?;
+    engine::io::write_atomic(&csv_path, text.as_bytes())
+        .with_context(|| format!("cannot write {}", csv_path.display()))?;
+    let img = curve_plot(curve)?;
+    crate::render::frames::save_png(&img, &png_path)?;
     Ok((csv_path, png_path))
+}
+
+/// The training curve as a plot: the training batches' and the held-out windows'
+/// reconstruction loss over the steps.
+fn curve_plot(curve: &[CurvePoint]) -> Result<image::RgbaImage> {
+    let train: Vec<(f64, f64)> = curve
+        .iter()
+        .map(|p| (p.step as f64, p.reconstruction as f64))
+        .collect();
+    let valid: Vec<(f64, f64)> = curve
+        .iter()
+        .filter_map(|p| Some((p.step as f64, p.validation? as f64)))
+        .collect();
+    let top = train.iter().chain(&valid).map(|p| p.1).fold(0.0, f64::max);
+    crate::plot::line_plot(
+        &[
+            crate::plot::Series {
+                name: "training batches",
+                points: train,
+                color: [40, 90, 200],
+            },
+            crate::plot::Series {
+                name: "held-out windows (EMA weights)",
+                points: valid,
+                color: [220, 80, 40],
+            },
+        ],
+        crate::plot::Labels {
+            title: "RAPID-Motion training: reconstruction loss",
+            x: "training step",
+            y: "reconstruction loss (MSE, normalised units)",
+        },
+        Some((0.0, top * 1.05)),
+        (720, 360),
+    )
+}
+
+/// Reads a curve CSV written by `motion train` (header step,train,reconstruction,act,validation).
+fn read_curve(path: &Path) -> Result<Vec<CurvePoint>> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let mut lines = text.lines().enumerate();
+    let header = lines.next().map(|(_, l)| l.trim()).unwrap_or("");
+    if header != "step,train,reconstruction,act,validation" {
+        bail!(
+            "{}: line 1 is {header:?}, expected the header step,train,reconstruction,act,validation",
+            path.display()
+        );
+    }
+    lines
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(i, line)| {
+            let bad = |what: &str| {
+                anyhow::anyhow!("{}: line {}: {what} in {line:?}", path.display(), i + 1)
+            };
+            let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+            let [step, train, reconstruction, act, validation] = fields[..] else {
+                return Err(bad("expected 5 comma-separated fields"));
+            };
+            let number = |text: &str, name: &str| {
+                text.parse::<f32>()
+                    .map_err(|_| bad(&format!("{name} is not a number")))
+            };
+            Ok(CurvePoint {
+                step: step
+                    .parse()
+                    .map_err(|_| bad("step is not a whole number"))?,
+                train: number(train, "train")?,
+                reconstruction: number(reconstruction, "reconstruction")?,
+                act: number(act, "act")?,
+                validation: match validation {
+                    "" => None,
+                    v => Some(number(v, "validation")?),
+                },
+            })
+        })
+        .collect()
 }
 
 /// Runs a motion command.
@@ -206,6 +280,18 @@ pub fn run(command: MotionCommand) -> Result<()> {
             voice,
             &knobs,
         ),
+        MotionCommand::Curve { csv, out } => {
+            let curve = read_curve(&csv)?;
+            let png = out.unwrap_or_else(|| csv.with_extension("png"));
+            crate::render::frames::save_png(&curve_plot(&curve)?, &png)?;
+            println!(
+                "{} points of {} -> {}",
+                curve.len(),
+                csv.display(),
+                png.display()
+            );
+            Ok(())
+        }
         MotionCommand::Bench { model, runs } => {
             let model = load_model(model.as_deref())?;
             print!(

@@ -1,13 +1,13 @@
 //! `rgvlmd render`: a clip and its NAO retargeting side by side, offscreen, as PNG files (a
-//! frame, or a frame range with an MP4 when ffmpeg is installed).
+//! frame, or a frame range with an MP4, the speech mixed in, when ffmpeg is installed).
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use engine::motion;
 
-use crate::render::Renderer;
 use crate::render::frames::{frame_views, parse_size, retarget_for_display, save_png};
+use crate::render::{Renderer, video};
 
 /// Arguments of `rgvlmd render`.
 #[derive(Debug, clap::Args)]
@@ -29,6 +29,9 @@ pub struct RenderArgs {
     /// A role mapping (TOML) for a skeleton of no known family.
     #[arg(long)]
     pub mapping: Option<PathBuf>,
+    /// Speech (WAV) to mix into the MP4 of a frame range.
+    #[arg(long, requires = "frames")]
+    pub wav: Option<PathBuf>,
 }
 
 /// Runs `rgvlmd render`.
@@ -40,11 +43,12 @@ pub fn run(args: RenderArgs) -> Result<()> {
         &args.out,
         &args.size,
         args.mapping.as_deref(),
+        args.wav.as_deref(),
     )
 }
 
 /// Renders `frame` (default 0) to the PNG `out`, or the range `frames` into the folder `out`
-/// with an MP4 beside when ffmpeg is installed.
+/// with an MP4 beside (with `wav` mixed in) when ffmpeg is installed.
 fn render(
     input: &Path,
     frame: Option<usize>,
@@ -52,8 +56,13 @@ fn render(
     out: &Path,
     size: &str,
     mapping: Option<&Path>,
+    wav: Option<&Path>,
 ) -> Result<()> {
     let (width, height) = parse_size(size)?;
+    if let Some(path) = wav {
+        engine::speech::read_wav(path)
+            .with_context(|| format!("cannot read the speech {}", path.display()))?;
+    }
     let clip = motion::read_bvh_file(input)?;
     if clip.frame_count() == 0 {
         bail!("{}: the clip has no frames to render", input.display());
@@ -94,7 +103,19 @@ fn render(
         out.display()
     );
     if frames.is_some() {
-        encode_mp4(out, range.start, clip.fps())?;
+        if !video::ffmpeg_available() {
+            println!("{}", video::FFMPEG_MISSING);
+            return Ok(());
+        }
+        let target = out.join("clip.mp4");
+        let sequence = video::FrameSequence {
+            dir: out,
+            first: range.start,
+            count: range.len(),
+            fps: clip.fps(),
+        };
+        video::encode(sequence, wav, &target)?;
+        println!("video -> {}", target.display());
     }
     Ok(())
 }
@@ -110,54 +131,4 @@ pub fn parse_range(text: &str, frames: usize) -> Result<std::ops::Range<usize>> 
             "--frames must be A..B with A < B <= {frames} (the clip's frame count), found {text:?}"
         ),
     }
-}
-
-/// Encodes `DIR/frame_NNNNN.png` from `first` on into `DIR/clip.mp4` when ffmpeg is installed.
-fn encode_mp4(dir: &Path, first: usize, fps: f64) -> Result<()> {
-    let has_ffmpeg = std::process::Command::new("ffmpeg")
-        .arg("-version")
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !has_ffmpeg {
-        println!("ffmpeg not found: PNG frames only (install ffmpeg for clip.mp4)");
-        return Ok(());
-    }
-    let target = dir.join("clip.mp4");
-    let partial = dir.join(".clip.partial.mp4");
-    let out = std::process::Command::new("ffmpeg")
-        .args([
-            "-y",
-            "-loglevel",
-            "error",
-            "-framerate",
-            &format!("{fps:.6}"),
-            "-start_number",
-            &first.to_string(),
-            "-i",
-        ])
-        .arg(dir.join("frame_%05d.png"))
-        .args([
-            "-c:v",
-            "libx264",
-            "-pix_fmt",
-            "yuv420p",
-            "-vf",
-            "pad=ceil(iw/2)*2:ceil(ih/2)*2",
-            "-f",
-            "mp4",
-        ])
-        .arg(&partial)
-        .output()
-        .context("cannot run ffmpeg")?;
-    if !out.status.success() {
-        let _ = std::fs::remove_file(&partial);
-        bail!(
-            "ffmpeg failed: {}",
-            String::from_utf8_lossy(&out.stderr).trim()
-        );
-    }
-    std::fs::rename(&partial, &target)
-        .with_context(|| format!("cannot write {}", target.display()))?;
-    println!("video -> {}", target.display());
-    Ok(())
 }

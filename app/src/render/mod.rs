@@ -6,6 +6,7 @@
 pub mod frames;
 pub mod mesh;
 pub mod scene;
+pub mod video;
 
 use std::sync::mpsc;
 

@@ -1,5 +1,6 @@
 //! Export of the motion on screen: the BVH, the NAO files (within the session's robot's
-//! limits) and a screenshot of the side-by-side view.
+//! limits), a screenshot of the side-by-side view and, for a generated clip, its plan, its
+//! speech and a preview video with the speech mixed in.
 
 use std::path::{Path, PathBuf};
 
@@ -8,7 +9,7 @@ use engine::pipeline::bundle::{BundleParts, RobotParts, write_bundle};
 use engine::robot::{ExportFormat, Nao, NaoTrajectory};
 
 use super::state::State;
-use crate::render::Renderer;
+use crate::render::{Renderer, video};
 
 /// Draws the export row: a folder and the button.
 pub fn export_ui(state: &mut State, renderer: Option<&mut Renderer>, ui: &mut egui::Ui) {
@@ -20,10 +21,17 @@ pub fn export_ui(state: &mut State, renderer: Option<&mut Renderer>, ui: &mut eg
             let dir = PathBuf::from(state.export_dir.trim());
             match export(state, renderer, &dir) {
                 Ok(files) => {
+                    let no_video = !files.iter().any(|f| f.ends_with("preview.mp4"))
+                        && !video::ffmpeg_available();
                     state.export_status = Some(format!(
-                        "exported {} files to {}",
+                        "exported {} files to {}{}",
                         files.len(),
-                        dir.display()
+                        dir.display(),
+                        if no_video {
+                            " (no preview.mp4: ffmpeg not found)"
+                        } else {
+                            ""
+                        }
                     ));
                 }
                 Err(e) => state.message = Some(e),
@@ -49,8 +57,9 @@ pub fn export_ui(state: &mut State, renderer: Option<&mut Renderer>, ui: &mut eg
     }
 }
 
-/// Writes the motion on screen as BVH, NAO exports and (with a renderer) a screenshot into
-/// `dir`; returns the files written.
+/// Writes the motion on screen as BVH and NAO exports, with the plan and speech of a generated
+/// clip, and (with a renderer) a screenshot and a preview video into `dir`; returns the files
+/// written.
 pub fn export(
     state: &mut State,
     renderer: Option<&mut Renderer>,
@@ -59,7 +68,22 @@ pub fn export(
     let Some(l) = state.loaded.clone() else {
         return Err("nothing to export: open or generate a clip first".into());
     };
-    let mut written = write_motion(dir, &l.clip, state.nao(), &l.result.trajectory)?;
+    let plan = match (&state.generated, l.generated) {
+        (Some(g), true) => Some(g.plan.clone()),
+        _ => None,
+    };
+    let parts = BundleParts {
+        plan: plan.as_ref(),
+        audio: l.speech.as_deref(),
+        clip: Some(&l.clip),
+        robot: Some(RobotParts {
+            nao: state.nao(),
+            trajectory: &l.result.trajectory,
+            formats: &EXPORT_FORMATS,
+        }),
+        choregraphe: true,
+    };
+    let mut written = write_bundle(dir, &parts).map_err(|e| format!("{e:#}"))?;
     let views = state.views();
     if let Some(renderer) = renderer {
         let image = renderer
@@ -68,9 +92,28 @@ pub fn export(
         let path = dir.join("screenshot.png");
         crate::render::frames::save_png(&image, &path).map_err(|e| format!("{e:#}"))?;
         written.push(path);
+        let speech = l.speech.as_ref().map(|_| dir.join("speech.wav"));
+        let preview = video::write_preview(
+            renderer,
+            &l.clip,
+            state.nao(),
+            &l.result,
+            speech.as_deref(),
+            (960, 540),
+            &dir.join("preview.mp4"),
+        )
+        .map_err(|e| format!("{e:#}"))?;
+        written.extend(preview.map(|p| p.path));
     }
     Ok(written)
 }
+
+/// The NAO formats every export writes.
+const EXPORT_FORMATS: [ExportFormat; 3] = [
+    ExportFormat::Naoqi,
+    ExportFormat::Bezier,
+    ExportFormat::Python,
+];
 
 /// Writes a clip as BVH and its NAO trajectory as NAOqi, Bezier and qi-script files into `dir`;
 /// returns the files written.
@@ -85,11 +128,7 @@ pub(super) fn write_motion(
         robot: Some(RobotParts {
             nao,
             trajectory,
-            formats: &[
-                ExportFormat::Naoqi,
-                ExportFormat::Bezier,
-                ExportFormat::Python,
-            ],
+            formats: &EXPORT_FORMATS,
         }),
         ..BundleParts::default()
     };

@@ -123,7 +123,8 @@ impl Studio {
         self.dialog = Some(file_dialog::FileDialog::new(Some(folder)));
     }
 
-    /// Writes the motion on screen as BVH, NAO exports and a screenshot into `dir`.
+    /// Writes the motion on screen as BVH, NAO exports and a screenshot into `dir`, with the plan,
+    /// the speech and a preview video for a generated clip.
     pub fn export(&mut self, dir: &Path) -> Result<Vec<PathBuf>, String> {
         export_panel::export(&mut self.state, self.viewport.renderer.as_mut(), dir)
     }

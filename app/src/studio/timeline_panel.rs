@@ -33,20 +33,31 @@ pub fn timeline_ui(state: &mut State, ui: &mut egui::Ui) {
                     ui.selectable_value(&mut state.curve_joint, k, *name);
                 }
             });
-        ui.label("grey: before the safety layer, blue: delivered, red lines: joint limits");
+        ui.label(
+            "angle over time; grey: before the safety layer, blue: delivered, red: joint limits",
+        );
     });
     curve_ui(state, ui);
 }
 
-/// The selected joint's angle over the clip, raw and delivered, with its limits and the
-/// playhead; clicking sets the time.
+/// Room left of the joint curve for its limit labels.
+const CURVE_LEFT_MARGIN: f32 = 58.0;
+/// Room below the joint curve for its time axis.
+const CURVE_BOTTOM_MARGIN: f32 = 16.0;
+
+/// The selected joint's angle over the clip, raw and delivered, with its limits labelled in
+/// degrees, a time axis in seconds and the playhead; clicking sets the time.
 fn curve_ui(state: &mut State, ui: &mut egui::Ui) {
     let Some(l) = &state.loaded else { return };
     let (response, painter) = ui.allocate_painter(
-        Vec2::new(ui.available_width(), 110.0),
+        Vec2::new(ui.available_width(), 126.0),
         Sense::click_and_drag(),
     );
-    let rect = response.rect;
+    let outer = response.rect;
+    let rect = egui::Rect::from_min_max(
+        outer.min + Vec2::new(CURVE_LEFT_MARGIN, 0.0),
+        outer.max - Vec2::new(0.0, CURVE_BOTTOM_MARGIN),
+    );
     painter.rect_filled(rect, 2.0, Color32::from_gray(250));
     let k = state.curve_joint;
     let limits = state.nao().limits[k];
@@ -57,11 +68,41 @@ fn curve_ui(state: &mut State, ui: &mut egui::Ui) {
         let y = rect.bottom() - rect.height() * ((v.clamp(lo, hi) - lo) / (hi - lo)) as f32;
         Pos2::new(x, y)
     };
-    for bound in [limits.lower, limits.upper] {
+    let text_color = ui.visuals().text_color();
+    let small = egui::FontId::proportional(11.0);
+    for (bound, name) in [(limits.lower, "min"), (limits.upper, "max")] {
         painter.line_segment(
             [to_screen(0, bound), to_screen(frames - 1, bound)],
             Stroke::new(1.0, Color32::from_rgb(220, 60, 50)),
         );
+        painter.text(
+            Pos2::new(outer.left(), to_screen(0, bound).y),
+            egui::Align2::LEFT_CENTER,
+            format!("{name} {:.0}°", bound.to_degrees()),
+            small.clone(),
+            Color32::from_rgb(200, 50, 40),
+        );
+    }
+    let duration = (frames - 1) as f64 * l.clip.frame_time();
+    let tick = if duration > 12.0 { 2.0 } else { 1.0 };
+    let mut t = 0.0;
+    while t <= duration + 1e-9 {
+        let x = rect.left() + rect.width() * (t / duration.max(1e-9)) as f32;
+        painter.line_segment(
+            [
+                Pos2::new(x, rect.bottom()),
+                Pos2::new(x, rect.bottom() + 3.0),
+            ],
+            Stroke::new(1.0, text_color),
+        );
+        painter.text(
+            Pos2::new(x, rect.bottom() + 3.0),
+            egui::Align2::CENTER_TOP,
+            format!("{t:.0} s"),
+            small.clone(),
+            text_color,
+        );
+        t += tick;
     }
     let curve = |angles: &[[f64; 14]]| -> Vec<Pos2> {
         angles

@@ -103,3 +103,46 @@ pub fn snapshot(h: &mut egui_kittest::Harness<'_, app::studio::Studio>, name: &s
         .output_path(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../screenshots"));
     h.snapshot_options(name, &options);
 }
+
+/// The streams of a media file as ffprobe reports them: (codec type, duration in seconds).
+/// None when ffprobe is missing outside CI; under CI its absence fails the test instead.
+pub fn probe_streams(path: &std::path::Path) -> Option<Vec<(String, f64)>> {
+    let out = Command::new("ffprobe")
+        .args([
+            "-v",
+            "error",
+            "-show_entries",
+            "stream=codec_type,duration",
+            "-of",
+            "csv=p=0",
+        ])
+        .arg(path)
+        .output();
+    let Ok(out) = out else {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI installs ffmpeg (ffprobe)"
+        );
+        eprintln!("ffprobe not installed: {} not probed", path.display());
+        return None;
+    };
+    assert!(
+        out.status.success(),
+        "ffprobe {}: {}",
+        path.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    Some(
+        text.lines()
+            .filter(|l| !l.trim().is_empty())
+            .map(|l| {
+                let (kind, duration) = l.split_once(',').unwrap_or((l, ""));
+                let seconds = duration.trim().parse::<f64>().unwrap_or_else(|_| {
+                    panic!("ffprobe gave no duration for a {kind} stream: {l:?}")
+                });
+                (kind.trim().to_string(), seconds)
+            })
+            .collect(),
+    )
+}

@@ -53,7 +53,13 @@ pub struct BundleParts<'a> {
     pub clip: Option<&'a Clip>,
     /// The NAO exports.
     pub robot: Option<RobotParts<'a>>,
+    /// Also a Choregraphe project of the robot part (with the speech, when given) in
+    /// `choregraphe/` (see [`crate::robot::choregraphe`]).
+    pub choregraphe: bool,
 }
+
+/// The folder of the Choregraphe project inside a bundle.
+pub const CHOREGRAPHE_DIR: &str = "choregraphe";
 
 /// A bundle that could not be written, with the file (or folder) it failed on.
 #[derive(Debug, thiserror::Error)]
@@ -98,7 +104,8 @@ pub enum BundleFileError {
 
 /// Writes the given parts into `dir` (created if missing) and returns the files written, in
 /// the order plan.json, speech.wav, gesture.bvh, then the NAO exports in `robot.formats`
-/// order (`nao.json`, `nao_bezier.json`, `nao.py`, `nao.csv`, see [`nao_file`]).
+/// order (`nao.json`, `nao_bezier.json`, `nao.py`, `nao.csv`, see [`nao_file`]), then, when
+/// asked, the Choregraphe project's files under `choregraphe/`.
 ///
 /// Every file's bytes are made before the first is written, so a part that cannot be encoded
 /// (a trajectory beyond the robot's limits) leaves the folder as it was; each file is then
@@ -110,7 +117,8 @@ pub enum BundleFileError {
 /// - `rgvlmd demo`: the outcome's plan, speech audio, clip, and its trajectory on the
 ///   session's robot as `[Naoqi, Python]` (its picture and report it writes itself);
 /// - the studio's export: the clip on screen and its trajectory on the session's robot as
-///   `[Naoqi, Bezier, Python]`, no plan or audio (the screenshot stays in the studio);
+///   `[Naoqi, Bezier, Python]` and a Choregraphe project, with the plan and audio of a
+///   generated clip (the screenshot and the preview video stay in the studio);
 /// - `rgvlmd play --save`: the plan and the audio once prepared (before the motion), then,
 ///   in a second call, the whole delivered trajectory as `[Naoqi]` (`windows.json` stays in
 ///   `play`).
@@ -122,6 +130,12 @@ pub fn write_bundle(dir: &Path, parts: &BundleParts<'_>) -> Result<Vec<PathBuf>,
     })?;
     let mut written = Vec::with_capacity(files.len());
     for (file, bytes) in files {
+        if let Some(parent) = file.parent().filter(|p| *p != dir) {
+            std::fs::create_dir_all(parent).map_err(|source| BundleError::Folder {
+                dir: parent.to_path_buf(),
+                source,
+            })?;
+        }
         crate::io::write_atomic(&file, &bytes).map_err(|e| BundleError::File {
             file: file.clone(),
             source: e.into(),
@@ -143,9 +157,11 @@ fn encode(dir: &Path, parts: &BundleParts<'_>) -> Result<Vec<(PathBuf, Vec<u8>)>
             .map_err(|e| failed(PLAN_FILE)(BundleFileError::Plan(e)))?;
         files.push((dir.join(PLAN_FILE), text.into_bytes()));
     }
+    let mut speech = None;
     if let Some(audio) = parts.audio {
         let bytes =
             wav_bytes(audio).map_err(|e| failed(SPEECH_FILE)(BundleFileError::Speech(e)))?;
+        speech = Some(bytes.clone());
         files.push((dir.join(SPEECH_FILE), bytes));
     }
     if let Some(clip) = parts.clip {
@@ -157,6 +173,20 @@ fn encode(dir: &Path, parts: &BundleParts<'_>) -> Result<Vec<(PathBuf, Vec<u8>)>
             let text = export_text(robot.nao, robot.trajectory, format)
                 .map_err(|e| failed(name)(e.into()))?;
             files.push((dir.join(name), text.into_bytes()));
+        }
+        if parts.choregraphe {
+            let project = dir.join(CHOREGRAPHE_DIR);
+            let made = crate::robot::choregraphe::project_files(
+                "gesture",
+                robot.nao,
+                robot.trajectory,
+                speech.as_deref(),
+            )
+            .map_err(|e| failed(CHOREGRAPHE_DIR)(e.into()))?;
+            files.extend(
+                made.into_iter()
+                    .map(|(path, bytes)| (project.join(path), bytes)),
+            );
         }
     }
     Ok(files)

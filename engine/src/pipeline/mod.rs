@@ -658,8 +658,9 @@ impl Session {
     }
 
     /// Writes the current results into `dir` with [`write_bundle`]: the plan, the speech, the
-    /// gesture and the NAO trajectory on the session's robot in `formats` (`rgvlmd demo`
-    /// passes `[Naoqi, Python]`). Refused while a run is due.
+    /// gesture, the NAO trajectory on the session's robot in `formats` (`rgvlmd demo`
+    /// passes `[Naoqi, Python]`) and a Choregraphe project of it with the speech. Refused
+    /// while a run is due.
     pub fn write_bundle(
         &self,
         dir: &Path,
@@ -680,6 +681,7 @@ impl Session {
                 trajectory: &retargeted.trajectory,
                 formats,
             }),
+            choregraphe: true,
         };
         write_bundle(dir, &parts)
     }

@@ -1,6 +1,7 @@
 //! The robot: NAO's model from URDF, kinematics, retargeting of human clips, the safety layer
 //! (joint, velocity, head-coupling and self-collision limits) and the exports NAOqi executes (paper 4.1).
 
+pub mod choregraphe;
 pub mod collision;
 pub mod export;
 pub mod limits;

@@ -1,0 +1,155 @@
+//! Videos a person can watch and share: a clip and its NAO retargeting side by side, every
+//! frame rendered offscreen and encoded by ffmpeg (run as a separate program), with the
+//! speech mixed in so that one can judge whether a stroke lands on its word.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use anyhow::{Context, Result, bail};
+use engine::motion::Clip;
+use engine::robot::{Nao, Retargeted};
+
+use super::Renderer;
+use super::frames::{frame_views, save_png};
+
+/// What a preview video holds, once written.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Preview {
+    /// The MP4 file.
+    pub path: PathBuf,
+    /// Motion frames rendered.
+    pub frames: usize,
+    /// The video's length in seconds (the longer of the motion and the speech).
+    pub seconds: f64,
+    /// Whether an audio stream was mixed in.
+    pub with_audio: bool,
+}
+
+/// Whether an `ffmpeg` program can be run.
+pub fn ffmpeg_available() -> bool {
+    Command::new("ffmpeg")
+        .arg("-version")
+        .output()
+        .is_ok_and(|o| o.status.success())
+}
+
+/// The line to print where a video was asked for and ffmpeg is missing.
+pub const FFMPEG_MISSING: &str =
+    "ffmpeg not found: no video written (install ffmpeg, e.g. `apt install ffmpeg`)";
+
+/// A numbered PNG sequence to encode: `dir/frame_NNNNN.png` for `first..first + count`.
+#[derive(Debug, Clone, Copy)]
+pub struct FrameSequence<'a> {
+    /// The folder of the PNG files.
+    pub dir: &'a Path,
+    /// The number of the first frame.
+    pub first: usize,
+    /// How many frames.
+    pub count: usize,
+    /// Frames per second.
+    pub fps: f64,
+}
+
+/// Encodes a PNG sequence as H.264 MP4 at `target`, with `speech` (a WAV file) as an AAC
+/// stream when given. The video lasts as long as the longer of the two: short speech is
+/// padded with silence, short motion holds its last frame. The file appears only complete.
+pub fn encode(frames: FrameSequence<'_>, speech: Option<&Path>, target: &Path) -> Result<f64> {
+    if frames.count == 0 || !(frames.fps.is_finite() && frames.fps > 0.0) {
+        bail!(
+            "{}: nothing to encode ({} frames at {} fps)",
+            target.display(),
+            frames.count,
+            frames.fps
+        );
+    }
+    let motion_seconds = frames.count as f64 / frames.fps;
+    let speech_seconds = match speech {
+        Some(path) => Some(
+            engine::speech::read_wav(path)
+                .with_context(|| format!("cannot read the speech {}", path.display()))?
+                .duration(),
+        ),
+        None => None,
+    };
+    let seconds = speech_seconds.map_or(motion_seconds, |s| s.max(motion_seconds));
+    let mut video_filter = String::from("pad=ceil(iw/2)*2:ceil(ih/2)*2");
+    let hold = seconds - motion_seconds;
+    if hold > 0.0 {
+        video_filter.push_str(&format!(",tpad=stop_mode=clone:stop_duration={hold:.6}"));
+    }
+    let file_name = target
+        .file_name()
+        .map_or_else(|| "video.mp4".into(), |n| n.to_string_lossy().into_owned());
+    let partial = target.with_file_name(format!(".{file_name}.partial"));
+    let mut command = Command::new("ffmpeg");
+    command
+        .args(["-y", "-loglevel", "error", "-framerate"])
+        .arg(format!("{:.6}", frames.fps))
+        .arg("-start_number")
+        .arg(frames.first.to_string())
+        .arg("-i")
+        .arg(frames.dir.join("frame_%05d.png"));
+    if let Some(path) = speech {
+        command.arg("-i").arg(path);
+    }
+    command.args(["-map", "0:v", "-vf", video_filter.as_str()]);
+    command.args(["-c:v", "libx264", "-pix_fmt", "yuv420p"]);
+    if speech.is_some() {
+        command.args(["-map", "1:a", "-af", "apad", "-c:a", "aac", "-b:a", "128k"]);
+    }
+    command.arg("-t").arg(format!("{seconds:.6}"));
+    command.args(["-f", "mp4"]).arg(&partial);
+    let out = command
+        .output()
+        .context("cannot run ffmpeg (is it installed?)")?;
+    if !out.status.success() {
+        let _ = std::fs::remove_file(&partial);
+        bail!(
+            "ffmpeg could not encode {}: {}",
+            target.display(),
+            String::from_utf8_lossy(&out.stderr).trim()
+        );
+    }
+    std::fs::rename(&partial, target)
+        .with_context(|| format!("cannot write {}", target.display()))?;
+    Ok(seconds)
+}
+
+/// Renders every frame of `clip` beside its retargeting and encodes them, with `speech` mixed
+/// in, as `target`. `None` when ffmpeg is not installed (nothing is written then).
+pub fn write_preview(
+    renderer: &mut Renderer,
+    clip: &Clip,
+    nao: &Nao,
+    result: &Retargeted,
+    speech: Option<&Path>,
+    (width, height): (u32, u32),
+    target: &Path,
+) -> Result<Option<Preview>> {
+    if !ffmpeg_available() {
+        return Ok(None);
+    }
+    let frames = clip.frame_count();
+    if frames == 0 {
+        bail!("{}: the clip has no frames to show", target.display());
+    }
+    let scratch = tempfile::tempdir().context("cannot make a folder for the video's frames")?;
+    for f in 0..frames {
+        let views = frame_views(clip, nao, result, f);
+        let image = renderer.render(&views, width, height)?;
+        save_png(&image, &scratch.path().join(format!("frame_{f:05}.png")))?;
+    }
+    let sequence = FrameSequence {
+        dir: scratch.path(),
+        first: 0,
+        count: frames,
+        fps: clip.fps(),
+    };
+    let seconds = encode(sequence, speech, target)?;
+    Ok(Some(Preview {
+        path: target.to_path_buf(),
+        frames,
+        seconds,
+        with_audio: speech.is_some(),
+    }))
+}
