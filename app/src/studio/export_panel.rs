@@ -19,10 +19,12 @@ pub fn export_ui(state: &mut State, renderer: Option<&mut Renderer>, ui: &mut eg
             .labelled_by(label.id);
         if ui.button("Export").clicked() {
             let dir = PathBuf::from(state.export_dir.trim());
+            // With a renderer, the preview is missing from a successful export only when
+            // ffmpeg is not installed (video::write_preview has checked).
+            let renders = renderer.is_some();
             match export(state, renderer, &dir) {
                 Ok(files) => {
-                    let no_video = !files.iter().any(|f| f.ends_with("preview.mp4"))
-                        && !video::ffmpeg_available();
+                    let no_video = renders && !files.iter().any(|f| f.ends_with("preview.mp4"));
                     state.export_status = Some(format!(
                         "exported {} files to {}{}",
                         files.len(),

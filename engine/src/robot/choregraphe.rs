@@ -11,7 +11,7 @@ use std::path::PathBuf;
 
 use quick_xml::events::{BytesStart, Event};
 
-use super::export::{AngleInterpolation, ensure_safe_for};
+use super::export::{AngleInterpolation, bezier_handles, ensure_safe_for};
 use super::{ExportFormat, Nao, NaoTrajectory, RobotError, UPPER_BODY};
 
 /// The behaviour's folder inside a project.
@@ -66,7 +66,10 @@ const PORTS: &str = r#"<Input name="onLoad" type="1" type_size="1" nature="0" in
 <Output name="onStopped" type="1" type_size="1" nature="1" inner="0" tooltip="Signal sent when box behavior is finished." id="4" />
 "#;
 
-const SPEECH_SCRIPT: &str = r#"class MyClass(GeneratedClass):
+/// The speech box's script: plays [`SPEECH_FILE`] from the behaviour's folder.
+fn speech_script() -> String {
+    format!(
+        r#"class MyClass(GeneratedClass):
     def __init__(self):
         GeneratedClass.__init__(self)
 
@@ -77,17 +80,20 @@ const SPEECH_SCRIPT: &str = r#"class MyClass(GeneratedClass):
         self.player.stopAll()
 
     def onInput_onStart(self):
-        self.player.playFile(self.behaviorAbsolutePath() + "/speech.wav")
+        self.player.playFile(self.behaviorAbsolutePath() + "/{SPEECH_FILE}")
         self.onStopped()
 
     def onInput_onStop(self):
         self.onUnload()
         self.onStopped()
-"#;
+"#
+    )
+}
 
 /// The timeline box's `ActuatorList`: one curve per joint, a key per trajectory key with
-/// tangents a third of the neighbouring interval and flat (the curve `nao_bezier.json` gives).
+/// tangents of [`bezier_handles`] in frames (the curve `nao_bezier.json` gives).
 fn actuator_list(trajectory: &NaoTrajectory, frames: &[u32]) -> String {
+    let handles = bezier_handles(&frames.iter().map(|&f| f as f64).collect::<Vec<_>>());
     let mut xml = String::from("<ActuatorList model=\"nao\">\n");
     for (j, joint) in UPPER_BODY.iter().enumerate() {
         let fraction = is_fraction(joint);
@@ -96,16 +102,13 @@ fn actuator_list(trajectory: &NaoTrajectory, frames: &[u32]) -> String {
             "<ActuatorCurve name=\"value\" actuator=\"{joint}\" recordable=\"1\" mute=\"0\" unit=\"{}\">",
             u8::from(fraction)
         );
-        for (k, &frame) in frames.iter().enumerate() {
+        for (k, (&frame, &(before, after))) in frames.iter().zip(&handles).enumerate() {
             let angle = trajectory.angles[k][j];
             let value = if fraction { angle } else { angle.to_degrees() };
-            let before = frame - if k == 0 { 0 } else { frames[k - 1] };
-            let after = frames.get(k + 1).map_or(before, |next| next - frame);
             let _ = writeln!(
                 xml,
-                "<Key frame=\"{frame}\" value=\"{value:.6}\"><Tangent side=\"left\" interpType=\"bezier\" abscissaParam=\"{:.6}\" ordinateParam=\"0\" /><Tangent side=\"right\" interpType=\"bezier\" abscissaParam=\"{:.6}\" ordinateParam=\"0\" /></Key>",
-                -(before as f64) / 3.0,
-                after as f64 / 3.0
+                "<Key frame=\"{frame}\" value=\"{value:.6}\"><Tangent side=\"left\" interpType=\"bezier\" abscissaParam=\"{:.6}\" ordinateParam=\"0\" /><Tangent side=\"right\" interpType=\"bezier\" abscissaParam=\"{after:.6}\" ordinateParam=\"0\" /></Key>",
+                -before
             );
         }
         xml.push_str("</ActuatorCurve>\n");
@@ -154,7 +157,7 @@ fn behavior_xar(
             2,
             180,
             "media/images/box/interaction/play_music.png",
-            SPEECH_SCRIPT,
+            &speech_script(),
             "",
         ));
         links.push_str(

@@ -135,26 +135,36 @@ fn to_json<T: Serialize>(value: &T) -> String {
     serde_json::to_string(value).unwrap_or_default()
 }
 
-/// Bezier keys `[angle, [3, -dt_in, 0], [3, dt_out, 0]]`, handles a third of the neighbouring
-/// interval (as Choregraphe writes them) with zero angle offsets, so the curve never leaves the
-/// range between neighbouring keys and peaks at 1.5 times the mean speed between them.
+/// Each key's Bezier handle lengths (in, out): a third of the interval before and after it
+/// (the first key's interval before is its time from the start; the last key's after is its
+/// before), in the units of `times`. With zero angle offsets (as Choregraphe writes them) the
+/// curve never leaves the range between neighbouring keys and peaks at 1.5 times the mean
+/// speed between them, the factor the safety check uses for Bezier motion.
+pub(super) fn bezier_handles(times: &[f64]) -> Vec<(f64, f64)> {
+    (0..times.len())
+        .map(|k| {
+            let before = if k == 0 {
+                times[0]
+            } else {
+                times[k] - times[k - 1]
+            };
+            let after = times.get(k + 1).map_or(before, |next| next - times[k]);
+            (before / 3.0, after / 3.0)
+        })
+        .collect()
+}
+
+/// Bezier keys `[angle, [3, -dt_in, 0], [3, dt_out, 0]]` with [`bezier_handles`].
 fn bezier_json(trajectory: &NaoTrajectory) -> String {
     let t = &trajectory.times;
+    let handles = bezier_handles(t);
     let keys: Vec<Vec<serde_json::Value>> = (0..14)
         .map(|j| {
-            (0..t.len())
-                .map(|k| {
-                    let before = if k == 0 { t[0] } else { t[k] - t[k - 1] };
-                    let after = if k + 1 < t.len() {
-                        t[k + 1] - t[k]
-                    } else {
-                        before
-                    };
-                    serde_json::json!([
-                        trajectory.angles[k][j],
-                        [3, -before / 3.0, 0.0],
-                        [3, after / 3.0, 0.0]
-                    ])
+            handles
+                .iter()
+                .enumerate()
+                .map(|(k, &(before, after))| {
+                    serde_json::json!([trajectory.angles[k][j], [3, -before, 0.0], [3, after, 0.0]])
                 })
                 .collect()
         })
