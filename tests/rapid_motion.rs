@@ -287,6 +287,11 @@ fn the_shipped_models_are_the_default_models_corpus_with_the_conditioning_their_
     let modes: Vec<Conditioning> = SHIPPED_MODELS
         .iter()
         .map(|(name, bytes)| {
+            // The speech rate is written in the file, not filled in by the reader.
+            let metadata = engine::diffusion::file::safetensors_metadata(bytes, name).unwrap();
+            let written: serde_json::Value =
+                serde_json::from_str(&metadata[engine::diffusion::file::META_KEY]).unwrap();
+            assert_eq!(written["representation"]["speech_rate"], 22_050, "{name}");
             let m = RapidMotion::from_bytes(bytes.to_vec(), name, &device).unwrap();
             assert_eq!(m.meta.representation, default.meta.representation, "{name}");
             assert_eq!(

@@ -217,3 +217,159 @@ fn a_bad_training_config_names_the_field() {
     assert!(!ok);
     assert!(err.contains("learning_rate"), "{err}");
 }
+
+/// A teacher's "recording" made here: espeak-ng's speech re-encoded as a recorder writes it
+/// (44.1 kHz stereo 24-bit) with its word timings as a Praat TextGrid; returns the WAV, the
+/// TextGrid and the recording's duration.
+fn recording(dir: &std::path::Path, text: &str) -> (std::path::PathBuf, std::path::PathBuf, f64) {
+    let (wav, tsv) = (dir.join("tts.wav"), dir.join("tts.tsv"));
+    let (ok, _, err) = rgvlmd(&[
+        "speak",
+        text,
+        "--out",
+        wav.to_str().unwrap(),
+        "--timings",
+        tsv.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let audio = engine::speech::read_wav(&wav).unwrap();
+    let words =
+        engine::speech::read_tsv(&std::fs::read_to_string(&tsv).unwrap(), "tts.tsv").unwrap();
+    let hi = engine::speech::resample(&audio, 44_100).unwrap();
+    let recorded = dir.join("teacher.wav");
+    std::fs::write(
+        &recorded,
+        engine::speech::encoded_wav_bytes(&hi, 2, 24).unwrap(),
+    )
+    .unwrap();
+    let grid = dir.join("teacher.TextGrid");
+    std::fs::write(
+        &grid,
+        engine::speech::format_textgrid(&words, audio.duration()),
+    )
+    .unwrap();
+    (recorded, grid, audio.duration())
+}
+
+#[test]
+fn a_recorded_voice_drives_the_gesture_with_or_without_its_alignment() {
+    if !espeak_available("motion sample --speech") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let (wav, grid, duration) = recording(dir.path(), "Well done, that is exactly right!");
+    let bvh = dir.path().join("g.bvh");
+    let (ok, out, err) = rgvlmd(&[
+        "motion",
+        "sample",
+        "--speech",
+        wav.to_str().unwrap(),
+        "--words",
+        grid.to_str().unwrap(),
+        "--act",
+        "praise",
+        "--out",
+        bvh.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(!err.contains("warning"), "{err}");
+    let clip = engine::motion::read_bvh_file(&bvh).unwrap();
+    assert_eq!(clip.frame_count(), (duration * 30.0).round() as usize);
+    assert!(out.contains("of praise"), "{out}");
+    // Without the alignment: the audio alone, and a warning that says so.
+    let (ok, _, err) = rgvlmd(&[
+        "motion",
+        "sample",
+        "--speech",
+        wav.to_str().unwrap(),
+        "--out",
+        bvh.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(
+        err.contains("warning") && err.contains("no word alignment"),
+        "{err}"
+    );
+}
+
+#[test]
+fn recordings_and_alignments_that_do_not_belong_together_are_refused() {
+    if !espeak_available("motion sample --speech") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let (wav, grid, duration) = recording(dir.path(), "Well done, that is exactly right!");
+    let bvh = dir.path().join("g.bvh");
+    let sample = |wav: &std::path::Path, words: &std::path::Path, extra: &[&str]| {
+        let mut args = vec![
+            "motion",
+            "sample",
+            "--speech",
+            wav.to_str().unwrap(),
+            "--words",
+            words.to_str().unwrap(),
+            "--out",
+            bvh.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        let (ok, _, err) = rgvlmd(&args);
+        assert!(!ok, "accepted {args:?}");
+        assert!(!bvh.exists(), "a refused sample wrote the BVH");
+        err
+    };
+    // An alignment that runs past the recording's end.
+    let words = engine::speech::read_textgrid(&std::fs::read_to_string(&grid).unwrap(), "g")
+        .unwrap()
+        .into_iter()
+        .map(|mut w| {
+            w.start += duration;
+            w.end += duration;
+            w
+        })
+        .collect::<Vec<_>>();
+    let late = dir.path().join("late.TextGrid");
+    std::fs::write(
+        &late,
+        engine::speech::format_textgrid(&words, 2.0 * duration + 1.0),
+    )
+    .unwrap();
+    let err = sample(&wav, &late, &[]);
+    assert!(
+        err.contains("late.TextGrid") && err.contains("after the audio"),
+        "{err}"
+    );
+    // The same words over a stretch of silence: the alignment of another recording.
+    let audio = engine::speech::read_wav(&wav).unwrap();
+    let mut padded = audio.clone();
+    padded
+        .samples
+        .extend(std::iter::repeat_n(0.0, audio.samples.len() + 44_100));
+    let long = dir.path().join("padded.wav");
+    std::fs::write(
+        &long,
+        engine::speech::encoded_wav_bytes(&padded, 1, 16).unwrap(),
+    )
+    .unwrap();
+    let err = sample(&long, &late, &[]);
+    assert!(
+        err.contains("late.TextGrid") && err.contains("lies on silence"),
+        "{err}"
+    );
+    // A WAV that is not one.
+    let broken = dir.path().join("broken.wav");
+    std::fs::write(&broken, b"RIFF....WAVEnot audio at all").unwrap();
+    let err = sample(&broken, &grid, &[]);
+    assert!(err.contains("broken.wav"), "{err}");
+    // A plan whose words are not the recording's.
+    let plan = dir.path().join("plan.json");
+    std::fs::write(
+        &plan,
+        r#"{"act":"praise","speech":"Great work on that one.","segments":[{"act":"praise","text":"Great work on that one."}],"source":{"kind":"authored"}}"#,
+    )
+    .unwrap();
+    let err = sample(&wav, &grid, &["--plan", plan.to_str().unwrap()]);
+    assert!(
+        err.contains("not those of") && err.contains("teacher.wav"),
+        "{err}"
+    );
+}

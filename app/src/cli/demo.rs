@@ -51,6 +51,57 @@ pub fn peak_frame(outcome: &Outcome) -> usize {
         .map_or(0, |(i, _)| i)
 }
 
+/// The pictures of an utterance in its bundle folder, and what they took.
+pub struct Media {
+    /// The frame of the side-by-side picture (the gesture's peak).
+    pub frame: usize,
+    /// Time of the picture.
+    pub picture: Duration,
+    /// Time of the preview video (zero when none was asked for or ffmpeg is missing).
+    pub video: Duration,
+    /// Whether `preview.mp4` was written.
+    pub preview: bool,
+}
+
+/// Writes `side_by_side.png` (the gesture's peak frame, human and NAO) and, when `video` is
+/// asked for and ffmpeg is installed, `preview.mp4` with the bundle's `speech.wav` mixed in,
+/// into the bundle folder `out`: what the demo and `lesson render` add to the bundle.
+pub fn write_media(
+    renderer: &mut crate::render::Renderer,
+    outcome: &Outcome,
+    nao: &engine::robot::Nao,
+    out: &std::path::Path,
+    size: (u32, u32),
+    video: bool,
+) -> Result<Media> {
+    let started = Instant::now();
+    let frame = peak_frame(outcome);
+    let views = frame_views(&outcome.clip, nao, &outcome.retargeted, frame);
+    let image = renderer.render(&views, size.0, size.1)?;
+    save_png(&image, &out.join("side_by_side.png"))?;
+    let picture = started.elapsed();
+    let started = Instant::now();
+    let preview = match video {
+        true => video::write_preview(
+            renderer,
+            &outcome.clip,
+            nao,
+            &outcome.retargeted,
+            Some(&out.join("speech.wav")),
+            size,
+            &out.join("preview.mp4"),
+        )?
+        .is_some(),
+        false => false,
+    };
+    Ok(Media {
+        frame,
+        picture,
+        video: started.elapsed(),
+        preview,
+    })
+}
+
 /// Runs `rgvlmd demo`.
 pub fn run(args: DemoArgs) -> Result<()> {
     let started = Instant::now();
@@ -63,24 +114,8 @@ pub fn run(args: DemoArgs) -> Result<()> {
     session.write_bundle(out, &[ExportFormat::Naoqi, ExportFormat::Python])?;
     let nao = session.nao();
     let files = write_started.elapsed();
-    let render_started = Instant::now();
-    let frame = peak_frame(&outcome);
-    let views = frame_views(&outcome.clip, nao, &outcome.retargeted, frame);
     let mut renderer = crate::render::Renderer::new()?;
-    let image = renderer.render(&views, width, height)?;
-    save_png(&image, &out.join("side_by_side.png"))?;
-    let render = render_started.elapsed();
-    let video_started = Instant::now();
-    let preview = video::write_preview(
-        &mut renderer,
-        &outcome.clip,
-        nao,
-        &outcome.retargeted,
-        Some(&out.join("speech.wav")),
-        (width, height),
-        &out.join("preview.mp4"),
-    )?;
-    let video_time = video_started.elapsed();
+    let media = write_media(&mut renderer, &outcome, nao, out, (width, height), true)?;
     let mut rerun_time = None;
     if args.rerun.is_some() || args.rerun_connect {
         let t = Instant::now();
@@ -96,12 +131,12 @@ pub fn run(args: DemoArgs) -> Result<()> {
     let report = report_text(
         &session,
         &outcome,
-        frame,
+        media.frame,
         &[
             ("set-up (models)", setup),
             ("files", files),
-            ("side-by-side picture", render),
-            ("preview video", video_time),
+            ("side-by-side picture", media.picture),
+            ("preview video", media.video),
         ],
         rerun_time,
         total,
@@ -112,16 +147,12 @@ pub fn run(args: DemoArgs) -> Result<()> {
     if let Some(notice) = outcome.plan.source.fallback_notice() {
         println!("warning: {notice}");
     }
-    if preview.is_none() {
+    if !media.preview {
         println!("{}", video::FFMPEG_MISSING);
     }
     println!(
         "wrote plan.json speech.wav gesture.bvh nao.json nao.py choregraphe/ side_by_side.png{} report.md{} in {} ({:.2} s)",
-        if preview.is_some() {
-            " preview.mp4"
-        } else {
-            ""
-        },
+        if media.preview { " preview.mp4" } else { "" },
         if args.rerun.is_some() {
             " and the .rrd"
         } else {
@@ -178,9 +209,23 @@ pub fn report_text(
         outcome.plan.source,
         time(Stage::Reasoning)
     );
+    let voice = match &session.overrides().recording {
+        Some(rec) => format!(
+            " (recorded: {}, {} Hz, {} channel(s){})",
+            rec.source,
+            rec.audio.sample_rate,
+            rec.channels,
+            if rec.words.is_some() {
+                ""
+            } else {
+                "; no alignment, so the gesture follows the audio alone"
+            }
+        ),
+        None => String::new(),
+    };
     let _ = writeln!(
         r,
-        "| speech | {:.2} s, {} words timed | {} |",
+        "| speech | {:.2} s, {} words timed{voice} | {} |",
         outcome.utterance.audio.duration(),
         outcome.utterance.words.len(),
         time(Stage::Speech)

@@ -21,6 +21,10 @@ use crate::progress::bar;
 /// `rgvlmd eval ...` commands.
 #[derive(Debug, Subcommand)]
 pub enum EvalCommand {
+    /// A recorded voice against the TTS saying the same words: beat consistency of the
+    /// gestures (several seeds, time-shifted controls) and the features of the recording at
+    /// two rates.
+    Voice(Box<super::eval_voice::VoiceArgs>),
     /// Motion statistics (amplitude, velocity, jerk, average jerk, energy, range) of BVH files
     /// or of every .bvh in folders.
     Stats {
@@ -250,6 +254,7 @@ fn train_or_load(
 pub fn run(command: EvalCommand) -> Result<()> {
     match command {
         EvalCommand::Stats { inputs } => stats(&inputs),
+        EvalCommand::Voice(args) => super::eval_voice::run(&args),
         EvalCommand::Ablation(args) => ablation(&args),
         EvalCommand::Recogniser {
             data,

@@ -58,6 +58,7 @@ pub fn learner_session(args: &LearnerArgs) -> Result<Session> {
         })?;
         session.set_act(Some(act));
     }
+    session.set_recording(args.recording.read()?);
     if let Some(path) = &args.plan {
         session
             .set_plan(Some(read_plan(path)?))

@@ -7,7 +7,9 @@ pub mod bvh;
 pub mod corpus;
 pub mod demo;
 pub mod eval;
+pub mod eval_voice;
 pub mod learner;
+pub mod lesson;
 pub mod motion;
 pub mod play;
 pub mod policy;
@@ -65,6 +67,9 @@ pub enum Command {
     Motion(motion::MotionCommand),
     /// Speak a text with espeak-ng: a WAV file and its word timings (tsv).
     Speak(speak::SpeakArgs),
+    /// Lessons: a teacher's sequence of turns, checked and rendered turn by turn.
+    #[command(subcommand)]
+    Lesson(lesson::LessonCommand),
     /// Deliver an utterance to NAO through qi: the speech and the gesture together, the motion
     /// streamed window by window as it is generated (or play a NAO export file as it is).
     Play(Box<play::PlayArgs>),
@@ -85,6 +90,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Reason(command) => reason::run(command),
         Command::Motion(command) => motion::run(command),
         Command::Speak(args) => speak::run(args),
+        Command::Lesson(command) => lesson::run(command),
         Command::Play(args) => play::run(*args),
     }
 }

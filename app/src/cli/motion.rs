@@ -12,7 +12,10 @@ use engine::motion::write_bvh_file;
 use engine::policy::TeachingAct;
 use engine::speech::{Tts, WordVectors, write_wav};
 
-use super::shared::{SampleArgs, read_plan, train_config};
+use engine::reasoning::Plan;
+use engine::speech::Utterance;
+
+use super::shared::{RecordingArgs, SampleArgs, parse_act, read_plan, train_config};
 use crate::progress::bar;
 
 /// `rgvlmd motion ...` commands.
@@ -47,20 +50,24 @@ pub enum MotionCommand {
         #[arg(long)]
         stop_after: Option<usize>,
     },
-    /// Generate the gesture of a teaching plan (JSON from `rgvlmd reason plan`) as BVH.
+    /// Generate the gesture of a teaching plan (JSON from `rgvlmd reason plan`), or of a
+    /// recorded voice (--speech, --words), as BVH.
     Sample {
         /// The model file (default: the embedded default model).
         model: Option<PathBuf>,
-        /// The plan.
-        #[arg(long)]
-        plan: PathBuf,
+        /// The plan (needed unless --speech gives the words).
+        #[arg(long, required_unless_present = "speech")]
+        plan: Option<PathBuf>,
+        #[command(flatten)]
+        recording: RecordingArgs,
         /// The BVH file to write.
         #[arg(long)]
         out: PathBuf,
         /// Also write the synthesised speech here (WAV).
         #[arg(long)]
         wav: Option<PathBuf>,
-        /// Play this act throughout instead of the plan's schedule.
+        /// Play this act throughout instead of the plan's schedule (a recording without a
+        /// plan: its act, default neutral).
         #[arg(long)]
         act: Option<String>,
         /// espeak-ng voice.
@@ -266,6 +273,7 @@ pub fn run(command: MotionCommand) -> Result<()> {
         MotionCommand::Sample {
             model,
             plan,
+            recording,
             out,
             wav,
             act,
@@ -273,11 +281,14 @@ pub fn run(command: MotionCommand) -> Result<()> {
             knobs,
         } => sample(
             model.as_deref(),
-            &plan,
+            &Speech {
+                plan: plan.as_deref(),
+                recording: &recording,
+                voice,
+            },
             &out,
             wav.as_deref(),
             act.as_deref(),
-            voice,
             &knobs,
         ),
         MotionCommand::Curve { csv, out } => {
@@ -407,29 +418,64 @@ fn train_model(
     Ok(())
 }
 
-/// `rgvlmd motion sample`: the plan's speech and gesture, the gesture written as BVH.
+/// What `motion sample` speaks: a plan through the TTS, a recording with its own words, or a
+/// plan spoken by a recording.
+struct Speech<'a> {
+    plan: Option<&'a Path>,
+    recording: &'a RecordingArgs,
+    voice: String,
+}
+
+impl Speech<'_> {
+    /// The plan and its utterance (the recording's words checked against the plan's).
+    fn utterance(&self, act: Option<&str>) -> Result<(Plan, Utterance)> {
+        let recording = self.recording.read()?;
+        let plan = match (self.plan, &recording) {
+            (Some(path), _) => read_plan(path)?,
+            (None, Some(r)) => {
+                let act = act.map(parse_act).transpose()?;
+                Plan::of_recording(act.unwrap_or(TeachingAct::Neutral), r)?
+            }
+            (None, None) => bail!("give --plan, or --speech with the recording's words"),
+        };
+        let utterance = match &recording {
+            Some(r) => {
+                let u = r.utterance();
+                if !u.words.is_empty() {
+                    plan.schedule(&u.words, 1, 1.0).with_context(|| {
+                        format!("the plan's words are not those of {}", r.source)
+                    })?;
+                }
+                u
+            }
+            None => Tts {
+                voice: self.voice.clone(),
+                ..Tts::default()
+            }
+            .synthesize(&plan.speech)?,
+        };
+        Ok((plan, utterance))
+    }
+}
+
+/// `rgvlmd motion sample`: the speech and gesture of a plan or a recording, the gesture
+/// written as BVH.
 fn sample(
     model: Option<&Path>,
-    plan: &Path,
+    speech: &Speech<'_>,
     out: &Path,
     wav: Option<&Path>,
     act: Option<&str>,
-    voice: String,
     knobs: &SampleArgs,
 ) -> Result<()> {
     let model = load_model(model)?;
-    let plan_value = read_plan(plan)?;
-    let tts = Tts {
-        voice,
-        ..Tts::default()
-    };
-    let utterance = tts.synthesize(&plan_value.speech)?;
+    let (plan_value, utterance) = speech.utterance(act)?;
     let vectors = WordVectors::embedded();
     let mut conditions = Conditions::from_plan(
         &plan_value,
         &utterance,
         &vectors,
-        model.meta.representation.fps,
+        &model.meta.representation,
     )?;
     if let Some(name) = act {
         let a = TeachingAct::parse(name)

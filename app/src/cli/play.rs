@@ -34,6 +34,8 @@ pub enum Voice {
     Robot,
     /// The project's synthesised WAV through `ALAudioPlayer` (word timings match the gesture).
     Project,
+    /// The recording given with `--speech`, as recorded, through `ALAudioPlayer`.
+    Recorded,
 }
 
 /// What the robot does once the utterance is over or interrupted.
@@ -68,11 +70,13 @@ pub struct PlayArgs {
     /// The robot's address.
     #[arg(long, default_value = "tcp://127.0.0.1:9559")]
     pub robot: String,
-    /// Who speaks: the robot's TTS, or the project's WAV through ALAudioPlayer.
-    #[arg(long, value_enum, default_value = "robot")]
-    pub voice: Voice,
-    /// Where the robot finds the WAV for `--voice project` (copy it there first, e.g. with
-    /// scp); default: the local path, right for a robot on this machine or a shared folder.
+    /// Who speaks: the robot's TTS, the project's WAV or the --speech recording through
+    /// ALAudioPlayer (default: recorded with --speech, else robot).
+    #[arg(long, value_enum)]
+    pub voice: Option<Voice>,
+    /// Where the robot finds the WAV for `--voice project` or `recorded` (copy it there
+    /// first, e.g. with scp); default: the local path, right for a robot on this machine or a
+    /// shared folder.
     #[arg(long)]
     pub robot_wav: Option<String>,
     /// Seconds from the speech call to the first motion call: the robot's speech start-up
@@ -86,9 +90,14 @@ pub struct PlayArgs {
     #[arg(long)]
     pub dry_run: bool,
     /// Write plan.json, speech.wav, nao.json (the whole delivered trajectory) and
-    /// windows.json (each call as sent) into this folder.
+    /// windows.json (each call as sent) into this folder (with --lesson: one folder per
+    /// turn, turn_01, ...).
     #[arg(long)]
     pub save: Option<PathBuf>,
+    /// Deliver every turn of a lesson file in order (`rgvlmd lesson check` describes it); a
+    /// turn with a recording is spoken by it, the others by --voice.
+    #[arg(long, conflicts_with_all = ["file", "text", "text_file", "plan", "speech"])]
+    pub lesson: Option<PathBuf>,
 }
 
 /// Seconds since the Unix epoch: the clock the runner stamps its events with.
@@ -150,11 +159,85 @@ pub fn run(args: PlayArgs) -> Result<()> {
             args.speech_offset
         );
     }
-    install_interrupt_handler();
-    match &args.file {
-        Some(file) => play_file(&args, file, request_wall),
-        None => play_utterance(&args, request, request_wall),
+    let recorded = args.learner.recording.speech.is_some();
+    match (voice(&args), recorded) {
+        (Voice::Recorded, false) => {
+            bail!("--voice recorded needs the recording (--speech FILE.wav)")
+        }
+        (Voice::Robot | Voice::Project, true) => bail!(
+            "--speech gives a recording, which only --voice recorded plays (the gesture is made for it)"
+        ),
+        _ => {}
     }
+    install_interrupt_handler();
+    match (&args.file, &args.lesson) {
+        (Some(file), _) => play_file(&args, file, request_wall),
+        (None, Some(lesson)) => play_lesson(&args, lesson),
+        (None, None) => {
+            let mut session = learner_session(&args.learner)?;
+            let turn = Delivery {
+                voice: voice(&args),
+                recorded: args.learner.recording.speech.clone(),
+                save: args.save.clone(),
+            };
+            play_utterance(&args, &mut session, &turn, request, request_wall)
+        }
+    }
+}
+
+/// How one utterance is spoken and kept.
+struct Delivery {
+    /// Who speaks.
+    voice: Voice,
+    /// The recording the recorded voice plays.
+    recorded: Option<PathBuf>,
+    /// The folder the delivery is saved in.
+    save: Option<PathBuf>,
+}
+
+/// Delivers every turn of a lesson, one after the other, each from a fresh start of the
+/// runner; an interrupted or failed turn ends the lesson.
+fn play_lesson(args: &PlayArgs, path: &Path) -> Result<()> {
+    let lesson = engine::pipeline::lesson::read_lesson(path)?;
+    let mut session = super::lesson::lesson_session(&lesson, &args.learner.knobs)?;
+    let count = lesson.turns.len();
+    for (i, turn) in lesson.turns.iter().enumerate() {
+        println!("play: turn {} of {count}: {}", i + 1, turn.summary());
+        let context = || format!("{}: turn {} (line {})", path.display(), i + 1, turn.line);
+        turn.apply(&mut session).with_context(context)?;
+        let delivery = Delivery {
+            voice: match (&turn.recording, args.voice) {
+                (Some(_), _) => Voice::Recorded,
+                (None, Some(Voice::Recorded)) => bail!(
+                    "{}: --voice recorded, but turn {} has no recording (speech = ...)",
+                    path.display(),
+                    i + 1
+                ),
+                (None, v) => v.unwrap_or(Voice::Robot),
+            },
+            recorded: turn
+                .file
+                .speech
+                .as_ref()
+                .map(|wav| path.parent().unwrap_or(Path::new(".")).join(wav)),
+            save: args.save.as_deref().map(|d| super::lesson::turn_dir(d, i)),
+        };
+        play_utterance(args, &mut session, &delivery, Instant::now(), wall_now())
+            .with_context(context)?;
+        session.commit_turn();
+    }
+    println!("play: delivered all {count} turns of {}", path.display());
+    Ok(())
+}
+
+/// The voice of the arguments: `--voice`, else recorded with `--speech` and robot without.
+fn voice(args: &PlayArgs) -> Voice {
+    args.voice
+        .unwrap_or(if args.learner.recording.speech.is_some() {
+            Voice::Recorded
+        } else {
+            Voice::Robot
+        })
 }
 
 /// Where this run's calls go: printed for `--dry-run`, else to the runner.
@@ -234,11 +317,16 @@ fn report_ending(ending: &Ending) -> Result<()> {
     Ok(())
 }
 
-/// Generates an utterance and delivers it window by window.
-fn play_utterance(args: &PlayArgs, request: Instant, request_wall: f64) -> Result<()> {
-    // The runner starts (Python, qi, the connection) while the models load.
+/// Generates the session's utterance and delivers it window by window.
+fn play_utterance(
+    args: &PlayArgs,
+    session: &mut Session,
+    delivery: &Delivery,
+    request: Instant,
+    request_wall: f64,
+) -> Result<()> {
     let mut sink = open_sink(args)?;
-    match deliver_utterance(args, &mut sink, request, request_wall) {
+    match deliver_utterance(args, session, delivery, &mut sink, request, request_wall) {
         Ok(ending) => report_ending(&ending),
         Err(e) => {
             let interrupted = e.is::<Interrupted>();
@@ -260,11 +348,12 @@ fn play_utterance(args: &PlayArgs, request: Instant, request_wall: f64) -> Resul
 /// synthesised, the speech call, each motion window as it is generated, the saved files.
 fn deliver_utterance(
     args: &PlayArgs,
+    session: &mut Session,
+    delivery: &Delivery,
     sink: &mut Sink,
     request: Instant,
     request_wall: f64,
 ) -> Result<Ending> {
-    let mut session: Session = learner_session(&args.learner)?;
     let nao = session.nao().clone();
     let speed_fraction = session.config().retarget.speed_fraction;
     let start = session.start_posture()?;
@@ -278,7 +367,7 @@ fn deliver_utterance(
     ))?;
     let (plan, utterance) = session.prepare()?;
     let prepared = request.elapsed();
-    let save = args.save.clone();
+    let save = delivery.save.clone();
     if let Some(dir) = &save {
         save_prepared(dir, &plan, &utterance.audio)?;
     }
@@ -289,18 +378,25 @@ fn deliver_utterance(
     };
     // The synthesised speech: kept in the save folder, or, when the robot plays it, in a
     // temporary file kept to the end.
-    let (wav, temporary_wav) = speech_wav_path(save.as_deref(), args.voice)?;
+    let (wav, temporary_wav) = speech_wav_path(save.as_deref(), delivery.voice)?;
     if let Some(file) = &temporary_wav {
         engine::speech::write_wav(file.path(), &utterance.audio)?;
     }
-    sink.send(&speech_message(args, &plan, wav.as_deref(), speech_at)?)?;
+    sink.send(&speech_message(
+        args,
+        delivery,
+        &plan,
+        wav.as_deref(),
+        speech_at,
+    )?)?;
     println!(
         "play: {} ({:.2} s of speech, {}); plan ready after {:.0} ms",
         plan.act.name(),
         utterance.audio.duration(),
-        match args.voice {
+        match delivery.voice {
             Voice::Robot => "robot voice",
             Voice::Project => "project voice",
+            Voice::Recorded => "recorded voice",
         },
         prepared.as_secs_f64() * 1000.0
     );
@@ -309,7 +405,7 @@ fn deliver_utterance(
         speed_fraction,
         prepared,
     };
-    let (outcome, sent) = stream.run(&mut session, start, sink)?;
+    let (outcome, sent) = stream.run(session, start, sink)?;
     let generated = request.elapsed();
     match &outcome {
         Some(_) => {
@@ -355,7 +451,7 @@ fn speech_wav_path(
                 .tempfile()?;
             (Some(file.path().to_path_buf()), Some(file))
         }
-        (None, Voice::Robot) => (None, None),
+        (None, Voice::Robot | Voice::Recorded) => (None, None),
     })
 }
 
@@ -363,11 +459,12 @@ fn speech_wav_path(
 /// WAV at the path the robot sees.
 fn speech_message(
     args: &PlayArgs,
+    delivery: &Delivery,
     plan: &Plan,
     wav: Option<&Path>,
     speech_at: f64,
 ) -> Result<Value> {
-    Ok(match args.voice {
+    Ok(match delivery.voice {
         Voice::Robot => {
             json!({"op": "speech", "at": speech_at, "service": "ALTextToSpeech", "text": plan.speech})
         }
@@ -376,6 +473,20 @@ fn speech_message(
             let path = match &args.robot_wav {
                 Some(p) => p.clone(),
                 None => std::fs::canonicalize(local)?.display().to_string(),
+            };
+            json!({"op": "speech", "at": speech_at, "service": "ALAudioPlayer", "path": path})
+        }
+        Voice::Recorded => {
+            let local = delivery
+                .recorded
+                .as_deref()
+                .context("the recorded voice has no recording")?;
+            let path = match &args.robot_wav {
+                Some(p) => p.clone(),
+                None => std::fs::canonicalize(local)
+                    .with_context(|| format!("cannot find {}", local.display()))?
+                    .display()
+                    .to_string(),
             };
             json!({"op": "speech", "at": speech_at, "service": "ALAudioPlayer", "path": path})
         }

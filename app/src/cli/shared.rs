@@ -126,6 +126,8 @@ pub struct LearnerArgs {
     /// instead of the reasoner's; `"source": {"kind": "authored"}` allows long scripts.
     #[arg(long)]
     pub plan: Option<PathBuf>,
+    #[command(flatten)]
+    pub recording: RecordingArgs,
     /// The lesson topic.
     #[arg(long, default_value = "fractions")]
     pub topic: String,
@@ -136,6 +138,39 @@ pub struct LearnerArgs {
     pub knobs: SampleArgs,
     #[command(flatten)]
     pub server: ServerArgs,
+}
+
+/// A recorded voice to speak instead of the TTS, and its word alignment.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct RecordingArgs {
+    /// A recorded voice to speak instead of the TTS (WAV at any rate, mono or stereo,
+    /// 8/16/24/32-bit PCM or 32-bit float): the gesture is made for it, and it is what the
+    /// robot plays. Without --plan its words (from --words) are the plan.
+    #[arg(long)]
+    pub speech: Option<PathBuf>,
+    /// The word alignment of --speech: a Praat TextGrid, Gentle JSON or `start end word`
+    /// lines. Without one the gesture follows the audio alone.
+    #[arg(long, requires = "speech")]
+    pub words: Option<PathBuf>,
+}
+
+impl RecordingArgs {
+    /// The recording, read and checked against its alignment; `None` without --speech.
+    /// Warns on standard error when there is no alignment.
+    pub fn read(&self) -> Result<Option<engine::speech::Recording>> {
+        let Some(wav) = &self.speech else {
+            return Ok(None);
+        };
+        let recording = engine::speech::read_recording(wav, self.words.as_deref())?;
+        if recording.words.is_none() {
+            eprintln!(
+                "warning: {} has no word alignment (--words): the gesture follows the audio \
+                 alone, without the words' meaning, in one act throughout",
+                wav.display()
+            );
+        }
+        Ok(Some(recording))
+    }
 }
 
 /// A non-empty environment variable.

@@ -23,6 +23,8 @@ pub struct StudioArgs {
     /// runs in the background), print it and close.
     #[arg(long)]
     pub measure: Option<f64>,
+    #[command(flatten)]
+    pub recording: super::shared::RecordingArgs,
 }
 
 /// Runs `rgvlmd studio`.
@@ -46,5 +48,6 @@ pub fn run(args: StudioArgs) -> Result<()> {
         model,
         trace,
         measure: args.measure,
+        recording: args.recording.read()?,
     })
 }

@@ -11,6 +11,19 @@ use super::widgets::released;
 pub fn generation_ui(state: &mut State, ui: &mut egui::Ui) {
     ui.heading("Gesture generation");
     model_ui(state, ui);
+    if let Some(recording) = &state.generation.recording {
+        ui.small(match &recording.words {
+            Some(words) => format!(
+                "voice: the recording {} ({} aligned words; the plan is its words)",
+                recording.source,
+                words.len()
+            ),
+            None => format!(
+                "voice: the recording {} (no alignment: the gesture follows the audio alone)",
+                recording.source
+            ),
+        });
+    }
     let mut changed = sentence_and_act_ui(state, ui);
     changed |= sampling_ui(state, ui);
     if let Some(generated) = state.generated.clone() {

@@ -15,6 +15,7 @@ use engine::pipeline::{Session, Stage};
 use engine::policy::{AffectSample, Decision, TeachingAct, Thresholds};
 use engine::reasoning::Plan;
 use engine::robot::{Nao, RetargetConfig, Retargeted, Retargeter};
+use engine::speech::Recording;
 
 /// A loaded clip and what the engine made of it.
 #[derive(Clone)]
@@ -46,6 +47,8 @@ pub struct Generation {
     pub sample: SampleOptions,
     /// An edited plan (another act on a segment); None: the reasoner's.
     pub plan: Option<Plan>,
+    /// A recorded voice that speaks instead of the TTS (`rgvlmd studio --speech`).
+    pub recording: Option<Arc<Recording>>,
 }
 
 impl Default for Generation {
@@ -56,6 +59,7 @@ impl Default for Generation {
             act: None,
             sample: SampleOptions::default(),
             plan: None,
+            recording: None,
         }
     }
 }
@@ -232,6 +236,7 @@ fn run_session(
     session
         .set_plan(settings.plan.clone())
         .map_err(|e| e.to_string())?;
+    session.set_recording(settings.recording.as_deref().cloned());
     session.set_sample_options(settings.sample.clone());
     let outcome = session.run().map_err(|e| e.to_string())?;
     let stages = session

@@ -253,6 +253,8 @@ pub struct Launch {
     pub trace: Option<trace::Trace>,
     /// Seconds of a frame-rate measurement, then close.
     pub measure: Option<f64>,
+    /// A recorded voice to generate for instead of the TTS.
+    pub recording: Option<engine::speech::Recording>,
 }
 
 /// Opens the studio window (`rgvlmd studio [FILE]`).
@@ -263,6 +265,7 @@ pub fn run(launch: Launch) -> anyhow::Result<()> {
         model,
         trace,
         measure,
+        recording,
     } = launch;
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
@@ -290,6 +293,7 @@ pub fn run(launch: Launch) -> anyhow::Result<()> {
                 studio.add_model(model);
             }
             studio.trace = trace;
+            studio.generation.recording = recording.map(std::sync::Arc::new);
             if let Some(seconds) = measure {
                 studio.measure(seconds);
             }

@@ -105,19 +105,22 @@ pub struct SpeechRows {
 }
 
 /// The speech condition rows of an utterance: audio (`frames x 109`: MFCC, log-mel, prosody,
-/// onset) and text (`frames x (dim + 1)`), plus the words missing from the vocabulary.
+/// onset) and text (`frames x (dim + 1)`), plus the words missing from the vocabulary. The
+/// audio is first resampled to `rate`, the rate the features are defined at.
 pub fn speech_rows(
     audio: &crate::speech::Audio,
     words: &[crate::speech::Word],
     vectors: &WordVectors,
     fps: f64,
+    rate: u32,
     frames: usize,
 ) -> Result<SpeechRows, crate::speech::SpeechError> {
     let params = FeatureParams {
         fps,
         ..FeatureParams::default()
     };
-    let a = features(audio, &params, Some(frames))?;
+    let audio = crate::speech::resample(audio, rate)?;
+    let a = features(&audio, &params, Some(frames))?;
     let t = text_features(words, vectors, fps, frames);
     let mut rows = Vec::with_capacity(frames * (params.mfcc + params.mels + 5));
     for f in 0..frames {
@@ -192,6 +195,11 @@ pub fn pipeline_difference(r: &Representation, vectors: &WordVectors) -> Option<
         ))
     } else if !(10.0..=240.0).contains(&r.fps) {
         Some(format!("its frame rate {} is outside 10 to 240 fps", r.fps))
+    } else if !(8_000..=192_000).contains(&r.speech_rate) {
+        Some(format!(
+            "its speech features were computed at {} Hz, outside 8 to 192 kHz",
+            r.speech_rate
+        ))
     } else {
         None
     }
@@ -240,7 +248,15 @@ pub fn pack_corpus(
             audio,
             text,
             missing,
-        } = speech_rows(&c.audio, &c.words, vectors, fps, frames).map_err(|e| e.to_string())?;
+        } = speech_rows(
+            &c.audio,
+            &c.words,
+            vectors,
+            fps,
+            crate::speech::FEATURE_RATE,
+            frames,
+        )
+        .map_err(|e| e.to_string())?;
         if !missing.is_empty() {
             notes.push(format!(
                 "{} words not in the vocabulary (zero vectors): {}",
@@ -281,6 +297,7 @@ pub fn pack_corpus(
             .iter()
             .map(|a| a.name().to_string())
             .collect(),
+        speech_rate: crate::speech::FEATURE_RATE,
     };
     let dm = representation.gesture_dim();
     let (gesture_mean, gesture_std) = normalisation(&clips, dm);

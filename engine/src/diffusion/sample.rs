@@ -533,21 +533,33 @@ fn to_vec<const D: usize>(t: Tensor<D>) -> Vec<f32> {
 }
 
 impl Conditions {
-    /// The conditions of a spoken plan: the utterance's speech features at `fps`, the plan's
-    /// clip act, and its per-word acts as the frame schedule.
+    /// The conditions of a spoken plan: the utterance's speech features at the model's frame
+    /// and speech rates, the plan's clip act, and its per-word acts as the frame schedule.
     pub fn from_plan(
         plan: &crate::reasoning::Plan,
         utterance: &crate::speech::Utterance,
         vectors: &crate::speech::WordVectors,
-        fps: f64,
+        representation: &crate::motion::Representation,
     ) -> Result<Conditions, DiffusionError> {
+        let fps = representation.fps;
         let frames = ((utterance.audio.duration() * fps).round() as usize).max(1);
-        let rows =
-            crate::corpus::speech_rows(&utterance.audio, &utterance.words, vectors, fps, frames)
-                .map_err(|e| DiffusionError::Input(e.to_string()))?;
-        let schedule = plan
-            .schedule(&utterance.words, frames, fps)
-            .map_err(|e| DiffusionError::Input(e.to_string()))?;
+        let rows = crate::corpus::speech_rows(
+            &utterance.audio,
+            &utterance.words,
+            vectors,
+            fps,
+            representation.speech_rate,
+            frames,
+        )
+        .map_err(|e| DiffusionError::Input(e.to_string()))?;
+        // Speech whose words are unknown (a recording without an alignment) plays the plan's
+        // act throughout.
+        let schedule = if utterance.words.is_empty() {
+            vec![plan.act; frames]
+        } else {
+            plan.schedule(&utterance.words, frames, fps)
+                .map_err(|e| DiffusionError::Input(e.to_string()))?
+        };
         Ok(Conditions {
             frames,
             audio: rows.audio,

@@ -614,6 +614,7 @@ pub(crate) mod tests {
                 .iter()
                 .map(|a| a.name().to_string())
                 .collect(),
+            speech_rate: crate::speech::FEATURE_RATE,
         };
         let dm = representation.gesture_dim();
         let clips = (0..clips)

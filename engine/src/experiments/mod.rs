@@ -7,6 +7,7 @@ pub mod ablation;
 pub mod eval;
 pub mod interval;
 pub mod probe;
+pub mod voice;
 
 pub use eval::{EvalOptions, EvalReport, Protocol, evaluate};
 pub use probe::{ProbeOptions, ProbeReport, probe};

@@ -57,6 +57,15 @@ pub struct Representation {
     pub text: Vec<(String, usize)>,
     /// Act order of `act_clip` and `act_frames`.
     pub acts: Vec<String>,
+    /// Samples per second the audio columns were computed at: speech at another rate is
+    /// resampled to it first. Files written before it was recorded were all at espeak-ng's
+    /// 22,050 Hz.
+    #[serde(default = "espeak_rate")]
+    pub speech_rate: u32,
+}
+
+fn espeak_rate() -> u32 {
+    crate::speech::FEATURE_RATE
 }
 
 impl Representation {

@@ -14,6 +14,7 @@
 //! [`Session::set_affect_features`].
 
 pub mod bundle;
+pub mod lesson;
 pub mod text_affect;
 
 use std::collections::HashMap;
@@ -34,7 +35,7 @@ use crate::robot::{
     ExportFormat, LimitEnforcer, Nao, NaoTrajectory, RetargetConfig, Retargeted, Retargeter,
     RobotError, check_continuation,
 };
-use crate::speech::{SpeechError, Tts, Utterance};
+use crate::speech::{Recording, SpeechError, Tts, Utterance};
 
 pub use bundle::{BundleError, BundleFileError, BundleParts, RobotParts, write_bundle};
 pub use text_affect::{TextAffect, TextEstimate, WordAffect};
@@ -217,6 +218,9 @@ pub struct Overrides {
     pub act: Option<TeachingAct>,
     /// A plan instead of the reasoner's (an edited schedule is an edited plan).
     pub plan: Option<Plan>,
+    /// A recorded voice instead of the TTS: its words (when aligned) are the plan's speech,
+    /// and it is what the robot plays.
+    pub recording: Option<Recording>,
 }
 
 /// Everything one run produced, stage by stage.
@@ -495,6 +499,16 @@ impl Session {
         Ok(())
     }
 
+    /// Speaks with a recorded voice instead of the TTS (or, with `None`, with the TTS again).
+    /// Without a plan of its own, the plan is the recording's aligned words, all in the
+    /// policy's act; with one, the plan's words must be the recording's.
+    pub fn set_recording(&mut self, recording: Option<Recording>) {
+        if recording != self.overrides.recording {
+            self.overrides.recording = recording;
+            self.invalidate(Stage::Reasoning);
+        }
+    }
+
     /// Sets the policy thresholds (policy and everything after it).
     pub fn set_thresholds(&mut self, thresholds: Thresholds) -> Result<(), PipelineError> {
         thresholds
@@ -587,10 +601,15 @@ impl Session {
             .utterance
             .as_ref()
             .ok_or_else(missing(Stage::Motion))?;
-        let fps = model.meta.representation.fps;
+        let representation = &model.meta.representation;
         let conditions = match &self.partial.conditions {
-            Some(c) if fps == self.model.meta.representation.fps => c.clone(),
-            _ => Conditions::from_plan(plan, utterance, self.text_affect.vectors(), fps)
+            Some(c)
+                if representation.fps == self.model.meta.representation.fps
+                    && representation.speech_rate == self.model.meta.representation.speech_rate =>
+            {
+                c.clone()
+            }
+            _ => Conditions::from_plan(plan, utterance, self.text_affect.vectors(), representation)
                 .map_err(failed(Stage::Features))?,
         };
         let motion = model
@@ -916,14 +935,17 @@ impl Session {
     /// The plan: the override where there is one, else the reasoner's for the decision;
     /// either way it must pass validation.
     fn run_reasoning(&mut self) -> Result<(), PipelineError> {
-        let plan = match &self.overrides.plan {
-            Some(p) => p.clone(),
-            None => {
-                let decision = self
-                    .partial
-                    .decision
-                    .as_ref()
-                    .ok_or_else(missing(Stage::Reasoning))?;
+        let decision = self
+            .partial
+            .decision
+            .as_ref()
+            .ok_or_else(missing(Stage::Reasoning))?;
+        let plan = match (&self.overrides.plan, &self.overrides.recording) {
+            (Some(p), _) => p.clone(),
+            (None, Some(recording)) => {
+                Plan::of_recording(decision.act, recording).map_err(failed(Stage::Reasoning))?
+            }
+            (None, None) => {
                 let request = Request {
                     act: decision.act,
                     learner_text: tail_chars(&self.learner_text, REASONER_TEXT_LIMIT),
@@ -943,10 +965,25 @@ impl Session {
         Ok(())
     }
 
-    /// The plan's speech, from the cache when the same voice has said the same words.
+    /// The plan's speech: the recording where there is one (its words checked against the
+    /// plan's), else the TTS's, from the cache when the same voice has said the same words.
     fn run_speech(&mut self) -> Result<(), PipelineError> {
         let stage = Stage::Speech;
         let plan = self.partial.plan.as_ref().ok_or_else(missing(stage))?;
+        if let Some(recording) = &self.overrides.recording {
+            let utterance = recording.utterance();
+            if !utterance.words.is_empty() {
+                plan.schedule(&utterance.words, 1, 1.0).map_err(|e| {
+                    failed(stage)(SpeechError::Alignment {
+                        file: recording.source.clone(),
+                        line: 0,
+                        message: format!("the plan's words are not the recording's: {e}"),
+                    })
+                })?;
+            }
+            self.partial.utterance = Some(utterance);
+            return Ok(());
+        }
         let key = (self.config.tts.voice.clone(), plan.speech.clone());
         let utterance = match self.speech_cache.get(&key) {
             Some(u) => {
@@ -973,9 +1010,12 @@ impl Session {
         let stage = Stage::Features;
         let plan = self.partial.plan.as_ref().ok_or_else(missing(stage))?;
         let utterance = self.partial.utterance.as_ref().ok_or_else(missing(stage))?;
+        let voice = match &self.overrides.recording {
+            Some(r) => format!("recording {}", r.source),
+            None => self.config.tts.voice.clone(),
+        };
         let key = format!(
-            "{}\u{0}{}",
-            self.config.tts.voice,
+            "{voice}\u{0}{}",
             serde_json::to_string(&(&plan.act, &plan.segments)).unwrap_or_default()
         );
         let conditions = match self.feature_cache.get(&key) {
@@ -988,7 +1028,7 @@ impl Session {
                     plan,
                     utterance,
                     self.text_affect.vectors(),
-                    self.model.meta.representation.fps,
+                    &self.model.meta.representation,
                 )
                 .map_err(failed(stage))?;
                 bounded_insert(&mut self.feature_cache, key, c.clone());

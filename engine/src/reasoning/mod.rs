@@ -157,6 +157,20 @@ impl Plan {
     /// them, the speech equal to the segments joined, between 3 and 40 words, and no markup or
     /// control characters (the speech goes to a TTS). An authored plan may have up to
     /// [`MAX_AUTHORED_SEGMENTS`] segments and [`MAX_AUTHORED_WORDS`] words.
+    /// The plan of a recording that comes without one: its aligned words in one segment of
+    /// `act` (a teacher's own words, so the authored rules), or, without an alignment, a
+    /// placeholder that says the words are unknown.
+    pub fn of_recording(
+        act: TeachingAct,
+        recording: &crate::speech::Recording,
+    ) -> Result<Plan, ReasoningError> {
+        let text = recording
+            .transcript()
+            .unwrap_or_else(|| crate::speech::UNTRANSCRIBED.to_string());
+        Plan::from_segments(act, vec![Segment { act, text }], PlanSource::Authored)
+            .map_err(|e| ReasoningError::Invalid(format!("the words of {}: {e}", recording.source)))
+    }
+
     /// A plan from the JSON that `rgvlmd reason plan` and the studio write, checked against
     /// the plan rules; `source` names the file in errors.
     pub fn from_json(text: &str, source: &str) -> Result<Plan, ReasoningError> {

@@ -30,6 +30,11 @@ impl Audio {
 
 /// Reads a PCM WAV file (8, 16, 24 or 32-bit integer, or 32-bit float; channels averaged).
 pub fn read_wav(path: &Path) -> Result<Audio, SpeechError> {
+    read_wav_channels(path).map(|(audio, _)| audio)
+}
+
+/// [`read_wav`] with the file's channel count (before they were averaged).
+pub(crate) fn read_wav_channels(path: &Path) -> Result<(Audio, u16), SpeechError> {
     let file = std::fs::File::open(path).map_err(|e| SpeechError::Audio {
         file: path.display().to_string(),
         message: e.to_string(),
@@ -39,10 +44,10 @@ pub fn read_wav(path: &Path) -> Result<Audio, SpeechError> {
 
 /// [`read_wav`] on the bytes of a WAV file called `source` in errors.
 pub fn parse_wav(bytes: &[u8], source: &str) -> Result<Audio, SpeechError> {
-    decode_wav(std::io::Cursor::new(bytes), source)
+    decode_wav(std::io::Cursor::new(bytes), source).map(|(audio, _)| audio)
 }
 
-fn decode_wav<R: std::io::Read>(input: R, source: &str) -> Result<Audio, SpeechError> {
+fn decode_wav<R: std::io::Read>(input: R, source: &str) -> Result<(Audio, u16), SpeechError> {
     let err = |message: String| SpeechError::Audio {
         file: source.to_string(),
         message,
@@ -79,10 +84,13 @@ fn decode_wav<R: std::io::Read>(input: R, source: &str) -> Result<Audio, SpeechE
         .chunks(channels)
         .map(|c| c.iter().sum::<f32>() / c.len() as f32)
         .collect();
-    Ok(Audio {
-        sample_rate: spec.sample_rate,
-        samples,
-    })
+    Ok((
+        Audio {
+            sample_rate: spec.sample_rate,
+            samples,
+        },
+        spec.channels,
+    ))
 }
 
 /// Feature settings.

@@ -5,6 +5,7 @@ pub mod align;
 pub mod audio;
 pub mod external;
 pub mod prosody;
+pub mod recording;
 pub mod text;
 pub mod tts;
 
@@ -14,8 +15,11 @@ pub use align::{
 pub use audio::{Audio, AudioFeatures, FeatureParams, features, parse_wav, read_wav};
 pub use external::{ExternalFeatures, read_external_features};
 pub use prosody::{Pause, Prominence, ProsodicEvents, prosodic_events};
+pub use recording::{
+    FEATURE_RATE, Recording, UNTRANSCRIBED, read_alignment, read_recording, resample,
+};
 pub use text::{TextFeatures, WordVectors, text_features, vocabulary_key};
-pub use tts::{Tts, Utterance, wav_bytes, write_wav};
+pub use tts::{Tts, Utterance, encoded_wav_bytes, wav_bytes, write_wav};
 
 /// Everything that can go wrong reading speech data.
 #[derive(Debug, thiserror::Error)]

@@ -116,18 +116,34 @@ pub fn write_wav(path: &Path, audio: &Audio) -> Result<(), SpeechError> {
 /// The bytes of [`write_wav`]'s file: mono audio as 16-bit PCM WAV, samples clipped to
 /// [-1, 1]. Apart so that a bundle can encode every file before it writes any.
 pub fn wav_bytes(audio: &Audio) -> Result<Vec<u8>, hound::Error> {
+    encoded_wav_bytes(audio, 1, 16)
+}
+
+/// The audio as a PCM WAV of `channels` identical channels of `bits`-bit integers (8 to
+/// 32), samples clipped to [-1, 1]: the layouts other recorders write.
+pub fn encoded_wav_bytes(audio: &Audio, channels: u16, bits: u16) -> Result<Vec<u8>, hound::Error> {
+    if !(8..=32).contains(&bits) || channels == 0 {
+        return Err(hound::Error::Unsupported);
+    }
     let spec = hound::WavSpec {
-        channels: 1,
+        channels,
         sample_rate: audio.sample_rate,
-        bits_per_sample: 16,
+        bits_per_sample: bits,
         sample_format: hound::SampleFormat::Int,
     };
+    let full = ((1i64 << (bits - 1)) - 1) as f64;
     let mut bytes = std::io::Cursor::new(Vec::new());
     {
         let mut writer = hound::WavWriter::new(&mut bytes, spec)?;
         for &s in &audio.samples {
-            let v = (s.clamp(-1.0, 1.0) * 32767.0).round() as i16;
-            writer.write_sample(v)?;
+            let v = ((s as f64).clamp(-1.0, 1.0) * full).round() as i32;
+            for _ in 0..channels {
+                match bits {
+                    8 => writer.write_sample(v as i8)?,
+                    16 => writer.write_sample(v as i16)?,
+                    _ => writer.write_sample(v)?,
+                }
+            }
         }
         writer.finalize()?;
     }
