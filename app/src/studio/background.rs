@@ -199,6 +199,7 @@ impl State {
                     self.cameras = None;
                 }
                 self.loaded = Some(loaded);
+                self.load_speech();
                 self.message = None;
             }
             Err(message) => self.message = Some(message),
@@ -232,6 +233,7 @@ impl State {
                 }
                 self.loaded = Some(loaded);
                 self.time = self.time.min(duration);
+                self.load_speech();
                 if self.comparison.is_some() != generated.comparison.is_some() {
                     // The views change from skeleton and NAO to A and B (or back): frame anew.
                     self.cameras = None;

@@ -27,7 +27,7 @@ impl FileDialog {
     }
 
     /// Reads the folder: sub-folders first, then the files the studio opens (`.bvh` clips,
-    /// `.safetensors` models, `.csv` traces), each sorted by name.
+    /// `.safetensors` models, `.csv` traces, `.toml` lessons), each sorted by name.
     fn refresh(&mut self) {
         self.entries.clear();
         self.error = None;
@@ -37,7 +37,7 @@ impl FileDialog {
                     let path = entry.path();
                     let is_dir = path.is_dir();
                     let is_bvh = path.extension().is_some_and(|e| {
-                        ["bvh", "safetensors", "csv"]
+                        ["bvh", "safetensors", "csv", "toml"]
                             .iter()
                             .any(|k| e.eq_ignore_ascii_case(k))
                     });
@@ -90,7 +90,7 @@ impl FileDialog {
                             }
                         }
                         if self.entries.is_empty() {
-                            ui.label("no folders, .bvh, .safetensors or .csv files here");
+                            ui.label("no folders, .bvh, .safetensors, .csv or .toml files here");
                         }
                     });
                 match go {

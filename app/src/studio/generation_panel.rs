@@ -9,7 +9,10 @@ use super::widgets::released;
 
 /// Draws the generation controls.
 pub fn generation_ui(state: &mut State, ui: &mut egui::Ui) {
+    super::authoring_panel::lesson_ui(state, ui);
+    ui.separator();
     ui.heading("Gesture generation");
+    let before = state.generation.clone();
     model_ui(state, ui);
     if let Some(recording) = &state.generation.recording {
         ui.small(match &recording.words {
@@ -54,6 +57,9 @@ pub fn generation_ui(state: &mut State, ui: &mut egui::Ui) {
         {
             // A new act or sentence asks for a new plan.
             g.plan = None;
+        }
+        if state.generation != before {
+            state.history.record(before);
         }
         state.request_generation();
     }
@@ -144,8 +150,8 @@ fn sampling_ui(state: &mut State, ui: &mut egui::Ui) -> bool {
     knob_released
 }
 
-/// What the last generation decided: the act, the plan's segments (each act editable: an
-/// edited plan), the stages that ran; returns whether the plan was edited.
+/// What the last generation decided: the act, the plan's segments (editable: an edited
+/// plan), the stages that ran; returns whether the plan was edited.
 fn decided_ui(state: &mut State, generated: &Generated, ui: &mut egui::Ui) -> bool {
     ui.label(format!(
         "act: {} ({})",
@@ -155,40 +161,18 @@ fn decided_ui(state: &mut State, generated: &Generated, ui: &mut egui::Ui) -> bo
     if let Some(notice) = generated.plan.source.fallback_notice() {
         ui.colored_label(egui::Color32::from_rgb(200, 120, 0), notice);
     }
-    ui.small("plan segments (change an act to edit the schedule):");
-    let mut plan = state
+    let plan = state
         .generation
         .plan
         .clone()
         .unwrap_or(generated.plan.clone());
-    let mut edited = false;
-    for (i, segment) in plan.segments.iter_mut().enumerate() {
-        ui.horizontal(|ui| {
-            egui::ComboBox::from_id_salt(("segment act", i))
-                .selected_text(segment.act.name())
-                .width(90.0)
-                .show_ui(ui, |ui| {
-                    for act in TeachingAct::ALL {
-                        edited |= ui
-                            .selectable_value(&mut segment.act, act, act.name())
-                            .clicked();
-                    }
-                });
-            ui.small(&segment.text);
-        });
-    }
-    if edited {
-        // The clip act must be one of the segments' (plan validation): it follows the first
-        // segment when the edit removed it.
-        if !plan.segments.iter().any(|s| s.act == plan.act)
-            && let Some(first) = plan.segments.first()
-        {
-            plan.act = first.act;
-            // A hand-chosen act follows the edit (else the edit would be dropped for a plan of
-            // the chosen act).
-            if state.generation.act.is_some() {
-                state.generation.act = Some(plan.act);
-            }
+    let edited = super::authoring_panel::segments_ui(state, &plan, ui);
+    let changed = edited.is_some();
+    if let Some(plan) = edited {
+        // A hand-chosen act follows the edit (else the edit would be dropped for a plan of
+        // the chosen act).
+        if state.generation.act.is_some() {
+            state.generation.act = Some(plan.act);
         }
         state.generation.plan = Some(plan);
     }
@@ -202,5 +186,5 @@ fn decided_ui(state: &mut State, generated: &Generated, ui: &mut egui::Ui) -> bo
     } else {
         ui.small(format!("ran: {}", stages.join(", ")));
     }
-    edited
+    changed
 }

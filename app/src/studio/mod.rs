@@ -12,6 +12,9 @@
 //! file of its own; [`Studio`] is the window around them. The pipeline session the state holds
 //! is the one owner of the robot and the retargeting settings.
 
+mod audio;
+mod authoring;
+mod authoring_panel;
 mod background;
 pub mod compare;
 mod compare_panel;
@@ -114,7 +117,7 @@ impl Studio {
 
     /// Starts a frame-rate measurement of `seconds` (see `measure.rs`).
     pub fn measure(&mut self, seconds: f64) {
-        self.state.playing = true;
+        self.state.set_playing(true);
         self.measure = Some(Measure::new(seconds));
     }
 
@@ -145,6 +148,21 @@ impl Studio {
         let typing = ui.ctx().egui_wants_keyboard_input();
         if !typing && ui.input(|i| i.key_pressed(egui::Key::X)) {
             self.state.swap_ab();
+        }
+        if !typing {
+            let (undo, redo) = ui.input_mut(|i| {
+                let redo = i.consume_key(
+                    egui::Modifiers::COMMAND | egui::Modifiers::SHIFT,
+                    egui::Key::Z,
+                );
+                (i.consume_key(egui::Modifiers::COMMAND, egui::Key::Z), redo)
+            });
+            if undo {
+                self.state.undo();
+            }
+            if redo {
+                self.state.redo();
+            }
         }
         self.tick(ui.ctx());
         egui::Panel::top("top bar").show(ui, |ui| {
@@ -294,6 +312,7 @@ pub fn run(launch: Launch) -> anyhow::Result<()> {
             }
             studio.trace = trace;
             studio.generation.recording = recording.map(std::sync::Arc::new);
+            studio.open_sound();
             if let Some(seconds) = measure {
                 studio.measure(seconds);
             }

@@ -10,7 +10,7 @@ pub fn playback_ui(state: &mut State, ui: &mut egui::Ui) {
             .button(if state.playing { "Pause" } else { "Play" })
             .clicked()
         {
-            state.playing = !state.playing;
+            state.set_playing(!state.playing);
         }
         if ui
             .button("< frame")
@@ -25,9 +25,16 @@ pub fn playback_ui(state: &mut State, ui: &mut egui::Ui) {
     });
     ui.checkbox(&mut state.looping, "Loop");
     ui.checkbox(&mut state.follow, "Camera follows the character");
-    ui.add(
-        egui::Slider::new(&mut state.speed, 0.1..=4.0)
-            .logarithmic(true)
-            .text("speed"),
-    );
+    let mut speed = state.speed;
+    if ui
+        .add(
+            egui::Slider::new(&mut speed, 0.1..=4.0)
+                .logarithmic(true)
+                .text("speed"),
+        )
+        .changed()
+    {
+        state.set_speed(speed);
+    }
+    ui.small(state.speech.status());
 }

@@ -83,6 +83,7 @@ impl State {
         match extension.as_deref() {
             Some("safetensors") => self.open_model(&path),
             Some("csv") => self.open_trace(&path),
+            Some("toml") => self.open_lesson(&path),
             _ => self.open(path),
         }
     }

@@ -9,6 +9,9 @@ use engine::pipeline::{Session, SessionConfig};
 use engine::policy::{AffectSample, Decision, Policy, Thresholds};
 use engine::robot::{Nao, RetargetConfig};
 
+use super::audio::SpeechPlayer;
+use super::authoring::{History, LessonState};
+use super::authoring_panel::Drafts;
 use super::compare::{CompareSettings, Comparison};
 use super::jobs::{Generated, Generation, JobOutput, Loaded, RobotSettings};
 use super::models::ModelEntry;
@@ -98,6 +101,14 @@ pub struct State {
     pub policy_path: String,
     /// What the last save of the thresholds did.
     pub policy_status: Option<String>,
+    /// The speech of the clip on screen, and the clock playback follows.
+    pub speech: SpeechPlayer,
+    /// The lesson open, and the turn shown.
+    pub lesson: Option<LessonState>,
+    /// Undo and redo of the generation settings (the plan's edits among them).
+    pub history: History,
+    /// The words being typed into the plan's segment boxes.
+    pub drafts: Drafts,
 }
 
 impl Default for State {
@@ -143,7 +154,42 @@ impl State {
             trace: None,
             policy_path: "policy.toml".into(),
             policy_status: None,
+            speech: SpeechPlayer::silent("no sound device opened"),
+            lesson: None,
+            history: History::default(),
+            drafts: Drafts::default(),
         }
+    }
+
+    /// Plays the speech on the default sound device from now on (or says there is none).
+    pub fn open_sound(&mut self) {
+        let audio = self.speech.audio().cloned();
+        self.speech = SpeechPlayer::open();
+        self.speech.set_speed(self.speed);
+        self.speech.load(audio, self.time);
+    }
+
+    /// Starts or stops playback, sound and motion together.
+    pub fn set_playing(&mut self, playing: bool) {
+        self.playing = playing;
+        if playing {
+            self.speech.set_speed(self.speed);
+            self.speech.play(self.time);
+        } else {
+            self.speech.pause();
+        }
+    }
+
+    /// Changes the playback speed of sound and motion.
+    pub fn set_speed(&mut self, speed: f64) {
+        self.speed = speed.clamp(0.1, 4.0);
+        self.speech.set_speed(self.speed);
+    }
+
+    /// Hands the speech of the clip on screen to the player (after a new clip arrives).
+    pub(super) fn load_speech(&mut self) {
+        let audio = self.loaded.as_ref().and_then(|l| l.speech.clone());
+        self.speech.load(audio, self.time);
     }
 
     /// The robot motion is retargeted to: the session's.
@@ -195,20 +241,22 @@ impl State {
         }
     }
 
-    /// Advances playback by `dt` seconds of wall time.
+    /// Advances playback by `dt` seconds of wall time: the frame follows the speech's clock
+    /// (the sound device's position while it plays), wrapping or stopping at the clip's end.
     pub fn advance(&mut self, dt: f64) {
         let Some(l) = &self.loaded else { return };
         if !self.playing {
             return;
         }
         let duration = l.clip.duration();
-        self.time += dt * self.speed;
+        self.time = self.speech.advance(dt);
         if self.time > duration {
             if self.looping && duration > 0.0 {
                 self.time %= duration;
+                self.speech.seek(self.time);
             } else {
                 self.time = duration;
-                self.playing = false;
+                self.set_playing(false);
             }
         }
     }
@@ -217,14 +265,15 @@ impl State {
     pub fn step_frame(&mut self, delta: i64) {
         let Some(l) = &self.loaded else { return };
         let frame = (self.frame() as i64 + delta).clamp(0, l.clip.frame_count() as i64 - 1);
-        self.time = frame as f64 * l.clip.frame_time();
-        self.playing = false;
+        self.seek(frame as f64 * l.clip.frame_time());
     }
 
-    /// Shows the clip on screen at `time` and pauses (a click on the curve or a warning).
+    /// Shows the clip on screen at `time` and pauses (a click on the curve or a warning, the
+    /// time slider): the sound moves there too.
     pub fn seek(&mut self, time: f64) {
         self.time = time;
-        self.playing = false;
+        self.set_playing(false);
+        self.speech.seek(time);
     }
 
     /// The policy's decision for the hand-set affect, as a steady state (no trend).
@@ -289,8 +338,8 @@ mod tests {
         let duration = state.loaded.as_ref().unwrap().clip.duration();
         state.advance(1.0);
         assert_eq!(state.time, 0.0, "paused: the time stands");
-        state.playing = true;
-        state.speed = 2.0;
+        state.set_speed(2.0);
+        state.set_playing(true);
         state.advance(0.25);
         assert!((state.time - 0.5).abs() < 1e-12);
         state.advance(duration / 2.0);
@@ -306,7 +355,7 @@ mod tests {
     fn frame_steps_and_seeks_stay_in_the_clip_and_pause() {
         let mut state = with_sample();
         let last = state.loaded.as_ref().unwrap().clip.frame_count() - 1;
-        state.playing = true;
+        state.set_playing(true);
         state.step_frame(-1);
         assert_eq!(state.frame(), 0);
         assert!(!state.playing);
@@ -314,7 +363,7 @@ mod tests {
         assert_eq!(state.frame(), 3);
         state.step_frame(10_000);
         assert_eq!(state.frame(), last);
-        state.playing = true;
+        state.set_playing(true);
         state.seek(0.5);
         assert_eq!((state.time, state.playing), (0.5, false));
         state.time = 1e9;

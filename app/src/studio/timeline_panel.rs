@@ -14,15 +14,16 @@ pub fn timeline_ui(state: &mut State, ui: &mut egui::Ui) {
     ui.horizontal(|ui| {
         ui.label(format!("frame {} / {}", state.frame(), frames - 1));
         ui.spacing_mut().slider_width = (ui.available_width() - 120.0).max(100.0);
+        let mut time = state.time;
         if ui
             .add(
-                egui::Slider::new(&mut state.time, 0.0..=duration.max(1e-6))
+                egui::Slider::new(&mut time, 0.0..=duration.max(1e-6))
                     .suffix(" s")
                     .text("time"),
             )
-            .dragged()
+            .changed()
         {
-            state.playing = false;
+            state.seek(time);
         }
     });
     ui.horizontal(|ui| {

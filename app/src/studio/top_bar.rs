@@ -11,7 +11,7 @@ use super::state::State;
 pub fn top_bar_ui(state: &mut State, ui: &mut egui::Ui) -> bool {
     let mut browse = false;
     ui.horizontal(|ui| {
-        let label = ui.label("file (BVH, model, trace)");
+        let label = ui.label("file (BVH, model, trace, lesson)");
         let edit = ui
             .add(egui::TextEdit::singleline(&mut state.path_input).desired_width(360.0))
             .labelled_by(label.id);

@@ -105,6 +105,46 @@ pub struct Plan {
     pub source: PlanSource,
 }
 
+/// One change a person makes to a plan's segments (the studio's segment editor).
+#[derive(Debug, Clone, PartialEq)]
+pub enum PlanEdit {
+    /// New words for a segment.
+    Words {
+        /// The segment (0-based).
+        segment: usize,
+        /// Its words.
+        text: String,
+    },
+    /// Another act for a segment.
+    Act {
+        /// The segment (0-based).
+        segment: usize,
+        /// Its act.
+        act: TeachingAct,
+    },
+    /// Cuts a segment in two before its word `word` (0-based, at least 1); both keep its act.
+    Split {
+        /// The segment (0-based).
+        segment: usize,
+        /// The first word of the second part.
+        word: usize,
+    },
+    /// Removes a segment.
+    Remove {
+        /// The segment (0-based).
+        segment: usize,
+    },
+    /// Puts a new segment after segment `after` (or first, with `None`).
+    Insert {
+        /// The segment it follows.
+        after: Option<usize>,
+        /// Its act.
+        act: TeachingAct,
+        /// Its words.
+        text: String,
+    },
+}
+
 /// A word of the plan with the act of the segment it belongs to.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlanWord {
@@ -169,6 +209,78 @@ impl Plan {
             .unwrap_or_else(|| crate::speech::UNTRANSCRIBED.to_string());
         Plan::from_segments(act, vec![Segment { act, text }], PlanSource::Authored)
             .map_err(|e| ReasoningError::Invalid(format!("the words of {}: {e}", recording.source)))
+    }
+
+    /// The plan after a person's edit: an authored plan (a teacher's script has room for more
+    /// words and segments), checked against the plan rules. The clip act follows the first
+    /// segment when the edit leaves it in none.
+    pub fn edited(&self, edit: &PlanEdit) -> Result<Plan, ReasoningError> {
+        let mut segments = self.segments.clone();
+        let bad = |m: String| ReasoningError::Invalid(m);
+        let check = |i: usize, n: usize| {
+            if i < n {
+                Ok(())
+            } else {
+                Err(bad(format!("segment {} of {n}: no such segment", i + 1)))
+            }
+        };
+        match edit {
+            PlanEdit::Words { segment, text } => {
+                check(*segment, segments.len())?;
+                segments[*segment].text = text.split_whitespace().collect::<Vec<_>>().join(" ");
+            }
+            PlanEdit::Act { segment, act } => {
+                check(*segment, segments.len())?;
+                segments[*segment].act = *act;
+            }
+            PlanEdit::Split { segment, word } => {
+                check(*segment, segments.len())?;
+                let words: Vec<&str> = segments[*segment].text.split_whitespace().collect();
+                if *word == 0 || *word >= words.len() {
+                    return Err(bad(format!(
+                        "segment {} has {} word(s): a split goes before one of words 2 to {}",
+                        segment + 1,
+                        words.len(),
+                        words.len()
+                    )));
+                }
+                let second = Segment {
+                    act: segments[*segment].act,
+                    text: words[*word..].join(" "),
+                };
+                segments[*segment].text = words[..*word].join(" ");
+                segments.insert(segment + 1, second);
+            }
+            PlanEdit::Remove { segment } => {
+                check(*segment, segments.len())?;
+                if segments.len() == 1 {
+                    return Err(bad("a plan keeps at least one segment".into()));
+                }
+                segments.remove(*segment);
+            }
+            PlanEdit::Insert { after, act, text } => {
+                let at = match after {
+                    Some(i) => {
+                        check(*i, segments.len())?;
+                        i + 1
+                    }
+                    None => 0,
+                };
+                segments.insert(
+                    at,
+                    Segment {
+                        act: *act,
+                        text: text.clone(),
+                    },
+                );
+            }
+        }
+        let act = if segments.iter().any(|s| s.act == self.act) {
+            self.act
+        } else {
+            segments.first().map_or(self.act, |s| s.act)
+        };
+        Plan::from_segments(act, segments, PlanSource::Authored)
     }
 
     /// A plan from the JSON that `rgvlmd reason plan` and the studio write, checked against
@@ -351,6 +463,77 @@ pub trait Reasoner {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn edits_keep_the_plan_rules_and_the_clip_act_in_a_segment() {
+        let plan = Plan::from_segments(
+            TeachingAct::Hint,
+            vec![seg(
+                TeachingAct::Hint,
+                "Think about the two halves of the pizza.",
+            )],
+            PlanSource::Template,
+        )
+        .unwrap();
+        let split = plan
+            .edited(&PlanEdit::Split {
+                segment: 0,
+                word: 3,
+            })
+            .unwrap();
+        assert_eq!(split.segments.len(), 2);
+        assert_eq!(split.segments[0].text, "Think about the");
+        assert_eq!(split.segments[1].text, "two halves of the pizza.");
+        assert_eq!(split.source, PlanSource::Authored);
+        let acted = split
+            .edited(&PlanEdit::Act {
+                segment: 0,
+                act: TeachingAct::Explain,
+            })
+            .unwrap();
+        assert_eq!(
+            acted.act,
+            TeachingAct::Hint,
+            "the second segment keeps hint"
+        );
+        let removed = acted.edited(&PlanEdit::Remove { segment: 1 }).unwrap();
+        assert_eq!(removed.act, TeachingAct::Explain, "the clip act follows");
+        assert_eq!(removed.speech, "Think about the");
+        let worded = removed
+            .edited(&PlanEdit::Words {
+                segment: 0,
+                text: "  Look at   both halves again. ".into(),
+            })
+            .unwrap();
+        assert_eq!(worded.speech, "Look at both halves again.");
+        let added = worded
+            .edited(&PlanEdit::Insert {
+                after: Some(0),
+                act: TeachingAct::Checkin,
+                text: "Can you see it?".into(),
+            })
+            .unwrap();
+        assert_eq!(added.speech, "Look at both halves again. Can you see it?");
+        // Edits that break a rule are refused with the reason.
+        assert!(worded.edited(&PlanEdit::Remove { segment: 0 }).is_err());
+        assert!(
+            worded
+                .edited(&PlanEdit::Split {
+                    segment: 0,
+                    word: 0
+                })
+                .is_err()
+        );
+        let e = worded
+            .edited(&PlanEdit::Words {
+                segment: 0,
+                text: "say <this>".into(),
+            })
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("TTS would misread"), "{e}");
+        assert!(worded.edited(&PlanEdit::Remove { segment: 4 }).is_err());
+    }
 
     fn seg(act: TeachingAct, text: &str) -> Segment {
         Segment {
