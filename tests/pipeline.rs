@@ -278,14 +278,12 @@ fn a_trained_estimator_replaces_the_text_estimate_and_an_override_still_wins() {
 }
 
 #[test]
-fn the_bundle_writes_the_bytes_the_demo_and_the_studio_write_today() {
+fn the_bundle_writes_the_bytes_of_each_files_own_writer() {
     use engine::pipeline::bundle::{BundleParts, RobotParts, write_bundle};
     use engine::robot::{ExportFormat, export_file};
     let mut s = session();
     let fresh = tempfile::tempdir().unwrap();
-    let e = s
-        .write_bundle(fresh.path(), &[ExportFormat::Naoqi])
-        .expect_err("no results yet");
+    let e = s.write_bundle(fresh.path()).expect_err("no results yet");
     assert!(e.to_string().contains("no up-to-date results"), "{e}");
     s.set_learner_text("I got it right, this is great!");
     let out = s.run().expect("run");
@@ -311,8 +309,7 @@ fn the_bundle_writes_the_bytes_the_demo_and_the_studio_write_today() {
     // The session's bundle, into a folder that does not exist yet.
     let root = tempfile::tempdir().unwrap();
     let dir = root.path().join("new/bundle");
-    let demo = [ExportFormat::Naoqi, ExportFormat::Python];
-    let written = s.write_bundle(&dir, &demo).expect("bundle");
+    let written = s.write_bundle(&dir).expect("bundle");
     let names: Vec<String> = written
         .iter()
         .map(|p| p.strip_prefix(&dir).unwrap().display().to_string())
@@ -324,6 +321,7 @@ fn the_bundle_writes_the_bytes_the_demo_and_the_studio_write_today() {
             "speech.wav",
             "gesture.bvh",
             "nao.json",
+            "nao_bezier.json",
             "nao.py",
             "choregraphe/gesture.pml",
             "choregraphe/manifest.xml",
@@ -331,7 +329,7 @@ fn the_bundle_writes_the_bytes_the_demo_and_the_studio_write_today() {
             "choregraphe/behavior_1/speech.wav",
         ]
     );
-    for name in &names[..5] {
+    for name in &names[..6] {
         let ours = std::fs::read(dir.join(name)).unwrap();
         assert!(
             ours == std::fs::read(t.join(name)).unwrap(),
@@ -345,8 +343,8 @@ fn the_bundle_writes_the_bytes_the_demo_and_the_studio_write_today() {
     );
     assert_eq!(
         std::fs::read_dir(&dir).unwrap().count(),
-        6,
-        "five files and the project's folder"
+        7,
+        "six files and the project's folder"
     );
 
     // The studio's parts: the clip and three NAO exports, nothing else.

@@ -350,6 +350,27 @@ fn an_utterance_arrives_as_speech_and_motion_started_together() {
     assert!(position("getAngles").unwrap() < stiff && stiff < start_move && start_move < say);
     assert_brought_back(&calls, start_move);
     assert!(!calls.iter().any(|c| method(c) == "killTasksUsingResources"));
+
+    // The saved delivery is the demo's bundle (the same files, the same plan and motion),
+    // with the calls as sent.
+    for file in [
+        "plan.json",
+        "speech.wav",
+        "gesture.bvh",
+        "nao.json",
+        "nao_bezier.json",
+        "nao.py",
+        "choregraphe/behavior_1/behavior.xar",
+        "windows.json",
+    ] {
+        assert!(save.join(file).is_file(), "--save wrote no {file}");
+    }
+    for same in ["plan.json", "gesture.bvh", "nao.json"] {
+        assert!(
+            std::fs::read(save.join(same)).unwrap() == std::fs::read(demo.join(same)).unwrap(),
+            "{same} differs from the demo's"
+        );
+    }
 }
 
 /// The safe finish after call `after`: a move back to the angles read at the start (the

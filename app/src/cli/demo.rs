@@ -8,11 +8,11 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use engine::pipeline::{Outcome, Session, Stage};
-use engine::robot::ExportFormat;
 
 use super::learner::learner_session;
 use super::shared::LearnerArgs;
-use crate::render::frames::{frame_views, parse_size, save_png};
+use crate::render::frames::parse_size;
+use crate::render::media::write_media;
 use crate::render::video;
 
 /// Arguments of `rgvlmd demo`.
@@ -34,74 +34,6 @@ pub struct DemoArgs {
     pub rerun_connect: bool,
 }
 
-/// The frame where NAO is farthest from its first pose: the gesture's peak, for the picture.
-pub fn peak_frame(outcome: &Outcome) -> usize {
-    let angles = outcome.retargeted.trajectory.angles();
-    let Some(first) = angles.first() else {
-        return 0;
-    };
-    angles
-        .iter()
-        .enumerate()
-        .map(|(i, a)| {
-            let d: f64 = a.iter().zip(first).map(|(x, y)| (x - y).abs()).sum();
-            (i, d)
-        })
-        .max_by(|a, b| a.1.total_cmp(&b.1))
-        .map_or(0, |(i, _)| i)
-}
-
-/// The pictures of an utterance in its bundle folder, and what they took.
-pub struct Media {
-    /// The frame of the side-by-side picture (the gesture's peak).
-    pub frame: usize,
-    /// Time of the picture.
-    pub picture: Duration,
-    /// Time of the preview video (zero when none was asked for or ffmpeg is missing).
-    pub video: Duration,
-    /// Whether `preview.mp4` was written.
-    pub preview: bool,
-}
-
-/// Writes `side_by_side.png` (the gesture's peak frame, human and NAO) and, when `video` is
-/// asked for and ffmpeg is installed, `preview.mp4` with the bundle's `speech.wav` mixed in,
-/// into the bundle folder `out`: what the demo and `lesson render` add to the bundle.
-pub fn write_media(
-    renderer: &mut crate::render::Renderer,
-    outcome: &Outcome,
-    nao: &engine::robot::Nao,
-    out: &std::path::Path,
-    size: (u32, u32),
-    video: bool,
-) -> Result<Media> {
-    let started = Instant::now();
-    let frame = peak_frame(outcome);
-    let views = frame_views(&outcome.clip, nao, &outcome.retargeted, frame);
-    let image = renderer.render(&views, size.0, size.1)?;
-    save_png(&image, &out.join("side_by_side.png"))?;
-    let picture = started.elapsed();
-    let started = Instant::now();
-    let preview = match video {
-        true => video::write_preview(
-            renderer,
-            &outcome.clip,
-            nao,
-            &outcome.retargeted,
-            Some(&out.join("speech.wav")),
-            size,
-            &out.join("preview.mp4"),
-        )?
-        .is_some(),
-        false => false,
-    };
-    Ok(Media {
-        frame,
-        picture,
-        video: started.elapsed(),
-        preview,
-    })
-}
-
 /// Runs `rgvlmd demo`.
 pub fn run(args: DemoArgs) -> Result<()> {
     let started = Instant::now();
@@ -111,11 +43,18 @@ pub fn run(args: DemoArgs) -> Result<()> {
     let outcome = session.run()?;
     let write_started = Instant::now();
     let out = &args.out;
-    session.write_bundle(out, &[ExportFormat::Naoqi, ExportFormat::Python])?;
+    session.write_bundle(out)?;
     let nao = session.nao();
     let files = write_started.elapsed();
     let mut renderer = crate::render::Renderer::new()?;
-    let media = write_media(&mut renderer, &outcome, nao, out, (width, height), true)?;
+    let media = write_media(
+        &mut renderer,
+        (&outcome.clip, &outcome.retargeted),
+        nao,
+        out,
+        (width, height),
+        true,
+    )?;
     let mut rerun_time = None;
     if args.rerun.is_some() || args.rerun_connect {
         let t = Instant::now();

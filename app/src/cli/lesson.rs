@@ -9,11 +9,10 @@ use anyhow::{Context, Result};
 use clap::Subcommand;
 use engine::pipeline::lesson::{Lesson, read_lesson};
 use engine::pipeline::{Session, SessionConfig, Stage};
-use engine::robot::ExportFormat;
 
-use super::demo::write_media;
 use super::shared::SampleArgs;
 use crate::render::frames::parse_size;
+use crate::render::media::write_media;
 
 /// `rgvlmd lesson ...` commands.
 #[derive(Debug, Subcommand)]
@@ -126,11 +125,16 @@ fn render(
             .sum();
         let dir = turn_dir(out, i);
         let files_started = Instant::now();
-        session
-            .write_bundle(&dir, &[ExportFormat::Naoqi, ExportFormat::Python])
-            .with_context(context)?;
-        write_media(&mut renderer, &outcome, session.nao(), &dir, size, video)
-            .with_context(context)?;
+        session.write_bundle(&dir).with_context(context)?;
+        write_media(
+            &mut renderer,
+            (&outcome.clip, &outcome.retargeted),
+            session.nao(),
+            &dir,
+            size,
+            video,
+        )
+        .with_context(context)?;
         let files = files_started.elapsed();
         session.commit_turn();
         let _ = writeln!(

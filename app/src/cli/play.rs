@@ -6,7 +6,7 @@
 //! its time; `assets/nao/play_runner.py` (driven by `crate::qi_runner`) only makes the calls
 //! (see its docstring for the protocol), and `--dry-run` prints them instead.
 
-use engine::pipeline::bundle::{BundleParts, RobotParts, write_bundle};
+use engine::pipeline::bundle::{BundleParts, write_bundle};
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::time::{Instant, SystemTime, UNIX_EPOCH};
@@ -89,7 +89,8 @@ pub struct PlayArgs {
     /// Print the calls and their times instead of connecting to a robot.
     #[arg(long)]
     pub dry_run: bool,
-    /// Write plan.json, speech.wav, nao.json (the whole delivered trajectory) and
+    /// Write the export bundle of the delivery (plan.json, speech.wav, gesture.bvh, the whole
+    /// delivered trajectory as nao.json, nao_bezier.json and nao.py, choregraphe/) and
     /// windows.json (each call as sent) into this folder (with --lesson: one folder per
     /// turn, turn_01, ...).
     #[arg(long)]
@@ -418,8 +419,8 @@ fn deliver_utterance(
         }
         None => bail!(Interrupted("interrupted".into())),
     }
-    if let (Some(dir), Some(outcome)) = (&save, &outcome) {
-        save_delivery(dir, &sent, &nao, outcome)?;
+    if let (Some(dir), Some(_)) = (&save, &outcome) {
+        save_delivery(dir, &sent, session)?;
     }
     wait_for_runner(sink, request_wall)
 }
@@ -543,19 +544,13 @@ impl Stream {
     }
 }
 
-/// Writes each call as sent (`windows.json`) and the whole delivered trajectory (`nao.json`).
-fn save_delivery(dir: &Path, sent: &[Value], nao: &Nao, outcome: &Outcome) -> Result<()> {
+/// Writes each call as sent (`windows.json`) and the export bundle of the delivered turn (the
+/// plan, speech, gesture, the whole delivered trajectory as every NAO export, the
+/// Choregraphe project), as the demo and `lesson render` write it.
+fn save_delivery(dir: &Path, sent: &[Value], session: &Session) -> Result<()> {
     let windows = serde_json::to_string(sent)?;
     engine::io::write_atomic(&dir.join("windows.json"), windows.as_bytes())
         .with_context(|| format!("cannot write {}", dir.join("windows.json").display()))?;
-    let parts = BundleParts {
-        robot: Some(RobotParts {
-            nao,
-            trajectory: &outcome.retargeted.trajectory,
-            formats: &[ExportFormat::Naoqi],
-        }),
-        ..BundleParts::default()
-    };
-    write_bundle(dir, &parts)?;
+    session.write_bundle(dir)?;
     Ok(())
 }

@@ -4,6 +4,7 @@
 //! into the studio.
 
 pub mod frames;
+pub mod media;
 pub mod mesh;
 pub mod scene;
 pub mod video;

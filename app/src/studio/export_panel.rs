@@ -1,15 +1,16 @@
-//! Export of the motion on screen: the BVH, the NAO files (within the session's robot's
-//! limits), a screenshot of the side-by-side view and, for a generated clip, its plan, its
-//! speech and a preview video with the speech mixed in.
+//! Export of the motion on screen: the export bundle (the BVH, the NAO files within the
+//! session's robot's limits, the Choregraphe project and, for a generated clip, its plan and
+//! speech), its pictures and a screenshot of the view.
 
 use std::path::{Path, PathBuf};
 
 use engine::motion::Clip;
-use engine::pipeline::bundle::{BundleParts, RobotParts, write_bundle};
-use engine::robot::{ExportFormat, Nao, NaoTrajectory};
+use engine::pipeline::bundle::{BUNDLE_FORMATS, BundleParts, RobotParts, write_bundle};
+use engine::robot::{Nao, NaoTrajectory};
 
 use super::state::State;
-use crate::render::{Renderer, video};
+use crate::render::Renderer;
+use crate::render::media::{PICTURE_FILE, PREVIEW_FILE, write_media};
 
 /// Draws the export row: a folder and the button.
 pub fn export_ui(state: &mut State, renderer: Option<&mut Renderer>, ui: &mut egui::Ui) {
@@ -59,9 +60,10 @@ pub fn export_ui(state: &mut State, renderer: Option<&mut Renderer>, ui: &mut eg
     }
 }
 
-/// Writes the motion on screen as BVH and NAO exports, with the plan and speech of a generated
-/// clip, and (with a renderer) a screenshot and a preview video into `dir`; returns the files
-/// written.
+/// Writes the motion on screen as the export bundle (the BVH, the NAO exports and the
+/// Choregraphe project, with the plan and speech of a generated clip) and, with a renderer,
+/// the bundle's pictures (the side-by-side picture at the gesture's peak, a preview video with
+/// the speech) and a screenshot of the view as it is, into `dir`; returns the files written.
 pub fn export(
     state: &mut State,
     renderer: Option<&mut Renderer>,
@@ -81,7 +83,7 @@ pub fn export(
         robot: Some(RobotParts {
             nao: state.nao(),
             trajectory: &l.result.trajectory,
-            formats: &EXPORT_FORMATS,
+            formats: &BUNDLE_FORMATS,
         }),
         choregraphe: true,
     };
@@ -94,28 +96,22 @@ pub fn export(
         let path = dir.join("screenshot.png");
         crate::render::frames::save_png(&image, &path).map_err(|e| format!("{e:#}"))?;
         written.push(path);
-        let speech = l.speech.as_ref().map(|_| dir.join("speech.wav"));
-        let preview = video::write_preview(
+        let media = write_media(
             renderer,
-            &l.clip,
+            (&l.clip, &l.result),
             state.nao(),
-            &l.result,
-            speech.as_deref(),
+            dir,
             (960, 540),
-            &dir.join("preview.mp4"),
+            true,
         )
         .map_err(|e| format!("{e:#}"))?;
-        written.extend(preview.map(|p| p.path));
+        written.push(dir.join(PICTURE_FILE));
+        if media.preview {
+            written.push(dir.join(PREVIEW_FILE));
+        }
     }
     Ok(written)
 }
-
-/// The NAO formats every export writes.
-const EXPORT_FORMATS: [ExportFormat; 3] = [
-    ExportFormat::Naoqi,
-    ExportFormat::Bezier,
-    ExportFormat::Python,
-];
 
 /// Writes a clip as BVH and its NAO trajectory as NAOqi, Bezier and qi-script files into `dir`;
 /// returns the files written.
@@ -130,7 +126,7 @@ pub(super) fn write_motion(
         robot: Some(RobotParts {
             nao,
             trajectory,
-            formats: &EXPORT_FORMATS,
+            formats: &BUNDLE_FORMATS,
         }),
         ..BundleParts::default()
     };

@@ -1,5 +1,5 @@
 //! The export bundle: one folder holding a run's files, written one way whoever writes them
-//! (`rgvlmd demo`, the studio's export, `rgvlmd play --save`). Each file is written only when
+//! (`rgvlmd demo`, `rgvlmd lesson render`, the studio's export, `rgvlmd play --save`). Each file is written only when
 //! its part is given, atomically, and with the same bytes as the module writer of its kind
 //! (`speech::write_wav`, `motion::write_bvh_file`, `robot::export_file`); the plan is pretty
 //! JSON. Pictures and delivery logs stay with the callers that make them.
@@ -17,6 +17,14 @@ pub const PLAN_FILE: &str = "plan.json";
 pub const SPEECH_FILE: &str = "speech.wav";
 /// The gesture's file: BVH on the clip's skeleton.
 pub const GESTURE_FILE: &str = "gesture.bvh";
+
+/// The NAO exports every bundle holds: NAOqi `angleInterpolation` and Bezier JSON, and a qi
+/// script.
+pub const BUNDLE_FORMATS: [ExportFormat; 3] = [
+    ExportFormat::Naoqi,
+    ExportFormat::Bezier,
+    ExportFormat::Python,
+];
 
 /// The file name of a NAO export in a bundle.
 pub fn nao_file(format: ExportFormat) -> &'static str {

@@ -32,12 +32,14 @@ use crate::reasoning::{
     LlmConfig, LlmReasoner, Plan, Reasoner, ReasoningError, Request, TemplateReasoner,
 };
 use crate::robot::{
-    ExportFormat, LimitEnforcer, Nao, NaoTrajectory, RetargetConfig, Retargeted, Retargeter,
-    RobotError, check_continuation,
+    LimitEnforcer, Nao, NaoTrajectory, RetargetConfig, Retargeted, Retargeter, RobotError,
+    check_continuation,
 };
 use crate::speech::{Recording, SpeechError, Tts, Utterance};
 
-pub use bundle::{BundleError, BundleFileError, BundleParts, RobotParts, write_bundle};
+pub use bundle::{
+    BUNDLE_FORMATS, BundleError, BundleFileError, BundleParts, RobotParts, write_bundle,
+};
 pub use text_affect::{TextAffect, TextEstimate, WordAffect};
 
 /// The sentence the demo, `play` and the studio answer when no learner text is given.
@@ -677,14 +679,9 @@ impl Session {
     }
 
     /// Writes the current results into `dir` with [`write_bundle`]: the plan, the speech, the
-    /// gesture, the NAO trajectory on the session's robot in `formats` (`rgvlmd demo`
-    /// passes `[Naoqi, Python]`) and a Choregraphe project of it with the speech. Refused
-    /// while a run is due.
-    pub fn write_bundle(
-        &self,
-        dir: &Path,
-        formats: &[ExportFormat],
-    ) -> Result<Vec<PathBuf>, BundleError> {
+    /// gesture, the NAO trajectory on the session's robot in every [`BUNDLE_FORMATS`] and a
+    /// Choregraphe project of it with the speech. Refused while a run is due.
+    pub fn write_bundle(&self, dir: &Path) -> Result<Vec<PathBuf>, BundleError> {
         let p = &self.partial;
         let (Some(plan), Some(utterance), Some((_, clip)), Some(retargeted), None) =
             (&p.plan, &p.utterance, &p.motion, &p.retargeted, self.dirty)
@@ -698,7 +695,7 @@ impl Session {
             robot: Some(RobotParts {
                 nao: &self.nao,
                 trajectory: &retargeted.trajectory,
-                formats,
+                formats: &BUNDLE_FORMATS,
             }),
             choregraphe: true,
         };
