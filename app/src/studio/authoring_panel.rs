@@ -5,6 +5,7 @@
 use engine::policy::TeachingAct;
 use engine::reasoning::{Plan, PlanEdit};
 
+use super::authoring::Drafts;
 use super::state::State;
 
 /// The open lesson: its turns (click one to show it), the turn before and after, and the
@@ -53,13 +54,6 @@ pub fn lesson_ui(state: &mut State, ui: &mut egui::Ui) {
     {
         state.show_turn(i);
     }
-}
-
-/// The words being typed into each segment's box, for the plan they were taken from.
-#[derive(Debug, Default)]
-pub struct Drafts {
-    plan: Option<Plan>,
-    words: Vec<String>,
 }
 
 /// The plan's segments, editable; returns the edited plan when an edit was released.

@@ -18,6 +18,7 @@ mod authoring_panel;
 mod background;
 pub mod compare;
 mod compare_panel;
+mod editing;
 mod export_panel;
 pub mod file_dialog;
 mod generation_panel;

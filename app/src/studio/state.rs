@@ -10,8 +10,7 @@ use engine::policy::{AffectSample, Decision, Policy, Thresholds};
 use engine::robot::{Nao, RetargetConfig};
 
 use super::audio::SpeechPlayer;
-use super::authoring::{History, LessonState};
-use super::authoring_panel::Drafts;
+use super::authoring::{Drafts, History, LessonState};
 use super::compare::{CompareSettings, Comparison};
 use super::jobs::{Generated, Generation, JobOutput, Loaded, RobotSettings};
 use super::models::ModelEntry;
