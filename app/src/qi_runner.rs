@@ -143,6 +143,10 @@ pub enum Sink {
         events: Receiver<Event>,
         /// Whether the runner has reported and ended.
         finished: bool,
+        /// Events taken off the channel before `wait_for_runner` reads them.
+        backlog: Vec<Event>,
+        /// The wall time (s) of the synchronised start, once the runner reported it.
+        clock: Option<f64>,
         /// The runner script, kept on disk while the runner runs.
         _script: tempfile::NamedTempFile,
     },
@@ -152,6 +156,8 @@ pub enum Sink {
         begun: Option<Value>,
         /// The speech message, until its call is printed.
         speech: Option<Value>,
+        /// The wall time (s) of the synchronised start: the first window printed.
+        clock: Option<f64>,
     },
 }
 
@@ -161,6 +167,30 @@ impl Sink {
         Sink::DryRun {
             begun: None,
             speech: None,
+            clock: None,
+        }
+    }
+
+    /// The wall time (s) of the synchronised start (moved by a rebasing cut), once known:
+    /// the runner's report of it, or the first window of a dry run.
+    pub fn clock(&mut self) -> Option<f64> {
+        match self {
+            Sink::Runner {
+                events,
+                backlog,
+                clock,
+                ..
+            } => {
+                while let Ok(e) = events.try_recv() {
+                    let rebased = e.kind == "cut" && e.fields["rebase"] == true;
+                    if e.kind == "synchronised" || rebased {
+                        *clock = e.fields["wall"].as_f64();
+                    }
+                    backlog.push(e);
+                }
+                *clock
+            }
+            Sink::DryRun { clock, .. } => *clock,
         }
     }
 
@@ -201,6 +231,8 @@ impl Sink {
             stdin,
             events,
             finished: false,
+            backlog: Vec::new(),
+            clock: None,
             _script: script,
         })
     }
@@ -217,16 +249,52 @@ impl Sink {
                     .and_then(|_| stdin.flush())
                     .context("the qi runner stopped taking calls")?;
             }
-            Sink::DryRun { begun, speech } => print_calls(message, begun, speech),
+            Sink::DryRun {
+                begun,
+                speech,
+                clock,
+            } => print_calls(message, begun, speech, clock),
         }
         Ok(())
     }
 }
 
+/// Seconds since the Unix epoch.
+fn wall_now() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64())
+}
+
 /// `--dry-run`: the calls a message makes, with their times from the synchronised start.
-fn print_calls(message: &Value, begun: &mut Option<Value>, speech: &mut Option<Value>) {
+fn print_calls(
+    message: &Value,
+    begun: &mut Option<Value>,
+    speech: &mut Option<Value>,
+    clock: &mut Option<f64>,
+) {
     let joints = |v: &Value| v["names"].as_array().map_or(0, Vec::len);
+    let since_start = |clock: &Option<f64>| clock.map_or(0.0, |c| wall_now() - c);
     match message["op"].as_str().unwrap_or("") {
+        "cut" => {
+            let now = since_start(clock);
+            let speech_stop = message["speech_stop_at"]
+                .as_f64()
+                .map_or("now".to_string(), |t| {
+                    format!("at {t:.3} s (its word's end)")
+                });
+            println!(
+                "  {now:7.3} s cut: ALMotion.killTasksUsingResources(14 joints); the speech stops {speech_stop}{}",
+                if message["rebase"] == true {
+                    "; the times below count from here"
+                } else {
+                    ""
+                }
+            );
+            if message["rebase"] == true {
+                *clock = Some(wall_now());
+            }
+        }
         "begin" => {
             println!(
                 "dry run: calls to {}",
@@ -255,7 +323,10 @@ fn print_calls(message: &Value, begun: &mut Option<Value>, speech: &mut Option<V
             *speech = Some(message.clone());
         }
         "window" => {
-            let at = message["at"].as_f64().unwrap_or(0.0);
+            if clock.is_none() {
+                *clock = Some(wall_now());
+            }
+            let at = message["at"].as_f64().unwrap_or_else(|| since_start(clock));
             let speech_at = speech.as_ref().and_then(|s| s["at"].as_f64());
             if let Some(speech_at) = speech_at.filter(|t| *t <= at)
                 && let Some(s) = speech.take()
@@ -316,6 +387,7 @@ pub fn wait_for_runner(sink: &mut Sink, request_wall: f64) -> Result<Ending> {
         stdin,
         events,
         finished,
+        backlog,
         ..
     } = sink
     else {
@@ -332,12 +404,17 @@ pub fn wait_for_runner(sink: &mut Sink, request_wall: f64) -> Result<Ending> {
     }
     *finished = true;
     let mut stop_sent = false;
+    let mut earlier = std::mem::take(backlog).into_iter();
     loop {
         if INTERRUPTED.load(Ordering::SeqCst) && !stop_sent {
             stop_sent = true;
             let _ = writeln!(stdin, "{}", json!({"op": "stop"})).and_then(|_| stdin.flush());
         }
-        match events.recv_timeout(Duration::from_millis(20)) {
+        let next = match earlier.next() {
+            Some(e) => Ok(e),
+            None => events.recv_timeout(Duration::from_millis(20)),
+        };
+        match next {
             Ok(e) => match e.kind.as_str() {
                 "call" if e.fields["window"] == 0 => {
                     let wall = e.fields["wall"].as_f64().unwrap_or(0.0);

@@ -645,3 +645,309 @@ fn play_on_a_python_without_qi_wheels_names_the_versions_that_work() {
         "nothing is installed for an unsupported Python"
     );
 }
+
+/// A teacher's explanation of about ten seconds, as a plan file.
+fn ten_second_plan(dir: &Path) -> PathBuf {
+    let plan = dir.join("ten_seconds.json");
+    let text = "A fraction names equal parts of one whole. The number on the bottom says how \
+                many parts there are, and the number on top says how many of them we take.";
+    std::fs::write(
+        &plan,
+        serde_json::json!({
+            "act": "explain",
+            "speech": text,
+            "segments": [{"act": "explain", "text": text}],
+            "source": {"kind": "authored"}
+        })
+        .to_string(),
+    )
+    .unwrap();
+    plan
+}
+
+fn wall() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_secs_f64()
+}
+
+/// `rgvlmd play` of `plan` with events on its standard input, saved into `save`.
+fn play_listening(python: &Path, standin: &StandIn, plan: &Path, save: &Path) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_rgvlmd"))
+        .args([
+            "play",
+            "--plan",
+            plan.to_str().unwrap(),
+            "--listen",
+            "stdin",
+        ])
+        .args(["--robot", &standin.url, "--save", save.to_str().unwrap()])
+        .env("RGVLMD_QI_PYTHON", python)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+fn send_line(child: &mut Child, line: &str) -> f64 {
+    use std::io::Write;
+    let stdin = child.stdin.as_mut().unwrap();
+    writeln!(stdin, "{line}").unwrap();
+    stdin.flush().unwrap();
+    wall()
+}
+
+/// The keys of a window call: (stand-in time of each key, posture).
+fn call_keys(call: &serde_json::Value) -> Vec<(f64, [f64; 14])> {
+    let start = call["time"].as_f64().unwrap();
+    let times = call["args"][2][0].as_array().unwrap();
+    (0..times.len())
+        .map(|k| {
+            let mut p = [0.0; 14];
+            for (j, v) in p.iter_mut().enumerate() {
+                *v = call["args"][1][j][k].as_f64().unwrap();
+            }
+            (start + times[k].as_f64().unwrap(), p)
+        })
+        .collect()
+}
+
+/// Checks the seam at `cut` (stand-in time): the posture commanded then (by the windows
+/// before) and the first window after it, against NAO's limits as a continuation.
+fn assert_safe_seam(calls: &[serde_json::Value], cut: f64) {
+    let nao = engine::robot::Nao::embedded().unwrap();
+    let windows: Vec<&serde_json::Value> = calls.iter().filter(|c| is_window(c)).collect();
+    let before: Vec<(f64, [f64; 14])> = windows
+        .iter()
+        .filter(|c| c["time"].as_f64().unwrap() < cut)
+        .flat_map(|c| call_keys(c))
+        .collect();
+    let first_posture = before.first().unwrap().1;
+    let at_cut = engine::executive::posture_at(first_posture, &before, cut);
+    let after = windows
+        .iter()
+        .find(|c| c["time"].as_f64().unwrap() >= cut)
+        .expect("a window after the cut");
+    let keys = call_keys(after);
+    let start = after["time"].as_f64().unwrap();
+    let trajectory = engine::robot::NaoTrajectory::new(
+        keys.iter().map(|k| k.0 - start).collect(),
+        keys.iter().map(|k| k.1).collect(),
+        engine::robot::RetargetConfig::default().speed_fraction,
+    )
+    .unwrap();
+    let violations = engine::robot::check_continuation(&nao, at_cut, &trajectory, 1.0);
+    assert!(
+        violations.is_empty(),
+        "the seam breaks a limit: {violations:?}"
+    );
+}
+
+#[test]
+fn wait_halfway_cuts_the_speech_at_a_word_and_reacts_within_the_budget() {
+    let Some(python) = python_with_qi() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let standin = start_standin(&python, dir.path());
+    let plan = ten_second_plan(dir.path());
+    let save = dir.path().join("played");
+    let mut child = play_listening(&python, &standin, &plan, &save);
+    let calls = wait_for(&standin, |calls| calls.iter().any(|c| c["method"] == "say"));
+    let said = calls.iter().find(|c| c["method"] == "say").unwrap()["time"]
+        .as_f64()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_secs_f64(
+        (said + 4.8 - wall()).max(0.0),
+    ));
+    let sent = send_line(&mut child, r#"{"kind": "learner", "text": "wait"}"#);
+    let out = child.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("react (pause_and_look)"), "{stdout}");
+    let calls = calls_of(&standin);
+    let method = |c: &serde_json::Value| c["method"].as_str().unwrap_or("").to_string();
+    let time = |c: &serde_json::Value| c["time"].as_f64().unwrap();
+    let kill = calls
+        .iter()
+        .find(|c| method(c) == "killTasksUsingResources")
+        .expect("the planned motion task is killed");
+    let reactive = calls
+        .iter()
+        .filter(|c| is_window(c))
+        .find(|c| time(c) >= time(kill))
+        .expect("a reactive gesture after the kill");
+    let latency = time(reactive) - sent;
+    eprintln!(
+        "wait: motion killed {:.0} ms and the reactive gesture's first key sent {:.0} ms after the event",
+        (time(kill) - sent) * 1000.0,
+        latency * 1000.0
+    );
+    assert!(
+        latency <= 0.150,
+        "the reactive gesture came {latency:.3} s after the event"
+    );
+    // The speech stops at the end of the word being said: espeak-ng's timings of the text.
+    let stop = calls
+        .iter()
+        .find(|c| method(c) == "stopAll")
+        .expect("the speech is stopped");
+    let text = calls.iter().find(|c| method(c) == "say").unwrap()["args"][0]
+        .as_str()
+        .unwrap()
+        .to_string();
+    let words = engine::speech::Tts::default()
+        .synthesize(&text)
+        .unwrap()
+        .words;
+    let into_speech = time(stop) - said;
+    let nearest = words
+        .iter()
+        .map(|w| (w.end - into_speech).abs())
+        .fold(f64::INFINITY, f64::min);
+    assert!(
+        nearest <= 0.05 && time(stop) >= sent,
+        "the speech stopped {into_speech:.3} s in, {nearest:.3} s from a word's end"
+    );
+    assert!(time(stop) - sent < 1.0, "the word ended within a second");
+    assert_safe_seam(&calls, time(kill));
+    // The log holds the event, the decision, its reason and its timing.
+    let log = std::fs::read_to_string(save.join("executive.jsonl")).unwrap();
+    let entry: serde_json::Value = serde_json::from_str(log.lines().next().unwrap()).unwrap();
+    assert_eq!(entry["action"], "react (pause_and_look)");
+    assert!(entry["reason"].as_str().unwrap().contains("interjection"));
+    assert!(entry["first_call_ms"].as_f64().unwrap() < 150.0, "{entry}");
+    assert!((entry["at"].as_f64().unwrap() - 4.8).abs() < 0.5, "{entry}");
+}
+
+#[test]
+fn a_negative_aroused_sample_replans_to_slow_down_within_half_a_second() {
+    let Some(python) = python_with_qi() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let standin = start_standin(&python, dir.path());
+    let plan = ten_second_plan(dir.path());
+    let save = dir.path().join("played");
+    let mut child = play_listening(&python, &standin, &plan, &save);
+    let calls = wait_for(&standin, |calls| calls.iter().any(|c| c["method"] == "say"));
+    let said = calls.iter().find(|c| c["method"] == "say").unwrap()["time"]
+        .as_f64()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_secs_f64(
+        (said + 3.0 - wall()).max(0.0),
+    ));
+    let sent = send_line(
+        &mut child,
+        r#"{"kind": "affect", "valence": -0.7, "arousal": 0.85}"#,
+    );
+    let out = child.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(stdout.contains("replanned to slow_down"), "{stdout}");
+    let calls = calls_of(&standin);
+    let method = |c: &serde_json::Value| c["method"].as_str().unwrap_or("").to_string();
+    let time = |c: &serde_json::Value| c["time"].as_f64().unwrap();
+    let kill = calls
+        .iter()
+        .find(|c| method(c) == "killTasksUsingResources")
+        .expect("the planned motion task is killed");
+    let first_new = calls
+        .iter()
+        .filter(|c| is_window(c))
+        .find(|c| time(c) >= time(kill))
+        .expect("the replanned turn's first window");
+    let latency = time(first_new) - sent;
+    eprintln!(
+        "replan: the new turn's first window reached the stand-in {:.0} ms after the sample",
+        latency * 1000.0
+    );
+    assert!(
+        latency <= 0.5,
+        "the replanned turn moved {latency:.3} s after the sample"
+    );
+    let says: Vec<&serde_json::Value> = calls.iter().filter(|c| method(c) == "say").collect();
+    assert_eq!(says.len(), 2, "the new plan is spoken");
+    let plan: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(save.join("plan.json")).unwrap()).unwrap();
+    assert_eq!(plan["act"], "slow_down");
+    assert_eq!(says[1]["args"][0], plan["speech"]);
+    assert!(
+        time(says[1]) >= time(kill),
+        "the new speech follows the cut"
+    );
+    assert_safe_seam(&calls, time(kill));
+}
+
+#[test]
+fn a_flood_of_events_leaves_the_delivery_on_time_and_the_log_complete() {
+    let Some(python) = python_with_qi() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let standin = start_standin(&python, dir.path());
+    let plan = ten_second_plan(dir.path());
+    let save = dir.path().join("played");
+    let mut child = play_listening(&python, &standin, &plan, &save);
+    wait_for(&standin, |calls| calls.iter().any(is_window));
+    // 1,000 lines in one second: calm samples, with a malformed line and an unknown kind.
+    let started = wall();
+    for i in 0..1000 {
+        let line = match i {
+            100 => "not json".to_string(),
+            200 => r#"{"kind": "gesture"}"#.to_string(),
+            _ => format!(
+                r#"{{"kind": "affect", "valence": {:.3}, "arousal": 0.4}}"#,
+                0.2 + 0.0001 * i as f64
+            ),
+        };
+        send_line(&mut child, &line);
+        let due = started + (i + 1) as f64 / 1000.0;
+        std::thread::sleep(std::time::Duration::from_secs_f64((due - wall()).max(0.0)));
+    }
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("line 101: not an event"), "{stderr}");
+    assert!(
+        stderr.contains("unknown event kind \"gesture\""),
+        "{stderr}"
+    );
+    // Every window started when it was due (the runner reports none late by 100 ms).
+    let calls = calls_of(&standin);
+    let windows: Vec<&serde_json::Value> = calls.iter().filter(|c| is_window(c)).collect();
+    let sent: Vec<serde_json::Value> =
+        serde_json::from_str(&std::fs::read_to_string(save.join("windows.json")).unwrap()).unwrap();
+    assert_eq!(windows.len(), sent.len(), "every window was delivered");
+    let t0 = windows[0]["time"].as_f64().unwrap() - sent[0]["at"].as_f64().unwrap();
+    for (call, message) in windows.iter().zip(&sent) {
+        let late = call["time"].as_f64().unwrap() - (t0 + message["at"].as_f64().unwrap());
+        assert!(
+            late.abs() < 0.1,
+            "window {} {late:+.3} s off",
+            message["index"]
+        );
+    }
+    assert!(
+        !calls
+            .iter()
+            .any(|c| c["method"] == "killTasksUsingResources")
+    );
+    let log = std::fs::read_to_string(save.join("executive.jsonl")).unwrap();
+    assert_eq!(log.lines().count(), 1000, "every event is in the log");
+    let decided = log
+        .lines()
+        .filter(|l| l.contains("\"action\":\"continue\""))
+        .count();
+    assert_eq!(decided, 998);
+}

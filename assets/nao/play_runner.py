@@ -12,8 +12,15 @@ standard input and makes the NAOqi calls at the times they carry; `rgvlmd` owns 
   {"op": "window", "index": k, "at": s, "kind": "angleInterpolation",
    "angleLists": [...], "timeLists": [...]}
       (or "kind": "angleInterpolationBezier" with "times" and "keys")
+  {"op": "cut", "speech_stop_at": s | null, "rebase": bool}
+      the executive's switch: every motion task is killed now, the speech is stopped at
+      `speech_stop_at` (from the synchronised start: the end of the word being said; now when
+      null); with "rebase" the synchronised start becomes now, so that a replanned turn's
+      speech and windows that follow are timed from here
   {"op": "end"}     every window has been sent
   {"op": "stop"}    interrupt (also: SIGINT, SIGTERM, or standard input closing before "end")
+
+A window's "at" may be "now": it starts as soon as it arrives (a reactive gesture).
 
 Times `at` count from the synchronised start: the moment the first window is here and the
 robot has reached the start posture. A window never starts before the one before it has ended
@@ -53,6 +60,10 @@ class Stop(Exception):
     """The delivery is interrupted."""
 
 
+class CutNow(Exception):
+    """The executive has cut the delivery: whatever the runner waits for is dropped."""
+
+
 class Lost(Exception):
     """The connection to the robot is gone: nothing more can be sent."""
 
@@ -61,8 +72,10 @@ class Failed(Exception):
     """A call failed on a robot that is still there: stop safely, then report."""
 
 
-def read_messages(messages, stop_flag, why):
-    """Queues the messages; a stop, or the input closing before "end", interrupts at once."""
+def read_messages(messages, stop_flag, why, cuts):
+    """Queues the messages; a stop, or the input closing before "end", interrupts at once. A
+    cut jumps the queue (the windows queued before it are the old plan's and are dropped up
+    to its marker)."""
     ended = False
     for line in sys.stdin:
         line = line.strip()
@@ -75,6 +88,10 @@ def read_messages(messages, stop_flag, why):
         if message.get("op") == "stop":
             stop_flag.set()
         ended = ended or message.get("op") == "end"
+        if message.get("op") == "cut":
+            cuts.put(message)
+            messages.put({"op": "cut_marker"})
+            continue
         messages.put(message)
     if not ended:
         why.append("the generator went away")
@@ -83,8 +100,9 @@ def read_messages(messages, stop_flag, why):
 
 
 class Delivery:
-    def __init__(self, url, stop_flag):
+    def __init__(self, url, stop_flag, cuts):
         self.stop_flag = stop_flag
+        self.cuts = cuts
         self.lost = threading.Event()
         self.session = qi.Session()
         try:
@@ -107,6 +125,7 @@ class Delivery:
         self.free_at = 0.0
         self.audio_id = None
         self.ended = None
+        self.pending_stop = None
 
     def call_service(self, name):
         try:
@@ -125,11 +144,29 @@ class Delivery:
             raise Failed("%s failed: %s" % (what, error))
 
     def pause(self, seconds):
-        """Sleeps up to `seconds`, raising on an interrupt or a lost connection."""
+        """Sleeps up to `seconds`, raising on an interrupt or a lost connection; stops a cut
+        speech when its time has come."""
         if self.stop_flag.wait(seconds):
             raise Stop()
         if self.lost.is_set():
             raise Lost("the connection to the robot was lost")
+        if not self.cuts.empty():
+            raise CutNow()
+        self.stop_speech_due()
+
+    def stop_speech_due(self, wait=False):
+        """Stops the speech of a cut when its word has ended (waiting for it with `wait`)."""
+        if self.pending_stop is None:
+            return
+        voice, when = self.pending_stop
+        if wait:
+            while time.time() < when:
+                if self.stop_flag.wait(min(when - time.time(), 0.01)):
+                    raise Stop()
+        if time.time() >= when:
+            self.pending_stop = None
+            self.guarded("stopAll", voice.stopAll)
+            emit("speech_stopped", late=time.time() - when)
 
     def wait_until(self, at):
         """Sleeps until `at` (wall seconds), unless interrupted."""
@@ -229,11 +266,31 @@ class Delivery:
                 "play", self.voice.play, self.audio_id, _async=True)
         emit("call", method=self.speech["service"], late=time.time() - speech_time)
 
+    def cut(self, message):
+        """The executive's switch: motion killed now, speech stopped at its word's end."""
+        now = time.time()
+        if self.names:
+            self.guarded("killTasksUsingResources", self.motion.killTasksUsingResources,
+                         self.names)
+        self.tasks = []
+        self.free_at = now
+        if self.speech_future is not None:
+            stop_at = message.get("speech_stop_at")
+            when = now if stop_at is None or self.t0 is None else self.t0 + stop_at
+            self.pending_stop = (self.voice, max(when, now))
+        self.speech = None
+        self.speech_future = None
+        if message.get("rebase"):
+            self.t0 = now
+        emit("cut", rebase=bool(message.get("rebase")))
+
     def send(self, window):
         if self.t0 is None:
             self.wait_start()
             self.t0 = time.time()
             emit("synchronised")
+        if window["at"] == "now":
+            window = dict(window, at=time.time() - self.t0)
         at = max(self.t0 + window["at"], self.free_at)
         self.speech_due(at)
         self.wait_until(at)
@@ -257,6 +314,7 @@ class Delivery:
     def finish_speech_and_motion(self):
         if self.speech is not None and self.t0 is not None:
             self.speech_due(float("inf"))
+        self.stop_speech_due(wait=True)
         self.wait_tasks()
         if self.speech_future is not None:
             while not self.speech_future.isFinished():
@@ -270,6 +328,9 @@ class Delivery:
         self.guarded("stopMove", m.stopMove)
         if self.speech_future is not None or self.audio_id is not None:
             self.guarded("stopAll", self.voice.stopAll)
+        if self.pending_stop is not None:
+            self.guarded("stopAll", self.pending_stop[0].stopAll)
+            self.pending_stop = None
         if self.start_move is not None:
             self.start_move[0].join(timeout=5.0)
 
@@ -309,7 +370,34 @@ def next_message(messages, delivery):
             delivery.speech_due(time.time())
 
 
+def drop_until_marker(messages, delivery):
+    """Drops the messages queued before a cut's marker: the old plan's windows."""
+    while True:
+        message = messages.get()
+        if message.get("op") == "cut_marker":
+            return
+        if message.get("op") == "eof":
+            raise Stop()
+
+
 def run(delivery, messages):
+    while True:
+        try:
+            step(delivery, messages)
+        except CutNow:
+            delivery.cut(delivery.cuts.get())
+            drop_until_marker(messages, delivery)
+            continue
+        except Finished:
+            return
+
+
+class Finished(Exception):
+    """Every window has been delivered."""
+
+
+def step(delivery, messages):
+    """Takes and carries out the next message."""
     while True:
         message = next_message(messages, delivery)
         op = message.get("op")
@@ -319,9 +407,11 @@ def run(delivery, messages):
             delivery.prepare_speech(message)
         elif op == "window":
             delivery.send(message)
+        elif op == "cut_marker":
+            pass  # its cut was taken before the messages queued ahead of it
         elif op == "end":
             delivery.finish_speech_and_motion()
-            return
+            raise Finished()
         elif op == "eof":
             raise Stop()
         else:
@@ -333,10 +423,12 @@ def main():
     signal.signal(signal.SIGINT, lambda *_: stop_flag.set())
     signal.signal(signal.SIGTERM, lambda *_: stop_flag.set())
     messages = queue.Queue()
+    cuts = queue.Queue()
     why = []
-    threading.Thread(target=read_messages, args=(messages, stop_flag, why), daemon=True).start()
+    threading.Thread(target=read_messages, args=(messages, stop_flag, why, cuts),
+                     daemon=True).start()
     try:
-        delivery = Delivery(sys.argv[1], stop_flag)
+        delivery = Delivery(sys.argv[1], stop_flag, cuts)
     except (Lost, Failed) as error:
         emit("lost", message=str(error), delivered=None)
         sys.exit(4)

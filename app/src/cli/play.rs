@@ -17,9 +17,11 @@ use engine::reasoning::Plan;
 use engine::robot::{ExportFormat, Nao, RetargetConfig, UPPER_BODY, ensure_safe_for, parse_export};
 use serde_json::{Value, json};
 
+use super::executive::{Listener, Outcome as Watched, Turn, read_rules, watch, window_keys};
 use super::learner::learner_session;
 use super::shared::LearnerArgs;
 use crate::qi_runner::{Ending, Interrupted, Sink, install_interrupt_handler, wait_for_runner};
+use engine::executive::Executive;
 
 /// NAOqi's angleInterpolation eases in and out of a two-key move: its peak speed is taken as
 /// this many times the mean, as for the Bezier export, when the start and finish moves are
@@ -99,6 +101,22 @@ pub struct PlayArgs {
     /// turn with a recording is spoken by it, the others by --voice.
     #[arg(long, conflicts_with_all = ["file", "text", "text_file", "plan", "speech"])]
     pub lesson: Option<PathBuf>,
+    /// Take events while delivering (`stdin`, or a Unix socket path created here): JSON lines
+    /// `{"kind": "learner", "text": ...}`, `{"kind": "affect", "valence": v, "arousal": a}`
+    /// or `{"kind": "command", "command": "stop" | "continue" | "replan"}`; the executive's
+    /// rules decide what each does (see assets/config/executive.toml).
+    #[arg(long, conflicts_with = "file")]
+    pub listen: Option<String>,
+    /// The executive's rules (TOML; default: the shipped assets/config/executive.toml).
+    #[arg(long, requires = "listen")]
+    pub executive: Option<PathBuf>,
+}
+
+/// The executive's part of a delivery: the events, the rules, the log.
+struct Listening {
+    listener: Listener,
+    executive: Executive,
+    log: Vec<Value>,
 }
 
 /// Seconds since the Unix epoch: the clock the runner stamps its events with.
@@ -171,9 +189,17 @@ pub fn run(args: PlayArgs) -> Result<()> {
         _ => {}
     }
     install_interrupt_handler();
-    match (&args.file, &args.lesson) {
+    let mut listening = match &args.listen {
+        Some(source) => Some(Listening {
+            listener: Listener::open(source)?,
+            executive: Executive::new(read_rules(args.executive.as_deref())?),
+            log: Vec::new(),
+        }),
+        None => None,
+    };
+    let result = match (&args.file, &args.lesson) {
         (Some(file), _) => play_file(&args, file, request_wall),
-        (None, Some(lesson)) => play_lesson(&args, lesson),
+        (None, Some(lesson)) => play_lesson(&args, lesson, listening.as_mut()),
         (None, None) => {
             let mut session = learner_session(&args.learner)?;
             let turn = Delivery {
@@ -181,9 +207,27 @@ pub fn run(args: PlayArgs) -> Result<()> {
                 recorded: args.learner.recording.speech.clone(),
                 save: args.save.clone(),
             };
-            play_utterance(&args, &mut session, &turn, request, request_wall)
+            play_utterance(
+                &args,
+                &mut session,
+                &turn,
+                listening.as_mut(),
+                (request, request_wall),
+            )
         }
+    };
+    if let Some(l) = listening.as_mut() {
+        l.listener.after_the_turn(&mut l.log);
+        if let Some(dir) = &args.save {
+            let lines: String = l.log.iter().map(|e| format!("{e}\n")).collect();
+            std::fs::create_dir_all(dir)?;
+            engine::io::write_atomic(&dir.join("executive.jsonl"), lines.as_bytes()).with_context(
+                || format!("cannot write {}", dir.join("executive.jsonl").display()),
+            )?;
+        }
+        println!("play: the executive logged {} event(s)", l.log.len());
     }
+    result
 }
 
 /// How one utterance is spoken and kept.
@@ -198,7 +242,7 @@ struct Delivery {
 
 /// Delivers every turn of a lesson, one after the other, each from a fresh start of the
 /// runner; an interrupted or failed turn ends the lesson.
-fn play_lesson(args: &PlayArgs, path: &Path) -> Result<()> {
+fn play_lesson(args: &PlayArgs, path: &Path, mut listening: Option<&mut Listening>) -> Result<()> {
     let lesson = engine::pipeline::lesson::read_lesson(path)?;
     let mut session = super::lesson::lesson_session(&lesson, &args.learner.knobs)?;
     let count = lesson.turns.len();
@@ -223,8 +267,14 @@ fn play_lesson(args: &PlayArgs, path: &Path) -> Result<()> {
                 .map(|wav| path.parent().unwrap_or(Path::new(".")).join(wav)),
             save: args.save.as_deref().map(|d| super::lesson::turn_dir(d, i)),
         };
-        play_utterance(args, &mut session, &delivery, Instant::now(), wall_now())
-            .with_context(context)?;
+        play_utterance(
+            args,
+            &mut session,
+            &delivery,
+            listening.as_deref_mut(),
+            (Instant::now(), wall_now()),
+        )
+        .with_context(context)?;
         session.commit_turn();
     }
     println!("play: delivered all {count} turns of {}", path.display());
@@ -323,11 +373,18 @@ fn play_utterance(
     args: &PlayArgs,
     session: &mut Session,
     delivery: &Delivery,
-    request: Instant,
-    request_wall: f64,
+    listening: Option<&mut Listening>,
+    (request, request_wall): (Instant, f64),
 ) -> Result<()> {
     let mut sink = open_sink(args)?;
-    match deliver_utterance(args, session, delivery, &mut sink, request, request_wall) {
+    match deliver_utterance(
+        args,
+        session,
+        delivery,
+        listening,
+        &mut sink,
+        (request, request_wall),
+    ) {
         Ok(ending) => report_ending(&ending),
         Err(e) => {
             let interrupted = e.is::<Interrupted>();
@@ -351,9 +408,9 @@ fn deliver_utterance(
     args: &PlayArgs,
     session: &mut Session,
     delivery: &Delivery,
+    listening: Option<&mut Listening>,
     sink: &mut Sink,
-    request: Instant,
-    request_wall: f64,
+    (request, request_wall): (Instant, f64),
 ) -> Result<Ending> {
     let nao = session.nao().clone();
     let speed_fraction = session.config().retarget.speed_fraction;
@@ -406,23 +463,128 @@ fn deliver_utterance(
         speed_fraction,
         prepared,
     };
-    let (outcome, sent) = stream.run(session, start, sink)?;
+    let (outcome, mut sent) = stream.run(session, start, sink)?;
     let generated = request.elapsed();
-    match &outcome {
-        Some(_) => {
-            println!(
-                "play: all {} windows generated {:.0} ms after the request",
-                sent.len(),
-                generated.as_secs_f64() * 1000.0
-            );
-            sink.send(&json!({"op": "end"}))?;
-        }
-        None => bail!(Interrupted("interrupted".into())),
+    if outcome.is_none() {
+        bail!(Interrupted("interrupted".into()));
     }
-    if let (Some(dir), Some(_)) = (&save, &outcome) {
+    println!(
+        "play: all {} windows generated {:.0} ms after the request",
+        sent.len(),
+        generated.as_secs_f64() * 1000.0
+    );
+    if let Some(listening) = listening {
+        let keys = sent
+            .iter()
+            .flat_map(|m| window_keys(m, m["at"].as_f64().unwrap_or(0.0)))
+            .collect();
+        let mut turn = Turn {
+            session: &mut *session,
+            start,
+            keys,
+            speech_at,
+            words: utterance.words.clone(),
+            speech_seconds: utterance.audio.duration(),
+            speed_fraction,
+        };
+        let mut temporary = Vec::new();
+        let mut replan = |session: &mut Session, sink: &mut Sink, from, delay| {
+            replan_turn(args, delivery, session, sink, (from, delay), &mut temporary).map(
+                |(keys, more, words, seconds)| {
+                    sent.extend(more);
+                    (keys, words, seconds)
+                },
+            )
+        };
+        let watched = watch(
+            &mut turn,
+            sink,
+            &mut listening.listener,
+            &mut listening.executive,
+            &mut listening.log,
+            &mut replan,
+        )?;
+        if let Watched::Ended = watched {
+            println!("play: the executive ended the turn");
+        }
+    }
+    sink.send(&json!({"op": "end"}))?;
+    if let Some(dir) = &save {
+        // After a replan the bundle is the replanned turn's; windows.json keeps every call.
         save_delivery(dir, &sent, session)?;
     }
     wait_for_runner(sink, request_wall)
+}
+
+/// A replanned turn: the policy's new decision, its plan and speech (the robot's voice when
+/// the recording cannot say the new words), the speech sent to start `delay` seconds after
+/// the cut, and the motion streamed from `from`; the keys sent (from the rebased start), the
+/// messages, the words and the speech's length.
+#[allow(clippy::type_complexity)]
+fn replan_turn(
+    args: &PlayArgs,
+    delivery: &Delivery,
+    session: &mut Session,
+    sink: &mut Sink,
+    (from, delay): ([f64; 14], f64),
+    temporary: &mut Vec<tempfile::NamedTempFile>,
+) -> Result<(
+    Vec<(f64, [f64; 14])>,
+    Vec<Value>,
+    Vec<engine::speech::Word>,
+    f64,
+)> {
+    let started = Instant::now();
+    session.set_plan(None)?;
+    session.set_act(None);
+    session.set_recording(None);
+    let (plan, utterance) = session.prepare()?;
+    let voice = match delivery.voice {
+        Voice::Recorded => Voice::Robot,
+        v => v,
+    };
+    let wav = match voice {
+        Voice::Project => {
+            let file = tempfile::Builder::new()
+                .prefix("rgvlmd-replan")
+                .suffix(".wav")
+                .tempfile()?;
+            engine::speech::write_wav(file.path(), &utterance.audio)?;
+            let path = file.path().to_path_buf();
+            temporary.push(file);
+            Some(path)
+        }
+        _ => None,
+    };
+    let spoken = Delivery {
+        voice,
+        recorded: None,
+        save: None,
+    };
+    sink.send(&speech_message(
+        args,
+        &spoken,
+        &plan,
+        wav.as_deref(),
+        delay,
+    )?)?;
+    println!(
+        "play: replanned to {} ({:.2} s of speech), plan ready {:.0} ms after the cut",
+        plan.act.name(),
+        utterance.audio.duration(),
+        started.elapsed().as_secs_f64() * 1000.0
+    );
+    let stream = Stream {
+        motion_at: 0.0,
+        speed_fraction: session.config().retarget.speed_fraction,
+        prepared: started.elapsed(),
+    };
+    let (_, sent) = stream.run(session, from, sink)?;
+    let keys = sent
+        .iter()
+        .flat_map(|m| window_keys(m, m["at"].as_f64().unwrap_or(0.0)))
+        .collect();
+    Ok((keys, sent, utterance.words, utterance.audio.duration()))
 }
 
 /// Writes the plan and its speech into the save folder (created here) through the export

@@ -527,7 +527,7 @@ mod tests {
         let e = worded
             .edited(&PlanEdit::Words {
                 segment: 0,
-                text: "say <this>".into(),
+                text: "now say <this> aloud".into(),
             })
             .unwrap_err()
             .to_string();

@@ -1,0 +1,308 @@
+//! `rgvlmd play --listen`: events during a delivery (JSON lines on standard input or a local
+//! Unix socket) and the executive's handling of them: each event is decided by
+//! `engine::executive`'s rules, logged with its reason and timing, and acted on through the
+//! runner's `cut` (motion killed now, speech stopped at the end of its word), a reactive
+//! gesture from the posture the robot is in, or a replanned turn streamed from there.
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, bail};
+use engine::executive::{Action, Decision, Event, Executive, Rules, cut_time, parse_event};
+use engine::executive::{posture_at, reactive_gesture};
+use engine::pipeline::Session;
+use engine::policy::AffectSample;
+use engine::speech::Word;
+use serde_json::{Value, json};
+
+use crate::qi_runner::Sink;
+
+/// One line that arrived, with when.
+struct Incoming {
+    line: String,
+    at: Instant,
+    wall: f64,
+}
+
+/// Where events come from: a thread reading lines into a channel.
+pub struct Listener {
+    lines: Receiver<Incoming>,
+    /// Lines read so far (for messages).
+    count: usize,
+}
+
+fn wall_now() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64())
+}
+
+impl Listener {
+    /// Listens on standard input (`stdin`) or on a Unix socket at the path given (created
+    /// here; every connection's lines are read).
+    pub fn open(source: &str) -> Result<Listener> {
+        let (send, lines) = channel();
+        let forward = move |reader: Box<dyn BufRead + Send>,
+                            send: std::sync::mpsc::Sender<Incoming>| {
+            for line in reader.lines().map_while(Result::ok) {
+                let incoming = Incoming {
+                    line,
+                    at: Instant::now(),
+                    wall: wall_now(),
+                };
+                if send.send(incoming).is_err() {
+                    break;
+                }
+            }
+        };
+        if source == "stdin" || source == "-" {
+            std::thread::spawn(move || forward(Box::new(BufReader::new(std::io::stdin())), send));
+        } else {
+            let path = PathBuf::from(source);
+            if path.exists() {
+                bail!(
+                    "--listen {}: the path exists; give a new socket path (or stdin)",
+                    path.display()
+                );
+            }
+            let socket = std::os::unix::net::UnixListener::bind(&path).with_context(|| {
+                format!("--listen {}: cannot create the socket", path.display())
+            })?;
+            std::thread::spawn(move || {
+                for stream in socket.incoming().map_while(Result::ok) {
+                    let send = send.clone();
+                    std::thread::spawn(move || forward(Box::new(BufReader::new(stream)), send));
+                }
+            });
+        }
+        Ok(Listener { lines, count: 0 })
+    }
+
+    fn next(&mut self, wait: Duration) -> Option<Incoming> {
+        match self.lines.recv_timeout(wait) {
+            Ok(line) => {
+                self.count += 1;
+                Some(line)
+            }
+            Err(RecvTimeoutError::Timeout) => None,
+            Err(RecvTimeoutError::Disconnected) => {
+                // The source has closed: nothing more will come, but the turn goes on.
+                std::thread::sleep(wait);
+                None
+            }
+        }
+    }
+
+    /// Reports the lines that came after the delivery ended: each on standard error, into
+    /// `log` too.
+    pub fn after_the_turn(&mut self, log: &mut Vec<Value>) {
+        while let Some(incoming) = self.next(Duration::ZERO) {
+            eprintln!(
+                "executive: event {} after the turn ended, ignored: {}",
+                self.count,
+                incoming.line.trim()
+            );
+            log.push(json!({
+                "wall": incoming.wall,
+                "line": incoming.line,
+                "decision": "ignored: the turn had ended",
+            }));
+        }
+    }
+}
+
+/// What a running delivery is, for the executive: where it started, what it sent, what it
+/// says.
+pub struct Turn<'a> {
+    /// The session that generated it (and replans it).
+    pub session: &'a mut Session,
+    /// The posture the delivery started from.
+    pub start: [f64; 14],
+    /// Every key sent so far: (seconds from the synchronised start, posture).
+    pub keys: Vec<(f64, [f64; 14])>,
+    /// When the speech starts, from the synchronised start.
+    pub speech_at: f64,
+    /// The speech's words and their times.
+    pub words: Vec<Word>,
+    /// The speech's length.
+    pub speech_seconds: f64,
+    /// The share of NAO's velocity limits the motion may use.
+    pub speed_fraction: f64,
+}
+
+/// What the executive left the delivery with.
+pub enum Outcome {
+    /// The plan ran to its end.
+    Finished,
+    /// The executive ended the turn early (a reactive gesture or a stop).
+    Ended,
+}
+
+/// The keys of a sent window message (at + each key time, the posture).
+pub fn window_keys(message: &Value, at: f64) -> Vec<(f64, [f64; 14])> {
+    let times = message["timeLists"][0]
+        .as_array()
+        .cloned()
+        .unwrap_or_default();
+    (0..times.len())
+        .map(|k| {
+            let mut posture = [0.0; 14];
+            for (j, p) in posture.iter_mut().enumerate() {
+                *p = message["angleLists"][j][k].as_f64().unwrap_or(0.0);
+            }
+            (at + times[k].as_f64().unwrap_or(0.0), posture)
+        })
+        .collect()
+}
+
+/// The rules of `--executive FILE`, or the shipped ones.
+pub fn read_rules(path: Option<&Path>) -> Result<Rules> {
+    match path {
+        Some(p) => {
+            let text = std::fs::read_to_string(p)
+                .with_context(|| format!("cannot read {}", p.display()))?;
+            Rules::parse(&text, &p.display().to_string()).map_err(anyhow::Error::msg)
+        }
+        None => Ok(Rules::embedded()),
+    }
+}
+
+/// A replanned turn's generation, handed back to `play`: the plan and speech are ready;
+/// `play` sends the speech and streams the motion from `from`, and returns the keys sent.
+pub type Replan<'f> = dyn FnMut(
+        &mut Session,
+        &mut Sink,
+        [f64; 14],
+        f64,
+    ) -> Result<(Vec<(f64, [f64; 14])>, Vec<Word>, f64)>
+    + 'f;
+
+/// Listens while the turn is delivered: decides each event, logs it, and acts; returns when
+/// the turn is over (its last key and its speech are past) or ended by the executive.
+pub fn watch(
+    turn: &mut Turn<'_>,
+    sink: &mut Sink,
+    listener: &mut Listener,
+    executive: &mut Executive,
+    log: &mut Vec<Value>,
+    replan: &mut Replan<'_>,
+) -> Result<Outcome> {
+    loop {
+        let clock = sink.clock();
+        let end = turn
+            .keys
+            .last()
+            .map_or(0.0, |k| k.0)
+            .max(turn.speech_at + turn.speech_seconds);
+        if let Some(c) = clock
+            && wall_now() - c > end + 0.2
+        {
+            return Ok(Outcome::Finished);
+        }
+        let Some(incoming) = listener.next(Duration::from_millis(5)) else {
+            continue;
+        };
+        let at = clock.map_or(0.0, |c| incoming.wall - c);
+        let event = match parse_event(&incoming.line) {
+            Ok(e) => e,
+            Err(why) => {
+                eprintln!(
+                    "executive: line {}: not an event ({why}): {}",
+                    listener.count,
+                    incoming.line.trim()
+                );
+                log.push(
+                    json!({"wall": incoming.wall, "at": at, "line": incoming.line, "error": why}),
+                );
+                continue;
+            }
+        };
+        let decision = executive.decide(&event, at);
+        let mut entry = json!({
+            "wall": incoming.wall,
+            "at": at,
+            "line": incoming.line,
+            "action": decision.action.describe(),
+            "rule": decision.rule,
+            "reason": decision.reason,
+        });
+        if decision.action.switches() {
+            println!(
+                "executive: {at:.2} s {} -> {} ({})",
+                incoming.line.trim(),
+                decision.action.describe(),
+                decision.reason
+            );
+        }
+        let outcome = act(turn, sink, &event, &decision, clock, replan)?;
+        entry["first_call_ms"] = json!(incoming.at.elapsed().as_secs_f64() * 1000.0);
+        log.push(entry);
+        if let Some(outcome) = outcome {
+            return Ok(outcome);
+        }
+    }
+}
+
+/// Carries out one decision; `Some` when the turn ends here.
+fn act(
+    turn: &mut Turn<'_>,
+    sink: &mut Sink,
+    event: &Event,
+    decision: &Decision,
+    clock: Option<f64>,
+    replan: &mut Replan<'_>,
+) -> Result<Option<Outcome>> {
+    let now = clock.map_or(0.0, |c| wall_now() - c);
+    let posture = posture_at(turn.start, &turn.keys, now);
+    let speech_now = now - turn.speech_at;
+    let stop_at = (speech_now >= 0.0 && speech_now < turn.speech_seconds)
+        .then(|| turn.speech_at + cut_time(&turn.words, speech_now));
+    match decision.action {
+        Action::Continue => Ok(None),
+        Action::Stop => {
+            sink.send(&json!({"op": "cut", "speech_stop_at": stop_at, "rebase": false}))?;
+            Ok(Some(Outcome::Ended))
+        }
+        Action::React(gesture) => {
+            let nao = turn.session.nao().clone();
+            let trajectory = reactive_gesture(gesture, posture, &nao, turn.speed_fraction, 30.0)?;
+            sink.send(&json!({"op": "cut", "speech_stop_at": stop_at, "rebase": false}))?;
+            let call = engine::robot::angle_interpolation(&trajectory);
+            sink.send(&json!({
+                "op": "window",
+                "index": format!("reactive {}", gesture.name()),
+                "at": "now",
+                "kind": "angleInterpolation",
+                "angleLists": call.angle_lists,
+                "timeLists": call.time_lists,
+            }))?;
+            Ok(Some(Outcome::Ended))
+        }
+        Action::Replan => {
+            // The turn so far enters the policy's history; the event is the new input.
+            turn.session.commit_turn();
+            match event {
+                Event::Learner { text } => {
+                    turn.session.set_affect(None);
+                    turn.session.set_learner_text(text);
+                }
+                Event::Affect { valence, arousal } => turn
+                    .session
+                    .set_affect(Some(AffectSample::new(*valence, *arousal))),
+                Event::Command(_) => {}
+            }
+            // The new speech starts when the old one's word has ended.
+            let speech_delay = stop_at.map_or(0.0, |s| (s - now).max(0.0));
+            sink.send(&json!({"op": "cut", "speech_stop_at": stop_at, "rebase": true}))?;
+            let (keys, words, seconds) = replan(turn.session, sink, posture, speech_delay)?;
+            turn.start = posture;
+            turn.keys = keys;
+            turn.words = words;
+            turn.speech_at = speech_delay;
+            turn.speech_seconds = seconds;
+            Ok(None)
+        }
+    }
+}
