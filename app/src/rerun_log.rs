@@ -10,6 +10,10 @@
 //! - `nao/joints/<JointName>` (radians), `nao/links/<link name>` (transforms, NAO frame)
 //! - `nao/limits` (one text entry per adjustment)
 //!
+//! - `executive/events` (one text entry per event during a delivery: the line, the decision,
+//!   its rule and reason) and `executive/first_call_ms` (the event to its first call), at the
+//!   event's time from the synchronised start
+//!
 //! A studio session ([`log_studio_session`]) holds an A/B pair and a valence/arousal trace.
 
 use std::path::Path;
@@ -40,6 +44,41 @@ pub fn log_outcome(outcome: &Outcome, nao: &Nao, path: Option<&Path>, connect: b
         }
         (None, false) => anyhow::bail!("no rerun destination given"),
     }
+}
+
+/// Writes a delivery to `path`: its last turn's run (as [`log_outcome`] logs it, when there is
+/// one) and the executive's log of the events during it (`play --listen`'s entries).
+pub fn log_delivery(
+    outcome: Option<&Outcome>,
+    nao: &Nao,
+    executive: &[serde_json::Value],
+    path: &Path,
+) -> Result<()> {
+    save(path, |rec| {
+        if let Some(outcome) = outcome {
+            log_to(rec, outcome, nao)?;
+        }
+        for entry in executive {
+            rec.set_duration_secs(TIMELINE, entry["at"].as_f64().unwrap_or(0.0).max(0.0));
+            let decided = match entry["error"].as_str() {
+                Some(error) => format!("not an event: {error}"),
+                None => format!(
+                    "{} ({})",
+                    entry["action"].as_str().unwrap_or("?"),
+                    entry["reason"].as_str().unwrap_or("")
+                ),
+            };
+            let line = entry["line"].as_str().unwrap_or("").trim();
+            rec.log(
+                "executive/events",
+                &rerun::TextLog::new(format!("{line} -> {decided}")),
+            )?;
+            if let Some(ms) = entry["first_call_ms"].as_f64() {
+                rec.log("executive/first_call_ms", &rerun::Scalars::single(ms))?;
+            }
+        }
+        Ok(())
+    })
 }
 
 /// Writes a recording made by `log` to `path` atomically (a temporary file beside it, renamed

@@ -7,6 +7,8 @@
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 
+mod common;
+
 fn python_with_qi() -> Option<PathBuf> {
     let candidates = [
         std::env::var_os("RGVLMD_QI_PYTHON"),
@@ -672,8 +674,10 @@ fn wall() -> f64 {
         .as_secs_f64()
 }
 
-/// `rgvlmd play` of `plan` with events on its standard input, saved into `save`.
+/// `rgvlmd play` of `plan` with events on its standard input, saved into `save` (with a
+/// rerun recording `save.rrd` beside it).
 fn play_listening(python: &Path, standin: &StandIn, plan: &Path, save: &Path) -> Child {
+    let rrd = save.with_extension("rrd");
     Command::new(env!("CARGO_BIN_EXE_rgvlmd"))
         .args([
             "play",
@@ -683,6 +687,7 @@ fn play_listening(python: &Path, standin: &StandIn, plan: &Path, save: &Path) ->
             "stdin",
         ])
         .args(["--robot", &standin.url, "--save", save.to_str().unwrap()])
+        .args(["--rerun", rrd.to_str().unwrap()])
         .env("RGVLMD_QI_PYTHON", python)
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
@@ -824,6 +829,19 @@ fn wait_halfway_cuts_the_speech_at_a_word_and_reacts_within_the_budget() {
     assert!(entry["reason"].as_str().unwrap().contains("interjection"));
     assert!(entry["first_call_ms"].as_f64().unwrap() < 150.0, "{entry}");
     assert!((entry["at"].as_f64().unwrap() - 4.8).abs() < 0.5, "{entry}");
+    // So does the rerun recording, beside the turn's run.
+    if let Some(paths) = common::rrd_entity_paths(&save.with_extension("rrd")) {
+        for entity in [
+            "/executive/events",
+            "/executive/first_call_ms",
+            "/policy/act",
+        ] {
+            assert!(
+                paths.lines().any(|l| l == entity),
+                "{entity} missing: {paths}"
+            );
+        }
+    }
 }
 
 #[test]

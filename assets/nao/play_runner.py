@@ -61,7 +61,12 @@ class Stop(Exception):
 
 
 class CutNow(Exception):
-    """The executive has cut the delivery: whatever the runner waits for is dropped."""
+    """The executive has cut the delivery: whatever the runner waits for is dropped. Raised
+    when the cut is seen waiting (its marker still queued) or when its marker comes up."""
+
+    def __init__(self, marker_taken=False):
+        Exception.__init__(self)
+        self.marker_taken = marker_taken
 
 
 class Lost(Exception):
@@ -126,6 +131,7 @@ class Delivery:
         self.audio_id = None
         self.ended = None
         self.pending_stop = None
+        self.spoke = False
 
     def call_service(self, name):
         try:
@@ -264,6 +270,7 @@ class Delivery:
         else:
             self.speech_future = self.guarded(
                 "play", self.voice.play, self.audio_id, _async=True)
+        self.spoke = True
         emit("call", method=self.speech["service"], late=time.time() - speech_time)
 
     def cut(self, message):
@@ -356,7 +363,7 @@ class Delivery:
         return {
             "windows": len(self.sent),
             "motion_seconds": motion,
-            "speech_started": self.speech_future is not None,
+            "speech_started": self.spoke,
         }
 
 
@@ -384,9 +391,10 @@ def run(delivery, messages):
     while True:
         try:
             step(delivery, messages)
-        except CutNow:
+        except CutNow as cut:
             delivery.cut(delivery.cuts.get())
-            drop_until_marker(messages, delivery)
+            if not cut.marker_taken:
+                drop_until_marker(messages, delivery)
             continue
         except Finished:
             return
@@ -408,7 +416,7 @@ def step(delivery, messages):
         elif op == "window":
             delivery.send(message)
         elif op == "cut_marker":
-            pass  # its cut was taken before the messages queued ahead of it
+            raise CutNow(marker_taken=True)
         elif op == "end":
             delivery.finish_speech_and_motion()
             raise Finished()

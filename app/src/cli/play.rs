@@ -110,6 +110,10 @@ pub struct PlayArgs {
     /// The executive's rules (TOML; default: the shipped assets/config/executive.toml).
     #[arg(long, requires = "listen")]
     pub executive: Option<PathBuf>,
+    /// Also write a rerun recording of the delivery: the (last) turn's run and, with
+    /// --listen, every event with its decision, reason and timing.
+    #[arg(long)]
+    pub rerun: Option<PathBuf>,
 }
 
 /// The executive's part of a delivery: the events, the rules, the log.
@@ -197,11 +201,12 @@ pub fn run(args: PlayArgs) -> Result<()> {
         }),
         None => None,
     };
+    let mut last = None;
     let result = match (&args.file, &args.lesson) {
         (Some(file), _) => play_file(&args, file, request_wall),
         (None, Some(lesson)) => play_lesson(&args, lesson, listening.as_mut()),
         (None, None) => {
-            let mut session = learner_session(&args.learner)?;
+            let session = last.insert(learner_session(&args.learner)?);
             let turn = Delivery {
                 voice: voice(&args),
                 recorded: args.learner.recording.speech.clone(),
@@ -209,7 +214,7 @@ pub fn run(args: PlayArgs) -> Result<()> {
             };
             play_utterance(
                 &args,
-                &mut session,
+                session,
                 &turn,
                 listening.as_mut(),
                 (request, request_wall),
@@ -227,6 +232,13 @@ pub fn run(args: PlayArgs) -> Result<()> {
         }
         println!("play: the executive logged {} event(s)", l.log.len());
     }
+    if let Some(path) = &args.rerun {
+        let outcome = last.as_ref().and_then(Session::outcome);
+        let nao = Nao::embedded()?;
+        let log = listening.as_ref().map_or(&[][..], |l| &l.log[..]);
+        crate::rerun_log::log_delivery(outcome.as_ref(), &nao, log, path)?;
+    }
+
     result
 }
 
