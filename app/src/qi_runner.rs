@@ -266,6 +266,39 @@ fn wall_now() -> f64 {
         .map_or(0.0, |d| d.as_secs_f64())
 }
 
+/// `--dry-run`'s line for the speech call, once (the message is taken).
+fn print_speech(speech: &mut Option<Value>) {
+    let Some(s) = speech.take() else { return };
+    let at = s["at"].as_f64().unwrap_or(0.0);
+    match s["service"].as_str() {
+        Some("ALTextToSpeech") => println!("  {at:7.3} s ALTextToSpeech.say({})", s["text"]),
+        _ => println!("  {at:7.3} s ALAudioPlayer.play(the loaded WAV)"),
+    }
+}
+
+/// `--dry-run`'s line for a cut: the motion killed now, when the speech stops, and the
+/// rebased clock.
+fn print_cut(message: &Value, clock: &mut Option<f64>) {
+    let since_start = |clock: &Option<f64>| clock.map_or(0.0, |c| wall_now() - c);
+    let now = since_start(clock);
+    let speech_stop = message["speech_stop_at"]
+        .as_f64()
+        .map_or("now".to_string(), |t| {
+            format!("at {t:.3} s (its word's end)")
+        });
+    println!(
+        "  {now:7.3} s cut: ALMotion.killTasksUsingResources(14 joints); the speech stops {speech_stop}{}",
+        if message["rebase"] == true {
+            "; the times below count from here"
+        } else {
+            ""
+        }
+    );
+    if message["rebase"] == true {
+        *clock = Some(wall_now());
+    }
+}
+
 /// `--dry-run`: the calls a message makes, with their times from the synchronised start.
 fn print_calls(
     message: &Value,
@@ -276,25 +309,7 @@ fn print_calls(
     let joints = |v: &Value| v["names"].as_array().map_or(0, Vec::len);
     let since_start = |clock: &Option<f64>| clock.map_or(0.0, |c| wall_now() - c);
     match message["op"].as_str().unwrap_or("") {
-        "cut" => {
-            let now = since_start(clock);
-            let speech_stop = message["speech_stop_at"]
-                .as_f64()
-                .map_or("now".to_string(), |t| {
-                    format!("at {t:.3} s (its word's end)")
-                });
-            println!(
-                "  {now:7.3} s cut: ALMotion.killTasksUsingResources(14 joints); the speech stops {speech_stop}{}",
-                if message["rebase"] == true {
-                    "; the times below count from here"
-                } else {
-                    ""
-                }
-            );
-            if message["rebase"] == true {
-                *clock = Some(wall_now());
-            }
-        }
+        "cut" => print_cut(message, clock),
         "begin" => {
             println!(
                 "dry run: calls to {}",
@@ -328,15 +343,8 @@ fn print_calls(
             }
             let at = message["at"].as_f64().unwrap_or_else(|| since_start(clock));
             let speech_at = speech.as_ref().and_then(|s| s["at"].as_f64());
-            if let Some(speech_at) = speech_at.filter(|t| *t <= at)
-                && let Some(s) = speech.take()
-            {
-                match s["service"].as_str() {
-                    Some("ALTextToSpeech") => {
-                        println!("  {speech_at:7.3} s ALTextToSpeech.say({})", s["text"])
-                    }
-                    _ => println!("  {speech_at:7.3} s ALAudioPlayer.play(the loaded WAV)"),
-                }
+            if speech_at.is_some_and(|t| t <= at) {
+                print_speech(speech);
             }
             let times_key = match message["kind"].as_str() {
                 Some("angleInterpolationBezier") => "times",
@@ -356,6 +364,8 @@ fn print_calls(
             );
         }
         "end" => {
+            // A speech due after the last window's start (a replanned turn's) still sounds.
+            print_speech(speech);
             let finish = begun
                 .as_ref()
                 .and_then(|b| b["finish"].as_str().map(str::to_string))

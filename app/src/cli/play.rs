@@ -486,39 +486,16 @@ fn deliver_utterance(
         generated.as_secs_f64() * 1000.0
     );
     if let Some(listening) = listening {
-        let keys = sent
-            .iter()
-            .flat_map(|m| window_keys(m, m["at"].as_f64().unwrap_or(0.0)))
-            .collect();
-        let mut turn = Turn {
+        let turn = Turn {
             session: &mut *session,
             start,
-            keys,
+            keys: Vec::new(),
             speech_at,
             words: utterance.words.clone(),
             speech_seconds: utterance.audio.duration(),
             speed_fraction,
         };
-        let mut temporary = Vec::new();
-        let mut replan = |session: &mut Session, sink: &mut Sink, from, delay| {
-            replan_turn(args, delivery, session, sink, (from, delay), &mut temporary).map(
-                |(keys, more, words, seconds)| {
-                    sent.extend(more);
-                    (keys, words, seconds)
-                },
-            )
-        };
-        let watched = watch(
-            &mut turn,
-            sink,
-            &mut listening.listener,
-            &mut listening.executive,
-            &mut listening.log,
-            &mut replan,
-        )?;
-        if let Watched::Ended = watched {
-            println!("play: the executive ended the turn");
-        }
+        listen_while_delivering(args, delivery, turn, sink, listening, &mut sent)?;
     }
     sink.send(&json!({"op": "end"}))?;
     if let Some(dir) = &save {
@@ -526,6 +503,43 @@ fn deliver_utterance(
         save_delivery(dir, &sent, session)?;
     }
     wait_for_runner(sink, request_wall)
+}
+
+/// Hands the turn on the robot to the executive until it is over: every event decided and
+/// acted on; `sent` gains the calls of a replanned turn.
+fn listen_while_delivering(
+    args: &PlayArgs,
+    delivery: &Delivery,
+    mut turn: Turn<'_>,
+    sink: &mut Sink,
+    listening: &mut Listening,
+    sent: &mut Vec<Value>,
+) -> Result<()> {
+    turn.keys = sent
+        .iter()
+        .flat_map(|m| window_keys(m, m["at"].as_f64().unwrap_or(0.0)))
+        .collect();
+    let mut temporary = Vec::new();
+    let mut replan = |session: &mut Session, sink: &mut Sink, from, delay| {
+        replan_turn(args, delivery, session, sink, (from, delay), &mut temporary).map(
+            |(keys, more, words, seconds)| {
+                sent.extend(more);
+                (keys, words, seconds)
+            },
+        )
+    };
+    let watched = watch(
+        &mut turn,
+        sink,
+        &mut listening.listener,
+        &mut listening.executive,
+        &mut listening.log,
+        &mut replan,
+    )?;
+    if let Watched::Ended = watched {
+        println!("play: the executive ended the turn");
+    }
+    Ok(())
 }
 
 /// A replanned turn: the policy's new decision, its plan and speech (the robot's voice when
