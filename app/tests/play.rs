@@ -750,48 +750,87 @@ fn assert_safe_seam(calls: &[serde_json::Value], cut: f64) {
     );
 }
 
-#[test]
-fn wait_halfway_cuts_the_speech_at_a_word_and_reacts_within_the_budget() {
-    let Some(python) = python_with_qi() else {
-        return;
-    };
-    let dir = tempfile::tempdir().unwrap();
-    let standin = start_standin(&python, dir.path());
-    let plan = ten_second_plan(dir.path());
-    let save = dir.path().join("played");
+/// What a delivery did about one event: when it was sent, the program's output, the
+/// stand-in's calls, and the times of the kill and of the first window after it.
+struct Switched {
+    sent: f64,
+    stdout: String,
+    calls: Vec<serde_json::Value>,
+    kill: f64,
+    next_window: f64,
+}
+
+/// Plays the ten-second plan listening, sends `line` `seconds` into the speech, and waits for
+/// the delivery to end; the motion must have been killed and a window sent after.
+fn event_during_turn(dir: &Path, seconds: f64, line: &str) -> Option<(Switched, PathBuf)> {
+    let python = python_with_qi()?;
+    let standin = start_standin(&python, dir);
+    let plan = ten_second_plan(dir);
+    let save = dir.join("played");
     let mut child = play_listening(&python, &standin, &plan, &save);
     let calls = wait_for(&standin, |calls| calls.iter().any(|c| c["method"] == "say"));
     let said = calls.iter().find(|c| c["method"] == "say").unwrap()["time"]
         .as_f64()
         .unwrap();
     std::thread::sleep(std::time::Duration::from_secs_f64(
-        (said + 4.8 - wall()).max(0.0),
+        (said + seconds - wall()).max(0.0),
     ));
-    let sent = send_line(&mut child, r#"{"kind": "learner", "text": "wait"}"#);
+    let sent = send_line(&mut child, line);
     let out = child.wait_with_output().unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
     assert!(
         out.status.success(),
         "{stdout}{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    assert!(stdout.contains("react (pause_and_look)"), "{stdout}");
     let calls = calls_of(&standin);
-    let method = |c: &serde_json::Value| c["method"].as_str().unwrap_or("").to_string();
     let time = |c: &serde_json::Value| c["time"].as_f64().unwrap();
     let kill = calls
         .iter()
-        .find(|c| method(c) == "killTasksUsingResources")
+        .find(|c| c["method"] == "killTasksUsingResources")
+        .map(time)
         .expect("the planned motion task is killed");
-    let reactive = calls
+    let next_window = calls
         .iter()
         .filter(|c| is_window(c))
-        .find(|c| time(c) >= time(kill))
-        .expect("a reactive gesture after the kill");
-    let latency = time(reactive) - sent;
+        .map(time)
+        .find(|t| *t >= kill)
+        .expect("a window after the kill");
+    Some((
+        Switched {
+            sent,
+            stdout,
+            calls,
+            kill,
+            next_window,
+        },
+        save,
+    ))
+}
+
+#[test]
+fn wait_halfway_cuts_the_speech_at_a_word_and_reacts_within_the_budget() {
+    let dir = tempfile::tempdir().unwrap();
+    let Some((switched, save)) =
+        event_during_turn(dir.path(), 4.8, r#"{"kind": "learner", "text": "wait"}"#)
+    else {
+        return;
+    };
+    let Switched {
+        sent,
+        stdout,
+        calls,
+        kill,
+        next_window,
+    } = switched;
+    assert!(stdout.contains("react (pause_and_look)"), "{stdout}");
+    let method = |c: &serde_json::Value| c["method"].as_str().unwrap_or("").to_string();
+    let time = |c: &serde_json::Value| c["time"].as_f64().unwrap();
+    let said = calls.iter().find(|c| method(c) == "say").map(time).unwrap();
+    let latency = next_window - sent;
     eprintln!(
         "wait: motion killed {:.0} ms and the reactive gesture's first key sent {:.0} ms after the event",
-        (time(kill) - sent) * 1000.0,
+        (kill - sent) * 1000.0,
         latency * 1000.0
     );
     assert!(
@@ -821,7 +860,7 @@ fn wait_halfway_cuts_the_speech_at_a_word_and_reacts_within_the_budget() {
         "the speech stopped {into_speech:.3} s in, {nearest:.3} s from a word's end"
     );
     assert!(time(stop) - sent < 1.0, "the word ended within a second");
-    assert_safe_seam(&calls, time(kill));
+    assert_safe_seam(&calls, kill);
     // The log holds the event, the decision, its reason and its timing.
     let log = std::fs::read_to_string(save.join("executive.jsonl")).unwrap();
     let entry: serde_json::Value = serde_json::from_str(log.lines().next().unwrap()).unwrap();
@@ -846,46 +885,25 @@ fn wait_halfway_cuts_the_speech_at_a_word_and_reacts_within_the_budget() {
 
 #[test]
 fn a_negative_aroused_sample_replans_to_slow_down_within_half_a_second() {
-    let Some(python) = python_with_qi() else {
+    let dir = tempfile::tempdir().unwrap();
+    let Some((switched, save)) = event_during_turn(
+        dir.path(),
+        3.0,
+        r#"{"kind": "affect", "valence": -0.7, "arousal": 0.85}"#,
+    ) else {
         return;
     };
-    let dir = tempfile::tempdir().unwrap();
-    let standin = start_standin(&python, dir.path());
-    let plan = ten_second_plan(dir.path());
-    let save = dir.path().join("played");
-    let mut child = play_listening(&python, &standin, &plan, &save);
-    let calls = wait_for(&standin, |calls| calls.iter().any(|c| c["method"] == "say"));
-    let said = calls.iter().find(|c| c["method"] == "say").unwrap()["time"]
-        .as_f64()
-        .unwrap();
-    std::thread::sleep(std::time::Duration::from_secs_f64(
-        (said + 3.0 - wall()).max(0.0),
-    ));
-    let sent = send_line(
-        &mut child,
-        r#"{"kind": "affect", "valence": -0.7, "arousal": 0.85}"#,
-    );
-    let out = child.wait_with_output().unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "{stdout}{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let Switched {
+        sent,
+        stdout,
+        calls,
+        kill,
+        next_window,
+    } = switched;
     assert!(stdout.contains("replanned to slow_down"), "{stdout}");
-    let calls = calls_of(&standin);
     let method = |c: &serde_json::Value| c["method"].as_str().unwrap_or("").to_string();
     let time = |c: &serde_json::Value| c["time"].as_f64().unwrap();
-    let kill = calls
-        .iter()
-        .find(|c| method(c) == "killTasksUsingResources")
-        .expect("the planned motion task is killed");
-    let first_new = calls
-        .iter()
-        .filter(|c| is_window(c))
-        .find(|c| time(c) >= time(kill))
-        .expect("the replanned turn's first window");
-    let latency = time(first_new) - sent;
+    let latency = next_window - sent;
     eprintln!(
         "replan: the new turn's first window reached the stand-in {:.0} ms after the sample",
         latency * 1000.0
@@ -900,11 +918,8 @@ fn a_negative_aroused_sample_replans_to_slow_down_within_half_a_second() {
         serde_json::from_str(&std::fs::read_to_string(save.join("plan.json")).unwrap()).unwrap();
     assert_eq!(plan["act"], "slow_down");
     assert_eq!(says[1]["args"][0], plan["speech"]);
-    assert!(
-        time(says[1]) >= time(kill),
-        "the new speech follows the cut"
-    );
-    assert_safe_seam(&calls, time(kill));
+    assert!(time(says[1]) >= kill, "the new speech follows the cut");
+    assert_safe_seam(&calls, kill);
 }
 
 #[test]

@@ -124,10 +124,13 @@ fn a_lesson_is_stepped_through_edited_heard_saved_and_exported() {
     );
 
     // Play and pause: the frame shown is the speech clock's.
+    // (The studio advances at most 0.1 s a frame, so the wall time is spread over frames.)
     h.get_by_label("Play").click();
     h.run_steps(1);
-    std::thread::sleep(std::time::Duration::from_millis(300));
-    h.run_steps(2);
+    for _ in 0..6 {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        h.run_steps(1);
+    }
     h.get_by_label("Pause").click();
     h.run_steps(1);
     let position = h.state().speech.position();
