@@ -259,8 +259,9 @@ impl Sink {
     }
 }
 
-/// Seconds since the Unix epoch.
-fn wall_now() -> f64 {
+/// Seconds since the Unix epoch: the clock the runner stamps its events with, and the one
+/// delivery times are compared on.
+pub fn wall_now() -> f64 {
     std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0.0, |d| d.as_secs_f64())

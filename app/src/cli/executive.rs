@@ -17,7 +17,7 @@ use engine::policy::AffectSample;
 use engine::speech::Word;
 use serde_json::{Value, json};
 
-use crate::qi_runner::Sink;
+use crate::qi_runner::{Sink, wall_now};
 
 /// One line that arrived, with when.
 struct Incoming {
@@ -31,12 +31,6 @@ pub struct Listener {
     lines: Receiver<Incoming>,
     /// Lines read so far (for messages).
     count: usize,
-}
-
-fn wall_now() -> f64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0.0, |d| d.as_secs_f64())
 }
 
 impl Listener {

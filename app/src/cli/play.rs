@@ -9,7 +9,7 @@
 use engine::pipeline::bundle::{BundleParts, write_bundle};
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
-use std::time::{Instant, SystemTime, UNIX_EPOCH};
+use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use engine::pipeline::{Outcome, Session, StreamedWindow};
@@ -20,7 +20,9 @@ use serde_json::{Value, json};
 use super::executive::{Listener, Outcome as Watched, Turn, read_rules, watch, window_keys};
 use super::learner::learner_session;
 use super::shared::LearnerArgs;
-use crate::qi_runner::{Ending, Interrupted, Sink, install_interrupt_handler, wait_for_runner};
+use crate::qi_runner::{
+    Ending, Interrupted, Sink, install_interrupt_handler, wait_for_runner, wall_now,
+};
 use engine::executive::Executive;
 
 /// NAOqi's angleInterpolation eases in and out of a two-key move: its peak speed is taken as
@@ -121,13 +123,6 @@ struct Listening {
     listener: Listener,
     executive: Executive,
     log: Vec<Value>,
-}
-
-/// Seconds since the Unix epoch: the clock the runner stamps its events with.
-fn wall_now() -> f64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map_or(0.0, |d| d.as_secs_f64())
 }
 
 /// The per-joint mean speeds (rad/s) the runner may use for its start and finish moves.
