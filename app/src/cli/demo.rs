@@ -151,7 +151,7 @@ pub fn report_text(
     let voice = match &session.overrides().recording {
         Some(rec) => format!(
             " (recorded: {}, {} Hz, {} channel(s){})",
-            rec.source,
+            rec.path.display(),
             rec.audio.sample_rate,
             rec.channels,
             if rec.words.is_some() {

@@ -68,8 +68,8 @@ fn turn_list(lesson: &Lesson) -> String {
     let mut s = format!("{}: {} turns\n", lesson.title, lesson.turns.len());
     for (i, t) in lesson.turns.iter().enumerate() {
         let voice = match &t.recording {
-            Some(r) if r.words.is_some() => format!(" [recorded: {}]", r.source),
-            Some(r) => format!(" [recorded, no alignment: {}]", r.source),
+            Some(r) if r.words.is_some() => format!(" [recorded: {}]", r.path.display()),
+            Some(r) => format!(" [recorded, no alignment: {}]", r.path.display()),
             None => String::new(),
         };
         let _ = writeln!(s, "  {:>2}. {}{voice}", i + 1, t.summary());

@@ -443,7 +443,7 @@ impl Speech<'_> {
                 let u = r.utterance();
                 if !u.words.is_empty() {
                     plan.schedule(&u.words, 1, 1.0).with_context(|| {
-                        format!("the plan's words are not those of {}", r.source)
+                        format!("the plan's words are not those of {}", r.path.display())
                     })?;
                 }
                 u

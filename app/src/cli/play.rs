@@ -267,11 +267,7 @@ fn play_lesson(args: &PlayArgs, path: &Path, mut listening: Option<&mut Listenin
                 ),
                 (None, v) => v.unwrap_or(Voice::Robot),
             },
-            recorded: turn
-                .file
-                .speech
-                .as_ref()
-                .map(|wav| path.parent().unwrap_or(Path::new(".")).join(wav)),
+            recorded: turn.recording.as_ref().map(|r| r.path.clone()),
             save: args.save.as_deref().map(|d| super::lesson::turn_dir(d, i)),
         };
         play_utterance(

@@ -3,7 +3,6 @@
 //! for the save, and the words being typed into the plan's segment boxes. The state's
 //! actions on them are in `editing`.
 
-use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use engine::pipeline::lesson::{Lesson, ScriptSegment, check_turn};
@@ -80,7 +79,7 @@ impl LessonState {
     /// Keeps the settings on screen as turn `turn`'s: its learner line, its act and, when the
     /// plan was edited, the plan as the turn's script.
     pub(super) fn keep(&mut self, generation: &Generation) -> Result<(), String> {
-        let base = self.base_dir();
+        let base = self.lesson.folder().to_path_buf();
         let turn = &mut self.lesson.turns[self.turn];
         let mut file = turn.file.clone();
         file.learner = Some(generation.text.clone()).filter(|t| !t.trim().is_empty());
@@ -106,14 +105,6 @@ impl LessonState {
             *turn = check_turn(file, turn.line, &base)?;
         }
         Ok(())
-    }
-
-    fn base_dir(&self) -> PathBuf {
-        self.lesson
-            .source
-            .parent()
-            .unwrap_or(Path::new("."))
-            .to_path_buf()
     }
 }
 

@@ -18,12 +18,12 @@ pub fn generation_ui(state: &mut State, ui: &mut egui::Ui) {
         ui.small(match &recording.words {
             Some(words) => format!(
                 "voice: the recording {} ({} aligned words; the plan is its words)",
-                recording.source,
+                recording.path.display(),
                 words.len()
             ),
             None => format!(
                 "voice: the recording {} (no alignment: the gesture follows the audio alone)",
-                recording.source
+                recording.path.display()
             ),
         });
     }

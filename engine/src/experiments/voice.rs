@@ -209,7 +209,7 @@ pub fn compare_voices(
     let words = original
         .words
         .clone()
-        .ok_or_else(|| input(format!("{} has no word alignment", original.source)))?;
+        .ok_or_else(|| input(format!("{} has no word alignment", original.path.display())))?;
     let grid = scratch.join("recording.TextGrid");
     crate::io::write_atomic(
         &grid,

@@ -201,7 +201,7 @@ pub fn parse_lesson(text: &str, path: &Path) -> Result<Lesson, LessonError> {
     if parsed.turns.is_empty() {
         return Err(format_error("the lesson has no turns ([[turn]])".into()));
     }
-    let base = path.parent().unwrap_or(Path::new("."));
+    let base = folder_of(path);
     let turns = parsed
         .turns
         .into_iter()
@@ -226,6 +226,11 @@ pub fn parse_lesson(text: &str, path: &Path) -> Result<Lesson, LessonError> {
         topic: parsed.topic,
         turns,
     })
+}
+
+/// The folder a lesson file's paths are relative to.
+fn folder_of(path: &Path) -> &Path {
+    path.parent().unwrap_or(Path::new("."))
 }
 
 fn parse_act(name: &str, field: &str) -> Result<TeachingAct, String> {
@@ -335,6 +340,11 @@ impl Turn {
 }
 
 impl Lesson {
+    /// The folder its turns' paths (recordings, alignments) are relative to.
+    pub fn folder(&self) -> &Path {
+        folder_of(&self.source)
+    }
+
     /// The lesson file's text (format version 1) for these turns, as [`read_lesson`] reads it.
     pub fn to_toml(&self) -> String {
         #[derive(Serialize)]

@@ -972,7 +972,7 @@ impl Session {
             if !utterance.words.is_empty() {
                 plan.schedule(&utterance.words, 1, 1.0).map_err(|e| {
                     failed(stage)(SpeechError::Alignment {
-                        file: recording.source.clone(),
+                        file: recording.path.display().to_string(),
                         line: 0,
                         message: format!("the plan's words are not the recording's: {e}"),
                     })
@@ -1008,7 +1008,7 @@ impl Session {
         let plan = self.partial.plan.as_ref().ok_or_else(missing(stage))?;
         let utterance = self.partial.utterance.as_ref().ok_or_else(missing(stage))?;
         let voice = match &self.overrides.recording {
-            Some(r) => format!("recording {}", r.source),
+            Some(r) => format!("recording {}", r.path.display()),
             None => self.config.tts.voice.clone(),
         };
         let key = format!(

@@ -207,8 +207,9 @@ impl Plan {
         let text = recording
             .transcript()
             .unwrap_or_else(|| crate::speech::UNTRANSCRIBED.to_string());
-        Plan::from_segments(act, vec![Segment { act, text }], PlanSource::Authored)
-            .map_err(|e| ReasoningError::Invalid(format!("the words of {}: {e}", recording.source)))
+        Plan::from_segments(act, vec![Segment { act, text }], PlanSource::Authored).map_err(|e| {
+            ReasoningError::Invalid(format!("the words of {}: {e}", recording.path.display()))
+        })
     }
 
     /// The plan after a person's edit: an authored plan (a teacher's script has room for more

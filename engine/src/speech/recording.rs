@@ -5,7 +5,7 @@
 //! The recording keeps its own rate (the robot plays it as recorded); [`resample`] brings it
 //! to the rate a model's speech features were computed at, when the features are made.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use rubato::audioadapter_buffers::direct::SequentialSliceOfVecs;
 use rubato::{Fft, FixedSync, Resampler};
@@ -25,8 +25,8 @@ pub const UNTRANSCRIBED: &str = "(untranscribed recorded speech)";
 /// A recording and what is known of its words.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Recording {
-    /// The WAV file, for messages and the plan.
-    pub source: String,
+    /// The WAV file (what the robot plays; messages name it).
+    pub path: PathBuf,
     /// The speech, mono, at the file's own rate.
     pub audio: Audio,
     /// The channels of the file (averaged into `audio`).
@@ -80,7 +80,7 @@ pub fn read_recording(wav: &Path, alignment: Option<&Path>) -> Result<Recording,
         None => None,
     };
     Ok(Recording {
-        source,
+        path: wav.to_path_buf(),
         audio,
         channels,
         words,
