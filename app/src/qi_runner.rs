@@ -171,8 +171,9 @@ impl Sink {
         }
     }
 
-    /// The wall time (s) of the synchronised start (moved by a rebasing cut), once known:
-    /// the runner's report of it, or the first window of a dry run.
+    /// The wall time (s) of the synchronised start, once known: the runner's report of it,
+    /// or the first window of a dry run; unknown again after a rebasing cut until the next
+    /// turn's first window.
     pub fn clock(&mut self) -> Option<f64> {
         match self {
             Sink::Runner {
@@ -182,9 +183,12 @@ impl Sink {
                 ..
             } => {
                 while let Ok(e) = events.try_recv() {
-                    let rebased = e.kind == "cut" && e.fields["rebase"] == true;
-                    if e.kind == "synchronised" || rebased {
-                        *clock = e.fields["wall"].as_f64();
+                    if e.kind == "cut" && e.fields["rebase"] == true {
+                        // The next turn's clock starts with its first window.
+                        *clock = None;
+                    }
+                    if e.kind == "synchronised" {
+                        *clock = e.fields["clock"].as_f64().or(e.fields["wall"].as_f64());
                     }
                     backlog.push(e);
                 }
@@ -277,8 +281,8 @@ fn print_speech(speech: &mut Option<Value>) {
     }
 }
 
-/// `--dry-run`'s line for a cut: the motion killed now, when the speech stops, and the
-/// rebased clock.
+/// `--dry-run`'s line for a cut: the motion killed now, when the speech stops, and (when it
+/// rebases) the clock taken again at the next window.
 fn print_cut(message: &Value, clock: &mut Option<f64>) {
     let since_start = |clock: &Option<f64>| clock.map_or(0.0, |c| wall_now() - c);
     let now = since_start(clock);
@@ -290,13 +294,13 @@ fn print_cut(message: &Value, clock: &mut Option<f64>) {
     println!(
         "  {now:7.3} s cut: ALMotion.killTasksUsingResources(14 joints); the speech stops {speech_stop}{}",
         if message["rebase"] == true {
-            "; the times below count from here"
+            "; the times below count from the next window"
         } else {
             ""
         }
     );
     if message["rebase"] == true {
-        *clock = Some(wall_now());
+        *clock = None;
     }
 }
 
@@ -415,6 +419,7 @@ pub fn wait_for_runner(sink: &mut Sink, request_wall: f64) -> Result<Ending> {
     }
     *finished = true;
     let mut stop_sent = false;
+    let mut first_reported = false;
     let mut earlier = std::mem::take(backlog).into_iter();
     loop {
         if INTERRUPTED.load(Ordering::SeqCst) && !stop_sent {
@@ -427,7 +432,8 @@ pub fn wait_for_runner(sink: &mut Sink, request_wall: f64) -> Result<Ending> {
         };
         match next {
             Ok(e) => match e.kind.as_str() {
-                "call" if e.fields["window"] == 0 => {
+                "call" if e.fields["window"] == 0 && !first_reported => {
+                    first_reported = true;
                     let wall = e.fields["wall"].as_f64().unwrap_or(0.0);
                     println!(
                         "play: first motion window sent {:.0} ms after the request",

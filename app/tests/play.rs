@@ -984,3 +984,124 @@ fn a_flood_of_events_leaves_the_delivery_on_time_and_the_log_complete() {
         .count();
     assert_eq!(decided, 998);
 }
+
+/// Waits until the stand-in has seen no window start for a second and the last window's keys
+/// are past: the turn is over and the robot idle.
+fn wait_until_idle(standin: &StandIn) {
+    let time = |c: &serde_json::Value| c["time"].as_f64().unwrap();
+    for _ in 0..600 {
+        let calls = calls_of(standin);
+        let end = calls
+            .iter()
+            .filter(|c| is_window(c))
+            .map(|c| call_keys(c).last().map_or(time(c), |k| k.0))
+            .fold(0.0, f64::max);
+        let last_start = calls
+            .iter()
+            .filter(|c| is_window(c))
+            .map(time)
+            .fold(0.0, f64::max);
+        if wall() > end + 0.5 && wall() > last_start + 1.0 {
+            return;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    panic!("the turn never ended: {:?}", calls_of(standin));
+}
+
+#[test]
+fn a_tutoring_session_answers_each_line_from_the_posture_the_robot_is_in() {
+    let Some(python) = python_with_qi() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let standin = start_standin(&python, dir.path());
+    let save = dir.path().join("session");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_rgvlmd"))
+        .args(["play", "--tutor", "--listen", "stdin", "--voice", "project"])
+        .args(["--robot", &standin.url, "--save", save.to_str().unwrap()])
+        .env("RGVLMD_QI_PYTHON", &python)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let time = |c: &serde_json::Value| c["time"].as_f64().unwrap();
+    // The robot is readied and waits: nothing is generated before the learner speaks.
+    wait_for(&standin, |calls| calls.iter().any(is_move));
+    std::thread::sleep(std::time::Duration::from_millis(2500));
+    assert!(
+        !calls_of(&standin).iter().any(is_window),
+        "the robot moved before the learner spoke"
+    );
+    let lines = [
+        "Why does the denominator stay the same when we add the fractions?",
+        "This is so confusing, I have tried three times and it never works.",
+    ];
+    let mut turns = Vec::new();
+    for line in lines {
+        let said = send_line(
+            &mut child,
+            &serde_json::json!({"kind": "learner", "text": line}).to_string(),
+        );
+        let calls = wait_for(&standin, |calls| {
+            calls.iter().any(|c| is_window(c) && time(c) > said)
+        });
+        let first = calls
+            .iter()
+            .find(|c| is_window(c) && time(c) > said)
+            .cloned()
+            .unwrap();
+        turns.push((said, first));
+        wait_until_idle(&standin);
+    }
+    drop(child.stdin.take());
+    let out = child.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("the input ended; the session is over"),
+        "{stdout}"
+    );
+    let calls = calls_of(&standin);
+    for (said, first) in &turns {
+        // Each answer's speech starts with its first gesture window.
+        let play = calls
+            .iter()
+            .find(|c| c["method"] == "play" && time(c) > *said)
+            .expect("every answer is spoken");
+        assert!(
+            (time(play) - time(first)).abs() < 0.05,
+            "speech at {:.3} s, gesture at {:.3} s after the line",
+            time(play) - said,
+            time(first) - said
+        );
+    }
+    // Between turns the robot stays where the last answer left it, and the next answer
+    // starts from there within NAO's limits.
+    let last_first = time(&turns[1].1);
+    assert!(
+        !calls
+            .iter()
+            .any(|c| is_move(c) && time(c) > time(&turns[0].1) && time(c) < last_first),
+        "no start or finish move between turns"
+    );
+    assert_safe_seam(&calls, turns[1].0);
+    let log = std::fs::read_to_string(save.join("executive.jsonl")).unwrap();
+    let actions: Vec<serde_json::Value> = log
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["action"].clone())
+        .collect();
+    assert_eq!(actions, vec!["replan", "replan"], "{log}");
+    let sent: Vec<serde_json::Value> =
+        serde_json::from_str(&std::fs::read_to_string(save.join("windows.json")).unwrap()).unwrap();
+    assert_eq!(
+        sent.len(),
+        calls.iter().filter(|c| is_window(c)).count(),
+        "windows.json holds every window of the session"
+    );
+}

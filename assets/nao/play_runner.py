@@ -15,8 +15,9 @@ standard input and makes the NAOqi calls at the times they carry; `rgvlmd` owns 
   {"op": "cut", "speech_stop_at": s | null, "rebase": bool}
       the executive's switch: every motion task is killed now, the speech is stopped at
       `speech_stop_at` (from the synchronised start: the end of the word being said; now when
-      null); with "rebase" the synchronised start becomes now, so that a replanned turn's
-      speech and windows that follow are timed from here
+      null); with "rebase" the synchronised start is taken again, so that a replanned turn's
+      speech and windows are timed from its first window's arrival (not before the old
+      speech has stopped), as a delivery's first are
   {"op": "end"}     every window has been sent
   {"op": "stop"}    interrupt (also: SIGINT, SIGTERM, or standard input closing before "end")
 
@@ -127,6 +128,7 @@ class Delivery:
         self.speech_future = None
         self.sent = []
         self.t0 = None
+        self.not_before = 0.0
         self.free_at = 0.0
         self.audio_id = None
         self.ended = None
@@ -274,28 +276,36 @@ class Delivery:
         emit("call", method=self.speech["service"], late=time.time() - speech_time)
 
     def cut(self, message):
-        """The executive's switch: motion killed now, speech stopped at its word's end."""
+        """The executive's switch: motion killed now, speech stopped at its word's end. The
+        start move is not cut short: what follows was generated from the start posture."""
+        self.wait_start()
         now = time.time()
         if self.names:
             self.guarded("killTasksUsingResources", self.motion.killTasksUsingResources,
                          self.names)
         self.tasks = []
         self.free_at = now
+        stops = now
         if self.speech_future is not None:
             stop_at = message.get("speech_stop_at")
             when = now if stop_at is None or self.t0 is None else self.t0 + stop_at
-            self.pending_stop = (self.voice, max(when, now))
+            stops = max(when, now)
+            self.pending_stop = (self.voice, stops)
         self.speech = None
         self.speech_future = None
         if message.get("rebase"):
-            self.t0 = now
+            # The next turn starts with its first window, once the old speech has stopped.
+            self.t0 = None
+            self.not_before = stops
         emit("cut", rebase=bool(message.get("rebase")))
 
     def send(self, window):
+        # A session's first turn may be rebased by a cut before the start move has ended:
+        # the robot reaches the start posture first either way.
+        self.wait_start()
         if self.t0 is None:
-            self.wait_start()
-            self.t0 = time.time()
-            emit("synchronised")
+            self.t0 = max(time.time(), self.not_before)
+            emit("synchronised", clock=self.t0)
         if window["at"] == "now":
             window = dict(window, at=time.time() - self.t0)
         at = max(self.t0 + window["at"], self.free_at)

@@ -31,6 +31,8 @@ pub struct Listener {
     lines: Receiver<Incoming>,
     /// Lines read so far (for messages).
     count: usize,
+    /// Whether the source has closed (nothing more will come).
+    closed: bool,
 }
 
 impl Listener {
@@ -71,7 +73,11 @@ impl Listener {
                 }
             });
         }
-        Ok(Listener { lines, count: 0 })
+        Ok(Listener {
+            lines,
+            count: 0,
+            closed: false,
+        })
     }
 
     fn next(&mut self, wait: Duration) -> Option<Incoming> {
@@ -83,6 +89,7 @@ impl Listener {
             Err(RecvTimeoutError::Timeout) => None,
             Err(RecvTimeoutError::Disconnected) => {
                 // The source has closed: nothing more will come, but the turn goes on.
+                self.closed = true;
                 std::thread::sleep(wait);
                 None
             }
@@ -126,6 +133,17 @@ pub struct Turn<'a> {
     pub speed_fraction: f64,
 }
 
+/// How long the executive listens.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Until {
+    /// Until the turn is over: its last key and its speech are past, or the executive ended it.
+    TurnEnds,
+    /// Turn after turn (`play --tutor`): between turns the rules still decide each event (a
+    /// learner's line starts the next turn from the robot's posture), until a stop or, once
+    /// the robot is idle, the end of the input.
+    SessionEnds,
+}
+
 /// What the executive left the delivery with.
 pub enum Outcome {
     /// The plan ran to its end.
@@ -165,34 +183,22 @@ pub fn read_rules(path: Option<&Path>) -> Result<Rules> {
 
 /// A replanned turn's generation, handed back to `play`: the plan and speech are ready;
 /// `play` sends the speech and streams the motion from `from`, and returns the keys sent.
-pub type Replan<'f> = dyn FnMut(
-        &mut Session,
-        &mut Sink,
-        [f64; 14],
-        f64,
-    ) -> Result<(Vec<(f64, [f64; 14])>, Vec<Word>, f64)>
+pub type Replan<'f> = dyn FnMut(&mut Session, &mut Sink, [f64; 14]) -> Result<(Vec<(f64, [f64; 14])>, Vec<Word>, f64)>
     + 'f;
 
-/// Listens while the turn is delivered: decides each event, logs it, and acts; returns when
-/// the turn is over (its last key and its speech are past) or ended by the executive.
+/// Listens while the turn is delivered (and, with [`Until::SessionEnds`], between turns):
+/// decides each event, logs it, and acts; returns when the turn (or the session) is over.
 pub fn watch(
     turn: &mut Turn<'_>,
     sink: &mut Sink,
-    listener: &mut Listener,
-    executive: &mut Executive,
-    log: &mut Vec<Value>,
+    listening: (&mut Listener, &mut Executive, &mut Vec<Value>),
     replan: &mut Replan<'_>,
+    until: Until,
 ) -> Result<Outcome> {
+    let (listener, executive, log) = listening;
     loop {
         let clock = sink.clock();
-        let end = turn
-            .keys
-            .last()
-            .map_or(0.0, |k| k.0)
-            .max(turn.speech_at + turn.speech_seconds);
-        if let Some(c) = clock
-            && wall_now() - c > end + 0.2
-        {
+        if turn_over(turn, clock, until) && (until == Until::TurnEnds || listener.closed) {
             return Ok(Outcome::Finished);
         }
         let Some(incoming) = listener.next(Duration::from_millis(5)) else {
@@ -213,7 +219,8 @@ pub fn watch(
                 continue;
             }
         };
-        let decision = executive.decide(&event, at);
+        // The refractory time runs on the wall clock: a replan restarts the delivery's clock.
+        let decision = executive.decide(&event, incoming.wall);
         let mut entry = json!({
             "wall": incoming.wall,
             "at": at,
@@ -233,9 +240,26 @@ pub fn watch(
         let outcome = act(turn, sink, &event, &decision, clock, replan)?;
         entry["first_call_ms"] = json!(incoming.at.elapsed().as_secs_f64() * 1000.0);
         log.push(entry);
-        if let Some(outcome) = outcome {
-            return Ok(outcome);
+        let session_goes_on =
+            until == Until::SessionEnds && !matches!(decision.action, Action::Stop);
+        match outcome {
+            Some(outcome) if !session_goes_on => return Ok(outcome),
+            _ => {}
         }
+    }
+}
+
+/// Whether the turn's last key and its speech are past; before the first turn of a session,
+/// the robot is idle.
+fn turn_over(turn: &Turn<'_>, clock: Option<f64>, until: Until) -> bool {
+    let end = turn
+        .keys
+        .last()
+        .map_or(0.0, |k| k.0)
+        .max(turn.speech_at + turn.speech_seconds);
+    match clock {
+        Some(c) => wall_now() - c > end + 0.2,
+        None => until == Until::SessionEnds && turn.keys.is_empty(),
     }
 }
 
@@ -264,19 +288,32 @@ fn act(
             let trajectory = reactive_gesture(gesture, posture, &nao, turn.speed_fraction, 30.0)?;
             sink.send(&json!({"op": "cut", "speech_stop_at": stop_at, "rebase": false}))?;
             let call = engine::robot::angle_interpolation(&trajectory);
-            sink.send(&json!({
+            let window = json!({
                 "op": "window",
                 "index": format!("reactive {}", gesture.name()),
                 "at": "now",
                 "kind": "angleInterpolation",
                 "angleLists": call.angle_lists,
                 "timeLists": call.time_lists,
-            }))?;
+            });
+            sink.send(&window)?;
+            // What the robot does from now on: the gesture, then it holds (a session's next
+            // turn starts from the gesture's last posture).
+            turn.keys.retain(|k| k.0 <= now);
+            turn.keys.extend(window_keys(&window, now));
+            turn.speech_seconds = stop_at.map_or_else(
+                || speech_now.clamp(0.0, turn.speech_seconds),
+                |s| s - turn.speech_at,
+            );
             Ok(Some(Outcome::Ended))
         }
         Action::Replan => {
-            // The turn so far enters the policy's history; the event is the new input.
+            // The turn so far enters the policy's history; the event is the new input, and
+            // the policy decides the act and the reasoner writes the plan anew.
             turn.session.commit_turn();
+            turn.session.set_plan(None)?;
+            turn.session.set_act(None);
+            turn.session.set_recording(None);
             match event {
                 Event::Learner { text } => {
                     turn.session.set_affect(None);
@@ -287,14 +324,14 @@ fn act(
                     .set_affect(Some(AffectSample::new(*valence, *arousal))),
                 Event::Command(_) => {}
             }
-            // The new speech starts when the old one's word has ended.
-            let speech_delay = stop_at.map_or(0.0, |s| (s - now).max(0.0));
+            // The new turn's speech and motion start together with its first window, and
+            // not before the old speech has stopped at its word's end.
             sink.send(&json!({"op": "cut", "speech_stop_at": stop_at, "rebase": true}))?;
-            let (keys, words, seconds) = replan(turn.session, sink, posture, speech_delay)?;
+            let (keys, words, seconds) = replan(turn.session, sink, posture)?;
             turn.start = posture;
             turn.keys = keys;
             turn.words = words;
-            turn.speech_at = speech_delay;
+            turn.speech_at = 0.0;
             turn.speech_seconds = seconds;
             Ok(None)
         }

@@ -17,7 +17,7 @@ use engine::reasoning::Plan;
 use engine::robot::{ExportFormat, Nao, RetargetConfig, UPPER_BODY, ensure_safe_for, parse_export};
 use serde_json::{Value, json};
 
-use super::executive::{Listener, Outcome as Watched, Turn, read_rules, watch, window_keys};
+use super::executive::{Listener, Outcome as Watched, Turn, Until, read_rules, watch, window_keys};
 use super::learner::learner_session;
 use super::shared::LearnerArgs;
 use crate::qi_runner::{
@@ -109,6 +109,12 @@ pub struct PlayArgs {
     /// rules decide what each does (see assets/config/executive.toml).
     #[arg(long, conflicts_with = "file")]
     pub listen: Option<String>,
+    /// Stay with the learner: the robot is readied once and the executive goes on listening
+    /// between turns, answering each learner line that --listen brings (by its rules, as
+    /// during a turn) from the posture the robot is in, until a stop or the end of the
+    /// input. Without --text the robot waits, ready, for the learner's first line.
+    #[arg(long, requires = "listen", conflicts_with_all = ["lesson", "plan", "speech"])]
+    pub tutor: bool,
     /// The executive's rules (TOML; default: the shipped assets/config/executive.toml).
     #[arg(long, requires = "listen")]
     pub executive: Option<PathBuf>,
@@ -197,23 +203,21 @@ pub fn run(args: PlayArgs) -> Result<()> {
         None => None,
     };
     let mut last = None;
-    let result = match (&args.file, &args.lesson) {
-        (Some(file), _) => play_file(&args, file, request_wall),
-        (None, Some(lesson)) => play_lesson(&args, lesson, listening.as_mut()),
-        (None, None) => {
+    let result = match (&args.file, &args.lesson, listening.as_mut()) {
+        (Some(file), _, _) => play_file(&args, file, request_wall),
+        (None, Some(lesson), listening) => play_lesson(&args, lesson, listening),
+        (None, None, Some(listening)) if args.tutor => {
+            let session = last.insert(learner_session(&args.learner)?);
+            play_session(&args, session, listening, request_wall)
+        }
+        (None, None, listening) => {
             let session = last.insert(learner_session(&args.learner)?);
             let turn = Delivery {
                 voice: voice(&args),
                 recorded: args.learner.recording.speech.clone(),
                 save: args.save.clone(),
             };
-            play_utterance(
-                &args,
-                session,
-                &turn,
-                listening.as_mut(),
-                (request, request_wall),
-            )
+            play_utterance(&args, session, &turn, listening, (request, request_wall))
         }
     };
     if let Some(l) = listening.as_mut() {
@@ -379,15 +383,44 @@ fn play_utterance(
     listening: Option<&mut Listening>,
     (request, request_wall): (Instant, f64),
 ) -> Result<()> {
+    with_runner(args, request_wall, |sink| {
+        deliver_utterance(
+            args,
+            session,
+            delivery,
+            listening,
+            sink,
+            (request, request_wall),
+        )
+    })
+}
+
+/// `--tutor`: the robot readied once, every learner line answered turn after turn.
+fn play_session(
+    args: &PlayArgs,
+    session: &mut Session,
+    listening: &mut Listening,
+    request_wall: f64,
+) -> Result<()> {
+    let delivery = Delivery {
+        voice: voice(args),
+        recorded: None,
+        save: args.save.clone(),
+    };
+    with_runner(args, request_wall, |sink| {
+        deliver_session(args, session, &delivery, listening, sink, request_wall)
+    })
+}
+
+/// Runs `deliver` against this run's sink; on a failure or an interrupt the robot is stopped
+/// safely and what was delivered is reported with the error.
+fn with_runner(
+    args: &PlayArgs,
+    request_wall: f64,
+    deliver: impl FnOnce(&mut Sink) -> Result<Ending>,
+) -> Result<()> {
     let mut sink = open_sink(args)?;
-    match deliver_utterance(
-        args,
-        session,
-        delivery,
-        listening,
-        &mut sink,
-        (request, request_wall),
-    ) {
+    match deliver(&mut sink) {
         Ok(ending) => report_ending(&ending),
         Err(e) => {
             let interrupted = e.is::<Interrupted>();
@@ -486,11 +519,75 @@ fn deliver_utterance(
             speech_seconds: utterance.audio.duration(),
             speed_fraction,
         };
-        listen_while_delivering(args, delivery, turn, sink, listening, &mut sent)?;
+        listen_while_delivering(
+            args,
+            delivery,
+            turn,
+            sink,
+            listening,
+            &mut sent,
+            Until::TurnEnds,
+        )?;
     }
     sink.send(&json!({"op": "end"}))?;
     if let Some(dir) = &save {
         // After a replan the bundle is the replanned turn's; windows.json keeps every call.
+        save_delivery(dir, &sent, session)?;
+    }
+    wait_for_runner(sink, request_wall)
+}
+
+/// A tutoring session: the robot readied, the first turn spoken when the learner's line was
+/// given, then the executive listening turn after turn until the session is over.
+fn deliver_session(
+    args: &PlayArgs,
+    session: &mut Session,
+    delivery: &Delivery,
+    listening: &mut Listening,
+    sink: &mut Sink,
+    request_wall: f64,
+) -> Result<Ending> {
+    let speed_fraction = session.config().retarget.speed_fraction;
+    let start = session.start_posture()?;
+    sink.send(&begin_message(
+        &args.robot,
+        json!(start),
+        safe_speeds(session.nao(), speed_fraction),
+        args.finish.unwrap_or(Finish::Previous),
+    ))?;
+    let mut sent = Vec::new();
+    let mut turn = Turn {
+        session: &mut *session,
+        start,
+        keys: Vec::new(),
+        speech_at: 0.0,
+        words: Vec::new(),
+        speech_seconds: 0.0,
+        speed_fraction,
+    };
+    if args.learner.text.is_some() || args.learner.text_file.is_some() {
+        let mut temporary = Vec::new();
+        let (_, first, words, seconds) =
+            replan_turn(args, delivery, turn.session, sink, start, &mut temporary)?;
+        sent = first;
+        turn.words = words;
+        turn.speech_seconds = seconds;
+    } else {
+        println!("play: the robot is ready; waiting for the learner's first line");
+    }
+    listen_while_delivering(
+        args,
+        delivery,
+        turn,
+        sink,
+        listening,
+        &mut sent,
+        Until::SessionEnds,
+    )?;
+    sink.send(&json!({"op": "end"}))?;
+    if let Some(dir) = &delivery.save
+        && !sent.is_empty()
+    {
         save_delivery(dir, &sent, session)?;
     }
     wait_for_runner(sink, request_wall)
@@ -505,45 +602,49 @@ fn listen_while_delivering(
     sink: &mut Sink,
     listening: &mut Listening,
     sent: &mut Vec<Value>,
+    until: Until,
 ) -> Result<()> {
     turn.keys = sent
         .iter()
         .flat_map(|m| window_keys(m, m["at"].as_f64().unwrap_or(0.0)))
         .collect();
     let mut temporary = Vec::new();
-    let mut replan = |session: &mut Session, sink: &mut Sink, from, delay| {
-        replan_turn(args, delivery, session, sink, (from, delay), &mut temporary).map(
+    let mut replan = |session: &mut Session, sink: &mut Sink, from| {
+        replan_turn(args, delivery, session, sink, from, &mut temporary).map(
             |(keys, more, words, seconds)| {
                 sent.extend(more);
                 (keys, words, seconds)
             },
         )
     };
-    let watched = watch(
-        &mut turn,
-        sink,
+    let listened = (
         &mut listening.listener,
         &mut listening.executive,
         &mut listening.log,
-        &mut replan,
-    )?;
-    if let Watched::Ended = watched {
-        println!("play: the executive ended the turn");
+    );
+    let watched = watch(&mut turn, sink, listened, &mut replan, until)?;
+    match (watched, until) {
+        (Watched::Ended, Until::TurnEnds) => println!("play: the executive ended the turn"),
+        (Watched::Ended, Until::SessionEnds) => println!("play: the executive ended the session"),
+        (Watched::Finished, Until::SessionEnds) => {
+            println!("play: the input ended; the session is over")
+        }
+        (Watched::Finished, Until::TurnEnds) => {}
     }
     Ok(())
 }
 
-/// A replanned turn: the policy's new decision, its plan and speech (the robot's voice when
-/// the recording cannot say the new words), the speech sent to start `delay` seconds after
-/// the cut, and the motion streamed from `from`; the keys sent (from the rebased start), the
-/// messages, the words and the speech's length.
+/// A new turn after a rebasing cut (a replan, or a session's next answer): the policy's new
+/// decision, its plan and speech (the robot's voice when the recording cannot say the new
+/// words), the speech sent to start with the motion, and the motion streamed from `from`;
+/// the keys sent (from the rebased start), the messages, the words and the speech's length.
 #[allow(clippy::type_complexity)]
 fn replan_turn(
     args: &PlayArgs,
     delivery: &Delivery,
     session: &mut Session,
     sink: &mut Sink,
-    (from, delay): ([f64; 14], f64),
+    from: [f64; 14],
     temporary: &mut Vec<tempfile::NamedTempFile>,
 ) -> Result<(
     Vec<(f64, [f64; 14])>,
@@ -552,9 +653,6 @@ fn replan_turn(
     f64,
 )> {
     let started = Instant::now();
-    session.set_plan(None)?;
-    session.set_act(None);
-    session.set_recording(None);
     let (plan, utterance) = session.prepare()?;
     let voice = match delivery.voice {
         Voice::Recorded => Voice::Robot,
@@ -578,13 +676,7 @@ fn replan_turn(
         recorded: None,
         save: None,
     };
-    sink.send(&speech_message(
-        args,
-        &spoken,
-        &plan,
-        wav.as_deref(),
-        delay,
-    )?)?;
+    sink.send(&speech_message(args, &spoken, &plan, wav.as_deref(), 0.0)?)?;
     println!(
         "play: replanned to {} ({:.2} s of speech), plan ready {:.0} ms after the cut",
         plan.act.name(),
@@ -727,6 +819,7 @@ impl Stream {
 /// plan, speech, gesture, the whole delivered trajectory as every NAO export, the
 /// Choregraphe project), as the demo and `lesson render` write it.
 fn save_delivery(dir: &Path, sent: &[Value], session: &Session) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let windows = serde_json::to_string(sent)?;
     engine::io::write_atomic(&dir.join("windows.json"), windows.as_bytes())
         .with_context(|| format!("cannot write {}", dir.join("windows.json").display()))?;
