@@ -161,6 +161,11 @@ fn frame_energy(audio: &Audio) -> (Vec<f32>, f64) {
     (energy, hop as f64 / audio.sample_rate as f64)
 }
 
+/// The shortest pause (10 ms frames) taken for the end of a sentence when words are said as
+/// sentences in one run: espeak-ng pauses about 0.5 s between SSML sentences and under 0.05 s
+/// inside a word.
+const SENTENCE_PAUSE_FRAMES: usize = 15;
+
 /// Stretches of speech (in 10 ms frames, end exclusive) separated by pauses of at least
 /// `min_gap` frames.
 fn islands(energy: &[f32], min_gap: usize) -> Vec<(usize, usize)> {
@@ -218,7 +223,18 @@ impl Tts {
 
     /// Speaks `text` into audio (no markup is interpreted).
     pub fn speak(&self, text: &str) -> Result<Audio, SpeechError> {
-        let mut child = self.command().spawn().map_err(|e| {
+        self.run(self.command(), text)
+    }
+
+    /// Speaks SSML (`-m`): for text this module writes, never for a plan's words.
+    fn speak_ssml(&self, ssml: &str) -> Result<Audio, SpeechError> {
+        let mut command = self.command();
+        command.arg("-m");
+        self.run(command, ssml)
+    }
+
+    fn run(&self, mut command: Command, text: &str) -> Result<Audio, SpeechError> {
+        let mut child = command.spawn().map_err(|e| {
             tts_error(format!(
                 "cannot run {}: {e} (install the Debian package espeak-ng, or set RGVLMD_ESPEAK)",
                 self.program.display()
@@ -286,10 +302,64 @@ impl Tts {
         })
     }
 
-    /// The utterance and the spoken length (seconds) of every word alone, the words spread
-    /// over a few threads (each espeak-ng run is mostly process start-up, so more runs than
-    /// cores overlap well).
+    /// The utterance and the spoken length (seconds) of every word alone: all the words said
+    /// as sentences of their own in one run beside the utterance's run, or, when that run's
+    /// pauses do not part it into one stretch per word, each word in a run of its own.
     fn speak_with_lone_lengths(
+        &self,
+        text: &str,
+        words: &[&str],
+    ) -> Result<(Audio, Vec<f64>), SpeechError> {
+        let (whole, joined) = std::thread::scope(|scope| {
+            let whole = scope.spawn(|| self.speak(text));
+            let joined = self.joined_lone_lengths(words);
+            let whole = whole
+                .join()
+                .unwrap_or_else(|_| Err(tts_error("the synthesis thread panicked")));
+            (whole, joined)
+        });
+        match joined? {
+            Some(lengths) => Ok((whole?, lengths)),
+            None => self.speak_with_separate_lone_lengths(text, words),
+        }
+    }
+
+    /// Every word's spoken length alone, from one run that says each word as an SSML sentence
+    /// (`<s>`: a plain full stop after "a" reads as an initial, with no pause): the run
+    /// parted at its sentence pauses, each part measured against its own peak as a word said
+    /// alone is. None when the parts are not one per word (a word read as silence, or a
+    /// pause inside one).
+    fn joined_lone_lengths(&self, words: &[&str]) -> Result<Option<Vec<f64>>, SpeechError> {
+        let sentences: String = words
+            .iter()
+            .map(|w| {
+                let escaped = w
+                    .replace('&', "&amp;")
+                    .replace('<', "&lt;")
+                    .replace('>', "&gt;");
+                format!("<s>{escaped}</s>")
+            })
+            .collect();
+        let audio = self.speak_ssml(&format!("<speak>{sentences}</speak>"))?;
+        let (energy, step) = frame_energy(&audio);
+        let parts = islands(&energy, SENTENCE_PAUSE_FRAMES);
+        if parts.len() != words.len() {
+            return Ok(None);
+        }
+        let lengths = parts
+            .iter()
+            .map(|&(a, b)| {
+                let spoken: usize = islands(&energy[a..b], 1).iter().map(|(x, y)| y - x).sum();
+                spoken.max(1) as f64 * step
+            })
+            .collect();
+        Ok(Some(lengths))
+    }
+
+    /// The utterance and every word's lone length, each word in a run of its own, the runs
+    /// spread over a few threads (each espeak-ng run is mostly process start-up, so more
+    /// runs than cores overlap well).
+    fn speak_with_separate_lone_lengths(
         &self,
         text: &str,
         words: &[&str],
@@ -410,6 +480,38 @@ mod tests {
         e.extend([1.0; 5]);
         assert_eq!(islands(&e, 8), vec![(5, 28), (40, 45)]);
         assert_eq!(islands(&e, 1).len(), 3);
+    }
+
+    #[test]
+    fn one_run_of_lone_words_measures_them_as_separate_runs_do() {
+        if Command::new("espeak-ng").arg("--version").output().is_err() {
+            assert!(std::env::var_os("CI").is_none(), "CI installs espeak-ng");
+            return;
+        }
+        let tts = Tts::default();
+        let words = spoken_words(
+            "Think about what the denominator asks you to keep, then add 3 of the tops: \
+             strength, a, photosynthesis.",
+        );
+        let joined = tts
+            .joined_lone_lengths(&words)
+            .unwrap()
+            .expect("one part per word");
+        let (_, separate) = tts
+            .speak_with_separate_lone_lengths("unused", &words)
+            .unwrap();
+        for ((w, j), s) in words.iter().zip(&joined).zip(&separate) {
+            assert!(
+                (j - s).abs() <= 0.02 + 0.1 * s,
+                "{w}: {j:.3} s in one run, {s:.3} s alone"
+            );
+        }
+        // A word espeak-ng reads as silence leaves fewer parts than words: no lengths.
+        assert!(
+            tts.joined_lone_lengths(&["well", "--", "done"])
+                .unwrap()
+                .is_none()
+        );
     }
 
     #[test]
