@@ -185,6 +185,13 @@ pub struct TrainConfig {
     pub hold_out_every: usize,
     /// Seed of the initial weights and of every draw.
     pub seed: u64,
+    /// Guidance distillation (beyond the paper): the model file of a teacher whose
+    /// classifier-free-guided prediction this network learns to give in one call per step,
+    /// starting from the teacher's weights; empty for ordinary training.
+    pub teacher: String,
+    /// The guidance scale of the teacher's prediction in distillation (at the act scales
+    /// `lambda_c` and `lambda_f`).
+    pub teacher_guidance: f32,
 }
 
 impl Default for TrainConfig {
@@ -210,6 +217,8 @@ impl Default for TrainConfig {
             validation_windows: 32,
             hold_out_every: 10,
             seed: 1,
+            teacher: String::new(),
+            teacher_guidance: 2.5,
         }
     }
 }
@@ -277,7 +286,23 @@ impl TrainConfig {
         if self.validate_every == 0 || self.hold_out_every < 2 {
             return Err("validate_every must be at least 1 and hold_out_every at least 2".into());
         }
+        if self.is_distillation() {
+            if !(self.teacher_guidance >= 1.0 && self.teacher_guidance.is_finite()) {
+                return Err(format!(
+                    "teacher_guidance must be at least 1, not {}",
+                    self.teacher_guidance
+                ));
+            }
+            if self.network.conditioning == Conditioning::None {
+                return Err("a model without act conditioning has no guidance to distil".into());
+            }
+        }
         Ok(())
+    }
+
+    /// Whether this run distils a guided teacher (`teacher` names its file).
+    pub fn is_distillation(&self) -> bool {
+        !self.teacher.is_empty()
     }
 
     /// The network shape this config gives on a corpus.

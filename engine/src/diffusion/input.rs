@@ -63,3 +63,19 @@ pub(crate) fn tensor3(data: Vec<f32>, shape: [usize; 3], device: &Device) -> Ten
 pub(crate) fn tensor2(data: Vec<f32>, shape: [usize; 2], device: &Device) -> Tensor<2> {
     Tensor::from_data(TensorData::new(data, shape), device)
 }
+
+/// A training batch assembled on the host: the noisy motion, seed, speech condition, steps,
+/// act inputs and act-dropout weights of each window, its target and its clean motion.
+pub(crate) struct HostBatch {
+    pub size: usize,
+    pub frames: usize,
+    pub motion: Vec<f32>,
+    pub seed: Vec<f32>,
+    pub condition: Vec<f32>,
+    pub steps: Vec<usize>,
+    pub act_clip: Vec<f32>,
+    pub act_frames: Vec<f32>,
+    pub keep: Vec<f32>,
+    pub target: Vec<f32>,
+    pub clean: Vec<f32>,
+}

@@ -5,6 +5,7 @@
 //! (`fast`), or through burn on the model's device when asked (`SampleOptions::burn`).
 
 pub mod config;
+pub(crate) mod distill;
 pub mod fast;
 pub mod file;
 pub(crate) mod input;

@@ -146,7 +146,10 @@ impl RapidMotion {
             act_clip,
             act_frames,
             seed,
-            guided: options.guidance != 1.0 && c.network.conditioning != Conditioning::None,
+            // A distilled model gives its teacher's guidance in its act-conditioned call.
+            guided: options.guidance != 1.0
+                && c.network.conditioning != Conditioning::None
+                && !self.meta.training.is_distillation(),
             lambdas: self.act_scales(options),
         };
         if options.burn {

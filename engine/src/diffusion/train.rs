@@ -1,7 +1,8 @@
 //! DDPM training of the denoiser (paper 3.4.5): fixed-length windows with a seed prefix, the
 //! reconstruction loss on the non-seed frames plus lambda_act times the auxiliary act loss,
 //! AdamW with warm-up and cosine decay, EMA weights, a held-out validation loss, checkpoints
-//! that resume bit for bit, and act dropout for classifier-free guidance.
+//! that resume bit for bit, and act dropout for classifier-free guidance. With a teacher
+//! (`TrainConfig::teacher`) the same loop distils its guidance (`distill`).
 
 use std::path::{Path, PathBuf};
 
@@ -12,8 +13,9 @@ use serde::{Deserialize, Serialize};
 
 use super::DiffusionError;
 use super::config::{Conditioning, TrainConfig};
+use super::distill::Teacher;
 use super::file::{ModelMeta, RapidMotion, write_atomic};
-use super::input::{condition_rows, seed_channel, tensor2, tensor3};
+use super::input::{HostBatch, condition_rows, seed_channel, tensor2, tensor3};
 use super::model::{ActInput, Denoiser, DenoiserInput};
 use super::schedule::{NoiseSchedule, Prediction};
 use crate::corpus::{PackedCorpus, Window, WindowSampler};
@@ -80,22 +82,7 @@ pub fn condition_statistics(corpus: &PackedCorpus) -> (Vec<f32>, Vec<f32>) {
     (mean, std)
 }
 
-/// A batch assembled on the host.
-pub(crate) struct HostBatch {
-    pub size: usize,
-    pub frames: usize,
-    pub motion: Vec<f32>,
-    pub seed: Vec<f32>,
-    pub condition: Vec<f32>,
-    pub steps: Vec<usize>,
-    pub act_clip: Vec<f32>,
-    pub act_frames: Vec<f32>,
-    pub keep: Vec<f32>,
-    pub target: Vec<f32>,
-    pub clean: Vec<f32>,
-}
-
-fn assemble(
+pub(crate) fn assemble(
     windows: &[Window],
     meta: &ModelMeta,
     schedule: &NoiseSchedule,
@@ -417,6 +404,28 @@ fn batch_windows(
         .collect()
 }
 
+/// The network a run starts from (seeded, or a distillation's teacher's weights) and the
+/// teacher, if any.
+fn initial_network(
+    config: &TrainConfig,
+    meta: &ModelMeta,
+    device: &Device,
+    train_device: &Device,
+) -> Result<(Denoiser, Option<Teacher>), DiffusionError> {
+    let net = Denoiser::seeded(&meta.config, config.seed, train_device).map_err(|message| {
+        DiffusionError::Config {
+            file: "training config".into(),
+            message,
+        }
+    })?;
+    if !config.is_distillation() {
+        return Ok((net, None));
+    }
+    let teacher = Teacher::load(config, meta, device)?;
+    let net = teacher.start(net)?;
+    Ok((net, Some(teacher)))
+}
+
 /// Trains a model on a packed corpus and writes it to `out` (safetensors, EMA weights). With
 /// `resume`, continues from the checkpoint beside `out`; a checkpoint made with another config
 /// is refused. `stop_after` ends the call early (after that many steps), leaving a checkpoint.
@@ -441,13 +450,7 @@ pub fn train(
     let meta = ModelMeta::new(config, corpus, condition_mean, condition_std);
     let schedule = NoiseSchedule::cosine(meta.config.network.diffusion_steps);
     let train_device = device.clone().autodiff();
-    let mut net =
-        Denoiser::seeded(&meta.config, config.seed, &train_device).map_err(|message| {
-            DiffusionError::Config {
-                file: "training config".into(),
-                message,
-            }
-        })?;
+    let (mut net, teacher) = initial_network(config, &meta, device, &train_device)?;
     let mut optimizer = new_optimizer(config);
     let mut ema = net.valid();
     let mut curve = Vec::new();
@@ -469,7 +472,10 @@ pub fn train(
     for step in start..end {
         let mut rng = Rng::new(config.seed ^ (step as u64 + 1).wrapping_mul(0x9E37_79B9));
         let windows = batch_windows(&sampler, config, step, &mut rng);
-        let batch = assemble(&windows, &meta, &schedule, &mut rng, config.act_dropout);
+        let mut batch = assemble(&windows, &meta, &schedule, &mut rng, config.act_dropout);
+        if let Some(teacher) = &teacher {
+            batch.target = teacher.guided_target(&batch, &meta, device);
+        }
         let (loss, rec, act) = batch_loss(&net, batch, &meta, config, &schedule, &train_device);
         let grads = GradientsParams::from_grads(loss.backward(), &net);
         let loss_value = scalar(loss);
@@ -876,5 +882,108 @@ pub(crate) mod tests {
         other.network.layers = 3;
         let err = train(&corpus, &other, &split, true, None, &dev, &mut |_| {}).unwrap_err();
         assert!(err.to_string().contains("layers: 2 -> 3"), "{err}");
+    }
+
+    /// Mean squared difference over the frames after the seed.
+    fn live_mse(a: &[f32], b: &[f32], batch: &HostBatch, seed: usize, dm: usize) -> f32 {
+        let per = batch.frames * dm;
+        let mut sum = 0.0;
+        let mut count = 0;
+        for k in 0..a.len() {
+            if (k % per) / dm >= seed {
+                sum += (a[k] - b[k]).powi(2);
+                count += 1;
+            }
+        }
+        sum / count as f32
+    }
+
+    #[test]
+    fn a_student_learns_its_teachers_guided_prediction_in_one_call() {
+        let corpus = toy_corpus(8, 40);
+        let dir = tempfile::tempdir().unwrap();
+        let device = Device::flex();
+        let teacher_config = TrainConfig {
+            steps: 60,
+            act_dropout: 0.3,
+            learning_rate: 3e-3,
+            ..tiny_config(Conditioning::Additive)
+        };
+        let teacher_file = dir.path().join("teacher.safetensors");
+        let teacher = train(
+            &corpus,
+            &teacher_config,
+            &teacher_file,
+            false,
+            None,
+            &device,
+            &mut |_| {},
+        )
+        .unwrap()
+        .model;
+        let config = TrainConfig {
+            teacher: teacher_file.display().to_string(),
+            teacher_guidance: 3.0,
+            steps: 150,
+            act_dropout: 0.0,
+            learning_rate: 1e-3,
+            ..teacher_config.clone()
+        };
+        let student_file = dir.path().join("student.safetensors");
+        let student = train(
+            &corpus,
+            &config,
+            &student_file,
+            false,
+            None,
+            &device,
+            &mut |_| {},
+        )
+        .unwrap()
+        .model;
+        assert!(student.meta.training.is_distillation());
+        // Fresh windows: the teacher's guided targets, its own one-call prediction, the
+        // student's one-call prediction.
+        let guide = Teacher::load(&config, &student.meta, &device).unwrap();
+        let sampler = WindowSampler::new(&corpus, config.length, config.seed_frames, 9).unwrap();
+        let mut rng = Rng::new(123);
+        let windows: Vec<_> = (0..8).map(|_| sampler.draw(&mut rng)).collect();
+        let schedule = NoiseSchedule::cosine(config.network.diffusion_steps);
+        let batch = assemble(&windows, &student.meta, &schedule, &mut rng, 0.0);
+        let target = guide.guided_target(&batch, &student.meta, &device);
+        let one_call = |net: &Denoiser| -> Vec<f32> {
+            let only = Teacher {
+                net: net.clone(),
+                guidance: 1.0,
+                lambda_c: config.lambda_c,
+                lambda_f: config.lambda_f,
+            };
+            only.guided_target(&batch, &student.meta, &device)
+        };
+        let (seed, dm) = (config.seed_frames, student.meta.config.gesture_dim);
+        let before = live_mse(&one_call(&teacher.net), &target, &batch, seed, dm);
+        let after = live_mse(&one_call(&student.net), &target, &batch, seed, dm);
+        assert!(
+            after < 0.5 * before,
+            "distance to the guided prediction: teacher's one call {before:.5}, student's {after:.5}"
+        );
+        // A teacher of another corpus is refused, naming the teacher's file.
+        let mut shifted = toy_corpus(8, 40);
+        shifted.gesture_std = vec![0.5; shifted.gesture_std.len()];
+        let err = train(
+            &shifted,
+            &config,
+            &dir.path().join("x.safetensors"),
+            false,
+            None,
+            &device,
+            &mut |_| {},
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            err.contains("teacher.safetensors") && err.contains("another corpus"),
+            "{err}"
+        );
     }
 }
