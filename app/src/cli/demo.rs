@@ -238,12 +238,12 @@ fn motion_rows(
     let o = &session.config().sample;
     let _ = writeln!(
         r,
-        "| motion | {} frames ({:.2} s) at {} fps; {} DDIM steps, guidance {} | {} |",
+        "| motion | {} frames ({:.2} s) at {} fps; {} DDIM steps, {} | {} |",
         outcome.clip.frame_count(),
         outcome.clip.duration(),
         outcome.clip.fps(),
         o.steps,
-        o.guidance,
+        session.model().meta.guidance_text(o.guidance),
         time(Stage::Motion)
     );
     let report = &outcome.retargeted.report;

@@ -589,10 +589,10 @@ fn eval(
     };
     let report = evaluate_with_bar(&model, &corpus, &options, "generate")?;
     println!(
-        "model: {} conditioning, {} DDIM steps, guidance {}; split {split}, {} protocol{}",
+        "model: {} conditioning, {} DDIM steps, {}; split {split}, {} protocol{}",
         model.meta.config.network.conditioning.name(),
         knobs.steps,
-        knobs.guidance,
+        model.meta.guidance_text(knobs.guidance),
         protocol.name(),
         if corpus.has_splits() {
             ""

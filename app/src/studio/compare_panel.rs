@@ -74,8 +74,15 @@ fn b_settings_ui(state: &mut State, ui: &mut egui::Ui) -> bool {
     let o = &mut compare.sample;
     match entry.scale_labels() {
         Some([clip, frame]) => {
-            changed |=
-                released(&ui.add(egui::Slider::new(&mut o.guidance, 1.0..=8.0).text("B guidance")));
+            match entry.distilled_guidance {
+                Some(w) => {
+                    ui.small(format!("B guidance {w}: distilled into B's model"));
+                }
+                None => {
+                    let slider = egui::Slider::new(&mut o.guidance, 1.0..=8.0).text("B guidance");
+                    changed |= released(&ui.add(slider));
+                }
+            }
             let mut c = o.lambda_c.unwrap_or(1.0);
             let mut f = o.lambda_f.unwrap_or(1.0);
             let rc = ui.add(egui::Slider::new(&mut c, 0.0..=3.0).text(format!("B {clip}")));

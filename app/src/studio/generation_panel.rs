@@ -120,6 +120,7 @@ fn model_ui(state: &mut State, ui: &mut egui::Ui) {
 /// released.
 fn sampling_ui(state: &mut State, ui: &mut egui::Ui) -> bool {
     let labels = state.model_entry().scale_labels();
+    let distilled = state.model_entry().distilled_guidance;
     let o = &mut state.generation.sample;
     let mut knob_released = false;
     let mut watch = |r: egui::Response| {
@@ -128,7 +129,16 @@ fn sampling_ui(state: &mut State, ui: &mut egui::Ui) -> bool {
     watch(ui.add(egui::Slider::new(&mut o.steps, 1..=50).text("DDIM steps")));
     match labels {
         Some([clip, frame]) => {
-            watch(ui.add(egui::Slider::new(&mut o.guidance, 1.0..=8.0).text("guidance")));
+            match distilled {
+                Some(w) => {
+                    ui.small(format!(
+                        "guidance {w}: distilled into this model (one call per step)"
+                    ));
+                }
+                None => {
+                    watch(ui.add(egui::Slider::new(&mut o.guidance, 1.0..=8.0).text("guidance")))
+                }
+            }
             let mut lambda_c = o.lambda_c.unwrap_or(1.0);
             let mut lambda_f = o.lambda_f.unwrap_or(1.0);
             let rc = ui.add(egui::Slider::new(&mut lambda_c, 0.0..=3.0).text(clip));

@@ -17,6 +17,9 @@ pub struct ModelEntry {
     pub path: Option<PathBuf>,
     /// How the model takes the teaching act.
     pub conditioning: Conditioning,
+    /// The guidance distilled into the model (one call per step; the guidance knob has no
+    /// effect), if it is a distilled student.
+    pub distilled_guidance: Option<f32>,
     /// What the panel shows about it: conditioning, network, training and corpus.
     pub description: Vec<String>,
     bytes: Arc<Vec<u8>>,
@@ -76,6 +79,11 @@ impl ModelEntry {
             name,
             path,
             conditioning: model.meta.config.network.conditioning,
+            distilled_guidance: model
+                .meta
+                .training
+                .is_distillation()
+                .then_some(model.meta.training.teacher_guidance),
             description: describe(&model),
             bytes: Arc::new(bytes),
         })
@@ -123,7 +131,7 @@ fn describe(model: &RapidMotion) -> Vec<String> {
             .collect::<Vec<_>>()
             .join(", ")
     };
-    vec![
+    let mut lines = vec![
         format!("conditioning: {how}"),
         format!(
             "network: width {}, {} heads, {} layers, {} parameters, {} prediction",
@@ -144,5 +152,12 @@ fn describe(model: &RapidMotion) -> Vec<String> {
             blocks(&r.audio),
             blocks(&r.text)
         ),
-    ]
+    ];
+    if t.is_distillation() {
+        lines.push(format!(
+            "guidance distilled: learned from a teacher guided at {}, one network call per step",
+            t.teacher_guidance
+        ));
+    }
+    lines
 }

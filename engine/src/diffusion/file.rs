@@ -62,6 +62,19 @@ pub struct ModelMeta {
 }
 
 impl ModelMeta {
+    /// The guidance a sample of this model gets, for reports: the `requested` scale, or for
+    /// a distilled model the teacher's scale it learned (the request does not change it).
+    pub fn guidance_text(&self, requested: f32) -> String {
+        if self.training.is_distillation() {
+            format!(
+                "guidance {} distilled (one call per step)",
+                self.training.teacher_guidance
+            )
+        } else {
+            format!("guidance {requested}")
+        }
+    }
+
     /// The metadata of a model trained with `config` on `corpus`.
     pub fn new(
         config: &TrainConfig,
