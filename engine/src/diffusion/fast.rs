@@ -293,13 +293,13 @@ impl FastDenoiser {
         }
     }
 
-    /// Multi-head attention of `queries` (`n x d`, already normalised; query r is frame
-    /// `first + r`) to keys and values (`m x d`); `window` restricts frame t to keys
-    /// [t - W, t + W].
+    /// Multi-head attention of `queries` (`n x d`, already normalised) to keys and values
+    /// (`m x d`); `window` restricts query t to keys [t - W, t + W].
     fn attend(
         &self,
         weights: &AttentionWeights,
-        (queries, n, first): (&[f32], usize, usize),
+        queries: &[f32],
+        n: usize,
         memory: Memory<'_>,
         window: Option<usize>,
     ) -> Vec<f32> {
@@ -328,8 +328,7 @@ impl FastDenoiser {
                 scale,
                 Par::Seq,
             );
-            for (r, row) in scores.chunks_exact_mut(m).enumerate() {
-                let t = first + r;
+            for (t, row) in scores.chunks_exact_mut(m).enumerate() {
                 match window {
                     None => softmax_row(row),
                     // Keys outside [t - W, t + W] get weight 0, as the mask's -1e9 gives them.
@@ -372,74 +371,8 @@ impl FastDenoiser {
         cache: &FastCache,
         act_signal: Option<&[f32]>,
     ) -> Vec<f32> {
-        let rows = 0..cache.frames;
-        let mut whole = |keys: Vec<f32>, values: Vec<f32>| (keys, values);
-        self.forward_rows(motion_and_seed, rows, step, cache, act_signal, &mut whole)
-    }
-
-    /// The same call on two threads, each taking half of the frames: every computation is
-    /// per frame except the self-attention's keys and values, which the halves swap once per
-    /// block. One call per step (no guidance, or a distilled model) then uses both cores.
-    pub fn forward_split(
-        &self,
-        motion_and_seed: &[f32],
-        step: usize,
-        cache: &FastCache,
-        act_signal: Option<&[f32]>,
-    ) -> Vec<f32> {
-        let n = cache.frames;
-        let half = n / 2;
-        if half == 0 {
-            return self.forward(motion_and_seed, step, cache, act_signal);
-        }
-        let (to_late, from_early) = std::sync::mpsc::channel::<(Vec<f32>, Vec<f32>)>();
-        let (to_early, from_late) = std::sync::mpsc::channel::<(Vec<f32>, Vec<f32>)>();
-        // Each half sends its keys and values and joins the other's in frame order; a half
-        // whose partner has gone (it panicked) stops with it.
-        let swap = |send: &std::sync::mpsc::Sender<(Vec<f32>, Vec<f32>)>,
-                    receive: &std::sync::mpsc::Receiver<(Vec<f32>, Vec<f32>)>,
-                    own: (Vec<f32>, Vec<f32>),
-                    early: bool| {
-            send.send(own.clone())
-                .expect("the other half of the call has stopped");
-            let other = receive
-                .recv()
-                .expect("the other half of the call has stopped");
-            let (first, second) = if early { (own, other) } else { (other, own) };
-            ([first.0, second.0].concat(), [first.1, second.1].concat())
-        };
-        let width = 2 * self.config.gesture_dim + 1;
-        let (early, late) = std::thread::scope(|scope| {
-            let late = scope.spawn(move || {
-                let mut exchange = |k, v| swap(&to_early, &from_early, (k, v), false);
-                let rows = &motion_and_seed[half * width..];
-                self.forward_rows(rows, half..n, step, cache, act_signal, &mut exchange)
-            });
-            let mut exchange = |k, v| swap(&to_late, &from_late, (k, v), true);
-            let rows = &motion_and_seed[..half * width];
-            let early = self.forward_rows(rows, 0..half, step, cache, act_signal, &mut exchange);
-            (early, late.join())
-        });
-        match late {
-            Ok(late) => [early, late].concat(),
-            Err(panic) => std::panic::resume_unwind(panic),
-        }
-    }
-
-    /// The denoising call for the frames `rows` (their `motion_and_seed` rows given);
-    /// `exchange` turns these frames' self-attention keys and values into every frame's.
-    #[allow(clippy::type_complexity)]
-    fn forward_rows(
-        &self,
-        motion_and_seed: &[f32],
-        rows: std::ops::Range<usize>,
-        step: usize,
-        cache: &FastCache,
-        act_signal: Option<&[f32]>,
-        exchange: &mut dyn FnMut(Vec<f32>, Vec<f32>) -> (Vec<f32>, Vec<f32>),
-    ) -> Vec<f32> {
         let d = self.config.network.d_model;
-        let (n, first) = (rows.len(), rows.start);
+        let n = cache.frames;
         let time = {
             let hidden: Vec<f32> = self
                 .time_hidden
@@ -449,30 +382,24 @@ impl FastDenoiser {
                 .collect();
             self.time_out.forward(&hidden, 1)
         };
-        let signal = act_signal.map(|s| {
-            let width = s.len() / cache.frames.max(1);
-            &s[first * width..rows.end * width]
-        });
         let mut h = self.motion_in.forward(motion_and_seed, n);
-        add_into(&mut h, &cache.position[first * d..rows.end * d]);
+        add_into(&mut h, &cache.position);
         for row in h.chunks_exact_mut(d) {
             add_into(row, &time);
         }
         for (block, (keys, values)) in self.blocks.iter().zip(&cache.cross) {
-            if let Some(signal) = signal {
+            if let Some(signal) = act_signal {
                 self.condition_on_act(&mut h, signal);
             }
             let x = block.self_norm.forward(&h);
-            let (k, v) = exchange(
-                block.self_attention.key.forward(&x, n),
-                block.self_attention.value.forward(&x, n),
-            );
+            let k = block.self_attention.key.forward(&x, n);
+            let v = block.self_attention.value.forward(&x, n);
             let own = Memory {
                 keys: &k,
                 values: &v,
-                len: cache.frames,
+                len: n,
             };
-            let attended = self.attend(&block.self_attention, (&x, n, first), own, None);
+            let attended = self.attend(&block.self_attention, &x, n, own, None);
             add_into(&mut h, &attended);
             let x = block.cross_norm.forward(&h);
             let speech = Memory {
@@ -480,8 +407,13 @@ impl FastDenoiser {
                 values,
                 len: cache.cond_len,
             };
-            let window = Some(self.config.network.window);
-            let attended = self.attend(&block.cross_attention, (&x, n, first), speech, window);
+            let attended = self.attend(
+                &block.cross_attention,
+                &x,
+                n,
+                speech,
+                Some(self.config.network.window),
+            );
             add_into(&mut h, &attended);
             let x = block.ff_norm.forward(&h);
             let mut hidden = block.ff_in.forward(&x, n);
@@ -643,18 +575,12 @@ mod tests {
             let signal = fast.act_signal(&clip, &frames, n, 0.8, 1.2);
             assert_eq!(signal.is_some(), mode != Conditioning::None);
             let got = fast.forward(&input, 42, &cache, signal.as_deref());
-            // The call split over two threads (frames 0-9 and 10-19, the second half's
-            // cross-attention windows offset by 10) computes the same.
-            let split = fast.forward_split(&input, 42, &cache, signal.as_deref());
-            for (name, got) in [("one thread", got), ("split", split)] {
-                assert_eq!(got.len(), expected.len());
-                let worst = expected
-                    .iter()
-                    .zip(&got)
-                    .map(|(a, b)| (a - b).abs())
-                    .fold(0.0f32, f32::max);
-                assert!(worst < 1e-4, "{mode:?}, {name}: differs by {worst}");
-            }
+            let worst = expected
+                .iter()
+                .zip(&got)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0f32, f32::max);
+            assert!(worst < 1e-4, "{mode:?}: differs by {worst}");
         }
     }
 

@@ -208,8 +208,7 @@ impl RapidMotion {
         seed_channel(&seed_full, dm, n, s)
     }
 
-    /// The denoiser on the CPU sampling kernel: the guidance branches on two threads, or one
-    /// unguided call split over two.
+    /// The denoiser on the CPU sampling kernel; the guidance branches run on two threads.
     fn fast_predictor<'a>(
         &'a self,
         inputs: &WindowInputs<'_>,
@@ -229,11 +228,7 @@ impl RapidMotion {
                 input.extend_from_slice(&seed_rows[f * (dm + 1)..(f + 1) * (dm + 1)]);
             }
             if !guided {
-                // One call per step: its frames split over the two threads the branches use.
-                return (
-                    fast.forward_split(&input, t, &cache, signal.as_deref()),
-                    None,
-                );
+                return (fast.forward(&input, t, &cache, signal.as_deref()), None);
             }
             let (cond, uncond) = std::thread::scope(|scope| {
                 let cond = scope.spawn(|| fast.forward(&input, t, &cache, signal.as_deref()));
