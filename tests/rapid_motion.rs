@@ -298,7 +298,20 @@ fn the_shipped_models_are_the_default_models_corpus_with_the_conditioning_their_
                 m.meta.gesture_mean, default.meta.gesture_mean,
                 "{name}: trained on the default model's corpus"
             );
-            assert_eq!(m.meta.training.seed, default.meta.training.seed, "{name}");
+            if m.meta.training.is_distillation() {
+                // A student of the default model: its teacher is the default's file.
+                assert!(
+                    m.meta
+                        .training
+                        .teacher
+                        .ends_with("rapid-motion.safetensors"),
+                    "{name}: {}",
+                    m.meta.training.teacher
+                );
+                assert_eq!(m.meta.config, default.meta.config, "{name}");
+            } else {
+                assert_eq!(m.meta.training.seed, default.meta.training.seed, "{name}");
+            }
             m.meta.config.network.conditioning
         })
         .collect();
@@ -307,7 +320,45 @@ fn the_shipped_models_are_the_default_models_corpus_with_the_conditioning_their_
         [
             Conditioning::Additive,
             Conditioning::Film,
-            Conditioning::None
+            Conditioning::None,
+            Conditioning::Additive
         ]
     );
+}
+
+#[test]
+fn the_distilled_model_samples_one_call_per_step_whatever_guidance_is_asked() {
+    use engine::diffusion::sample::synthetic_conditions;
+    use engine::diffusion::{RapidMotion, SHIPPED_MODELS, SampleOptions, default_device};
+    let device = default_device();
+    let (name, bytes) = SHIPPED_MODELS[3];
+    let student = RapidMotion::from_bytes(bytes.to_vec(), name, &device).unwrap();
+    assert!(student.meta.training.is_distillation(), "{name}");
+    let conditions = synthetic_conditions(&student, 60, engine::policy::TeachingAct::Praise);
+    let seed = vec![0.0f32; student.meta.seed_frames * student.meta.config.gesture_dim];
+    let sample = |guidance: f32| {
+        let options = SampleOptions {
+            steps: 4,
+            guidance,
+            ..SampleOptions::default()
+        };
+        student
+            .generate(&conditions, Some(&seed), &options)
+            .unwrap()
+    };
+    let (guided, plain) = (sample(2.5), sample(1.0));
+    assert_eq!(guided, plain, "the guidance is the student's own");
+    // The teacher guides with a second call: its guided and plain samples differ.
+    let teacher = RapidMotion::default_model(&device).unwrap();
+    let teacher_sample = |guidance: f32| {
+        let options = SampleOptions {
+            steps: 4,
+            guidance,
+            ..SampleOptions::default()
+        };
+        teacher
+            .generate(&conditions, Some(&seed), &options)
+            .unwrap()
+    };
+    assert_ne!(teacher_sample(2.5), teacher_sample(1.0));
 }

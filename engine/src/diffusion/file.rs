@@ -193,8 +193,9 @@ pub const DEFAULT_MODEL: &[u8] = include_bytes!("../../../assets/models/rapid-mo
 
 /// The models shipped with the default, embedded so that comparisons work out of the box: the
 /// conditioning ablation's FiLM and `none` variants of the default model (the same corpus,
-/// config and training seed; `assets/models/README.md`). Name and file bytes, the default first.
-pub const SHIPPED_MODELS: [(&str, &[u8]); 3] = [
+/// config and training seed), and the default's guidance-distilled student (one network call
+/// per step); `assets/models/README.md`. Name and file bytes, the default first.
+pub const SHIPPED_MODELS: [(&str, &[u8]); 4] = [
     ("default (additive)", DEFAULT_MODEL),
     (
         "FiLM",
@@ -203,6 +204,10 @@ pub const SHIPPED_MODELS: [(&str, &[u8]); 3] = [
     (
         "none (speech only)",
         include_bytes!("../../../assets/models/rapid-motion-none.safetensors"),
+    ),
+    (
+        "additive, guidance distilled",
+        include_bytes!("../../../assets/models/rapid-motion-distilled.safetensors"),
     ),
 ];
 
