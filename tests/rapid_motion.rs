@@ -336,29 +336,20 @@ fn the_distilled_model_samples_one_call_per_step_whatever_guidance_is_asked() {
     assert!(student.meta.training.is_distillation(), "{name}");
     let conditions = synthetic_conditions(&student, 60, engine::policy::TeachingAct::Praise);
     let seed = vec![0.0f32; student.meta.seed_frames * student.meta.config.gesture_dim];
-    let sample = |guidance: f32| {
+    let sample = |model: &RapidMotion, guidance: f32| {
         let options = SampleOptions {
             steps: 4,
             guidance,
             ..SampleOptions::default()
         };
-        student
-            .generate(&conditions, Some(&seed), &options)
-            .unwrap()
+        model.generate(&conditions, Some(&seed), &options).unwrap()
     };
-    let (guided, plain) = (sample(2.5), sample(1.0));
-    assert_eq!(guided, plain, "the guidance is the student's own");
+    assert_eq!(
+        sample(&student, 2.5),
+        sample(&student, 1.0),
+        "the guidance is the student's own"
+    );
     // The teacher guides with a second call: its guided and plain samples differ.
     let teacher = RapidMotion::default_model(&device).unwrap();
-    let teacher_sample = |guidance: f32| {
-        let options = SampleOptions {
-            steps: 4,
-            guidance,
-            ..SampleOptions::default()
-        };
-        teacher
-            .generate(&conditions, Some(&seed), &options)
-            .unwrap()
-    };
-    assert_ne!(teacher_sample(2.5), teacher_sample(1.0));
+    assert_ne!(sample(&teacher, 2.5), sample(&teacher, 1.0));
 }

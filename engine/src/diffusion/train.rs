@@ -909,18 +909,11 @@ pub(crate) mod tests {
             learning_rate: 3e-3,
             ..tiny_config(Conditioning::Additive)
         };
+        let run = |config: &TrainConfig, file: &Path| {
+            train(&corpus, config, file, false, None, &device, &mut |_| {})
+        };
         let teacher_file = dir.path().join("teacher.safetensors");
-        let teacher = train(
-            &corpus,
-            &teacher_config,
-            &teacher_file,
-            false,
-            None,
-            &device,
-            &mut |_| {},
-        )
-        .unwrap()
-        .model;
+        let teacher = run(&teacher_config, &teacher_file).unwrap().model;
         let config = TrainConfig {
             teacher: teacher_file.display().to_string(),
             teacher_guidance: 3.0,
@@ -930,17 +923,7 @@ pub(crate) mod tests {
             ..teacher_config.clone()
         };
         let student_file = dir.path().join("student.safetensors");
-        let student = train(
-            &corpus,
-            &config,
-            &student_file,
-            false,
-            None,
-            &device,
-            &mut |_| {},
-        )
-        .unwrap()
-        .model;
+        let student = run(&config, &student_file).unwrap().model;
         assert!(student.meta.training.is_distillation());
         // Fresh windows: the teacher's guided targets, its own one-call prediction, the
         // student's one-call prediction.
