@@ -166,6 +166,13 @@ fn frame_energy(audio: &Audio) -> (Vec<f32>, f64) {
 /// inside a word.
 const SENTENCE_PAUSE_FRAMES: usize = 15;
 
+/// Seconds of speech in a word's energy frames (`step` seconds each): the frames above the
+/// quiet threshold, at least one.
+fn spoken_seconds(energy: &[f32], step: f64) -> f64 {
+    let spoken: usize = islands(energy, 1).iter().map(|(a, b)| b - a).sum();
+    spoken.max(1) as f64 * step
+}
+
 /// Stretches of speech (in 10 ms frames, end exclusive) separated by pauses of at least
 /// `min_gap` frames.
 fn islands(energy: &[f32], min_gap: usize) -> Vec<(usize, usize)> {
@@ -318,10 +325,11 @@ impl Tts {
                 .unwrap_or_else(|_| Err(tts_error("the synthesis thread panicked")));
             (whole, joined)
         });
-        match joined? {
-            Some(lengths) => Ok((whole?, lengths)),
-            None => self.speak_with_separate_lone_lengths(text, words),
-        }
+        let lengths = match joined? {
+            Some(lengths) => lengths,
+            None => self.separate_lone_lengths(words)?,
+        };
+        Ok((whole?, lengths))
     }
 
     /// Every word's spoken length alone, from one run that says each word as an SSML sentence
@@ -332,13 +340,7 @@ impl Tts {
     fn joined_lone_lengths(&self, words: &[&str]) -> Result<Option<Vec<f64>>, SpeechError> {
         let sentences: String = words
             .iter()
-            .map(|w| {
-                let escaped = w
-                    .replace('&', "&amp;")
-                    .replace('<', "&lt;")
-                    .replace('>', "&gt;");
-                format!("<s>{escaped}</s>")
-            })
+            .map(|w| format!("<s>{}</s>", quick_xml::escape::escape(*w)))
             .collect();
         let audio = self.speak_ssml(&format!("<speak>{sentences}</speak>"))?;
         let (energy, step) = frame_energy(&audio);
@@ -348,34 +350,24 @@ impl Tts {
         }
         let lengths = parts
             .iter()
-            .map(|&(a, b)| {
-                let spoken: usize = islands(&energy[a..b], 1).iter().map(|(x, y)| y - x).sum();
-                spoken.max(1) as f64 * step
-            })
+            .map(|&(a, b)| spoken_seconds(&energy[a..b], step))
             .collect();
         Ok(Some(lengths))
     }
 
-    /// The utterance and every word's lone length, each word in a run of its own, the runs
-    /// spread over a few threads (each espeak-ng run is mostly process start-up, so more
-    /// runs than cores overlap well).
-    fn speak_with_separate_lone_lengths(
-        &self,
-        text: &str,
-        words: &[&str],
-    ) -> Result<(Audio, Vec<f64>), SpeechError> {
+    /// Every word's lone length, each word in a run of its own, the runs spread over a few
+    /// threads (each espeak-ng run is mostly process start-up, so more runs than cores
+    /// overlap well).
+    fn separate_lone_lengths(&self, words: &[&str]) -> Result<Vec<f64>, SpeechError> {
         let lone_length = |w: &str| -> Result<f64, SpeechError> {
-            let audio = self.speak(w)?;
-            let (energy, step) = frame_energy(&audio);
-            let spoken: usize = islands(&energy, 1).iter().map(|(a, b)| b - a).sum();
-            Ok((spoken.max(1)) as f64 * step)
+            let (energy, step) = frame_energy(&self.speak(w)?);
+            Ok(spoken_seconds(&energy, step))
         };
         let threads = std::thread::available_parallelism()
             .map_or(2, |n| n.get() * 2)
             .clamp(2, 8);
         let per_thread = words.len().div_ceil(threads).max(1);
-        let (audio, weights) = std::thread::scope(|scope| {
-            let whole = scope.spawn(|| self.speak(text));
+        let lone = std::thread::scope(|scope| {
             let parts: Vec<_> = words
                 .chunks(per_thread)
                 .map(|chunk| {
@@ -389,14 +381,9 @@ impl Tts {
                     Err(_) => lone.push(Err(tts_error("a synthesis thread panicked"))),
                 }
             }
-            let whole = whole
-                .join()
-                .unwrap_or_else(|_| Err(tts_error("the synthesis thread panicked")));
-            (whole, lone)
+            lone
         });
-        let audio = audio?;
-        let weights: Vec<f64> = weights.into_iter().collect::<Result<_, _>>()?;
-        Ok((audio, weights))
+        lone.into_iter().collect()
     }
 }
 
@@ -497,9 +484,7 @@ mod tests {
             .joined_lone_lengths(&words)
             .unwrap()
             .expect("one part per word");
-        let (_, separate) = tts
-            .speak_with_separate_lone_lengths("unused", &words)
-            .unwrap();
+        let separate = tts.separate_lone_lengths(&words).unwrap();
         for ((w, j), s) in words.iter().zip(&joined).zip(&separate) {
             assert!(
                 (j - s).abs() <= 0.02 + 0.1 * s,
