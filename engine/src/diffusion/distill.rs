@@ -73,12 +73,6 @@ impl Teacher {
         })
     }
 
-    /// The teacher's weights, where the student starts.
-    pub(crate) fn start(&self, student: Denoiser) -> Result<Denoiser, DiffusionError> {
-        let bytes = super::file::weights_bytes(&self.net, Vec::new())?;
-        super::file::apply_weights_bytes(student, bytes, "the teacher")
-    }
-
     /// The teacher's targets for a batch, `[B, N, gesture_dim]` flattened: its guided
     /// prediction (the act-conditioned and the unconditioned prediction, run as one batch,
     /// combined with the teacher's guidance scale), or the unconditioned one for a window

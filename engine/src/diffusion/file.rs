@@ -270,16 +270,6 @@ pub(crate) fn load_weights(mut net: Denoiser, path: &Path) -> Result<Denoiser, D
     Ok(net)
 }
 
-/// `net` with the weights of safetensors `bytes` (`file` names them in errors).
-pub(crate) fn apply_weights_bytes(
-    mut net: Denoiser,
-    bytes: Vec<u8>,
-    file: &str,
-) -> Result<Denoiser, DiffusionError> {
-    apply_weights(&mut net, bytes, file)?;
-    Ok(net)
-}
-
 fn apply_weights(net: &mut Denoiser, bytes: Vec<u8>, file: &str) -> Result<(), DiffusionError> {
     let mut store = SafetensorsStore::from_bytes(Some(bytes)).validate(true);
     let result = net

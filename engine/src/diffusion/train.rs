@@ -422,7 +422,8 @@ fn initial_network(
         return Ok((net, None));
     }
     let teacher = Teacher::load(config, meta, device)?;
-    let net = teacher.start(net)?;
+    // The student starts from the teacher's weights.
+    let net = super::file::load_weights(net, Path::new(&config.teacher))?;
     Ok((net, Some(teacher)))
 }
 
