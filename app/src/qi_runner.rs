@@ -188,7 +188,7 @@ impl Sink {
                         *clock = None;
                     }
                     if e.kind == "synchronised" {
-                        *clock = e.fields["clock"].as_f64().or(e.fields["wall"].as_f64());
+                        *clock = e.fields["clock"].as_f64();
                     }
                     backlog.push(e);
                 }

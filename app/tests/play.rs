@@ -93,6 +93,11 @@ fn is_window(call: &serde_json::Value) -> bool {
     call["method"] == "angleInterpolation" && call["args"][2][0].is_array()
 }
 
+/// When the stand-in received a call.
+fn time(call: &serde_json::Value) -> f64 {
+    call["time"].as_f64().unwrap()
+}
+
 fn is_move(call: &serde_json::Value) -> bool {
     call["method"] == "angleInterpolation" && call["args"][2][0].is_number()
 }
@@ -706,7 +711,7 @@ fn send_line(child: &mut Child, line: &str) -> f64 {
 
 /// The keys of a window call: (stand-in time of each key, posture).
 fn call_keys(call: &serde_json::Value) -> Vec<(f64, [f64; 14])> {
-    let start = call["time"].as_f64().unwrap();
+    let start = time(call);
     let times = call["args"][2][0].as_array().unwrap();
     (0..times.len())
         .map(|k| {
@@ -726,14 +731,14 @@ fn assert_safe_seam(calls: &[serde_json::Value], cut: f64) {
     let windows: Vec<&serde_json::Value> = calls.iter().filter(|c| is_window(c)).collect();
     let before: Vec<(f64, [f64; 14])> = windows
         .iter()
-        .filter(|c| c["time"].as_f64().unwrap() < cut)
+        .filter(|c| time(c) < cut)
         .flat_map(|c| call_keys(c))
         .collect();
     let first_posture = before.first().unwrap().1;
     let at_cut = engine::executive::posture_at(first_posture, &before, cut);
     let after = windows
         .iter()
-        .find(|c| c["time"].as_f64().unwrap() >= cut)
+        .find(|c| time(c) >= cut)
         .expect("a window after the cut");
     let keys = call_keys(after);
     let start = after["time"].as_f64().unwrap();
@@ -784,7 +789,6 @@ fn event_during_turn(dir: &Path, seconds: f64, line: &str) -> Option<(Switched, 
         String::from_utf8_lossy(&out.stderr)
     );
     let calls = calls_of(&standin);
-    let time = |c: &serde_json::Value| c["time"].as_f64().unwrap();
     let kill = calls
         .iter()
         .find(|c| c["method"] == "killTasksUsingResources")
@@ -825,7 +829,6 @@ fn wait_halfway_cuts_the_speech_at_a_word_and_reacts_within_the_budget() {
     } = switched;
     assert!(stdout.contains("react (pause_and_look)"), "{stdout}");
     let method = |c: &serde_json::Value| c["method"].as_str().unwrap_or("").to_string();
-    let time = |c: &serde_json::Value| c["time"].as_f64().unwrap();
     let said = calls.iter().find(|c| method(c) == "say").map(time).unwrap();
     let latency = next_window - sent;
     eprintln!(
@@ -902,7 +905,6 @@ fn a_negative_aroused_sample_replans_to_slow_down_within_half_a_second() {
     } = switched;
     assert!(stdout.contains("replanned to slow_down"), "{stdout}");
     let method = |c: &serde_json::Value| c["method"].as_str().unwrap_or("").to_string();
-    let time = |c: &serde_json::Value| c["time"].as_f64().unwrap();
     let latency = next_window - sent;
     eprintln!(
         "replan: the new turn's first window reached the stand-in {:.0} ms after the sample",
@@ -964,7 +966,7 @@ fn a_flood_of_events_leaves_the_delivery_on_time_and_the_log_complete() {
     assert_eq!(windows.len(), sent.len(), "every window was delivered");
     let t0 = windows[0]["time"].as_f64().unwrap() - sent[0]["at"].as_f64().unwrap();
     for (call, message) in windows.iter().zip(&sent) {
-        let late = call["time"].as_f64().unwrap() - (t0 + message["at"].as_f64().unwrap());
+        let late = time(call) - (t0 + message["at"].as_f64().unwrap());
         assert!(
             late.abs() < 0.1,
             "window {} {late:+.3} s off",
@@ -988,7 +990,6 @@ fn a_flood_of_events_leaves_the_delivery_on_time_and_the_log_complete() {
 /// Waits until the stand-in has seen no window start for a second and the last window's keys
 /// are past: the turn is over and the robot idle.
 fn wait_until_idle(standin: &StandIn) {
-    let time = |c: &serde_json::Value| c["time"].as_f64().unwrap();
     for _ in 0..600 {
         let calls = calls_of(standin);
         let end = calls
@@ -1026,7 +1027,6 @@ fn a_tutoring_session_answers_each_line_from_the_posture_the_robot_is_in() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let time = |c: &serde_json::Value| c["time"].as_f64().unwrap();
     // The robot is readied and waits: nothing is generated before the learner speaks.
     wait_for(&standin, |calls| calls.iter().any(is_move));
     std::thread::sleep(std::time::Duration::from_millis(2500));

@@ -300,10 +300,8 @@ class Delivery:
         emit("cut", rebase=bool(message.get("rebase")))
 
     def send(self, window):
-        # A session's first turn may be rebased by a cut before the start move has ended:
-        # the robot reaches the start posture first either way.
-        self.wait_start()
         if self.t0 is None:
+            self.wait_start()
             self.t0 = max(time.time(), self.not_before)
             emit("synchronised", clock=self.t0)
         if window["at"] == "now":

@@ -363,7 +363,9 @@ impl Executive {
         }
     }
 
-    /// The decision about `event` arriving `at` seconds into the delivery.
+    /// The decision about `event` arriving at `at` seconds on a clock that runs on through
+    /// the whole delivery (`play` gives the wall clock: a replan restarts the turn's own
+    /// clock, and the refractory time must not restart with it).
     pub fn decide(&mut self, event: &Event, at: f64) -> Decision {
         let found = self.rules.rules.iter().find(|(r, _)| r.matches(event));
         let (mut action, rule, mut reason) = match found {

@@ -242,9 +242,10 @@ pub fn watch(
         log.push(entry);
         let session_goes_on =
             until == Until::SessionEnds && !matches!(decision.action, Action::Stop);
-        match outcome {
-            Some(outcome) if !session_goes_on => return Ok(outcome),
-            _ => {}
+        if let Some(outcome) = outcome
+            && !session_goes_on
+        {
+            return Ok(outcome);
         }
     }
 }

@@ -448,17 +448,9 @@ fn deliver_utterance(
     sink: &mut Sink,
     (request, request_wall): (Instant, f64),
 ) -> Result<Ending> {
-    let nao = session.nao().clone();
     let speed_fraction = session.config().retarget.speed_fraction;
-    let start = session.start_posture()?;
-    let finish = args.finish.unwrap_or(Finish::Previous);
     // The robot gets ready (stiffness, start posture) while the speech is synthesised.
-    sink.send(&begin_message(
-        &args.robot,
-        json!(start),
-        safe_speeds(&nao, speed_fraction),
-        finish,
-    ))?;
+    let start = ready_the_robot(args, session, sink)?;
     let (plan, utterance) = session.prepare()?;
     let prepared = request.elapsed();
     let save = delivery.save.clone();
@@ -537,6 +529,19 @@ fn deliver_utterance(
     wait_for_runner(sink, request_wall)
 }
 
+/// Sends the delivery's first message: stiffness on, the move to the posture the motion is
+/// generated from (returned), the finish; the robot moves while the first turn is prepared.
+fn ready_the_robot(args: &PlayArgs, session: &mut Session, sink: &mut Sink) -> Result<[f64; 14]> {
+    let start = session.start_posture()?;
+    sink.send(&begin_message(
+        &args.robot,
+        json!(start),
+        safe_speeds(session.nao(), session.config().retarget.speed_fraction),
+        args.finish.unwrap_or(Finish::Previous),
+    ))?;
+    Ok(start)
+}
+
 /// A tutoring session: the robot readied, the first turn spoken when the learner's line was
 /// given, then the executive listening turn after turn until the session is over.
 fn deliver_session(
@@ -548,14 +553,10 @@ fn deliver_session(
     request_wall: f64,
 ) -> Result<Ending> {
     let speed_fraction = session.config().retarget.speed_fraction;
-    let start = session.start_posture()?;
-    sink.send(&begin_message(
-        &args.robot,
-        json!(start),
-        safe_speeds(session.nao(), speed_fraction),
-        args.finish.unwrap_or(Finish::Previous),
-    ))?;
+    let start = ready_the_robot(args, session, sink)?;
     let mut sent = Vec::new();
+    // The first turn's WAV stays until the session is over: the robot may load it late.
+    let mut temporary = Vec::new();
     let mut turn = Turn {
         session: &mut *session,
         start,
@@ -566,7 +567,6 @@ fn deliver_session(
         speed_fraction,
     };
     if args.learner.text.is_some() || args.learner.text_file.is_some() {
-        let mut temporary = Vec::new();
         let (_, first, words, seconds) =
             replan_turn(args, delivery, turn.session, sink, start, &mut temporary)?;
         sent = first;
