@@ -32,7 +32,7 @@ fn stats_of_a_bvh_set_are_a_table_with_a_row_per_file() {
 }
 
 #[test]
-fn the_ablation_trains_five_variants_and_writes_its_report() {
+fn the_ablation_trains_every_seed_of_five_variants_and_writes_its_report() {
     if !espeak_available("eval ablation") {
         return;
     }
@@ -82,13 +82,19 @@ fn the_ablation_trains_five_variants_and_writes_its_report() {
         "1",
         "--scheduled-clips",
         "2",
+        "--seeds",
+        "2",
+        "--eval-clips",
+        "8",
     ];
     let (ok, out, err) = rgvlmd(&args);
     assert!(ok, "{err}");
     let text = std::fs::read_to_string(report.join("report.md")).unwrap();
-    assert_eq!(
-        out.trim_end().lines().last().unwrap(),
-        format!("wrote {}", report.join("report.md").display())
+    let last = out.trim_end().lines().last().unwrap();
+    assert!(
+        last.starts_with("measured in ")
+            && last.ends_with(&format!("wrote {}", report.join("report.md").display())),
+        "{last}"
     );
     for variant in [
         "none",
@@ -97,13 +103,28 @@ fn the_ablation_trains_five_variants_and_writes_its_report() {
         "additive_no_schedule",
         "additive_no_head",
     ] {
-        assert!(text.contains(&format!("| {variant} |")), "{variant} row");
         assert!(
-            report
-                .join("models")
-                .join(format!("{variant}.safetensors"))
-                .is_file()
+            text.contains(&format!("| {variant} | 2 |")),
+            "{variant} row"
         );
+        for seed in [1, 2] {
+            assert!(
+                report
+                    .join("models")
+                    .join(format!("{variant}.seed{seed}.safetensors"))
+                    .is_file()
+            );
+            assert!(
+                text.contains(&format!("| {variant} | {seed} |")),
+                "{variant}'s seed {seed} in the per-seed table"
+            );
+        }
+        for setting in ["crossed, defaults", "matched, filter and seam easing off"] {
+            assert!(
+                text.contains(&format!("| {variant} | {setting} |")),
+                "{variant} evaluated at {setting}"
+            );
+        }
         let png = image::open(report.join(format!("distances_{variant}.png"))).unwrap();
         assert!(
             png.width() > 8 * 40 && png.height() > 8 * 40,
@@ -113,6 +134,24 @@ fn the_ablation_trains_five_variants_and_writes_its_report() {
         );
     }
     assert!(text.contains("## Findings"), "{text}");
+    // The claims table comes first and gives a verdict for each claim.
+    let claims = text.find("## Claims").expect("a claims table");
+    assert!(claims < text.find("## Act statistics").unwrap());
+    let rows: Vec<&str> = text[claims..]
+        .lines()
+        .skip(4)
+        .take_while(|l| l.starts_with('|'))
+        .collect();
+    assert!(rows.len() >= 8, "{rows:?}");
+    for row in &rows {
+        let verdict = row.trim_end_matches(" |").rsplit(" | ").next().unwrap();
+        assert!(
+            ["holds", "not shown", "does not hold", "not measured"]
+                .iter()
+                .any(|v| verdict.starts_with(v)),
+            "{row}"
+        );
+    }
     assert!(
         text.contains("- FiLM against additive: act recognised"),
         "{text}"
@@ -124,5 +163,5 @@ fn the_ablation_trains_five_variants_and_writes_its_report() {
     // A second run loads the variants instead of training them again.
     let (ok, out, err) = rgvlmd(&args);
     assert!(ok, "{err}");
-    assert_eq!(out.matches(": loaded ").count(), 5, "{out}");
+    assert_eq!(out.matches(": loaded ").count(), 10, "{out}");
 }

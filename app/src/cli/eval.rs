@@ -15,6 +15,10 @@ use engine::experiments::ablation::{
 use engine::metrics::{gesture_trajectories, motion_stats};
 use engine::policy::TeachingAct;
 
+use super::ablation_seeds::{
+    EvaluationPlan, VariantResult, claims_table, evaluation_section, measure_variant,
+    per_seed_table, summary_table,
+};
 use super::shared::{SampleArgs, train_config};
 use crate::progress::bar;
 
@@ -355,13 +359,21 @@ pub struct AblationArgs {
     /// The split generated for: dev (tuning) or test (the final report).
     #[arg(long, default_value = "dev")]
     pub split: String,
+    /// Training seeds per variant: the config's seed and the ones after it; every figure is
+    /// pooled over them, with intervals over clips and seeds.
+    #[arg(long, default_value_t = 1)]
+    pub seeds: usize,
+    /// Clips per seed of each setting of the evaluation measures (`motion eval`'s, both
+    /// protocols, filter on and off); 0 leaves them out.
+    #[arg(long, default_value_t = 256)]
+    pub eval_clips: usize,
     /// How every variant is sampled.
     #[command(flatten)]
     pub sample: SampleArgs,
 }
 
-/// `rgvlmd eval ablation`: trains or loads the variants, measures each against the corpus
-/// reference and writes the report.
+/// `rgvlmd eval ablation`: trains or loads every seed of the variants, measures each against
+/// the corpus reference and writes the report.
 fn ablation(args: &AblationArgs) -> Result<()> {
     if !(args.clip_seconds.is_finite() && args.clip_seconds > 0.0) {
         bail!(
@@ -369,16 +381,29 @@ fn ablation(args: &AblationArgs) -> Result<()> {
             args.clip_seconds
         );
     }
+    if args.seeds == 0 {
+        bail!("--seeds must be at least 1");
+    }
+    let split = engine::corpus::Split::parse(&args.split)
+        .with_context(|| format!("--split {:?}: expected dev or test", args.split))?;
     let base = train_config(args.config.as_deref(), args.train_steps, None, None, None)?;
     let selected = select_variants(variants(&base), &args.variants)?;
     let corpus = read_packed(&args.data)?;
     let models_dir = args.out.join("models");
     std::fs::create_dir_all(&models_dir)
         .with_context(|| format!("cannot create {}", models_dir.display()))?;
-    let mut models = Vec::new();
+    let mut trained = Vec::new();
     for (name, what, cfg) in selected {
-        let path = models_dir.join(format!("{name}.safetensors"));
-        models.push((name, what, train_or_load(&corpus, &cfg, &path, name)?));
+        let mut models = Vec::new();
+        for k in 0..args.seeds as u64 {
+            let cfg = TrainConfig {
+                seed: base.seed + k,
+                ..cfg.clone()
+            };
+            let path = models_dir.join(format!("{name}.seed{}.safetensors", cfg.seed));
+            models.push(train_or_load(&corpus, &cfg, &path, name)?);
+        }
+        trained.push((name, what, models));
     }
     let options = AblationOptions {
         clips_per_act: args.clips_per_act,
@@ -386,26 +411,41 @@ fn ablation(args: &AblationArgs) -> Result<()> {
         settle_frames: args.settle_frames,
         clip_seconds: args.clip_seconds,
         sample: args.sample.options(),
-        split: engine::corpus::Split::parse(&args.split)
-            .with_context(|| format!("--split {:?}: expected dev or test", args.split))?,
+        split,
         ..AblationOptions::default()
     };
-    let reference = AblationReference::new(&models[0].2, &corpus, &options)?;
-    let mut reports = Vec::new();
-    for (name, what, model) in &models {
-        let total = args.clips_per_act * TeachingAct::ALL.len() + args.scheduled_clips;
-        let progress = bar(total, &format!("measure {name}"));
-        let report =
-            reference.measure(model, &options, &mut |i, _| progress.set_position(i as u64))?;
-        progress.finish_and_clear();
-        reports.push((*name, *what, report));
+    let plan = EvaluationPlan {
+        clips: args.eval_clips,
+        sample: args.sample.options(),
+        split,
+    };
+    let reference = AblationReference::new(&trained[0].2[0], &corpus, &options)?;
+    let started = std::time::Instant::now();
+    let mut results = Vec::new();
+    for (name, what, models) in &trained {
+        results.push(measure_variant(
+            (name, what),
+            models,
+            &reference,
+            &corpus,
+            (&options, &plan),
+        )?);
     }
     let command = reproduce_command(args, &base);
     let text = write_report(
-        &args.out, &args.data, &base, &options, &reference, &reports, &command,
+        &args.out,
+        &args.data,
+        (&base, &options, &plan),
+        &reference,
+        &results,
+        &command,
     )?;
     print!("{text}");
-    println!("wrote {}", args.out.join("report.md").display());
+    println!(
+        "measured in {:.1} s; wrote {}",
+        started.elapsed().as_secs_f64(),
+        args.out.join("report.md").display()
+    );
     Ok(())
 }
 
@@ -421,9 +461,11 @@ fn reproduce_command(args: &AblationArgs, base: &TrainConfig) -> String {
     }
     let _ = write!(
         command,
-        " --split {} --train-steps {} --clips-per-act {} --scheduled-clips {} --settle-frames {} \
-         --clip-seconds {}{}",
+        " --split {} --seeds {} --eval-clips {} --train-steps {} --clips-per-act {} \
+         --scheduled-clips {} --settle-frames {} --clip-seconds {}{}",
         args.split,
+        args.seeds,
+        args.eval_clips,
         base.steps,
         args.clips_per_act,
         args.scheduled_clips,
@@ -441,19 +483,43 @@ fn reproduce_command(args: &AblationArgs, base: &TrainConfig) -> String {
 fn write_report(
     out: &Path,
     data: &Path,
-    base: &TrainConfig,
-    options: &AblationOptions,
+    (base, options, plan): (&TrainConfig, &AblationOptions, &EvaluationPlan),
     reference: &AblationReference,
-    reports: &[(&str, &str, ActReport)],
+    results: &[VariantResult],
     command: &str,
 ) -> Result<String> {
     let corpus = &reference.corpus;
     let mut r = String::new();
     let _ = writeln!(r, "# RAPID-Motion conditioning ablation\n");
+    let _ = writeln!(r, "{}", claims_table(results));
     let _ = writeln!(r, "{}", method_paragraph(data, base, options, reference));
-    summary_table(&mut r, corpus, reports);
-    let _ = writeln!(r, "\n## Findings\n\n{}", findings(reports));
-    let max_distance = reports
+    let seeds: Vec<String> = results
+        .first()
+        .map(|v| v.seeds.iter().map(u64::to_string).collect())
+        .unwrap_or_default();
+    let _ = writeln!(
+        r,
+        "Split: {}. Training seeds per variant: {} ({}). Intervals are 95% percentile bootstrap intervals that draw seeds with replacement and then clips within each drawn seed; the Hellinger distances give the lowest and highest seed's instead (a histogram distance is not a mean over clips).\n",
+        options.split,
+        seeds.len(),
+        seeds.join(", ")
+    );
+    let _ = writeln!(r, "## Act statistics, separation and recognition\n");
+    summary_table(&mut r, corpus, results);
+    let merged: Vec<(&str, &str, ActReport)> = results
+        .iter()
+        .map(|v| (v.name, v.what, v.merged.clone()))
+        .collect();
+    let _ = writeln!(
+        r,
+        "\n## Findings (means over the seeds)\n\n{}",
+        findings(&merged)
+    );
+    evaluation_section(&mut r, results, plan);
+    let _ = writeln!(r, "## Every training seed\n");
+    per_seed_table(&mut r, results);
+    let _ = writeln!(r);
+    let max_distance = merged
         .iter()
         .map(|(_, _, rep)| &rep.distances)
         .chain(std::iter::once(&corpus.distances))
@@ -462,7 +528,7 @@ fn write_report(
         .copied()
         .fold(0.0, f64::max);
     let mut sections = vec![("corpus", "the corpus windows the variants continue", corpus)];
-    sections.extend(reports.iter().map(|(n, w, rep)| (*n, *w, rep)));
+    sections.extend(merged.iter().map(|(n, w, rep)| (*n, *w, rep)));
     for (name, what, rep) in sections {
         variant_section(&mut r, out, name, what, rep, max_distance)?;
     }
@@ -508,34 +574,6 @@ fn method_paragraph(
         reference.seed_frames,
         options.settle_frames
     )
-}
-
-/// The table of every variant's separation, recognition and distribution distances, the
-/// corpus first.
-fn summary_table(r: &mut String, corpus: &ActReport, reports: &[(&str, &str, ActReport)]) {
-    let _ = writeln!(
-        r,
-        "| variant | separation (between/within) | separation (whole clip) | silhouette | act recognised | per-frame accuracy (scheduled) | Hellinger velocity | Hellinger acceleration | beat consistency |"
-    );
-    let _ = writeln!(r, "|---|---|---|---|---|---|---|---|---|");
-    let row = |r: &mut String, name: &str, rep: &ActReport| {
-        let _ = writeln!(
-            r,
-            "| {name} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.3} |",
-            opt(rep.separation, 2),
-            opt(rep.separation_whole_clip, 2),
-            opt(rep.silhouette, 3),
-            pct(rep.accuracy),
-            pct(rep.frame_accuracy),
-            rep.hellinger_velocity,
-            rep.hellinger_acceleration,
-            rep.beat_consistency
-        );
-    };
-    row(r, "corpus (reference)", corpus);
-    for (name, _, rep) in reports {
-        row(r, name, rep);
-    }
 }
 
 /// One variant's section: its per-act table, its distance heatmap (written as a PNG beside
@@ -605,6 +643,7 @@ mod tests {
             hellinger_velocity: 0.25,
             hellinger_acceleration: 0.5,
             beat_consistency: 0.8,
+            clips: Default::default(),
         }
     }
 

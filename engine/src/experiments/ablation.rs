@@ -122,6 +122,27 @@ pub struct ActReport {
     pub hellinger_acceleration: f64,
     /// Beat consistency of motion beats with the speech's onsets.
     pub beat_consistency: f64,
+    /// What each clip contributed, for figures pooled over training seeds.
+    pub clips: ActClips,
+}
+
+/// The per-clip measurements behind an [`ActReport`], in clip order.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ActClips {
+    /// The act each clip was asked for (for the corpus: its own).
+    pub acts: Vec<usize>,
+    /// Each clip's statistics (columns [`STAT_NAMES`], after the settle frames).
+    pub stats: Vec<Vec<f64>>,
+    /// The same divided by the per-column maxima of the act means (what separation measures).
+    pub normalised: Vec<Vec<f64>>,
+    /// 1 where the clip-level recogniser named the act asked for, else 0 (empty for the
+    /// corpus).
+    pub recognised: Vec<f64>,
+    /// Per scheduled clip: frames whose scheduled act the frame recogniser named, and frames
+    /// looked at.
+    pub frames: Vec<(f64, f64)>,
+    /// Each clip's beat consistency with its speech's onsets.
+    pub beats: Vec<f64>,
 }
 
 /// Onset times (s) of a window's speech: peaks of the onset-strength column (the last audio
@@ -230,10 +251,14 @@ impl Collector {
     fn report(
         &self,
         reference: Option<&Collector>,
-        accuracy: Option<f64>,
         confusion: Vec<Vec<usize>>,
-        frame_accuracy: Option<f64>,
+        recognised: Vec<f64>,
+        frames: Vec<(f64, f64)>,
     ) -> ActReport {
+        let accuracy = (!recognised.is_empty())
+            .then(|| recognised.iter().sum::<f64>() / recognised.len() as f64);
+        let seen: f64 = frames.iter().map(|f| f.1).sum();
+        let frame_accuracy = (seen > 0.0).then(|| frames.iter().map(|f| f.0).sum::<f64>() / seen);
         let per_act = act_means(&self.stats);
         let normalised = normalise_columns(&per_act);
         let (clip_rows, labels) = normalised_clips(&self.stats);
@@ -253,6 +278,14 @@ impl Collector {
             hellinger_acceleration: hellinger_of(&self.accelerations, &reference.accelerations),
             beat_consistency: self.beat_scores.iter().sum::<f64>()
                 / self.beat_scores.len().max(1) as f64,
+            clips: ActClips {
+                acts: labels,
+                stats: self.stats.iter().map(|(_, s)| stat_row(s)).collect(),
+                normalised: clip_rows,
+                recognised,
+                frames,
+                beats: self.beat_scores.clone(),
+            },
         }
     }
 }
@@ -335,7 +368,7 @@ impl AblationReference {
             );
             collector.add(model, w.generated_gesture(dim), act, &onset_times)?;
         }
-        let corpus_report = collector.report(None, None, Vec::new(), None);
+        let corpus_report = collector.report(None, Vec::new(), Vec::new(), Vec::new());
         Ok(AblationReference {
             windows,
             recogniser,
@@ -361,6 +394,7 @@ impl AblationReference {
         let total = self.windows.len();
         let mut collector = Collector::new(options.settle_frames);
         let mut confusion = vec![vec![0usize; ACTS]; ACTS];
+        let mut recognised = Vec::with_capacity(per_act);
         for (i, w) in self.windows[..per_act].iter().enumerate() {
             let act = i % ACTS;
             let conditions = Conditions::continuing(w).with_act(TeachingAct::ALL[act]);
@@ -369,13 +403,15 @@ impl AblationReference {
                 ..options.sample.clone()
             };
             let rows = model.generate(&conditions, Some(&w.gesture[..w.seed * dim]), &sample)?;
-            confusion[act][self.recogniser.predict(&window_features(&rows, dim))] += 1;
+            let named = self.recogniser.predict(&window_features(&rows, dim));
+            confusion[act][named] += 1;
+            recognised.push(f64::from(u8::from(named == act)));
             let onset_times = onsets(&w.audio[w.seed * da..], da, fps);
             collector.add(model, &rows, act, &onset_times)?;
             progress(i + 1, total);
         }
         // Scheduled clips: the first half one act, the second another.
-        let (mut right, mut frames_seen) = (0usize, 0usize);
+        let mut frames = Vec::with_capacity(self.windows.len() - per_act);
         for (k, w) in self.windows[per_act..].iter().enumerate() {
             let first = k % ACTS;
             let second = (k + 1 + k / ACTS) % ACTS;
@@ -400,6 +436,7 @@ impl AblationReference {
             };
             let rows = model.generate(&conditions, Some(&w.gesture[..w.seed * dim]), &sample)?;
             let half = FRAME_WINDOW / 2;
+            let (mut right, mut frames_seen) = (0usize, 0usize);
             for f in (half..n.saturating_sub(half)).step_by(5) {
                 let window = &rows[(f - half) * dim..(f + half) * dim];
                 if self.frame_recogniser.predict(&window_features(window, dim)) == schedule[f] {
@@ -407,15 +444,10 @@ impl AblationReference {
                 }
                 frames_seen += 1;
             }
+            frames.push((right as f64, frames_seen as f64));
             progress(per_act + k + 1, total);
         }
-        let recognised: usize = (0..ACTS).map(|a| confusion[a][a]).sum();
-        Ok(collector.report(
-            Some(&self.collector),
-            Some(recognised as f64 / per_act.max(1) as f64),
-            confusion,
-            (frames_seen > 0).then(|| right as f64 / frames_seen as f64),
-        ))
+        Ok(collector.report(Some(&self.collector), confusion, recognised, frames))
     }
 }
 

@@ -10,7 +10,7 @@ use crate::corpus::{PackedCorpus, Split, Window, WindowSampler};
 use crate::diffusion::DiffusionError;
 use crate::diffusion::RapidMotion;
 use crate::diffusion::{Conditions, SampleOptions};
-use crate::metrics::frechet::LinearEncoder;
+use crate::metrics::frechet::{Gaussian, LinearEncoder, frechet_distance};
 use crate::metrics::realism::{frame_speeds, motion_beats};
 use crate::metrics::recogniser_file::{RECOGNISER_FORMAT, RECOGNISER_VERSION, SavedRecogniser};
 use crate::metrics::{
@@ -354,23 +354,54 @@ pub fn fit_recogniser(
 /// Latent width of the FGD encoder.
 pub const FGD_LATENT: usize = 32;
 
-/// FGD of generated clips against the corpus windows they continue, and the floor: those
-/// windows against as many others drawn from the same sampler.
-fn fgd_with_floor(
-    encoder: &LinearEncoder,
-    sampler: &WindowSampler<'_>,
-    dim: usize,
-    (generated, corpus): (&[Vec<f32>], &[Vec<f32>]),
-    seed: u64,
-) -> Option<(f64, f64)> {
-    let mut rng = Rng::new(seed ^ 0x0F6D);
-    let others: Vec<Vec<f32>> = (0..corpus.len())
-        .map(|_| sampler.draw(&mut rng).generated_gesture(dim).to_vec())
-        .collect();
-    Some((
-        encoder.fgd(generated, corpus)?,
-        encoder.fgd(corpus, &others)?,
-    ))
+/// The latents of an evaluation's clips under the FGD encoder: the generated clips, the
+/// corpus windows they continue, and as many other windows of the same split (the floor).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FgdCodes {
+    /// Generated clips.
+    pub generated: Vec<Vec<f64>>,
+    /// The corpus windows the clips continue.
+    pub corpus: Vec<Vec<f64>>,
+    /// Other windows of the same split.
+    pub others: Vec<Vec<f64>>,
+}
+
+/// FGD between two sets of latents (None when either cannot be fitted).
+pub fn fgd_of(a: &[Vec<f64>], b: &[Vec<f64>]) -> Option<f64> {
+    frechet_distance(&Gaussian::fit(a)?, &Gaussian::fit(b)?)
+}
+
+/// What an evaluation measured on each generated clip, in clip order: kept so that the
+/// figures of several trained models (training seeds) can be pooled, with intervals over
+/// clips and seeds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EvalClips {
+    /// Gesture columns of a row.
+    pub dim: usize,
+    /// The act each clip was asked for.
+    pub requested: Vec<usize>,
+    /// The act the recogniser on means, deviations and change named.
+    pub recognised: Vec<usize>,
+    /// The act the dynamics-only recogniser named.
+    pub by_dynamics: Vec<usize>,
+    /// The step at the seed seam (normalised units).
+    pub seam_steps: Vec<f64>,
+    /// RMS jerk of each generated clip and of the corpus window it continues.
+    pub jerks: Vec<(f64, f64)>,
+    /// Beat consistency with the prominences, aligned and shifted: generated clip.
+    pub beats: Vec<(f64, f64)>,
+    /// The same for the corpus window whose speech was used.
+    pub corpus_beats: Vec<(f64, f64)>,
+    /// Generated rows (normalised) of each clip.
+    pub generated: Vec<Vec<f32>>,
+    /// The corpus window each clip continues (normalised rows).
+    pub corpus: Vec<Vec<f32>>,
+    /// FGD latents (None when the encoder could not be fitted).
+    pub codes: Option<FgdCodes>,
+    /// Recogniser accuracy on the corpus windows whose speech was used.
+    pub corpus_accuracy: f64,
+    /// Mean and 95th percentile of the training windows' frame-to-frame steps.
+    pub corpus_steps: (f64, f64),
 }
 
 /// Measures a model on a packed corpus (the one it was trained on: held-out clips are used
@@ -381,6 +412,19 @@ pub fn evaluate(
     options: &EvalOptions,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<EvalReport, DiffusionError> {
+    Ok(EvalReport::of(
+        &measure_clips(model, corpus, options, progress)?,
+        options.seed,
+    ))
+}
+
+/// Generates and measures every clip of an evaluation ([`evaluate`] summarises them).
+pub fn measure_clips(
+    model: &RapidMotion,
+    corpus: &PackedCorpus,
+    options: &EvalOptions,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<EvalClips, DiffusionError> {
     let m = &model.meta;
     let dim = m.config.gesture_dim;
     if corpus.representation != m.representation {
@@ -399,77 +443,122 @@ pub fn evaluate(
         mut steps,
         encoder,
     } = learn_reference(&train_sampler, dim, options, &mut rng);
-    let mut dynamics_hits = Vec::with_capacity(options.clips);
-    let (mut corpus_features, mut corpus_labels) = (Vec::new(), Vec::new());
-    let mut confusion = [[0usize; ACTS]; ACTS];
-    let mut seam = 0.0;
-    let (mut beats, mut corpus_beats) = (Vec::new(), Vec::new());
     let clips = options.clips.max(1);
-    let mut hits = Vec::with_capacity(clips);
-    let (mut jerks, mut corpus_jerks) = (Vec::new(), Vec::new());
-    let (mut generated_clips, mut corpus_clips) = (Vec::new(), Vec::new());
+    let mut out = EvalClips {
+        dim,
+        requested: Vec::with_capacity(clips),
+        recognised: Vec::with_capacity(clips),
+        by_dynamics: Vec::with_capacity(clips),
+        seam_steps: Vec::with_capacity(clips),
+        jerks: Vec::with_capacity(clips),
+        beats: Vec::with_capacity(clips),
+        corpus_beats: Vec::with_capacity(clips),
+        generated: Vec::with_capacity(clips),
+        corpus: Vec::with_capacity(clips),
+        codes: None,
+        corpus_accuracy: 0.0,
+        corpus_steps: mean_and_p95(&mut steps),
+    };
+    let (mut corpus_features, mut corpus_labels) = (Vec::new(), Vec::new());
     for i in 0..clips {
         let (w, k) = options.protocol.draw(&test_sampler, &mut rng, i % ACTS);
         corpus_features.push(window_features(w.generated_gesture(dim), dim));
         corpus_labels.push(w.main_act());
-        let act = TeachingAct::ALL[k];
         let s = w.seed;
-        let conditions = Conditions::continuing(&w).with_act(act);
+        let conditions = Conditions::continuing(&w).with_act(TeachingAct::ALL[k]);
         let sample = SampleOptions {
             seed: options.sample.seed ^ i as u64,
             ..options.sample.clone()
         };
         let generated = model.generate(&conditions, Some(&w.gesture[..s * dim]), &sample)?;
-        let recognised = recogniser.predict(&window_features(&generated, dim));
-        confusion[k][recognised] += 1;
-        hits.push(f64::from(u8::from(recognised == k)));
-        let by_dynamics = dynamics.predict(&dynamics_features(&generated, dim));
-        dynamics_hits.push(f64::from(u8::from(by_dynamics == k)));
+        out.requested.push(k);
+        out.recognised
+            .push(recogniser.predict(&window_features(&generated, dim)));
+        out.by_dynamics
+            .push(dynamics.predict(&dynamics_features(&generated, dim)));
         let mut joined = w.gesture[..s * dim].to_vec();
         joined.extend_from_slice(&generated);
-        seam += step_norm(&joined, dim, s);
+        out.seam_steps.push(step_norm(&joined, dim, s));
         let ((jerk, beat), (jerk_c, beat_c)) =
             generated_and_corpus_motion(model, corpus, &w, &generated)?;
-        jerks.push(jerk);
-        corpus_jerks.push(jerk_c);
-        beats.push(beat);
-        corpus_beats.push(beat_c);
-        corpus_clips.push(w.generated_gesture(dim).to_vec());
-        generated_clips.push(generated);
+        out.jerks.push((jerk, jerk_c));
+        out.beats.push(beat);
+        out.corpus_beats.push(beat_c);
+        out.corpus.push(w.generated_gesture(dim).to_vec());
+        out.generated.push(generated);
         progress(i + 1, clips);
     }
-    let (corpus_step_mean, corpus_step_p95) = mean_and_p95(&mut steps);
-    let n = clips as f64;
-    let per_act = std::array::from_fn(|k| (confusion[k].iter().sum(), confusion[k][k]));
-    Ok(EvalReport {
-        act_accuracy: hits.iter().sum::<f64>() / n,
-        act_interval: mean_interval(&hits, options.seed),
-        dynamics_accuracy: dynamics_hits.iter().sum::<f64>() / n,
-        dynamics_interval: mean_interval(&dynamics_hits, options.seed),
-        per_act,
-        confusion,
-        corpus_accuracy: recogniser.accuracy(&corpus_features, &corpus_labels),
-        jerk_generated: jerks.iter().sum::<f64>() / n,
-        jerk_corpus: corpus_jerks.iter().sum::<f64>() / n,
-        jerk_ratio_interval: ratio_interval(&jerks, &corpus_jerks, options.seed),
-        seam_step: seam / n,
-        corpus_step_mean,
-        corpus_step_p95,
-        beat_generated: mean_pair(&beats),
-        beat_margin_interval: mean_interval(&margins(&beats), options.seed),
-        beat_corpus: mean_pair(&corpus_beats),
-        diversity: (
-            mean_pairwise_distance(&generated_clips, dim),
-            mean_pairwise_distance(&corpus_clips, dim),
-        ),
-        fgd: encoder.and_then(|e| {
-            fgd_with_floor(
-                &e,
-                &test_sampler,
-                dim,
-                (&generated_clips, &corpus_clips),
-                options.seed,
-            )
-        }),
-    })
+    out.corpus_accuracy = recogniser.accuracy(&corpus_features, &corpus_labels);
+    out.codes = encoder.map(|e| fgd_codes(&e, &test_sampler, dim, &out, options.seed));
+    Ok(out)
+}
+
+/// The FGD latents of an evaluation's clips, with as many other windows of the split drawn
+/// for the floor.
+fn fgd_codes(
+    encoder: &LinearEncoder,
+    sampler: &WindowSampler<'_>,
+    dim: usize,
+    clips: &EvalClips,
+    seed: u64,
+) -> FgdCodes {
+    let mut rng = Rng::new(seed ^ 0x0F6D);
+    let encode = |rows: &[Vec<f32>]| rows.iter().map(|r| encoder.encode(r)).collect();
+    FgdCodes {
+        generated: encode(&clips.generated),
+        corpus: encode(&clips.corpus),
+        others: (0..clips.corpus.len())
+            .map(|_| encoder.encode(sampler.draw(&mut rng).generated_gesture(dim)))
+            .collect(),
+    }
+}
+
+impl EvalReport {
+    /// The figures of one evaluation's clips, intervals bootstrapped over the clips.
+    pub fn of(clips: &EvalClips, seed: u64) -> EvalReport {
+        let n = clips.requested.len().max(1) as f64;
+        let hits = |named: &[usize]| -> Vec<f64> {
+            named
+                .iter()
+                .zip(&clips.requested)
+                .map(|(a, b)| f64::from(u8::from(a == b)))
+                .collect()
+        };
+        let (full, dynamic) = (hits(&clips.recognised), hits(&clips.by_dynamics));
+        let mut confusion = [[0usize; ACTS]; ACTS];
+        for (&k, &r) in clips.requested.iter().zip(&clips.recognised) {
+            confusion[k][r] += 1;
+        }
+        let jerks: Vec<f64> = clips.jerks.iter().map(|j| j.0).collect();
+        let corpus_jerks: Vec<f64> = clips.jerks.iter().map(|j| j.1).collect();
+        let dim = clips.dim;
+        EvalReport {
+            act_accuracy: full.iter().sum::<f64>() / n,
+            act_interval: mean_interval(&full, seed),
+            dynamics_accuracy: dynamic.iter().sum::<f64>() / n,
+            dynamics_interval: mean_interval(&dynamic, seed),
+            per_act: std::array::from_fn(|k| (confusion[k].iter().sum(), confusion[k][k])),
+            confusion,
+            corpus_accuracy: clips.corpus_accuracy,
+            jerk_generated: jerks.iter().sum::<f64>() / n,
+            jerk_corpus: corpus_jerks.iter().sum::<f64>() / n,
+            jerk_ratio_interval: ratio_interval(&jerks, &corpus_jerks, seed),
+            seam_step: clips.seam_steps.iter().sum::<f64>() / n,
+            corpus_step_mean: clips.corpus_steps.0,
+            corpus_step_p95: clips.corpus_steps.1,
+            beat_generated: mean_pair(&clips.beats),
+            beat_margin_interval: mean_interval(&margins(&clips.beats), seed),
+            beat_corpus: mean_pair(&clips.corpus_beats),
+            diversity: (
+                mean_pairwise_distance(&clips.generated, dim),
+                mean_pairwise_distance(&clips.corpus, dim),
+            ),
+            fgd: clips.codes.as_ref().and_then(|c| {
+                Some((
+                    fgd_of(&c.generated, &c.corpus)?,
+                    fgd_of(&c.corpus, &c.others)?,
+                ))
+            }),
+        }
+    }
 }

@@ -51,6 +51,63 @@ pub fn ratio_interval(a: &[f64], b: &[f64], seed: u64) -> (f64, f64) {
     })
 }
 
+/// The 95% percentile bootstrap interval of `statistic` over items in groups (the clips of
+/// several training seeds): each resample draws as many groups as there are with replacement,
+/// then as many items of each drawn group as it holds, so that the interval carries both the
+/// spread between seeds and the spread between clips (conservatively: with few groups the
+/// clip-level spread enters twice, through the groups' means and within them, widening the
+/// interval by up to a factor sqrt 2 when the groups agree). `statistic` gets the drawn
+/// `(group, item)` pairs. Deterministic in `seed`; `(NaN, NaN)` when there is no item.
+pub fn grouped_bootstrap_interval(
+    sizes: &[usize],
+    resamples: usize,
+    seed: u64,
+    statistic: impl Fn(&[(usize, usize)]) -> f64,
+) -> (f64, f64) {
+    let groups: Vec<usize> = (0..sizes.len()).filter(|&g| sizes[g] > 0).collect();
+    if groups.is_empty() || resamples == 0 {
+        return (f64::NAN, f64::NAN);
+    }
+    let mut rng = Rng::new(seed);
+    let mut values = Vec::with_capacity(resamples);
+    let mut picks = Vec::new();
+    for _ in 0..resamples {
+        picks.clear();
+        for _ in 0..groups.len() {
+            let g = groups[rng.below(groups.len())];
+            picks.extend((0..sizes[g]).map(|_| (g, rng.below(sizes[g]))));
+        }
+        values.push(statistic(&picks));
+    }
+    values.retain(|v| v.is_finite());
+    if values.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    values.sort_by(f64::total_cmp);
+    let n = values.len();
+    let at = |q: f64| values[((q * (n - 1) as f64).round() as usize).min(n - 1)];
+    (at(0.025), at(0.975))
+}
+
+/// The grouped bootstrap interval of the mean of every item of `groups`.
+pub fn grouped_mean_interval(groups: &[Vec<f64>], seed: u64) -> (f64, f64) {
+    let sizes: Vec<usize> = groups.iter().map(Vec::len).collect();
+    grouped_bootstrap_interval(&sizes, BOOTSTRAP_RESAMPLES, seed, |picks| {
+        picks.iter().map(|&(g, i)| groups[g][i]).sum::<f64>() / picks.len() as f64
+    })
+}
+
+/// The grouped bootstrap interval of a ratio of two means over paired items (`a[g][i]` and
+/// `b[g][i]` from the same clip), resampling the pairs together.
+pub fn grouped_ratio_interval(a: &[Vec<f64>], b: &[Vec<f64>], seed: u64) -> (f64, f64) {
+    let sizes: Vec<usize> = a.iter().zip(b).map(|(a, b)| a.len().min(b.len())).collect();
+    grouped_bootstrap_interval(&sizes, BOOTSTRAP_RESAMPLES, seed, |picks| {
+        let top: f64 = picks.iter().map(|&(g, i)| a[g][i]).sum();
+        let bottom: f64 = picks.iter().map(|&(g, i)| b[g][i]).sum();
+        top / bottom.max(1e-12)
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -97,5 +154,52 @@ mod tests {
             (lo - 2.0).abs() < 1e-12 && (hi - 2.0).abs() < 1e-12,
             "{lo} {hi}"
         );
+    }
+
+    #[test]
+    fn a_grouped_interval_widens_with_the_spread_between_groups() {
+        // Three groups of 300 standard normal draws. Without a shift between groups the
+        // interval of the mean is at least the pooled one (1.96 / 30 either side) and at
+        // most sqrt 2 times it: drawing groups and then items counts the clip-level spread
+        // once through the groups' means and once within them, which errs on the wide side.
+        // With groups shifted by -1, 0 and +1 the seed-level spread dominates and the
+        // interval is several times wider, still holding the grand mean 0.
+        let mut rng = Rng::new(5);
+        let draw = |rng: &mut Rng, shift: f64| -> Vec<f64> {
+            (0..300).map(|_| rng.normal() + shift).collect()
+        };
+        let alike: Vec<Vec<f64>> = (0..3).map(|_| draw(&mut rng, 0.0)).collect();
+        let apart: Vec<Vec<f64>> = [-1.0, 0.0, 1.0]
+            .iter()
+            .map(|&s| draw(&mut rng, s))
+            .collect();
+        let (lo_a, hi_a) = grouped_mean_interval(&alike, 2);
+        let (lo_b, hi_b) = grouped_mean_interval(&apart, 2);
+        let half = 1.96 / 30.0;
+        assert!(
+            lo_a < 0.0 && 0.0 < hi_a && hi_a - lo_a > 1.8 * half && hi_a - lo_a < 3.0 * half,
+            "{lo_a}..{hi_a}"
+        );
+        assert!(lo_b < 0.0 && 0.0 < hi_b, "{lo_b}..{hi_b}");
+        assert!(
+            hi_b - lo_b > 4.0 * (hi_a - lo_a),
+            "{lo_b}..{hi_b} vs {lo_a}..{hi_a}"
+        );
+    }
+
+    #[test]
+    fn a_grouped_ratio_keeps_pairs_together_and_empty_groups_are_passed_over() {
+        let b = vec![vec![1.0, 2.0, 3.0], vec![], vec![10.0, 20.0]];
+        let a: Vec<Vec<f64>> = b
+            .iter()
+            .map(|g| g.iter().map(|x| 3.0 * x).collect())
+            .collect();
+        let (lo, hi) = grouped_ratio_interval(&a, &b, 1);
+        assert!(
+            (lo - 3.0).abs() < 1e-12 && (hi - 3.0).abs() < 1e-12,
+            "{lo} {hi}"
+        );
+        let (lo, hi) = grouped_mean_interval(&[vec![], vec![]], 1);
+        assert!(lo.is_nan() && hi.is_nan());
     }
 }

@@ -1,11 +1,13 @@
 //! Experiments on RAPID-Motion models, outside the model library itself: the evaluation of one
 //! model on its corpus (act recognition, jerk, seam continuity) and the conditioning ablation
-//! of the paper's section 4.3 with its list of variants, and the probe of what a corpus gives
-//! away before any model is trained on it.
+//! of the paper's section 4.3 with its list of variants, figures pooled over the training
+//! seeds of a variant, and the probe of what a corpus gives away before any model is trained
+//! on it.
 
 pub mod ablation;
 pub mod eval;
 pub mod interval;
+pub mod pooled;
 pub mod probe;
 pub mod voice;
 

@@ -1,0 +1,532 @@
+//! The part of `rgvlmd eval ablation` that works over training seeds: each variant's seeds
+//! measured by the ablation (Table 1's statistics, separation, recognition) and by the
+//! evaluation of `motion eval` (two recognisers, jerk, FGD, diversity, beats; both protocols,
+//! at the sampling defaults and with the temporal filter and seam easing off), pooled with
+//! intervals over clips and seeds, and the claims table read off them.
+
+use std::fmt::Write as _;
+
+use anyhow::Result;
+use engine::corpus::PackedCorpus;
+use engine::diffusion::{RapidMotion, SampleOptions};
+use engine::experiments::ablation::{AblationOptions, AblationReference, ActReport, STAT_NAMES};
+use engine::experiments::eval::{EvalClips, EvalOptions, Protocol, measure_clips};
+use engine::experiments::pooled::{
+    Figure, PooledAct, PooledEval, merged_report, pool_ablation, pool_evaluations,
+};
+use engine::policy::TeachingAct;
+
+use crate::progress::bar;
+
+/// Seed of every bootstrap of the report.
+const BOOTSTRAP_SEED: u64 = 11;
+
+/// One setting the evaluation measures every variant at.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Setting {
+    /// How the requested act relates to the speech.
+    pub protocol: Protocol,
+    /// Whether the temporal filter and seam easing run (the sampling defaults) or are off.
+    pub filtered: bool,
+}
+
+/// The settings, in the report's order.
+pub const SETTINGS: [Setting; 4] = [
+    Setting {
+        protocol: Protocol::Crossed,
+        filtered: true,
+    },
+    Setting {
+        protocol: Protocol::Crossed,
+        filtered: false,
+    },
+    Setting {
+        protocol: Protocol::Matched,
+        filtered: true,
+    },
+    Setting {
+        protocol: Protocol::Matched,
+        filtered: false,
+    },
+];
+
+impl Setting {
+    /// How the report names it.
+    pub fn describe(&self) -> String {
+        format!(
+            "{}, {}",
+            self.protocol.name(),
+            if self.filtered {
+                "defaults"
+            } else {
+                "filter and seam easing off"
+            }
+        )
+    }
+}
+
+/// Everything measured of one variant.
+pub struct VariantResult {
+    /// The variant's name.
+    pub name: &'static str,
+    /// What it is.
+    pub what: &'static str,
+    /// The training seeds, in order.
+    pub seeds: Vec<u64>,
+    /// The ablation's report of each seed.
+    pub per_seed: Vec<ActReport>,
+    /// Those pooled.
+    pub pooled: PooledAct,
+    /// One report standing for the seeds (tables and heatmaps).
+    pub merged: ActReport,
+    /// The evaluation at each setting, pooled over the seeds (empty when not asked for).
+    pub evaluations: Vec<(Setting, PooledEval)>,
+}
+
+/// How many clips and on what the evaluation measures.
+pub struct EvaluationPlan {
+    /// Clips per setting and seed (0: the evaluation is skipped).
+    pub clips: usize,
+    /// The sampling defaults.
+    pub sample: SampleOptions,
+    /// The split generated for.
+    pub split: engine::corpus::Split,
+}
+
+impl EvaluationPlan {
+    fn options(&self, setting: Setting) -> EvalOptions {
+        let mut sample = self.sample.clone();
+        if !setting.filtered {
+            sample.smoothing = 0.0;
+            sample.seam_blend = 0;
+        }
+        EvalOptions {
+            clips: self.clips,
+            sample,
+            split: self.split,
+            protocol: setting.protocol,
+            ..EvalOptions::default()
+        }
+    }
+}
+
+/// Measures every seed of one variant and pools the figures.
+pub fn measure_variant(
+    (name, what): (&'static str, &'static str),
+    models: &[RapidMotion],
+    reference: &AblationReference,
+    corpus: &PackedCorpus,
+    (options, plan): (&AblationOptions, &EvaluationPlan),
+) -> Result<VariantResult> {
+    let mut per_seed = Vec::new();
+    let mut clips: Vec<Vec<EvalClips>> = vec![Vec::new(); SETTINGS.len()];
+    for model in models {
+        let tag = format!("{name} seed {}", model.meta.training.seed);
+        let total = options.clips_per_act * TeachingAct::ALL.len() + options.scheduled_clips;
+        let progress = bar(total, &format!("measure {tag}"));
+        per_seed
+            .push(reference.measure(model, options, &mut |i, _| progress.set_position(i as u64))?);
+        progress.finish_and_clear();
+        if plan.clips == 0 {
+            continue;
+        }
+        for (s, setting) in SETTINGS.iter().enumerate() {
+            let progress = bar(
+                plan.clips,
+                &format!("evaluate {tag}, {}", setting.describe()),
+            );
+            clips[s].push(measure_clips(
+                model,
+                corpus,
+                &plan.options(*setting),
+                &mut |i, _| progress.set_position(i as u64),
+            )?);
+            progress.finish_and_clear();
+        }
+    }
+    let refs: Vec<&ActReport> = per_seed.iter().collect();
+    let pooled = pool_ablation(&refs, BOOTSTRAP_SEED)
+        .ok_or_else(|| anyhow::anyhow!("{name}: no seed was measured"))?;
+    let merged = merged_report(&refs, &pooled)
+        .ok_or_else(|| anyhow::anyhow!("{name}: no seed was measured"))?;
+    let evaluations = SETTINGS
+        .iter()
+        .zip(&clips)
+        .filter_map(|(s, runs)| Some((*s, pool_evaluations(runs, BOOTSTRAP_SEED)?)))
+        .collect();
+    Ok(VariantResult {
+        name,
+        what,
+        seeds: models.iter().map(|m| m.meta.training.seed).collect(),
+        per_seed,
+        pooled,
+        merged,
+        evaluations,
+    })
+}
+
+fn show(f: Option<Figure>, digits: usize) -> String {
+    f.map_or("-".into(), |f| f.show(digits))
+}
+
+fn percent(f: Option<Figure>) -> String {
+    f.map_or("-".into(), |f| f.percent())
+}
+
+/// The table of every variant's separation, recognition and distribution distances, the
+/// corpus first; every figure pooled over the seeds with its interval.
+pub fn summary_table(r: &mut String, corpus: &ActReport, results: &[VariantResult]) {
+    let _ = writeln!(
+        r,
+        "| variant | seeds | separation (between/within) | separation (whole clip, mean over seeds) | act recognised | per-frame accuracy (scheduled) | Hellinger velocity | Hellinger acceleration | beat consistency (onsets) |"
+    );
+    let _ = writeln!(r, "|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(
+        r,
+        "| corpus (reference) | - | {} | {} | - | - | 0.000 | 0.000 | {:.3} |",
+        corpus.separation.map_or("-".into(), |s| format!("{s:.2}")),
+        corpus
+            .separation_whole_clip
+            .map_or("-".into(), |s| format!("{s:.2}")),
+        corpus.beat_consistency
+    );
+    for v in results {
+        let p = &v.pooled;
+        let _ = writeln!(
+            r,
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            v.name,
+            v.seeds.len(),
+            show(p.separation, 2),
+            v.merged
+                .separation_whole_clip
+                .map_or("-".into(), |s| format!("{s:.2}")),
+            percent(p.recognised),
+            percent(p.frame_accuracy),
+            p.hellinger[0].show(3),
+            p.hellinger[1].show(3),
+            p.beats.show(3)
+        );
+    }
+}
+
+/// Every seed's own figures, so that a reader sees how far training runs differ.
+pub fn per_seed_table(r: &mut String, results: &[VariantResult]) {
+    let _ = writeln!(
+        r,
+        "| variant | training seed | separation | act recognised | per-frame accuracy | Hellinger velocity |"
+    );
+    let _ = writeln!(r, "|---|---|---|---|---|---|");
+    for v in results {
+        for (seed, rep) in v.seeds.iter().zip(&v.per_seed) {
+            let _ = writeln!(
+                r,
+                "| {} | {seed} | {} | {} | {} | {:.3} |",
+                v.name,
+                rep.separation.map_or("-".into(), |s| format!("{s:.2}")),
+                rep.accuracy
+                    .map_or("-".into(), |a| format!("{:.1}%", 100.0 * a)),
+                rep.frame_accuracy
+                    .map_or("-".into(), |a| format!("{:.1}%", 100.0 * a)),
+                rep.hellinger_velocity
+            );
+        }
+    }
+}
+
+/// The evaluation's figures of every variant at every setting.
+pub fn evaluation_section(r: &mut String, results: &[VariantResult], plan: &EvaluationPlan) {
+    if plan.clips == 0 {
+        return;
+    }
+    let _ = writeln!(
+        r,
+        "## Evaluation measures\n\nThe measures of `rgvlmd motion eval`, on {} clips per setting and seed (4 s after the 30-frame seed, the eight acts in turn; crossed: the act drawn independently of the speech, matched: the speech's own act), pooled over the seeds. Recognisers learn from train windows; \"dynamics only\" sees the deviations and changes of the motion, not its mean posture. Jerk ratio: generated over the corpus windows continued (1 is the corpus's). Beat margin: beat consistency with the speech's prosodic prominences minus the same with them shifted by 1 s. Diversity: mean per-frame distance between two clips of one seed (normalised units). FGD: a linear autoencoder of 32 latents fitted on train windows; the floor is the corpus windows against others of the split.\n",
+        plan.clips
+    );
+    let _ = writeln!(
+        r,
+        "| variant | setting | act recognised | dynamics-only recogniser | jerk ratio | seam step | beat margin | diversity | FGD |"
+    );
+    let _ = writeln!(r, "|---|---|---|---|---|---|---|---|---|");
+    for v in results {
+        for (setting, e) in &v.evaluations {
+            let _ = writeln!(
+                r,
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                v.name,
+                setting.describe(),
+                e.act.percent(),
+                e.dynamics.percent(),
+                e.jerk_ratio.show(2),
+                e.seam_step.show(3),
+                e.beat_margin.show(3),
+                e.diversity.show(2),
+                show(e.fgd, 1)
+            );
+        }
+    }
+    if let Some((_, e)) = results.first().and_then(|v| v.evaluations.first()) {
+        let _ = writeln!(
+            r,
+            "\nReferences: the recogniser names the act of {:.1}% of the corpus windows whose speech was used; corpus frame-to-frame steps mean {:.3}, 95th percentile {:.3}; corpus beat consistency {:.3} aligned, {:.3} shifted; corpus diversity {:.2}; FGD floor {}.\n",
+            100.0 * e.corpus_accuracy,
+            e.corpus_steps.0,
+            e.corpus_steps.1,
+            e.corpus_beats.0,
+            e.corpus_beats.1,
+            e.corpus_diversity,
+            e.fgd_floor.map_or("-".into(), |f| format!("{f:.1}"))
+        );
+    }
+    let names: Vec<&str> = TeachingAct::ALL.iter().map(|a| a.name()).collect();
+    let _ = writeln!(
+        r,
+        "Per act, crossed at the defaults (recognised / clips over every seed):\n\n| variant | {} |\n|---|{}",
+        names.join(" | "),
+        "---|".repeat(names.len())
+    );
+    for v in results {
+        if let Some((_, e)) = v.evaluations.first() {
+            let cells: Vec<String> = e.per_act.iter().map(|(n, k)| format!("{k}/{n}")).collect();
+            let _ = writeln!(r, "| {} | {} |", v.name, cells.join(" | "));
+        }
+    }
+    let _ = writeln!(r);
+}
+
+/// How a comparison of two intervals comes out.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Verdict {
+    /// The claimed side's interval lies wholly beyond the other's.
+    Holds,
+    /// The intervals overlap.
+    NotShown,
+    /// The other side's interval lies wholly beyond the claimed side's.
+    Reversed,
+    /// A figure it needs was not measured (a variant not run).
+    NotMeasured,
+}
+
+impl Verdict {
+    /// The table's wording.
+    pub fn text(self) -> &'static str {
+        match self {
+            Verdict::Holds => "holds",
+            Verdict::NotShown => "not shown (the intervals overlap)",
+            Verdict::Reversed => "does not hold (the other way round)",
+            Verdict::NotMeasured => "not measured",
+        }
+    }
+
+    /// Whether `claimed` is higher than `other`, by their intervals.
+    pub fn higher(claimed: Option<Figure>, other: Option<Figure>) -> Verdict {
+        match (claimed, other) {
+            (Some(a), Some(b)) if a.above(&b) => Verdict::Holds,
+            (Some(a), Some(b)) if b.above(&a) => Verdict::Reversed,
+            (Some(_), Some(_)) => Verdict::NotShown,
+            _ => Verdict::NotMeasured,
+        }
+    }
+}
+
+/// One row of the claims table.
+struct Claim {
+    claim: &'static str,
+    figure: String,
+    verdict: String,
+}
+
+fn find<'a>(results: &'a [VariantResult], name: &str) -> Option<&'a VariantResult> {
+    results.iter().find(|v| v.name == name)
+}
+
+fn evaluation(v: Option<&VariantResult>, setting: Setting) -> Option<&PooledEval> {
+    v?.evaluations
+        .iter()
+        .find(|(s, _)| *s == setting)
+        .map(|(_, e)| e)
+}
+
+/// A claim that one variant's figure is above another's.
+fn comparison(
+    claim: &'static str,
+    (a, b): (&str, &str),
+    figure: impl Fn(&VariantResult) -> Option<Figure>,
+    text: impl Fn(Option<Figure>) -> String,
+    results: &[VariantResult],
+) -> Claim {
+    let fa = find(results, a).and_then(&figure);
+    let fb = find(results, b).and_then(&figure);
+    Claim {
+        claim,
+        figure: format!("{a} {}, {b} {}", text(fa), text(fb)),
+        verdict: Verdict::higher(fa, fb).text().into(),
+    }
+}
+
+/// Table 1's reading: which act has the highest of each named statistic under the
+/// additive model, and in what share of the resamples.
+fn ordering_claim(results: &[VariantResult]) -> Claim {
+    let claim = "Table 1: explain has the highest amplitude, velocity, jerk and energy (additive)";
+    let Some(v) = find(results, "additive") else {
+        return Claim {
+            claim,
+            figure: "-".into(),
+            verdict: Verdict::NotMeasured.text().into(),
+        };
+    };
+    let explain = TeachingAct::Explain.index();
+    let (mut parts, mut firm, mut top) = (Vec::new(), true, true);
+    for stat in ["amplitude", "velocity", "jerk", "energy"] {
+        let k = STAT_NAMES.iter().position(|s| *s == stat).unwrap_or(0);
+        let Some(&(act, held)) = v.pooled.highest.get(k) else {
+            continue;
+        };
+        parts.push(format!(
+            "{stat}: {} ({:.0}% of resamples)",
+            TeachingAct::ALL[act].name(),
+            100.0 * held
+        ));
+        top &= act == explain;
+        firm &= held >= 0.95;
+    }
+    let verdict = match (top, firm) {
+        (true, true) => "holds".to_string(),
+        (true, false) => "holds on the means, in fewer than 95% of resamples".to_string(),
+        (false, _) => "does not hold".to_string(),
+    };
+    Claim {
+        claim,
+        figure: parts.join("; "),
+        verdict,
+    }
+}
+
+/// The claims of the paper (section 4.3 and the evaluation's), each with its figures and
+/// whether it holds on these measurements.
+pub fn claims_table(results: &[VariantResult]) -> String {
+    let crossed = SETTINGS[0];
+    let matched = SETTINGS[2];
+    let sep = |v: &VariantResult| v.pooled.separation;
+    let act = |s: Setting| move |v: &VariantResult| evaluation(Some(v), s).map(|e| e.act);
+    let dynamics = |v: &VariantResult| evaluation(Some(v), crossed).map(|e| e.dynamics);
+    let mut rows = vec![
+        ordering_claim(results),
+        comparison(
+            "Conditioning separates the acts better than the baseline (separation, between/within)",
+            ("additive", "none"),
+            sep,
+            |f| show(f, 2),
+            results,
+        ),
+        comparison(
+            "Additive conditioning separates the acts better than FiLM",
+            ("additive", "film"),
+            sep,
+            |f| show(f, 2),
+            results,
+        ),
+        comparison(
+            "The frame-level schedule follows act switches within a clip (per-frame accuracy)",
+            ("additive", "additive_no_schedule"),
+            |v| v.pooled.frame_accuracy,
+            percent,
+            results,
+        ),
+        comparison(
+            "The requested act is recognised beyond the baseline (crossed protocol)",
+            ("additive", "none"),
+            act(crossed),
+            percent,
+            results,
+        ),
+        comparison(
+            "... also by a recogniser blind to the mean posture (crossed)",
+            ("additive", "none"),
+            dynamics,
+            percent,
+            results,
+        ),
+        comparison(
+            "Act conditioning beats a speech-only model that may infer the act from the words (matched)",
+            ("additive", "none"),
+            act(matched),
+            percent,
+            results,
+        ),
+    ];
+    let additive = find(results, "additive");
+    if let Some(e) = evaluation(additive, crossed) {
+        let within = e.jerk_ratio.low >= 1.0 / 1.5 && e.jerk_ratio.high <= 1.5;
+        rows.push(Claim {
+            claim: "Realism: jerk within 1.5x of the corpus's at the defaults (additive, crossed)",
+            figure: format!("jerk ratio {}", e.jerk_ratio.show(2)),
+            verdict: if within { "holds" } else { "does not hold" }.into(),
+        });
+        let fgd = |v: &VariantResult| evaluation(Some(v), crossed).and_then(|e| e.fgd);
+        let mut claim = comparison(
+            "Realism: the additive model's FGD is no higher than the baseline's (crossed, defaults)",
+            ("additive", "none"),
+            fgd,
+            |f| show(f, 1),
+            results,
+        );
+        let (a, b) = (additive.and_then(fgd), find(results, "none").and_then(fgd));
+        claim.verdict = match Verdict::higher(a, b) {
+            Verdict::Holds => "does not hold (additive's is higher)".into(),
+            Verdict::NotMeasured => Verdict::NotMeasured.text().into(),
+            Verdict::Reversed => "holds (additive's is lower)".into(),
+            Verdict::NotShown => "holds (the intervals overlap)".into(),
+        };
+        rows.push(claim);
+        rows.push(Claim {
+            claim: "The gesture follows the speech: beats nearer its prominences than a 1 s shift (additive, crossed)",
+            figure: format!("margin {}", e.beat_margin.show(3)),
+            verdict: if e.beat_margin.low > 0.0 {
+                "holds"
+            } else if e.beat_margin.high < 0.0 {
+                "does not hold (below the shifted control)"
+            } else {
+                "not shown (the interval holds 0)"
+            }
+            .into(),
+        });
+    }
+    let mut r = String::from(
+        "## Claims\n\n| claim | figure (95% interval over clips and seeds) | verdict |\n|---|---|---|\n",
+    );
+    for c in rows {
+        let _ = writeln!(r, "| {} | {} | {} |", c.claim, c.figure, c.verdict);
+    }
+    r
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn f(mean: f64, low: f64, high: f64) -> Option<Figure> {
+        Some(Figure { mean, low, high })
+    }
+
+    #[test]
+    fn a_claim_holds_only_when_the_intervals_are_apart() {
+        assert_eq!(
+            Verdict::higher(f(0.5, 0.4, 0.6), f(0.2, 0.1, 0.3)),
+            Verdict::Holds
+        );
+        assert_eq!(
+            Verdict::higher(f(0.5, 0.4, 0.6), f(0.35, 0.3, 0.45)),
+            Verdict::NotShown
+        );
+        assert_eq!(
+            Verdict::higher(f(0.2, 0.1, 0.3), f(0.5, 0.4, 0.6)),
+            Verdict::Reversed
+        );
+        assert_eq!(
+            Verdict::higher(None, f(0.5, 0.4, 0.6)),
+            Verdict::NotMeasured
+        );
+    }
+}

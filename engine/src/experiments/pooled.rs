@@ -1,0 +1,597 @@
+//! Figures over several trained models of one variant (training seeds): every figure is the
+//! mean over the seeds' clips with a 95% bootstrap interval that resamples seeds and, within
+//! each drawn seed, its clips, so that a figure carries the spread between training runs as
+//! well as the spread between clips. What the conditioning ablation and the evaluation report
+//! when asked for several seeds.
+
+use super::ablation::{ActClips, ActReport, STAT_NAMES};
+use super::eval::{EvalClips, fgd_of};
+use super::interval::{
+    BOOTSTRAP_RESAMPLES, grouped_bootstrap_interval, grouped_mean_interval, grouped_ratio_interval,
+};
+use crate::metrics::separation::{distance, distance_matrix, normalise_columns};
+use crate::reasoning::ACTS;
+
+/// Resamples of the figures whose statistic is costly (FGD, diversity, separation, orderings).
+pub const COSTLY_RESAMPLES: usize = BOOTSTRAP_RESAMPLES / 4;
+
+/// A figure with its 95% interval.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Figure {
+    /// The figure over every clip of every seed.
+    pub mean: f64,
+    /// Lower end of the interval.
+    pub low: f64,
+    /// Upper end of the interval.
+    pub high: f64,
+}
+
+impl Figure {
+    /// The figure as `mean [low, high]` with `digits` decimals.
+    pub fn show(&self, digits: usize) -> String {
+        format!(
+            "{:.digits$} [{:.digits$}, {:.digits$}]",
+            self.mean, self.low, self.high
+        )
+    }
+
+    /// A share as percentages, `mean% [low, high]`.
+    pub fn percent(&self) -> String {
+        format!(
+            "{:.1}% [{:.1}, {:.1}]",
+            100.0 * self.mean,
+            100.0 * self.low,
+            100.0 * self.high
+        )
+    }
+
+    /// Whether the whole interval lies above `other`'s.
+    pub fn above(&self, other: &Figure) -> bool {
+        self.low > other.high
+    }
+}
+
+fn figure(mean: f64, (low, high): (f64, f64)) -> Figure {
+    Figure { mean, low, high }
+}
+
+fn mean_of(groups: &[Vec<f64>]) -> f64 {
+    let n: usize = groups.iter().map(Vec::len).sum();
+    groups.iter().flatten().sum::<f64>() / n.max(1) as f64
+}
+
+/// The evaluation's figures over the clips of every seed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PooledEval {
+    /// Seeds pooled.
+    pub seeds: usize,
+    /// Clips per seed.
+    pub clips: usize,
+    /// Share recognised as the requested act (recogniser on means, deviations and change).
+    pub act: Figure,
+    /// The same by the dynamics-only recogniser.
+    pub dynamics: Figure,
+    /// Per act: clips and recognised, over every seed.
+    pub per_act: [(usize, usize); ACTS],
+    /// The recogniser's accuracy on the corpus windows whose speech was used.
+    pub corpus_accuracy: f64,
+    /// RMS jerk of the generated clips over that of the corpus windows they continue.
+    pub jerk_ratio: Figure,
+    /// Step at the seed seam (normalised units).
+    pub seam_step: Figure,
+    /// Mean and 95th percentile of the corpus's frame-to-frame steps.
+    pub corpus_steps: (f64, f64),
+    /// Beat consistency with the prominences: generated aligned and shifted.
+    pub beats: (f64, f64),
+    /// Generated clips' margin, aligned minus shifted.
+    pub beat_margin: Figure,
+    /// The corpus windows' aligned and shifted beat consistency.
+    pub corpus_beats: (f64, f64),
+    /// Mean per-frame distance between two generated clips of one seed.
+    pub diversity: Figure,
+    /// The same between the corpus windows.
+    pub corpus_diversity: f64,
+    /// FGD of the generated clips against the corpus windows they continue (mean of the
+    /// seeds' FGDs).
+    pub fgd: Option<Figure>,
+    /// FGD of those corpus windows against others of the split.
+    pub fgd_floor: Option<f64>,
+}
+
+/// Mean per-frame L2 distance of every pair of `clips` (rows of `dim` columns).
+fn pair_distances(clips: &[Vec<f32>], dim: usize) -> Vec<Vec<f64>> {
+    let n = clips.len();
+    let mut d = vec![vec![0.0; n]; n];
+    for i in 0..n {
+        for j in i + 1..n {
+            let (a, b) = (&clips[i], &clips[j]);
+            let frames = a.len().min(b.len()) / dim.max(1);
+            let sum: f64 = (0..frames)
+                .map(|f| {
+                    (0..dim)
+                        .map(|k| ((a[f * dim + k] - b[f * dim + k]) as f64).powi(2))
+                        .sum::<f64>()
+                        .sqrt()
+                })
+                .sum();
+            d[i][j] = sum / frames.max(1) as f64;
+            d[j][i] = d[i][j];
+        }
+    }
+    d
+}
+
+/// Mean distance between two different draws of the same seed.
+fn resampled_diversity(distances: &[Vec<Vec<f64>>], picks: &[(usize, usize)]) -> f64 {
+    let (mut sum, mut pairs) = (0.0, 0usize);
+    let mut start = 0;
+    while start < picks.len() {
+        let g = picks[start].0;
+        let end = start + picks[start..].iter().take_while(|p| p.0 == g).count();
+        let block = &picks[start..end];
+        for (a, pa) in block.iter().enumerate() {
+            for pb in &block[a + 1..] {
+                if pa.1 != pb.1 {
+                    sum += distances[g][pa.1][pb.1];
+                    pairs += 1;
+                }
+            }
+        }
+        start = end;
+    }
+    sum / pairs.max(1) as f64
+}
+
+/// Mean FGD over the drawn seeds, each on its drawn clips (paired with their windows).
+fn resampled_fgd(runs: &[&super::eval::FgdCodes], picks: &[(usize, usize)]) -> f64 {
+    let (mut sum, mut seeds) = (0.0, 0usize);
+    let mut start = 0;
+    while start < picks.len() {
+        let g = picks[start].0;
+        let end = start + picks[start..].iter().take_while(|p| p.0 == g).count();
+        let take = |rows: &[Vec<f64>]| -> Vec<Vec<f64>> {
+            picks[start..end]
+                .iter()
+                .map(|p| rows[p.1].clone())
+                .collect()
+        };
+        match fgd_of(&take(&runs[g].generated), &take(&runs[g].corpus)) {
+            Some(f) => sum += f,
+            None => return f64::NAN,
+        }
+        seeds += 1;
+        start = end;
+    }
+    sum / seeds.max(1) as f64
+}
+
+/// Pools evaluations of one variant, one per training seed, measured on the same windows.
+/// An empty `runs` is refused (None).
+pub fn pool_evaluations(runs: &[EvalClips], seed: u64) -> Option<PooledEval> {
+    let first = runs.first()?;
+    let per =
+        |f: &dyn Fn(&EvalClips) -> Vec<f64>| -> Vec<Vec<f64>> { runs.iter().map(f).collect() };
+    let hits = |named: &dyn Fn(&EvalClips) -> &[usize]| {
+        per(&|c| {
+            named(c)
+                .iter()
+                .zip(&c.requested)
+                .map(|(a, b)| f64::from(u8::from(a == b)))
+                .collect()
+        })
+    };
+    let full = hits(&|c| &c.recognised);
+    let dynamic = hits(&|c| &c.by_dynamics);
+    let jerks = per(&|c| c.jerks.iter().map(|j| j.0).collect());
+    let corpus_jerks = per(&|c| c.jerks.iter().map(|j| j.1).collect());
+    let seams = per(&|c| c.seam_steps.clone());
+    let margins = per(&|c| c.beats.iter().map(|b| b.0 - b.1).collect());
+    let mean_pair = |f: &dyn Fn(&EvalClips) -> &[(f64, f64)]| {
+        let a = mean_of(&per(&|c| f(c).iter().map(|p| p.0).collect()));
+        let b = mean_of(&per(&|c| f(c).iter().map(|p| p.1).collect()));
+        (a, b)
+    };
+    let mut per_act = [(0usize, 0usize); ACTS];
+    for c in runs {
+        for (&k, &r) in c.requested.iter().zip(&c.recognised) {
+            per_act[k].0 += 1;
+            per_act[k].1 += usize::from(k == r);
+        }
+    }
+    let sizes: Vec<usize> = runs.iter().map(|c| c.requested.len()).collect();
+    let distances: Vec<Vec<Vec<f64>>> = runs
+        .iter()
+        .map(|c| pair_distances(&c.generated, c.dim))
+        .collect();
+    let all: Vec<(usize, usize)> = sizes
+        .iter()
+        .enumerate()
+        .flat_map(|(g, &n)| (0..n).map(move |i| (g, i)))
+        .collect();
+    let diversity = figure(
+        resampled_diversity(&distances, &all),
+        grouped_bootstrap_interval(&sizes, COSTLY_RESAMPLES, seed, |p| {
+            resampled_diversity(&distances, p)
+        }),
+    );
+    let corpus_diversity = resampled_diversity(&[pair_distances(&first.corpus, first.dim)], &{
+        (0..first.corpus.len()).map(|i| (0, i)).collect::<Vec<_>>()
+    });
+    let codes: Option<Vec<&super::eval::FgdCodes>> =
+        runs.iter().map(|c| c.codes.as_ref()).collect();
+    let fgd = codes.as_ref().map(|codes| {
+        figure(
+            resampled_fgd(codes, &all),
+            grouped_bootstrap_interval(&sizes, COSTLY_RESAMPLES, seed, |p| resampled_fgd(codes, p)),
+        )
+    });
+    Some(PooledEval {
+        seeds: runs.len(),
+        clips: first.requested.len(),
+        act: figure(mean_of(&full), grouped_mean_interval(&full, seed)),
+        dynamics: figure(mean_of(&dynamic), grouped_mean_interval(&dynamic, seed)),
+        per_act,
+        corpus_accuracy: first.corpus_accuracy,
+        jerk_ratio: figure(
+            mean_of(&jerks) / mean_of(&corpus_jerks).max(1e-12),
+            grouped_ratio_interval(&jerks, &corpus_jerks, seed),
+        ),
+        seam_step: figure(mean_of(&seams), grouped_mean_interval(&seams, seed)),
+        corpus_steps: first.corpus_steps,
+        beats: mean_pair(&|c| &c.beats),
+        beat_margin: figure(mean_of(&margins), grouped_mean_interval(&margins, seed)),
+        corpus_beats: mean_pair(&|c| &c.corpus_beats),
+        diversity,
+        corpus_diversity,
+        fgd: fgd.filter(|f| f.mean.is_finite()),
+        fgd_floor: first
+            .codes
+            .as_ref()
+            .and_then(|c| fgd_of(&c.corpus, &c.others)),
+    })
+}
+
+/// The conditioning ablation's figures of one variant over its seeds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PooledAct {
+    /// Seeds pooled.
+    pub seeds: usize,
+    /// Between-act over within-act distance of the clips' normalised statistics.
+    pub separation: Option<Figure>,
+    /// Share of clips whose act the clip-level recogniser names.
+    pub recognised: Option<Figure>,
+    /// Share of frames of scheduled clips whose scheduled act the frame recogniser names.
+    pub frame_accuracy: Option<Figure>,
+    /// Beat consistency with the speech's onsets.
+    pub beats: Figure,
+    /// Hellinger distances of the speed and acceleration histograms to the corpus's: mean
+    /// over the seeds, with the lowest and highest seed's (a histogram distance is not a
+    /// mean over clips).
+    pub hellinger: [Figure; 2],
+    /// Mean statistics per act over every seed's clips (rows in act order, columns
+    /// [`STAT_NAMES`]).
+    pub per_act: Vec<Vec<f64>>,
+    /// Per statistic: the act with the highest mean, and the share of bootstrap resamples
+    /// in which it is highest (how firmly the ordering holds).
+    pub highest: Vec<(usize, f64)>,
+}
+
+/// Means per act of the drawn clips' statistics.
+fn act_means(stats: &[&[Vec<f64>]], acts: &[&[usize]], picks: &[(usize, usize)]) -> Vec<Vec<f64>> {
+    let mut sums = vec![vec![0.0; STAT_NAMES.len()]; ACTS];
+    let mut counts = [0usize; ACTS];
+    for &(g, i) in picks {
+        let a = acts[g][i];
+        for (s, v) in sums[a].iter_mut().zip(&stats[g][i]) {
+            *s += v;
+        }
+        counts[a] += 1;
+    }
+    for (row, &n) in sums.iter_mut().zip(&counts) {
+        row.iter_mut()
+            .for_each(|v| *v = if n == 0 { f64::NAN } else { *v / n as f64 });
+    }
+    sums
+}
+
+/// The act with the largest finite value in column `k`.
+fn top(means: &[Vec<f64>], k: usize) -> Option<usize> {
+    (0..means.len())
+        .filter(|&a| means[a][k].is_finite())
+        .max_by(|&a, &b| means[a][k].total_cmp(&means[b][k]))
+}
+
+/// The pooled separation of the seeds' clips (between-act over within-act distance of their
+/// normalised statistics) with its interval.
+fn separation_figure(
+    clips: &[&ActClips],
+    sizes: &[usize],
+    all: &[(usize, usize)],
+    seed: u64,
+) -> Option<Figure> {
+    // Distances between every two clips of every seed, computed once. A resample that draws
+    // a clip twice does not pair it with itself: a zero within-act distance would inflate
+    // the ratio with every duplicate.
+    let offsets: Vec<usize> = sizes
+        .iter()
+        .scan(0, |at, &n| {
+            let start = *at;
+            *at += n;
+            Some(start)
+        })
+        .collect();
+    let rows: Vec<&Vec<f64>> = clips.iter().flat_map(|c| &c.normalised).collect();
+    let labels: Vec<usize> = clips.iter().flat_map(|c| c.acts.iter().copied()).collect();
+    let distances: Vec<Vec<f64>> = rows
+        .iter()
+        .map(|a| rows.iter().map(|b| distance(a, b)).collect())
+        .collect();
+    let separation_of = |picks: &[(usize, usize)]| {
+        let flat: Vec<usize> = picks.iter().map(|&(g, i)| offsets[g] + i).collect();
+        let (mut between, mut nb, mut within, mut nw) = (0.0, 0usize, 0.0, 0usize);
+        for (a, &x) in flat.iter().enumerate() {
+            for &y in &flat[a + 1..] {
+                if x == y {
+                    continue;
+                }
+                if labels[x] == labels[y] {
+                    within += distances[x][y];
+                    nw += 1;
+                } else {
+                    between += distances[x][y];
+                    nb += 1;
+                }
+            }
+        }
+        if nb > 0 && nw > 0 && within > 0.0 {
+            (between / nb as f64) / (within / nw as f64)
+        } else {
+            f64::NAN
+        }
+    };
+    Some(separation_of(all)).filter(|s| s.is_finite()).map(|s| {
+        figure(
+            s,
+            grouped_bootstrap_interval(sizes, COSTLY_RESAMPLES, seed, separation_of),
+        )
+    })
+}
+
+/// Pools the ablation reports of one variant, one per training seed, measured on the same
+/// windows. An empty `reports` is refused (None).
+pub fn pool_ablation(reports: &[&ActReport], seed: u64) -> Option<PooledAct> {
+    if reports.is_empty() {
+        return None;
+    }
+    let clips: Vec<_> = reports.iter().map(|r| &r.clips).collect();
+    let sizes: Vec<usize> = clips.iter().map(|c| c.acts.len()).collect();
+    let all: Vec<(usize, usize)> = sizes
+        .iter()
+        .enumerate()
+        .flat_map(|(g, &n)| (0..n).map(move |i| (g, i)))
+        .collect();
+    let separation = separation_figure(&clips, &sizes, &all, seed);
+    let share = |groups: Vec<Vec<f64>>| {
+        (groups.iter().any(|g| !g.is_empty()))
+            .then(|| figure(mean_of(&groups), grouped_mean_interval(&groups, seed)))
+    };
+    let recognised = share(clips.iter().map(|c| c.recognised.clone()).collect());
+    let right: Vec<Vec<f64>> = clips
+        .iter()
+        .map(|c| c.frames.iter().map(|f| f.0).collect())
+        .collect();
+    let seen: Vec<Vec<f64>> = clips
+        .iter()
+        .map(|c| c.frames.iter().map(|f| f.1).collect())
+        .collect();
+    let frame_accuracy = (seen.iter().flatten().sum::<f64>() > 0.0).then(|| {
+        figure(
+            right.iter().flatten().sum::<f64>() / seen.iter().flatten().sum::<f64>(),
+            grouped_ratio_interval(&right, &seen, seed),
+        )
+    });
+    let beats: Vec<Vec<f64>> = clips.iter().map(|c| c.beats.clone()).collect();
+    let spread = |f: &dyn Fn(&ActReport) -> f64| {
+        let v: Vec<f64> = reports.iter().map(|r| f(r)).collect();
+        Figure {
+            mean: v.iter().sum::<f64>() / v.len() as f64,
+            low: v.iter().copied().fold(f64::INFINITY, f64::min),
+            high: v.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        }
+    };
+    let stats: Vec<&[Vec<f64>]> = clips.iter().map(|c| c.stats.as_slice()).collect();
+    let acts: Vec<&[usize]> = clips.iter().map(|c| c.acts.as_slice()).collect();
+    let per_act = act_means(&stats, &acts, &all);
+    let highest = (0..STAT_NAMES.len())
+        .filter_map(|k| {
+            let best = top(&per_act, k)?;
+            // The interval of an indicator is not what is wanted here but the share of
+            // resamples in which it is 1: its mean over the resamples.
+            let held = std::cell::Cell::new(0usize);
+            grouped_bootstrap_interval(&sizes, COSTLY_RESAMPLES, seed ^ k as u64, |p| {
+                let hit = top(&act_means(&stats, &acts, p), k) == Some(best);
+                held.set(held.get() + usize::from(hit));
+                0.0
+            });
+            Some((best, held.get() as f64 / COSTLY_RESAMPLES as f64))
+        })
+        .collect();
+    Some(PooledAct {
+        seeds: reports.len(),
+        separation,
+        recognised,
+        frame_accuracy,
+        beats: figure(mean_of(&beats), grouped_mean_interval(&beats, seed)),
+        hellinger: [
+            spread(&|r| r.hellinger_velocity),
+            spread(&|r| r.hellinger_acceleration),
+        ],
+        per_act,
+        highest,
+    })
+}
+
+/// One report standing for the seeds' reports of a variant, for tables and heatmaps drawn
+/// from one report: the pooled per-act statistics (and their distances), the pooled
+/// separation, recognition and frame accuracy, the confusion counts summed, and the other
+/// figures averaged over the seeds.
+pub fn merged_report(reports: &[&ActReport], pooled: &PooledAct) -> Option<ActReport> {
+    let first = reports.first()?;
+    let n = reports.len() as f64;
+    let average = |f: &dyn Fn(&ActReport) -> Option<f64>| -> Option<f64> {
+        let v: Option<Vec<f64>> = reports.iter().map(|r| f(r)).collect();
+        v.map(|v| v.iter().sum::<f64>() / n)
+    };
+    let mut confusion = first.confusion.clone();
+    for r in &reports[1..] {
+        for (row, other) in confusion.iter_mut().zip(&r.confusion) {
+            row.iter_mut().zip(other).for_each(|(a, b)| *a += b);
+        }
+    }
+    let normalised = normalise_columns(&pooled.per_act);
+    Some(ActReport {
+        distances: distance_matrix(&normalised),
+        per_act: pooled.per_act.clone(),
+        normalised,
+        separation: pooled.separation.map(|f| f.mean),
+        separation_whole_clip: average(&|r| r.separation_whole_clip),
+        silhouette: average(&|r| r.silhouette),
+        accuracy: pooled.recognised.map(|f| f.mean),
+        confusion,
+        frame_accuracy: pooled.frame_accuracy.map(|f| f.mean),
+        hellinger_velocity: pooled.hellinger[0].mean,
+        hellinger_acceleration: pooled.hellinger[1].mean,
+        beat_consistency: pooled.beats.mean,
+        clips: Default::default(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experiments::eval::FgdCodes;
+
+    /// An evaluation of `n` clips whose recogniser named the requested act for the first
+    /// `right` clips; every other measure is fixed.
+    fn evaluation(n: usize, right: usize, shift: f32) -> EvalClips {
+        let requested: Vec<usize> = (0..n).map(|i| i % ACTS).collect();
+        let recognised = requested
+            .iter()
+            .enumerate()
+            .map(|(i, &k)| if i < right { k } else { (k + 1) % ACTS })
+            .collect();
+        let clip = |i: usize, s: f32| vec![s + i as f32 * 0.01; 2 * 3];
+        let code = |i: usize, s: f64| vec![s + (i % 7) as f64, (i % 5) as f64];
+        EvalClips {
+            dim: 3,
+            by_dynamics: requested.clone(),
+            requested,
+            recognised,
+            seam_steps: vec![0.5; n],
+            jerks: vec![(2.0, 1.0); n],
+            beats: vec![(0.6, 0.5); n],
+            corpus_beats: vec![(0.7, 0.5); n],
+            generated: (0..n).map(|i| clip(i, shift)).collect(),
+            corpus: (0..n).map(|i| clip(i, 0.0)).collect(),
+            codes: Some(FgdCodes {
+                generated: (0..n).map(|i| code(i, f64::from(shift))).collect(),
+                corpus: (0..n).map(|i| code(i, 0.0)).collect(),
+                others: (0..n).map(|i| code(i + 3, 0.0)).collect(),
+            }),
+            corpus_accuracy: 0.9,
+            corpus_steps: (0.4, 1.0),
+        }
+    }
+
+    #[test]
+    fn pooled_evaluations_take_every_seeds_clips_and_widen_with_their_disagreement() {
+        let agreeing = [evaluation(80, 40, 0.0), evaluation(80, 40, 0.0)];
+        let disagreeing = [evaluation(80, 8, 0.0), evaluation(80, 72, 0.0)];
+        let a = pool_evaluations(&agreeing, 3).unwrap();
+        let d = pool_evaluations(&disagreeing, 3).unwrap();
+        assert_eq!((a.seeds, a.clips), (2, 80));
+        assert!((a.act.mean - 0.5).abs() < 1e-12 && (d.act.mean - 0.5).abs() < 1e-12);
+        assert!(
+            d.act.high - d.act.low > 2.0 * (a.act.high - a.act.low),
+            "{:?} vs {:?}",
+            d.act,
+            a.act
+        );
+        assert_eq!(a.per_act.iter().map(|p| p.0).sum::<usize>(), 160);
+        assert_eq!(a.dynamics.mean, 1.0);
+        assert!((a.jerk_ratio.mean - 2.0).abs() < 1e-12);
+        assert!((a.jerk_ratio.low - 2.0).abs() < 1e-12);
+        assert!((a.beat_margin.mean - 0.1).abs() < 1e-12);
+        assert!(pool_evaluations(&[], 3).is_none());
+    }
+
+    #[test]
+    fn pooled_fgd_grows_with_the_generated_clips_distance_from_the_corpus() {
+        let near = pool_evaluations(&[evaluation(60, 0, 0.0)], 1).unwrap();
+        let far = pool_evaluations(&[evaluation(60, 0, 3.0)], 1).unwrap();
+        let (near, far) = (near.fgd.unwrap(), far.fgd.unwrap());
+        // Identical latents give 0; a shift of 3 in one latent adds 3^2 to the distance of
+        // the means, the covariances being the same.
+        assert!(near.mean.abs() < 1e-6, "{near:?}");
+        assert!((far.mean - 9.0).abs() < 1e-6, "{far:?}");
+        assert!(far.low > near.high);
+    }
+
+    fn report(stats: Vec<(usize, Vec<f64>)>, recognised: Vec<f64>) -> ActReport {
+        ActReport {
+            per_act: Vec::new(),
+            normalised: Vec::new(),
+            distances: Vec::new(),
+            separation: None,
+            separation_whole_clip: Some(1.0),
+            silhouette: None,
+            accuracy: None,
+            confusion: vec![vec![1; ACTS]; ACTS],
+            frame_accuracy: None,
+            hellinger_velocity: 0.2,
+            hellinger_acceleration: 0.4,
+            beat_consistency: 0.0,
+            clips: ActClips {
+                acts: stats.iter().map(|s| s.0).collect(),
+                normalised: stats.iter().map(|s| s.1.clone()).collect(),
+                stats: stats.into_iter().map(|s| s.1).collect(),
+                recognised,
+                frames: vec![(3.0, 4.0)],
+                beats: vec![0.5],
+            },
+        }
+    }
+
+    #[test]
+    fn the_pooled_ablation_finds_the_act_that_moves_most_and_how_firmly() {
+        // Act 2 has every statistic higher than the others by far in both seeds: it is the
+        // highest in every resample.
+        let clips = |boost: f64| -> Vec<(usize, Vec<f64>)> {
+            (0..64)
+                .map(|i| {
+                    let a = i % ACTS;
+                    let base = 1.0 + 0.01 * i as f64 + if a == 2 { boost } else { 0.0 };
+                    (a, vec![base; STAT_NAMES.len()])
+                })
+                .collect()
+        };
+        let (r1, r2) = (
+            report(clips(5.0), vec![1.0; 64]),
+            report(clips(5.0), vec![0.0; 64]),
+        );
+        let pooled = pool_ablation(&[&r1, &r2], 1).unwrap();
+        assert!(
+            pooled
+                .highest
+                .iter()
+                .all(|&(a, held)| a == 2 && held == 1.0)
+        );
+        assert!((pooled.recognised.unwrap().mean - 0.5).abs() < 1e-12);
+        assert!((pooled.frame_accuracy.unwrap().mean - 0.75).abs() < 1e-12);
+        assert!(pooled.separation.unwrap().mean > 1.0);
+        let merged = merged_report(&[&r1, &r2], &pooled).unwrap();
+        assert_eq!(merged.confusion[0][0], 2);
+        assert_eq!(merged.separation_whole_clip, Some(1.0));
+        assert!(pool_ablation(&[], 1).is_none());
+    }
+}
