@@ -151,20 +151,26 @@ fn mean_pairwise_distance(clips: &[Vec<f32>], dim: usize) -> f64 {
     let (mut sum, mut pairs) = (0.0, 0usize);
     for (i, a) in clips.iter().enumerate() {
         for b in &clips[i + 1..] {
-            let frames = a.len().min(b.len()) / dim;
-            let d: f64 = (0..frames)
-                .map(|f| {
-                    (0..dim)
-                        .map(|k| ((a[f * dim + k] - b[f * dim + k]) as f64).powi(2))
-                        .sum::<f64>()
-                        .sqrt()
-                })
-                .sum();
-            sum += d / frames.max(1) as f64;
+            sum += clip_distance(a, b, dim);
             pairs += 1;
         }
     }
     sum / pairs.max(1) as f64
+}
+
+/// Mean per-frame L2 distance between two clips of normalised rows of `dim` columns (over
+/// the frames both have): what diversity averages.
+pub(crate) fn clip_distance(a: &[f32], b: &[f32], dim: usize) -> f64 {
+    let frames = a.len().min(b.len()) / dim.max(1);
+    let d: f64 = (0..frames)
+        .map(|f| {
+            (0..dim)
+                .map(|k| ((a[f * dim + k] - b[f * dim + k]) as f64).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        })
+        .sum();
+    d / frames.max(1) as f64
 }
 
 fn step_norm(rows: &[f32], dim: usize, f: usize) -> f64 {

@@ -5,7 +5,7 @@
 //! when asked for several seeds.
 
 use super::ablation::{ActClips, ActReport, STAT_NAMES};
-use super::eval::{EvalClips, fgd_of};
+use super::eval::{EvalClips, clip_distance, fgd_of};
 use super::interval::{
     BOOTSTRAP_RESAMPLES, grouped_bootstrap_interval, grouped_mean_interval, grouped_ratio_interval,
 };
@@ -104,17 +104,7 @@ fn pair_distances(clips: &[Vec<f32>], dim: usize) -> Vec<Vec<f64>> {
     let mut d = vec![vec![0.0; n]; n];
     for i in 0..n {
         for j in i + 1..n {
-            let (a, b) = (&clips[i], &clips[j]);
-            let frames = a.len().min(b.len()) / dim.max(1);
-            let sum: f64 = (0..frames)
-                .map(|f| {
-                    (0..dim)
-                        .map(|k| ((a[f * dim + k] - b[f * dim + k]) as f64).powi(2))
-                        .sum::<f64>()
-                        .sqrt()
-                })
-                .sum();
-            d[i][j] = sum / frames.max(1) as f64;
+            d[i][j] = clip_distance(&clips[i], &clips[j], dim);
             d[j][i] = d[i][j];
         }
     }
