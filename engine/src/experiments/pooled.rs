@@ -9,7 +9,7 @@ use super::eval::{EvalClips, clip_distance, fgd_of};
 use super::interval::{
     BOOTSTRAP_RESAMPLES, grouped_bootstrap_interval, grouped_mean_interval, grouped_ratio_interval,
 };
-use crate::metrics::separation::{distance, distance_matrix, normalise_columns};
+use crate::metrics::separation::{distance_matrix, normalise_columns};
 use crate::reasoning::ACTS;
 
 /// Resamples of the figures whose statistic is costly (FGD, diversity, separation, orderings).
@@ -111,14 +111,27 @@ fn pair_distances(clips: &[Vec<f32>], dim: usize) -> Vec<Vec<f64>> {
     d
 }
 
+/// The drawn clips of a resample, seed by seed: runs of picks of one seed (a seed drawn twice
+/// in a row gives one run).
+fn seed_blocks(picks: &[(usize, usize)]) -> impl Iterator<Item = (usize, &[(usize, usize)])> {
+    picks
+        .chunk_by(|a, b| a.0 == b.0)
+        .map(|block| (block[0].0, block))
+}
+
+/// The mean over the drawn seeds of `figure` on each seed's drawn clips (NaN if any is).
+fn mean_over_seeds(
+    picks: &[(usize, usize)],
+    figure: &dyn Fn(usize, &[(usize, usize)]) -> f64,
+) -> f64 {
+    let values: Vec<f64> = seed_blocks(picks).map(|(g, b)| figure(g, b)).collect();
+    values.iter().sum::<f64>() / values.len().max(1) as f64
+}
+
 /// Mean distance between two different draws of the same seed.
 fn resampled_diversity(distances: &[Vec<Vec<f64>>], picks: &[(usize, usize)]) -> f64 {
     let (mut sum, mut pairs) = (0.0, 0usize);
-    let mut start = 0;
-    while start < picks.len() {
-        let g = picks[start].0;
-        let end = start + picks[start..].iter().take_while(|p| p.0 == g).count();
-        let block = &picks[start..end];
+    for (g, block) in seed_blocks(picks) {
         for (a, pa) in block.iter().enumerate() {
             for pb in &block[a + 1..] {
                 if pa.1 != pb.1 {
@@ -127,32 +140,18 @@ fn resampled_diversity(distances: &[Vec<Vec<f64>>], picks: &[(usize, usize)]) ->
                 }
             }
         }
-        start = end;
     }
     sum / pairs.max(1) as f64
 }
 
 /// Mean FGD over the drawn seeds, each on its drawn clips (paired with their windows).
 fn resampled_fgd(runs: &[&super::eval::FgdCodes], picks: &[(usize, usize)]) -> f64 {
-    let (mut sum, mut seeds) = (0.0, 0usize);
-    let mut start = 0;
-    while start < picks.len() {
-        let g = picks[start].0;
-        let end = start + picks[start..].iter().take_while(|p| p.0 == g).count();
+    mean_over_seeds(picks, &|g, block| {
         let take = |rows: &[Vec<f64>]| -> Vec<Vec<f64>> {
-            picks[start..end]
-                .iter()
-                .map(|p| rows[p.1].clone())
-                .collect()
+            block.iter().map(|p| rows[p.1].clone()).collect()
         };
-        match fgd_of(&take(&runs[g].generated), &take(&runs[g].corpus)) {
-            Some(f) => sum += f,
-            None => return f64::NAN,
-        }
-        seeds += 1;
-        start = end;
-    }
-    sum / seeds.max(1) as f64
+        fgd_of(&take(&runs[g].generated), &take(&runs[g].corpus)).unwrap_or(f64::NAN)
+    })
 }
 
 /// Pools evaluations of one variant, one per training seed, measured on the same windows.
@@ -246,7 +245,8 @@ pub fn pool_evaluations(runs: &[EvalClips], seed: u64) -> Option<PooledEval> {
 pub struct PooledAct {
     /// Seeds pooled.
     pub seeds: usize,
-    /// Between-act over within-act distance of the clips' normalised statistics.
+    /// Between-act over within-act distance of the clips' normalised statistics: the mean of
+    /// the seeds' own (clips of two training runs are not compared).
     pub separation: Option<Figure>,
     /// Share of clips whose act the clip-level recogniser names.
     pub recognised: Option<Figure>,
@@ -299,36 +299,26 @@ fn separation_figure(
     all: &[(usize, usize)],
     seed: u64,
 ) -> Option<Figure> {
-    // Distances between every two clips of every seed, computed once. A resample that draws
-    // a clip twice does not pair it with itself: a zero within-act distance would inflate
-    // the ratio with every duplicate.
-    let offsets: Vec<usize> = sizes
+    // Distances between every two clips of a seed, computed once. A resample that draws a
+    // clip twice does not pair it with itself: a zero within-act distance would inflate the
+    // ratio with every duplicate. Like FGD, the figure is the mean over the drawn seeds of
+    // each seed's own separation: clips of two training runs are not compared.
+    let distances: Vec<Vec<Vec<f64>>> = clips
         .iter()
-        .scan(0, |at, &n| {
-            let start = *at;
-            *at += n;
-            Some(start)
-        })
+        .map(|c| distance_matrix(&c.normalised))
         .collect();
-    let rows: Vec<&Vec<f64>> = clips.iter().flat_map(|c| &c.normalised).collect();
-    let labels: Vec<usize> = clips.iter().flat_map(|c| c.acts.iter().copied()).collect();
-    let distances: Vec<Vec<f64>> = rows
-        .iter()
-        .map(|a| rows.iter().map(|b| distance(a, b)).collect())
-        .collect();
-    let separation_of = |picks: &[(usize, usize)]| {
-        let flat: Vec<usize> = picks.iter().map(|&(g, i)| offsets[g] + i).collect();
+    let ratio = |g: usize, block: &[(usize, usize)]| {
         let (mut between, mut nb, mut within, mut nw) = (0.0, 0usize, 0.0, 0usize);
-        for (a, &x) in flat.iter().enumerate() {
-            for &y in &flat[a + 1..] {
+        for (a, &(_, x)) in block.iter().enumerate() {
+            for &(_, y) in &block[a + 1..] {
                 if x == y {
                     continue;
                 }
-                if labels[x] == labels[y] {
-                    within += distances[x][y];
+                if clips[g].acts[x] == clips[g].acts[y] {
+                    within += distances[g][x][y];
                     nw += 1;
                 } else {
-                    between += distances[x][y];
+                    between += distances[g][x][y];
                     nb += 1;
                 }
             }
@@ -339,6 +329,7 @@ fn separation_figure(
             f64::NAN
         }
     };
+    let separation_of = |picks: &[(usize, usize)]| mean_over_seeds(picks, &ratio);
     Some(separation_of(all)).filter(|s| s.is_finite()).map(|s| {
         figure(
             s,
