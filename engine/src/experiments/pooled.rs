@@ -119,11 +119,11 @@ fn seed_blocks(picks: &[(usize, usize)]) -> impl Iterator<Item = (usize, &[(usiz
         .map(|block| (block[0].0, block))
 }
 
+/// The drawn `(seed, clip)` pairs of a resample.
+type Picks = [(usize, usize)];
+
 /// The mean over the drawn seeds of `figure` on each seed's drawn clips (NaN if any is).
-fn mean_over_seeds(
-    picks: &[(usize, usize)],
-    figure: &dyn Fn(usize, &[(usize, usize)]) -> f64,
-) -> f64 {
+fn mean_over_seeds(picks: &Picks, figure: &dyn Fn(usize, &Picks) -> f64) -> f64 {
     let values: Vec<f64> = seed_blocks(picks).map(|(g, b)| figure(g, b)).collect();
     values.iter().sum::<f64>() / values.len().max(1) as f64
 }
