@@ -12,7 +12,7 @@ use engine::diffusion::{RapidMotion, SampleOptions};
 use engine::experiments::ablation::{AblationOptions, AblationReference, ActReport, STAT_NAMES};
 use engine::experiments::eval::{EvalClips, EvalOptions, Protocol, measure_clips};
 use engine::experiments::pooled::{
-    Figure, PooledAct, PooledEval, merged_report, pool_ablation, pool_evaluations,
+    Figure, PooledAct, PooledEval, highest_act, merged_report, pool_ablation, pool_evaluations,
 };
 use engine::policy::TeachingAct;
 
@@ -403,9 +403,43 @@ fn ordering_claim(results: &[VariantResult]) -> Claim {
     }
 }
 
+/// Whether the additive model's most moving act per statistic is its corpus's: Table 1's
+/// ordering is only a property of the conditioning if the data has it too.
+fn corpus_ordering_claim(results: &[VariantResult], corpus: &ActReport) -> Claim {
+    let claim = "The act highest in each of those statistics is the corpus's own (additive against the corpus windows)";
+    let Some(v) = find(results, "additive") else {
+        return Claim {
+            claim,
+            figure: "-".into(),
+            verdict: Verdict::NotMeasured.text().into(),
+        };
+    };
+    let name = |a: Option<usize>| a.map_or("-", |a| TeachingAct::ALL[a].name());
+    let (mut parts, mut same) = (Vec::new(), 0);
+    let stats = ["amplitude", "velocity", "jerk", "energy"];
+    for stat in stats {
+        let k = STAT_NAMES.iter().position(|s| *s == stat).unwrap_or(0);
+        let (model, data) = (
+            highest_act(&v.pooled.per_act, k),
+            highest_act(&corpus.per_act, k),
+        );
+        same += usize::from(model == data && model.is_some());
+        parts.push(format!("{stat}: {} / {}", name(model), name(data)));
+    }
+    Claim {
+        claim,
+        figure: format!("model / corpus, {}", parts.join("; ")),
+        verdict: if same == stats.len() {
+            "holds".into()
+        } else {
+            format!("does not hold ({same} of {} agree)", stats.len())
+        },
+    }
+}
+
 /// The claims of the paper (section 4.3 and the evaluation's), each with its figures and
 /// whether it holds on these measurements.
-pub fn claims_table(results: &[VariantResult]) -> String {
+pub fn claims_table(results: &[VariantResult], corpus: &ActReport) -> String {
     let crossed = SETTINGS[0];
     let matched = SETTINGS[2];
     let sep = |v: &VariantResult| v.pooled.separation;
@@ -413,6 +447,7 @@ pub fn claims_table(results: &[VariantResult]) -> String {
     let dynamics = |v: &VariantResult| evaluation(Some(v), crossed).map(|e| e.dynamics);
     let mut rows = vec![
         ordering_claim(results),
+        corpus_ordering_claim(results, corpus),
         comparison(
             "Conditioning separates the acts better than the baseline (separation, between/within)",
             ("additive", "none"),

@@ -491,7 +491,7 @@ fn write_report(
     let corpus = &reference.corpus;
     let mut r = String::new();
     let _ = writeln!(r, "# RAPID-Motion conditioning ablation\n");
-    let _ = writeln!(r, "{}", claims_table(results));
+    let _ = writeln!(r, "{}", claims_table(results, corpus));
     let _ = writeln!(r, "{}", method_paragraph(data, base, options, reference));
     let seeds: Vec<String> = results
         .first()

@@ -284,8 +284,8 @@ fn act_means(stats: &[&[Vec<f64>]], acts: &[&[usize]], picks: &[(usize, usize)])
     sums
 }
 
-/// The act with the largest finite value in column `k`.
-fn top(means: &[Vec<f64>], k: usize) -> Option<usize> {
+/// The act (row) with the largest finite value in column `k` of per-act statistics.
+pub fn highest_act(means: &[Vec<f64>], k: usize) -> Option<usize> {
     (0..means.len())
         .filter(|&a| means[a][k].is_finite())
         .max_by(|&a, &b| means[a][k].total_cmp(&means[b][k]))
@@ -385,12 +385,12 @@ pub fn pool_ablation(reports: &[&ActReport], seed: u64) -> Option<PooledAct> {
     let per_act = act_means(&stats, &acts, &all);
     let highest = (0..STAT_NAMES.len())
         .filter_map(|k| {
-            let best = top(&per_act, k)?;
+            let best = highest_act(&per_act, k)?;
             // The interval of an indicator is not what is wanted here but the share of
             // resamples in which it is 1: its mean over the resamples.
             let held = std::cell::Cell::new(0usize);
             grouped_bootstrap_interval(&sizes, COSTLY_RESAMPLES, seed ^ k as u64, |p| {
-                let hit = top(&act_means(&stats, &acts, p), k) == Some(best);
+                let hit = highest_act(&act_means(&stats, &acts, p), k) == Some(best);
                 held.set(held.get() + usize::from(hit));
                 0.0
             });
