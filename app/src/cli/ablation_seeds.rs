@@ -337,6 +337,30 @@ struct Claim {
     verdict: String,
 }
 
+impl Claim {
+    /// A claim whose variant was not run.
+    fn not_measured(claim: &'static str) -> Claim {
+        Claim {
+            claim,
+            figure: "-".into(),
+            verdict: Verdict::NotMeasured.text().into(),
+        }
+    }
+}
+
+/// The statistics Table 1's ordering is read on, with their columns in [`STAT_NAMES`].
+fn ordered_stats() -> impl Iterator<Item = (&'static str, usize)> {
+    ["amplitude", "velocity", "jerk", "energy"]
+        .into_iter()
+        .map(|stat| {
+            let k = STAT_NAMES.iter().position(|s| *s == stat);
+            (
+                stat,
+                k.expect("Table 1's statistics are columns of STAT_NAMES"),
+            )
+        })
+}
+
 fn find<'a>(results: &'a [VariantResult], name: &str) -> Option<&'a VariantResult> {
     results.iter().find(|v| v.name == name)
 }
@@ -370,17 +394,13 @@ fn comparison(
 fn ordering_claim(results: &[VariantResult]) -> Claim {
     let claim = "Table 1: explain has the highest amplitude, velocity, jerk and energy (additive)";
     let Some(v) = find(results, "additive") else {
-        return Claim {
-            claim,
-            figure: "-".into(),
-            verdict: Verdict::NotMeasured.text().into(),
-        };
+        return Claim::not_measured(claim);
     };
     let explain = TeachingAct::Explain.index();
     let (mut parts, mut firm, mut top) = (Vec::new(), true, true);
-    for stat in ["amplitude", "velocity", "jerk", "energy"] {
-        let k = STAT_NAMES.iter().position(|s| *s == stat).unwrap_or(0);
-        let Some(&(act, held)) = v.pooled.highest.get(k) else {
+    for (stat, k) in ordered_stats() {
+        let Some((act, held)) = v.pooled.highest[k] else {
+            top = false;
             continue;
         };
         parts.push(format!(
@@ -408,17 +428,11 @@ fn ordering_claim(results: &[VariantResult]) -> Claim {
 fn corpus_ordering_claim(results: &[VariantResult], corpus: &ActReport) -> Claim {
     let claim = "The act highest in each of those statistics is the corpus's own (additive against the corpus windows)";
     let Some(v) = find(results, "additive") else {
-        return Claim {
-            claim,
-            figure: "-".into(),
-            verdict: Verdict::NotMeasured.text().into(),
-        };
+        return Claim::not_measured(claim);
     };
     let name = |a: Option<usize>| a.map_or("-", |a| TeachingAct::ALL[a].name());
     let (mut parts, mut same) = (Vec::new(), 0);
-    let stats = ["amplitude", "velocity", "jerk", "energy"];
-    for stat in stats {
-        let k = STAT_NAMES.iter().position(|s| *s == stat).unwrap_or(0);
+    for (stat, k) in ordered_stats() {
         let (model, data) = (
             highest_act(&v.pooled.per_act, k),
             highest_act(&corpus.per_act, k),
@@ -429,10 +443,10 @@ fn corpus_ordering_claim(results: &[VariantResult], corpus: &ActReport) -> Claim
     Claim {
         claim,
         figure: format!("model / corpus, {}", parts.join("; ")),
-        verdict: if same == stats.len() {
+        verdict: if same == parts.len() {
             "holds".into()
         } else {
-            format!("does not hold ({same} of {} agree)", stats.len())
+            format!("does not hold ({same} of {} agree)", parts.len())
         },
     }
 }

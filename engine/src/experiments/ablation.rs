@@ -166,13 +166,21 @@ fn onsets(audio: &[f32], audio_dim: usize, fps: f64) -> Vec<f64> {
 /// Mean statistics per act (rows in `TeachingAct::ALL` order; NaN for an act without clips,
 /// shown as "-").
 fn act_means(stats: &[(usize, MotionStats)]) -> Vec<Vec<f64>> {
+    per_act_means(stats.iter().map(|(act, s)| (*act, stat_row(s))))
+}
+
+/// Mean statistics rows per act of `(act, row)` pairs (columns [`STAT_NAMES`]; NaN for an
+/// act without rows).
+pub(crate) fn per_act_means<R: AsRef<[f64]>>(
+    rows: impl IntoIterator<Item = (usize, R)>,
+) -> Vec<Vec<f64>> {
     let mut per_act = vec![vec![0.0; STAT_NAMES.len()]; ACTS];
     let mut counts = [0usize; ACTS];
-    for (act, s) in stats {
-        for (p, v) in per_act[*act].iter_mut().zip(stat_row(s)) {
+    for (act, row) in rows {
+        for (p, v) in per_act[act].iter_mut().zip(row.as_ref()) {
             *p += v;
         }
-        counts[*act] += 1;
+        counts[act] += 1;
     }
     for (row, &n) in per_act.iter_mut().zip(&counts) {
         row.iter_mut()

@@ -147,7 +147,7 @@ pub struct EvalReport {
 
 /// Mean over all pairs of clips of their mean per-frame L2 distance (normalised rows of
 /// `dim` columns, equal lengths).
-fn mean_pairwise_distance(clips: &[Vec<f32>], dim: usize) -> f64 {
+pub(crate) fn mean_pairwise_distance(clips: &[Vec<f32>], dim: usize) -> f64 {
     let (mut sum, mut pairs) = (0.0, 0usize);
     for (i, a) in clips.iter().enumerate() {
         for b in &clips[i + 1..] {
@@ -519,22 +519,35 @@ fn fgd_codes(
     }
 }
 
+impl EvalClips {
+    /// 1 for each clip whose act `named` (one per clip) is the requested one, else 0.
+    pub fn hits(&self, named: &[usize]) -> Vec<f64> {
+        named
+            .iter()
+            .zip(&self.requested)
+            .map(|(a, b)| f64::from(u8::from(a == b)))
+            .collect()
+    }
+
+    /// Counts of `[requested][recognised]` (the recogniser on means, deviations and change).
+    pub fn confusion(&self) -> [[usize; ACTS]; ACTS] {
+        let mut confusion = [[0usize; ACTS]; ACTS];
+        for (&k, &r) in self.requested.iter().zip(&self.recognised) {
+            confusion[k][r] += 1;
+        }
+        confusion
+    }
+}
+
 impl EvalReport {
     /// The figures of one evaluation's clips, intervals bootstrapped over the clips.
     pub fn of(clips: &EvalClips, seed: u64) -> EvalReport {
         let n = clips.requested.len().max(1) as f64;
-        let hits = |named: &[usize]| -> Vec<f64> {
-            named
-                .iter()
-                .zip(&clips.requested)
-                .map(|(a, b)| f64::from(u8::from(a == b)))
-                .collect()
-        };
-        let (full, dynamic) = (hits(&clips.recognised), hits(&clips.by_dynamics));
-        let mut confusion = [[0usize; ACTS]; ACTS];
-        for (&k, &r) in clips.requested.iter().zip(&clips.recognised) {
-            confusion[k][r] += 1;
-        }
+        let (full, dynamic) = (
+            clips.hits(&clips.recognised),
+            clips.hits(&clips.by_dynamics),
+        );
+        let confusion = clips.confusion();
         let jerks: Vec<f64> = clips.jerks.iter().map(|j| j.0).collect();
         let corpus_jerks: Vec<f64> = clips.jerks.iter().map(|j| j.1).collect();
         let dim = clips.dim;

@@ -28,9 +28,7 @@ pub fn bootstrap_interval(
         }
         values.push(statistic(&picks));
     }
-    values.sort_by(f64::total_cmp);
-    let at = |q: f64| values[((q * (resamples - 1) as f64).round() as usize).min(resamples - 1)];
-    (at(0.025), at(0.975))
+    central_95(values)
 }
 
 /// The bootstrap interval of a mean of `values`.
@@ -51,25 +49,29 @@ pub fn ratio_interval(a: &[f64], b: &[f64], seed: u64) -> (f64, f64) {
     })
 }
 
-/// The 95% percentile bootstrap interval of `statistic` over items in groups (the clips of
-/// several training seeds): each resample draws as many groups as there are with replacement,
-/// then as many items of each drawn group as it holds, so that the interval carries both the
-/// spread between seeds and the spread between clips (conservatively: with few groups the
-/// clip-level spread enters twice, through the groups' means and within them, widening the
-/// interval by up to a factor sqrt 2 when the groups agree). `statistic` gets the drawn
-/// `(group, item)` pairs. Deterministic in `seed`; `(NaN, NaN)` when there is no item.
-pub fn grouped_bootstrap_interval(
+/// The 2.5th and 97.5th percentiles of `values`.
+fn central_95(mut values: Vec<f64>) -> (f64, f64) {
+    values.sort_by(f64::total_cmp);
+    let n = values.len();
+    let at = |q: f64| values[((q * (n - 1) as f64).round() as usize).min(n - 1)];
+    (at(0.025), at(0.975))
+}
+
+/// Draws `resamples` grouped resamples of items in groups of `sizes` and hands each to
+/// `visit` as its `(group, item)` pairs: as many groups as there are (the non-empty ones),
+/// drawn with replacement, then as many items of each drawn group as it holds. Nothing is
+/// drawn when there is no item. Deterministic in `seed`.
+fn grouped_resamples(
     sizes: &[usize],
     resamples: usize,
     seed: u64,
-    statistic: impl Fn(&[(usize, usize)]) -> f64,
-) -> (f64, f64) {
+    mut visit: impl FnMut(&[(usize, usize)]),
+) {
     let groups: Vec<usize> = (0..sizes.len()).filter(|&g| sizes[g] > 0).collect();
-    if groups.is_empty() || resamples == 0 {
-        return (f64::NAN, f64::NAN);
+    if groups.is_empty() {
+        return;
     }
     let mut rng = Rng::new(seed);
-    let mut values = Vec::with_capacity(resamples);
     let mut picks = Vec::new();
     for _ in 0..resamples {
         picks.clear();
@@ -77,16 +79,54 @@ pub fn grouped_bootstrap_interval(
             let g = groups[rng.below(groups.len())];
             picks.extend((0..sizes[g]).map(|_| (g, rng.below(sizes[g]))));
         }
-        values.push(statistic(&picks));
+        visit(&picks);
     }
+}
+
+/// The 95% percentile bootstrap interval of `statistic` over items in groups (the clips of
+/// several training seeds): each resample draws as many groups as there are with replacement,
+/// then as many items of each drawn group as it holds, so that the interval carries both the
+/// spread between seeds and the spread between clips (conservatively: with few groups the
+/// clip-level spread enters twice, through the groups' means and within them, widening the
+/// interval by up to a factor sqrt 2 when the groups agree). `statistic` gets the drawn
+/// `(group, item)` pairs; a resample it gives no finite value for is left out. Deterministic
+/// in `seed`; `(NaN, NaN)` when there is no item or no finite value.
+pub fn grouped_bootstrap_interval(
+    sizes: &[usize],
+    resamples: usize,
+    seed: u64,
+    statistic: impl Fn(&[(usize, usize)]) -> f64,
+) -> (f64, f64) {
+    let mut values = Vec::with_capacity(resamples);
+    grouped_resamples(sizes, resamples, seed, |picks| {
+        values.push(statistic(picks));
+    });
     values.retain(|v| v.is_finite());
     if values.is_empty() {
         return (f64::NAN, f64::NAN);
     }
-    values.sort_by(f64::total_cmp);
-    let n = values.len();
-    let at = |q: f64| values[((q * (n - 1) as f64).round() as usize).min(n - 1)];
-    (at(0.025), at(0.975))
+    central_95(values)
+}
+
+/// The share of grouped resamples (drawn as [`grouped_bootstrap_interval`] draws them) for
+/// which `holds` is true: how firmly a finding such as an ordering stands. NaN when there is
+/// no item.
+pub fn grouped_bootstrap_share(
+    sizes: &[usize],
+    resamples: usize,
+    seed: u64,
+    holds: impl Fn(&[(usize, usize)]) -> bool,
+) -> f64 {
+    let (mut held, mut drawn) = (0usize, 0usize);
+    grouped_resamples(sizes, resamples, seed, |picks| {
+        held += usize::from(holds(picks));
+        drawn += 1;
+    });
+    if drawn == 0 {
+        f64::NAN
+    } else {
+        held as f64 / drawn as f64
+    }
 }
 
 /// The grouped bootstrap interval of the mean of every item of `groups`.

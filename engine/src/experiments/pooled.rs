@@ -4,10 +4,11 @@
 //! well as the spread between clips. What the conditioning ablation and the evaluation report
 //! when asked for several seeds.
 
-use super::ablation::{ActClips, ActReport, STAT_NAMES};
-use super::eval::{EvalClips, clip_distance, fgd_of};
+use super::ablation::{ActClips, ActReport, STAT_NAMES, per_act_means};
+use super::eval::{EvalClips, clip_distance, fgd_of, mean_pairwise_distance};
 use super::interval::{
-    BOOTSTRAP_RESAMPLES, grouped_bootstrap_interval, grouped_mean_interval, grouped_ratio_interval,
+    BOOTSTRAP_RESAMPLES, grouped_bootstrap_interval, grouped_bootstrap_share,
+    grouped_mean_interval, grouped_ratio_interval,
 };
 use crate::metrics::separation::{distance_matrix, normalise_columns};
 use crate::reasoning::ACTS;
@@ -160,17 +161,8 @@ pub fn pool_evaluations(runs: &[EvalClips], seed: u64) -> Option<PooledEval> {
     let first = runs.first()?;
     let per =
         |f: &dyn Fn(&EvalClips) -> Vec<f64>| -> Vec<Vec<f64>> { runs.iter().map(f).collect() };
-    let hits = |named: &dyn Fn(&EvalClips) -> &[usize]| {
-        per(&|c| {
-            named(c)
-                .iter()
-                .zip(&c.requested)
-                .map(|(a, b)| f64::from(u8::from(a == b)))
-                .collect()
-        })
-    };
-    let full = hits(&|c| &c.recognised);
-    let dynamic = hits(&|c| &c.by_dynamics);
+    let full = per(&|c| c.hits(&c.recognised));
+    let dynamic = per(&|c| c.hits(&c.by_dynamics));
     let jerks = per(&|c| c.jerks.iter().map(|j| j.0).collect());
     let corpus_jerks = per(&|c| c.jerks.iter().map(|j| j.1).collect());
     let seams = per(&|c| c.seam_steps.clone());
@@ -181,10 +173,10 @@ pub fn pool_evaluations(runs: &[EvalClips], seed: u64) -> Option<PooledEval> {
         (a, b)
     };
     let mut per_act = [(0usize, 0usize); ACTS];
-    for c in runs {
-        for (&k, &r) in c.requested.iter().zip(&c.recognised) {
-            per_act[k].0 += 1;
-            per_act[k].1 += usize::from(k == r);
+    for confusion in runs.iter().map(EvalClips::confusion) {
+        for (k, row) in confusion.iter().enumerate() {
+            per_act[k].0 += row.iter().sum::<usize>();
+            per_act[k].1 += row[k];
         }
     }
     let sizes: Vec<usize> = runs.iter().map(|c| c.requested.len()).collect();
@@ -192,20 +184,14 @@ pub fn pool_evaluations(runs: &[EvalClips], seed: u64) -> Option<PooledEval> {
         .iter()
         .map(|c| pair_distances(&c.generated, c.dim))
         .collect();
-    let all: Vec<(usize, usize)> = sizes
-        .iter()
-        .enumerate()
-        .flat_map(|(g, &n)| (0..n).map(move |i| (g, i)))
-        .collect();
+    let all = every_clip(&sizes);
     let diversity = figure(
         resampled_diversity(&distances, &all),
         grouped_bootstrap_interval(&sizes, COSTLY_RESAMPLES, seed, |p| {
             resampled_diversity(&distances, p)
         }),
     );
-    let corpus_diversity = resampled_diversity(&[pair_distances(&first.corpus, first.dim)], &{
-        (0..first.corpus.len()).map(|i| (0, i)).collect::<Vec<_>>()
-    });
+    let corpus_diversity = mean_pairwise_distance(&first.corpus, first.dim);
     let codes: Option<Vec<&super::eval::FgdCodes>> =
         runs.iter().map(|c| c.codes.as_ref()).collect();
     let fgd = codes.as_ref().map(|codes| {
@@ -261,27 +247,28 @@ pub struct PooledAct {
     /// Mean statistics per act over every seed's clips (rows in act order, columns
     /// [`STAT_NAMES`]).
     pub per_act: Vec<Vec<f64>>,
-    /// Per statistic: the act with the highest mean, and the share of bootstrap resamples
-    /// in which it is highest (how firmly the ordering holds).
-    pub highest: Vec<(usize, f64)>,
+    /// Per statistic (in [`STAT_NAMES`] order): the act with the highest mean, and the share
+    /// of bootstrap resamples in which it is highest (how firmly the ordering holds); None
+    /// where no act has a finite mean.
+    pub highest: Vec<Option<(usize, f64)>>,
 }
 
 /// Means per act of the drawn clips' statistics.
-fn act_means(stats: &[&[Vec<f64>]], acts: &[&[usize]], picks: &[(usize, usize)]) -> Vec<Vec<f64>> {
-    let mut sums = vec![vec![0.0; STAT_NAMES.len()]; ACTS];
-    let mut counts = [0usize; ACTS];
-    for &(g, i) in picks {
-        let a = acts[g][i];
-        for (s, v) in sums[a].iter_mut().zip(&stats[g][i]) {
-            *s += v;
-        }
-        counts[a] += 1;
-    }
-    for (row, &n) in sums.iter_mut().zip(&counts) {
-        row.iter_mut()
-            .for_each(|v| *v = if n == 0 { f64::NAN } else { *v / n as f64 });
-    }
-    sums
+fn act_means(stats: &[&[Vec<f64>]], acts: &[&[usize]], picks: &Picks) -> Vec<Vec<f64>> {
+    per_act_means(
+        picks
+            .iter()
+            .map(|&(g, i)| (acts[g][i], stats[g][i].as_slice())),
+    )
+}
+
+/// Every clip of every seed once, seed by seed: the picks of the figures themselves.
+fn every_clip(sizes: &[usize]) -> Vec<(usize, usize)> {
+    sizes
+        .iter()
+        .enumerate()
+        .flat_map(|(g, &n)| (0..n).map(move |i| (g, i)))
+        .collect()
 }
 
 /// The act (row) with the largest finite value in column `k` of per-act statistics.
@@ -346,11 +333,7 @@ pub fn pool_ablation(reports: &[&ActReport], seed: u64) -> Option<PooledAct> {
     }
     let clips: Vec<_> = reports.iter().map(|r| &r.clips).collect();
     let sizes: Vec<usize> = clips.iter().map(|c| c.acts.len()).collect();
-    let all: Vec<(usize, usize)> = sizes
-        .iter()
-        .enumerate()
-        .flat_map(|(g, &n)| (0..n).map(move |i| (g, i)))
-        .collect();
+    let all = every_clip(&sizes);
     let separation = separation_figure(&clips, &sizes, &all, seed);
     let share = |groups: Vec<Vec<f64>>| {
         (groups.iter().any(|g| !g.is_empty()))
@@ -384,17 +367,12 @@ pub fn pool_ablation(reports: &[&ActReport], seed: u64) -> Option<PooledAct> {
     let acts: Vec<&[usize]> = clips.iter().map(|c| c.acts.as_slice()).collect();
     let per_act = act_means(&stats, &acts, &all);
     let highest = (0..STAT_NAMES.len())
-        .filter_map(|k| {
+        .map(|k| {
             let best = highest_act(&per_act, k)?;
-            // The interval of an indicator is not what is wanted here but the share of
-            // resamples in which it is 1: its mean over the resamples.
-            let held = std::cell::Cell::new(0usize);
-            grouped_bootstrap_interval(&sizes, COSTLY_RESAMPLES, seed ^ k as u64, |p| {
-                let hit = highest_act(&act_means(&stats, &acts, p), k) == Some(best);
-                held.set(held.get() + usize::from(hit));
-                0.0
+            let held = grouped_bootstrap_share(&sizes, COSTLY_RESAMPLES, seed ^ k as u64, |p| {
+                highest_act(&act_means(&stats, &acts, p), k) == Some(best)
             });
-            Some((best, held.get() as f64 / COSTLY_RESAMPLES as f64))
+            Some((best, held))
         })
         .collect();
     Some(PooledAct {
@@ -561,12 +539,7 @@ mod tests {
             report(clips(5.0), vec![0.0; 64]),
         );
         let pooled = pool_ablation(&[&r1, &r2], 1).unwrap();
-        assert!(
-            pooled
-                .highest
-                .iter()
-                .all(|&(a, held)| a == 2 && held == 1.0)
-        );
+        assert!(pooled.highest.iter().all(|h| *h == Some((2, 1.0))));
         assert!((pooled.recognised.unwrap().mean - 0.5).abs() < 1e-12);
         assert!((pooled.frame_accuracy.unwrap().mean - 0.75).abs() < 1e-12);
         assert!(pooled.separation.unwrap().mean > 1.0);
