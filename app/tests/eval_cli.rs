@@ -160,8 +160,29 @@ fn the_ablation_trains_every_seed_of_five_variants_and_writes_its_report() {
         text.contains("--config"),
         "the reproduce command names the config"
     );
-    // A second run loads the variants instead of training them again.
-    let (ok, out, err) = rgvlmd(&args);
+    // A second run loads the variants instead of training them again; this one tunes each
+    // seed's guidance and smoothing on dev first and measures it there.
+    let mut again = args.to_vec();
+    again.extend(["--variants", "none,additive", "--tune-clips", "2"]);
+    let (ok, out, err) = rgvlmd(&again);
     assert!(ok, "{err}");
-    assert_eq!(out.matches(": loaded ").count(), 10, "{out}");
+    assert_eq!(out.matches(": loaded ").count(), 4, "{out}");
+    let text = std::fs::read_to_string(report.join("report.md")).unwrap();
+    let tuned = text
+        .find("## Sampling settings, tuned on dev")
+        .expect("a tuning section");
+    assert!(tuned < text.find("## Act statistics").unwrap());
+    let rows: Vec<Vec<&str>> = text[tuned..]
+        .lines()
+        .skip_while(|l| !l.starts_with("|---"))
+        .skip(1)
+        .take_while(|l| l.starts_with('|'))
+        .map(|l| l.trim_matches('|').split(" | ").map(str::trim).collect())
+        .collect();
+    assert_eq!(rows.len(), 4, "two variants, two seeds each: {rows:?}");
+    for row in &rows {
+        assert!(["1", "2", "2.5", "4"].contains(&row[2]), "guidance {row:?}");
+        assert!(["0", "1.4"].contains(&row[3]), "smoothing {row:?}");
+    }
+    assert!(text.contains("--tune-clips 2"), "the reproduce command");
 }

@@ -155,7 +155,14 @@ fn train_resume_sample_and_eval_a_small_model() {
         "0",
     ]);
     assert!(ok, "{err}");
-    assert_eq!(out.lines().count(), 3, "a header and two settings: {out}");
+    let lines: Vec<&str> = out.lines().collect();
+    assert_eq!(lines.len(), 4, "a header, two settings and the pick: {out}");
+    assert!(
+        lines[3]
+            == "picked: guidance 1, smoothing 0 (act recognition within the best setting's interval, then the jerk ratio nearest 1)"
+            || lines[3].starts_with("picked: guidance 3, smoothing 0 "),
+        "{out}"
+    );
     let (ok, _, err) = rgvlmd(&["motion", "tune", m, "--data", p, "--split", "test"]);
     assert!(
         !ok && err.contains("tuning on the test split is refused"),

@@ -14,6 +14,7 @@ use engine::experiments::eval::{EvalClips, EvalOptions, Protocol, measure_clips}
 use engine::experiments::pooled::{
     Figure, PooledAct, PooledEval, highest_act, merged_report, pool_ablation, pool_evaluations,
 };
+use engine::experiments::tuning::{TuningGrid, pick, sweep};
 use engine::policy::TeachingAct;
 
 use crate::progress::bar;
@@ -81,6 +82,21 @@ pub struct VariantResult {
     pub merged: ActReport,
     /// The evaluation at each setting, pooled over the seeds (empty when not asked for).
     pub evaluations: Vec<(Setting, PooledEval)>,
+    /// Each seed's sampling settings as tuned on dev (empty when not tuned).
+    pub tuned: Vec<Tuned>,
+}
+
+/// The sampling setting a seed's model was tuned to on dev, and what dev measured at it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tuned {
+    /// Guidance scale picked.
+    pub guidance: f32,
+    /// Smoothing width picked (frames).
+    pub smoothing: f32,
+    /// Dev act recognition at the pick.
+    pub dev_accuracy: f64,
+    /// Dev jerk ratio at the pick.
+    pub dev_jerk_ratio: f64,
 }
 
 /// How many clips and on what the evaluation measures.
@@ -91,11 +107,14 @@ pub struct EvaluationPlan {
     pub sample: SampleOptions,
     /// The split generated for.
     pub split: engine::corpus::Split,
+    /// Dev clips per setting of the tuning sweep of every seed's model (0: no tuning, every
+    /// model sampled at `sample`).
+    pub tune_clips: usize,
 }
 
 impl EvaluationPlan {
-    fn options(&self, setting: Setting) -> EvalOptions {
-        let mut sample = self.sample.clone();
+    fn options(&self, setting: Setting, sample: &SampleOptions) -> EvalOptions {
+        let mut sample = sample.clone();
         if !setting.filtered {
             sample.smoothing = 0.0;
             sample.seam_blend = 0;
@@ -119,13 +138,24 @@ pub fn measure_variant(
     (options, plan): (&AblationOptions, &EvaluationPlan),
 ) -> Result<VariantResult> {
     let mut per_seed = Vec::new();
+    let mut tuned = Vec::new();
     let mut clips: Vec<Vec<EvalClips>> = vec![Vec::new(); SETTINGS.len()];
     for model in models {
         let tag = format!("{name} seed {}", model.meta.training.seed);
+        let mut sample = plan.sample.clone();
+        if plan.tune_clips > 0 {
+            let t = tune_on_dev(model, corpus, plan, &tag)?;
+            (sample.guidance, sample.smoothing) = (t.guidance, t.smoothing);
+            tuned.push(t);
+        }
+        let options = AblationOptions {
+            sample: sample.clone(),
+            ..options.clone()
+        };
         let total = options.clips_per_act * TeachingAct::ALL.len() + options.scheduled_clips;
         let progress = bar(total, &format!("measure {tag}"));
         per_seed
-            .push(reference.measure(model, options, &mut |i, _| progress.set_position(i as u64))?);
+            .push(reference.measure(model, &options, &mut |i, _| progress.set_position(i as u64))?);
         progress.finish_and_clear();
         if plan.clips == 0 {
             continue;
@@ -138,7 +168,7 @@ pub fn measure_variant(
             clips[s].push(measure_clips(
                 model,
                 corpus,
-                &plan.options(*setting),
+                &plan.options(*setting, &sample),
                 &mut |i, _| progress.set_position(i as u64),
             )?);
             progress.finish_and_clear();
@@ -162,7 +192,74 @@ pub fn measure_variant(
         pooled,
         merged,
         evaluations,
+        tuned,
     })
+}
+
+/// Tunes one model's guidance and smoothing on dev by the rule of `motion tune`.
+fn tune_on_dev(
+    model: &RapidMotion,
+    corpus: &PackedCorpus,
+    plan: &EvaluationPlan,
+    tag: &str,
+) -> Result<Tuned> {
+    let grid = TuningGrid::default();
+    let total = grid.guidance.len() * grid.smoothing.len() * plan.tune_clips;
+    let progress = bar(total, &format!("tune {tag} on dev"));
+    let rows = sweep(
+        model,
+        corpus,
+        (&grid, plan.tune_clips),
+        &plan.sample,
+        &mut |i, _| progress.set_position(i as u64),
+    )?;
+    progress.finish_and_clear();
+    let best =
+        pick(&rows).ok_or_else(|| anyhow::anyhow!("{tag}: the dev sweep measured nothing"))?;
+    let row = &rows[best];
+    Ok(Tuned {
+        guidance: row.guidance,
+        smoothing: row.smoothing,
+        dev_accuracy: row.report.act_accuracy,
+        dev_jerk_ratio: row.jerk_ratio(),
+    })
+}
+
+/// The settings each seed was tuned to on dev (nothing when no variant was tuned).
+pub fn tuning_section(r: &mut String, results: &[VariantResult], plan: &EvaluationPlan) {
+    if plan.tune_clips == 0 {
+        return;
+    }
+    let grid = TuningGrid::default();
+    let list = |v: &[f32]| v.iter().map(f32::to_string).collect::<Vec<_>>().join(", ");
+    let _ = writeln!(
+        r,
+        "## Sampling settings, tuned on dev
+
+Every seed of every variant was tuned on the dev split by one rule before it was measured: each guidance scale ({}) with each smoothing width ({} frames), {} dev clips each (crossed protocol); the pick is the setting whose act recognition reaches the lower end of the best setting's 95% interval and whose jerk ratio is nearest 1 (log scale), the earlier on a tie (`engine::experiments::tuning::pick`, also `rgvlmd motion tune`'s). Below, \"defaults\" means each seed's tuned setting, and \"filter and seam easing off\" keeps its tuned guidance.\n",
+        list(&grid.guidance),
+        list(&grid.smoothing),
+        plan.tune_clips
+    );
+    let _ = writeln!(
+        r,
+        "| variant | training seed | guidance | smoothing (frames) | dev act recognised | dev jerk ratio |"
+    );
+    let _ = writeln!(r, "|---|---|---|---|---|---|");
+    for v in results {
+        for (seed, t) in v.seeds.iter().zip(&v.tuned) {
+            let _ = writeln!(
+                r,
+                "| {} | {seed} | {} | {} | {:.1}% | {:.2} |",
+                v.name,
+                t.guidance,
+                t.smoothing,
+                100.0 * t.dev_accuracy,
+                t.dev_jerk_ratio
+            );
+        }
+    }
+    let _ = writeln!(r);
 }
 
 fn show(f: Option<Figure>, digits: usize) -> String {
@@ -484,6 +581,13 @@ pub fn claims_table(results: &[VariantResult], corpus: &ActReport) -> String {
             results,
         ),
         comparison(
+            "The auxiliary act classifier strengthens act control (act recognised, crossed)",
+            ("additive", "additive_no_head"),
+            act(crossed),
+            percent,
+            results,
+        ),
+        comparison(
             "The requested act is recognised beyond the baseline (crossed protocol)",
             ("additive", "none"),
             act(crossed),
@@ -505,43 +609,7 @@ pub fn claims_table(results: &[VariantResult], corpus: &ActReport) -> String {
             results,
         ),
     ];
-    let additive = find(results, "additive");
-    if let Some(e) = evaluation(additive, crossed) {
-        let within = e.jerk_ratio.low >= 1.0 / 1.5 && e.jerk_ratio.high <= 1.5;
-        rows.push(Claim {
-            claim: "Realism: jerk within 1.5x of the corpus's at the defaults (additive, crossed)",
-            figure: format!("jerk ratio {}", e.jerk_ratio.show(2)),
-            verdict: if within { "holds" } else { "does not hold" }.into(),
-        });
-        let fgd = |v: &VariantResult| evaluation(Some(v), crossed).and_then(|e| e.fgd);
-        let mut claim = comparison(
-            "Realism: the additive model's FGD is no higher than the baseline's (crossed, defaults)",
-            ("additive", "none"),
-            fgd,
-            |f| show(f, 1),
-            results,
-        );
-        let (a, b) = (additive.and_then(fgd), find(results, "none").and_then(fgd));
-        claim.verdict = match Verdict::higher(a, b) {
-            Verdict::Holds => "does not hold (additive's is higher)".into(),
-            Verdict::NotMeasured => Verdict::NotMeasured.text().into(),
-            Verdict::Reversed => "holds (additive's is lower)".into(),
-            Verdict::NotShown => "holds (the intervals overlap)".into(),
-        };
-        rows.push(claim);
-        rows.push(Claim {
-            claim: "The gesture follows the speech: beats nearer its prominences than a 1 s shift (additive, crossed)",
-            figure: format!("margin {}", e.beat_margin.show(3)),
-            verdict: if e.beat_margin.low > 0.0 {
-                "holds"
-            } else if e.beat_margin.high < 0.0 {
-                "does not hold (below the shifted control)"
-            } else {
-                "not shown (the interval holds 0)"
-            }
-            .into(),
-        });
-    }
+    rows.extend(realism_claims(results, crossed));
     let mut r = String::from(
         "## Claims\n\n| claim | figure (95% interval over clips and seeds) | verdict |\n|---|---|---|\n",
     );
@@ -549,6 +617,51 @@ pub fn claims_table(results: &[VariantResult], corpus: &ActReport) -> String {
         let _ = writeln!(r, "| {} | {} | {} |", c.claim, c.figure, c.verdict);
     }
     r
+}
+
+/// The realism and speech claims on the additive model's crossed evaluation (none when it
+/// was not evaluated).
+fn realism_claims(results: &[VariantResult], crossed: Setting) -> Vec<Claim> {
+    let additive = find(results, "additive");
+    let Some(e) = evaluation(additive, crossed) else {
+        return Vec::new();
+    };
+    let mut rows = Vec::new();
+    let within = e.jerk_ratio.low >= 1.0 / 1.5 && e.jerk_ratio.high <= 1.5;
+    rows.push(Claim {
+        claim: "Realism: jerk within 1.5x of the corpus's at the defaults (additive, crossed)",
+        figure: format!("jerk ratio {}", e.jerk_ratio.show(2)),
+        verdict: if within { "holds" } else { "does not hold" }.into(),
+    });
+    let fgd = |v: &VariantResult| evaluation(Some(v), crossed).and_then(|e| e.fgd);
+    let mut claim = comparison(
+        "Realism: the additive model's FGD is no higher than the baseline's (crossed, defaults)",
+        ("additive", "none"),
+        fgd,
+        |f| show(f, 1),
+        results,
+    );
+    let (a, b) = (additive.and_then(fgd), find(results, "none").and_then(fgd));
+    claim.verdict = match Verdict::higher(a, b) {
+        Verdict::Holds => "does not hold (additive's is higher)".into(),
+        Verdict::NotMeasured => Verdict::NotMeasured.text().into(),
+        Verdict::Reversed => "holds (additive's is lower)".into(),
+        Verdict::NotShown => "holds (the intervals overlap)".into(),
+    };
+    rows.push(claim);
+    rows.push(Claim {
+        claim: "The gesture follows the speech: beats nearer its prominences than a 1 s shift (additive, crossed)",
+        figure: format!("margin {}", e.beat_margin.show(3)),
+        verdict: if e.beat_margin.low > 0.0 {
+            "holds"
+        } else if e.beat_margin.high < 0.0 {
+            "does not hold (below the shifted control)"
+        } else {
+            "not shown (the interval holds 0)"
+        }
+        .into(),
+    });
+    rows
 }
 
 #[cfg(test)]

@@ -17,7 +17,7 @@ use engine::policy::TeachingAct;
 
 use super::ablation_seeds::{
     EvaluationPlan, VariantResult, claims_table, evaluation_section, measure_variant,
-    per_seed_table, summary_table,
+    per_seed_table, summary_table, tuning_section,
 };
 use super::shared::{SampleArgs, train_config};
 use crate::progress::bar;
@@ -367,6 +367,11 @@ pub struct AblationArgs {
     /// protocols, filter on and off); 0 leaves them out.
     #[arg(long, default_value_t = 256)]
     pub eval_clips: usize,
+    /// Dev clips per setting with which every seed of every variant has its guidance and
+    /// smoothing tuned (the rule of `motion tune`) before it is measured; 0 samples every
+    /// variant at the sampling flags below.
+    #[arg(long, default_value_t = 0)]
+    pub tune_clips: usize,
     /// How every variant is sampled.
     #[command(flatten)]
     pub sample: SampleArgs,
@@ -418,6 +423,7 @@ fn ablation(args: &AblationArgs) -> Result<()> {
         clips: args.eval_clips,
         sample: args.sample.options(),
         split,
+        tune_clips: args.tune_clips,
     };
     let reference = AblationReference::new(&trained[0].2[0], &corpus, &options)?;
     let started = std::time::Instant::now();
@@ -461,11 +467,12 @@ fn reproduce_command(args: &AblationArgs, base: &TrainConfig) -> String {
     }
     let _ = write!(
         command,
-        " --split {} --seeds {} --eval-clips {} --train-steps {} --clips-per-act {} \
-         --scheduled-clips {} --settle-frames {} --clip-seconds {}{}",
+        " --split {} --seeds {} --eval-clips {} --tune-clips {} --train-steps {} \
+         --clips-per-act {} --scheduled-clips {} --settle-frames {} --clip-seconds {}{}",
         args.split,
         args.seeds,
         args.eval_clips,
+        args.tune_clips,
         base.steps,
         args.clips_per_act,
         args.scheduled_clips,
@@ -493,6 +500,12 @@ fn write_report(
     let _ = writeln!(r, "# RAPID-Motion conditioning ablation\n");
     let _ = writeln!(r, "{}", claims_table(results, corpus));
     let _ = writeln!(r, "{}", method_paragraph(data, base, options, reference));
+    if plan.tune_clips > 0 {
+        let _ = writeln!(
+            r,
+            "Guidance and filter width above are where each seed's dev tuning starts from; every seed is measured at its own tuned setting (see \"Sampling settings, tuned on dev\").\n"
+        );
+    }
     let seeds: Vec<String> = results
         .first()
         .map(|v| v.seeds.iter().map(u64::to_string).collect())
@@ -504,6 +517,7 @@ fn write_report(
         seeds.len(),
         seeds.join(", ")
     );
+    tuning_section(&mut r, results, plan);
     let _ = writeln!(r, "## Act statistics, separation and recognition\n");
     summary_table(&mut r, corpus, results);
     let merged: Vec<(&str, &str, ActReport)> = results

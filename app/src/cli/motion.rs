@@ -538,31 +538,42 @@ fn tune(
     }
     let model = load_model(model)?;
     let corpus = read_packed(data)?;
-    println!("guidance  smoothing  recognised  jerk ratio  seam step  beats aligned / shifted");
-    for &g in guidance {
-        for &w in smoothing {
-            let sample = engine::diffusion::SampleOptions {
-                guidance: g,
-                smoothing: w,
-                ..knobs.options()
-            };
-            let options = EvalOptions {
-                clips,
-                sample,
-                split: engine::corpus::Split::Dev,
-                ..EvalOptions::default()
-            };
-            let label = format!("guidance {g}, smoothing {w}");
-            let report = evaluate_with_bar(&model, &corpus, &options, &label)?;
-            println!(
-                "{g:>8}  {w:>9}  {:>9.1}%  {:>10.2}  {:>9.3}  {:.3} / {:.3}",
-                100.0 * report.act_accuracy,
-                report.jerk_generated / report.jerk_corpus.max(1e-12),
-                report.seam_step,
-                report.beat_generated.0,
-                report.beat_generated.1
-            );
-        }
+    let grid = engine::experiments::tuning::TuningGrid {
+        guidance: guidance.to_vec(),
+        smoothing: smoothing.to_vec(),
+    };
+    let progress = bar(guidance.len() * smoothing.len() * clips, "tune on dev");
+    let rows = engine::experiments::tuning::sweep(
+        &model,
+        &corpus,
+        (&grid, clips),
+        &knobs.options(),
+        &mut |i, _| progress.set_position(i as u64),
+    )?;
+    progress.finish_and_clear();
+    println!(
+        "guidance  smoothing  recognised  95% interval  jerk ratio  seam step  beats aligned / shifted"
+    );
+    for row in &rows {
+        let r = &row.report;
+        println!(
+            "{:>8}  {:>9}  {:>9.1}%  [{:>4.1}, {:>4.1}]  {:>10.2}  {:>9.3}  {:.3} / {:.3}",
+            row.guidance,
+            row.smoothing,
+            100.0 * r.act_accuracy,
+            100.0 * r.act_interval.0,
+            100.0 * r.act_interval.1,
+            row.jerk_ratio(),
+            r.seam_step,
+            r.beat_generated.0,
+            r.beat_generated.1
+        );
+    }
+    if let Some(best) = engine::experiments::tuning::pick(&rows) {
+        println!(
+            "picked: guidance {}, smoothing {} (act recognition within the best setting's interval, then the jerk ratio nearest 1)",
+            rows[best].guidance, rows[best].smoothing
+        );
     }
     Ok(())
 }

@@ -1,5 +1,5 @@
 //! Experiments on RAPID-Motion models, outside the model library itself: the evaluation of one
-//! model on its corpus (act recognition, jerk, seam continuity) and the conditioning ablation
+//! model on its corpus (act recognition, jerk, seam continuity), tuning its sampling settings on dev and the conditioning ablation
 //! of the paper's section 4.3 with its list of variants, figures pooled over the training
 //! seeds of a variant, and the probe of what a corpus gives away before any model is trained
 //! on it.
@@ -9,6 +9,7 @@ pub mod eval;
 pub mod interval;
 pub mod pooled;
 pub mod probe;
+pub mod tuning;
 pub mod voice;
 
 pub use eval::{EvalOptions, EvalReport, Protocol, evaluate};
