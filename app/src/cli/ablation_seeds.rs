@@ -221,7 +221,7 @@ fn tune_on_dev(
         guidance: row.guidance,
         smoothing: row.smoothing,
         dev_accuracy: row.report.act_accuracy,
-        dev_jerk_ratio: row.jerk_ratio(),
+        dev_jerk_ratio: row.report.jerk_ratio(),
     })
 }
 

@@ -563,7 +563,7 @@ fn tune(
             100.0 * r.act_accuracy,
             100.0 * r.act_interval.0,
             100.0 * r.act_interval.1,
-            row.jerk_ratio(),
+            row.report.jerk_ratio(),
             r.seam_step,
             r.beat_generated.0,
             r.beat_generated.1
@@ -629,7 +629,7 @@ fn eval(
         "mean RMS jerk: generated {:.3}, corpus {:.3} (ratio {:.2}, 95% interval [{:.2}, {:.2}])",
         report.jerk_generated,
         report.jerk_corpus,
-        report.jerk_generated / report.jerk_corpus.max(1e-12),
+        report.jerk_ratio(),
         report.jerk_ratio_interval.0,
         report.jerk_ratio_interval.1
     );

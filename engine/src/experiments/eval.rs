@@ -540,6 +540,11 @@ impl EvalClips {
 }
 
 impl EvalReport {
+    /// Generated RMS jerk over the corpus's (1 is the corpus's own).
+    pub fn jerk_ratio(&self) -> f64 {
+        self.jerk_generated / self.jerk_corpus.max(1e-12)
+    }
+
     /// The figures of one evaluation's clips, intervals bootstrapped over the clips.
     pub fn of(clips: &EvalClips, seed: u64) -> EvalReport {
         let n = clips.requested.len().max(1) as f64;

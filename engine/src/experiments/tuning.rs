@@ -39,13 +39,6 @@ pub struct TuningRow {
     pub report: EvalReport,
 }
 
-impl TuningRow {
-    /// Generated jerk over the corpus's (1 is the corpus's own).
-    pub fn jerk_ratio(&self) -> f64 {
-        self.report.jerk_generated / self.report.jerk_corpus.max(1e-12)
-    }
-}
-
 /// Measures `model` on the dev split at every setting of `grid`, `clips` clips each, the
 /// other sampling knobs from `base`. There is no split argument: tuning never sees test.
 pub fn sweep(
@@ -101,7 +94,7 @@ pub fn pick(rows: &[TuningRow]) -> Option<usize> {
         })?;
     let floor = top.1.report.act_interval.0.min(top.1.report.act_accuracy);
     let off = |r: &TuningRow| {
-        let ratio = r.jerk_ratio();
+        let ratio = r.report.jerk_ratio();
         if ratio.is_finite() && ratio > 0.0 {
             ratio.ln().abs()
         } else {
