@@ -7,6 +7,7 @@ use anyhow::{Context, Result, bail};
 use clap::Subcommand;
 use engine::corpus::read_packed;
 use engine::diffusion::{Conditions, CurvePoint, RapidMotion, TrainConfig, default_device, train};
+use engine::experiments::tuning::TuningGrid;
 use engine::experiments::{EvalOptions, EvalReport, evaluate};
 use engine::motion::write_bvh_file;
 use engine::policy::TeachingAct;
@@ -105,10 +106,10 @@ pub enum MotionCommand {
         #[arg(long, default_value_t = 64)]
         clips: usize,
         /// Guidance scales to try (comma-separated).
-        #[arg(long, value_delimiter = ',', default_value = "1,2,2.5,4")]
+        #[arg(long, value_delimiter = ',', default_values_t = TuningGrid::default().guidance)]
         guidance_grid: Vec<f32>,
         /// Temporal smoothing widths to try, frames (comma-separated).
-        #[arg(long, value_delimiter = ',', default_value = "0,1.4")]
+        #[arg(long, value_delimiter = ',', default_values_t = TuningGrid::default().smoothing)]
         smoothing_grid: Vec<f32>,
         /// The split tuned on: only dev is accepted.
         #[arg(long, default_value = "dev")]
@@ -538,7 +539,7 @@ fn tune(
     }
     let model = load_model(model)?;
     let corpus = read_packed(data)?;
-    let grid = engine::experiments::tuning::TuningGrid {
+    let grid = TuningGrid {
         guidance: guidance.to_vec(),
         smoothing: smoothing.to_vec(),
     };
