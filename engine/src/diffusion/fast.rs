@@ -14,7 +14,9 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use super::config::{Conditioning, DenoiserConfig};
 use super::input::sinusoid;
 use super::model::{Attention, Denoiser};
-use super::simd::{add_into, gelu_in_place, layer_norm, softmax_row};
+use super::simd::{
+    add_into, clear_upper_registers, gelu_in_place, layer_norm, softmax_unnormalised,
+};
 use burn::nn::{LayerNorm, Linear};
 use burn::tensor::Tensor;
 
@@ -71,6 +73,7 @@ impl Dense {
             1.0f32,
             Par::Seq,
         );
+        clear_upper_registers();
         count_matmul(rows, self.input, self.output);
         out
     }
@@ -98,7 +101,31 @@ pub(crate) struct AttentionWeights {
     pub(crate) query: Dense,
     pub(crate) key: Dense,
     pub(crate) value: Dense,
+    /// The query, key and value projections side by side (`d x 3d`), so that self-attention
+    /// projects its input in one matrix product instead of three.
+    pub(crate) fused: Dense,
     pub(crate) output: Dense,
+}
+
+impl Dense {
+    /// The layers' outputs side by side: one layer whose output row is each layer's output
+    /// row in turn (all take the same input).
+    fn side_by_side(layers: &[&Dense]) -> Dense {
+        let input = layers[0].input;
+        let output = layers.iter().map(|l| l.output).sum();
+        let mut weight = Vec::with_capacity(input * output);
+        for row in 0..input {
+            for l in layers {
+                weight.extend_from_slice(&l.weight[row * l.output..(row + 1) * l.output]);
+            }
+        }
+        Dense {
+            weight,
+            bias: layers.iter().flat_map(|l| l.bias.iter().copied()).collect(),
+            input,
+            output,
+        }
+    }
 }
 
 /// One transformer block's weights.
@@ -138,11 +165,26 @@ pub struct FastCache {
     cross: Vec<(Vec<f32>, Vec<f32>)>,
 }
 
-/// Keys and values attended to: `len x d` each.
+/// Keys and values attended to: `len x d` views each (rows of a wider buffer for
+/// self-attention, whose keys and values come out of one fused projection).
 struct Memory<'a> {
-    keys: &'a [f32],
-    values: &'a [f32],
-    len: usize,
+    keys: MatRef<'a, f32>,
+    values: MatRef<'a, f32>,
+}
+
+/// Query rows per band of the windowed cross-attention: each band multiplies its queries with
+/// only the keys its rows' windows reach (the band plus W either side) instead of all of them.
+const CROSS_BAND: usize = 32;
+
+/// A row-major `rows x cols` view of `cols` columns from `first` in a buffer `stride` wide.
+fn columns(
+    buffer: &[f32],
+    rows: usize,
+    stride: usize,
+    first: usize,
+    cols: usize,
+) -> MatRef<'_, f32> {
+    MatRef::from_row_major_slice_with_stride(&buffer[first..], rows, cols, stride)
 }
 
 fn silu(x: f32) -> f32 {
@@ -184,10 +226,12 @@ fn norm(layer: &LayerNorm) -> Norm {
 }
 
 fn attention_weights(a: &Attention) -> AttentionWeights {
+    let (query, key, value) = (dense(&a.query), dense(&a.key), dense(&a.value));
     AttentionWeights {
-        query: dense(&a.query),
-        key: dense(&a.key),
-        value: dense(&a.value),
+        fused: Dense::side_by_side(&[&query, &key, &value]),
+        query,
+        key,
+        value,
         output: dense(&a.output),
     }
 }
@@ -293,72 +337,104 @@ impl FastDenoiser {
         }
     }
 
-    /// Multi-head attention of `queries` (`n x d`, already normalised) to keys and values
-    /// (`m x d`); `window` restricts query t to keys [t - W, t + W].
-    fn attend(
-        &self,
-        weights: &AttentionWeights,
-        queries: &[f32],
-        n: usize,
-        memory: Memory<'_>,
-        window: Option<usize>,
-    ) -> Vec<f32> {
-        let Memory {
-            keys,
-            values,
-            len: m,
-        } = memory;
+    /// Multi-head attention of the queries `q` (`n x d`, projected) to `memory` (`m x d`);
+    /// `window` restricts query t to keys [t - W, t + W]. Returns the heads' outputs
+    /// side by side, before the output projection.
+    fn attend(&self, q: MatRef<'_, f32>, memory: Memory<'_>, window: Option<usize>) -> Vec<f32> {
         let d = self.config.network.d_model;
-        let h = self.config.network.heads;
-        let dh = d / h;
-        let scale = 1.0 / (dh as f32).sqrt();
-        let q = weights.query.forward(queries, n);
+        let dh = d / self.config.network.heads;
+        let n = q.nrows();
         let mut attended = vec![0.0f32; n * d];
-        let mut scores = vec![0.0f32; n * m];
-        for head in 0..h {
-            let cols = head * dh;
-            let qh = MatRef::from_row_major_slice(&q, n, d).subcols(cols, dh);
-            let kh = MatRef::from_row_major_slice(keys, m, d).subcols(cols, dh);
-            let vh = MatRef::from_row_major_slice(values, m, d).subcols(cols, dh);
-            matmul(
-                MatMut::from_row_major_slice_mut(&mut scores, n, m),
-                Accum::Replace,
-                qh,
-                kh.transpose(),
-                scale,
-                Par::Seq,
-            );
-            for (t, row) in scores.chunks_exact_mut(m).enumerate() {
-                match window {
-                    None => softmax_row(row),
-                    // Keys outside [t - W, t + W] get weight 0, as the mask's -1e9 gives them.
-                    Some(w) => {
-                        let lo = t.saturating_sub(w).min(m);
-                        let hi = (t + w + 1).min(m).max(lo);
-                        if lo == hi {
-                            // No key in the window: every key is masked alike, which makes
-                            // burn's softmax uniform.
-                            row.fill(1.0 / m.max(1) as f32);
-                        } else {
-                            row[..lo].fill(0.0);
-                            row[hi..].fill(0.0);
-                            softmax_row(&mut row[lo..hi]);
-                        }
-                    }
+        match window {
+            None => attend_rows(
+                q,
+                &memory,
+                0..n,
+                0..memory.keys.nrows(),
+                None,
+                dh,
+                &mut attended,
+            ),
+            Some(w) => {
+                let m = memory.keys.nrows();
+                for first in (0..n).step_by(CROSS_BAND) {
+                    let rows = first..(first + CROSS_BAND).min(n);
+                    // A row whose window holds no key attends to every key alike (burn's
+                    // softmax over an all-masked row), so a band with one sees them all.
+                    let keys = if rows.end > m + w {
+                        0..m
+                    } else {
+                        first.saturating_sub(w).min(m)..(rows.end + w).min(m)
+                    };
+                    attend_rows(q, &memory, rows, keys, Some(w), dh, &mut attended);
                 }
             }
-            count_matmul(n, dh, m);
-            count_matmul(n, m, dh);
-            matmul(
-                MatMut::from_row_major_slice_mut(&mut attended, n, d).subcols_mut(cols, dh),
-                Accum::Replace,
-                MatRef::from_row_major_slice(&scores, n, m),
-                vh,
-                1.0f32,
-                Par::Seq,
-            );
         }
-        weights.output.forward(&attended, n)
+        attended
+    }
+
+    /// The first layer of a denoising call, which the two guidance branches share: the
+    /// motion and seed channel projected, plus positions and the step embedding. `motion_and_seed`
+    /// is `frames x (2 gesture_dim + 1)` (the noisy motion, then the seed channel).
+    pub fn embed(&self, motion_and_seed: &[f32], step: usize, cache: &FastCache) -> Vec<f32> {
+        let d = self.config.network.d_model;
+        let time = {
+            let hidden: Vec<f32> = self
+                .time_hidden
+                .forward(&sinusoid(&[step as f32], d), 1)
+                .into_iter()
+                .map(silu)
+                .collect();
+            self.time_out.forward(&hidden, 1)
+        };
+        let mut h = self.motion_in.forward(motion_and_seed, cache.frames);
+        add_into(&mut h, &cache.position);
+        for row in h.chunks_exact_mut(d) {
+            add_into(row, &time);
+        }
+        h
+    }
+
+    /// The rest of a denoising call from [`FastDenoiser::embed`]'s output, with or without the
+    /// act signal; returns the prediction, `frames x gesture_dim`.
+    pub fn forward_embedded(
+        &self,
+        mut h: Vec<f32>,
+        cache: &FastCache,
+        act_signal: Option<&[f32]>,
+    ) -> Vec<f32> {
+        let d = self.config.network.d_model;
+        let n = cache.frames;
+        for (block, (keys, values)) in self.blocks.iter().zip(&cache.cross) {
+            if let Some(signal) = act_signal {
+                self.condition_on_act(&mut h, signal);
+            }
+            let x = block.self_norm.forward(&h);
+            let qkv = block.self_attention.fused.forward(&x, n);
+            let own = Memory {
+                keys: columns(&qkv, n, 3 * d, d, d),
+                values: columns(&qkv, n, 3 * d, 2 * d, d),
+            };
+            let attended = self.attend(columns(&qkv, n, 3 * d, 0, d), own, None);
+            add_into(&mut h, &block.self_attention.output.forward(&attended, n));
+            let x = block.cross_norm.forward(&h);
+            let q = block.cross_attention.query.forward(&x, n);
+            let speech = Memory {
+                keys: columns(keys, cache.cond_len, d, 0, d),
+                values: columns(values, cache.cond_len, d, 0, d),
+            };
+            let attended = self.attend(
+                columns(&q, n, d, 0, d),
+                speech,
+                Some(self.config.network.window),
+            );
+            add_into(&mut h, &block.cross_attention.output.forward(&attended, n));
+            let x = block.ff_norm.forward(&h);
+            let mut hidden = block.ff_in.forward(&x, n);
+            gelu_in_place(&mut hidden);
+            add_into(&mut h, &block.ff_out.forward(&hidden, n));
+        }
+        self.out.forward(&self.out_norm.forward(&h), n)
     }
 
     /// One denoising call for one sample: `motion_and_seed` is `frames x (2 gesture_dim + 1)`
@@ -371,56 +447,79 @@ impl FastDenoiser {
         cache: &FastCache,
         act_signal: Option<&[f32]>,
     ) -> Vec<f32> {
-        let d = self.config.network.d_model;
-        let n = cache.frames;
-        let time = {
-            let hidden: Vec<f32> = self
-                .time_hidden
-                .forward(&sinusoid(&[step as f32], d), 1)
-                .into_iter()
-                .map(silu)
-                .collect();
-            self.time_out.forward(&hidden, 1)
-        };
-        let mut h = self.motion_in.forward(motion_and_seed, n);
-        add_into(&mut h, &cache.position);
-        for row in h.chunks_exact_mut(d) {
-            add_into(row, &time);
+        self.forward_embedded(self.embed(motion_and_seed, step, cache), cache, act_signal)
+    }
+}
+
+/// Attention of the query rows `rows` to the keys `keys` (a range of the memory), every head,
+/// into those rows of `attended` (`n x d`). With a window, row t's weights outside
+/// [t - W, t + W] are 0, as the mask's -1e9 makes them; a row whose window is empty weighs
+/// every key of the range alike. The softmax is left unnormalised and each output row scaled
+/// by its inverse sum instead, which touches `dh` values per row rather than every weight.
+fn attend_rows(
+    q: MatRef<'_, f32>,
+    memory: &Memory<'_>,
+    rows: std::ops::Range<usize>,
+    keys: std::ops::Range<usize>,
+    window: Option<usize>,
+    dh: usize,
+    attended: &mut [f32],
+) {
+    let d = q.ncols();
+    let heads = d / dh;
+    let scale = 1.0 / (dh as f32).sqrt();
+    let (r, k) = (rows.len(), keys.len());
+    let mut scores = vec![0.0f32; r * k];
+    let mut inverse = vec![0.0f32; r];
+    let q = q.subrows(rows.start, r);
+    let key_rows = memory.keys.subrows(keys.start, k);
+    let value_rows = memory.values.subrows(keys.start, k);
+    for head in 0..heads {
+        let cols = head * dh;
+        matmul(
+            MatMut::from_row_major_slice_mut(&mut scores, r, k),
+            Accum::Replace,
+            q.subcols(cols, dh),
+            key_rows.subcols(cols, dh).transpose(),
+            scale,
+            Par::Seq,
+        );
+        clear_upper_registers();
+        for (i, row) in scores.chunks_exact_mut(k).enumerate() {
+            inverse[i] = match window {
+                None => softmax_unnormalised(row),
+                Some(w) => {
+                    let t = rows.start + i;
+                    let lo = t.saturating_sub(w).max(keys.start).min(keys.end) - keys.start;
+                    let hi = (t + w + 1).min(keys.end).max(lo + keys.start) - keys.start;
+                    if lo == hi {
+                        row.fill(1.0);
+                        1.0 / k.max(1) as f32
+                    } else {
+                        row[..lo].fill(0.0);
+                        row[hi..].fill(0.0);
+                        softmax_unnormalised(&mut row[lo..hi])
+                    }
+                }
+            };
         }
-        for (block, (keys, values)) in self.blocks.iter().zip(&cache.cross) {
-            if let Some(signal) = act_signal {
-                self.condition_on_act(&mut h, signal);
+        count_matmul(r, dh, k);
+        count_matmul(r, k, dh);
+        let out = &mut attended[rows.start * d..rows.end * d];
+        matmul(
+            MatMut::from_row_major_slice_mut(out, r, d).subcols_mut(cols, dh),
+            Accum::Replace,
+            MatRef::from_row_major_slice(&scores, r, k),
+            value_rows.subcols(cols, dh),
+            1.0f32,
+            Par::Seq,
+        );
+        clear_upper_registers();
+        for (row, &inv) in out.chunks_exact_mut(d).zip(&inverse) {
+            for v in &mut row[cols..cols + dh] {
+                *v *= inv;
             }
-            let x = block.self_norm.forward(&h);
-            let k = block.self_attention.key.forward(&x, n);
-            let v = block.self_attention.value.forward(&x, n);
-            let own = Memory {
-                keys: &k,
-                values: &v,
-                len: n,
-            };
-            let attended = self.attend(&block.self_attention, &x, n, own, None);
-            add_into(&mut h, &attended);
-            let x = block.cross_norm.forward(&h);
-            let speech = Memory {
-                keys,
-                values,
-                len: cache.cond_len,
-            };
-            let attended = self.attend(
-                &block.cross_attention,
-                &x,
-                n,
-                speech,
-                Some(self.config.network.window),
-            );
-            add_into(&mut h, &attended);
-            let x = block.ff_norm.forward(&h);
-            let mut hidden = block.ff_in.forward(&x, n);
-            gelu_in_place(&mut hidden);
-            add_into(&mut h, &block.ff_out.forward(&hidden, n));
         }
-        self.out.forward(&self.out_norm.forward(&h), n)
     }
 }
 

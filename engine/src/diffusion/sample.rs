@@ -156,8 +156,7 @@ impl RapidMotion {
             let mut predict = self.burn_predictor(&inputs);
             self.denoise(seed, options, rng, &mut predict)
         } else {
-            let mut predict = self.fast_predictor(&inputs);
-            self.denoise(seed, options, rng, &mut predict)
+            self.denoise_on_kernel(&inputs, options, rng)
         }
     }
 
@@ -208,38 +207,52 @@ impl RapidMotion {
         seed_channel(&seed_full, dm, n, s)
     }
 
-    /// The denoiser on the CPU sampling kernel; the guidance branches run on two threads.
-    fn fast_predictor<'a>(
-        &'a self,
+    /// The DDIM loop of one window on the CPU sampling kernel. When guiding, the act-conditioned
+    /// branch runs on a second thread that lives for the whole window and waits for each
+    /// step's input spinning ([`GuidanceWorker`]), while this thread runs the unconditioned
+    /// one; both start from the first layer, computed once.
+    fn denoise_on_kernel(
+        &self,
         inputs: &WindowInputs<'_>,
-    ) -> impl FnMut(&[f32], usize) -> Predictions + 'a {
+        options: &SampleOptions,
+        rng: &mut Rng,
+    ) -> Vec<f32> {
         let dm = self.meta.config.gesture_dim;
         let n = self.meta.seed_frames + self.meta.length;
         let fast = &self.fast;
-        let guided = inputs.guided;
         let (lambda_c, lambda_f) = inputs.lambdas;
         let seed_rows = self.seed_rows(inputs.seed);
         let cache = fast.condition_cache(inputs.condition, n);
         let signal = fast.act_signal(inputs.act_clip, inputs.act_frames, n, lambda_c, lambda_f);
-        move |x, t| {
+        let embed = |x: &[f32], t: usize| {
             let mut input = Vec::with_capacity(n * (2 * dm + 1));
             for f in 0..n {
                 input.extend_from_slice(&x[f * dm..(f + 1) * dm]);
                 input.extend_from_slice(&seed_rows[f * (dm + 1)..(f + 1) * (dm + 1)]);
             }
-            if !guided {
-                return (fast.forward(&input, t, &cache, signal.as_deref()), None);
-            }
-            let (cond, uncond) = std::thread::scope(|scope| {
-                let cond = scope.spawn(|| fast.forward(&input, t, &cache, signal.as_deref()));
-                let uncond = fast.forward(&input, t, &cache, None);
-                (cond.join(), uncond)
-            });
-            match cond {
-                Ok(cond) => (cond, Some(uncond)),
-                Err(panic) => std::panic::resume_unwind(panic),
-            }
+            fast.embed(&input, t, &cache)
+        };
+        if !inputs.guided {
+            let mut predict = |x: &[f32], t: usize| -> Predictions {
+                (
+                    fast.forward_embedded(embed(x, t), &cache, signal.as_deref()),
+                    None,
+                )
+            };
+            return self.denoise(inputs.seed, options, rng, &mut predict);
         }
+        std::thread::scope(|scope| {
+            let worker = GuidanceWorker::spawn(scope, |h| {
+                fast.forward_embedded(h, &cache, signal.as_deref())
+            });
+            let mut predict = |x: &[f32], t: usize| -> Predictions {
+                let embedded = embed(x, t);
+                worker.send(embedded.clone());
+                let uncond = fast.forward_embedded(embedded, &cache, None);
+                (worker.receive(), Some(uncond))
+            };
+            self.denoise(inputs.seed, options, rng, &mut predict)
+        })
     }
 
     /// The denoiser through burn on the model's device; the guidance branches are one batch of
@@ -612,6 +625,71 @@ struct WindowInputs<'a> {
     seed: &'a [f32],
     guided: bool,
     lambdas: (f32, f32),
+}
+
+/// A thread that runs one guidance branch for every step of a window. It waits for each job
+/// spinning for up to [`SPIN`] before it sleeps, and so does the caller for the result: the
+/// steps follow each other within microseconds, and a sleeping thread woken for each one (or a
+/// thread spawned for each, as before) cost a 2-core host about 0.2 ms a step, 10 to 15% of a
+/// step's work.
+struct GuidanceWorker {
+    jobs: std::sync::mpsc::Sender<Vec<f32>>,
+    results: std::sync::mpsc::Receiver<Vec<f32>>,
+}
+
+/// How long a [`GuidanceWorker`] and its caller spin before they block.
+const SPIN: std::time::Duration = std::time::Duration::from_millis(2);
+
+/// The next message of a channel, spinning for up to [`SPIN`] before blocking; `None` once the
+/// other side has gone.
+fn receive_spinning<T>(from: &std::sync::mpsc::Receiver<T>) -> Option<T> {
+    use std::sync::mpsc::TryRecvError;
+    let started = std::time::Instant::now();
+    loop {
+        match from.try_recv() {
+            Ok(message) => return Some(message),
+            Err(TryRecvError::Disconnected) => return None,
+            Err(TryRecvError::Empty) if started.elapsed() < SPIN => std::hint::spin_loop(),
+            Err(TryRecvError::Empty) => return from.recv().ok(),
+        }
+    }
+}
+
+impl GuidanceWorker {
+    /// Starts the thread in `scope`; it runs `branch` on each job until the worker is dropped.
+    fn spawn<'scope, 'env, F>(
+        scope: &'scope std::thread::Scope<'scope, 'env>,
+        branch: F,
+    ) -> GuidanceWorker
+    where
+        F: Fn(Vec<f32>) -> Vec<f32> + Send + 'scope,
+    {
+        let (jobs, job_inbox) = std::sync::mpsc::channel::<Vec<f32>>();
+        let (result_outbox, results) = std::sync::mpsc::channel();
+        scope.spawn(move || {
+            while let Some(job) = receive_spinning(&job_inbox) {
+                if result_outbox.send(branch(job)).is_err() {
+                    break;
+                }
+            }
+        });
+        GuidanceWorker { jobs, results }
+    }
+
+    /// Hands the thread one step's input.
+    fn send(&self, job: Vec<f32>) {
+        // A worker that has gone has panicked; receive says so.
+        let _ = self.jobs.send(job);
+    }
+
+    /// The thread's result for the last input sent. A worker that panicked takes the
+    /// sampler down with it, as the scope would at its end.
+    fn receive(&self) -> Vec<f32> {
+        match receive_spinning(&self.results) {
+            Some(result) => result,
+            None => panic!("the guidance branch's thread stopped (it panicked)"),
+        }
+    }
 }
 
 /// Writes a window's generated frames (`rows`, `dm` columns each) into the clip's output from

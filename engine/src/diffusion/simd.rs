@@ -31,6 +31,23 @@ pub fn vector_isa() -> &'static str {
     }
 }
 
+/// Clears the upper halves of the 256-bit vector registers, to call after each faer matrix
+/// product: its hand-written AVX micro-kernels return with those halves in use, and the legacy
+/// SSE code that runs next (the compiler's scalar code for the baseline x86-64 target: the
+/// sampler's noise draws, the DDIM update, the guidance mix) then pays a transition penalty on
+/// every instruction. On this project's 2-core AMD EPYC host 17,820 noise draws took 5.6 ms
+/// after a denoiser call and 0.65 ms after this (`vzeroupper`, which oneDNN also issues when
+/// its primitives return).
+#[inline]
+pub(crate) fn clear_upper_registers() {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the CPU has AVX, which vzeroupper needs, and no value of this (non-AVX)
+        // code lives in the upper register halves it clears.
+        unsafe { std::arch::x86_64::_mm256_zeroupper() }
+    }
+}
+
 const LOG2E: f32 = std::f32::consts::LOG2_E;
 const LN2_HI: f32 = 0.693_359_4;
 const LN2_LO: f32 = -2.121_944_4e-4;
@@ -111,13 +128,16 @@ fn gelu_lanes<S: Simd>(s: S, x: S::f32s) -> S::f32s {
     s.mul_f32s(s.mul_f32s(s.splat_f32s(0.5), x), s.add_f32s(one, erf))
 }
 
-/// Softmax of one row in place.
-pub(crate) fn softmax_row(row: &mut [f32]) {
+/// The exponentials of a row's softmax in place, each `e^(v - max)`, without dividing by their
+/// sum: returns the inverse of the sum, so that a caller can scale what it computes from the
+/// weights (fewer values than the row) instead of the row. The tail shorter than a vector goes
+/// through the vector path too, as one partial vector.
+pub(crate) fn softmax_unnormalised(row: &mut [f32]) -> f32 {
     struct Softmax<'a>(&'a mut [f32]);
     impl WithSimd for Softmax<'_> {
-        type Output = ();
+        type Output = f32;
         #[inline(always)]
-        fn with_simd<S: Simd>(self, s: S) {
+        fn with_simd<S: Simd>(self, s: S) -> f32 {
             let (head, tail) = S::as_mut_simd_f32s(self.0);
             let mut max = tail.iter().copied().fold(f32::NEG_INFINITY, f32::max);
             if !head.is_empty() {
@@ -133,21 +153,25 @@ pub(crate) fn softmax_row(row: &mut [f32]) {
                 sum = s.add_f32s(sum, *v);
             }
             let mut total = s.reduce_sum_f32s(sum);
-            for v in tail.iter_mut() {
-                *v = exp_nonpositive(*v - max);
-                total += *v;
+            if !tail.is_empty() {
+                // The lanes past the tail hold 0 - max; their values are never stored.
+                let e = exp_nonpositive_lanes(s, s.sub_f32s(s.partial_load_f32s(tail), shift));
+                s.partial_store_f32s(tail, e);
+                total += tail.iter().sum::<f32>();
             }
-            let inv = 1.0 / total;
-            let scale = s.splat_f32s(inv);
-            for v in head.iter_mut() {
-                *v = s.mul_f32s(*v, scale);
-            }
-            for v in tail.iter_mut() {
-                *v *= inv;
-            }
+            1.0 / total
         }
     }
-    arch().dispatch(Softmax(row));
+    arch().dispatch(Softmax(row))
+}
+
+/// Softmax of one row in place.
+#[cfg(test)]
+pub(crate) fn softmax_row(row: &mut [f32]) {
+    let inverse = softmax_unnormalised(row);
+    for v in row.iter_mut() {
+        *v *= inverse;
+    }
 }
 
 /// GELU of every value in place.
