@@ -8,6 +8,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh demo
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/rgvlmd/target}"
-# The dev profile compiles dependencies optimised and shares its cache with the tests.
-cargo build -q -p rgvlmd-app
+# The dev profile compiles dependencies optimised and shares its cache with the tests. The demo
+# needs neither the studio window nor rerun, which are half of the app's crates: the lean build
+# leaves them out (`cargo build -p rgvlmd-app` builds the full rgvlmd).
+cargo build -q -p rgvlmd-app --no-default-features
 "$CARGO_TARGET_DIR/debug/rgvlmd" demo --out out "$@" 2> >(grep -v XDG_RUNTIME_DIR >&2)

@@ -2,18 +2,18 @@
 # Installs what the project needs on a Debian/Ubuntu machine. Safe to run again: it installs
 # only what is missing. Usage: bash scripts/setup.sh [demo|test]   (default: test)
 #   demo  what `rgvlmd demo` needs: espeak-ng (speech), the Vulkan software renderer (the
-#         side-by-side picture), ffmpeg (the preview video), HDF5, the ALSA headers (the
-#         studio's sound, in the same binary) and pkg-config (to build them).
-#   test  the demo's, plus the interop tools the tests compare against (blender,
-#         urdfdom, Python's bvh, scipy, python_speech_features, qi, rerun-sdk) in a virtual
-#         environment under ~/.cache/rgvlmd.
+#         side-by-side picture), ffmpeg (the preview video), HDF5 and pkg-config (to build
+#         it). The demo's lean build has no studio window, so no sound library.
+#   test  the demo's, plus the ALSA headers (the full build's studio sound) and the interop
+#         tools the tests compare against (blender, urdfdom, Python's bvh, scipy,
+#         python_speech_features, qi, rerun-sdk) in a virtual environment under ~/.cache/rgvlmd.
 set -euo pipefail
 
 MODE="${1:-test}"
 CACHE="${RGVLMD_CACHE:-$HOME/.cache/rgvlmd}"
 VENV="$CACHE/venv"
-DEMO_PACKAGES=(espeak-ng mesa-vulkan-drivers libvulkan1 ffmpeg libhdf5-dev libasound2-dev pkg-config)
-TEST_PACKAGES=(blender python3-venv liburdfdom-tools)
+DEMO_PACKAGES=(espeak-ng mesa-vulkan-drivers libvulkan1 ffmpeg libhdf5-dev pkg-config)
+TEST_PACKAGES=(libasound2-dev blender python3-venv liburdfdom-tools)
 case "$MODE" in
     demo) APT_PACKAGES=("${DEMO_PACKAGES[@]}") ;;
     test) APT_PACKAGES=("${DEMO_PACKAGES[@]}" "${TEST_PACKAGES[@]}") ;;

@@ -8,4 +8,6 @@ export RGVLMD_PYTHON="${RGVLMD_PYTHON:-${RGVLMD_CACHE:-$HOME/.cache/rgvlmd}/venv
 if [ -z "${RGVLMD_SHARED:-}" ] && [ -d ../shared ]; then
     export RGVLMD_SHARED="$(cd ../shared && pwd)"
 fi
+# The lean rgvlmd that scripts/demo.sh builds (no studio window, no rerun) must keep compiling.
+cargo build -q -p rgvlmd-app --no-default-features
 cargo test --workspace --all-targets

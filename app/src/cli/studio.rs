@@ -27,7 +27,17 @@ pub struct StudioArgs {
     pub recording: super::shared::RecordingArgs,
 }
 
+/// Refuses: this build has no studio window.
+#[cfg(not(feature = "studio"))]
+pub fn run(_args: StudioArgs) -> Result<()> {
+    anyhow::bail!(
+        "this rgvlmd was built without the studio window (the lean build of scripts/demo.sh); \
+         build the full one with `cargo build -p rgvlmd-app` and run `rgvlmd studio` from it"
+    )
+}
+
 /// Runs `rgvlmd studio`.
+#[cfg(feature = "studio")]
 pub fn run(args: StudioArgs) -> Result<()> {
     // A model or trace that cannot be used is an error here, before a window opens.
     let model = args
