@@ -8,6 +8,8 @@ export RGVLMD_PYTHON="${RGVLMD_PYTHON:-${RGVLMD_CACHE:-$HOME/.cache/rgvlmd}/venv
 if [ -z "${RGVLMD_SHARED:-}" ] && [ -d ../shared ]; then
     export RGVLMD_SHARED="$(cd ../shared && pwd)"
 fi
-# The lean rgvlmd that scripts/demo.sh builds (no studio window, no rerun) must keep compiling.
-cargo build -q -p rgvlmd-app --no-default-features
+# The lean rgvlmd that scripts/demo.sh builds (no studio window, no rerun) must keep compiling;
+# a check, not a build: its dependencies differ in features from the full build's, and checking
+# them costs a few minutes where building them costs a quarter of an hour.
+cargo check -q -p rgvlmd-app --no-default-features --lib --bins
 cargo test --workspace --all-targets
