@@ -50,8 +50,12 @@ def start_standin(work, name):
 
 
 def calls(log):
+    """The stand-in's calls so far. It may be writing a line while this reads: a last line
+    without its newline is left for the next read (parsing it half-written failed a run)."""
     with open(log) as f:
-        return [json.loads(line) for line in f if line.strip()]
+        text = f.read()
+    complete = text[: text.rfind("\n") + 1]
+    return [json.loads(line) for line in complete.splitlines() if line.strip()]
 
 
 def is_gesture_window(call):
