@@ -95,15 +95,21 @@ impl Norm {
     }
 }
 
-/// Query, key, value and output projections of one attention.
+/// Query, key, value and output projections of the cross-attention (the keys and values of
+/// the speech are computed once per window, the queries at every call).
 #[derive(Debug, Clone)]
 pub(crate) struct AttentionWeights {
     pub(crate) query: Dense,
     pub(crate) key: Dense,
     pub(crate) value: Dense,
-    /// The query, key and value projections side by side (`d x 3d`), so that self-attention
-    /// projects its input in one matrix product instead of three.
-    pub(crate) fused: Dense,
+    pub(crate) output: Dense,
+}
+
+/// The self-attention's projections: query, key and value side by side (`d x 3d`), so that its
+/// input is projected in one matrix product instead of three, and the output projection.
+#[derive(Debug, Clone)]
+pub(crate) struct SelfAttentionWeights {
+    pub(crate) query_key_value: Dense,
     pub(crate) output: Dense,
 }
 
@@ -132,7 +138,7 @@ impl Dense {
 #[derive(Debug, Clone)]
 pub(crate) struct BlockWeights {
     pub(crate) self_norm: Norm,
-    pub(crate) self_attention: AttentionWeights,
+    pub(crate) self_attention: SelfAttentionWeights,
     pub(crate) cross_norm: Norm,
     pub(crate) cross_attention: AttentionWeights,
     pub(crate) ff_norm: Norm,
@@ -226,12 +232,18 @@ fn norm(layer: &LayerNorm) -> Norm {
 }
 
 fn attention_weights(a: &Attention) -> AttentionWeights {
-    let (query, key, value) = (dense(&a.query), dense(&a.key), dense(&a.value));
     AttentionWeights {
-        fused: Dense::side_by_side(&[&query, &key, &value]),
-        query,
-        key,
-        value,
+        query: dense(&a.query),
+        key: dense(&a.key),
+        value: dense(&a.value),
+        output: dense(&a.output),
+    }
+}
+
+fn self_attention_weights(a: &Attention) -> SelfAttentionWeights {
+    let (query, key, value) = (dense(&a.query), dense(&a.key), dense(&a.value));
+    SelfAttentionWeights {
+        query_key_value: Dense::side_by_side(&[&query, &key, &value]),
         output: dense(&a.output),
     }
 }
@@ -251,7 +263,7 @@ impl From<&Denoiser> for FastDenoiser {
                 .iter()
                 .map(|b| BlockWeights {
                     self_norm: norm(&b.self_norm),
-                    self_attention: attention_weights(&b.self_attention),
+                    self_attention: self_attention_weights(&b.self_attention),
                     cross_norm: norm(&b.cross_norm),
                     cross_attention: attention_weights(&b.cross_attention),
                     ff_norm: norm(&b.ff_norm),
@@ -410,7 +422,7 @@ impl FastDenoiser {
                 self.condition_on_act(&mut h, signal);
             }
             let x = block.self_norm.forward(&h);
-            let qkv = block.self_attention.fused.forward(&x, n);
+            let qkv = block.self_attention.query_key_value.forward(&x, n);
             let own = Memory {
                 keys: columns(&qkv, n, 3 * d, d, d),
                 values: columns(&qkv, n, 3 * d, 2 * d, d),

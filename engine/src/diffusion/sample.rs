@@ -629,9 +629,9 @@ struct WindowInputs<'a> {
 
 /// A thread that runs one guidance branch for every step of a window. It waits for each job
 /// spinning for up to [`SPIN`] before it sleeps, and so does the caller for the result: the
-/// steps follow each other within microseconds, and a sleeping thread woken for each one (or a
-/// thread spawned for each, as before) cost a 2-core host about 0.2 ms a step, 10 to 15% of a
-/// step's work.
+/// steps follow each other within microseconds, and on a 2-core host a thread spawned for each
+/// step (as before), or a sleeping one woken for it, cost about as much as the branch's own
+/// work.
 struct GuidanceWorker {
     jobs: std::sync::mpsc::Sender<Vec<f32>>,
     results: std::sync::mpsc::Receiver<Vec<f32>>,
