@@ -159,9 +159,40 @@ fn train_resume_sample_and_eval_a_small_model() {
     assert_eq!(lines.len(), 4, "a header, two settings and the pick: {out}");
     assert!(
         lines[3]
-            == "picked: guidance 1, smoothing 0 (act recognition within the best setting's interval, then the jerk ratio nearest 1)"
-            || lines[3].starts_with("picked: guidance 3, smoothing 0 "),
+            == "picked: guidance 1, smoothing 0, spacing 1 (act recognition within the best setting's interval, then the jerk ratio nearest 1)"
+            || lines[3].starts_with("picked: guidance 3, smoothing 0, spacing 1 "),
         "{out}"
+    );
+    // A spacing grid adds a row per spacing, and the spacing reaches the sampler.
+    let (ok, out, err) = rgvlmd(&[
+        "motion",
+        "tune",
+        m,
+        "--data",
+        p,
+        "--clips",
+        "8",
+        "--steps",
+        "2",
+        "--guidance-grid",
+        "1",
+        "--smoothing-grid",
+        "0",
+        "--spacing-grid",
+        "1,3",
+    ]);
+    assert!(ok, "{err}");
+    let rows: Vec<Vec<&str>> = out
+        .lines()
+        .skip(1)
+        .take(2)
+        .map(|l| l.split_whitespace().collect())
+        .collect();
+    assert_eq!((rows[0][2], rows[1][2]), ("1", "3"), "{out}");
+    assert_ne!(
+        rows[0][3..],
+        rows[1][3..],
+        "two spacings, one outcome: {out}"
     );
     let (ok, _, err) = rgvlmd(&["motion", "tune", m, "--data", p, "--split", "test"]);
     assert!(

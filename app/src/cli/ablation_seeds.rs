@@ -203,8 +203,11 @@ fn tune_on_dev(
     plan: &EvaluationPlan,
     tag: &str,
 ) -> Result<Tuned> {
-    let grid = TuningGrid::default();
-    let total = grid.guidance.len() * grid.smoothing.len() * plan.tune_clips;
+    let grid = TuningGrid {
+        spacing: vec![plan.sample.spacing],
+        ..TuningGrid::default()
+    };
+    let total = grid.settings() * plan.tune_clips;
     let progress = bar(total, &format!("tune {tag} on dev"));
     let rows = sweep(
         model,

@@ -111,6 +111,9 @@ pub enum MotionCommand {
         /// Temporal smoothing widths to try, frames (comma-separated).
         #[arg(long, value_delimiter = ',', default_values_t = TuningGrid::default().smoothing)]
         smoothing_grid: Vec<f32>,
+        /// DDIM step spacings to try (comma-separated; default: --spacing alone).
+        #[arg(long, value_delimiter = ',')]
+        spacing_grid: Vec<f32>,
         /// The split tuned on: only dev is accepted.
         #[arg(long, default_value = "dev")]
         split: String,
@@ -318,16 +321,22 @@ pub fn run(command: MotionCommand) -> Result<()> {
             clips,
             guidance_grid,
             smoothing_grid,
+            spacing_grid,
             split,
             knobs,
-        } => tune(
-            model.as_deref(),
-            &data,
-            clips,
-            &split,
-            (&guidance_grid, &smoothing_grid),
-            &knobs,
-        ),
+        } => {
+            let spacing = if spacing_grid.is_empty() {
+                vec![knobs.spacing]
+            } else {
+                spacing_grid
+            };
+            let grid = TuningGrid {
+                guidance: guidance_grid,
+                smoothing: smoothing_grid,
+                spacing,
+            };
+            tune(model.as_deref(), &data, clips, &split, grid, &knobs)
+        }
         MotionCommand::Eval {
             model,
             data,
@@ -524,7 +533,7 @@ fn tune(
     data: &Path,
     clips: usize,
     split: &str,
-    (guidance, smoothing): (&[f32], &[f32]),
+    grid: TuningGrid,
     knobs: &SampleArgs,
 ) -> Result<()> {
     match engine::corpus::Split::parse(split) {
@@ -534,16 +543,14 @@ fn tune(
         ),
         _ => bail!("--split {split:?}: tuning runs on dev"),
     }
-    if clips == 0 || guidance.is_empty() || smoothing.is_empty() {
-        bail!("--clips, --guidance-grid and --smoothing-grid need at least one value");
+    if clips == 0 || grid.settings() == 0 {
+        bail!(
+            "--clips, --guidance-grid, --smoothing-grid and --spacing-grid need at least one value"
+        );
     }
     let model = load_model(model)?;
     let corpus = read_packed(data)?;
-    let grid = TuningGrid {
-        guidance: guidance.to_vec(),
-        smoothing: smoothing.to_vec(),
-    };
-    let progress = bar(guidance.len() * smoothing.len() * clips, "tune on dev");
+    let progress = bar(grid.settings() * clips, "tune on dev");
     let rows = engine::experiments::tuning::sweep(
         &model,
         &corpus,
@@ -553,14 +560,15 @@ fn tune(
     )?;
     progress.finish_and_clear();
     println!(
-        "guidance  smoothing  recognised  95% interval  jerk ratio  seam step  beats aligned / shifted"
+        "guidance  smoothing  spacing  recognised  95% interval  jerk ratio  seam step  beats aligned / shifted"
     );
     for row in &rows {
         let r = &row.report;
         println!(
-            "{:>8}  {:>9}  {:>9.1}%  [{:>4.1}, {:>4.1}]  {:>10.2}  {:>9.3}  {:.3} / {:.3}",
+            "{:>8}  {:>9}  {:>7}  {:>9.1}%  [{:>4.1}, {:>4.1}]  {:>10.2}  {:>9.3}  {:.3} / {:.3}",
             row.guidance,
             row.smoothing,
+            row.spacing,
             100.0 * r.act_accuracy,
             100.0 * r.act_interval.0,
             100.0 * r.act_interval.1,
@@ -572,8 +580,8 @@ fn tune(
     }
     if let Some(best) = engine::experiments::tuning::pick(&rows) {
         println!(
-            "picked: guidance {}, smoothing {} (act recognition within the best setting's interval, then the jerk ratio nearest 1)",
-            rows[best].guidance, rows[best].smoothing
+            "picked: guidance {}, smoothing {}, spacing {} (act recognition within the best setting's interval, then the jerk ratio nearest 1)",
+            rows[best].guidance, rows[best].smoothing, rows[best].spacing
         );
     }
     Ok(())
@@ -601,9 +609,14 @@ fn eval(
     };
     let report = evaluate_with_bar(&model, &corpus, &options, "generate")?;
     println!(
-        "model: {} conditioning, {} DDIM steps, {}; split {split}, {} protocol{}",
+        "model: {} conditioning, {} DDIM steps{}, {}; split {split}, {} protocol{}",
         model.meta.config.network.conditioning.name(),
         knobs.steps,
+        if knobs.spacing == 1.0 {
+            String::new()
+        } else {
+            format!(" (spacing {})", knobs.spacing)
+        },
         model.meta.guidance_text(knobs.guidance),
         protocol.name(),
         if corpus.has_splits() {

@@ -15,6 +15,10 @@ pub struct SampleArgs {
     /// DDIM steps.
     #[arg(long, default_value_t = SampleOptions::default().steps)]
     pub steps: usize,
+    /// Exponent of the DDIM step spacing (1 = evenly spaced, above 1 = more steps near the
+    /// clean end).
+    #[arg(long, default_value_t = SampleOptions::default().spacing)]
+    pub spacing: f32,
     /// Classifier-free guidance scale on the act (1 = off).
     #[arg(long, default_value_t = SampleOptions::default().guidance)]
     pub guidance: f32,
@@ -45,9 +49,10 @@ impl SampleArgs {
     /// The knobs as command-line flags (for the commands a report prints to reproduce it).
     pub fn flags(&self) -> String {
         format!(
-            " --steps {} --guidance {} --lambda-c {} --lambda-f {} --seed {} --fade {} \
+            " --steps {} --spacing {} --guidance {} --lambda-c {} --lambda-f {} --seed {} --fade {} \
              --seam-blend {} --smoothing {}{}",
             self.steps,
+            self.spacing,
             self.guidance,
             self.lambda_c,
             self.lambda_f,
@@ -63,6 +68,7 @@ impl SampleArgs {
     pub fn options(&self) -> SampleOptions {
         SampleOptions {
             steps: self.steps,
+            spacing: self.spacing,
             guidance: self.guidance,
             lambda_c: Some(self.lambda_c),
             lambda_f: Some(self.lambda_f),

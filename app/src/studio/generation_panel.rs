@@ -127,6 +127,10 @@ fn sampling_ui(state: &mut State, ui: &mut egui::Ui) -> bool {
         knob_released |= released(&r);
     };
     watch(ui.add(egui::Slider::new(&mut o.steps, 1..=50).text("DDIM steps")));
+    watch(
+        ui.add(egui::Slider::new(&mut o.spacing, 1.0..=4.0).text("step spacing"))
+            .on_hover_text("1 spreads the steps evenly; above 1 more of them near the clean end"),
+    );
     match labels {
         Some([clip, frame]) => {
             match distilled {

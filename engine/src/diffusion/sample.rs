@@ -26,6 +26,9 @@ type Predictions = (Vec<f32>, Option<Vec<f32>>);
 pub struct SampleOptions {
     /// DDIM steps.
     pub steps: usize,
+    /// Exponent of the DDIM step spacing (1 = evenly spaced; above 1 more steps near the
+    /// clean end, see [`NoiseSchedule::ddim_steps`]).
+    pub spacing: f32,
     /// Classifier-free guidance scale on the act signal (1 is plain conditional sampling).
     pub guidance: f32,
     /// Clip-level act scale; `None` keeps the model's training value. The defaults (guidance
@@ -56,6 +59,7 @@ impl Default for SampleOptions {
     fn default() -> SampleOptions {
         SampleOptions {
             steps: 10,
+            spacing: 1.0,
             guidance: 2.5,
             lambda_c: Some(1.5),
             lambda_f: Some(1.5),
@@ -178,7 +182,7 @@ impl RapidMotion {
         let schedule = NoiseSchedule::cosine(c.network.diffusion_steps);
         let seed_noise: Vec<f32> = (0..s * dm).map(|_| rng.normal() as f32).collect();
         let mut x: Vec<f32> = (0..n * dm).map(|_| rng.normal() as f32).collect();
-        let steps = schedule.ddim_steps(options.steps);
+        let steps = schedule.ddim_steps(options.steps, options.spacing as f64);
         for (i, &t) in steps.iter().enumerate() {
             let noisy_seed = schedule.add_noise(seed, &seed_noise, t);
             x[..s * dm].copy_from_slice(&noisy_seed);

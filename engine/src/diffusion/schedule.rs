@@ -87,11 +87,27 @@ impl NoiseSchedule {
         }
     }
 
-    /// `count` sampling steps spread evenly from T down to 1, largest first.
-    pub fn ddim_steps(&self, count: usize) -> Vec<usize> {
+    /// `count` sampling steps from T down, largest first: step i is T (1 - i / count)^spacing
+    /// rounded up, at least 1. Spacing 1 spreads them evenly (the DDIM paper's choice); above 1 they
+    /// crowd towards the clean end, as Karras et al.'s (2022) rho schedule does, so that the
+    /// last clean-motion estimate is made from a nearly clean input instead of one at step
+    /// T / count. Steps that round to the same value are kept once.
+    pub fn ddim_steps(&self, count: usize, spacing: f64) -> Vec<usize> {
         let t = self.steps();
         let count = count.clamp(1, t);
-        let mut steps: Vec<usize> = (0..count).map(|i| t - (i * t) / count).collect();
+        let spacing = if spacing.is_finite() && spacing > 0.0 {
+            spacing
+        } else {
+            1.0
+        };
+        let mut steps: Vec<usize> = (0..count)
+            .map(|i| {
+                let fraction = ((count - i) as f64 / count as f64).powf(spacing);
+                // Rounded up (less a hair for the powers' rounding error), so that spacing 1
+                // gives exactly the integer steps T - floor(i T / count) of the even schedule.
+                ((t as f64 * fraction - 1e-6).ceil() as usize).clamp(1, t)
+            })
+            .collect();
         steps.dedup();
         steps
     }
@@ -172,23 +188,56 @@ mod tests {
         let x0: Vec<f32> = (0..16).map(|i| (i as f32 * 0.3).sin()).collect();
         let noise: Vec<f32> = (0..16).map(|i| (i as f32 * 1.7).cos()).collect();
         for kind in [Prediction::Epsilon, Prediction::X0, Prediction::V] {
-            let steps = s.ddim_steps(10);
-            assert_eq!(steps.len(), 10);
-            assert_eq!(steps[0], 100);
-            let mut x = s.add_noise(&x0, &noise, steps[0]);
-            for (i, &t) in steps.iter().enumerate() {
-                let next = steps.get(i + 1).copied().unwrap_or(0);
-                // An oracle network: the exact target for the current x_t.
-                let output = s.target(kind, &x0, &noise, t);
-                x = s.ddim_step(kind, &x, &output, t, next);
+            for spacing in [1.0, 3.0] {
+                let steps = s.ddim_steps(10, spacing);
+                // At spacing 3 the two cleanest steps (0.1 and 0.8) both round up to step 1.
+                assert_eq!(steps.len(), if spacing == 1.0 { 10 } else { 9 });
+                assert_eq!(steps[0], 100);
+                let mut x = s.add_noise(&x0, &noise, steps[0]);
+                for (i, &t) in steps.iter().enumerate() {
+                    let next = steps.get(i + 1).copied().unwrap_or(0);
+                    // An oracle network: the exact target for the current x_t.
+                    let output = s.target(kind, &x0, &noise, t);
+                    x = s.ddim_step(kind, &x, &output, t, next);
+                }
+                let worst = x
+                    .iter()
+                    .zip(&x0)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f32::max);
+                assert!(worst < 1e-3, "{kind:?} at spacing {spacing}: {worst}");
             }
-            let worst = x
-                .iter()
-                .zip(&x0)
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0, f32::max);
-            assert!(worst < 1e-3, "{kind:?}: {worst}");
         }
-        assert_eq!(s.ddim_steps(500).len(), 100);
+        assert_eq!(s.ddim_steps(500, 1.0).len(), 100);
+    }
+
+    #[test]
+    fn steps_crowd_towards_the_clean_end_as_the_spacing_grows() {
+        let s = NoiseSchedule::cosine(1000);
+        let even = s.ddim_steps(10, 1.0);
+        assert_eq!(
+            even,
+            vec![1000, 900, 800, 700, 600, 500, 400, 300, 200, 100]
+        );
+        assert_eq!(
+            s.ddim_steps(3, 1.0),
+            vec![1000, 667, 334],
+            "T - floor(i T / count)"
+        );
+        let cubic = s.ddim_steps(10, 3.0);
+        assert_eq!(cubic.len(), 10);
+        assert_eq!(cubic[0], 1000);
+        assert_eq!(
+            &cubic[6..],
+            &[64, 27, 8, 1],
+            "the cubes of 0.4 to 0.1, times 1000"
+        );
+        assert!(cubic.windows(2).all(|w| w[1] < w[0]), "{cubic:?}");
+        // Every cubic step after the first lies nearer the clean end than its even twin.
+        assert!(cubic.iter().zip(&even).skip(1).all(|(c, e)| c < e));
+        // A spacing that is no number falls back to even steps.
+        assert_eq!(s.ddim_steps(10, f64::NAN), even);
+        // More steps than the schedule has: every step once.
+        assert_eq!(s.ddim_steps(50, 3.0).first(), Some(&1000));
     }
 }

@@ -1,5 +1,5 @@
-//! Tuning a model's sampling settings on the dev split: a sweep over guidance scales and
-//! temporal smoothing widths, measured as the evaluation measures, and the one rule that
+//! Tuning a model's sampling settings on the dev split: a sweep over guidance scales,
+//! temporal smoothing widths and DDIM step spacings, measured as the evaluation measures, and the one rule that
 //! picks a setting from it. `motion tune` prints the sweep and the pick; the ablation tunes
 //! every variant by the same rule, so that no variant is measured at settings chosen for
 //! another.
@@ -9,13 +9,16 @@ use crate::diffusion::{DiffusionError, RapidMotion, SampleOptions};
 
 use super::eval::{EvalOptions, EvalReport, evaluate};
 
-/// The settings a sweep tries: every guidance scale with every smoothing width.
+/// The settings a sweep tries: every guidance scale with every smoothing width and every
+/// step spacing.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TuningGrid {
     /// Classifier-free guidance scales.
     pub guidance: Vec<f32>,
     /// Temporal smoothing widths (frames; 0 turns the filter off).
     pub smoothing: Vec<f32>,
+    /// Exponents of the DDIM step spacing (1 = evenly spaced).
+    pub spacing: Vec<f32>,
 }
 
 impl Default for TuningGrid {
@@ -24,7 +27,15 @@ impl Default for TuningGrid {
         TuningGrid {
             guidance: vec![1.0, 2.0, 2.5, 4.0],
             smoothing: vec![0.0, 1.4],
+            spacing: vec![SampleOptions::default().spacing],
         }
+    }
+}
+
+impl TuningGrid {
+    /// How many settings the grid holds.
+    pub fn settings(&self) -> usize {
+        self.guidance.len() * self.smoothing.len() * self.spacing.len()
     }
 }
 
@@ -35,6 +46,8 @@ pub struct TuningRow {
     pub guidance: f32,
     /// The smoothing width tried.
     pub smoothing: f32,
+    /// The step spacing tried.
+    pub spacing: f32,
     /// The evaluation on dev at that setting.
     pub report: EvalReport,
 }
@@ -48,29 +61,33 @@ pub fn sweep(
     base: &SampleOptions,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Vec<TuningRow>, DiffusionError> {
-    let total = grid.guidance.len() * grid.smoothing.len() * clips;
+    let total = grid.settings() * clips;
     let mut rows = Vec::new();
     for &guidance in &grid.guidance {
         for &smoothing in &grid.smoothing {
-            let options = EvalOptions {
-                clips,
-                sample: SampleOptions {
+            for &spacing in &grid.spacing {
+                let options = EvalOptions {
+                    clips,
+                    sample: SampleOptions {
+                        guidance,
+                        smoothing,
+                        spacing,
+                        ..base.clone()
+                    },
+                    split: Split::Dev,
+                    ..EvalOptions::default()
+                };
+                let done = rows.len() * clips;
+                let report = evaluate(model, corpus, &options, &mut |i, _| {
+                    progress(done + i, total)
+                })?;
+                rows.push(TuningRow {
                     guidance,
                     smoothing,
-                    ..base.clone()
-                },
-                split: Split::Dev,
-                ..EvalOptions::default()
-            };
-            let done = rows.len() * clips;
-            let report = evaluate(model, corpus, &options, &mut |i, _| {
-                progress(done + i, total)
-            })?;
-            rows.push(TuningRow {
-                guidance,
-                smoothing,
-                report,
-            });
+                    spacing,
+                    report,
+                });
+            }
         }
     }
     Ok(rows)
@@ -117,6 +134,7 @@ mod tests {
         TuningRow {
             guidance,
             smoothing: 0.0,
+            spacing: 1.0,
             report: EvalReport {
                 act_accuracy: accuracy,
                 act_interval: interval,
