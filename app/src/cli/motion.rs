@@ -324,19 +324,14 @@ pub fn run(command: MotionCommand) -> Result<()> {
             spacing_grid,
             split,
             knobs,
-        } => {
-            let spacing = if spacing_grid.is_empty() {
-                vec![knobs.spacing]
-            } else {
-                spacing_grid
-            };
-            let grid = TuningGrid {
-                guidance: guidance_grid,
-                smoothing: smoothing_grid,
-                spacing,
-            };
-            tune(model.as_deref(), &data, clips, &split, grid, &knobs)
-        }
+        } => tune(
+            model.as_deref(),
+            &data,
+            clips,
+            &split,
+            (guidance_grid, smoothing_grid, spacing_grid),
+            &knobs,
+        ),
         MotionCommand::Eval {
             model,
             data,
@@ -533,9 +528,18 @@ fn tune(
     data: &Path,
     clips: usize,
     split: &str,
-    grid: TuningGrid,
+    (guidance, smoothing, spacing): (Vec<f32>, Vec<f32>, Vec<f32>),
     knobs: &SampleArgs,
 ) -> Result<()> {
+    let grid = TuningGrid {
+        guidance,
+        smoothing,
+        spacing: if spacing.is_empty() {
+            vec![knobs.spacing]
+        } else {
+            spacing
+        },
+    };
     match engine::corpus::Split::parse(split) {
         Some(engine::corpus::Split::Dev) => {}
         Some(engine::corpus::Split::Test) => bail!(
