@@ -139,21 +139,13 @@ fn train_resume_sample_and_eval_a_small_model() {
     let (ok, _, err) = rgvlmd(&["motion", "eval", m, "--data", p, "--protocol", "paired"]);
     assert!(!ok && err.contains("expected crossed or matched"), "{err}");
     // Tuning runs on dev, one row per setting, and refuses test.
-    let (ok, out, err) = rgvlmd(&[
-        "motion",
-        "tune",
-        m,
-        "--data",
-        p,
-        "--clips",
-        "8",
-        "--steps",
-        "2",
-        "--guidance-grid",
-        "1,3",
-        "--smoothing-grid",
-        "0",
-    ]);
+    let tune = |grids: &[&str]| {
+        let quick = [
+            "motion", "tune", m, "--data", p, "--clips", "8", "--steps", "2",
+        ];
+        rgvlmd(&[&quick[..], grids].concat())
+    };
+    let (ok, out, err) = tune(&["--guidance-grid", "1,3", "--smoothing-grid", "0"]);
     assert!(ok, "{err}");
     let lines: Vec<&str> = out.lines().collect();
     assert_eq!(lines.len(), 4, "a header, two settings and the pick: {out}");
@@ -164,16 +156,7 @@ fn train_resume_sample_and_eval_a_small_model() {
         "{out}"
     );
     // A spacing grid adds a row per spacing, and the spacing reaches the sampler.
-    let (ok, out, err) = rgvlmd(&[
-        "motion",
-        "tune",
-        m,
-        "--data",
-        p,
-        "--clips",
-        "8",
-        "--steps",
-        "2",
+    let (ok, out, err) = tune(&[
         "--guidance-grid",
         "1",
         "--smoothing-grid",
