@@ -88,10 +88,10 @@ impl NoiseSchedule {
     }
 
     /// `count` sampling steps from T down, largest first: step i is T (1 - i / count)^spacing
-    /// rounded up, at least 1. Spacing 1 spreads them evenly (the DDIM paper's choice); above 1 they
-    /// crowd towards the clean end, as Karras et al.'s (2022) rho schedule does, so that the
-    /// last clean-motion estimate is made from a nearly clean input instead of one at step
-    /// T / count. Steps that round to the same value are kept once.
+    /// rounded up, at least 1. Spacing 1 spreads them evenly (the DDIM paper's choice); above
+    /// 1 they crowd towards the clean end, as Karras et al.'s (2022) rho schedule does, so
+    /// that the last clean-motion estimate is made from a nearly clean input instead of one at
+    /// step T / count. Steps that round to the same value are kept once.
     pub fn ddim_steps(&self, count: usize, spacing: f64) -> Vec<usize> {
         let t = self.steps();
         let count = count.clamp(1, t);
@@ -237,7 +237,11 @@ mod tests {
         assert!(cubic.iter().zip(&even).skip(1).all(|(c, e)| c < e));
         // A spacing that is no number falls back to even steps.
         assert_eq!(s.ddim_steps(10, f64::NAN), even);
-        // More steps than the schedule has: every step once.
-        assert_eq!(s.ddim_steps(50, 3.0).first(), Some(&1000));
+        // Of 50 cubic steps, the five cleanest (1000 (k/50)^3 for k = 1 to 5, at most 1) all
+        // round up to step 1, kept once.
+        let crowded = s.ddim_steps(50, 3.0);
+        assert_eq!(crowded.len(), 46, "{crowded:?}");
+        assert_eq!(&crowded[43..], &[3, 2, 1], "{crowded:?}");
+        assert!(crowded.windows(2).all(|w| w[1] < w[0]), "{crowded:?}");
     }
 }

@@ -1,6 +1,6 @@
 //! Tuning a model's sampling settings on the dev split: a sweep over guidance scales,
-//! temporal smoothing widths and DDIM step spacings, measured as the evaluation measures, and the one rule that
-//! picks a setting from it. `motion tune` prints the sweep and the pick; the ablation tunes
+//! temporal smoothing widths and DDIM step spacings, measured as the evaluation measures,
+//! and the one rule that picks a setting from it. `motion tune` prints the sweep and the pick; the ablation tunes
 //! every variant by the same rule, so that no variant is measured at settings chosen for
 //! another.
 
@@ -37,6 +37,15 @@ impl TuningGrid {
     pub fn settings(&self) -> usize {
         self.guidance.len() * self.smoothing.len() * self.spacing.len()
     }
+
+    /// Every setting as (guidance, smoothing, spacing), the spacing varying fastest.
+    fn points(&self) -> impl Iterator<Item = (f32, f32, f32)> + '_ {
+        self.guidance.iter().flat_map(move |&g| {
+            self.smoothing
+                .iter()
+                .flat_map(move |&w| self.spacing.iter().map(move |&p| (g, w, p)))
+        })
+    }
 }
 
 /// One setting of a sweep and what the evaluation measured at it.
@@ -63,32 +72,28 @@ pub fn sweep(
 ) -> Result<Vec<TuningRow>, DiffusionError> {
     let total = grid.settings() * clips;
     let mut rows = Vec::new();
-    for &guidance in &grid.guidance {
-        for &smoothing in &grid.smoothing {
-            for &spacing in &grid.spacing {
-                let options = EvalOptions {
-                    clips,
-                    sample: SampleOptions {
-                        guidance,
-                        smoothing,
-                        spacing,
-                        ..base.clone()
-                    },
-                    split: Split::Dev,
-                    ..EvalOptions::default()
-                };
-                let done = rows.len() * clips;
-                let report = evaluate(model, corpus, &options, &mut |i, _| {
-                    progress(done + i, total)
-                })?;
-                rows.push(TuningRow {
-                    guidance,
-                    smoothing,
-                    spacing,
-                    report,
-                });
-            }
-        }
+    for (guidance, smoothing, spacing) in grid.points() {
+        let options = EvalOptions {
+            clips,
+            sample: SampleOptions {
+                guidance,
+                smoothing,
+                spacing,
+                ..base.clone()
+            },
+            split: Split::Dev,
+            ..EvalOptions::default()
+        };
+        let done = rows.len() * clips;
+        let report = evaluate(model, corpus, &options, &mut |i, _| {
+            progress(done + i, total)
+        })?;
+        rows.push(TuningRow {
+            guidance,
+            smoothing,
+            spacing,
+            report,
+        });
     }
     Ok(rows)
 }
@@ -175,6 +180,26 @@ mod tests {
         assert_eq!(pick(&rows), Some(1));
         rows[0].report.act_accuracy = 0.47;
         assert_eq!(pick(&rows), Some(0));
+    }
+
+    #[test]
+    fn the_grid_holds_every_combination_the_spacing_fastest() {
+        let grid = TuningGrid {
+            guidance: vec![1.0, 2.0],
+            smoothing: vec![0.0],
+            spacing: vec![1.0, 3.0],
+        };
+        let points: Vec<_> = grid.points().collect();
+        assert_eq!(
+            points,
+            [
+                (1.0, 0.0, 1.0),
+                (1.0, 0.0, 3.0),
+                (2.0, 0.0, 1.0),
+                (2.0, 0.0, 3.0)
+            ]
+        );
+        assert_eq!(grid.settings(), points.len());
     }
 
     #[test]
