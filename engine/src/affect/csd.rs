@@ -82,7 +82,7 @@ fn read_stream_here(path: &Path) -> Result<Stream, CsdError> {
         file: path.display().to_string(),
         message,
     };
-    let file = hdf5::File::open(path).map_err(&err)?;
+    let file = crate::io::open_hdf5(path).map_err(&err)?;
     let roots = file.member_names().map_err(&err)?;
     let [name] = roots.as_slice() else {
         return Err(layout(format!(
@@ -142,7 +142,7 @@ pub fn write_stream(path: &Path, stream: &Stream) -> Result<(), CsdError> {
     let err = h5err(path);
     let tmp = path.with_extension("csd.partial");
     {
-        let file = hdf5::File::create(&tmp).map_err(&err)?;
+        let file = crate::io::create_hdf5(&tmp).map_err(&err)?;
         let root = file.create_group(&stream.name).map_err(&err)?;
         let metadata = root.create_group("metadata").map_err(&err)?;
         let note: hdf5::types::VarLenUnicode =

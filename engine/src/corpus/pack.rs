@@ -370,7 +370,7 @@ pub fn write_packed(path: &Path, corpus: &PackedCorpus) -> Result<(), CorpusErro
     let err = h5(path);
     let tmp = path.with_extension("h5.partial");
     let result = (|| {
-        let file = hdf5::File::create(&tmp).map_err(&err)?;
+        let file = crate::io::create_hdf5(&tmp).map_err(&err)?;
         text_attr(&file, "format", FORMAT, path)?;
         file.new_attr::<u32>()
             .create("version")
@@ -441,7 +441,7 @@ pub fn read_packed(path: &Path) -> Result<PackedCorpus, CorpusError> {
 /// [`read_packed`] in this process.
 fn read_packed_here(path: &Path) -> Result<PackedCorpus, CorpusError> {
     let err = h5(path);
-    let file = hdf5::File::open(path).map_err(&err)?;
+    let file = crate::io::open_hdf5(path).map_err(&err)?;
     let header = read_header(&file, path)?;
     let mut names: Vec<usize> = file
         .member_names()

@@ -157,7 +157,7 @@ pub fn read_external_features(
 /// The 2-D `f32` dataset `name` of an HDF5 file, as rows, columns and data.
 fn read_hdf5_features(path: &Path, name: &str) -> Result<(usize, usize, Vec<f32>), SpeechError> {
     let h5 = |e: hdf5::Error| data_error(path, e.to_string());
-    let file = hdf5::File::open(path).map_err(h5)?;
+    let file = crate::io::open_hdf5(path).map_err(h5)?;
     if !file.link_exists(name) {
         return Err(data_error(path, format!("no dataset {name:?}")));
     }
