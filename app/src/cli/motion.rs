@@ -6,7 +6,9 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use clap::Subcommand;
 use engine::corpus::read_packed;
-use engine::diffusion::{Conditions, CurvePoint, RapidMotion, TrainConfig, default_device, train};
+use engine::diffusion::{
+    ActHead, Conditions, CurvePoint, RapidMotion, TrainConfig, default_device, train,
+};
 use engine::experiments::tuning::TuningGrid;
 use engine::experiments::{EvalOptions, EvalReport, evaluate};
 use engine::motion::write_bvh_file;
@@ -374,9 +376,13 @@ fn train_model(
         )
     };
     println!(
-        "training {} / {} on {clips} of {}: {} steps of {} windows ({}+{} frames)",
+        "training {} / {}{} on {clips} of {}: {} steps of {} windows ({}+{} frames)",
         cfg.network.conditioning.name(),
         serde_json::to_string(&cfg.network.prediction)?.trim_matches('"'),
+        match cfg.network.act_head {
+            ActHead::Latent => "",
+            ActHead::Motion => " (act head on the motion)",
+        },
         data.display(),
         cfg.steps,
         cfg.batch,

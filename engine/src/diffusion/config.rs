@@ -44,6 +44,21 @@ impl Conditioning {
     }
 }
 
+/// What the auxiliary act classifier reads (beyond the paper: the paper's head reads the
+/// middle block's latent).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ActHead {
+    /// The middle block's latent, pooled over the generated frames (the paper). That latent has
+    /// the act embedding added, so the head can be right without the motion carrying the act.
+    #[default]
+    Latent,
+    /// The clean-motion estimate the network gives: each gesture column's mean, deviation and
+    /// mean absolute change over the generated frames, the features an act recogniser reads, so
+    /// that the loss pushes the motion itself to show the act.
+    Motion,
+}
+
 /// The shape of a denoiser: what a checkpoint must match to be loaded into it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DenoiserConfig {
@@ -122,6 +137,9 @@ pub struct NetworkShape {
     pub prediction: Prediction,
     /// Training diffusion steps T.
     pub diffusion_steps: usize,
+    /// What the auxiliary act classifier reads (files without the key: the latent).
+    #[serde(default)]
+    pub act_head: ActHead,
 }
 
 impl Default for NetworkShape {
@@ -135,6 +153,7 @@ impl Default for NetworkShape {
             conditioning: Conditioning::Additive,
             prediction: Prediction::Epsilon,
             diffusion_steps: 1000,
+            act_head: ActHead::Latent,
         }
     }
 }

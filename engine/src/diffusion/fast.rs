@@ -648,6 +648,7 @@ mod tests {
                     conditioning: mode,
                     prediction: crate::diffusion::Prediction::X0,
                     diffusion_steps: 100,
+                    act_head: Default::default(),
                 },
             };
             let net = Denoiser::seeded(&config, 4, &device).unwrap();

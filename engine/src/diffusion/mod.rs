@@ -16,7 +16,7 @@ pub mod simd;
 pub mod train;
 pub mod window;
 
-pub use config::{Conditioning, DenoiserConfig, NetworkShape, TrainConfig};
+pub use config::{ActHead, Conditioning, DenoiserConfig, NetworkShape, TrainConfig};
 pub use file::{ModelMeta, RapidMotion, SHIPPED_MODELS};
 pub use model::Denoiser;
 pub use sample::{Conditions, SampleOptions};

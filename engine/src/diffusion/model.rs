@@ -2,7 +2,7 @@
 //! speech condition tokens inside a local window, takes the diffusion step and a seed prefix,
 //! and is steered by the teaching act through one of three conditioning modes.
 
-use super::config::{Conditioning, DenoiserConfig};
+use super::config::{ActHead, Conditioning, DenoiserConfig};
 use super::window::cross_attention_mask;
 use burn::module::Module;
 use burn::nn::{LayerNorm, LayerNormConfig, Linear, LinearConfig};
@@ -273,8 +273,13 @@ impl Denoiser {
             blocks: (0..config.network.layers)
                 .map(|_| Block::new(config, device))
                 .collect(),
-            act_head: (config.network.conditioning != Conditioning::None)
-                .then(|| LinearConfig::new(d, k).init(device)),
+            act_head: (config.network.conditioning != Conditioning::None).then(|| {
+                let input = match config.network.act_head {
+                    ActHead::Latent => d,
+                    ActHead::Motion => 3 * config.gesture_dim,
+                };
+                LinearConfig::new(input, k).init(device)
+            }),
             out_norm: LayerNormConfig::new(d).init(device),
             out: LinearConfig::new(d, config.gesture_dim).init(device),
             config: config.clone(),
@@ -359,6 +364,7 @@ impl Denoiser {
             }
             h = block.forward(h, &cache.cross[i], cache.mask.clone());
             if i == self.config.act_head_block()
+                && self.config.network.act_head == ActHead::Latent
                 && let Some(head) = &self.act_head
             {
                 let seed = input.seed_frames.min(n.saturating_sub(1));
@@ -374,5 +380,30 @@ impl Denoiser {
             prediction: self.out.forward(self.out_norm.forward(h)),
             act_logits,
         }
+    }
+
+    /// Clip-act logits of a motion-reading act head ([`ActHead::Motion`]) for the clean-motion
+    /// estimate `clean [B, N, gesture_dim]`, from its frames after the seed prefix; `None` for
+    /// a latent-reading head or a model without one.
+    pub fn motion_act_logits(&self, clean: Tensor<3>, seed_frames: usize) -> Option<Tensor<2>> {
+        let head = self.act_head.as_ref()?;
+        if self.config.network.act_head != ActHead::Motion {
+            return None;
+        }
+        let [b, n, dm] = clean.dims();
+        let seed = seed_frames.min(n.saturating_sub(2));
+        let live = clean.narrow(1, seed, n - seed);
+        let m = n - seed;
+        let mean = live.clone().mean_dim(1);
+        let deviation = (live.clone() - mean.clone())
+            .powf_scalar(2.0)
+            .mean_dim(1)
+            .add_scalar(1e-6)
+            .sqrt();
+        let change = (live.clone().narrow(1, 1, m - 1) - live.narrow(1, 0, m - 1))
+            .abs()
+            .mean_dim(1);
+        let features = Tensor::cat(vec![mean, deviation, change], 2).reshape([b, 3 * dm]);
+        Some(head.forward(features))
     }
 }

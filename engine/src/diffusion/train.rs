@@ -12,7 +12,7 @@ use burn::tensor::{Device, Tensor, activation};
 use serde::{Deserialize, Serialize};
 
 use super::DiffusionError;
-use super::config::{Conditioning, TrainConfig};
+use super::config::{ActHead, Conditioning, TrainConfig};
 use super::distill::Teacher;
 use super::file::{ModelMeta, RapidMotion, write_atomic};
 use super::input::{HostBatch, condition_rows, seed_channel, tensor2, tensor3};
@@ -164,24 +164,21 @@ fn batch_loss(
     let error = live(output.prediction.clone()) - live(target);
     let reconstruction = error.powf_scalar(2.0).mean();
     let mut total = reconstruction.clone();
-    if config.velocity_weight > 0.0 && n - seed > 1 {
-        // The clean-motion estimate from the prediction, per sample's noise level.
-        let levels: Vec<f32> = batch
-            .steps
-            .iter()
-            .map(|&t| schedule.level(t) as f32)
-            .collect();
-        let sa = tensor3(levels.iter().map(|a| a.sqrt()).collect(), [b, 1, 1], device);
-        let sn = tensor3(
-            levels.iter().map(|a| (1.0 - a).sqrt()).collect(),
-            [b, 1, 1],
-            device,
-        );
-        let x0 = match c.network.prediction {
-            Prediction::X0 => output.prediction.clone(),
-            Prediction::Epsilon => (motion - output.prediction.clone() * sn) / sa.clamp_min(0.05),
-            Prediction::V => motion * sa - output.prediction.clone() * sn,
-        };
+    let motion_head = c.network.act_head == ActHead::Motion;
+    let clean_estimate = (config.velocity_weight > 0.0 || motion_head).then(|| {
+        clean_motion_estimate(
+            motion,
+            output.prediction.clone(),
+            &batch.steps,
+            c.network.prediction,
+            schedule,
+        )
+    });
+    if let Some(x0) = clean_estimate
+        .clone()
+        .filter(|_| config.velocity_weight > 0.0)
+        && n - seed > 1
+    {
         let clean = tensor3(batch.clean, [b, n, dm], device);
         let velocity = |t: Tensor<3>| {
             let t = live(t);
@@ -191,7 +188,11 @@ fn batch_loss(
         let v_error = (velocity(x0) - velocity(clean)).powf_scalar(2.0).mean();
         total = total + v_error.mul_scalar(config.velocity_weight);
     }
-    let act_loss = match output.act_logits {
+    let logits = match clean_estimate.filter(|_| motion_head) {
+        Some(x0) => net.motion_act_logits(x0, seed),
+        None => output.act_logits,
+    };
+    let act_loss = match logits {
         Some(logits) => {
             let targets = tensor2(batch.act_clip, [b, ACTS], device);
             let ce = (activation::log_softmax(logits, 1) * targets)
@@ -204,6 +205,34 @@ fn batch_loss(
         None => Tensor::<1>::zeros([1], device),
     };
     (total, reconstruction, act_loss)
+}
+
+/// The clean motion implied by a prediction at each sample's noise level.
+fn clean_motion_estimate(
+    noisy: Tensor<3>,
+    prediction: Tensor<3>,
+    steps: &[usize],
+    kind: Prediction,
+    schedule: &NoiseSchedule,
+) -> Tensor<3> {
+    let device = noisy.device();
+    let b = steps.len();
+    let levels: Vec<f32> = steps.iter().map(|&t| schedule.level(t) as f32).collect();
+    let sa = tensor3(
+        levels.iter().map(|a| a.sqrt()).collect(),
+        [b, 1, 1],
+        &device,
+    );
+    let sn = tensor3(
+        levels.iter().map(|a| (1.0 - a).sqrt()).collect(),
+        [b, 1, 1],
+        &device,
+    );
+    match kind {
+        Prediction::X0 => prediction,
+        Prediction::Epsilon => (noisy - prediction * sn) / sa.clamp_min(0.05),
+        Prediction::V => noisy * sa - prediction * sn,
+    }
 }
 
 fn scalar(t: Tensor<1>) -> f32 {
@@ -679,6 +708,7 @@ pub(crate) mod tests {
                 window: 3,
                 conditioning,
                 diffusion_steps: 100,
+                act_head: Default::default(),
                 ..NetworkShape::default()
             },
             length: 12,
@@ -713,15 +743,17 @@ pub(crate) mod tests {
     #[test]
     fn every_parameter_receives_a_gradient_in_every_mode() {
         let corpus = toy_corpus(4, 40);
-        for mode in [
-            Conditioning::None,
-            Conditioning::Film,
-            Conditioning::Additive,
+        for (mode, head) in [
+            (Conditioning::None, ActHead::Latent),
+            (Conditioning::Film, ActHead::Latent),
+            (Conditioning::Additive, ActHead::Latent),
+            (Conditioning::Additive, ActHead::Motion),
         ] {
-            let config = TrainConfig {
+            let mut config = TrainConfig {
                 lambda_act: 1.0,
                 ..tiny_config(mode)
             };
+            config.network.act_head = head;
             let meta = meta_for(&corpus, &config);
             let dev = device().autodiff();
             let net = Denoiser::seeded(&meta.config, 5, &dev).unwrap();
@@ -753,6 +785,39 @@ pub(crate) mod tests {
                 check.1.is_empty(),
                 "{mode:?}: no gradient for {:?}",
                 check.1
+            );
+        }
+    }
+
+    #[test]
+    fn only_a_motion_reading_act_head_sends_the_act_loss_through_the_motion() {
+        let corpus = toy_corpus(4, 40);
+        let schedule = NoiseSchedule::cosine(100);
+        for head in [ActHead::Latent, ActHead::Motion] {
+            let mut config = TrainConfig {
+                lambda_act: 1.0,
+                ..tiny_config(Conditioning::Additive)
+            };
+            config.network.act_head = head;
+            config.network.prediction = Prediction::X0;
+            let meta = meta_for(&corpus, &config);
+            let dev = device().autodiff();
+            let net = Denoiser::seeded(&meta.config, 5, &dev).unwrap();
+            let batch = first_batch(&corpus, &config, &meta);
+            let (_, _, act) = batch_loss(&net, batch, &meta, &config, &schedule, &dev);
+            assert!(scalar(act.clone()) > 0.0, "{head:?}: no act loss");
+            let grads = act.backward();
+            let out_grad: Option<Vec<f32>> = net
+                .out
+                .weight
+                .val()
+                .grad(&grads)
+                .map(|g| g.into_data().try_to_vec().unwrap());
+            let moves_output = out_grad.is_some_and(|g| g.iter().any(|v| *v != 0.0));
+            assert_eq!(
+                moves_output,
+                head == ActHead::Motion,
+                "{head:?}: the act loss reaches the output layer: {moves_output}"
             );
         }
     }
