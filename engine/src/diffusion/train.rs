@@ -708,7 +708,6 @@ pub(crate) mod tests {
                 window: 3,
                 conditioning,
                 diffusion_steps: 100,
-                act_head: Default::default(),
                 ..NetworkShape::default()
             },
             length: 12,
