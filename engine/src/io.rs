@@ -35,17 +35,20 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 /// and a lock taken by a writer lingers in any child process spawned meanwhile (HDF5 does not
 /// open its files close-on-exec), which made a read right after a write fail with `EAGAIN`.
 pub fn open_hdf5(path: &Path) -> hdf5::Result<hdf5::File> {
-    hdf5::File::with_options()
-        .with_fapl(|fapl| fapl.file_locking(false))
-        .open(path)
+    unlocked_hdf5().open(path)
 }
 
 /// Creates (or truncates) an HDF5 file for writing, without HDF5's advisory file lock (see
 /// [`open_hdf5`]).
 pub fn create_hdf5(path: &Path) -> hdf5::Result<hdf5::File> {
-    hdf5::File::with_options()
-        .with_fapl(|fapl| fapl.file_locking(false))
-        .create(path)
+    unlocked_hdf5().create(path)
+}
+
+/// The file options both of them use: HDF5's advisory file locking off.
+fn unlocked_hdf5() -> hdf5::FileBuilder {
+    let mut builder = hdf5::File::with_options();
+    builder.with_fapl(|fapl| fapl.file_locking(false));
+    builder
 }
 
 #[cfg(test)]

@@ -384,7 +384,9 @@ impl Denoiser {
 
     /// Clip-act logits of a motion-reading act head ([`ActHead::Motion`]) for the clean-motion
     /// estimate `clean [B, N, gesture_dim]`, from its frames after the seed prefix; `None` for
-    /// a latent-reading head or a model without one.
+    /// a latent-reading head or a model without one. The features are those of
+    /// [`crate::metrics::window_features`], computed on tensors so that gradients reach the
+    /// motion.
     pub fn motion_act_logits(&self, clean: Tensor<3>, seed_frames: usize) -> Option<Tensor<2>> {
         let head = self.act_head.as_ref()?;
         if self.config.network.act_head != ActHead::Motion {

@@ -164,8 +164,9 @@ fn batch_loss(
     let error = live(output.prediction.clone()) - live(target);
     let reconstruction = error.powf_scalar(2.0).mean();
     let mut total = reconstruction.clone();
+    let velocity_loss = config.velocity_weight > 0.0 && n - seed > 1;
     let motion_head = c.network.act_head == ActHead::Motion;
-    let clean_estimate = (config.velocity_weight > 0.0 || motion_head).then(|| {
+    let x0 = (velocity_loss || motion_head).then(|| {
         clean_motion_estimate(
             motion,
             output.prediction.clone(),
@@ -174,23 +175,21 @@ fn batch_loss(
             schedule,
         )
     });
-    if let Some(x0) = clean_estimate
-        .clone()
-        .filter(|_| config.velocity_weight > 0.0)
-        && n - seed > 1
-    {
+    if let Some(x0) = x0.as_ref().filter(|_| velocity_loss) {
         let clean = tensor3(batch.clean, [b, n, dm], device);
         let velocity = |t: Tensor<3>| {
             let t = live(t);
             let m = t.dims()[1];
             t.clone().narrow(1, 1, m - 1) - t.narrow(1, 0, m - 1)
         };
-        let v_error = (velocity(x0) - velocity(clean)).powf_scalar(2.0).mean();
+        let v_error = (velocity(x0.clone()) - velocity(clean))
+            .powf_scalar(2.0)
+            .mean();
         total = total + v_error.mul_scalar(config.velocity_weight);
     }
-    let logits = match clean_estimate.filter(|_| motion_head) {
-        Some(x0) => net.motion_act_logits(x0, seed),
-        None => output.act_logits,
+    let logits = match c.network.act_head {
+        ActHead::Latent => output.act_logits,
+        ActHead::Motion => x0.and_then(|x0| net.motion_act_logits(x0, seed)),
     };
     let act_loss = match logits {
         Some(logits) => {
