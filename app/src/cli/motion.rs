@@ -46,7 +46,7 @@ pub enum MotionCommand {
         /// Override the conditioning mode: none, film or additive.
         #[arg(long)]
         conditioning: Option<String>,
-        /// Override the prediction target: epsilon, x0 or v.
+        /// Override the prediction target: epsilon, x0, v or x0_skip.
         #[arg(long)]
         prediction: Option<String>,
         /// Stop after this many steps of this call (the checkpoint allows --resume).
@@ -140,6 +140,11 @@ pub enum MotionCommand {
         /// words).
         #[arg(long, default_value = "crossed")]
         protocol: String,
+        /// Start each clip from its corpus window's own motion noised to this fraction of the
+        /// schedule, in (0, 1], instead of from pure noise (SDEdit): a sweep shows at which
+        /// noise level the act is kept (matched) or can be changed (crossed).
+        #[arg(long)]
+        from_corpus: Option<f32>,
         #[command(flatten)]
         knobs: SampleArgs,
     },
@@ -340,13 +345,25 @@ pub fn run(command: MotionCommand) -> Result<()> {
             clips,
             split,
             protocol,
+            from_corpus,
             knobs,
         } => {
             let split = engine::corpus::Split::parse(&split)
                 .with_context(|| format!("--split {split:?}: expected dev or test"))?;
             let protocol = engine::experiments::Protocol::parse(&protocol)
                 .with_context(|| format!("--protocol {protocol:?}: expected crossed or matched"))?;
-            eval(model.as_deref(), &data, clips, (split, protocol), &knobs)
+            if let Some(strength) = from_corpus
+                && !(strength > 0.0 && strength <= 1.0)
+            {
+                bail!("--from-corpus {strength}: expected a fraction of the schedule in (0, 1]");
+            }
+            eval(
+                model.as_deref(),
+                &data,
+                clips,
+                (split, protocol, from_corpus),
+                &knobs,
+            )
         }
     }
 }
@@ -602,7 +619,11 @@ fn eval(
     model: Option<&Path>,
     data: &Path,
     clips: usize,
-    (split, protocol): (engine::corpus::Split, engine::experiments::Protocol),
+    (split, protocol, from_corpus): (
+        engine::corpus::Split,
+        engine::experiments::Protocol,
+        Option<f32>,
+    ),
     knobs: &SampleArgs,
 ) -> Result<()> {
     let model = load_model(model)?;
@@ -615,11 +636,12 @@ fn eval(
         sample: knobs.options(),
         split,
         protocol,
+        from_corpus,
         ..EvalOptions::default()
     };
     let report = evaluate_with_bar(&model, &corpus, &options, "generate")?;
     println!(
-        "model: {} conditioning, {} DDIM steps{}, {}; split {split}, {} protocol{}",
+        "model: {} conditioning, {} DDIM steps{}, {}; split {split}, {} protocol{}{}",
         model.meta.config.network.conditioning.name(),
         knobs.steps,
         if knobs.spacing == 1.0 {
@@ -633,7 +655,10 @@ fn eval(
             ""
         } else {
             " (no split table: the clips held out of training)"
-        }
+        },
+        from_corpus.map_or(String::new(), |strength| format!(
+            "; each clip started from its corpus motion noised to {strength} of the schedule"
+        ))
     );
     print_recognition(&report);
     println!(

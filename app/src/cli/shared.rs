@@ -257,7 +257,7 @@ pub fn train_config(
     }
     if let Some(p) = prediction {
         cfg.network.prediction = Prediction::parse(p)
-            .with_context(|| format!("--prediction {p:?}: expected epsilon, x0 or v"))?;
+            .with_context(|| format!("--prediction {p:?}: expected epsilon, x0, v or x0_skip"))?;
     }
     cfg.check().map_err(anyhow::Error::msg)?;
     Ok(cfg)

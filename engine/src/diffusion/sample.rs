@@ -135,12 +135,14 @@ impl RapidMotion {
     }
 
     /// Denoises one window of `seed_frames + length` frames; returns it normalised.
+    #[allow(clippy::too_many_arguments)]
     fn window(
         &self,
         condition: &[f32],
         act_clip: &[f32; ACTS],
         act_frames: &[f32],
         seed: &[f32],
+        start: Option<NoisedStart<'_>>,
         options: &SampleOptions,
         rng: &mut Rng,
     ) -> Vec<f32> {
@@ -150,6 +152,7 @@ impl RapidMotion {
             act_clip,
             act_frames,
             seed,
+            start,
             // A distilled model gives its teacher's guidance in its act-conditioned call.
             guided: options.guidance != 1.0
                 && c.network.conditioning != Conditioning::None
@@ -158,19 +161,20 @@ impl RapidMotion {
         };
         if options.burn {
             let mut predict = self.burn_predictor(&inputs);
-            self.denoise(seed, options, rng, &mut predict)
+            self.denoise(seed, start, options, rng, &mut predict)
         } else {
             self.denoise_on_kernel(&inputs, options, rng)
         }
     }
 
-    /// The DDIM loop of one window, whichever runs the denoiser: the seed prefix re-noised in
-    /// place at every step, classifier-free guidance on the act, the seed restored at the end.
-    /// `predict(x, t)` returns the act-conditioned prediction and, when guiding, the
-    /// unconditioned one.
+    /// The DDIM loop of one window, whichever runs the denoiser: from pure noise or from a
+    /// noised start, the seed prefix re-noised in place at every step, classifier-free
+    /// guidance on the act, the seed restored at the end. `predict(x, t)` returns the
+    /// act-conditioned prediction and, when guiding, the unconditioned one.
     fn denoise(
         &self,
         seed: &[f32],
+        start: Option<NoisedStart<'_>>,
         options: &SampleOptions,
         rng: &mut Rng,
         predict: &mut dyn FnMut(&[f32], usize) -> Predictions,
@@ -182,7 +186,14 @@ impl RapidMotion {
         let schedule = NoiseSchedule::cosine(c.network.diffusion_steps);
         let seed_noise: Vec<f32> = (0..s * dm).map(|_| rng.normal() as f32).collect();
         let mut x: Vec<f32> = (0..n * dm).map(|_| rng.normal() as f32).collect();
-        let steps = schedule.ddim_steps(options.steps, options.spacing as f64);
+        let spacing = options.spacing as f64;
+        let steps = match start {
+            Some(NoisedStart { rows, step }) => {
+                x = schedule.add_noise(rows, &x, step);
+                schedule.ddim_steps_from(step, options.steps, spacing)
+            }
+            None => schedule.ddim_steps(options.steps, spacing),
+        };
         for (i, &t) in steps.iter().enumerate() {
             let noisy_seed = schedule.add_noise(seed, &seed_noise, t);
             x[..s * dm].copy_from_slice(&noisy_seed);
@@ -243,7 +254,7 @@ impl RapidMotion {
                     None,
                 )
             };
-            return self.denoise(inputs.seed, options, rng, &mut predict);
+            return self.denoise(inputs.seed, inputs.start, options, rng, &mut predict);
         }
         std::thread::scope(|scope| {
             let worker = GuidanceWorker::spawn(scope, |h| {
@@ -255,7 +266,7 @@ impl RapidMotion {
                 let uncond = fast.forward_embedded(embedded, &cache, None);
                 (worker.receive(), Some(uncond))
             };
-            self.denoise(inputs.seed, options, rng, &mut predict)
+            self.denoise(inputs.seed, inputs.start, options, rng, &mut predict)
         })
     }
 
@@ -272,6 +283,7 @@ impl RapidMotion {
             seed,
             guided,
             lambdas: (lambda_c, lambda_f),
+            start: _,
         } = *inputs;
         let c = &self.meta.config;
         let dm = c.gesture_dim;
@@ -341,6 +353,59 @@ impl RapidMotion {
         options: &SampleOptions,
         on_final: &mut dyn FnMut(usize, &[f32]) -> ControlFlow<()>,
     ) -> Result<Vec<f32>, DiffusionError> {
+        self.run(c, seed, None, options, on_final)
+    }
+
+    /// A variation of `reference` (normalised motion, `frames x gesture_dim`, as
+    /// [`RapidMotion::generate`] returns): the motion noised to `strength` of the schedule
+    /// (in (0, 1]; 1 is nearly pure noise) and denoised under the conditions, so that a low
+    /// strength keeps its timing and shape and a high one keeps little (SDEdit, Meng et al.
+    /// 2022). `options.steps` DDIM steps cover the part of the schedule below the start.
+    pub fn vary(
+        &self,
+        c: &Conditions,
+        seed: Option<&[f32]>,
+        reference: &[f32],
+        strength: f32,
+        options: &SampleOptions,
+    ) -> Result<Vec<f32>, DiffusionError> {
+        let dm = self.meta.config.gesture_dim;
+        if reference.len() != c.frames * dm {
+            return Err(DiffusionError::Input(format!(
+                "the motion to vary has {} values; {} frames of {dm} columns need {}",
+                reference.len(),
+                c.frames,
+                c.frames * dm
+            )));
+        }
+        if !(strength > 0.0 && strength <= 1.0) {
+            return Err(DiffusionError::Input(format!(
+                "the variation strength is {strength}; it must lie in (0, 1]"
+            )));
+        }
+        if reference.iter().any(|v| !v.is_finite()) {
+            return Err(DiffusionError::Input(
+                "the motion to vary holds a non-finite value".into(),
+            ));
+        }
+        let total = self.meta.config.network.diffusion_steps;
+        let step = ((strength as f64 * total as f64).ceil() as usize).clamp(1, total);
+        self.run(c, seed, Some((reference, step)), options, &mut |_, _| {
+            ControlFlow::Continue(())
+        })
+    }
+
+    /// The sampling loop behind [`RapidMotion::generate_streaming`] and
+    /// [`RapidMotion::vary`]: windows one after another, each continuing the last, from pure
+    /// noise or from `reference` noised to a step.
+    fn run(
+        &self,
+        c: &Conditions,
+        seed: Option<&[f32]>,
+        reference: Option<(&[f32], usize)>,
+        options: &SampleOptions,
+        on_final: &mut dyn FnMut(usize, &[f32]) -> ControlFlow<()>,
+    ) -> Result<Vec<f32>, DiffusionError> {
         self.check_conditions(c)?;
         let m = &self.meta;
         let dm = m.config.gesture_dim;
@@ -373,17 +438,26 @@ impl RapidMotion {
             let frame_of = |k: usize| (start + k).saturating_sub(s).min(c.frames - 1);
             let mut condition = Vec::with_capacity((s + l) * dc);
             let mut act_frames = Vec::with_capacity((s + l) * ACTS);
+            let mut start_rows = Vec::new();
             for k in 0..s + l {
                 let f = frame_of(k);
                 condition.extend_from_slice(&rows[f * dc..(f + 1) * dc]);
                 act_frames.extend_from_slice(&c.act_frames[f * ACTS..(f + 1) * ACTS]);
+                if let Some((motion, _)) = reference {
+                    start_rows.extend_from_slice(&motion[f * dm..(f + 1) * dm]);
+                }
             }
+            let noised_start = reference.map(|(_, step)| NoisedStart {
+                rows: &start_rows,
+                step,
+            });
             let mut rng = Rng::new(options.seed ^ index.wrapping_mul(0x9E37_79B9_7F4A_7C15));
             let mut window = self.window(
                 &condition,
                 &c.act_clip,
                 &act_frames,
                 &seed,
+                noised_start,
                 options,
                 &mut rng,
             );
@@ -620,7 +694,7 @@ impl Conditions {
 
 /// What one window is denoised from, whichever runs the denoiser: the normalised speech rows,
 /// the clip act vector and frame schedule, the seed prefix, whether guidance runs the
-/// unconditioned branch too, and the act scales (lambda_c, lambda_f).
+/// unconditioned branch too, the act scales (lambda_c, lambda_f), and where the run starts.
 #[derive(Clone, Copy)]
 struct WindowInputs<'a> {
     condition: &'a [f32],
@@ -629,6 +703,16 @@ struct WindowInputs<'a> {
     seed: &'a [f32],
     guided: bool,
     lambdas: (f32, f32),
+    start: Option<NoisedStart<'a>>,
+}
+
+/// A window's run from a given motion noised to a step of the schedule instead of from pure
+/// noise ([`RapidMotion::vary`]): the window's rows (normalised, the seed region included
+/// though it is replaced) and the step.
+#[derive(Clone, Copy)]
+struct NoisedStart<'a> {
+    rows: &'a [f32],
+    step: usize,
 }
 
 /// A thread that runs one guidance branch for every step of a window. It waits for each job
@@ -944,6 +1028,62 @@ mod tests {
             rows[2],
             "   50     2000.0              2.0x        -        -"
         );
+    }
+
+    #[test]
+    fn a_variation_starts_from_its_motion_noised_to_the_strength() {
+        use burn::nn::{Initializer, LinearConfig};
+        let device = burn::tensor::Device::default();
+        let shipped = RapidMotion::default_model(&device).unwrap();
+        let mut meta = shipped.meta.clone();
+        meta.config.network.prediction = super::super::Prediction::X0Skip;
+        // A network that always outputs zero: through the skip its clean estimate is
+        // sqrt(a) times its input, so the run only carries the noised start down the schedule.
+        let mut net = shipped.net.clone();
+        net.out = LinearConfig::new(meta.config.network.d_model, meta.config.gesture_dim)
+            .with_initializer(Initializer::Zeros)
+            .init(&device);
+        let model = RapidMotion::from_parts(meta, net, device);
+        let (dim, frames) = (model.meta.config.gesture_dim, model.meta.length);
+        let c = synthetic_conditions(&model, frames, crate::policy::TeachingAct::Hint);
+        let reference: Vec<f32> = (0..frames * dim)
+            .map(|i| (i as f32 * 0.37).sin() + 0.5)
+            .collect();
+        let options = SampleOptions {
+            guidance: 1.0,
+            smoothing: 0.0,
+            seam_blend: 0,
+            ..SampleOptions::default()
+        };
+        let mean_gap = |rows: &[f32]| {
+            rows.iter()
+                .zip(&reference)
+                .map(|(a, b)| (a - b).abs())
+                .sum::<f32>()
+                / rows.len() as f32
+        };
+        let size = reference.iter().map(|v| v.abs()).sum::<f32>() / reference.len() as f32;
+        let light = mean_gap(&model.vary(&c, None, &reference, 0.05, &options).unwrap());
+        let heavy = mean_gap(&model.vary(&c, None, &reference, 1.0, &options).unwrap());
+        assert!(
+            light < 0.2 * size,
+            "strength 0.05 ended {light} from the motion (size {size})"
+        );
+        assert!(
+            heavy > 0.8 * size,
+            "strength 1 ended {heavy} from the motion (size {size})"
+        );
+        // A motion of the wrong length and a strength outside (0, 1] are refused by name.
+        let short = model
+            .vary(&c, None, &reference[dim..], 0.5, &options)
+            .unwrap_err();
+        assert!(short.to_string().contains("motion to vary"), "{short}");
+        for strength in [0.0, 1.5, f32::NAN] {
+            let err = model
+                .vary(&c, None, &reference, strength, &options)
+                .unwrap_err();
+            assert!(err.to_string().contains("strength"), "{err}");
+        }
     }
 
     #[test]

@@ -1,7 +1,8 @@
 //! The noise schedule and the sampler update: the cosine schedule (Nichol and Dhariwal 2021)
 //! over T training steps, and the deterministic DDIM update (Song et al. 2021, eta = 0) over a
 //! chosen subset of steps, the paper's "reduced number of diffusion steps" for real time. The
-//! network may predict the noise (epsilon, as in the paper), the clean motion x0, or v.
+//! network may predict the noise (epsilon, as in the paper), the clean motion x0, v, or the
+//! clean motion through an identity skip (x0_skip).
 
 /// What the denoiser predicts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -13,16 +14,35 @@ pub enum Prediction {
     X0,
     /// v = sqrt(a) eps - sqrt(1 - a) x0.
     V,
+    /// The clean sample through a skip from the input: x0 = sqrt(a) x_t + sqrt(1 - a) F,
+    /// EDM's preconditioning (Karras et al. 2022) for unit-variance data, so that at low
+    /// noise the network only corrects its input instead of rebuilding every detail of the
+    /// motion through its latent; trained on the x0 error, so that the loss weights the noise
+    /// levels as `X0` does (F's target is -v, but a v loss would weight the clean end by
+    /// 1 / (1 - a)).
+    #[serde(rename = "x0_skip")]
+    X0Skip,
 }
 
 impl Prediction {
-    /// Parses `epsilon`, `x0` or `v`.
+    /// Parses `epsilon`, `x0`, `v` or `x0_skip`.
     pub fn parse(text: &str) -> Option<Prediction> {
         match text {
             "epsilon" | "eps" => Some(Prediction::Epsilon),
             "x0" => Some(Prediction::X0),
             "v" => Some(Prediction::V),
+            "x0_skip" | "x0-skip" => Some(Prediction::X0Skip),
             _ => None,
+        }
+    }
+
+    /// The factor that turns an error in this target into the error of the clean-motion
+    /// estimate at signal level `a`, for the kinds trained on that error (`X0Skip`); 1 for
+    /// the others, trained on their own target's error.
+    pub fn x0_error_scale(self, a: f64) -> f32 {
+        match self {
+            Prediction::X0Skip => (1.0 - a).sqrt() as f32,
+            Prediction::Epsilon | Prediction::X0 | Prediction::V => 1.0,
         }
     }
 }
@@ -84,6 +104,7 @@ impl NoiseSchedule {
             Prediction::Epsilon => noise.to_vec(),
             Prediction::X0 => x0.to_vec(),
             Prediction::V => x0.iter().zip(noise).map(|(x, e)| sa * e - sn * x).collect(),
+            Prediction::X0Skip => x0.iter().zip(noise).map(|(x, e)| sn * x - sa * e).collect(),
         }
     }
 
@@ -93,7 +114,14 @@ impl NoiseSchedule {
     /// that the last clean-motion estimate is made from a nearly clean input instead of one at
     /// step T / count. Steps that round to the same value are kept once.
     pub fn ddim_steps(&self, count: usize, spacing: f64) -> Vec<usize> {
-        let t = self.steps();
+        self.ddim_steps_from(self.steps(), count, spacing)
+    }
+
+    /// [`NoiseSchedule::ddim_steps`] over the part of the schedule from step `start` (clamped
+    /// to 1..=T) down: the steps of a run that starts from a motion noised to `start` instead
+    /// of from pure noise (SDEdit, Meng et al. 2022).
+    pub fn ddim_steps_from(&self, start: usize, count: usize, spacing: f64) -> Vec<usize> {
+        let t = start.clamp(1, self.steps());
         let count = count.clamp(1, t);
         let spacing = if spacing.is_finite() && spacing > 0.0 {
             spacing
@@ -147,6 +175,16 @@ impl NoiseSchedule {
                     .map(|(x, v)| sn * x + sa * v)
                     .collect(),
             ),
+            Prediction::X0Skip => (
+                xt.iter()
+                    .zip(output)
+                    .map(|(x, f)| sa * x + sn * f)
+                    .collect(),
+                xt.iter()
+                    .zip(output)
+                    .map(|(x, f)| sn * x - sa * f)
+                    .collect(),
+            ),
         }
     }
 
@@ -187,7 +225,12 @@ mod tests {
         let s = NoiseSchedule::cosine(100);
         let x0: Vec<f32> = (0..16).map(|i| (i as f32 * 0.3).sin()).collect();
         let noise: Vec<f32> = (0..16).map(|i| (i as f32 * 1.7).cos()).collect();
-        for kind in [Prediction::Epsilon, Prediction::X0, Prediction::V] {
+        for kind in [
+            Prediction::Epsilon,
+            Prediction::X0,
+            Prediction::V,
+            Prediction::X0Skip,
+        ] {
             for spacing in [1.0, 3.0] {
                 let steps = s.ddim_steps(10, spacing);
                 // At spacing 3 the two cleanest steps (0.1 and 0.8) both round up to step 1.
@@ -243,5 +286,54 @@ mod tests {
         assert_eq!(crowded.len(), 46, "{crowded:?}");
         assert_eq!(&crowded[43..], &[3, 2, 1], "{crowded:?}");
         assert!(crowded.windows(2).all(|w| w[1] < w[0]), "{crowded:?}");
+    }
+
+    #[test]
+    fn the_scaled_error_of_a_skip_output_is_the_error_of_its_clean_estimate() {
+        let s = NoiseSchedule::cosine(1000);
+        let x0: Vec<f32> = (0..12).map(|i| (i as f32 * 0.7).sin()).collect();
+        let noise: Vec<f32> = (0..12).map(|i| (i as f32 * 1.3).cos()).collect();
+        let output: Vec<f32> = (0..12).map(|i| 0.1 * i as f32 - 0.5).collect();
+        for t in [1, 20, 500, 1000] {
+            let xt = s.add_noise(&x0, &noise, t);
+            let target = s.target(Prediction::X0Skip, &x0, &noise, t);
+            let (estimate, _) = s.estimates(Prediction::X0Skip, &xt, &output, t);
+            let scale = Prediction::X0Skip.x0_error_scale(s.level(t));
+            for k in 0..12 {
+                let scaled = scale * (output[k] - target[k]);
+                let clean = estimate[k] - x0[k];
+                assert!(
+                    (scaled - clean).abs() < 1e-4,
+                    "t {t}, {k}: {scaled} against {clean}"
+                );
+            }
+        }
+        // At the clean end the estimate is nearly the input whatever the network says.
+        let xt = s.add_noise(&x0, &noise, 1);
+        let (estimate, _) = s.estimates(Prediction::X0Skip, &xt, &output, 1);
+        let worst = estimate
+            .iter()
+            .zip(&xt)
+            .map(|(e, x)| (e - x).abs())
+            .fold(0.0, f32::max);
+        assert!(worst < 0.02, "{worst}");
+        assert_eq!(Prediction::X0.x0_error_scale(0.3), 1.0);
+        assert_eq!(Prediction::parse("x0_skip"), Some(Prediction::X0Skip));
+    }
+
+    #[test]
+    fn a_run_from_part_way_spreads_its_steps_below_the_start() {
+        let s = NoiseSchedule::cosine(1000);
+        assert_eq!(
+            s.ddim_steps_from(400, 4, 1.0),
+            vec![400, 300, 200, 100],
+            "400 - floor(i 400 / 4)"
+        );
+        assert_eq!(s.ddim_steps_from(1000, 10, 3.0), s.ddim_steps(10, 3.0));
+        // A start beyond the schedule is the whole schedule; below step 1 it is step 1 alone.
+        assert_eq!(s.ddim_steps_from(5000, 10, 1.0), s.ddim_steps(10, 1.0));
+        assert_eq!(s.ddim_steps_from(0, 10, 1.0), vec![1]);
+        // More steps than the part holds give each of its steps once.
+        assert_eq!(s.ddim_steps_from(3, 10, 1.0), vec![3, 2, 1]);
     }
 }

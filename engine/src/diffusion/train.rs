@@ -161,7 +161,13 @@ fn batch_loss(
     });
     let target = tensor3(batch.target, [b, n, dm], device);
     let live = |t: Tensor<3>| t.narrow(1, seed, n - seed);
-    let error = live(output.prediction.clone()) - live(target);
+    let scales: Vec<f32> = batch
+        .steps
+        .iter()
+        .map(|&t| c.network.prediction.x0_error_scale(schedule.level(t)))
+        .collect();
+    let error =
+        (live(output.prediction.clone()) - live(target)) * tensor3(scales, [b, 1, 1], device);
     let reconstruction = error.powf_scalar(2.0).mean();
     let mut total = reconstruction.clone();
     let velocity_loss = config.velocity_weight > 0.0 && n - seed > 1;
@@ -231,6 +237,7 @@ fn clean_motion_estimate(
         Prediction::X0 => prediction,
         Prediction::Epsilon => (noisy - prediction * sn) / sa.clamp_min(0.05),
         Prediction::V => noisy * sa - prediction * sn,
+        Prediction::X0Skip => noisy * sa + prediction * sn,
     }
 }
 

@@ -84,6 +84,11 @@ pub struct EvalOptions {
     pub split: Split,
     /// How the requested act relates to the speech.
     pub protocol: Protocol,
+    /// Start each clip from its corpus window's own continuation noised to this fraction of
+    /// the schedule ([`RapidMotion::vary`]) instead of from pure noise: sweeping it shows at
+    /// which noise level the act (or the speech timing) is kept or lost. `None` is the
+    /// ordinary evaluation.
+    pub from_corpus: Option<f32>,
 }
 
 impl Default for EvalOptions {
@@ -95,6 +100,7 @@ impl Default for EvalOptions {
             seed: 7,
             split: Split::Dev,
             protocol: Protocol::Crossed,
+            from_corpus: None,
         }
     }
 }
@@ -476,7 +482,17 @@ pub fn measure_clips(
             seed: options.sample.seed ^ i as u64,
             ..options.sample.clone()
         };
-        let generated = model.generate(&conditions, Some(&w.gesture[..s * dim]), &sample)?;
+        let seed = Some(&w.gesture[..s * dim]);
+        let generated = match options.from_corpus {
+            Some(strength) => model.vary(
+                &conditions,
+                seed,
+                w.generated_gesture(dim),
+                strength,
+                &sample,
+            )?,
+            None => model.generate(&conditions, seed, &sample)?,
+        };
         out.requested.push(k);
         out.recognised
             .push(recogniser.predict(&window_features(&generated, dim)));
