@@ -348,22 +348,8 @@ pub fn run(command: MotionCommand) -> Result<()> {
             from_corpus,
             knobs,
         } => {
-            let split = engine::corpus::Split::parse(&split)
-                .with_context(|| format!("--split {split:?}: expected dev or test"))?;
-            let protocol = engine::experiments::Protocol::parse(&protocol)
-                .with_context(|| format!("--protocol {protocol:?}: expected crossed or matched"))?;
-            if let Some(strength) = from_corpus
-                && !(strength > 0.0 && strength <= 1.0)
-            {
-                bail!("--from-corpus {strength}: expected a fraction of the schedule in (0, 1]");
-            }
-            eval(
-                model.as_deref(),
-                &data,
-                clips,
-                (split, protocol, from_corpus),
-                &knobs,
-            )
+            let protocol = (split.as_str(), protocol.as_str(), from_corpus);
+            eval(model.as_deref(), &data, clips, protocol, &knobs)
         }
     }
 }
@@ -614,18 +600,33 @@ fn tune(
     Ok(())
 }
 
+/// The split and protocol `motion eval` was asked for, its `--from-corpus` strength checked.
+fn eval_protocol(
+    split: &str,
+    protocol: &str,
+    from_corpus: Option<f32>,
+) -> Result<(engine::corpus::Split, engine::experiments::Protocol)> {
+    let split = engine::corpus::Split::parse(split)
+        .with_context(|| format!("--split {split:?}: expected dev or test"))?;
+    let protocol = engine::experiments::Protocol::parse(protocol)
+        .with_context(|| format!("--protocol {protocol:?}: expected crossed or matched"))?;
+    if let Some(strength) = from_corpus
+        && !(strength > 0.0 && strength <= 1.0)
+    {
+        bail!("--from-corpus {strength}: expected a fraction of the schedule in (0, 1]");
+    }
+    Ok((split, protocol))
+}
+
 /// `rgvlmd motion eval`: generates `clips` clips and measures them against the corpus.
 fn eval(
     model: Option<&Path>,
     data: &Path,
     clips: usize,
-    (split, protocol, from_corpus): (
-        engine::corpus::Split,
-        engine::experiments::Protocol,
-        Option<f32>,
-    ),
+    (split, protocol, from_corpus): (&str, &str, Option<f32>),
     knobs: &SampleArgs,
 ) -> Result<()> {
+    let (split, protocol) = eval_protocol(split, protocol, from_corpus)?;
     let model = load_model(model)?;
     let corpus = read_packed(data)?;
     if clips == 0 {

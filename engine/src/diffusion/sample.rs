@@ -434,23 +434,15 @@ impl RapidMotion {
         let mut written = 0usize;
         let mut index = 0u64;
         loop {
-            // Condition frames of the window: the seed region sits before `start`.
-            let frame_of = |k: usize| (start + k).saturating_sub(s).min(c.frames - 1);
-            let mut condition = Vec::with_capacity((s + l) * dc);
-            let mut act_frames = Vec::with_capacity((s + l) * ACTS);
-            let mut start_rows = Vec::new();
-            for k in 0..s + l {
-                let f = frame_of(k);
-                condition.extend_from_slice(&rows[f * dc..(f + 1) * dc]);
-                act_frames.extend_from_slice(&c.act_frames[f * ACTS..(f + 1) * ACTS]);
-                if let Some((motion, _)) = reference {
-                    start_rows.extend_from_slice(&motion[f * dm..(f + 1) * dm]);
-                }
-            }
-            let noised_start = reference.map(|(_, step)| NoisedStart {
-                rows: &start_rows,
-                step,
-            });
+            let gather = |per_frame: &[f32], width: usize| {
+                window_rows(per_frame, width, (start, s + l), (s, c.frames))
+            };
+            let condition = gather(&rows, dc);
+            let act_frames = gather(&c.act_frames, ACTS);
+            let start_rows = reference.map(|(motion, _)| gather(motion, dm));
+            let noised_start = reference
+                .zip(start_rows.as_deref())
+                .map(|((_, step), rows)| NoisedStart { rows, step });
             let mut rng = Rng::new(options.seed ^ index.wrapping_mul(0x9E37_79B9_7F4A_7C15));
             let mut window = self.window(
                 &condition,
@@ -690,6 +682,23 @@ impl Conditions {
             ..self.clone()
         }
     }
+}
+
+/// The rows of `per_frame` (`width` values a frame, `frames` frames) under each frame of the
+/// window of `len` frames that starts at `start`: the seed region sits before `start` (the
+/// first frame stands in before the clip begins) and frames past the end repeat the last.
+fn window_rows(
+    per_frame: &[f32],
+    width: usize,
+    (start, len): (usize, usize),
+    (seed_frames, frames): (usize, usize),
+) -> Vec<f32> {
+    (0..len)
+        .flat_map(|k| {
+            let f = (start + k).saturating_sub(seed_frames).min(frames - 1);
+            per_frame[f * width..(f + 1) * width].iter().copied()
+        })
+        .collect()
 }
 
 /// What one window is denoised from, whichever runs the denoiser: the normalised speech rows,
