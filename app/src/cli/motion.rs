@@ -379,12 +379,17 @@ fn train_model(
         )
     };
     println!(
-        "training {} / {}{} on {clips} of {}: {} steps of {} windows ({}+{} frames)",
+        "training {} / {}{}{} on {clips} of {}: {} steps of {} windows ({}+{} frames)",
         cfg.network.conditioning.name(),
         serde_json::to_string(&cfg.network.prediction)?.trim_matches('"'),
         match cfg.network.act_head {
             ActHead::Latent => "",
             ActHead::Motion => " (act head on the motion)",
+        },
+        if cfg.network.input_skip {
+            " (input skip)"
+        } else {
+            ""
         },
         data.display(),
         cfg.steps,

@@ -140,6 +140,12 @@ pub struct NetworkShape {
     /// What the auxiliary act classifier reads (files without the key: the latent).
     #[serde(default)]
     pub act_head: ActHead,
+    /// Beyond the paper: add to the output the noisy motion times a per-column gain learnt
+    /// from the noise level (starting at zero), so that the network need not rebuild a nearly
+    /// clean motion through its latent, which loses the fine dynamics (files without the key:
+    /// off).
+    #[serde(default)]
+    pub input_skip: bool,
 }
 
 impl Default for NetworkShape {
@@ -154,6 +160,7 @@ impl Default for NetworkShape {
             prediction: Prediction::Epsilon,
             diffusion_steps: 1000,
             act_head: ActHead::Latent,
+            input_skip: false,
         }
     }
 }

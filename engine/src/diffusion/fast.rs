@@ -649,6 +649,7 @@ mod tests {
                     prediction: crate::diffusion::Prediction::X0,
                     diffusion_steps: 100,
                     act_head: Default::default(),
+                    input_skip: false,
                 },
             };
             let net = Denoiser::seeded(&config, 4, &device).unwrap();

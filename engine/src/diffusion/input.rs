@@ -66,6 +66,7 @@ pub(crate) fn tensor2(data: Vec<f32>, shape: [usize; 2], device: &Device) -> Ten
 
 /// A training batch assembled on the host: the noisy motion, seed, speech condition, steps,
 /// act inputs and act-dropout weights of each window, its target and its clean motion.
+#[derive(Clone)]
 pub(crate) struct HostBatch {
     pub size: usize,
     pub frames: usize,

@@ -138,6 +138,9 @@ pub struct Denoiser {
     pub(crate) act_head: Option<Linear>,
     pub(crate) out_norm: LayerNorm,
     pub(crate) out: Linear,
+    /// Per-column gains of the noisy motion added to the output, from the time embedding
+    /// ([`NetworkShape::input_skip`](super::NetworkShape::input_skip)).
+    pub(crate) input_skip: Option<Linear>,
     #[module(skip)]
     pub(crate) config: DenoiserConfig,
 }
@@ -203,6 +206,23 @@ struct SeededInit {
     next_id: u64,
 }
 
+/// Sets every parameter to zero, keeping its id (so that a checkpoint still matches).
+struct Zeroed;
+
+impl burn::module::ModuleMapper for Zeroed {
+    fn map_float<const D: usize>(
+        &mut self,
+        param: burn::module::Param<Tensor<D>>,
+    ) -> burn::module::Param<Tensor<D>> {
+        let (id, t, mapper) = param.consume();
+        let mut zero = t.zeros_like();
+        if t.is_require_grad() {
+            zero = zero.require_grad();
+        }
+        burn::module::Param::from_mapped_value(id, zero, mapper)
+    }
+}
+
 impl burn::module::ModuleMapper for SeededInit {
     fn enter_module(&mut self, _name: &str, container_type: &str) {
         self.path.push(container_type.to_string());
@@ -243,12 +263,15 @@ impl Denoiser {
     /// A freshly initialised network; the same `seed` gives the same weights.
     pub fn seeded(config: &DenoiserConfig, seed: u64, device: &Device) -> Result<Denoiser, String> {
         let net = Denoiser::new(config, device)?;
-        Ok(net.map(&mut SeededInit {
+        let mut net = net.map(&mut SeededInit {
             rng: crate::rng::Rng::new(seed),
             path: Vec::new(),
             fan_in: 1,
             next_id: 0x5EED_0000,
-        }))
+        });
+        // The skip starts closed: the network starts as one without it.
+        net.input_skip = net.input_skip.map(|skip| skip.map(&mut Zeroed));
+        Ok(net)
     }
 
     /// A freshly initialised network from the device's generator.
@@ -282,6 +305,10 @@ impl Denoiser {
             }),
             out_norm: LayerNormConfig::new(d).init(device),
             out: LinearConfig::new(d, config.gesture_dim).init(device),
+            input_skip: config
+                .network
+                .input_skip
+                .then(|| LinearConfig::new(d, config.gesture_dim).init(device)),
             config: config.clone(),
         })
     }
@@ -352,6 +379,10 @@ impl Denoiser {
         let time = self.time_out.forward(activation::silu(
             self.time_hidden.forward(sinusoid(&steps, d, &device)),
         ));
+        let skipped = self
+            .input_skip
+            .as_ref()
+            .map(|skip| skip.forward(time.clone()).unsqueeze_dim::<3>(1) * input.motion.clone());
         let mut h = self
             .motion_in
             .forward(Tensor::cat(vec![input.motion, input.seed], 2))
@@ -376,8 +407,12 @@ impl Denoiser {
                 act_logits = Some(head.forward(pooled));
             }
         }
+        let prediction = self.out.forward(self.out_norm.forward(h));
         DenoiserOutput {
-            prediction: self.out.forward(self.out_norm.forward(h)),
+            prediction: match skipped {
+                Some(skipped) => prediction + skipped,
+                None => prediction,
+            },
             act_logits,
         }
     }

@@ -159,7 +159,8 @@ impl RapidMotion {
                 && !self.meta.training.is_distillation(),
             lambdas: self.act_scales(options),
         };
-        if options.burn {
+        // The CPU kernel has no input skip; a model with one runs through burn.
+        if options.burn || self.net.input_skip.is_some() {
             let mut predict = self.burn_predictor(&inputs);
             self.denoise(seed, start, options, rng, &mut predict)
         } else {

@@ -746,19 +746,60 @@ pub(crate) mod tests {
     }
 
     #[test]
+    fn an_input_skip_starts_closed_and_opens_under_training() {
+        let corpus = toy_corpus(4, 40);
+        let mut config = tiny_config(Conditioning::Additive);
+        let meta = meta_for(&corpus, &config);
+        config.network.input_skip = true;
+        let skip_meta = meta_for(&corpus, &config);
+        let dev = device();
+        let plain = Denoiser::seeded(&meta.config, 5, &dev).unwrap();
+        let skipped = Denoiser::seeded(&skip_meta.config, 5, &dev).unwrap();
+        let schedule = NoiseSchedule::cosine(100);
+        let batch = first_batch(&corpus, &config, &meta);
+        let loss = |net: &Denoiser, m: &ModelMeta| {
+            let (_, reconstruction, _) =
+                batch_loss(net, batch.clone(), m, &config, &schedule, &dev);
+            scalar(reconstruction)
+        };
+        // Closed, the skip changes nothing: the other weights are those of the plain network.
+        assert_eq!(loss(&plain, &meta), loss(&skipped, &skip_meta));
+        // The loss pulls the gains open: the noisy motion predicts the clean motion.
+        let dev = dev.autodiff();
+        let net = Denoiser::seeded(&skip_meta.config, 5, &dev).unwrap();
+        let (total, _, _) = batch_loss(&net, batch.clone(), &skip_meta, &config, &schedule, &dev);
+        let grads = total.backward();
+        let skip = net.input_skip.as_ref().unwrap();
+        let g: Vec<f32> = skip
+            .weight
+            .val()
+            .grad(&grads)
+            .unwrap()
+            .into_data()
+            .try_to_vec()
+            .unwrap();
+        assert!(
+            g.iter().any(|v| *v != 0.0),
+            "no gradient reaches the closed skip"
+        );
+    }
+
+    #[test]
     fn every_parameter_receives_a_gradient_in_every_mode() {
         let corpus = toy_corpus(4, 40);
-        for (mode, head) in [
-            (Conditioning::None, ActHead::Latent),
-            (Conditioning::Film, ActHead::Latent),
-            (Conditioning::Additive, ActHead::Latent),
-            (Conditioning::Additive, ActHead::Motion),
+        for (mode, head, input_skip) in [
+            (Conditioning::None, ActHead::Latent, false),
+            (Conditioning::Film, ActHead::Latent, false),
+            (Conditioning::Additive, ActHead::Latent, false),
+            (Conditioning::Additive, ActHead::Motion, false),
+            (Conditioning::Additive, ActHead::Latent, true),
         ] {
             let mut config = TrainConfig {
                 lambda_act: 1.0,
                 ..tiny_config(mode)
             };
             config.network.act_head = head;
+            config.network.input_skip = input_skip;
             let meta = meta_for(&corpus, &config);
             let dev = device().autodiff();
             let net = Denoiser::seeded(&meta.config, 5, &dev).unwrap();
