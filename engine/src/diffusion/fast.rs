@@ -159,6 +159,8 @@ pub struct FastDenoiser {
     pub(crate) blocks: Vec<BlockWeights>,
     pub(crate) out_norm: Norm,
     pub(crate) out: Dense,
+    /// Gains of the input skip, from the time embedding.
+    pub(crate) input_skip: Option<Dense>,
 }
 
 /// What stays fixed while one window is denoised (the fast twin of `ConditionCache`).
@@ -273,6 +275,7 @@ impl From<&Denoiser> for FastDenoiser {
                 .collect(),
             out_norm: norm(&net.out_norm),
             out: dense(&net.out),
+            input_skip: net.input_skip.as_ref().map(dense),
         }
     }
 }
@@ -390,15 +393,7 @@ impl FastDenoiser {
     /// is `frames x (2 gesture_dim + 1)` (the noisy motion, then the seed channel).
     pub fn embed(&self, motion_and_seed: &[f32], step: usize, cache: &FastCache) -> Vec<f32> {
         let d = self.config.network.d_model;
-        let time = {
-            let hidden: Vec<f32> = self
-                .time_hidden
-                .forward(&sinusoid(&[step as f32], d), 1)
-                .into_iter()
-                .map(silu)
-                .collect();
-            self.time_out.forward(&hidden, 1)
-        };
+        let time = self.time_embedding(step);
         let mut h = self.motion_in.forward(motion_and_seed, cache.frames);
         add_into(&mut h, &cache.position);
         for row in h.chunks_exact_mut(d) {
@@ -407,8 +402,29 @@ impl FastDenoiser {
         h
     }
 
+    /// The step embedding.
+    fn time_embedding(&self, step: usize) -> Vec<f32> {
+        let d = self.config.network.d_model;
+        let hidden: Vec<f32> = self
+            .time_hidden
+            .forward(&sinusoid(&[step as f32], d), 1)
+            .into_iter()
+            .map(silu)
+            .collect();
+        self.time_out.forward(&hidden, 1)
+    }
+
+    /// The input skip's per-column gains at a step (`gesture_dim` values; none without a
+    /// skip): a denoising call's prediction is [`FastDenoiser::forward_embedded`]'s plus the
+    /// noisy motion times these gains, the same in both guidance branches.
+    pub fn skip_gains(&self, step: usize) -> Option<Vec<f32>> {
+        let skip = self.input_skip.as_ref()?;
+        Some(skip.forward(&self.time_embedding(step), 1))
+    }
+
     /// The rest of a denoising call from [`FastDenoiser::embed`]'s output, with or without the
-    /// act signal; returns the prediction, `frames x gesture_dim`.
+    /// act signal; returns the prediction without the input skip's part, `frames x
+    /// gesture_dim`.
     pub fn forward_embedded(
         &self,
         mut h: Vec<f32>,
@@ -459,7 +475,19 @@ impl FastDenoiser {
         cache: &FastCache,
         act_signal: Option<&[f32]>,
     ) -> Vec<f32> {
-        self.forward_embedded(self.embed(motion_and_seed, step, cache), cache, act_signal)
+        let mut prediction =
+            self.forward_embedded(self.embed(motion_and_seed, step, cache), cache, act_signal);
+        if let Some(gains) = self.skip_gains(step) {
+            let dm = gains.len();
+            let width = motion_and_seed.len() / cache.frames.max(1);
+            for (f, row) in prediction.chunks_exact_mut(dm).enumerate() {
+                let motion = &motion_and_seed[f * width..f * width + dm];
+                for ((p, g), x) in row.iter_mut().zip(&gains).zip(motion) {
+                    *p += g * x;
+                }
+            }
+        }
+        prediction
     }
 }
 
@@ -629,10 +657,11 @@ mod tests {
         use crate::diffusion::config::Conditioning;
         use crate::diffusion::model::Denoiser;
         let device = burn::tensor::Device::default();
-        for mode in [
-            Conditioning::None,
-            Conditioning::Film,
-            Conditioning::Additive,
+        for (mode, input_skip) in [
+            (Conditioning::None, false),
+            (Conditioning::Film, false),
+            (Conditioning::Additive, false),
+            (Conditioning::Additive, true),
         ] {
             let config = DenoiserConfig {
                 gesture_dim: 7,
@@ -649,10 +678,14 @@ mod tests {
                     prediction: crate::diffusion::Prediction::X0,
                     diffusion_steps: 100,
                     act_head: Default::default(),
-                    input_skip: false,
+                    input_skip,
                 },
             };
-            let net = Denoiser::seeded(&config, 4, &device).unwrap();
+            let mut net = Denoiser::seeded(&config, 4, &device).unwrap();
+            // An open skip (a seeded one starts at zero, which would match trivially).
+            if input_skip {
+                net.input_skip = Some(burn::nn::LinearConfig::new(16, 7).init(&device));
+            }
             let fast = FastDenoiser::from(&net);
             let n = 20;
             let mut rng = Rng::new(8);

@@ -159,8 +159,7 @@ impl RapidMotion {
                 && !self.meta.training.is_distillation(),
             lambdas: self.act_scales(options),
         };
-        // The CPU kernel has no input skip; a model with one runs through burn.
-        if options.burn || self.net.input_skip.is_some() {
+        if options.burn {
             let mut predict = self.burn_predictor(&inputs);
             self.denoise(seed, start, options, rng, &mut predict)
         } else {
@@ -248,12 +247,21 @@ impl RapidMotion {
             }
             fast.embed(&input, t, &cache)
         };
+        // The input skip's part, the same in both guidance branches.
+        let with_skip = |mut prediction: Vec<f32>, x: &[f32], gains: &Option<Vec<f32>>| {
+            if let Some(gains) = gains {
+                for (row, motion) in prediction.chunks_exact_mut(dm).zip(x.chunks_exact(dm)) {
+                    for ((p, g), v) in row.iter_mut().zip(gains).zip(motion) {
+                        *p += g * v;
+                    }
+                }
+            }
+            prediction
+        };
         if !inputs.guided {
             let mut predict = |x: &[f32], t: usize| -> Predictions {
-                (
-                    fast.forward_embedded(embed(x, t), &cache, signal.as_deref()),
-                    None,
-                )
+                let prediction = fast.forward_embedded(embed(x, t), &cache, signal.as_deref());
+                (with_skip(prediction, x, &fast.skip_gains(t)), None)
             };
             return self.denoise(inputs.seed, inputs.start, options, rng, &mut predict);
         }
@@ -265,7 +273,11 @@ impl RapidMotion {
                 let embedded = embed(x, t);
                 worker.send(embedded.clone());
                 let uncond = fast.forward_embedded(embedded, &cache, None);
-                (worker.receive(), Some(uncond))
+                let gains = fast.skip_gains(t);
+                (
+                    with_skip(worker.receive(), x, &gains),
+                    Some(with_skip(uncond, x, &gains)),
+                )
             };
             self.denoise(inputs.seed, inputs.start, options, rng, &mut predict)
         })
@@ -1094,6 +1106,43 @@ mod tests {
                 .unwrap_err();
             assert!(err.to_string().contains("strength"), "{err}");
         }
+    }
+
+    #[test]
+    fn the_kernel_samples_a_model_with_an_open_input_skip_as_burn_does() {
+        let device = burn::tensor::Device::default();
+        let shipped = RapidMotion::default_model(&device).unwrap();
+        let mut meta = shipped.meta.clone();
+        meta.config.network.input_skip = true;
+        let mut net = shipped.net.clone();
+        net.config.network.input_skip = true;
+        let (d, dm) = (meta.config.network.d_model, meta.config.gesture_dim);
+        net.input_skip = Some(burn::nn::LinearConfig::new(d, dm).init(&device));
+        let model = RapidMotion::from_parts(meta, net, device);
+        let c = synthetic_conditions(&model, model.meta.length, crate::policy::TeachingAct::Hint);
+        let options = SampleOptions {
+            steps: 4,
+            ..SampleOptions::default()
+        };
+        let kernel = model.generate(&c, None, &options).unwrap();
+        let burn = model
+            .generate(
+                &c,
+                None,
+                &SampleOptions {
+                    burn: true,
+                    ..options.clone()
+                },
+            )
+            .unwrap();
+        let worst = kernel
+            .iter()
+            .zip(&burn)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0f32, f32::max);
+        assert!(worst < 1e-3, "the kernel and burn differ by {worst}");
+        let shipped_rows = shipped.generate(&c, None, &options).unwrap();
+        assert_ne!(kernel, shipped_rows, "the open skip changed nothing");
     }
 
     #[test]
