@@ -737,35 +737,52 @@ mod tests {
     }
 
     /// Whole windows sampled through the kernel and through burn, with guidance (the
-    /// unconditional half has no act signal in both), agree.
+    /// unconditional half has no act signal in both), agree: for the shipped model and for it
+    /// with an open input skip.
     #[test]
     fn sampling_on_the_kernel_matches_sampling_on_burn() {
         use crate::diffusion::sample::{SampleOptions, synthetic_conditions};
         let device = burn::tensor::Device::default();
-        let model = RapidMotion::default_model(&device).unwrap();
-        let conditions = synthetic_conditions(&model, 60, crate::policy::TeachingAct::Praise);
+        let shipped = RapidMotion::default_model(&device).unwrap();
+        let mut meta = shipped.meta.clone();
+        meta.config.network.input_skip = true;
+        let mut net = shipped.net.clone();
+        net.config.network.input_skip = true;
+        let (d, dm) = (meta.config.network.d_model, meta.config.gesture_dim);
+        net.input_skip = Some(burn::nn::LinearConfig::new(d, dm).init(&device));
+        let skipped = RapidMotion::from_parts(meta, net, device);
         let options = SampleOptions {
             steps: 4,
             guidance: 4.0,
             ..SampleOptions::default()
         };
-        let fast = model.generate(&conditions, None, &options).unwrap();
-        let reference = model
-            .generate(
-                &conditions,
-                None,
-                &SampleOptions {
-                    burn: true,
-                    ..options.clone()
-                },
-            )
-            .unwrap();
-        let worst = fast
-            .iter()
-            .zip(&reference)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0f32, f32::max);
-        let spread = reference.iter().map(|v| v.abs()).fold(0.0f32, f32::max);
-        assert!(worst < 1e-3, "differs by {worst} (values up to {spread})");
+        let mut outputs = Vec::new();
+        for model in [&shipped, &skipped] {
+            let conditions = synthetic_conditions(model, 60, crate::policy::TeachingAct::Praise);
+            let fast = model.generate(&conditions, None, &options).unwrap();
+            let reference = model
+                .generate(
+                    &conditions,
+                    None,
+                    &SampleOptions {
+                        burn: true,
+                        ..options.clone()
+                    },
+                )
+                .unwrap();
+            let worst = fast
+                .iter()
+                .zip(&reference)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0f32, f32::max);
+            let spread = reference.iter().map(|v| v.abs()).fold(0.0f32, f32::max);
+            let skip = model.meta.config.network.input_skip;
+            assert!(
+                worst < 1e-3,
+                "skip {skip}: differs by {worst} (values up to {spread})"
+            );
+            outputs.push(fast);
+        }
+        assert_ne!(outputs[0], outputs[1], "the open skip changed nothing");
     }
 }

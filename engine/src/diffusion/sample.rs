@@ -1109,43 +1109,6 @@ mod tests {
     }
 
     #[test]
-    fn the_kernel_samples_a_model_with_an_open_input_skip_as_burn_does() {
-        let device = burn::tensor::Device::default();
-        let shipped = RapidMotion::default_model(&device).unwrap();
-        let mut meta = shipped.meta.clone();
-        meta.config.network.input_skip = true;
-        let mut net = shipped.net.clone();
-        net.config.network.input_skip = true;
-        let (d, dm) = (meta.config.network.d_model, meta.config.gesture_dim);
-        net.input_skip = Some(burn::nn::LinearConfig::new(d, dm).init(&device));
-        let model = RapidMotion::from_parts(meta, net, device);
-        let c = synthetic_conditions(&model, model.meta.length, crate::policy::TeachingAct::Hint);
-        let options = SampleOptions {
-            steps: 4,
-            ..SampleOptions::default()
-        };
-        let kernel = model.generate(&c, None, &options).unwrap();
-        let burn = model
-            .generate(
-                &c,
-                None,
-                &SampleOptions {
-                    burn: true,
-                    ..options.clone()
-                },
-            )
-            .unwrap();
-        let worst = kernel
-            .iter()
-            .zip(&burn)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0f32, f32::max);
-        assert!(worst < 1e-3, "the kernel and burn differ by {worst}");
-        let shipped_rows = shipped.generate(&c, None, &options).unwrap();
-        assert_ne!(kernel, shipped_rows, "the open skip changed nothing");
-    }
-
-    #[test]
     fn a_scale_trained_at_zero_is_not_switched_on_at_sampling() {
         let device = burn::tensor::Device::default();
         let mut model = RapidMotion::default_model(&device).unwrap();
