@@ -478,16 +478,25 @@ impl FastDenoiser {
         let mut prediction =
             self.forward_embedded(self.embed(motion_and_seed, step, cache), cache, act_signal);
         if let Some(gains) = self.skip_gains(step) {
-            let dm = gains.len();
             let width = motion_and_seed.len() / cache.frames.max(1);
-            for (f, row) in prediction.chunks_exact_mut(dm).enumerate() {
-                let motion = &motion_and_seed[f * width..f * width + dm];
-                for ((p, g), x) in row.iter_mut().zip(&gains).zip(motion) {
-                    *p += g * x;
-                }
-            }
+            add_input_skip(&mut prediction, &gains, motion_and_seed, width);
         }
         prediction
+    }
+}
+
+/// Adds the input skip's part to a prediction (`frames x gesture_dim`): each frame's noisy
+/// motion times the per-column `gains`. Frame f's motion is the first `gains.len()` values
+/// from `f * stride` of `motion` (`stride` is `gesture_dim` for bare motion, more when each
+/// row carries the seed channel too).
+pub(crate) fn add_input_skip(prediction: &mut [f32], gains: &[f32], motion: &[f32], stride: usize) {
+    for (row, frame) in prediction
+        .chunks_exact_mut(gains.len())
+        .zip(motion.chunks(stride))
+    {
+        for ((p, g), x) in row.iter_mut().zip(gains).zip(frame) {
+            *p += g * x;
+        }
     }
 }
 

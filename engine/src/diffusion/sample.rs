@@ -250,11 +250,7 @@ impl RapidMotion {
         // The input skip's part, the same in both guidance branches.
         let with_skip = |mut prediction: Vec<f32>, x: &[f32], gains: &Option<Vec<f32>>| {
             if let Some(gains) = gains {
-                for (row, motion) in prediction.chunks_exact_mut(dm).zip(x.chunks_exact(dm)) {
-                    for ((p, g), v) in row.iter_mut().zip(gains).zip(motion) {
-                        *p += g * v;
-                    }
-                }
+                super::fast::add_input_skip(&mut prediction, gains, x, dm);
             }
             prediction
         };
@@ -452,10 +448,10 @@ impl RapidMotion {
             };
             let condition = gather(&rows, dc);
             let act_frames = gather(&c.act_frames, ACTS);
-            let start_rows = reference.map(|(motion, _)| gather(motion, dm));
-            let noised_start = reference
-                .zip(start_rows.as_deref())
-                .map(|((_, step), rows)| NoisedStart { rows, step });
+            let start_rows = reference.map(|(motion, step)| (gather(motion, dm), step));
+            let noised_start = start_rows
+                .as_ref()
+                .map(|(rows, step)| NoisedStart { rows, step: *step });
             let mut rng = Rng::new(options.seed ^ index.wrapping_mul(0x9E37_79B9_7F4A_7C15));
             let mut window = self.window(
                 &condition,

@@ -37,12 +37,12 @@ impl Prediction {
     }
 
     /// The factor that turns an error in this target into the error of the clean-motion
-    /// estimate at signal level `a`, for the kinds trained on that error (`X0Skip`); 1 for
+    /// estimate at signal level `a`, for the kinds trained on that error (`X0Skip`); none for
     /// the others, trained on their own target's error.
-    pub fn x0_error_scale(self, a: f64) -> f32 {
+    pub fn x0_error_scale(self, a: f64) -> Option<f32> {
         match self {
-            Prediction::X0Skip => (1.0 - a).sqrt() as f32,
-            Prediction::Epsilon | Prediction::X0 | Prediction::V => 1.0,
+            Prediction::X0Skip => Some((1.0 - a).sqrt() as f32),
+            Prediction::Epsilon | Prediction::X0 | Prediction::V => None,
         }
     }
 }
@@ -298,7 +298,7 @@ mod tests {
             let xt = s.add_noise(&x0, &noise, t);
             let target = s.target(Prediction::X0Skip, &x0, &noise, t);
             let (estimate, _) = s.estimates(Prediction::X0Skip, &xt, &output, t);
-            let scale = Prediction::X0Skip.x0_error_scale(s.level(t));
+            let scale = Prediction::X0Skip.x0_error_scale(s.level(t)).unwrap();
             for k in 0..12 {
                 let scaled = scale * (output[k] - target[k]);
                 let clean = estimate[k] - x0[k];
@@ -317,7 +317,7 @@ mod tests {
             .map(|(e, x)| (e - x).abs())
             .fold(0.0, f32::max);
         assert!(worst < 0.02, "{worst}");
-        assert_eq!(Prediction::X0.x0_error_scale(0.3), 1.0);
+        assert_eq!(Prediction::X0.x0_error_scale(0.3), None);
         assert_eq!(Prediction::parse("x0_skip"), Some(Prediction::X0Skip));
     }
 

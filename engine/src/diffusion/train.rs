@@ -161,13 +161,15 @@ fn batch_loss(
     });
     let target = tensor3(batch.target, [b, n, dm], device);
     let live = |t: Tensor<3>| t.narrow(1, seed, n - seed);
-    let scales: Vec<f32> = batch
+    let mut error = live(output.prediction.clone()) - live(target);
+    let scales: Option<Vec<f32>> = batch
         .steps
         .iter()
         .map(|&t| c.network.prediction.x0_error_scale(schedule.level(t)))
         .collect();
-    let error =
-        (live(output.prediction.clone()) - live(target)) * tensor3(scales, [b, 1, 1], device);
+    if let Some(scales) = scales {
+        error = error * tensor3(scales, [b, 1, 1], device);
+    }
     let reconstruction = error.powf_scalar(2.0).mean();
     let mut total = reconstruction.clone();
     let velocity_loss = config.velocity_weight > 0.0 && n - seed > 1;
