@@ -379,7 +379,7 @@ fn train_model(
         )
     };
     println!(
-        "training {} / {}{}{} on {clips} of {}: {} steps of {} windows ({}+{} frames)",
+        "training {} / {}{}{}{} on {clips} of {}: {} steps of {} windows ({}+{} frames)",
         cfg.network.conditioning.name(),
         serde_json::to_string(&cfg.network.prediction)?.trim_matches('"'),
         match cfg.network.act_head {
@@ -390,6 +390,10 @@ fn train_model(
             " (input skip)"
         } else {
             ""
+        },
+        match cfg.step_draw {
+            engine::diffusion::StepDraw::Uniform => "",
+            engine::diffusion::StepDraw::Edm => " (noise levels drawn as EDM's)",
         },
         data.display(),
         cfg.steps,
@@ -650,10 +654,11 @@ fn eval(
         "model: {} conditioning, {} DDIM steps{}, {}; split {split}, {} protocol{}{}",
         model.meta.config.network.conditioning.name(),
         knobs.steps,
-        if knobs.spacing == 1.0 {
-            String::new()
-        } else {
-            format!(" (spacing {})", knobs.spacing)
+        match (knobs.spacing == 1.0, knobs.eta == 0.0) {
+            (true, true) => String::new(),
+            (false, true) => format!(" (spacing {})", knobs.spacing),
+            (true, false) => format!(" (eta {})", knobs.eta),
+            (false, false) => format!(" (spacing {}, eta {})", knobs.spacing, knobs.eta),
         },
         model.meta.guidance_text(knobs.guidance),
         protocol.name(),

@@ -19,6 +19,10 @@ pub struct SampleArgs {
     /// clean end).
     #[arg(long, default_value_t = SampleOptions::default().spacing)]
     pub spacing: f32,
+    /// DDIM's eta: 0 is the deterministic sampler, 1 draws fresh noise at every step as DDPM
+    /// does.
+    #[arg(long, default_value_t = SampleOptions::default().eta)]
+    pub eta: f32,
     /// Classifier-free guidance scale on the act (1 = off).
     #[arg(long, default_value_t = SampleOptions::default().guidance)]
     pub guidance: f32,
@@ -49,10 +53,11 @@ impl SampleArgs {
     /// The knobs as command-line flags (for the commands a report prints to reproduce it).
     pub fn flags(&self) -> String {
         format!(
-            " --steps {} --spacing {} --guidance {} --lambda-c {} --lambda-f {} --seed {} --fade {} \
-             --seam-blend {} --smoothing {}{}",
+            " --steps {} --spacing {} --eta {} --guidance {} --lambda-c {} --lambda-f {} --seed {} \
+             --fade {} --seam-blend {} --smoothing {}{}",
             self.steps,
             self.spacing,
+            self.eta,
             self.guidance,
             self.lambda_c,
             self.lambda_f,
@@ -69,6 +74,7 @@ impl SampleArgs {
         SampleOptions {
             steps: self.steps,
             spacing: self.spacing,
+            eta: self.eta,
             guidance: self.guidance,
             lambda_c: Some(self.lambda_c),
             lambda_f: Some(self.lambda_f),

@@ -7,7 +7,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::DiffusionError;
-use super::schedule::Prediction;
+use super::schedule::{Prediction, StepDraw};
 use crate::corpus::PackedCorpus;
 use crate::reasoning::ACTS;
 
@@ -200,6 +200,10 @@ pub struct TrainConfig {
     pub act_dropout: f32,
     /// Weight of a velocity loss on the clean-motion estimate (0 is the paper's plain loss).
     pub velocity_weight: f32,
+    /// How each training window's noise level is drawn (`uniform`, the paper's, or `edm`);
+    /// validation windows are always drawn uniformly, so that validation losses compare
+    /// across draws.
+    pub step_draw: StepDraw,
     /// Draw each batch's windows cycling through the acts (by the act on most of a window's
     /// frames), so that rare acts are learned as well as common ones.
     pub balance_acts: bool,
@@ -238,6 +242,7 @@ impl Default for TrainConfig {
             lambda_f: 1.0,
             act_dropout: 0.1,
             velocity_weight: 0.0,
+            step_draw: StepDraw::Uniform,
             balance_acts: false,
             validate_every: 250,
             validation_windows: 32,
@@ -372,6 +377,11 @@ mod tests {
         );
         let err = TrainConfig::from_toml_str("steps = 3\nheads = \"four\"\n").unwrap_err();
         assert!(err.contains("field `heads`"), "{err}");
+        assert_eq!(shipped.step_draw, StepDraw::Uniform);
+        let config = TrainConfig::from_toml_str("step_draw = \"edm\"\n").unwrap();
+        assert_eq!(config.step_draw, StepDraw::Edm);
+        let err = TrainConfig::from_toml_str("step_draw = \"lognormal\"\n").unwrap_err();
+        assert!(err.contains("uniform") && err.contains("edm"), "{err}");
         // Written back, the keys stay flat, so a model file's training record reads as before.
         let table = toml::Table::try_from(&shipped).unwrap();
         assert!(table.contains_key("d_model") && !table.contains_key("network"));

@@ -20,7 +20,7 @@ pub use config::{ActHead, Conditioning, DenoiserConfig, NetworkShape, TrainConfi
 pub use file::{ModelMeta, RapidMotion, SHIPPED_MODELS};
 pub use model::Denoiser;
 pub use sample::{Conditions, SampleOptions};
-pub use schedule::{NoiseSchedule, Prediction};
+pub use schedule::{NoiseSchedule, Prediction, StepDraw};
 pub use train::{CurvePoint, TrainOutcome, TrainProgress, train};
 pub use window::cross_attention_mask;
 

@@ -29,6 +29,11 @@ pub struct SampleOptions {
     /// Exponent of the DDIM step spacing (1 = evenly spaced; above 1 more steps near the
     /// clean end, see [`NoiseSchedule::ddim_steps`]).
     pub spacing: f32,
+    /// DDIM's eta (Song et al. 2021): 0 is the deterministic sampler; above 0 each step but
+    /// the last adds fresh noise, eta sqrt((1 - a') / (1 - a)) sqrt(1 - a / a') of it (1 is
+    /// DDPM's ancestral sampler), so that every network call sees a noisy motion of the kind
+    /// it was trained on instead of its own earlier estimates.
+    pub eta: f32,
     /// Classifier-free guidance scale on the act signal (1 is plain conditional sampling).
     pub guidance: f32,
     /// Clip-level act scale; `None` keeps the model's training value. The defaults (guidance
@@ -60,6 +65,7 @@ impl Default for SampleOptions {
         SampleOptions {
             steps: 10,
             spacing: 1.0,
+            eta: 0.0,
             guidance: 2.5,
             lambda_c: Some(1.5),
             lambda_f: Some(1.5),
@@ -206,7 +212,19 @@ impl RapidMotion {
                 (cond, None) => cond,
             };
             let next = steps.get(i + 1).copied().unwrap_or(0);
-            x = schedule.ddim_step(c.network.prediction, &x, &prediction, t, next);
+            let fresh: Vec<f32> = if options.eta > 0.0 && next > 0 {
+                (0..n * dm).map(|_| rng.normal() as f32).collect()
+            } else {
+                Vec::new()
+            };
+            x = schedule.ddim_step_eta(
+                c.network.prediction,
+                &x,
+                &prediction,
+                (t, next),
+                options.eta,
+                &fresh,
+            );
         }
         x[..s * dm].copy_from_slice(seed);
         x
@@ -1102,6 +1120,41 @@ mod tests {
                 .unwrap_err();
             assert!(err.to_string().contains("strength"), "{err}");
         }
+    }
+
+    #[test]
+    fn eta_draws_fresh_noise_from_the_seed_at_every_step() {
+        let device = burn::tensor::Device::default();
+        let model = RapidMotion::default_model(&device).unwrap();
+        let c = synthetic_conditions(&model, model.meta.length, crate::policy::TeachingAct::Hint);
+        let run = |eta: f32, seed: u64| {
+            let options = SampleOptions {
+                eta,
+                seed,
+                ..SampleOptions::default()
+            };
+            model.generate(&c, None, &options).unwrap()
+        };
+        let mean_gap = |a: &[f32], b: &[f32]| {
+            a.iter().zip(b).map(|(x, y)| (x - y).abs()).sum::<f32>() / a.len() as f32
+        };
+        let stochastic = run(1.0, 5);
+        assert_eq!(
+            stochastic,
+            run(1.0, 5),
+            "the same seed gives the same motion"
+        );
+        assert!(stochastic.iter().all(|v| v.is_finite()));
+        let deterministic = run(0.0, 5);
+        assert!(
+            mean_gap(&stochastic, &deterministic) > 1e-3,
+            "eta 1 gave the deterministic sampler's motion"
+        );
+        // A small eta stays nearer the deterministic sampler than eta 1 does.
+        assert!(
+            mean_gap(&run(0.1, 5), &deterministic) < mean_gap(&stochastic, &deterministic),
+            "eta 0.1 strayed further than eta 1"
+        );
     }
 
     #[test]

@@ -4,6 +4,8 @@
 //! network may predict the noise (epsilon, as in the paper), the clean motion x0, v, or the
 //! clean motion through an identity skip (x0_skip).
 
+use crate::rng::Rng;
+
 /// What the denoiser predicts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -43,6 +45,38 @@ impl Prediction {
         match self {
             Prediction::X0Skip => Some((1.0 - a).sqrt() as f32),
             Prediction::Epsilon | Prediction::X0 | Prediction::V => None,
+        }
+    }
+}
+
+/// How training draws the noise level of each window.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StepDraw {
+    /// Every step of the schedule equally often (DDPM's draw, the paper's).
+    #[default]
+    Uniform,
+    /// ln sigma normal with mean -1.2 and deviation 1.2, sigma = sqrt((1 - a) / a) (EDM's
+    /// training distribution, Karras et al. 2022): most draws near the clean end, where an x0
+    /// denoiser has to give back the fine dynamics of a nearly clean motion and a uniform draw
+    /// rarely lands.
+    Edm,
+}
+
+impl StepDraw {
+    /// EDM's mean of ln sigma.
+    const EDM_MEAN: f64 = -1.2;
+    /// EDM's deviation of ln sigma.
+    const EDM_STD: f64 = 1.2;
+
+    /// One training step (1..=T) of `schedule`.
+    pub fn draw(self, schedule: &NoiseSchedule, rng: &mut Rng) -> usize {
+        match self {
+            StepDraw::Uniform => 1 + rng.below(schedule.steps()),
+            StepDraw::Edm => {
+                let sigma = (StepDraw::EDM_MEAN + StepDraw::EDM_STD * rng.normal()).exp();
+                schedule.step_of_level(1.0 / (1.0 + sigma * sigma))
+            }
         }
     }
 }
@@ -87,6 +121,24 @@ impl NoiseSchedule {
         } else {
             self.alpha_bar[(t - 1).min(self.alpha_bar.len() - 1)]
         }
+    }
+
+    /// The step (1..=T) whose signal level is nearest `a` on a log-SNR scale.
+    pub fn step_of_level(&self, a: f64) -> usize {
+        let log_snr = |a: f64| (a / (1.0 - a).max(1e-12)).max(1e-12).ln();
+        let target = log_snr(a.clamp(1e-12, 1.0 - 1e-12));
+        // alpha-bar falls with the step: the first index at or below `a`, or the one before.
+        let after = self.alpha_bar.partition_point(|&level| level > a);
+        let candidates = [after.saturating_sub(1), after.min(self.alpha_bar.len() - 1)];
+        let best = candidates
+            .into_iter()
+            .min_by(|&i, &j| {
+                let di = (log_snr(self.alpha_bar[i]) - target).abs();
+                let dj = (log_snr(self.alpha_bar[j]) - target).abs();
+                di.total_cmp(&dj)
+            })
+            .unwrap_or(0);
+        best + 1
     }
 
     /// x_t = sqrt(a) x0 + sqrt(1 - a) eps.
@@ -198,10 +250,41 @@ impl NoiseSchedule {
         t: usize,
         next: usize,
     ) -> Vec<f32> {
+        self.ddim_step_eta(kind, xt, output, (t, next), 0.0, &[])
+    }
+
+    /// One DDIM step from `steps.0` to `steps.1` with stochasticity `eta` (Song et al. 2021,
+    /// eq. 16): `fresh` is unit Gaussian noise of the motion's length, read only when the
+    /// step adds noise (eta above 0 and a next step above 0).
+    pub fn ddim_step_eta(
+        &self,
+        kind: Prediction,
+        xt: &[f32],
+        output: &[f32],
+        (t, next): (usize, usize),
+        eta: f32,
+        fresh: &[f32],
+    ) -> Vec<f32> {
         let (x0, eps) = self.estimates(kind, xt, output, t);
-        let a = self.level(next);
-        let (sa, sn) = (a.sqrt() as f32, (1.0 - a).sqrt() as f32);
-        x0.iter().zip(&eps).map(|(x, e)| sa * x + sn * e).collect()
+        let (a, a_next) = (self.level(t), self.level(next));
+        let sigma = if eta > 0.0 && next > 0 && fresh.len() == xt.len() {
+            eta as f64 * ((1.0 - a_next) / (1.0 - a)).sqrt() * (1.0 - a / a_next).max(0.0).sqrt()
+        } else {
+            0.0
+        };
+        let (sa, sn) = (
+            a_next.sqrt() as f32,
+            (1.0 - a_next - sigma * sigma).max(0.0).sqrt() as f32,
+        );
+        let sigma = sigma as f32;
+        if sigma == 0.0 {
+            return x0.iter().zip(&eps).map(|(x, e)| sa * x + sn * e).collect();
+        }
+        x0.iter()
+            .zip(&eps)
+            .zip(fresh)
+            .map(|((x, e), z)| sa * x + sn * e + sigma * z)
+            .collect()
     }
 }
 
@@ -335,5 +418,75 @@ mod tests {
         assert_eq!(s.ddim_steps_from(0, 10, 1.0), vec![1]);
         // More steps than the part holds give each of its steps once.
         assert_eq!(s.ddim_steps_from(3, 10, 1.0), vec![3, 2, 1]);
+    }
+
+    #[test]
+    fn the_edm_draw_puts_most_noise_levels_near_the_clean_end() {
+        let s = NoiseSchedule::cosine(1000);
+        // The step of a level is the one whose level is nearest it.
+        for t in [1, 37, 500, 999, 1000] {
+            assert_eq!(s.step_of_level(s.level(t)), t);
+        }
+        assert_eq!(s.step_of_level(1.0), 1);
+        assert_eq!(s.step_of_level(0.0), 1000);
+        let draws = 20_000;
+        let share = |draw: StepDraw, below: f64| {
+            let mut rng = Rng::new(7);
+            let hits = (0..draws)
+                .filter(|_| {
+                    let t = draw.draw(&s, &mut rng);
+                    assert!((1..=1000).contains(&t));
+                    s.level(t) < below
+                })
+                .count();
+            hits as f64 / draws as f64
+        };
+        // sigma above 1 (a below 1/2) is ln sigma one deviation above EDM's mean: 15.9%.
+        let edm_noisy = share(StepDraw::Edm, 0.5);
+        assert!((edm_noisy - 0.159).abs() < 0.015, "{edm_noisy}");
+        // Half the draws lie below sigma = exp(-1.2), a = 1 / (1 + exp(-2.4)) = 0.917.
+        let edm_below_median = share(StepDraw::Edm, 1.0 / (1.0 + (-2.4f64).exp()));
+        assert!((edm_below_median - 0.5).abs() < 0.02, "{edm_below_median}");
+        let uniform_noisy = share(StepDraw::Uniform, 0.5);
+        assert!((uniform_noisy - 0.5).abs() < 0.02, "{uniform_noisy}");
+    }
+
+    #[test]
+    fn a_stochastic_step_swaps_part_of_the_noise_for_fresh_noise() {
+        let s = NoiseSchedule::cosine(1000);
+        let len = 40_000;
+        let mut rng = Rng::new(3);
+        let mut unit = || (0..len).map(|_| rng.normal() as f32).collect::<Vec<f32>>();
+        let (x0, noise, fresh) = (unit(), unit(), unit());
+        let (t, next) = (600, 400);
+        let xt = s.add_noise(&x0, &noise, t);
+        // An oracle x0 network, so that the noise estimate is the true noise.
+        let deterministic = s.ddim_step(Prediction::X0, &xt, &x0, t, next);
+        assert_eq!(
+            s.ddim_step_eta(Prediction::X0, &xt, &x0, (t, next), 0.0, &fresh),
+            deterministic
+        );
+        let (a, a_next) = (s.level(t), s.level(next));
+        let sigma = ((1.0 - a_next) / (1.0 - a)).sqrt() * (1.0 - a / a_next).sqrt();
+        let stochastic = s.ddim_step_eta(Prediction::X0, &xt, &x0, (t, next), 1.0, &fresh);
+        let mean = |f: &dyn Fn(usize) -> f64| (0..len).map(f).sum::<f64>() / len as f64;
+        let residual = |x: &[f32], i: usize| (x[i] - a_next.sqrt() as f32 * x0[i]) as f64;
+        // Both keep the clean part and a noise part of the next level's size.
+        for x in [&deterministic, &stochastic] {
+            let variance = mean(&|i| residual(x, i).powi(2));
+            assert!((variance - (1.0 - a_next)).abs() < 0.02, "{variance}");
+        }
+        // Only the stochastic one carries the fresh noise, sigma of it.
+        let carried = mean(&|i| residual(&stochastic, i) * fresh[i] as f64);
+        assert!(
+            sigma > 0.2 && (carried - sigma).abs() < 0.02,
+            "{carried} {sigma}"
+        );
+        assert!(mean(&|i| residual(&deterministic, i) * fresh[i] as f64).abs() < 0.02);
+        // The last step (to step 0) adds nothing.
+        assert_eq!(
+            s.ddim_step_eta(Prediction::X0, &xt, &x0, (t, 0), 1.0, &fresh),
+            s.ddim_step(Prediction::X0, &xt, &x0, t, 0)
+        );
     }
 }

@@ -17,7 +17,7 @@ use super::distill::Teacher;
 use super::file::{ModelMeta, RapidMotion, write_atomic};
 use super::input::{HostBatch, condition_rows, seed_channel, tensor2, tensor3};
 use super::model::{ActInput, Denoiser, DenoiserInput};
-use super::schedule::{NoiseSchedule, Prediction};
+use super::schedule::{NoiseSchedule, Prediction, StepDraw};
 use crate::corpus::{PackedCorpus, Window, WindowSampler};
 use crate::reasoning::ACTS;
 use crate::rng::Rng;
@@ -86,6 +86,7 @@ pub(crate) fn assemble(
     windows: &[Window],
     meta: &ModelMeta,
     schedule: &NoiseSchedule,
+    draw: StepDraw,
     rng: &mut Rng,
     act_dropout: f32,
 ) -> HostBatch {
@@ -105,7 +106,7 @@ pub(crate) fn assemble(
         clean: Vec::new(),
     };
     for w in windows {
-        let t = 1 + rng.below(schedule.steps());
+        let t = draw.draw(schedule, rng);
         let noise: Vec<f32> = (0..w.gesture.len()).map(|_| rng.normal() as f32).collect();
         b.motion.extend(schedule.add_noise(&w.gesture, &noise, t));
         b.target
@@ -510,7 +511,14 @@ pub fn train(
     for step in start..end {
         let mut rng = Rng::new(config.seed ^ (step as u64 + 1).wrapping_mul(0x9E37_79B9));
         let windows = batch_windows(&sampler, config, step, &mut rng);
-        let mut batch = assemble(&windows, &meta, &schedule, &mut rng, config.act_dropout);
+        let mut batch = assemble(
+            &windows,
+            &meta,
+            &schedule,
+            config.step_draw,
+            &mut rng,
+            config.act_dropout,
+        );
         if let Some(teacher) = &teacher {
             batch.target = teacher.guided_target(&batch, &meta, device);
         }
@@ -578,7 +586,7 @@ fn validation_loss(
     let mut total = 0.0;
     let mut batches = 0;
     for chunk in windows.chunks(config.batch.max(1)) {
-        let batch = assemble(chunk, meta, schedule, &mut rng, 0.0);
+        let batch = assemble(chunk, meta, schedule, StepDraw::Uniform, &mut rng, 0.0);
         let (_, rec, _) = batch_loss(&net, batch, meta, config, schedule, device);
         total += scalar(rec);
         batches += 1;
@@ -739,7 +747,7 @@ pub(crate) mod tests {
         let mut rng = Rng::new(11);
         let windows: Vec<Window> = (0..4).map(|_| sampler.draw(&mut rng)).collect();
         let schedule = NoiseSchedule::cosine(meta.config.network.diffusion_steps);
-        assemble(&windows, meta, &schedule, &mut rng, 0.0)
+        assemble(&windows, meta, &schedule, StepDraw::Uniform, &mut rng, 0.0)
     }
 
     fn meta_for(corpus: &PackedCorpus, config: &TrainConfig) -> ModelMeta {
@@ -943,7 +951,7 @@ pub(crate) mod tests {
         let mut last = f32::MAX;
         for step in 0..config.steps {
             let mut rng = Rng::new(77);
-            let batch = assemble(&windows, &meta, &schedule, &mut rng, 0.0);
+            let batch = assemble(&windows, &meta, &schedule, StepDraw::Uniform, &mut rng, 0.0);
             let (loss, _, _) = batch_loss(&net, batch, &meta, &config, &schedule, &dev);
             let value = scalar(loss.clone());
             first.get_or_insert(value);
@@ -1046,7 +1054,14 @@ pub(crate) mod tests {
         let mut rng = Rng::new(123);
         let windows: Vec<_> = (0..8).map(|_| sampler.draw(&mut rng)).collect();
         let schedule = NoiseSchedule::cosine(config.network.diffusion_steps);
-        let batch = assemble(&windows, &student.meta, &schedule, &mut rng, 0.0);
+        let batch = assemble(
+            &windows,
+            &student.meta,
+            &schedule,
+            StepDraw::Uniform,
+            &mut rng,
+            0.0,
+        );
         let target = guide.guided_target(&batch, &student.meta, &device);
         let one_call = |net: &Denoiser| -> Vec<f32> {
             let only = Teacher {
