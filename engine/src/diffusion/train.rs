@@ -423,23 +423,28 @@ fn load_optimizer(
         .map_err(|e| err(format!("{e:?}")))
 }
 
-/// The training windows of one step: drawn at random, or cycling through the acts when the
-/// config balances them.
-fn batch_windows(
+/// The training batch of one step, from that step's own generator: windows drawn at random, or
+/// cycling through the acts when the config balances them, noised at levels drawn as the config
+/// says.
+fn training_batch(
     sampler: &WindowSampler<'_>,
+    meta: &ModelMeta,
+    schedule: &NoiseSchedule,
     config: &TrainConfig,
     step: usize,
-    rng: &mut Rng,
-) -> Vec<Window> {
-    (0..config.batch)
+) -> HostBatch {
+    let mut rng = Rng::new(config.seed ^ (step as u64 + 1).wrapping_mul(0x9E37_79B9));
+    let windows: Vec<Window> = (0..config.batch)
         .map(|i| {
             if config.balance_acts {
-                sampler.draw_with_act(rng, (step * config.batch + i) % ACTS, 64)
+                sampler.draw_with_act(&mut rng, (step * config.batch + i) % ACTS, 64)
             } else {
-                sampler.draw(rng)
+                sampler.draw(&mut rng)
             }
         })
-        .collect()
+        .collect();
+    let draw = config.step_draw;
+    assemble(&windows, meta, schedule, draw, &mut rng, config.act_dropout)
 }
 
 /// The network a run starts from (seeded, or a distillation's teacher's weights) and the
@@ -509,16 +514,7 @@ pub fn train(
     let end = stop_after.map_or(config.steps, |s| (start + s).min(config.steps));
     let (mut sum, mut sum_rec, mut sum_act, mut count) = (0.0f32, 0.0f32, 0.0f32, 0usize);
     for step in start..end {
-        let mut rng = Rng::new(config.seed ^ (step as u64 + 1).wrapping_mul(0x9E37_79B9));
-        let windows = batch_windows(&sampler, config, step, &mut rng);
-        let mut batch = assemble(
-            &windows,
-            &meta,
-            &schedule,
-            config.step_draw,
-            &mut rng,
-            config.act_dropout,
-        );
+        let mut batch = training_batch(&sampler, &meta, &schedule, config, step);
         if let Some(teacher) = &teacher {
             batch.target = teacher.guided_target(&batch, &meta, device);
         }
