@@ -627,6 +627,23 @@ fn eval_protocol(
     Ok((split, protocol))
 }
 
+/// The non-default DDIM settings of a run, as the evaluation header names them: nothing at
+/// even steps and eta 0, else " (spacing S, eta E)" with only the parts that differ.
+fn sampler_text(knobs: &SampleArgs) -> String {
+    let parts: Vec<String> = [
+        (knobs.spacing != 1.0).then(|| format!("spacing {}", knobs.spacing)),
+        (knobs.eta != 0.0).then(|| format!("eta {}", knobs.eta)),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
+    if parts.is_empty() {
+        String::new()
+    } else {
+        format!(" ({})", parts.join(", "))
+    }
+}
+
 /// `rgvlmd motion eval`: generates `clips` clips and measures them against the corpus.
 fn eval(
     model: Option<&Path>,
@@ -654,12 +671,7 @@ fn eval(
         "model: {} conditioning, {} DDIM steps{}, {}; split {split}, {} protocol{}{}",
         model.meta.config.network.conditioning.name(),
         knobs.steps,
-        match (knobs.spacing == 1.0, knobs.eta == 0.0) {
-            (true, true) => String::new(),
-            (false, true) => format!(" (spacing {})", knobs.spacing),
-            (true, false) => format!(" (eta {})", knobs.eta),
-            (false, false) => format!(" (spacing {}, eta {})", knobs.spacing, knobs.eta),
-        },
+        sampler_text(knobs),
         model.meta.guidance_text(knobs.guidance),
         protocol.name(),
         if corpus.has_splits() {

@@ -212,18 +212,13 @@ impl RapidMotion {
                 (cond, None) => cond,
             };
             let next = steps.get(i + 1).copied().unwrap_or(0);
-            let fresh: Vec<f32> = if options.eta > 0.0 && next > 0 {
-                (0..n * dm).map(|_| rng.normal() as f32).collect()
-            } else {
-                Vec::new()
-            };
             x = schedule.ddim_step_eta(
                 c.network.prediction,
                 &x,
                 &prediction,
                 (t, next),
                 options.eta,
-                &fresh,
+                rng,
             );
         }
         x[..s * dm].copy_from_slice(seed);

@@ -250,12 +250,12 @@ impl NoiseSchedule {
         t: usize,
         next: usize,
     ) -> Vec<f32> {
-        self.ddim_step_eta(kind, xt, output, (t, next), 0.0, &[])
+        self.ddim_update(kind, xt, output, (t, next), 0.0)
     }
 
     /// One DDIM step from `steps.0` to `steps.1` with stochasticity `eta` (Song et al. 2021,
-    /// eq. 16): `fresh` is unit Gaussian noise of the motion's length, read only when the
-    /// step adds noise (eta above 0 and a next step above 0).
+    /// eq. 16): fresh unit Gaussian noise is drawn from `rng`, one value per element, only when
+    /// the step adds some (eta above 0 and a next step above 0).
     pub fn ddim_step_eta(
         &self,
         kind: Prediction,
@@ -263,28 +263,38 @@ impl NoiseSchedule {
         output: &[f32],
         (t, next): (usize, usize),
         eta: f32,
-        fresh: &[f32],
+        rng: &mut Rng,
+    ) -> Vec<f32> {
+        if eta <= 0.0 || next == 0 {
+            return self.ddim_update(kind, xt, output, (t, next), 0.0);
+        }
+        let (a, a_next) = (self.level(t), self.level(next));
+        let sigma =
+            eta as f64 * ((1.0 - a_next) / (1.0 - a)).sqrt() * (1.0 - a / a_next).max(0.0).sqrt();
+        let mut x = self.ddim_update(kind, xt, output, (t, next), sigma);
+        for v in &mut x {
+            *v += sigma as f32 * rng.normal() as f32;
+        }
+        x
+    }
+
+    /// The DDIM update to `steps.1` before any fresh noise: the clean estimate at the next
+    /// level's signal and the noise estimate at what is left of its noise after `sigma`.
+    fn ddim_update(
+        &self,
+        kind: Prediction,
+        xt: &[f32],
+        output: &[f32],
+        (t, next): (usize, usize),
+        sigma: f64,
     ) -> Vec<f32> {
         let (x0, eps) = self.estimates(kind, xt, output, t);
-        let (a, a_next) = (self.level(t), self.level(next));
-        let sigma = if eta > 0.0 && next > 0 && fresh.len() == xt.len() {
-            eta as f64 * ((1.0 - a_next) / (1.0 - a)).sqrt() * (1.0 - a / a_next).max(0.0).sqrt()
-        } else {
-            0.0
-        };
+        let a = self.level(next);
         let (sa, sn) = (
-            a_next.sqrt() as f32,
-            (1.0 - a_next - sigma * sigma).max(0.0).sqrt() as f32,
+            a.sqrt() as f32,
+            (1.0 - a - sigma * sigma).max(0.0).sqrt() as f32,
         );
-        let sigma = sigma as f32;
-        if sigma == 0.0 {
-            return x0.iter().zip(&eps).map(|(x, e)| sa * x + sn * e).collect();
-        }
-        x0.iter()
-            .zip(&eps)
-            .zip(fresh)
-            .map(|((x, e), z)| sa * x + sn * e + sigma * z)
-            .collect()
+        x0.iter().zip(&eps).map(|(x, e)| sa * x + sn * e).collect()
     }
 }
 
@@ -456,19 +466,22 @@ mod tests {
         let s = NoiseSchedule::cosine(1000);
         let len = 40_000;
         let mut rng = Rng::new(3);
-        let mut unit = || (0..len).map(|_| rng.normal() as f32).collect::<Vec<f32>>();
-        let (x0, noise, fresh) = (unit(), unit(), unit());
+        let unit = |rng: &mut Rng| (0..len).map(|_| rng.normal() as f32).collect::<Vec<f32>>();
+        let (x0, noise) = (unit(&mut rng), unit(&mut rng));
+        // The step draws its fresh noise from the generator it is given, in order.
+        let fresh = unit(&mut rng.clone());
         let (t, next) = (600, 400);
         let xt = s.add_noise(&x0, &noise, t);
         // An oracle x0 network, so that the noise estimate is the true noise.
         let deterministic = s.ddim_step(Prediction::X0, &xt, &x0, t, next);
         assert_eq!(
-            s.ddim_step_eta(Prediction::X0, &xt, &x0, (t, next), 0.0, &fresh),
+            s.ddim_step_eta(Prediction::X0, &xt, &x0, (t, next), 0.0, &mut rng.clone()),
             deterministic
         );
         let (a, a_next) = (s.level(t), s.level(next));
         let sigma = ((1.0 - a_next) / (1.0 - a)).sqrt() * (1.0 - a / a_next).sqrt();
-        let stochastic = s.ddim_step_eta(Prediction::X0, &xt, &x0, (t, next), 1.0, &fresh);
+        let stochastic =
+            s.ddim_step_eta(Prediction::X0, &xt, &x0, (t, next), 1.0, &mut rng.clone());
         let mean = |f: &dyn Fn(usize) -> f64| (0..len).map(f).sum::<f64>() / len as f64;
         let residual = |x: &[f32], i: usize| (x[i] - a_next.sqrt() as f32 * x0[i]) as f64;
         // Both keep the clean part and a noise part of the next level's size.
@@ -485,7 +498,7 @@ mod tests {
         assert!(mean(&|i| residual(&deterministic, i) * fresh[i] as f64).abs() < 0.02);
         // The last step (to step 0) adds nothing.
         assert_eq!(
-            s.ddim_step_eta(Prediction::X0, &xt, &x0, (t, 0), 1.0, &fresh),
+            s.ddim_step_eta(Prediction::X0, &xt, &x0, (t, 0), 1.0, &mut rng.clone()),
             s.ddim_step(Prediction::X0, &xt, &x0, t, 0)
         );
     }
