@@ -104,6 +104,27 @@ fn the_v2_corpus_is_the_default_with_splits_in_info_and_a_probe() {
     ] {
         assert!(probe.contains(line), "{line}: {probe}");
     }
+    let perturbed = probe
+        .lines()
+        .find(|l| l.starts_with("recogniser on the same windows filtered (sigma 0.7 frames) "))
+        .unwrap_or_else(|| panic!("no perturbed line: {probe}"));
+    let shares: Vec<f64> = perturbed
+        .split(", ")
+        .map(|part| {
+            let share = part.rsplit(' ').next().and_then(|w| w.strip_suffix('%'));
+            share
+                .and_then(|w| w.parse().ok())
+                .unwrap_or_else(|| panic!("{part:?} ends in no share: {perturbed}"))
+        })
+        .collect();
+    assert_eq!(shares.len(), 4, "{perturbed}");
+    assert!(
+        shares.iter().all(|s| (0.0..=100.0).contains(s)),
+        "{perturbed}"
+    );
+    for name in ["sigma 1.4 frames", "noise of sd 0.025", "noise of sd 0.1 "] {
+        assert!(perturbed.contains(name), "{name}: {perturbed}");
+    }
     let (ok, _, err) = rgvlmd(&["corpus", "probe", p, "--split", "holdout"]);
     assert!(!ok && err.contains("--split \"holdout\""), "{err}");
 }

@@ -628,11 +628,14 @@ fn eval_protocol(
 }
 
 /// The non-default DDIM settings of a run, as the evaluation header names them: nothing at
-/// even steps and eta 0, else " (spacing S, eta E)" with only the parts that differ.
+/// even steps, eta 0 and guidance over every frequency, else " (spacing S, eta E, ...)" with
+/// only the parts that differ.
 fn sampler_text(knobs: &SampleArgs) -> String {
     let parts: Vec<String> = [
         (knobs.spacing != 1.0).then(|| format!("spacing {}", knobs.spacing)),
         (knobs.eta != 0.0).then(|| format!("eta {}", knobs.eta)),
+        (knobs.guidance_filter != 0.0)
+            .then(|| format!("guidance over a {}-frame filter", knobs.guidance_filter)),
     ]
     .into_iter()
     .flatten()

@@ -26,6 +26,10 @@ pub struct SampleArgs {
     /// Classifier-free guidance scale on the act (1 = off).
     #[arg(long, default_value_t = SampleOptions::default().guidance)]
     pub guidance: f32,
+    /// Guide only the slow part of the act's effect: the standard deviation (frames) of the
+    /// Gaussian filter that keeps it, the frame-to-frame rest unguided (0 = guide it all).
+    #[arg(long, default_value_t = SampleOptions::default().guidance_filter)]
+    pub guidance_filter: f32,
     /// Clip-level act scale lambda_c (the shipped model was trained at 1).
     #[arg(long, default_value_t = SampleOptions::default().lambda_c.unwrap_or(1.0))]
     pub lambda_c: f32,
@@ -53,12 +57,13 @@ impl SampleArgs {
     /// The knobs as command-line flags (for the commands a report prints to reproduce it).
     pub fn flags(&self) -> String {
         format!(
-            " --steps {} --spacing {} --eta {} --guidance {} --lambda-c {} --lambda-f {} --seed {} \
-             --fade {} --seam-blend {} --smoothing {}{}",
+            " --steps {} --spacing {} --eta {} --guidance {} --guidance-filter {} --lambda-c {} \
+             --lambda-f {} --seed {} --fade {} --seam-blend {} --smoothing {}{}",
             self.steps,
             self.spacing,
             self.eta,
             self.guidance,
+            self.guidance_filter,
             self.lambda_c,
             self.lambda_f,
             self.seed,
@@ -76,6 +81,7 @@ impl SampleArgs {
             spacing: self.spacing,
             eta: self.eta,
             guidance: self.guidance,
+            guidance_filter: self.guidance_filter,
             lambda_c: Some(self.lambda_c),
             lambda_f: Some(self.lambda_f),
             seed: self.seed,

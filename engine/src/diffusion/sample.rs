@@ -36,6 +36,13 @@ pub struct SampleOptions {
     pub eta: f32,
     /// Classifier-free guidance scale on the act signal (1 is plain conditional sampling).
     pub guidance: f32,
+    /// Standard deviation (frames) of a Gaussian filter that splits the guidance direction by
+    /// frequency (0 turns the split off): only the part of the difference between the
+    /// act-conditioned and unconditioned predictions that the filter passes is scaled by
+    /// `guidance`, the frame-to-frame rest kept at scale 1, as frequency-decoupled guidance
+    /// (Sadat et al. 2025) guides an image's coarse structure harder than its detail. Guidance
+    /// then amplifies the act's movement, not the two predictions' jitter.
+    pub guidance_filter: f32,
     /// Clip-level act scale; `None` keeps the model's training value. The defaults (guidance
     /// 2.5, both scales 1.5, over a model trained at 1) are where the shipped model's per-act
     /// statistics come closest to the corpus's (`rgvlmd eval ablation`) while 96.9% of its
@@ -67,6 +74,7 @@ impl Default for SampleOptions {
             spacing: 1.0,
             eta: 0.0,
             guidance: 2.5,
+            guidance_filter: 0.0,
             lambda_c: Some(1.5),
             lambda_f: Some(1.5),
             seed: 0,
@@ -204,11 +212,7 @@ impl RapidMotion {
             let noisy_seed = schedule.add_noise(seed, &seed_noise, t);
             x[..s * dm].copy_from_slice(&noisy_seed);
             let prediction = match predict(&x, t) {
-                (cond, Some(uncond)) => cond
-                    .iter()
-                    .zip(&uncond)
-                    .map(|(c, u)| u + options.guidance * (c - u))
-                    .collect(),
+                (cond, Some(uncond)) => guide(&cond, &uncond, options, dm),
                 (cond, None) => cond,
             };
             let next = steps.get(i + 1).copied().unwrap_or(0);
@@ -602,6 +606,32 @@ fn inertialize(window: &mut [f32], dim: usize, seed: usize, blend: usize) {
     }
 }
 
+/// Classifier-free guidance of the act-conditioned prediction `cond` away from the
+/// unconditioned `uncond` (rows of `dim` columns), by `options.guidance`, over the
+/// frequencies `options.guidance_filter` passes (all of them when it is 0).
+fn guide(cond: &[f32], uncond: &[f32], options: &SampleOptions, dim: usize) -> Vec<f32> {
+    let scale = options.guidance;
+    if options.guidance_filter <= 0.0 {
+        return cond
+            .iter()
+            .zip(uncond)
+            .map(|(c, u)| u + scale * (c - u))
+            .collect();
+    }
+    let difference: Vec<f32> = cond.iter().zip(uncond).map(|(c, u)| c - u).collect();
+    let slow = smooth_range(
+        &difference,
+        dim,
+        options.guidance_filter,
+        0,
+        cond.len() / dim,
+    );
+    cond.iter()
+        .zip(&slow)
+        .map(|(c, d)| c + (scale - 1.0) * d)
+        .collect()
+}
+
 /// Frames on each side that the smoothing filter of standard deviation `sigma` reads.
 fn smoothing_radius(sigma: f32) -> usize {
     if sigma > 0.0 {
@@ -612,8 +642,15 @@ fn smoothing_radius(sigma: f32) -> usize {
 }
 
 /// Frames `from..to` of a Gaussian filter along time, column by column, edges held (a copy
-/// when `sigma` is 0): only rows within the filter's radius of the range are read.
-fn smooth_range(rows: &[f32], dim: usize, sigma: f32, from: usize, to: usize) -> Vec<f32> {
+/// when `sigma` is 0): only rows within the filter's radius of the range are read. The
+/// sampler's temporal filter; the corpus probe applies it to corpus windows.
+pub(crate) fn smooth_range(
+    rows: &[f32],
+    dim: usize,
+    sigma: f32,
+    from: usize,
+    to: usize,
+) -> Vec<f32> {
     if sigma <= 0.0 {
         return rows[from * dim..to * dim].to_vec();
     }
@@ -1216,5 +1253,43 @@ mod tests {
             "{:?}",
             &out[5..25]
         );
+    }
+
+    #[test]
+    fn split_guidance_scales_the_slow_part_of_the_act_effect_and_keeps_the_jitter() {
+        let dim = 2;
+        let uncond = vec![0.5f32; 2 * 40];
+        // Column 0: the act shifts the prediction by a constant; column 1: by an alternation.
+        let cond: Vec<f32> = (0..40)
+            .flat_map(|f| [1.5, if f % 2 == 0 { 1.5 } else { -0.5 }])
+            .collect();
+        let plain = SampleOptions {
+            guidance: 3.0,
+            ..SampleOptions::default()
+        };
+        let all = guide(&cond, &uncond, &plain, dim);
+        let split = guide(
+            &cond,
+            &uncond,
+            &SampleOptions {
+                guidance_filter: 1.5,
+                ..plain.clone()
+            },
+            dim,
+        );
+        for f in 5..35 {
+            assert!((all[2 * f] - 3.5).abs() < 1e-5, "{}", all[2 * f]);
+            assert!(
+                (split[2 * f] - 3.5).abs() < 1e-4,
+                "the slow shift is guided in full"
+            );
+            let amplified = (all[2 * f + 1] - 0.5).abs();
+            assert!((amplified - 3.0).abs() < 1e-5, "{amplified}");
+            let kept = split[2 * f + 1] - cond[2 * f + 1];
+            assert!(
+                kept.abs() < 0.05,
+                "frame {f}: the alternation stays at scale 1 ({kept})"
+            );
+        }
     }
 }

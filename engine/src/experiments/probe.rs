@@ -2,9 +2,12 @@
 //! the act of a window can be told from its posture alone, from posture and dynamics (the
 //! evaluation's recogniser), and from dynamics alone; and whether its motion listens to its
 //! speech (beat consistency of the motion's beats with the speech's own prosodic
-//! prominences, against the same prominences shifted in time).
+//! prominences, against the same prominences shifted in time). It also says how much of the
+//! recogniser's accuracy survives what a generator does to motion without changing its act:
+//! the sampler's temporal filter, and jitter.
 
 use crate::corpus::{CorpusError, PackedCorpus, Representation, Split, WindowSampler};
+use crate::diffusion::sample::smooth_range;
 use crate::metrics::realism::{beat_consistency, frame_speeds, motion_beats};
 use crate::metrics::{
     ActRecogniser, dynamics_features, gesture_trajectories, posture_features, window_features,
@@ -20,6 +23,51 @@ use crate::speech::prosodic_events;
 pub const PROMINENCE_SIGMA: f64 = 0.1;
 /// The time shift (s) of the control prominences.
 pub const CONTROL_SHIFT: f64 = 1.0;
+
+/// What is done to a probed window before the evaluation's recogniser reads it, to tell how
+/// much of its accuracy rests on detail a generator is likely to change.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Perturbation {
+    /// The sampler's Gaussian filter along time, of this standard deviation in frames (read
+    /// over the seed prefix too, as the sampler reads it at the seam).
+    Filter(f32),
+    /// Independent Gaussian noise of this standard deviation (normalised units) on every
+    /// value after the seed prefix.
+    Noise(f32),
+}
+
+impl std::fmt::Display for Perturbation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Perturbation::Filter(sigma) => write!(f, "filtered (sigma {sigma} frames)"),
+            Perturbation::Noise(sd) => write!(f, "with noise of sd {sd}"),
+        }
+    }
+}
+
+impl Perturbation {
+    /// The window's rows after the seed prefix, perturbed; `rng` draws the noise.
+    fn apply(self, window: &[f32], seed_frames: usize, dim: usize, rng: &mut Rng) -> Vec<f32> {
+        let frames = window.len() / dim;
+        match self {
+            Perturbation::Filter(sigma) => smooth_range(window, dim, sigma, seed_frames, frames),
+            Perturbation::Noise(sd) => window[seed_frames * dim..]
+                .iter()
+                .map(|v| v + sd * rng.normal() as f32)
+                .collect(),
+        }
+    }
+}
+
+/// The perturbations a probe reports by default: the sampler's filters of the dev sweeps
+/// (0.7 frames, and 1.4, the shipped default), and noise about the size of what the x0
+/// denoiser is handed at 2% and 10% of the schedule.
+pub const DEFAULT_PERTURBATIONS: [Perturbation; 4] = [
+    Perturbation::Filter(0.7),
+    Perturbation::Filter(1.4),
+    Perturbation::Noise(0.025),
+    Perturbation::Noise(0.1),
+];
 
 /// What to probe.
 #[derive(Debug, Clone)]
@@ -41,6 +89,8 @@ pub struct ProbeOptions {
     pub sigma: f64,
     /// Seed of the window draws.
     pub seed: u64,
+    /// What the evaluation's recogniser is also measured under, on the same windows.
+    pub perturbations: Vec<Perturbation>,
 }
 
 impl Default for ProbeOptions {
@@ -54,6 +104,7 @@ impl Default for ProbeOptions {
             shift: CONTROL_SHIFT,
             sigma: PROMINENCE_SIGMA,
             seed: 5,
+            perturbations: DEFAULT_PERTURBATIONS.to_vec(),
         }
     }
 }
@@ -71,6 +122,9 @@ pub struct ProbeReport {
     pub full_recall: [f64; ACTS],
     /// Accuracy of the dynamics-only recogniser (deviations and mean absolute change).
     pub dynamics_accuracy: f64,
+    /// Accuracy of the evaluation's recogniser on the same windows perturbed, per
+    /// perturbation asked for.
+    pub perturbed_accuracy: Vec<(Perturbation, f64)>,
     /// Windows recognised.
     pub windows: usize,
     /// Clips whose beats were scored.
@@ -99,11 +153,22 @@ impl ProbeReport {
             .zip(&self.full_recall)
             .map(|(a, r)| format!("{} {:.0}%", a.name(), 100.0 * r))
             .collect();
+        let perturbed = if self.perturbed_accuracy.is_empty() {
+            String::new()
+        } else {
+            let each: Vec<String> = self
+                .perturbed_accuracy
+                .iter()
+                .map(|(p, a)| format!("{p} {:.1}%", 100.0 * a))
+                .collect();
+            format!("recogniser on the same windows {}\n", each.join(", "))
+        };
         format!(
             "split {}: {} windows, chance {:.1}%\n\
              posture-only recogniser (column means)      {:.1}%\n\
              recogniser (means, deviations, change)      {:.1}% (per act: {})\n\
              dynamics-only recogniser (deviations, change) {:.1}%\n\
+             {}\
              beat consistency (sigma {} s) with the clip's own prominences {:.3}, shifted by {} s {:.3}; margin 95% interval [{:.3}, {:.3}] ({} clips, {:.2} prominences/s)\n",
             self.split,
             self.windows,
@@ -112,6 +177,7 @@ impl ProbeReport {
             100.0 * self.full_accuracy,
             recall.join(", "),
             100.0 * self.dynamics_accuracy,
+            perturbed,
             self.sigma,
             self.beat_aligned,
             self.shift,
@@ -190,38 +256,64 @@ pub fn probe(corpus: &PackedCorpus, options: &ProbeOptions) -> Result<ProbeRepor
             Ok((0..n.max(ACTS))
                 .map(|i| {
                     let w = sampler.draw_with_act(&mut rng, i % ACTS, 400);
-                    (w.generated_gesture(dim).to_vec(), w.main_act())
+                    let act = w.main_act();
+                    (w.gesture, act)
                 })
                 .collect())
         };
     let learn = draw(&train, options.training_windows, options.seed)?;
     let test = draw(&probed, options.windows, options.seed ^ 0xA5A5)?;
+    let seed_frames = options.seed_frames;
+    let generated = |w: &[f32]| w[seed_frames * dim..].to_vec();
     let labels: Vec<usize> = learn.iter().map(|w| w.1).collect();
     let test_labels: Vec<usize> = test.iter().map(|w| w.1).collect();
-    let recall = |f: &dyn Fn(&[f32], usize) -> Vec<f64>| {
-        let features: Vec<Vec<f64>> = learn.iter().map(|w| f(&w.0, dim)).collect();
-        let recogniser = ActRecogniser::fit(&features, &labels, ACTS);
+    let fit = |f: &dyn Fn(&[f32], usize) -> Vec<f64>| {
+        let features: Vec<Vec<f64>> = learn
+            .iter()
+            .map(|w| f(generated(&w.0).as_slice(), dim))
+            .collect();
+        ActRecogniser::fit(&features, &labels, ACTS)
+    };
+    let score = |recogniser: &ActRecogniser,
+                 f: &dyn Fn(&[f32], usize) -> Vec<f64>,
+                 windows: &[Vec<f32>]| {
         let mut per_act = [(0usize, 0usize); ACTS];
-        for (w, &label) in test.iter().zip(&test_labels) {
+        for (rows, &label) in windows.iter().zip(&test_labels) {
             per_act[label].0 += 1;
-            if recogniser.predict(&f(&w.0, dim)) == label {
+            if recogniser.predict(&f(rows, dim)) == label {
                 per_act[label].1 += 1;
             }
         }
         let right: usize = per_act.iter().map(|p| p.1).sum();
         (
-            right as f64 / test.len() as f64,
+            right as f64 / windows.len() as f64,
             per_act.map(|(n, r)| r as f64 / n.max(1) as f64),
         )
     };
-    let (full_accuracy, full_recall) = recall(&window_features);
+    let plain: Vec<Vec<f32>> = test.iter().map(|w| generated(&w.0)).collect();
+    let accuracy = |f: &dyn Fn(&[f32], usize) -> Vec<f64>| score(&fit(f), f, &plain).0;
+    let full = fit(&window_features);
+    let (full_accuracy, full_recall) = score(&full, &window_features, &plain);
+    let mut rng = Rng::new(options.seed ^ 0x5A5A);
+    let perturbed_accuracy = options
+        .perturbations
+        .iter()
+        .map(|&p| {
+            let windows: Vec<Vec<f32>> = test
+                .iter()
+                .map(|w| p.apply(&w.0, seed_frames, dim, &mut rng))
+                .collect();
+            (p, score(&full, &window_features, &windows).0)
+        })
+        .collect();
     let beats = beat_alignment(corpus, &probed, options.shift, options.sigma)?;
     Ok(ProbeReport {
         split: options.split,
-        posture_accuracy: recall(&posture_features).0,
+        posture_accuracy: accuracy(&posture_features),
         full_accuracy,
         full_recall,
-        dynamics_accuracy: recall(&dynamics_features).0,
+        dynamics_accuracy: accuracy(&dynamics_features),
+        perturbed_accuracy,
         windows: test.len(),
         clips: probed.clips.len(),
         beat_aligned: beats.aligned,
@@ -282,4 +374,53 @@ fn beat_alignment(
         margin: (mean - half, mean + half),
         prominence_rate: count as f64 / seconds.max(1e-9),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two columns over 10 frames: a constant, and an alternation of +-1.
+    fn window() -> Vec<f32> {
+        (0..10)
+            .flat_map(|f| [2.0, if f % 2 == 0 { 1.0 } else { -1.0 }])
+            .collect()
+    }
+
+    #[test]
+    fn perturbations_return_the_frames_after_the_seed_changed_as_named() {
+        let rows = window();
+        let mut rng = Rng::new(3);
+        for quiet in [Perturbation::Filter(0.0), Perturbation::Noise(0.0)] {
+            assert_eq!(quiet.apply(&rows, 4, 2, &mut rng), rows[8..].to_vec());
+        }
+        let filtered = Perturbation::Filter(1.0).apply(&rows, 4, 2, &mut rng);
+        assert_eq!(filtered.len(), 12);
+        // Away from the held last edge the alternation is all but gone, the constant kept.
+        for f in 0..3 {
+            assert!((filtered[2 * f] - 2.0).abs() < 1e-5, "{filtered:?}");
+            assert!(filtered[2 * f + 1].abs() < 0.5, "{filtered:?}");
+        }
+        let long: Vec<f32> = vec![0.0; 2 * 5000];
+        let noisy = Perturbation::Noise(0.1).apply(&long, 0, 2, &mut rng);
+        let sd = (noisy.iter().map(|v| (v * v) as f64).sum::<f64>() / noisy.len() as f64).sqrt();
+        assert!((sd - 0.1).abs() < 0.005, "{sd}");
+        assert_ne!(
+            Perturbation::Noise(0.1).apply(&long, 0, 2, &mut rng),
+            noisy,
+            "each call draws fresh noise"
+        );
+    }
+
+    #[test]
+    fn perturbations_name_their_size() {
+        assert_eq!(
+            Perturbation::Filter(0.7).to_string(),
+            "filtered (sigma 0.7 frames)"
+        );
+        assert_eq!(
+            Perturbation::Noise(0.025).to_string(),
+            "with noise of sd 0.025"
+        );
+    }
 }
