@@ -267,11 +267,9 @@ pub fn probe(corpus: &PackedCorpus, options: &ProbeOptions) -> Result<ProbeRepor
     let generated = |w: &[f32]| w[seed_frames * dim..].to_vec();
     let labels: Vec<usize> = learn.iter().map(|w| w.1).collect();
     let test_labels: Vec<usize> = test.iter().map(|w| w.1).collect();
+    let learn_rows: Vec<Vec<f32>> = learn.iter().map(|w| generated(&w.0)).collect();
     let fit = |f: &dyn Fn(&[f32], usize) -> Vec<f64>| {
-        let features: Vec<Vec<f64>> = learn
-            .iter()
-            .map(|w| f(generated(&w.0).as_slice(), dim))
-            .collect();
+        let features: Vec<Vec<f64>> = learn_rows.iter().map(|rows| f(rows, dim)).collect();
         ActRecogniser::fit(&features, &labels, ACTS)
     };
     let score = |recogniser: &ActRecogniser,
@@ -399,7 +397,7 @@ mod tests {
         // Away from the held last edge the alternation is all but gone, the constant kept.
         for f in 0..3 {
             assert!((filtered[2 * f] - 2.0).abs() < 1e-5, "{filtered:?}");
-            assert!(filtered[2 * f + 1].abs() < 0.5, "{filtered:?}");
+            assert!(filtered[2 * f + 1].abs() < 0.05, "{filtered:?}");
         }
         let long: Vec<f32> = vec![0.0; 2 * 5000];
         let noisy = Perturbation::Noise(0.1).apply(&long, 0, 2, &mut rng);
