@@ -353,3 +353,31 @@ fn the_distilled_model_samples_one_call_per_step_whatever_guidance_is_asked() {
     let teacher = RapidMotion::default_model(&device).unwrap();
     assert_ne!(sample(&teacher, 2.5), sample(&teacher, 1.0));
 }
+
+#[test]
+fn the_velocity_model_was_trained_with_its_committed_config_on_the_v2_models_corpus() {
+    use engine::diffusion::TrainConfig;
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let device = default_device();
+    let load = |name: &str| RapidMotion::load(&root.join("assets/models/v2").join(name), &device);
+    let velocity = load("velocity.safetensors").unwrap();
+    let additive = load("additive.safetensors").unwrap();
+    let config =
+        TrainConfig::from_toml_file(&root.join("assets/config/rapid_motion_velocity.toml"))
+            .unwrap();
+    assert_eq!(velocity.meta.training, config);
+    assert_eq!((config.velocity_weight, config.steps), (20.0, 4000));
+    let shipped =
+        TrainConfig::from_toml_file(&root.join("assets/config/rapid_motion.toml")).unwrap();
+    assert_eq!(
+        TrainConfig {
+            velocity_weight: shipped.velocity_weight,
+            steps: shipped.steps,
+            ..config
+        },
+        shipped,
+        "only the velocity weight and the steps differ from the shipped config"
+    );
+    assert_eq!(velocity.meta.representation, additive.meta.representation);
+    assert_eq!(velocity.meta.config, additive.meta.config);
+}

@@ -912,9 +912,10 @@ pub const TIMED_CLIP_SECONDS: f64 = 4.0;
 pub const TIMED_STEPS: [usize; 4] = [5, 10, 20, 50];
 
 /// The sampling settings the benchmarks compare, named: the defaults on the CPU kernel, the
-/// same without guidance (one denoiser pass per step instead of two), and the defaults
-/// through burn.
-pub fn timed_settings() -> [(&'static str, SampleOptions); 3] {
+/// same without guidance (one denoiser pass per step instead of two), guidance split by
+/// frequency with the output filter off (the dev pick of the velocity-loss model), and the
+/// defaults through burn.
+pub fn timed_settings() -> [(&'static str, SampleOptions); 4] {
     let default = SampleOptions::default();
     [
         ("CPU kernel, default guidance", default.clone()),
@@ -922,6 +923,14 @@ pub fn timed_settings() -> [(&'static str, SampleOptions); 3] {
             "CPU kernel, guidance 1",
             SampleOptions {
                 guidance: 1.0,
+                ..default.clone()
+            },
+        ),
+        (
+            "CPU kernel, guidance over a 2-frame filter, output filter off",
+            SampleOptions {
+                guidance_filter: 2.0,
+                smoothing: 0.0,
                 ..default.clone()
             },
         ),
