@@ -105,6 +105,50 @@ fn train_resume_sample_and_eval_a_small_model() {
         out.contains("split dev") && out.contains("beat consistency"),
         "{out}"
     );
+    // The lag profile: eleven shifts from -0.5 to +0.5 s, each a generated and a corpus
+    // consistency in [0, 1]; at +0.0 they are the aligned figures of the line above it.
+    let field = |line: &str, after: &str| -> f64 {
+        let rest = &line[line.find(after).unwrap() + after.len()..];
+        rest.split([',', ';', ' '])
+            .find(|t| !t.is_empty())
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    let aligned = out
+        .lines()
+        .find(|l| l.starts_with("beat consistency with the speech's prominences"))
+        .unwrap();
+    let lags = out
+        .lines()
+        .find(|l| l.starts_with("beat consistency with the prominences moved by"))
+        .unwrap();
+    let pairs: Vec<(f64, f64, f64)> = lags
+        .split_once("): ")
+        .unwrap()
+        .1
+        .split(", ")
+        .map(|p| {
+            let (lag, values) = p.split_once(' ').unwrap();
+            let (g, c) = values.split_once('/').unwrap();
+            (lag.parse().unwrap(), g.parse().unwrap(), c.parse().unwrap())
+        })
+        .collect();
+    assert_eq!(pairs.len(), 11, "{lags}");
+    assert!((pairs[0].0 + 0.5).abs() < 1e-9 && (pairs[10].0 - 0.5).abs() < 1e-9);
+    assert!(
+        pairs
+            .iter()
+            .all(|p| (0.0..=1.0).contains(&p.1) && (0.0..=1.0).contains(&p.2))
+    );
+    assert!(
+        (pairs[5].1 - field(aligned, "generated ")).abs() < 1.5e-3,
+        "{aligned}\n{lags}"
+    );
+    assert!(
+        (pairs[5].2 - field(aligned, "corpus ")).abs() < 1.5e-3,
+        "{aligned}\n{lags}"
+    );
     let (ok, out, err) = rgvlmd(&[
         "motion", "eval", m, "--data", p, "--clips", "8", "--steps", "2", "--split", "test",
     ]);
@@ -148,11 +192,37 @@ fn train_resume_sample_and_eval_a_small_model() {
     let (ok, out, err) = tune(&["--guidance-grid", "1,3", "--smoothing-grid", "0"]);
     assert!(ok, "{err}");
     let lines: Vec<&str> = out.lines().collect();
-    assert_eq!(lines.len(), 4, "a header, two settings and the pick: {out}");
+    assert_eq!(
+        lines.len(),
+        5,
+        "the fixed settings, a header, two settings and the pick: {out}"
+    );
+    assert_eq!(
+        lines[0],
+        "model: additive conditioning, 2 DDIM steps; 8 dev clips per setting"
+    );
     assert!(
-        lines[3]
+        lines[4]
             == "picked: guidance 1, smoothing 0, spacing 1 (act recognition within the best setting's interval, then the jerk ratio nearest 1)"
-            || lines[3].starts_with("picked: guidance 3, smoothing 0, spacing 1 "),
+            || lines[4].starts_with("picked: guidance 3, smoothing 0, spacing 1 "),
+        "{out}"
+    );
+    // Knobs held fixed over the sweep are named above its table.
+    let (ok, out, err) = tune(&[
+        "--guidance-grid",
+        "1",
+        "--smoothing-grid",
+        "0",
+        "--eta",
+        "0.5",
+        "--guidance-filter",
+        "2",
+    ]);
+    assert!(ok, "{err}");
+    assert!(
+        out.starts_with(
+            "model: additive conditioning, 2 DDIM steps (eta 0.5, guidance over a 2-frame filter); 8 dev clips per setting\n"
+        ),
         "{out}"
     );
     // A spacing grid adds a row per spacing, and the spacing reaches the sampler.
@@ -167,7 +237,7 @@ fn train_resume_sample_and_eval_a_small_model() {
     assert!(ok, "{err}");
     let rows: Vec<Vec<&str>> = out
         .lines()
-        .skip(1)
+        .skip(2)
         .take(2)
         .map(|l| l.split_whitespace().collect())
         .collect();

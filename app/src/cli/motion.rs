@@ -379,7 +379,7 @@ fn train_model(
         )
     };
     println!(
-        "training {} / {}{}{}{} on {clips} of {}: {} steps of {} windows ({}+{} frames)",
+        "training {} / {}{}{}{}{} on {clips} of {}: {} steps of {} windows ({}+{} frames)",
         cfg.network.conditioning.name(),
         serde_json::to_string(&cfg.network.prediction)?.trim_matches('"'),
         match cfg.network.act_head {
@@ -390,6 +390,10 @@ fn train_model(
             " (input skip)"
         } else {
             ""
+        },
+        match cfg.network.speech_window {
+            0 => String::new(),
+            w => format!(" (speech read frame by frame, {w} frames either side)"),
         },
         match cfg.step_draw {
             engine::diffusion::StepDraw::Uniform => "",
@@ -582,6 +586,12 @@ fn tune(
     )?;
     progress.finish_and_clear();
     println!(
+        "model: {} conditioning, {} DDIM steps{}; {clips} dev clips per setting",
+        model.meta.config.network.conditioning.name(),
+        knobs.steps,
+        sampler_text(knobs)
+    );
+    println!(
         "guidance  smoothing  spacing  recognised  95% interval  jerk ratio  seam step  beats aligned / shifted"
     );
     for row in &rows {
@@ -724,6 +734,15 @@ fn eval(
     println!(
         "beat margin of the generated clips (aligned minus shifted): 95% interval [{:.3}, {:.3}]",
         report.beat_margin_interval.0, report.beat_margin_interval.1
+    );
+    println!(
+        "beat consistency with the prominences moved by (s, generated / corpus): {}",
+        report
+            .beat_lags
+            .iter()
+            .map(|b| format!("{:+.1} {:.3}/{:.3}", b.lag, b.generated, b.corpus))
+            .collect::<Vec<_>>()
+            .join(", ")
     );
     println!(
         "diversity (mean per-frame distance between two clips, normalised units): generated {:.3}, corpus {:.3}",

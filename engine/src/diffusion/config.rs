@@ -146,6 +146,13 @@ pub struct NetworkShape {
     /// off).
     #[serde(default)]
     pub input_skip: bool,
+    /// Beyond the paper: each frame also reads the projected speech of the frames up to this
+    /// many either side of it, side by side through one linear layer (a convolution along
+    /// time), added to its input, so that a stroke can be timed against a prominence without
+    /// attention working out where in its window the prominence lies (0, and files without
+    /// the key: off).
+    #[serde(default)]
+    pub speech_window: usize,
 }
 
 impl Default for NetworkShape {
@@ -161,6 +168,7 @@ impl Default for NetworkShape {
             diffusion_steps: 1000,
             act_head: ActHead::Latent,
             input_skip: false,
+            speech_window: 0,
         }
     }
 }

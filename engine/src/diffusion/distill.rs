@@ -14,6 +14,7 @@ use super::config::TrainConfig;
 use super::file::{ModelMeta, RapidMotion};
 use super::input::{HostBatch, tensor2, tensor3};
 use super::model::{ActInput, Denoiser, DenoiserInput};
+use super::sample::guide;
 use crate::reasoning::ACTS;
 
 /// The guided teacher of a distillation run.
@@ -114,13 +115,17 @@ impl Teacher {
         let (cond, uncond) = both.split_at(b * n * dm);
         // A window whose act was dropped learns the unconditioned prediction, so that the
         // student keeps an unguided branch.
-        (0..b * n * dm)
-            .map(|k| {
-                let (c, u) = (cond[k], uncond[k]);
-                if batch.keep[k / (n * dm)] > 0.0 {
-                    u + self.guidance * (c - u)
+        let window = n * dm;
+        (0..b)
+            .flat_map(|i| {
+                let (c, u) = (
+                    &cond[i * window..(i + 1) * window],
+                    &uncond[i * window..(i + 1) * window],
+                );
+                if batch.keep[i] > 0.0 {
+                    guide(c, u, (self.guidance, 0.0), dm)
                 } else {
-                    u
+                    u.to_vec()
                 }
             })
             .collect()

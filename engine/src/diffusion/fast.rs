@@ -161,6 +161,8 @@ pub struct FastDenoiser {
     pub(crate) out: Dense,
     /// Gains of the input skip, from the time embedding.
     pub(crate) input_skip: Option<Dense>,
+    /// The frame-aligned speech path.
+    pub(crate) speech_in: Option<Dense>,
 }
 
 /// What stays fixed while one window is denoised (the fast twin of `ConditionCache`).
@@ -168,6 +170,7 @@ pub struct FastDenoiser {
 pub struct FastCache {
     frames: usize,
     cond_len: usize,
+    /// Positions, plus the frame-aligned speech when the network has that path.
     position: Vec<f32>,
     /// Per block: the speech tokens' keys and values, `cond_len x d`.
     cross: Vec<(Vec<f32>, Vec<f32>)>,
@@ -276,6 +279,7 @@ impl From<&Denoiser> for FastDenoiser {
             out_norm: norm(&net.out_norm),
             out: dense(&net.out),
             input_skip: net.input_skip.as_ref().map(dense),
+            speech_in: net.speech_in.as_ref().map(dense),
         }
     }
 }
@@ -296,6 +300,12 @@ impl FastDenoiser {
         let positions: Vec<f32> = (0..span).map(|i| i as f32).collect();
         let position = sinusoid(&positions, d);
         let mut tokens = self.condition_in.forward(condition, cond_len);
+        let mut frame_input = position[..frames * d].to_vec();
+        if let Some(layer) = &self.speech_in {
+            let w = self.config.network.speech_window;
+            let aligned = speech_neighbourhoods(&tokens, cond_len, d, frames, w);
+            add_into(&mut frame_input, &layer.forward(&aligned, frames));
+        }
         add_into(&mut tokens, &position[..cond_len * d]);
         let cross = self
             .blocks
@@ -310,7 +320,7 @@ impl FastDenoiser {
         FastCache {
             frames,
             cond_len,
-            position: position[..frames * d].to_vec(),
+            position: frame_input,
             cross,
         }
     }
@@ -483,6 +493,28 @@ impl FastDenoiser {
         }
         prediction
     }
+}
+
+/// For each of `frames` frames, the `d`-wide projected speech rows (`cond_len` of them) of the
+/// frames `w` either side of it side by side, zeros beyond the speech: `frames x (2w + 1) d`.
+fn speech_neighbourhoods(
+    projected: &[f32],
+    cond_len: usize,
+    d: usize,
+    frames: usize,
+    w: usize,
+) -> Vec<f32> {
+    let span = 2 * w + 1;
+    let mut out = vec![0.0f32; frames * span * d];
+    for (f, row) in out.chunks_exact_mut(span * d).enumerate() {
+        for (o, slot) in row.chunks_exact_mut(d).enumerate() {
+            let Some(source) = (f + o).checked_sub(w).filter(|&j| j < cond_len) else {
+                continue;
+            };
+            slot.copy_from_slice(&projected[source * d..(source + 1) * d]);
+        }
+    }
+    out
 }
 
 /// Adds the input skip's part to a prediction (`frames x gesture_dim`): each frame's noisy
@@ -659,6 +691,42 @@ mod tests {
         }
     }
 
+    /// Frame f's neighbourhood holds speech rows f - w .. f + w in order, zeros beyond the
+    /// speech, in the kernel as in burn, with the speech shorter and longer than the motion.
+    #[test]
+    fn speech_neighbourhoods_place_each_row_at_its_offset() {
+        let (d, w) = (2, 2);
+        for (cond_len, frames) in [(6, 6), (4, 6), (8, 6)] {
+            let projected: Vec<f32> = (0..cond_len * d).map(|i| 1.0 + i as f32).collect();
+            let got = speech_neighbourhoods(&projected, cond_len, d, frames, w);
+            let span = 2 * w + 1;
+            assert_eq!(got.len(), frames * span * d);
+            for f in 0..frames {
+                for o in 0..span {
+                    let slot = &got[(f * span + o) * d..(f * span + o + 1) * d];
+                    let j = f as isize + o as isize - w as isize;
+                    if j < 0 || j >= cond_len as isize {
+                        assert_eq!(slot, &[0.0, 0.0], "frame {f}, offset {o}");
+                    } else {
+                        let j = j as usize;
+                        assert_eq!(
+                            slot,
+                            &projected[j * d..(j + 1) * d],
+                            "frame {f}, offset {o}"
+                        );
+                    }
+                }
+            }
+            let device = burn::tensor::Device::default();
+            let burn = burn_values(super::super::model::speech_neighbourhoods(
+                tensor3(projected.clone(), [1, cond_len, d], &device),
+                frames,
+                w,
+            ));
+            assert_eq!(burn, got);
+        }
+    }
+
     /// The same on freshly seeded networks of every conditioning mode (FiLM and none are
     /// what the ablation samples through the kernel).
     #[test]
@@ -666,11 +734,12 @@ mod tests {
         use crate::diffusion::config::Conditioning;
         use crate::diffusion::model::Denoiser;
         let device = burn::tensor::Device::default();
-        for (mode, input_skip) in [
-            (Conditioning::None, false),
-            (Conditioning::Film, false),
-            (Conditioning::Additive, false),
-            (Conditioning::Additive, true),
+        for (mode, input_skip, speech_window) in [
+            (Conditioning::None, false, 0),
+            (Conditioning::Film, false, 0),
+            (Conditioning::Additive, false, 0),
+            (Conditioning::Additive, true, 0),
+            (Conditioning::Additive, false, 2),
         ] {
             let config = DenoiserConfig {
                 gesture_dim: 7,
@@ -688,6 +757,7 @@ mod tests {
                     diffusion_steps: 100,
                     act_head: Default::default(),
                     input_skip,
+                    speech_window,
                 },
             };
             let mut net = Denoiser::seeded(&config, 4, &device).unwrap();

@@ -76,6 +76,8 @@ pub struct KeyValues {
 /// compute them once.
 #[derive(Debug, Clone)]
 pub struct ConditionCache {
+    /// What every frame's input gets added: its positional code, plus the frame-aligned
+    /// speech when the network has that path.
     position: Tensor<3>,
     mask: Tensor<2>,
     cross: Vec<KeyValues>,
@@ -141,6 +143,10 @@ pub struct Denoiser {
     /// Per-column gains of the noisy motion added to the output, from the time embedding
     /// ([`NetworkShape::input_skip`](super::NetworkShape::input_skip)).
     pub(crate) input_skip: Option<Linear>,
+    /// The frame-aligned speech path: one linear layer over the projected speech of the
+    /// frames within [`NetworkShape::speech_window`](super::NetworkShape::speech_window)
+    /// either side, side by side.
+    pub(crate) speech_in: Option<Linear>,
     #[module(skip)]
     pub(crate) config: DenoiserConfig,
 }
@@ -186,6 +192,28 @@ pub struct DenoiserOutput {
     pub prediction: Tensor<3>,
     /// Clip-act logits of the auxiliary classifier, `[B, K]` (none in `none` mode).
     pub act_logits: Option<Tensor<2>>,
+}
+
+/// For each of `frames` frames, the projected speech rows (`[B, cond_len, d]`) of the frames
+/// `w` either side of it side by side, zeros beyond the speech: `[B, frames, (2w + 1) d]`.
+pub(crate) fn speech_neighbourhoods(projected: Tensor<3>, frames: usize, w: usize) -> Tensor<3> {
+    let [b, cond_len, d] = projected.dims();
+    let device = projected.device();
+    let after = w + frames.saturating_sub(cond_len);
+    let padded = Tensor::cat(
+        vec![
+            Tensor::zeros([b, w, d], &device),
+            projected,
+            Tensor::zeros([b, after, d], &device),
+        ],
+        1,
+    );
+    Tensor::cat(
+        (0..=2 * w)
+            .map(|o| padded.clone().narrow(1, o, frames))
+            .collect(),
+        2,
+    )
 }
 
 /// Sinusoidal features of positions or steps, `[len, dim]`.
@@ -309,6 +337,9 @@ impl Denoiser {
                 .network
                 .input_skip
                 .then(|| LinearConfig::new(d, config.gesture_dim).init(device)),
+            speech_in: (config.network.speech_window > 0).then(|| {
+                LinearConfig::new((2 * config.network.speech_window + 1) * d, d).init(device)
+            }),
             config: config.clone(),
         })
     }
@@ -347,13 +378,25 @@ impl Denoiser {
         let span = frames.max(cond_len);
         let positions: Vec<f32> = (0..span).map(|i| i as f32).collect();
         let position = sinusoid(&positions, d, &device).unsqueeze_dim::<3>(0);
-        let tokens = self.condition_in.forward(condition) + position.clone().narrow(1, 0, cond_len);
+        let projected = self.condition_in.forward(condition);
+        let frame_input = match &self.speech_in {
+            Some(layer) => {
+                let aligned = speech_neighbourhoods(
+                    projected.clone(),
+                    frames,
+                    self.config.network.speech_window,
+                );
+                position.clone().narrow(1, 0, frames) + layer.forward(aligned)
+            }
+            None => position.clone().narrow(1, 0, frames),
+        };
+        let tokens = projected + position.narrow(1, 0, cond_len);
         let mask: Vec<f32> = cross_attention_mask(frames, cond_len, self.config.network.window)
             .into_iter()
             .map(|v| if v.is_finite() { v } else { -1e9 })
             .collect();
         ConditionCache {
-            position: position.narrow(1, 0, frames),
+            position: frame_input,
             mask: Tensor::<2>::from_data(TensorData::new(mask, [frames, cond_len]), &device),
             cross: self
                 .blocks

@@ -212,7 +212,12 @@ impl RapidMotion {
             let noisy_seed = schedule.add_noise(seed, &seed_noise, t);
             x[..s * dm].copy_from_slice(&noisy_seed);
             let prediction = match predict(&x, t) {
-                (cond, Some(uncond)) => guide(&cond, &uncond, options, dm),
+                (cond, Some(uncond)) => guide(
+                    &cond,
+                    &uncond,
+                    (options.guidance, options.guidance_filter),
+                    dm,
+                ),
                 (cond, None) => cond,
             };
             let next = steps.get(i + 1).copied().unwrap_or(0);
@@ -607,11 +612,16 @@ fn inertialize(window: &mut [f32], dim: usize, seed: usize, blend: usize) {
 }
 
 /// Classifier-free guidance of the act-conditioned prediction `cond` away from the
-/// unconditioned `uncond` (rows of `dim` columns), by `options.guidance`, over the
-/// frequencies `options.guidance_filter` passes (all of them when it is 0).
-fn guide(cond: &[f32], uncond: &[f32], options: &SampleOptions, dim: usize) -> Vec<f32> {
-    let scale = options.guidance;
-    if options.guidance_filter <= 0.0 {
+/// unconditioned `uncond` (rows of `dim` columns) by `scale`, over the frequencies a Gaussian
+/// filter of `filter` frames passes (all of them when it is 0): the sampler's
+/// `(guidance, guidance_filter)`, and the distillation teacher's targets.
+pub(crate) fn guide(
+    cond: &[f32],
+    uncond: &[f32],
+    (scale, filter): (f32, f32),
+    dim: usize,
+) -> Vec<f32> {
+    if filter <= 0.0 {
         return cond
             .iter()
             .zip(uncond)
@@ -619,13 +629,7 @@ fn guide(cond: &[f32], uncond: &[f32], options: &SampleOptions, dim: usize) -> V
             .collect();
     }
     let difference: Vec<f32> = cond.iter().zip(uncond).map(|(c, u)| c - u).collect();
-    let slow = smooth_range(
-        &difference,
-        dim,
-        options.guidance_filter,
-        0,
-        cond.len() / dim,
-    );
+    let slow = smooth_range(&difference, dim, filter, 0, cond.len() / dim);
     cond.iter()
         .zip(&slow)
         .map(|(c, d)| c + (scale - 1.0) * d)
@@ -1272,20 +1276,8 @@ mod tests {
         let cond: Vec<f32> = (0..40)
             .flat_map(|f| [1.5, if f % 2 == 0 { 1.5 } else { -0.5 }])
             .collect();
-        let plain = SampleOptions {
-            guidance: 3.0,
-            ..SampleOptions::default()
-        };
-        let all = guide(&cond, &uncond, &plain, dim);
-        let split = guide(
-            &cond,
-            &uncond,
-            &SampleOptions {
-                guidance_filter: 1.5,
-                ..plain.clone()
-            },
-            dim,
-        );
+        let all = guide(&cond, &uncond, (3.0, 0.0), dim);
+        let split = guide(&cond, &uncond, (3.0, 1.5), dim);
         for f in 5..35 {
             assert!((all[2 * f] - 3.5).abs() < 1e-5, "{}", all[2 * f]);
             assert!(

@@ -793,12 +793,13 @@ pub(crate) mod tests {
     #[test]
     fn every_parameter_receives_a_gradient_in_every_mode() {
         let corpus = toy_corpus(4, 40);
-        for (mode, head, input_skip) in [
-            (Conditioning::None, ActHead::Latent, false),
-            (Conditioning::Film, ActHead::Latent, false),
-            (Conditioning::Additive, ActHead::Latent, false),
-            (Conditioning::Additive, ActHead::Motion, false),
-            (Conditioning::Additive, ActHead::Latent, true),
+        for (mode, head, input_skip, speech_window) in [
+            (Conditioning::None, ActHead::Latent, false, 0),
+            (Conditioning::Film, ActHead::Latent, false, 0),
+            (Conditioning::Additive, ActHead::Latent, false, 0),
+            (Conditioning::Additive, ActHead::Motion, false, 0),
+            (Conditioning::Additive, ActHead::Latent, true, 0),
+            (Conditioning::Additive, ActHead::Latent, false, 3),
         ] {
             let mut config = TrainConfig {
                 lambda_act: 1.0,
@@ -806,6 +807,7 @@ pub(crate) mod tests {
             };
             config.network.act_head = head;
             config.network.input_skip = input_skip;
+            config.network.speech_window = speech_window;
             let meta = meta_for(&corpus, &config);
             let dev = device().autodiff();
             let net = Denoiser::seeded(&meta.config, 5, &dev).unwrap();

@@ -142,6 +142,10 @@ pub struct EvalReport {
     pub beat_margin_interval: (f64, f64),
     /// The same for the corpus windows whose speech was used.
     pub beat_corpus: (f64, f64),
+    /// Beat consistency of generated clips and corpus windows with the prominences moved by
+    /// each of [`BEAT_LAGS`]: where the generated peak sits says whether the model's beats
+    /// follow the speech late, early or not at all.
+    pub beat_lags: Vec<BeatLag>,
     /// Diversity: the mean per-frame distance between two generated clips (normalised
     /// units, over every pair), and the same over the corpus windows they continue.
     pub diversity: (f64, f64),
@@ -186,21 +190,67 @@ fn step_norm(rows: &[f32], dim: usize, f: usize) -> f64 {
         .sqrt()
 }
 
-/// RMS jerk of normalised motion rows, and its beat consistency with `prominences` aligned
-/// and shifted.
-fn clip_motion(
-    model: &RapidMotion,
-    rows: &[f32],
-    prominences: &[f64],
-) -> Result<(f64, (f64, f64)), DiffusionError> {
+/// The prominence shifts (s) of an evaluation's beat lag profile: a tenth of a second apart,
+/// half a second either way, which spans a stroke's preparation and retraction.
+pub const BEAT_LAGS: [f64; 11] = [-0.5, -0.4, -0.3, -0.2, -0.1, 0.0, 0.1, 0.2, 0.3, 0.4, 0.5];
+
+/// The timing a clip's beat measures read: its motion beats, those of the corpus window
+/// whose speech it was given, and that speech's prosodic prominences (s from the first
+/// generated frame).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BeatTimes {
+    /// Motion beats of the generated clip.
+    pub generated: Vec<f64>,
+    /// Motion beats of the corpus window.
+    pub corpus: Vec<f64>,
+    /// Prominences of the speech.
+    pub prominences: Vec<f64>,
+    /// Length of the clip (s), round which the prominences are moved.
+    pub length: f64,
+}
+
+/// Beat consistency with the prominences moved by one lag: a peak at a lag L says that the
+/// motion's beats fall L seconds after the prominences (before them when L is negative).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BeatLag {
+    /// The shift (s) added to every prominence.
+    pub lag: f64,
+    /// Mean beat consistency of the generated clips.
+    pub generated: f64,
+    /// The same for the corpus windows whose speech was used.
+    pub corpus: f64,
+}
+
+/// Mean beat consistency of the clips' beats with their prominences moved by each lag, round
+/// each clip (so that the prominences' number and spacing stay).
+pub fn beat_lag_profile(times: &[BeatTimes], lags: &[f64]) -> Vec<BeatLag> {
+    let n = times.len().max(1) as f64;
+    lags.iter()
+        .map(|&lag| {
+            let moved = |beats: &[f64], t: &BeatTimes| {
+                aligned_and_shifted(beats, &t.prominences, t.length, lag, PROMINENCE_SIGMA).1
+            };
+            let (generated, corpus) = times.iter().fold((0.0, 0.0), |sum, t| {
+                (sum.0 + moved(&t.generated, t), sum.1 + moved(&t.corpus, t))
+            });
+            BeatLag {
+                lag,
+                generated: generated / n,
+                corpus: corpus / n,
+            }
+        })
+        .collect()
+}
+
+/// RMS jerk of normalised motion rows, their motion beats and the clip's length (s).
+fn clip_motion(model: &RapidMotion, rows: &[f32]) -> Result<(f64, Vec<f64>, f64), DiffusionError> {
     let clip = model.to_clip(rows)?;
     let roles = detect_family(clip.skeleton()).map_err(|e| DiffusionError::Input(e.to_string()))?;
     let trajectories = gesture_trajectories(&clip, &roles);
     let fps = clip.fps();
     let beats = motion_beats(&frame_speeds(&trajectories, fps), fps);
     let length = clip.frame_count() as f64 / fps;
-    let beat = aligned_and_shifted(&beats, prominences, length, CONTROL_SHIFT, PROMINENCE_SIGMA);
-    Ok((motion_stats(&trajectories, fps).jerk, beat))
+    Ok((motion_stats(&trajectories, fps).jerk, beats, length))
 }
 
 /// The mean and the 95th percentile of `values` (sorted in place); zeros for none.
@@ -226,23 +276,44 @@ fn mean_pair(pairs: &[(f64, f64)]) -> (f64, f64) {
     (a / n, b / n)
 }
 
-/// [`clip_motion`] of a generated clip and of the corpus window whose speech it was given.
-type MotionPair = ((f64, (f64, f64)), (f64, (f64, f64)));
-
+/// The RMS jerk of a generated clip and of the corpus window whose speech it was given, and
+/// the timing of their beats and of that speech's prominences.
 fn generated_and_corpus_motion(
     model: &RapidMotion,
     corpus: &PackedCorpus,
     w: &Window,
     generated: &[f32],
-) -> Result<MotionPair, DiffusionError> {
+) -> Result<((f64, f64), BeatTimes), DiffusionError> {
     let (s, da) = (w.seed, corpus.representation.audio_dim());
     let prominences = row_prominences(&corpus.representation, &w.audio[s * da..])
         .map_err(|e| DiffusionError::Input(e.to_string()))?;
     let dim = model.meta.config.gesture_dim;
+    let (jerk, beats, length) = clip_motion(model, generated)?;
+    let (corpus_jerk, corpus_beats, _) = clip_motion(model, w.generated_gesture(dim))?;
     Ok((
-        clip_motion(model, generated, &prominences)?,
-        clip_motion(model, w.generated_gesture(dim), &prominences)?,
+        (jerk, corpus_jerk),
+        BeatTimes {
+            generated: beats,
+            corpus: corpus_beats,
+            prominences,
+            length,
+        },
     ))
+}
+
+/// A clip's beat consistency with its prominences, aligned and shifted by [`CONTROL_SHIFT`]:
+/// (generated, corpus).
+fn aligned_and_control(t: &BeatTimes) -> ((f64, f64), (f64, f64)) {
+    let score = |beats: &[f64]| {
+        aligned_and_shifted(
+            beats,
+            &t.prominences,
+            t.length,
+            CONTROL_SHIFT,
+            PROMINENCE_SIGMA,
+        )
+    };
+    (score(&t.generated), score(&t.corpus))
 }
 
 /// The (recogniser training, generation) clips of an evaluation on `split`.
@@ -404,6 +475,8 @@ pub struct EvalClips {
     pub beats: Vec<(f64, f64)>,
     /// The same for the corpus window whose speech was used.
     pub corpus_beats: Vec<(f64, f64)>,
+    /// The beats and prominences those figures were read from, for the lag profile.
+    pub beat_times: Vec<BeatTimes>,
     /// Generated rows (normalised) of each clip.
     pub generated: Vec<Vec<f32>>,
     /// The corpus window each clip continues (normalised rows).
@@ -465,6 +538,7 @@ pub fn measure_clips(
         jerks: Vec::with_capacity(clips),
         beats: Vec::with_capacity(clips),
         corpus_beats: Vec::with_capacity(clips),
+        beat_times: Vec::with_capacity(clips),
         generated: Vec::with_capacity(clips),
         corpus: Vec::with_capacity(clips),
         codes: None,
@@ -501,11 +575,12 @@ pub fn measure_clips(
         let mut joined = w.gesture[..s * dim].to_vec();
         joined.extend_from_slice(&generated);
         out.seam_steps.push(step_norm(&joined, dim, s));
-        let ((jerk, beat), (jerk_c, beat_c)) =
-            generated_and_corpus_motion(model, corpus, &w, &generated)?;
-        out.jerks.push((jerk, jerk_c));
+        let (jerks, times) = generated_and_corpus_motion(model, corpus, &w, &generated)?;
+        let (beat, beat_c) = aligned_and_control(&times);
+        out.jerks.push(jerks);
         out.beats.push(beat);
         out.corpus_beats.push(beat_c);
+        out.beat_times.push(times);
         out.corpus.push(w.generated_gesture(dim).to_vec());
         out.generated.push(generated);
         progress(i + 1, clips);
@@ -589,6 +664,7 @@ impl EvalReport {
             beat_generated: mean_pair(&clips.beats),
             beat_margin_interval: mean_interval(&margins(&clips.beats), seed),
             beat_corpus: mean_pair(&clips.corpus_beats),
+            beat_lags: beat_lag_profile(&clips.beat_times, &BEAT_LAGS),
             diversity: (
                 mean_pairwise_distance(&clips.generated, dim),
                 mean_pairwise_distance(&clips.corpus, dim),
@@ -600,5 +676,45 @@ impl EvalReport {
                 ))
             }),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_lag_profile_peaks_where_the_beats_follow_the_prominences() {
+        let prominences = vec![0.5, 1.3, 2.2, 3.1];
+        let late: Vec<f64> = prominences.iter().map(|p| p + 0.2).collect();
+        let times = vec![BeatTimes {
+            generated: late,
+            corpus: prominences.clone(),
+            prominences,
+            length: 4.0,
+        }];
+        let profile = beat_lag_profile(&times, &BEAT_LAGS);
+        assert_eq!(profile.len(), BEAT_LAGS.len());
+        let peak = |pick: fn(&BeatLag) -> f64| {
+            profile
+                .iter()
+                .max_by(|a, b| pick(a).total_cmp(&pick(b)))
+                .unwrap()
+                .lag
+        };
+        assert!((peak(|b| b.generated) - 0.2).abs() < 1e-9);
+        assert!(peak(|b| b.corpus).abs() < 1e-9);
+        let at = |lag: f64| profile.iter().find(|b| (b.lag - lag).abs() < 1e-9).unwrap();
+        assert!((at(0.2).generated - 1.0).abs() < 1e-9);
+        assert!(at(0.0).generated < 0.2);
+    }
+
+    #[test]
+    fn no_clips_give_a_zero_profile() {
+        let profile = beat_lag_profile(&[], &[0.0, 0.1]);
+        assert_eq!(
+            profile.iter().map(|b| b.generated + b.corpus).sum::<f64>(),
+            0.0
+        );
     }
 }

@@ -450,6 +450,7 @@ mod tests {
             jerks: vec![(2.0, 1.0); n],
             beats: vec![(0.6, 0.5); n],
             corpus_beats: vec![(0.7, 0.5); n],
+            beat_times: Vec::new(),
             generated: (0..n).map(|i| clip(i, shift)).collect(),
             corpus: (0..n).map(|i| clip(i, 0.0)).collect(),
             codes: Some(FgdCodes {

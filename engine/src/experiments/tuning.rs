@@ -157,6 +157,7 @@ mod tests {
                 beat_generated: (0.0, 0.0),
                 beat_margin_interval: (0.0, 0.0),
                 beat_corpus: (0.0, 0.0),
+                beat_lags: Vec::new(),
                 diversity: (0.0, 0.0),
                 fgd: None,
             },
