@@ -96,11 +96,31 @@ fn train_resume_sample_and_eval_a_small_model() {
     assert!((clip.fps() - 30.0).abs() < 1e-6);
     assert!(clip.skeleton().find("RightForeArm").is_some());
 
+    let beat_plot = dir.path().join("lags.png");
     let (ok, out, err) = rgvlmd(&[
-        "motion", "eval", m, "--data", p, "--clips", "8", "--steps", "2",
+        "motion",
+        "eval",
+        m,
+        "--data",
+        p,
+        "--clips",
+        "8",
+        "--steps",
+        "2",
+        "--beat-plot",
+        beat_plot.to_str().unwrap(),
     ]);
     assert!(ok, "{err}");
     assert!(out.contains("requested act recognised"), "{out}");
+    let plot = image::open(&beat_plot).unwrap();
+    assert_eq!((plot.width(), plot.height()), (720, 360));
+    let rgb = plot.to_rgb8();
+    for colour in [[220u8, 80, 40], [40, 90, 200]] {
+        assert!(
+            rgb.pixels().filter(|p| p.0 == colour).count() > 50,
+            "no line of colour {colour:?} in the beat plot"
+        );
+    }
     assert!(
         out.contains("split dev") && out.contains("beat consistency"),
         "{out}"

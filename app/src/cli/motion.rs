@@ -145,6 +145,10 @@ pub enum MotionCommand {
         /// noise level the act is kept (matched) or can be changed (crossed).
         #[arg(long)]
         from_corpus: Option<f32>,
+        /// Also draw the beat lag profile (beat consistency against the prominences moved
+        /// by -0.5 to +0.5 s, generated and corpus) as a PNG here.
+        #[arg(long)]
+        beat_plot: Option<PathBuf>,
         #[command(flatten)]
         knobs: SampleArgs,
     },
@@ -179,6 +183,35 @@ fn write_curve(out: &Path, curve: &[CurvePoint]) -> Result<(PathBuf, PathBuf)> {
     let img = curve_plot(curve)?;
     crate::render::frames::save_png(&img, &png_path)?;
     Ok((csv_path, png_path))
+}
+
+/// The beat lag profile as a plot: generated clips and corpus windows, beat consistency
+/// over the prominences' shift; a peak at 0 is beats that follow the speech.
+fn beat_lag_plot(lags: &[engine::experiments::eval::BeatLag]) -> Result<image::RgbaImage> {
+    let line = |pick: fn(&engine::experiments::eval::BeatLag) -> f64| -> Vec<(f64, f64)> {
+        lags.iter().map(|b| (b.lag, pick(b))).collect()
+    };
+    crate::plot::line_plot(
+        &[
+            crate::plot::Series {
+                name: "generated clips",
+                points: line(|b| b.generated),
+                color: [220, 80, 40],
+            },
+            crate::plot::Series {
+                name: "corpus windows (the same speech)",
+                points: line(|b| b.corpus),
+                color: [40, 90, 200],
+            },
+        ],
+        crate::plot::Labels {
+            title: "Motion beats against the speech's prominences moved in time",
+            x: "shift of the prominences (s; beats after them peak at a positive shift)",
+            y: "beat consistency (sigma 0.1 s)",
+        },
+        None,
+        (720, 360),
+    )
 }
 
 /// The training curve as a plot: the training batches' and the held-out windows'
@@ -346,10 +379,17 @@ pub fn run(command: MotionCommand) -> Result<()> {
             split,
             protocol,
             from_corpus,
+            beat_plot,
             knobs,
         } => {
             let protocol = (split.as_str(), protocol.as_str(), from_corpus);
-            eval(model.as_deref(), &data, clips, protocol, &knobs)
+            let report = eval(model.as_deref(), &data, clips, protocol, &knobs)?;
+            if let Some(path) = beat_plot {
+                let img = beat_lag_plot(&report.beat_lags)?;
+                crate::render::frames::save_png(&img, &path)?;
+                println!("beat lag profile: {}", path.display());
+            }
+            Ok(())
         }
     }
 }
@@ -657,14 +697,15 @@ fn sampler_text(knobs: &SampleArgs) -> String {
     }
 }
 
-/// `rgvlmd motion eval`: generates `clips` clips and measures them against the corpus.
+/// `rgvlmd motion eval`: generates `clips` clips, measures them against the corpus and prints
+/// the figures.
 fn eval(
     model: Option<&Path>,
     data: &Path,
     clips: usize,
     (split, protocol, from_corpus): (&str, &str, Option<f32>),
     knobs: &SampleArgs,
-) -> Result<()> {
+) -> Result<EvalReport> {
     let (split, protocol) = eval_protocol(split, protocol, from_corpus)?;
     let model = load_model(model)?;
     let corpus = read_packed(data)?;
@@ -755,7 +796,7 @@ fn eval(
         ),
         None => println!("FGD: not computed (too few windows)"),
     }
-    Ok(())
+    Ok(report)
 }
 
 /// One line per act: clips, the share recognised as that act, and the act most often taken.
