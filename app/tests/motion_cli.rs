@@ -114,11 +114,15 @@ fn train_resume_sample_and_eval_a_small_model() {
     assert!(out.contains("requested act recognised"), "{out}");
     let plot = image::open(&beat_plot).unwrap();
     assert_eq!((plot.width(), plot.height()), (720, 360));
+    // Each line crosses the plot (the legend's swatches alone are a few dozen pixels).
     let rgb = plot.to_rgb8();
     for colour in [[220u8, 80, 40], [40, 90, 200]] {
+        let columns = (0..rgb.width())
+            .filter(|&x| (0..rgb.height()).any(|y| rgb.get_pixel(x, y).0 == colour))
+            .count();
         assert!(
-            rgb.pixels().filter(|p| p.0 == colour).count() > 50,
-            "no line of colour {colour:?} in the beat plot"
+            columns > 400,
+            "the line of colour {colour:?} spans {columns} columns of the beat plot"
         );
     }
     assert!(

@@ -9,6 +9,7 @@ use engine::corpus::read_packed;
 use engine::diffusion::{
     ActHead, Conditions, CurvePoint, RapidMotion, TrainConfig, default_device, train,
 };
+use engine::experiments::eval::BeatLag;
 use engine::experiments::tuning::TuningGrid;
 use engine::experiments::{EvalOptions, EvalReport, evaluate};
 use engine::motion::write_bvh_file;
@@ -187,8 +188,8 @@ fn write_curve(out: &Path, curve: &[CurvePoint]) -> Result<(PathBuf, PathBuf)> {
 
 /// The beat lag profile as a plot: generated clips and corpus windows, beat consistency
 /// over the prominences' shift; a peak at 0 is beats that follow the speech.
-fn beat_lag_plot(lags: &[engine::experiments::eval::BeatLag]) -> Result<image::RgbaImage> {
-    let line = |pick: fn(&engine::experiments::eval::BeatLag) -> f64| -> Vec<(f64, f64)> {
+fn beat_lag_plot(lags: &[BeatLag]) -> Result<image::RgbaImage> {
+    let line = |pick: fn(&BeatLag) -> f64| -> Vec<(f64, f64)> {
         lags.iter().map(|b| (b.lag, pick(b))).collect()
     };
     crate::plot::line_plot(
@@ -207,7 +208,10 @@ fn beat_lag_plot(lags: &[engine::experiments::eval::BeatLag]) -> Result<image::R
         crate::plot::Labels {
             title: "Motion beats against the speech's prominences moved in time",
             x: "shift of the prominences (s; beats after them peak at a positive shift)",
-            y: "beat consistency (sigma 0.1 s)",
+            y: &format!(
+                "beat consistency (sigma {} s)",
+                engine::experiments::probe::PROMINENCE_SIGMA
+            ),
         },
         None,
         (720, 360),
@@ -629,7 +633,8 @@ fn tune(
         "model: {} conditioning, {} DDIM steps{}; {clips} dev clips per setting",
         model.meta.config.network.conditioning.name(),
         knobs.steps,
-        sampler_text(knobs)
+        // The spacing has a column of its own.
+        sampler_text(knobs, false)
     );
     println!(
         "guidance  smoothing  spacing  recognised  95% interval  jerk ratio  seam step  beats aligned / shifted"
@@ -680,9 +685,9 @@ fn eval_protocol(
 /// The non-default DDIM settings of a run, as the evaluation header names them: nothing at
 /// even steps, eta 0 and guidance over every frequency, else " (spacing S, eta E, ...)" with
 /// only the parts that differ.
-fn sampler_text(knobs: &SampleArgs) -> String {
+fn sampler_text(knobs: &SampleArgs, with_spacing: bool) -> String {
     let parts: Vec<String> = [
-        (knobs.spacing != 1.0).then(|| format!("spacing {}", knobs.spacing)),
+        (with_spacing && knobs.spacing != 1.0).then(|| format!("spacing {}", knobs.spacing)),
         (knobs.eta != 0.0).then(|| format!("eta {}", knobs.eta)),
         (knobs.guidance_filter != 0.0)
             .then(|| format!("guidance over a {}-frame filter", knobs.guidance_filter)),
@@ -725,7 +730,7 @@ fn eval(
         "model: {} conditioning, {} DDIM steps{}, {}; split {split}, {} protocol{}{}",
         model.meta.config.network.conditioning.name(),
         knobs.steps,
-        sampler_text(knobs),
+        sampler_text(knobs, true),
         model.meta.guidance_text(knobs.guidance),
         protocol.name(),
         if corpus.has_splits() {

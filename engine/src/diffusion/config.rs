@@ -99,6 +99,14 @@ impl DenoiserConfig {
         if let Some((name, v)) = sizes.iter().find(|(_, v)| *v > MOST) {
             return Err(format!("{name} is {v}, more than {MOST}"));
         }
+        // Ten seconds either side at 30 fps is more than any gesture phase needs.
+        const WIDEST_SPEECH_WINDOW: usize = 300;
+        if self.network.speech_window > WIDEST_SPEECH_WINDOW {
+            return Err(format!(
+                "speech_window is {}, more than {WIDEST_SPEECH_WINDOW} frames",
+                self.network.speech_window
+            ));
+        }
         if !self.network.d_model.is_multiple_of(self.network.heads)
             || !self.network.d_model.is_multiple_of(2)
         {
@@ -360,6 +368,22 @@ impl TrainConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_speech_window_beyond_ten_seconds_is_refused() {
+        let mut config = DenoiserConfig {
+            gesture_dim: 4,
+            audio_dim: 3,
+            text_dim: 2,
+            acts: 8,
+            network: NetworkShape::default(),
+        };
+        config.network.speech_window = 300;
+        assert_eq!(config.validate(), Ok(()));
+        config.network.speech_window = 301;
+        let err = config.validate().unwrap_err();
+        assert!(err.contains("speech_window is 301"), "{err}");
+    }
 
     #[test]
     fn training_configs_keep_their_flat_keys_and_refuse_unknown_ones() {

@@ -171,7 +171,7 @@ pub struct FastCache {
     frames: usize,
     cond_len: usize,
     /// Positions, plus the frame-aligned speech when the network has that path.
-    position: Vec<f32>,
+    frame_input: Vec<f32>,
     /// Per block: the speech tokens' keys and values, `cond_len x d`.
     cross: Vec<(Vec<f32>, Vec<f32>)>,
 }
@@ -320,7 +320,7 @@ impl FastDenoiser {
         FastCache {
             frames,
             cond_len,
-            position: frame_input,
+            frame_input,
             cross,
         }
     }
@@ -405,7 +405,7 @@ impl FastDenoiser {
         let d = self.config.network.d_model;
         let time = self.time_embedding(step);
         let mut h = self.motion_in.forward(motion_and_seed, cache.frames);
-        add_into(&mut h, &cache.position);
+        add_into(&mut h, &cache.frame_input);
         for row in h.chunks_exact_mut(d) {
             add_into(row, &time);
         }
@@ -805,7 +805,10 @@ mod tests {
                 .zip(&got)
                 .map(|(a, b)| (a - b).abs())
                 .fold(0.0f32, f32::max);
-            assert!(worst < 1e-4, "{mode:?}: differs by {worst}");
+            assert!(
+                worst < 1e-4,
+                "{mode:?}, input skip {input_skip}, speech window {speech_window}: differs by {worst}"
+            );
         }
     }
 

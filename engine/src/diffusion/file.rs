@@ -381,7 +381,15 @@ impl RapidMotion {
                     .saturating_mul(4)
                     .saturating_add(n.ff.saturating_mul(2)),
             )
-            .saturating_add(inputs.saturating_mul(n.d_model));
+            .saturating_add(inputs.saturating_mul(n.d_model))
+            .saturating_add(
+                n.speech_window
+                    .saturating_mul(2)
+                    .saturating_add(1)
+                    .saturating_mul(n.d_model)
+                    .saturating_mul(n.d_model)
+                    * usize::from(n.speech_window > 0),
+            );
         if least > bytes.len() / 4 {
             return Err(checkpoint_err(
                 name,

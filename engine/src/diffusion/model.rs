@@ -78,7 +78,7 @@ pub struct KeyValues {
 pub struct ConditionCache {
     /// What every frame's input gets added: its positional code, plus the frame-aligned
     /// speech when the network has that path.
-    position: Tensor<3>,
+    frame_input: Tensor<3>,
     mask: Tensor<2>,
     cross: Vec<KeyValues>,
 }
@@ -396,7 +396,7 @@ impl Denoiser {
             .map(|v| if v.is_finite() { v } else { -1e9 })
             .collect();
         ConditionCache {
-            position: frame_input,
+            frame_input,
             mask: Tensor::<2>::from_data(TensorData::new(mask, [frames, cond_len]), &device),
             cross: self
                 .blocks
@@ -429,7 +429,7 @@ impl Denoiser {
         let mut h = self
             .motion_in
             .forward(Tensor::cat(vec![input.motion, input.seed], 2))
-            + cache.position.clone()
+            + cache.frame_input.clone()
             + time.unsqueeze_dim::<3>(1);
         let mut act_logits = None;
         for (i, block) in self.blocks.iter().enumerate() {

@@ -205,8 +205,11 @@ pub struct BeatTimes {
     pub corpus: Vec<f64>,
     /// Prominences of the speech.
     pub prominences: Vec<f64>,
-    /// Length of the clip (s), round which the prominences are moved.
+    /// Length of the generated clip (s), round which the prominences are moved.
     pub length: f64,
+    /// Length of the corpus window (s), the same as the clip's when the model continues it
+    /// for as many frames.
+    pub corpus_length: f64,
 }
 
 /// Beat consistency with the prominences moved by one lag: a peak at a lag L says that the
@@ -227,11 +230,14 @@ pub fn beat_lag_profile(times: &[BeatTimes], lags: &[f64]) -> Vec<BeatLag> {
     let n = times.len().max(1) as f64;
     lags.iter()
         .map(|&lag| {
-            let moved = |beats: &[f64], t: &BeatTimes| {
-                aligned_and_shifted(beats, &t.prominences, t.length, lag, PROMINENCE_SIGMA).1
+            let moved = |beats: &[f64], prominences: &[f64], length: f64| {
+                aligned_and_shifted(beats, prominences, length, lag, PROMINENCE_SIGMA).1
             };
             let (generated, corpus) = times.iter().fold((0.0, 0.0), |sum, t| {
-                (sum.0 + moved(&t.generated, t), sum.1 + moved(&t.corpus, t))
+                (
+                    sum.0 + moved(&t.generated, &t.prominences, t.length),
+                    sum.1 + moved(&t.corpus, &t.prominences, t.corpus_length),
+                )
             });
             BeatLag {
                 lag,
@@ -289,7 +295,7 @@ fn generated_and_corpus_motion(
         .map_err(|e| DiffusionError::Input(e.to_string()))?;
     let dim = model.meta.config.gesture_dim;
     let (jerk, beats, length) = clip_motion(model, generated)?;
-    let (corpus_jerk, corpus_beats, _) = clip_motion(model, w.generated_gesture(dim))?;
+    let (corpus_jerk, corpus_beats, corpus_length) = clip_motion(model, w.generated_gesture(dim))?;
     Ok((
         (jerk, corpus_jerk),
         BeatTimes {
@@ -297,6 +303,7 @@ fn generated_and_corpus_motion(
             corpus: corpus_beats,
             prominences,
             length,
+            corpus_length,
         },
     ))
 }
@@ -304,16 +311,19 @@ fn generated_and_corpus_motion(
 /// A clip's beat consistency with its prominences, aligned and shifted by [`CONTROL_SHIFT`]:
 /// (generated, corpus).
 fn aligned_and_control(t: &BeatTimes) -> ((f64, f64), (f64, f64)) {
-    let score = |beats: &[f64]| {
+    let score = |beats: &[f64], length: f64| {
         aligned_and_shifted(
             beats,
             &t.prominences,
-            t.length,
+            length,
             CONTROL_SHIFT,
             PROMINENCE_SIGMA,
         )
     };
-    (score(&t.generated), score(&t.corpus))
+    (
+        score(&t.generated, t.length),
+        score(&t.corpus, t.corpus_length),
+    )
 }
 
 /// The (recogniser training, generation) clips of an evaluation on `split`.
@@ -692,6 +702,7 @@ mod tests {
             corpus: prominences.clone(),
             prominences,
             length: 4.0,
+            corpus_length: 4.0,
         }];
         let profile = beat_lag_profile(&times, &BEAT_LAGS);
         assert_eq!(profile.len(), BEAT_LAGS.len());
@@ -712,6 +723,7 @@ mod tests {
     #[test]
     fn no_clips_give_a_zero_profile() {
         let profile = beat_lag_profile(&[], &[0.0, 0.1]);
+        assert_eq!(profile.len(), 2);
         assert_eq!(
             profile.iter().map(|b| b.generated + b.corpus).sum::<f64>(),
             0.0
