@@ -381,3 +381,26 @@ fn the_velocity_model_was_trained_with_its_committed_config_on_the_v2_models_cor
     assert_eq!(velocity.meta.representation, additive.meta.representation);
     assert_eq!(velocity.meta.config, additive.meta.config);
 }
+
+#[test]
+fn the_speech_path_configs_change_only_the_speech_window() {
+    use engine::diffusion::{NetworkShape, TrainConfig};
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/config");
+    let read = |name: &str| TrainConfig::from_toml_file(&root.join(name)).unwrap();
+    for (with_speech, base) in [("rapid_motion_speech.toml", "rapid_motion.toml")] {
+        let (speech, base) = (read(with_speech), read(base));
+        assert_eq!(speech.network.speech_window, 10, "{with_speech}");
+        assert_eq!(base.network.speech_window, 0);
+        assert_eq!(
+            TrainConfig {
+                network: NetworkShape {
+                    speech_window: 0,
+                    ..speech.network.clone()
+                },
+                ..speech
+            },
+            base,
+            "{with_speech}: only speech_window differs"
+        );
+    }
+}
