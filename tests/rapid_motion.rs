@@ -387,7 +387,13 @@ fn the_speech_path_configs_change_only_the_speech_window() {
     use engine::diffusion::{NetworkShape, TrainConfig};
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/config");
     let read = |name: &str| TrainConfig::from_toml_file(&root.join(name)).unwrap();
-    for (with_speech, base) in [("rapid_motion_speech.toml", "rapid_motion.toml")] {
+    for (with_speech, base) in [
+        ("rapid_motion_speech.toml", "rapid_motion.toml"),
+        (
+            "rapid_motion_velocity_speech.toml",
+            "rapid_motion_velocity.toml",
+        ),
+    ] {
         let (speech, base) = (read(with_speech), read(base));
         assert_eq!(speech.network.speech_window, 10, "{with_speech}");
         assert_eq!(base.network.speech_window, 0);

@@ -96,20 +96,14 @@ fn train_resume_sample_and_eval_a_small_model() {
     assert!((clip.fps() - 30.0).abs() < 1e-6);
     assert!(clip.skeleton().find("RightForeArm").is_some());
 
+    let eval = |extra: &[&str]| {
+        let quick = [
+            "motion", "eval", m, "--data", p, "--clips", "8", "--steps", "2",
+        ];
+        rgvlmd(&[&quick[..], extra].concat())
+    };
     let beat_plot = dir.path().join("lags.png");
-    let (ok, out, err) = rgvlmd(&[
-        "motion",
-        "eval",
-        m,
-        "--data",
-        p,
-        "--clips",
-        "8",
-        "--steps",
-        "2",
-        "--beat-plot",
-        beat_plot.to_str().unwrap(),
-    ]);
+    let (ok, out, err) = eval(&["--beat-plot", beat_plot.to_str().unwrap()]);
     assert!(ok, "{err}");
     assert!(out.contains("requested act recognised"), "{out}");
     let plot = image::open(&beat_plot).unwrap();
@@ -173,25 +167,11 @@ fn train_resume_sample_and_eval_a_small_model() {
         (pairs[5].2 - field(aligned, "corpus ")).abs() < 1.5e-3,
         "{aligned}\n{lags}"
     );
-    let (ok, out, err) = rgvlmd(&[
-        "motion", "eval", m, "--data", p, "--clips", "8", "--steps", "2", "--split", "test",
-    ]);
+    let (ok, out, err) = eval(&["--split", "test"]);
     assert!(ok && out.contains("split test"), "{err}");
     // The matched protocol asks each clip for its speech's own act; every figure comes with
     // an interval that holds it.
-    let (ok, out, err) = rgvlmd(&[
-        "motion",
-        "eval",
-        m,
-        "--data",
-        p,
-        "--clips",
-        "8",
-        "--steps",
-        "2",
-        "--protocol",
-        "matched",
-    ]);
+    let (ok, out, err) = eval(&["--protocol", "matched"]);
     assert!(ok && out.contains("matched protocol"), "{err}{out}");
     let line = out
         .lines()
@@ -232,16 +212,11 @@ fn train_resume_sample_and_eval_a_small_model() {
         "{out}"
     );
     // Knobs held fixed over the sweep are named above its table.
-    let (ok, out, err) = tune(&[
-        "--guidance-grid",
-        "1",
-        "--smoothing-grid",
-        "0",
-        "--eta",
-        "0.5",
-        "--guidance-filter",
-        "2",
-    ]);
+    let one_setting = |extra: &[&str]| {
+        let grids = ["--guidance-grid", "1", "--smoothing-grid", "0"];
+        tune(&[&grids[..], extra].concat())
+    };
+    let (ok, out, err) = one_setting(&["--eta", "0.5", "--guidance-filter", "2"]);
     assert!(ok, "{err}");
     assert!(
         out.starts_with(
@@ -250,14 +225,7 @@ fn train_resume_sample_and_eval_a_small_model() {
         "{out}"
     );
     // A spacing grid adds a row per spacing, and the spacing reaches the sampler.
-    let (ok, out, err) = tune(&[
-        "--guidance-grid",
-        "1",
-        "--smoothing-grid",
-        "0",
-        "--spacing-grid",
-        "1,3",
-    ]);
+    let (ok, out, err) = one_setting(&["--spacing-grid", "1,3"]);
     assert!(ok, "{err}");
     let rows: Vec<Vec<&str>> = out
         .lines()

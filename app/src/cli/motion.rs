@@ -186,6 +186,14 @@ fn write_curve(out: &Path, curve: &[CurvePoint]) -> Result<(PathBuf, PathBuf)> {
     Ok((csv_path, png_path))
 }
 
+/// Draws an evaluation's beat lag profile to `path` (PNG).
+fn write_beat_plot(report: &EvalReport, path: &Path) -> Result<()> {
+    let img = beat_lag_plot(&report.beat_lags)?;
+    crate::render::frames::save_png(&img, path)?;
+    println!("beat lag profile: {}", path.display());
+    Ok(())
+}
+
 /// The beat lag profile as a plot: generated clips and corpus windows, beat consistency
 /// over the prominences' shift; a peak at 0 is beats that follow the speech.
 fn beat_lag_plot(lags: &[BeatLag]) -> Result<image::RgbaImage> {
@@ -388,12 +396,7 @@ pub fn run(command: MotionCommand) -> Result<()> {
         } => {
             let protocol = (split.as_str(), protocol.as_str(), from_corpus);
             let report = eval(model.as_deref(), &data, clips, protocol, &knobs)?;
-            if let Some(path) = beat_plot {
-                let img = beat_lag_plot(&report.beat_lags)?;
-                crate::render::frames::save_png(&img, &path)?;
-                println!("beat lag profile: {}", path.display());
-            }
-            Ok(())
+            beat_plot.map_or(Ok(()), |path| write_beat_plot(&report, &path))
         }
     }
 }
