@@ -167,6 +167,20 @@ fn train_resume_sample_and_eval_a_small_model() {
         (pairs[5].2 - field(aligned, "corpus ")).abs() < 1.5e-3,
         "{aligned}\n{lags}"
     );
+    // The speech swap adds two lines and leaves every other figure as it was.
+    let (ok, swapped, err) = eval(&["--speech-swap"]);
+    assert!(ok, "{err}");
+    let listening: Vec<&str> = swapped
+        .lines()
+        .filter(|l| l.starts_with("listening: "))
+        .collect();
+    assert_eq!(listening.len(), 2, "{swapped}");
+    let (_, plain, _) = eval(&[]);
+    let kept: Vec<&str> = swapped
+        .lines()
+        .filter(|l| !l.starts_with("listening: "))
+        .collect();
+    assert_eq!(kept, plain.lines().collect::<Vec<_>>());
     let (ok, out, err) = eval(&["--split", "test"]);
     assert!(ok && out.contains("split test"), "{err}");
     // The matched protocol asks each clip for its speech's own act; every figure comes with

@@ -150,6 +150,10 @@ pub enum MotionCommand {
         /// by -0.5 to +0.5 s, generated and corpus) as a PNG here.
         #[arg(long)]
         beat_plot: Option<PathBuf>,
+        /// Also generate each clip from another window's speech and from another noise draw,
+        /// to tell how much the motion listens (three times the generation).
+        #[arg(long)]
+        speech_swap: bool,
         #[command(flatten)]
         knobs: SampleArgs,
     },
@@ -392,12 +396,15 @@ pub fn run(command: MotionCommand) -> Result<()> {
             protocol,
             from_corpus,
             beat_plot,
+            speech_swap,
             knobs,
-        } => {
-            let protocol = (split.as_str(), protocol.as_str(), from_corpus);
-            let report = eval(model.as_deref(), &data, clips, protocol, &knobs)?;
-            beat_plot.map_or(Ok(()), |path| write_beat_plot(&report, &path))
-        }
+        } => eval(
+            model.as_deref(),
+            &data,
+            (clips, speech_swap, beat_plot.as_deref()),
+            (split.as_str(), protocol.as_str(), from_corpus),
+            &knobs,
+        ),
     }
 }
 
@@ -705,15 +712,15 @@ fn sampler_text(knobs: &SampleArgs, with_spacing: bool) -> String {
     }
 }
 
-/// `rgvlmd motion eval`: generates `clips` clips, measures them against the corpus and prints
-/// the figures.
+/// `rgvlmd motion eval`: generates `clips` clips, measures them against the corpus, prints
+/// the figures and draws the beat lag profile when asked.
 fn eval(
     model: Option<&Path>,
     data: &Path,
-    clips: usize,
+    (clips, speech_swap, beat_plot): (usize, bool, Option<&Path>),
     (split, protocol, from_corpus): (&str, &str, Option<f32>),
     knobs: &SampleArgs,
-) -> Result<EvalReport> {
+) -> Result<()> {
     let (split, protocol) = eval_protocol(split, protocol, from_corpus)?;
     let model = load_model(model)?;
     let corpus = read_packed(data)?;
@@ -726,6 +733,7 @@ fn eval(
         split,
         protocol,
         from_corpus,
+        speech_swap,
         ..EvalOptions::default()
     };
     let report = evaluate_with_bar(&model, &corpus, &options, "generate")?;
@@ -745,7 +753,13 @@ fn eval(
             "; each clip started from its corpus motion noised to {strength} of the schedule"
         ))
     );
-    print_recognition(&report);
+    print_figures(&report);
+    beat_plot.map_or(Ok(()), |path| write_beat_plot(&report, path))
+}
+
+/// Every figure of an evaluation after its header, one line each.
+fn print_figures(report: &EvalReport) {
+    print_recognition(report);
     println!(
         "requested act recognised: {:.1}%, 95% interval [{:.1}, {:.1}] (the recogniser on held-out corpus windows: {:.1}%; chance 12.5%)",
         100.0 * report.act_accuracy,
@@ -793,6 +807,19 @@ fn eval(
             .collect::<Vec<_>>()
             .join(", ")
     );
+    if let Some(swap) = &report.speech_swap {
+        println!(
+            "listening: a clip changes by {:.3} given another window's speech, by {:.3} given another noise draw (mean per-frame distance, normalised units)",
+            swap.other_speech, swap.other_noise
+        );
+        println!(
+            "listening: beats of clips given another window's speech follow it {:.3}, the speech they were not given {:.3} (95% interval of the difference [{:.3}, {:.3}])",
+            swap.own_beats,
+            swap.foreign_beats,
+            swap.listening_interval.0,
+            swap.listening_interval.1
+        );
+    }
     println!(
         "diversity (mean per-frame distance between two clips, normalised units): generated {:.3}, corpus {:.3}",
         report.diversity.0, report.diversity.1
@@ -804,7 +831,6 @@ fn eval(
         ),
         None => println!("FGD: not computed (too few windows)"),
     }
-    Ok(report)
 }
 
 /// One line per act: clips, the share recognised as that act, and the act most often taken.

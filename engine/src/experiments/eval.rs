@@ -11,7 +11,7 @@ use crate::diffusion::DiffusionError;
 use crate::diffusion::RapidMotion;
 use crate::diffusion::{Conditions, SampleOptions};
 use crate::metrics::frechet::{Gaussian, LinearEncoder, frechet_distance};
-use crate::metrics::realism::{frame_speeds, motion_beats};
+use crate::metrics::realism::{beat_consistency, frame_speeds, motion_beats};
 use crate::metrics::recogniser_file::{RECOGNISER_FORMAT, RECOGNISER_VERSION, SavedRecogniser};
 use crate::metrics::{
     ActRecogniser, dynamics_features, gesture_trajectories, motion_stats, window_features,
@@ -89,6 +89,10 @@ pub struct EvalOptions {
     /// which noise level the act (or the speech timing) is kept or lost. `None` is the
     /// ordinary evaluation.
     pub from_corpus: Option<f32>,
+    /// Also generate each clip from another window's speech (the same seed prefix, act and
+    /// noise) and from another noise draw, to tell how much the motion listens
+    /// ([`SpeechSwap`]); three generations per clip instead of one.
+    pub speech_swap: bool,
 }
 
 impl Default for EvalOptions {
@@ -101,6 +105,7 @@ impl Default for EvalOptions {
             split: Split::Dev,
             protocol: Protocol::Crossed,
             from_corpus: None,
+            speech_swap: false,
         }
     }
 }
@@ -146,6 +151,8 @@ pub struct EvalReport {
     /// each of [`BEAT_LAGS`]: where the generated peak sits says whether the model's beats
     /// follow the speech late, early or not at all.
     pub beat_lags: Vec<BeatLag>,
+    /// How much the motion listens, when the evaluation was asked for it.
+    pub speech_swap: Option<SpeechSwap>,
     /// Diversity: the mean per-frame distance between two generated clips (normalised
     /// units, over every pair), and the same over the corpus windows they continue.
     pub diversity: (f64, f64),
@@ -246,6 +253,114 @@ pub fn beat_lag_profile(times: &[BeatTimes], lags: &[f64]) -> Vec<BeatLag> {
             }
         })
         .collect()
+}
+
+/// What a clip's two twins measured: one generated from another window's speech (the same
+/// seed prefix, act and noise), one from another noise draw (the same speech).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SwapMeasure {
+    /// Mean per-frame distance (normalised units) between the clip and its other-speech twin.
+    pub other_speech: f64,
+    /// The same between the clip and its other-noise twin.
+    pub other_noise: f64,
+    /// Beat consistency of the other-speech twin with the prominences of the speech it was
+    /// given.
+    pub own_beats: f64,
+    /// Its beat consistency with the prominences of the clip's speech, which it was not given.
+    pub foreign_beats: f64,
+}
+
+/// How much a model's motion listens to the speech, over an evaluation's clips: a model that
+/// ignores the speech changes its motion less for another speech than for another noise draw,
+/// and its beats follow the speech it was given no better than one it was not.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpeechSwap {
+    /// Mean distance between a clip and its other-speech twin (normalised units).
+    pub other_speech: f64,
+    /// Mean distance between a clip and its other-noise twin.
+    pub other_noise: f64,
+    /// Mean beat consistency of the other-speech twins with the speech they were given.
+    pub own_beats: f64,
+    /// The same with the speech they were not given.
+    pub foreign_beats: f64,
+    /// 95% bootstrap interval of the mean of own minus foreign, over the clips.
+    pub listening_interval: (f64, f64),
+}
+
+impl SpeechSwap {
+    /// The means of the clips' measures; none without any.
+    pub fn of(measures: &[SwapMeasure], seed: u64) -> Option<SpeechSwap> {
+        if measures.is_empty() {
+            return None;
+        }
+        let n = measures.len() as f64;
+        let mean = |pick: fn(&SwapMeasure) -> f64| measures.iter().map(pick).sum::<f64>() / n;
+        let margins: Vec<f64> = measures
+            .iter()
+            .map(|m| m.own_beats - m.foreign_beats)
+            .collect();
+        Some(SpeechSwap {
+            other_speech: mean(|m| m.other_speech),
+            other_noise: mean(|m| m.other_noise),
+            own_beats: mean(|m| m.own_beats),
+            foreign_beats: mean(|m| m.foreign_beats),
+            listening_interval: mean_interval(&margins, seed),
+        })
+    }
+}
+
+/// The seed of the windows whose speech the swap twins are given, apart from the
+/// evaluation's own draws so that asking for the swap leaves every other figure as it was.
+const SWAP_DRAWS: u64 = 0x5_3EEC;
+
+/// A window of another clip than `w`'s (of any clip when the split has only one).
+fn other_window(sampler: &WindowSampler<'_>, rng: &mut Rng, w: &Window, clips: usize) -> Window {
+    loop {
+        let other = sampler.draw(rng);
+        if other.clip != w.clip || clips < 2 {
+            return other;
+        }
+    }
+}
+
+/// A clip's [`SwapMeasure`]: `generated` was made for `w` with `conditions` and `sample`;
+/// `other` is the window whose speech its twin is given.
+fn swap_measure(
+    model: &RapidMotion,
+    corpus: &PackedCorpus,
+    (w, other): (&Window, &Window),
+    (conditions, sample): (&Conditions, &SampleOptions),
+    generated: &[f32],
+) -> Result<SwapMeasure, DiffusionError> {
+    let dim = model.meta.config.gesture_dim;
+    let seed = Some(&w.gesture[..w.seed * dim]);
+    let speech = Conditions::continuing(other);
+    let twin = model.generate(
+        &Conditions {
+            audio: speech.audio,
+            text: speech.text,
+            ..conditions.clone()
+        },
+        seed,
+        sample,
+    )?;
+    let reseeded = SampleOptions {
+        seed: sample.seed ^ SWAP_DRAWS,
+        ..sample.clone()
+    };
+    let redrawn = model.generate(conditions, seed, &reseeded)?;
+    let da = corpus.representation.audio_dim();
+    let prominences = |x: &Window| {
+        row_prominences(&corpus.representation, &x.audio[x.seed * da..])
+            .map_err(|e| DiffusionError::Input(e.to_string()))
+    };
+    let (_, beats, _) = clip_motion(model, &twin)?;
+    Ok(SwapMeasure {
+        other_speech: clip_distance(generated, &twin, dim),
+        other_noise: clip_distance(generated, &redrawn, dim),
+        own_beats: beat_consistency(&beats, &prominences(other)?, PROMINENCE_SIGMA),
+        foreign_beats: beat_consistency(&beats, &prominences(w)?, PROMINENCE_SIGMA),
+    })
 }
 
 /// RMS jerk of normalised motion rows, their motion beats and the clip's length (s).
@@ -487,6 +602,8 @@ pub struct EvalClips {
     pub corpus_beats: Vec<(f64, f64)>,
     /// The beats and prominences those figures were read from, for the lag profile.
     pub beat_times: Vec<BeatTimes>,
+    /// Per clip, what its speech-swap twins measured (empty unless asked for).
+    pub swaps: Vec<SwapMeasure>,
     /// Generated rows (normalised) of each clip.
     pub generated: Vec<Vec<f32>>,
     /// The corpus window each clip continues (normalised rows).
@@ -532,6 +649,7 @@ pub fn measure_clips(
     let train_sampler = WindowSampler::new(&train, m.length, m.seed_frames, options.seed)?;
     let test_sampler = WindowSampler::new(&test, m.length, m.seed_frames, options.seed)?;
     let mut rng = Rng::new(options.seed);
+    let mut swap_rng = Rng::new(options.seed ^ SWAP_DRAWS);
     let Reference {
         full: recogniser,
         dynamics,
@@ -549,6 +667,7 @@ pub fn measure_clips(
         beats: Vec::with_capacity(clips),
         corpus_beats: Vec::with_capacity(clips),
         beat_times: Vec::with_capacity(clips),
+        swaps: Vec::new(),
         generated: Vec::with_capacity(clips),
         corpus: Vec::with_capacity(clips),
         codes: None,
@@ -591,6 +710,16 @@ pub fn measure_clips(
         out.beats.push(beat);
         out.corpus_beats.push(beat_c);
         out.beat_times.push(times);
+        if options.speech_swap {
+            let other = other_window(&test_sampler, &mut swap_rng, &w, test.clips.len());
+            out.swaps.push(swap_measure(
+                model,
+                corpus,
+                (&w, &other),
+                (&conditions, &sample),
+                &generated,
+            )?);
+        }
         out.corpus.push(w.generated_gesture(dim).to_vec());
         out.generated.push(generated);
         progress(i + 1, clips);
@@ -675,6 +804,7 @@ impl EvalReport {
             beat_margin_interval: mean_interval(&margins(&clips.beats), seed),
             beat_corpus: mean_pair(&clips.corpus_beats),
             beat_lags: beat_lag_profile(&clips.beat_times, &BEAT_LAGS),
+            speech_swap: SpeechSwap::of(&clips.swaps, seed),
             diversity: (
                 mean_pairwise_distance(&clips.generated, dim),
                 mean_pairwise_distance(&clips.corpus, dim),
@@ -718,6 +848,29 @@ mod tests {
         let at = |lag: f64| profile.iter().find(|b| (b.lag - lag).abs() < 1e-9).unwrap();
         assert!((at(0.2).generated - 1.0).abs() < 1e-9);
         assert!(at(0.0).generated < 0.2);
+    }
+
+    #[test]
+    fn the_speech_swap_summary_means_its_clips_and_brackets_their_listening() {
+        assert_eq!(SpeechSwap::of(&[], 1), None);
+        let measure = |i: usize| SwapMeasure {
+            other_speech: 1.0 + i as f64,
+            other_noise: 2.0,
+            own_beats: 0.6,
+            foreign_beats: 0.4 + 0.01 * (i % 3) as f64,
+        };
+        let measures: Vec<SwapMeasure> = (0..30).map(measure).collect();
+        let swap = SpeechSwap::of(&measures, 3).unwrap();
+        assert!((swap.other_speech - 15.5).abs() < 1e-9);
+        assert!((swap.other_noise - 2.0).abs() < 1e-9);
+        assert!((swap.own_beats - 0.6).abs() < 1e-9);
+        assert!((swap.foreign_beats - 0.41).abs() < 1e-9);
+        // Own minus foreign is 0.2, 0.19 or 0.18 for every clip: the interval lies within.
+        let (lo, hi) = swap.listening_interval;
+        assert!(
+            (0.18..=0.19).contains(&lo) && (0.19..=0.2).contains(&hi),
+            "{lo} {hi}"
+        );
     }
 
     #[test]

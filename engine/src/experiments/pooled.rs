@@ -451,6 +451,7 @@ mod tests {
             beats: vec![(0.6, 0.5); n],
             corpus_beats: vec![(0.7, 0.5); n],
             beat_times: Vec::new(),
+            swaps: Vec::new(),
             generated: (0..n).map(|i| clip(i, shift)).collect(),
             corpus: (0..n).map(|i| clip(i, 0.0)).collect(),
             codes: Some(FgdCodes {

@@ -158,6 +158,7 @@ mod tests {
                 beat_margin_interval: (0.0, 0.0),
                 beat_corpus: (0.0, 0.0),
                 beat_lags: Vec::new(),
+                speech_swap: None,
                 diversity: (0.0, 0.0),
                 fgd: None,
             },
