@@ -373,6 +373,15 @@ impl RapidMotion {
             .gesture_dim
             .saturating_add(c.audio_dim)
             .saturating_add(c.text_dim);
+        let speech_path = if n.speech_window == 0 {
+            0
+        } else {
+            n.speech_window
+                .saturating_mul(2)
+                .saturating_add(1)
+                .saturating_mul(n.d_model)
+                .saturating_mul(n.d_model)
+        };
         let least = n
             .layers
             .saturating_mul(n.d_model)
@@ -382,14 +391,7 @@ impl RapidMotion {
                     .saturating_add(n.ff.saturating_mul(2)),
             )
             .saturating_add(inputs.saturating_mul(n.d_model))
-            .saturating_add(
-                n.speech_window
-                    .saturating_mul(2)
-                    .saturating_add(1)
-                    .saturating_mul(n.d_model)
-                    .saturating_mul(n.d_model)
-                    * usize::from(n.speech_window > 0),
-            );
+            .saturating_add(speech_path);
         if least > bytes.len() / 4 {
             return Err(checkpoint_err(
                 name,

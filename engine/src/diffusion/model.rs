@@ -379,17 +379,12 @@ impl Denoiser {
         let positions: Vec<f32> = (0..span).map(|i| i as f32).collect();
         let position = sinusoid(&positions, d, &device).unsqueeze_dim::<3>(0);
         let projected = self.condition_in.forward(condition);
-        let frame_input = match &self.speech_in {
-            Some(layer) => {
-                let aligned = speech_neighbourhoods(
-                    projected.clone(),
-                    frames,
-                    self.config.network.speech_window,
-                );
-                position.clone().narrow(1, 0, frames) + layer.forward(aligned)
-            }
-            None => position.clone().narrow(1, 0, frames),
-        };
+        let mut frame_input = position.clone().narrow(1, 0, frames);
+        if let Some(layer) = &self.speech_in {
+            let w = self.config.network.speech_window;
+            frame_input =
+                frame_input + layer.forward(speech_neighbourhoods(projected.clone(), frames, w));
+        }
         let tokens = projected + position.narrow(1, 0, cond_len);
         let mask: Vec<f32> = cross_attention_mask(frames, cond_len, self.config.network.window)
             .into_iter()

@@ -5,7 +5,9 @@
 //! of the evaluation: the act crossed with the speech or matched to it.
 
 use super::interval::{mean_interval, ratio_interval};
-use super::probe::{CONTROL_SHIFT, PROMINENCE_SIGMA, aligned_and_shifted, row_prominences};
+use super::probe::{
+    CONTROL_SHIFT, PROMINENCE_SIGMA, aligned_and_shifted, moved_round, row_prominences,
+};
 use crate::corpus::{PackedCorpus, Split, Window, WindowSampler};
 use crate::diffusion::DiffusionError;
 use crate::diffusion::RapidMotion;
@@ -238,7 +240,11 @@ pub fn beat_lag_profile(times: &[BeatTimes], lags: &[f64]) -> Vec<BeatLag> {
     lags.iter()
         .map(|&lag| {
             let moved = |beats: &[f64], prominences: &[f64], length: f64| {
-                aligned_and_shifted(beats, prominences, length, lag, PROMINENCE_SIGMA).1
+                beat_consistency(
+                    beats,
+                    &moved_round(prominences, length, lag),
+                    PROMINENCE_SIGMA,
+                )
             };
             let (generated, corpus) = times.iter().fold((0.0, 0.0), |sum, t| {
                 (
@@ -323,12 +329,20 @@ fn other_window(sampler: &WindowSampler<'_>, rng: &mut Rng, w: &Window, clips: u
     }
 }
 
-/// A clip's [`SwapMeasure`]: `generated` was made for `w` with `conditions` and `sample`;
-/// `other` is the window whose speech its twin is given.
+/// The prosodic prominences (s) of the speech a window's generated part is given.
+fn window_prominences(corpus: &PackedCorpus, w: &Window) -> Result<Vec<f64>, DiffusionError> {
+    let da = corpus.representation.audio_dim();
+    row_prominences(&corpus.representation, &w.audio[w.seed * da..])
+        .map_err(|e| DiffusionError::Input(e.to_string()))
+}
+
+/// A clip's [`SwapMeasure`]: `generated` was made for `w` (whose speech has the prominences
+/// `own`) with `conditions` and `sample`; `other` is the window whose speech its twin is
+/// given.
 fn swap_measure(
     model: &RapidMotion,
     corpus: &PackedCorpus,
-    (w, other): (&Window, &Window),
+    (w, own, other): (&Window, &[f64], &Window),
     (conditions, sample): (&Conditions, &SampleOptions),
     generated: &[f32],
 ) -> Result<SwapMeasure, DiffusionError> {
@@ -349,17 +363,16 @@ fn swap_measure(
         ..sample.clone()
     };
     let redrawn = model.generate(conditions, seed, &reseeded)?;
-    let da = corpus.representation.audio_dim();
-    let prominences = |x: &Window| {
-        row_prominences(&corpus.representation, &x.audio[x.seed * da..])
-            .map_err(|e| DiffusionError::Input(e.to_string()))
-    };
     let (_, beats, _) = clip_motion(model, &twin)?;
     Ok(SwapMeasure {
         other_speech: clip_distance(generated, &twin, dim),
         other_noise: clip_distance(generated, &redrawn, dim),
-        own_beats: beat_consistency(&beats, &prominences(other)?, PROMINENCE_SIGMA),
-        foreign_beats: beat_consistency(&beats, &prominences(w)?, PROMINENCE_SIGMA),
+        own_beats: beat_consistency(
+            &beats,
+            &window_prominences(corpus, other)?,
+            PROMINENCE_SIGMA,
+        ),
+        foreign_beats: beat_consistency(&beats, own, PROMINENCE_SIGMA),
     })
 }
 
@@ -405,9 +418,7 @@ fn generated_and_corpus_motion(
     w: &Window,
     generated: &[f32],
 ) -> Result<((f64, f64), BeatTimes), DiffusionError> {
-    let (s, da) = (w.seed, corpus.representation.audio_dim());
-    let prominences = row_prominences(&corpus.representation, &w.audio[s * da..])
-        .map_err(|e| DiffusionError::Input(e.to_string()))?;
+    let prominences = window_prominences(corpus, w)?;
     let dim = model.meta.config.gesture_dim;
     let (jerk, beats, length) = clip_motion(model, generated)?;
     let (corpus_jerk, corpus_beats, corpus_length) = clip_motion(model, w.generated_gesture(dim))?;
@@ -709,17 +720,17 @@ pub fn measure_clips(
         out.jerks.push(jerks);
         out.beats.push(beat);
         out.corpus_beats.push(beat_c);
-        out.beat_times.push(times);
         if options.speech_swap {
             let other = other_window(&test_sampler, &mut swap_rng, &w, test.clips.len());
             out.swaps.push(swap_measure(
                 model,
                 corpus,
-                (&w, &other),
+                (&w, &times.prominences, &other),
                 (&conditions, &sample),
                 &generated,
             )?);
         }
+        out.beat_times.push(times);
         out.corpus.push(w.generated_gesture(dim).to_vec());
         out.generated.push(generated);
         progress(i + 1, clips);

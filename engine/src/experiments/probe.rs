@@ -215,8 +215,17 @@ pub fn row_prominences(
     Ok(events.prominences.iter().map(|p| p.time).collect())
 }
 
+/// The prominences shifted by `shift` seconds round a clip of `length` seconds, so that their
+/// number and spacing stay.
+pub fn moved_round(prominences: &[f64], length: f64, shift: f64) -> Vec<f64> {
+    prominences
+        .iter()
+        .map(|t| (t + shift).rem_euclid(length))
+        .collect()
+}
+
 /// Beat consistency of motion beats with prominences, and with the prominences shifted by
-/// `shift` seconds round a clip of `length` seconds (so that their number and spacing stay).
+/// `shift` seconds round a clip of `length` seconds ([`moved_round`]).
 pub fn aligned_and_shifted(
     beats: &[f64],
     prominences: &[f64],
@@ -224,13 +233,9 @@ pub fn aligned_and_shifted(
     shift: f64,
     sigma: f64,
 ) -> (f64, f64) {
-    let moved: Vec<f64> = prominences
-        .iter()
-        .map(|t| (t + shift).rem_euclid(length))
-        .collect();
     (
         beat_consistency(beats, prominences, sigma),
-        beat_consistency(beats, &moved, sigma),
+        beat_consistency(beats, &moved_round(prominences, length, shift), sigma),
     )
 }
 
