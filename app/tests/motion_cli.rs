@@ -42,9 +42,15 @@ fn train_resume_sample_and_eval_a_small_model() {
         m,
         "--stop-after",
         "3",
+        "--snapshot-every",
+        "3",
     ]);
     assert!(ok, "{err}");
     assert!(out.contains("3 steps"), "{out}");
+    let snapshot = dir.path().join("tiny.step3.safetensors");
+    assert!(out.contains("tiny.step3.safetensors"), "{out}");
+    assert!(snapshot.exists(), "no snapshot after step 3");
+    assert!(!dir.path().join("tiny.step6.safetensors").exists());
     let (ok, out, err) = rgvlmd(&[
         "motion", "train", p, "--config", cfg, "--out", m, "--resume",
     ]);
@@ -313,6 +319,20 @@ fn a_bad_training_config_names_the_field() {
     ]);
     assert!(!ok);
     assert!(err.contains("learning_rate"), "{err}");
+    std::fs::write(&config, "layers = 2\n").unwrap();
+    let (ok, _, err) = rgvlmd(&[
+        "motion",
+        "train",
+        "missing.h5",
+        "--config",
+        config.to_str().unwrap(),
+        "--out",
+        "m.safetensors",
+        "--snapshot-every",
+        "0",
+    ]);
+    assert!(!ok);
+    assert!(err.contains("--snapshot-every 0"), "{err}");
 }
 
 /// A teacher's "recording" made here: espeak-ng's speech re-encoded as a recorder writes it

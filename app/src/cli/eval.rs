@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 use clap::Subcommand;
 use engine::corpus::read_packed;
-use engine::diffusion::{RapidMotion, TrainConfig, default_device, train};
+use engine::diffusion::{RapidMotion, RunControl, TrainConfig, default_device, train};
 use engine::experiments::ablation::{
     AblationOptions, AblationReference, ActReport, STAT_NAMES, variants,
 };
@@ -237,17 +237,26 @@ fn train_or_load(
     let resume = engine::diffusion::train::checkpoint_dir(path)
         .join("state.json")
         .is_file();
-    let outcome = train(corpus, config, path, resume, None, &device, &mut |p| {
+    let control = RunControl {
+        resume,
+        ..RunControl::default()
+    };
+    let outcome = train(corpus, config, path, control, &device, &mut |p| {
         progress.set_position(p.step as u64);
         progress.set_message(format!("loss {:.4}", p.loss));
     })
     .or_else(|e| match e {
         // A checkpoint of another config: start over.
-        engine::diffusion::DiffusionError::Mismatch { .. } if resume => {
-            train(corpus, config, path, false, None, &device, &mut |p| {
+        engine::diffusion::DiffusionError::Mismatch { .. } if resume => train(
+            corpus,
+            config,
+            path,
+            RunControl::default(),
+            &device,
+            &mut |p| {
                 progress.set_position(p.step as u64);
-            })
-        }
+            },
+        ),
         e => Err(e),
     })?;
     progress.finish_and_clear();

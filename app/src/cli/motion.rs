@@ -7,7 +7,8 @@ use anyhow::{Context, Result, bail};
 use clap::Subcommand;
 use engine::corpus::read_packed;
 use engine::diffusion::{
-    ActHead, Conditions, CurvePoint, RapidMotion, TrainConfig, default_device, train,
+    ActHead, Conditions, CurvePoint, RapidMotion, RunControl, TrainConfig, default_device,
+    snapshot_path, train,
 };
 use engine::experiments::eval::BeatLag;
 use engine::experiments::tuning::TuningGrid;
@@ -22,6 +23,35 @@ use engine::speech::Utterance;
 use super::shared::{RecordingArgs, SampleArgs, parse_act, read_plan, train_config};
 use crate::progress::bar;
 
+/// How one `motion train` call runs: where it starts, where it stops, what it writes on the way.
+#[derive(Debug, clap::Args)]
+pub struct RunArgs {
+    /// Continue from the checkpoint beside --out.
+    #[arg(long)]
+    resume: bool,
+    /// Stop after this many steps of this call (the checkpoint allows --resume).
+    #[arg(long)]
+    stop_after: Option<usize>,
+    /// Also write the model every N steps, as MODEL.stepN.safetensors beside --out, so
+    /// that a long run can be evaluated along the way.
+    #[arg(long, value_name = "N")]
+    snapshot_every: Option<usize>,
+}
+
+impl RunArgs {
+    /// The engine's run control, or an error naming the flag whose value cannot be used.
+    fn control(&self) -> Result<RunControl> {
+        if self.snapshot_every == Some(0) {
+            bail!("--snapshot-every 0: expected a number of steps of at least 1");
+        }
+        Ok(RunControl {
+            resume: self.resume,
+            stop_after: self.stop_after,
+            snapshot_every: self.snapshot_every,
+        })
+    }
+}
+
 /// `rgvlmd motion ...` commands.
 #[derive(Debug, Subcommand)]
 pub enum MotionCommand {
@@ -35,9 +65,6 @@ pub enum MotionCommand {
         /// The model file to write (safetensors); the checkpoint goes to MODEL.ckpt/.
         #[arg(long)]
         out: PathBuf,
-        /// Continue from the checkpoint beside --out.
-        #[arg(long)]
-        resume: bool,
         /// Override the config's optimiser steps.
         #[arg(long)]
         steps: Option<usize>,
@@ -50,9 +77,8 @@ pub enum MotionCommand {
         /// Override the prediction target: epsilon, x0, v or x0_skip.
         #[arg(long)]
         prediction: Option<String>,
-        /// Stop after this many steps of this call (the checkpoint allows --resume).
-        #[arg(long)]
-        stop_after: Option<usize>,
+        #[command(flatten)]
+        run_args: RunArgs,
     },
     /// Generate the gesture of a teaching plan (JSON from `rgvlmd reason plan`), or of a
     /// recorded voice (--speech, --words), as BVH.
@@ -314,12 +340,11 @@ pub fn run(command: MotionCommand) -> Result<()> {
             data,
             config,
             out,
-            resume,
             steps,
             seed,
             conditioning,
             prediction,
-            stop_after,
+            run_args,
         } => {
             let cfg = train_config(
                 config.as_deref(),
@@ -328,7 +353,7 @@ pub fn run(command: MotionCommand) -> Result<()> {
                 conditioning.as_deref(),
                 prediction.as_deref(),
             )?;
-            train_model(&data, &cfg, &out, resume, stop_after)
+            train_model(&data, &cfg, &out, run_args.control()?)
         }
         MotionCommand::Sample {
             model,
@@ -409,13 +434,7 @@ pub fn run(command: MotionCommand) -> Result<()> {
 }
 
 /// `rgvlmd motion train`: trains with a progress bar, writes the model and its loss curve.
-fn train_model(
-    data: &Path,
-    cfg: &TrainConfig,
-    out: &Path,
-    resume: bool,
-    stop_after: Option<usize>,
-) -> Result<()> {
+fn train_model(data: &Path, cfg: &TrainConfig, out: &Path, control: RunControl) -> Result<()> {
     let corpus = read_packed(data)?;
     let clips = if corpus.has_splits() {
         let of = |s| corpus.clips.iter().filter(|c| c.split == s).count();
@@ -461,21 +480,13 @@ fn train_model(
     );
     let progress = bar(cfg.steps, "train");
     let started = std::time::Instant::now();
-    let outcome = train(
-        &corpus,
-        cfg,
-        out,
-        resume,
-        stop_after,
-        &default_device(),
-        &mut |p| {
-            progress.set_position(p.step as u64);
-            progress.set_message(match p.validation {
-                Some(v) => format!("loss {:.4} val {:.4}", p.loss, v),
-                None => format!("loss {:.4}", p.loss),
-            });
-        },
-    )?;
+    let outcome = train(&corpus, cfg, out, control, &default_device(), &mut |p| {
+        progress.set_position(p.step as u64);
+        progress.set_message(match p.validation {
+            Some(v) => format!("loss {:.4} val {:.4}", p.loss, v),
+            None => format!("loss {:.4}", p.loss),
+        });
+    })?;
     progress.finish_and_clear();
     let (csv, png) = write_curve(out, &outcome.curve)?;
     let first = outcome.curve.first();
@@ -496,6 +507,12 @@ fn train_model(
         csv.display(),
         png.display()
     );
+    if let Some(every) = control.snapshot_every.filter(|&every| every > 0) {
+        println!(
+            "snapshots every {every} steps: {} ...",
+            snapshot_path(out, every).display()
+        );
+    }
     Ok(())
 }
 

@@ -21,7 +21,7 @@ pub use file::{ModelMeta, RapidMotion, SHIPPED_MODELS};
 pub use model::Denoiser;
 pub use sample::{Conditions, SampleOptions};
 pub use schedule::{NoiseSchedule, Prediction, StepDraw};
-pub use train::{CurvePoint, TrainOutcome, TrainProgress, train};
+pub use train::{CurvePoint, RunControl, TrainOutcome, TrainProgress, snapshot_path, train};
 pub use window::cross_attention_mask;
 
 /// Why a model could not be trained, loaded or sampled.

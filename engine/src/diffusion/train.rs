@@ -470,15 +470,44 @@ fn initial_network(
     Ok((net, Some(teacher)))
 }
 
-/// Trains a model on a packed corpus and writes it to `out` (safetensors, EMA weights). With
-/// `resume`, continues from the checkpoint beside `out`; a checkpoint made with another config
-/// is refused. `stop_after` ends the call early (after that many steps), leaving a checkpoint.
+/// How one call of [`train`] runs, beside what it trains (the config).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct RunControl {
+    /// Continue from the checkpoint beside the model file; a checkpoint made with another
+    /// config is refused.
+    pub resume: bool,
+    /// End the call after this many steps, leaving a checkpoint to resume from.
+    pub stop_after: Option<usize>,
+    /// Also write the EMA model every this many steps ([`snapshot_path`]), so that a long
+    /// run can be evaluated at points along it while it trains.
+    pub snapshot_every: Option<usize>,
+}
+
+impl RunControl {
+    /// Whether a snapshot is written once `step` steps are done.
+    pub fn snapshot_due(&self, step: usize) -> bool {
+        self.snapshot_every
+            .is_some_and(|every| every > 0 && step.is_multiple_of(every))
+    }
+}
+
+/// Where the snapshot of a run writing `model` after `step` steps goes: `MODEL.stepN.safetensors`
+/// beside it (`long.safetensors` gives `long.step2000.safetensors`).
+pub fn snapshot_path(model: &Path, step: usize) -> PathBuf {
+    let stem = model.file_stem().unwrap_or_default().to_string_lossy();
+    let extension = model
+        .extension()
+        .map_or(String::new(), |e| format!(".{}", e.to_string_lossy()));
+    model.with_file_name(format!("{stem}.step{step}{extension}"))
+}
+
+/// Trains a model on a packed corpus and writes it to `out` (safetensors, EMA weights), the
+/// call run as `control` says.
 pub fn train(
     corpus: &PackedCorpus,
     config: &TrainConfig,
     out: &Path,
-    resume: bool,
-    stop_after: Option<usize>,
+    control: RunControl,
     device: &Device,
     progress: &mut dyn FnMut(&TrainProgress),
 ) -> Result<TrainOutcome, DiffusionError> {
@@ -500,7 +529,7 @@ pub fn train(
     let mut curve = Vec::new();
     let mut start = 0;
     let ckpt = checkpoint_dir(out);
-    if resume {
+    if control.resume {
         let state = resumable_state(&ckpt, config)?;
         net = super::file::load_burnpack(net, &ckpt.join("live.bpk"))?;
         ema = super::file::load_weights(ema, &ckpt.join("ema.safetensors"))?;
@@ -511,7 +540,9 @@ pub fn train(
     // Validation windows, noise and steps are fixed for the whole run.
     let valid_windows = validation_windows(&valid_sampler, config);
     let mut validation = curve.iter().rev().find_map(|p: &CurvePoint| p.validation);
-    let end = stop_after.map_or(config.steps, |s| (start + s).min(config.steps));
+    let end = control
+        .stop_after
+        .map_or(config.steps, |s| (start + s).min(config.steps));
     let (mut sum, mut sum_rec, mut sum_act, mut count) = (0.0f32, 0.0f32, 0.0f32, 0usize);
     for step in start..end {
         let mut batch = training_batch(&sampler, &meta, &schedule, config, step);
@@ -551,6 +582,10 @@ pub fn train(
             });
             (sum, sum_rec, sum_act, count) = (0.0, 0.0, 0.0, 0);
             write_checkpoint(&ckpt, &net, &ema, &optimizer, done, config, &curve)?;
+        }
+        if control.snapshot_due(done) {
+            RapidMotion::from_parts(meta.clone(), ema.valid().to_device(device), device.clone())
+                .save(&snapshot_path(out, done))?;
         }
         progress(&TrainProgress {
             step: done,
@@ -972,15 +1007,17 @@ pub(crate) mod tests {
         let straight = dir.path().join("straight.safetensors");
         let split = dir.path().join("split.safetensors");
         let dev = device();
-        let a = train(&corpus, &config, &straight, false, None, &dev, &mut |_| {}).unwrap();
-        let part = train(&corpus, &config, &split, false, Some(3), &dev, &mut |_| {}).unwrap();
+        let snapshots = RunControl {
+            snapshot_every: Some(3),
+            ..RunControl::default()
+        };
+        let a = train(&corpus, &config, &straight, snapshots, &dev, &mut |_| {}).unwrap();
+        let part = RunControl {
+            stop_after: Some(3),
+            ..RunControl::default()
+        };
+        let part = train(&corpus, &config, &split, part, &dev, &mut |_| {}).unwrap();
         assert_eq!(part.steps_run, 3);
-        let b = train(&corpus, &config, &split, true, None, &dev, &mut |_| {}).unwrap();
-        assert_eq!(b.steps_run, 3);
-        let la: Vec<f32> = a.curve.iter().map(|p| p.train).collect();
-        let lb: Vec<f32> = b.curve.iter().map(|p| p.train).collect();
-        assert_eq!(la.len(), 2);
-        assert_eq!(la, lb, "loss curves");
         let weights = |path: &Path| -> Vec<f32> {
             let model = RapidMotion::load(path, &dev).unwrap();
             let mut c = Collect(Vec::new());
@@ -989,6 +1026,25 @@ pub(crate) mod tests {
                 .flat_map(|(_, t)| t.into_data().try_to_vec::<f32>().unwrap())
                 .collect()
         };
+        // The straight run's snapshot after 3 steps is the model a run stopped there wrote.
+        let snapshot = snapshot_path(&straight, 3);
+        assert_eq!(snapshot, dir.path().join("straight.step3.safetensors"));
+        assert_eq!(weights(&snapshot), weights(&split));
+        assert_eq!(
+            weights(&snapshot_path(&straight, 6)),
+            weights(&straight),
+            "the last snapshot is the final model"
+        );
+        let resume = RunControl {
+            resume: true,
+            ..RunControl::default()
+        };
+        let b = train(&corpus, &config, &split, resume, &dev, &mut |_| {}).unwrap();
+        assert_eq!(b.steps_run, 3);
+        let la: Vec<f32> = a.curve.iter().map(|p| p.train).collect();
+        let lb: Vec<f32> = b.curve.iter().map(|p| p.train).collect();
+        assert_eq!(la.len(), 2);
+        assert_eq!(la, lb, "loss curves");
         let (wa, wb) = (weights(&straight), weights(&split));
         assert_eq!(wa.len(), wb.len());
         let worst = wa
@@ -1000,7 +1056,7 @@ pub(crate) mod tests {
         // A checkpoint made with another config is refused, naming the field.
         let mut other = config.clone();
         other.network.layers = 3;
-        let err = train(&corpus, &other, &split, true, None, &dev, &mut |_| {}).unwrap_err();
+        let err = train(&corpus, &other, &split, resume, &dev, &mut |_| {}).unwrap_err();
         assert!(err.to_string().contains("layers: 2 -> 3"), "{err}");
     }
 
@@ -1030,7 +1086,14 @@ pub(crate) mod tests {
             ..tiny_config(Conditioning::Additive)
         };
         let run = |config: &TrainConfig, file: &Path| {
-            train(&corpus, config, file, false, None, &device, &mut |_| {})
+            train(
+                &corpus,
+                config,
+                file,
+                RunControl::default(),
+                &device,
+                &mut |_| {},
+            )
         };
         let teacher_file = dir.path().join("teacher.safetensors");
         let teacher = run(&teacher_config, &teacher_file).unwrap().model;
@@ -1084,8 +1147,7 @@ pub(crate) mod tests {
             &shifted,
             &config,
             &dir.path().join("x.safetensors"),
-            false,
-            None,
+            RunControl::default(),
             &device,
             &mut |_| {},
         )

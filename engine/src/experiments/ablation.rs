@@ -537,8 +537,15 @@ mod tests {
         let path = dir.path().join("tiny.safetensors");
         let config = tiny_config(crate::diffusion::Conditioning::Additive);
         let device = default_device();
-        crate::diffusion::train(&corpus, &config, &path, false, None, &device, &mut |_| {})
-            .unwrap();
+        crate::diffusion::train(
+            &corpus,
+            &config,
+            &path,
+            crate::diffusion::RunControl::default(),
+            &device,
+            &mut |_| {},
+        )
+        .unwrap();
         let model = RapidMotion::load(&path, &device).unwrap();
         let options = AblationOptions {
             clip_seconds: 10.0,
