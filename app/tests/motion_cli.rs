@@ -295,44 +295,34 @@ fn train_resume_sample_and_eval_a_small_model() {
 fn a_bad_training_config_names_the_field() {
     let dir = tempfile::tempdir().unwrap();
     let config = dir.path().join("bad.toml");
-    std::fs::write(&config, "layers = \"four\"\n").unwrap();
-    let (ok, _, err) = rgvlmd(&[
-        "motion",
-        "train",
-        "missing.h5",
-        "--config",
-        config.to_str().unwrap(),
-        "--out",
-        "m.safetensors",
-    ]);
-    assert!(!ok);
-    assert!(err.contains("bad.toml") && err.contains("layers"), "{err}");
-    std::fs::write(&config, "learning_rate = -1.0\n").unwrap();
-    let (ok, _, err) = rgvlmd(&[
-        "motion",
-        "train",
-        "missing.h5",
-        "--config",
-        config.to_str().unwrap(),
-        "--out",
-        "m.safetensors",
-    ]);
-    assert!(!ok);
-    assert!(err.contains("learning_rate"), "{err}");
-    std::fs::write(&config, "layers = 2\n").unwrap();
-    let (ok, _, err) = rgvlmd(&[
-        "motion",
-        "train",
-        "missing.h5",
-        "--config",
-        config.to_str().unwrap(),
-        "--out",
-        "m.safetensors",
-        "--snapshot-every",
-        "0",
-    ]);
-    assert!(!ok);
-    assert!(err.contains("--snapshot-every 0"), "{err}");
+    // (config file, extra flags, what the error must name)
+    let cases: [(&str, &[&str], &[&str]); 3] = [
+        ("layers = \"four\"\n", &[], &["bad.toml", "layers"]),
+        ("learning_rate = -1.0\n", &[], &["learning_rate"]),
+        (
+            "layers = 2\n",
+            &["--snapshot-every", "0"],
+            &["--snapshot-every 0"],
+        ),
+    ];
+    for (text, flags, named) in cases {
+        std::fs::write(&config, text).unwrap();
+        let mut args = vec![
+            "motion",
+            "train",
+            "missing.h5",
+            "--config",
+            config.to_str().unwrap(),
+            "--out",
+            "m.safetensors",
+        ];
+        args.extend_from_slice(flags);
+        let (ok, _, err) = rgvlmd(&args);
+        assert!(!ok, "{text} {flags:?} was accepted");
+        for word in named {
+            assert!(err.contains(word), "{text} {flags:?}: {err}");
+        }
+    }
 }
 
 /// A teacher's "recording" made here: espeak-ng's speech re-encoded as a recorder writes it
