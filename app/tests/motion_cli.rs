@@ -32,46 +32,31 @@ fn train_resume_sample_and_eval_a_small_model() {
     )
     .unwrap();
     let cfg = config.to_str().unwrap();
-    let (ok, out, err) = rgvlmd(&[
-        "motion",
-        "train",
-        p,
-        "--config",
-        cfg,
-        "--out",
-        m,
-        "--stop-after",
-        "3",
-        "--snapshot-every",
-        "3",
-    ]);
+    let train = |flags: &[&str]| {
+        let mut args = vec!["motion", "train", p, "--config", cfg, "--out", m];
+        args.extend_from_slice(flags);
+        rgvlmd(&args)
+    };
+    let (ok, out, err) = train(&["--stop-after", "3", "--snapshot-every", "2"]);
     assert!(ok, "{err}");
     assert!(out.contains("3 steps"), "{out}");
-    let snapshot = dir.path().join("tiny.step3.safetensors");
-    assert!(out.contains("tiny.step3.safetensors"), "{out}");
-    assert!(snapshot.exists(), "no snapshot after step 3");
-    assert!(!dir.path().join("tiny.step6.safetensors").exists());
-    let (ok, out, err) = rgvlmd(&[
-        "motion", "train", p, "--config", cfg, "--out", m, "--resume",
-    ]);
+    let snapshot = |n: usize| dir.path().join(format!("tiny.step{n}.safetensors"));
+    assert!(
+        out.contains("snapshots written: 1 (") && out.contains("tiny.step2.safetensors"),
+        "{out}"
+    );
+    assert!(snapshot(2).exists() && !snapshot(3).exists());
+    // Snapshots count the whole run's steps: the resumed call writes those of steps 4 and 6.
+    let (ok, out, err) = train(&["--resume", "--snapshot-every", "2"]);
     assert!(ok, "{err}");
     assert!(out.contains("3 steps"), "{out}");
+    assert!(out.contains("snapshots written: 2 ("), "{out}");
+    assert!(snapshot(4).exists() && snapshot(6).exists() && !snapshot(5).exists());
     let curve = std::fs::read_to_string(format!("{m}.curve.csv")).unwrap();
     assert_eq!(curve.lines().count(), 3, "{curve}");
     assert!(std::path::Path::new(&format!("{m}.curve.png")).exists());
     // A resume with another shape is refused with the field named.
-    let (ok, _, err) = rgvlmd(&[
-        "motion",
-        "train",
-        p,
-        "--config",
-        cfg,
-        "--out",
-        m,
-        "--resume",
-        "--conditioning",
-        "film",
-    ]);
+    let (ok, _, err) = train(&["--resume", "--conditioning", "film"]);
     assert!(!ok);
     assert!(err.contains("conditioning"), "{err}");
 
@@ -292,7 +277,7 @@ fn train_resume_sample_and_eval_a_small_model() {
 }
 
 #[test]
-fn a_bad_training_config_names_the_field() {
+fn a_bad_training_config_or_run_flag_is_refused_by_name() {
     let dir = tempfile::tempdir().unwrap();
     let config = dir.path().join("bad.toml");
     // (config file, extra flags, what the error must name)

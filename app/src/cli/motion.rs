@@ -7,8 +7,7 @@ use anyhow::{Context, Result, bail};
 use clap::Subcommand;
 use engine::corpus::read_packed;
 use engine::diffusion::{
-    ActHead, Conditions, CurvePoint, RapidMotion, RunControl, TrainConfig, default_device,
-    snapshot_path, train,
+    ActHead, Conditions, CurvePoint, RapidMotion, RunControl, TrainConfig, default_device, train,
 };
 use engine::experiments::eval::BeatLag;
 use engine::experiments::tuning::TuningGrid;
@@ -33,7 +32,7 @@ pub struct RunArgs {
     #[arg(long)]
     stop_after: Option<usize>,
     /// Also write the model every N steps, as MODEL.stepN.safetensors beside --out, so
-    /// that a long run can be evaluated along the way.
+    /// that a long run can be evaluated along the way (give it again with --resume).
     #[arg(long, value_name = "N")]
     snapshot_every: Option<usize>,
 }
@@ -507,11 +506,18 @@ fn train_model(data: &Path, cfg: &TrainConfig, out: &Path, control: RunControl) 
         csv.display(),
         png.display()
     );
-    if let Some(every) = control.snapshot_every.filter(|&every| every > 0) {
-        println!(
-            "snapshots every {every} steps: {} ...",
-            snapshot_path(out, every).display()
-        );
+    match (outcome.snapshots.first(), outcome.snapshots.last()) {
+        (Some(first), Some(last)) => println!(
+            "snapshots written: {} ({} ... {})",
+            outcome.snapshots.len(),
+            first.display(),
+            last.display()
+        ),
+        _ => {
+            if let Some(every) = control.snapshot_every {
+                println!("no snapshot written: no step of this call is a multiple of {every}");
+            }
+        }
     }
     Ok(())
 }

@@ -329,6 +329,8 @@ pub struct TrainOutcome {
     pub curve: Vec<CurvePoint>,
     /// Steps run by this call (less than the total when resumed).
     pub steps_run: usize,
+    /// The snapshots this call wrote ([`RunControl::snapshot_every`]), in step order.
+    pub snapshots: Vec<PathBuf>,
 }
 
 /// Splits a corpus into (training, held-out) clips: a corpus with a split table trains on
@@ -478,8 +480,9 @@ pub struct RunControl {
     pub resume: bool,
     /// End the call after this many steps, leaving a checkpoint to resume from.
     pub stop_after: Option<usize>,
-    /// Also write the EMA model every this many steps ([`snapshot_path`]), so that a long
-    /// run can be evaluated at points along it while it trains.
+    /// Also write the EMA model every this many steps of the whole run ([`snapshot_path`]),
+    /// so that a long run can be evaluated at points along it while it trains. It is not kept
+    /// in the checkpoint: a resumed call writes snapshots only if it is given again.
     pub snapshot_every: Option<usize>,
 }
 
@@ -494,11 +497,13 @@ impl RunControl {
 /// Where the snapshot of a run writing `model` after `step` steps goes: `MODEL.stepN.safetensors`
 /// beside it (`long.safetensors` gives `long.step2000.safetensors`).
 pub fn snapshot_path(model: &Path, step: usize) -> PathBuf {
-    let stem = model.file_stem().unwrap_or_default().to_string_lossy();
-    let extension = model
-        .extension()
-        .map_or(String::new(), |e| format!(".{}", e.to_string_lossy()));
-    model.with_file_name(format!("{stem}.step{step}{extension}"))
+    let mut name = model.file_stem().unwrap_or_default().to_owned();
+    name.push(format!(".step{step}"));
+    if let Some(extension) = model.extension() {
+        name.push(".");
+        name.push(extension);
+    }
+    model.with_file_name(name)
 }
 
 /// Trains a model on a packed corpus and writes it to `out` (safetensors, EMA weights), the
@@ -526,7 +531,7 @@ pub fn train(
     let (mut net, teacher) = initial_network(config, &meta, device, &train_device)?;
     let mut optimizer = new_optimizer(config);
     let mut ema = net.valid();
-    let mut curve = Vec::new();
+    let (mut curve, mut snapshots) = (Vec::new(), Vec::new());
     let mut start = 0;
     let ckpt = checkpoint_dir(out);
     if control.resume {
@@ -584,8 +589,7 @@ pub fn train(
             write_checkpoint(&ckpt, &net, &ema, &optimizer, done, config, &curve)?;
         }
         if control.snapshot_due(done) {
-            RapidMotion::from_parts(meta.clone(), ema.valid().to_device(device), device.clone())
-                .save(&snapshot_path(out, done))?;
+            snapshots.push(save_snapshot(&meta, &ema, device, out, done)?);
         }
         progress(&TrainProgress {
             step: done,
@@ -594,12 +598,13 @@ pub fn train(
             validation,
         });
     }
-    let model = RapidMotion::from_parts(meta, ema.valid().to_device(device), device.clone());
+    let model = ema_model(&meta, &ema, device);
     model.save(out)?;
     Ok(TrainOutcome {
         model,
         curve,
         steps_run: end - start,
+        snapshots,
     })
 }
 
@@ -623,6 +628,24 @@ fn validation_loss(
         batches += 1;
     }
     total / batches.max(1) as f32
+}
+
+/// The model of a run's EMA weights as they stand.
+fn ema_model(meta: &ModelMeta, ema: &Denoiser, device: &Device) -> RapidMotion {
+    RapidMotion::from_parts(meta.clone(), ema.valid().to_device(device), device.clone())
+}
+
+/// Writes the snapshot of the EMA weights after `step` steps beside `out`; returns its path.
+fn save_snapshot(
+    meta: &ModelMeta,
+    ema: &Denoiser,
+    device: &Device,
+    out: &Path,
+    step: usize,
+) -> Result<PathBuf, DiffusionError> {
+    let path = snapshot_path(out, step);
+    ema_model(meta, ema, device).save(&path)?;
+    Ok(path)
 }
 
 fn write_checkpoint(
@@ -1000,6 +1023,20 @@ pub(crate) mod tests {
     }
 
     #[test]
+    fn a_snapshot_keeps_the_model_name_and_its_extension() {
+        let at = |model: &str| snapshot_path(Path::new(model), 2000);
+        assert_eq!(
+            at("runs/long.safetensors"),
+            Path::new("runs/long.step2000.safetensors")
+        );
+        assert_eq!(
+            at("v1.2.safetensors"),
+            Path::new("v1.2.step2000.safetensors")
+        );
+        assert_eq!(at("runs/model"), Path::new("runs/model.step2000"));
+    }
+
+    #[test]
     fn a_resumed_run_ends_where_the_uninterrupted_one_does() {
         let corpus = toy_corpus(8, 40);
         let config = tiny_config(Conditioning::Additive);
@@ -1007,11 +1044,16 @@ pub(crate) mod tests {
         let straight = dir.path().join("straight.safetensors");
         let split = dir.path().join("split.safetensors");
         let dev = device();
+        // A snapshot after every step, so that one written only at checkpoints (every 3 steps
+        // here) would be missed.
         let snapshots = RunControl {
-            snapshot_every: Some(3),
+            snapshot_every: Some(1),
             ..RunControl::default()
         };
         let a = train(&corpus, &config, &straight, snapshots, &dev, &mut |_| {}).unwrap();
+        let written: Vec<PathBuf> = (1..=6).map(|n| snapshot_path(&straight, n)).collect();
+        assert_eq!(a.snapshots, written);
+        assert!(written.iter().all(|p| p.exists()));
         let part = RunControl {
             stop_after: Some(3),
             ..RunControl::default()
