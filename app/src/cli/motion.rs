@@ -506,18 +506,18 @@ fn train_model(data: &Path, cfg: &TrainConfig, out: &Path, control: RunControl) 
         csv.display(),
         png.display()
     );
-    match (outcome.snapshots.first(), outcome.snapshots.last()) {
-        (Some(first), Some(last)) => println!(
+    let snapshots = &outcome.snapshots;
+    match (snapshots.first(), snapshots.last(), control.snapshot_every) {
+        (Some(first), Some(last), _) => println!(
             "snapshots written: {} ({} ... {})",
-            outcome.snapshots.len(),
+            snapshots.len(),
             first.display(),
             last.display()
         ),
-        _ => {
-            if let Some(every) = control.snapshot_every {
-                println!("no snapshot written: no step of this call is a multiple of {every}");
-            }
+        (_, _, Some(every)) => {
+            println!("no snapshot written: no step of this call is a multiple of {every}")
         }
+        _ => {}
     }
     Ok(())
 }
