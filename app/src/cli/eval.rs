@@ -239,6 +239,7 @@ fn train_or_load(
         .is_file();
     let control = RunControl {
         resume,
+        path: engine::diffusion::train_path_for(&device),
         ..RunControl::default()
     };
     let outcome = train(corpus, config, path, control, &device, &mut |p| {
@@ -251,7 +252,10 @@ fn train_or_load(
             corpus,
             config,
             path,
-            RunControl::default(),
+            RunControl {
+                path: engine::diffusion::train_path_for(&device),
+                ..RunControl::default()
+            },
             &device,
             &mut |p| {
                 progress.set_position(p.step as u64);

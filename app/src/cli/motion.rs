@@ -7,7 +7,8 @@ use anyhow::{Context, Result, bail};
 use clap::Subcommand;
 use engine::corpus::read_packed;
 use engine::diffusion::{
-    ActHead, Conditions, CurvePoint, RapidMotion, RunControl, TrainConfig, default_device, train,
+    ActHead, Conditions, CurvePoint, RapidMotion, RunControl, TrainConfig, TrainPath,
+    default_device, train,
 };
 use engine::experiments::eval::BeatLag;
 use engine::experiments::tuning::TuningGrid;
@@ -35,6 +36,11 @@ pub struct RunArgs {
     /// that a long run can be evaluated along the way (give it again with --resume).
     #[arg(long, value_name = "N")]
     snapshot_every: Option<usize>,
+    /// What runs the steps: kernel (the CPU training kernel, both cores), burn (burn's
+    /// autodiff, on a GPU when the engine is built with its `cuda` or `wgpu` feature), or
+    /// auto (the kernel on the CPU, burn on a GPU). Checkpoints resume on either.
+    #[arg(long, default_value = "auto", value_parser = ["auto", "kernel", "burn"])]
+    trainer: String,
 }
 
 impl RunArgs {
@@ -43,10 +49,15 @@ impl RunArgs {
         if self.snapshot_every == Some(0) {
             bail!("--snapshot-every 0: expected a number of steps of at least 1");
         }
+        let path = match self.trainer.as_str() {
+            "auto" => engine::diffusion::train_path_for(&default_device()),
+            other => TrainPath::parse(other).unwrap_or_default(),
+        };
         Ok(RunControl {
             resume: self.resume,
             stop_after: self.stop_after,
             snapshot_every: self.snapshot_every,
+            path,
         })
     }
 }
@@ -113,13 +124,24 @@ pub enum MotionCommand {
         #[arg(long)]
         out: Option<PathBuf>,
     },
-    /// Time sampling a 4 s clip with 5, 10, 20 and 50 DDIM steps (median of --runs).
+    /// Time sampling a 4 s clip with 5, 10, 20 and 50 DDIM steps (median of --runs); with
+    /// --train, a training step of the shipped config and of wider shapes instead.
     Bench {
         /// The model file (default: the embedded default model).
         model: Option<PathBuf>,
         /// Runs per setting.
         #[arg(long, default_value_t = 7)]
         runs: usize,
+        /// Time training steps (the CPU kernel against burn) instead of sampling.
+        #[arg(long, conflicts_with = "model")]
+        train: bool,
+        /// With --train: burn's steps timed per shape (0 leaves burn out; its wide shapes take
+        /// seconds a step).
+        #[arg(long, default_value_t = 3, requires = "train")]
+        burn_runs: usize,
+        /// With --train: only the shapes of these widths (64, the shipped config; 128; 256).
+        #[arg(long, value_delimiter = ',', requires = "train")]
+        widths: Vec<usize>,
     },
     /// Tune sampling settings on the dev split: every combination of the guidance and
     /// smoothing values, measured as `motion eval` measures (test is refused: tune on dev,
@@ -387,14 +409,13 @@ pub fn run(command: MotionCommand) -> Result<()> {
             );
             Ok(())
         }
-        MotionCommand::Bench { model, runs } => {
-            let model = load_model(model.as_deref())?;
-            print!(
-                "{}",
-                engine::diffusion::sample::sampling_report(&model, runs)?
-            );
-            Ok(())
-        }
+        MotionCommand::Bench {
+            model,
+            runs,
+            train,
+            burn_runs,
+            widths,
+        } => bench(model.as_deref(), runs, train.then_some((burn_runs, widths))),
         MotionCommand::Tune {
             model,
             data,
@@ -430,6 +451,39 @@ pub fn run(command: MotionCommand) -> Result<()> {
             &knobs,
         ),
     }
+}
+
+/// `rgvlmd motion bench`: sampling times of a model, or with `train` training-step times (the
+/// kernel against burn timed that many times, on the shapes of those widths).
+fn bench(model: Option<&Path>, runs: usize, train: Option<(usize, Vec<usize>)>) -> Result<()> {
+    let report = match train {
+        Some((burn_runs, widths)) => {
+            engine::diffusion::kernel_train::training_report(runs, burn_runs, &widths)?
+        }
+        None => engine::diffusion::sample::sampling_report(&load_model(model)?, runs)?,
+    };
+    print!("{report}");
+    Ok(())
+}
+
+/// Says which path trains, and makes Ctrl-C say how to resume.
+fn announce_trainer(out: &Path, cfg: &TrainConfig, control: RunControl) {
+    let ckpt = engine::diffusion::train::checkpoint_dir(out);
+    let every = cfg.validate_every;
+    let _ = ctrlc::set_handler(move || {
+        eprintln!(
+            "\ninterrupted: rerun with --resume to continue from the last checkpoint in {} (written every {every} steps)",
+            ckpt.display()
+        );
+        std::process::exit(130);
+    });
+    println!(
+        "trainer: {}",
+        match control.path {
+            TrainPath::Kernel => "the CPU kernel (both cores)",
+            TrainPath::Burn => "burn's autodiff",
+        }
+    );
 }
 
 /// `rgvlmd motion train`: trains with a progress bar, writes the model and its loss curve.
@@ -477,6 +531,7 @@ fn train_model(data: &Path, cfg: &TrainConfig, out: &Path, control: RunControl) 
         cfg.seed_frames,
         cfg.length
     );
+    announce_trainer(out, cfg, control);
     let progress = bar(cfg.steps, "train");
     let started = std::time::Instant::now();
     let outcome = train(&corpus, cfg, out, control, &default_device(), &mut |p| {

@@ -30,7 +30,7 @@ pub fn matmul_flops() -> u64 {
 }
 
 /// Counts a `rows x inner` by `inner x cols` product.
-fn count_matmul(rows: usize, inner: usize, cols: usize) {
+pub(crate) fn count_matmul(rows: usize, inner: usize, cols: usize) {
     MATMUL_FLOPS.fetch_add(2 * (rows * inner * cols) as u64, Ordering::Relaxed);
 }
 

@@ -285,17 +285,19 @@ fn apply_weights(net: &mut Denoiser, bytes: Vec<u8>, file: &str) -> Result<(), D
 }
 
 /// Saves a training network with its parameter identities (for the optimiser state).
-pub(crate) fn save_burnpack(net: &Denoiser, path: &Path) -> Result<(), DiffusionError> {
+/// The network as a burnpack (its parameters with their ids), the bytes of a checkpoint's
+/// `live.bpk`; an error names `path`, the file they are for.
+pub(crate) fn burnpack_bytes(net: &Denoiser, path: &Path) -> Result<Vec<u8>, DiffusionError> {
     let mut store = BurnpackStore::from_bytes(None);
     net.save_into(&mut store)
         .map_err(|e| checkpoint_err(&path.display().to_string(), format!("{e:?}")))?;
     let bytes = store
         .get_bytes()
         .map_err(|e| checkpoint_err(&path.display().to_string(), format!("{e:?}")))?;
-    write_atomic(path, &bytes)
+    Ok(bytes.to_vec())
 }
 
-/// Loads [`save_burnpack`]'s file.
+/// Loads a file of [`burnpack_bytes`].
 pub(crate) fn load_burnpack(mut net: Denoiser, path: &Path) -> Result<Denoiser, DiffusionError> {
     let bytes = std::fs::read(path)
         .map_err(|e| checkpoint_err(&path.display().to_string(), e.to_string()))?;

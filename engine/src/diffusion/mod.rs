@@ -4,12 +4,15 @@
 //! engine features of those names). Sampling runs the same weights through a CPU kernel
 //! (`fast`), or through burn on the model's device when asked (`SampleOptions::burn`).
 
+pub mod backprop;
 pub mod config;
 pub(crate) mod distill;
 pub mod fast;
 pub mod file;
 pub(crate) mod input;
+pub mod kernel_train;
 pub mod model;
+pub mod run;
 pub mod sample;
 pub mod schedule;
 pub mod simd;
@@ -19,9 +22,10 @@ pub mod window;
 pub use config::{ActHead, Conditioning, DenoiserConfig, NetworkShape, TrainConfig};
 pub use file::{ModelMeta, RapidMotion, SHIPPED_MODELS};
 pub use model::Denoiser;
+pub use run::train;
 pub use sample::{Conditions, SampleOptions};
 pub use schedule::{NoiseSchedule, Prediction, StepDraw};
-pub use train::{CurvePoint, RunControl, TrainOutcome, TrainProgress, snapshot_path, train};
+pub use train::{CurvePoint, RunControl, TrainOutcome, TrainPath, TrainProgress, snapshot_path};
 pub use window::cross_attention_mask;
 
 /// Why a model could not be trained, loaded or sampled.
@@ -57,6 +61,16 @@ pub enum DiffusionError {
     /// The corpus.
     #[error(transparent)]
     Corpus(#[from] crate::corpus::CorpusError),
+}
+
+/// The training path for a device: the CPU kernel on burn's `flex` CPU device, burn's
+/// autodiff on any other (a GPU).
+pub fn train_path_for(device: &burn::tensor::Device) -> TrainPath {
+    if *device == burn::tensor::Device::flex() {
+        TrainPath::Kernel
+    } else {
+        TrainPath::Burn
+    }
 }
 
 /// The compute device: burn's `flex` CPU backend unless a GPU feature is built in and

@@ -193,6 +193,58 @@ pub(crate) fn gelu_in_place(values: &mut [f32]) {
     arch().dispatch(Gelu(values));
 }
 
+/// Multiplies each gradient by the GELU's derivative at its input, `Phi(x) + x phi(x)`: the
+/// backward step of [`gelu_in_place`] (`gradient` and `input` of one length).
+pub(crate) fn gelu_backward_in_place(gradient: &mut [f32], input: &[f32]) {
+    struct GeluBackward<'a>(&'a mut [f32], &'a [f32]);
+    impl WithSimd for GeluBackward<'_> {
+        type Output = ();
+        #[inline(always)]
+        fn with_simd<S: Simd>(self, s: S) {
+            let (head, tail) = S::as_mut_simd_f32s(self.0);
+            let (input_head, input_tail) = S::as_simd_f32s(self.1);
+            for (g, &x) in head.iter_mut().zip(input_head) {
+                *g = s.mul_f32s(*g, gelu_derivative_lanes(s, x));
+            }
+            for (g, &x) in tail.iter_mut().zip(input_tail) {
+                *g *= gelu_derivative(x);
+            }
+        }
+    }
+    arch().dispatch(GeluBackward(gradient, input));
+}
+
+/// d GELU / dx, `Phi(x) + x phi(x)`.
+#[inline(always)]
+pub(crate) fn gelu_derivative(x: f32) -> f32 {
+    let cdf = 0.5 * (1.0 + erf(x * std::f32::consts::FRAC_1_SQRT_2));
+    cdf + x * exp_nonpositive(-0.5 * x * x) * INVERSE_SQRT_TAU
+}
+
+/// 1 / sqrt(2 pi).
+const INVERSE_SQRT_TAU: f32 = 0.398_942_3;
+
+/// [`gelu_derivative`] on a vector of lanes.
+#[inline(always)]
+fn gelu_derivative_lanes<S: Simd>(s: S, x: S::f32s) -> S::f32s {
+    let z = s.mul_f32s(x, s.splat_f32s(std::f32::consts::FRAC_1_SQRT_2));
+    let a = s.abs_f32s(z);
+    let one = s.splat_f32s(1.0);
+    let t = s.div_f32s(one, s.mul_add_e_f32s(a, s.splat_f32s(0.327_591_1), one));
+    let mut poly = s.splat_f32s(1.061_405_4);
+    for c in [-1.453_152_1, 1.421_413_8, -0.284_496_74, 0.254_829_6] {
+        poly = s.mul_add_e_f32s(poly, t, s.splat_f32s(c));
+    }
+    poly = s.mul_f32s(poly, t);
+    // e^(-z^2) = e^(-x^2 / 2) serves both the erf and the density.
+    let e = exp_nonpositive_lanes(s, s.neg_f32s(s.mul_f32s(a, a)));
+    let magnitude = s.negate_mul_add_e_f32s(poly, e, one);
+    let sign = s.and_u32s(s.transmute_u32s_f32s(z), s.splat_u32s(0x8000_0000));
+    let erf = s.transmute_f32s_u32s(s.or_u32s(s.transmute_u32s_f32s(magnitude), sign));
+    let cdf = s.mul_f32s(s.splat_f32s(0.5), s.add_f32s(one, erf));
+    s.mul_add_e_f32s(s.mul_f32s(x, e), s.splat_f32s(INVERSE_SQRT_TAU), cdf)
+}
+
 /// `into[i] += delta[i]` over the shorter of the two.
 pub(crate) fn add_into(into: &mut [f32], delta: &[f32]) {
     struct Add<'a>(&'a mut [f32], &'a [f32]);
@@ -303,6 +355,17 @@ mod tests {
         softmax_row(&mut row);
         for (got, want) in row.iter().zip(&reference) {
             assert!((*got as f64 - want).abs() < 1e-6, "{got} vs {want}");
+        }
+        let mut slope = vec![1.0f32; x.len()];
+        gelu_backward_in_place(&mut slope, &x);
+        for (v, got) in x.iter().zip(&slope) {
+            let v64 = *v as f64;
+            let exact = 0.5 * (1.0 + libm::erf(v64 / std::f64::consts::SQRT_2))
+                + v64 * (-0.5 * v64 * v64).exp() / (2.0 * std::f64::consts::PI).sqrt();
+            assert!(
+                (*got as f64 - exact).abs() < 2e-6,
+                "gelu'({v}) = {got}, expected {exact}"
+            );
         }
         let mut sum = ramp(37, 0.0, 1.0);
         add_into(&mut sum, &ramp(37, 1.0, 0.0));

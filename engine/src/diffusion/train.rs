@@ -133,7 +133,7 @@ pub(crate) fn assemble(
 }
 
 /// The losses of one batch: (total, reconstruction, act).
-fn batch_loss(
+pub(crate) fn batch_loss(
     net: &Denoiser,
     batch: HostBatch,
     meta: &ModelMeta,
@@ -244,7 +244,7 @@ fn clean_motion_estimate(
     }
 }
 
-fn scalar(t: Tensor<1>) -> f32 {
+pub(crate) fn scalar(t: Tensor<1>) -> f32 {
     t.into_data()
         .try_to_vec::<f32>()
         .ok()
@@ -307,10 +307,10 @@ pub fn learning_rate(config: &TrainConfig, step: usize) -> f64 {
 
 /// The saved state of an unfinished run, beside the model file.
 #[derive(Debug, Clone, Serialize, Deserialize)]
-struct RunState {
-    step: usize,
+pub(crate) struct RunState {
+    pub(crate) step: usize,
     config: TrainConfig,
-    curve: Vec<CurvePoint>,
+    pub(crate) curve: Vec<CurvePoint>,
 }
 
 /// Where a model's checkpoint lives: `MODEL.ckpt/`.
@@ -367,7 +367,10 @@ pub(crate) fn hold_out(corpus: &PackedCorpus, every: usize) -> (PackedCorpus, Pa
 }
 
 /// The run state of the checkpoint in `ckpt`, if it was made with `config`.
-fn resumable_state(ckpt: &Path, config: &TrainConfig) -> Result<RunState, DiffusionError> {
+pub(crate) fn resumable_state(
+    ckpt: &Path,
+    config: &TrainConfig,
+) -> Result<RunState, DiffusionError> {
     let state: RunState = read_json(&ckpt.join("state.json"))?;
     if state.config != *config {
         return Err(DiffusionError::Mismatch {
@@ -382,7 +385,7 @@ fn resumable_state(ckpt: &Path, config: &TrainConfig) -> Result<RunState, Diffus
 }
 
 /// The fixed held-out windows of a run's validation loss.
-fn validation_windows(sampler: &WindowSampler<'_>, config: &TrainConfig) -> Vec<Window> {
+pub(crate) fn validation_windows(sampler: &WindowSampler<'_>, config: &TrainConfig) -> Vec<Window> {
     let mut rng = Rng::new(config.seed ^ 0x005E_ED0F_7A11);
     (0..config.validation_windows.max(1))
         .map(|_| sampler.draw(&mut rng))
@@ -390,7 +393,12 @@ fn validation_windows(sampler: &WindowSampler<'_>, config: &TrainConfig) -> Vec<
 }
 
 /// The EMA weights after optimiser step `step` of the live network `net`.
-fn ema_step(net: &Denoiser, ema: Denoiser, config: &TrainConfig, step: usize) -> Denoiser {
+pub(crate) fn ema_step(
+    net: &Denoiser,
+    ema: Denoiser,
+    config: &TrainConfig,
+    step: usize,
+) -> Denoiser {
     let decay = config
         .ema_decay
         .min((1.0 + step as f32) / (10.0 + step as f32));
@@ -401,7 +409,7 @@ fn ema_step(net: &Denoiser, ema: Denoiser, config: &TrainConfig, step: usize) ->
 }
 
 /// AdamW with the config's weight decay and gradient-norm clip.
-fn new_optimizer(config: &TrainConfig) -> burn::optim::ModuleOptimizer {
+pub(crate) fn new_optimizer(config: &TrainConfig) -> burn::optim::ModuleOptimizer {
     AdamWConfig::new()
         .with_weight_decay(config.weight_decay)
         .with_grad_clipping((config.grad_clip > 0.0).then_some(
@@ -411,7 +419,7 @@ fn new_optimizer(config: &TrainConfig) -> burn::optim::ModuleOptimizer {
 }
 
 /// The optimiser state saved in a checkpoint file, the file named in the error.
-fn load_optimizer(
+pub(crate) fn load_optimizer(
     optimizer: burn::optim::ModuleOptimizer,
     path: &Path,
 ) -> Result<burn::optim::ModuleOptimizer, DiffusionError> {
@@ -428,7 +436,7 @@ fn load_optimizer(
 /// The training batch of one step, from that step's own generator: windows drawn at random, or
 /// cycling through the acts when the config balances them, noised at levels drawn as the config
 /// says.
-fn training_batch(
+pub(crate) fn training_batch(
     sampler: &WindowSampler<'_>,
     meta: &ModelMeta,
     schedule: &NoiseSchedule,
@@ -451,7 +459,7 @@ fn training_batch(
 
 /// The network a run starts from (seeded, or a distillation's teacher's weights) and the
 /// teacher, if any.
-fn initial_network(
+pub(crate) fn initial_network(
     config: &TrainConfig,
     meta: &ModelMeta,
     device: &Device,
@@ -480,6 +488,8 @@ pub struct RunControl {
     pub resume: bool,
     /// End the call after this many steps, leaving a checkpoint to resume from.
     pub stop_after: Option<usize>,
+    /// Which implementation runs the steps.
+    pub path: TrainPath,
     /// Also write the EMA model every this many steps of the whole run ([`snapshot_path`]),
     /// so that a long run can be evaluated at points along it while it trains. It is not kept
     /// in the checkpoint: a resumed call writes snapshots only if it is given again.
@@ -506,106 +516,156 @@ pub fn snapshot_path(model: &Path, step: usize) -> PathBuf {
     model.with_file_name(name)
 }
 
-/// Trains a model on a packed corpus and writes it to `out` (safetensors, EMA weights), the
-/// call run as `control` says.
-pub fn train(
-    corpus: &PackedCorpus,
-    config: &TrainConfig,
-    out: &Path,
-    control: RunControl,
-    device: &Device,
-    progress: &mut dyn FnMut(&TrainProgress),
-) -> Result<TrainOutcome, DiffusionError> {
-    config.check().map_err(|message| DiffusionError::Config {
-        file: "training config".into(),
-        message,
-    })?;
-    let (train_set, valid_set) = hold_out(corpus, config.hold_out_every);
-    let sampler = WindowSampler::new(&train_set, config.length, config.seed_frames, config.seed)?;
-    let valid_sampler =
-        WindowSampler::new(&valid_set, config.length, config.seed_frames, config.seed)?;
-    let (condition_mean, condition_std) = condition_statistics(corpus);
-    let meta = ModelMeta::new(config, corpus, condition_mean, condition_std);
-    let schedule = NoiseSchedule::cosine(meta.config.network.diffusion_steps);
-    let train_device = device.clone().autodiff();
-    let (mut net, teacher) = initial_network(config, &meta, device, &train_device)?;
-    let mut optimizer = new_optimizer(config);
-    let mut ema = net.valid();
-    let (mut curve, mut snapshots) = (Vec::new(), Vec::new());
-    let mut start = 0;
-    let ckpt = checkpoint_dir(out);
-    if control.resume {
-        let state = resumable_state(&ckpt, config)?;
-        net = super::file::load_burnpack(net, &ckpt.join("live.bpk"))?;
-        ema = super::file::load_weights(ema, &ckpt.join("ema.safetensors"))?;
-        optimizer = load_optimizer(optimizer, &ckpt.join("optimizer.bin"))?;
-        start = state.step;
-        curve = state.curve;
+/// Which implementation runs a training step: the same network, losses and AdamW either way
+/// (tests hold the two within float rounding), with checkpoints either can resume.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum TrainPath {
+    /// The CPU kernel (`backprop`): the hand-written backward pass on faer products, the
+    /// batch split across the cores.
+    #[default]
+    Kernel,
+    /// burn's autodiff on the engine's device (the `cuda` or `wgpu` backends when built in).
+    Burn,
+}
+
+impl TrainPath {
+    /// Parses `kernel` or `burn`.
+    pub fn parse(text: &str) -> Option<TrainPath> {
+        match text {
+            "kernel" => Some(TrainPath::Kernel),
+            "burn" => Some(TrainPath::Burn),
+            _ => None,
+        }
     }
-    // Validation windows, noise and steps are fixed for the whole run.
-    let valid_windows = validation_windows(&valid_sampler, config);
-    let mut validation = curve.iter().rev().find_map(|p: &CurvePoint| p.validation);
-    let end = control
-        .stop_after
-        .map_or(config.steps, |s| (start + s).min(config.steps));
-    let (mut sum, mut sum_rec, mut sum_act, mut count) = (0.0f32, 0.0f32, 0.0f32, 0usize);
-    for step in start..end {
-        let mut batch = training_batch(&sampler, &meta, &schedule, config, step);
-        if let Some(teacher) = &teacher {
-            batch.target = teacher.guided_target(&batch, &meta, device);
+}
+
+/// What one training step reports.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct StepLosses {
+    pub(crate) total: f32,
+    pub(crate) reconstruction: f32,
+    pub(crate) act: f32,
+}
+
+/// One implementation of a run's state and step (burn's autodiff or the CPU kernel), behind
+/// the loop both share.
+pub(crate) trait Stepper {
+    /// Optimiser step `step` (0-based) on a batch, then the EMA update.
+    fn step(&mut self, run: &Run<'_>, batch: HostBatch, step: usize) -> StepLosses;
+    /// The validation loss of the EMA weights on fixed windows.
+    fn validation(&self, windows: &[Window], run: &Run<'_>) -> f32;
+    /// Writes the checkpoint after `step` steps.
+    fn checkpoint(
+        &self,
+        run: &Run<'_>,
+        step: usize,
+        curve: &[CurvePoint],
+    ) -> Result<(), DiffusionError>;
+    /// The model of the EMA weights as they stand.
+    fn ema_model(&self, run: &Run<'_>) -> RapidMotion;
+}
+
+/// What a run fixes before its first step.
+pub(crate) struct Run<'a> {
+    pub(crate) config: &'a TrainConfig,
+    pub(crate) meta: ModelMeta,
+    pub(crate) schedule: NoiseSchedule,
+    pub(crate) device: Device,
+    pub(crate) ckpt: PathBuf,
+}
+
+/// burn's autodiff: the live network on the autodiff device, its EMA twin and burn's AdamW.
+pub(crate) struct BurnStepper {
+    net: Denoiser,
+    ema: Denoiser,
+    optimizer: burn::optim::ModuleOptimizer,
+    train_device: Device,
+}
+
+impl BurnStepper {
+    /// A fresh run from `net`, or the checkpoint's state when resuming.
+    pub(crate) fn start(
+        net: Denoiser,
+        run: &Run<'_>,
+        resume: bool,
+    ) -> Result<(BurnStepper, Option<RunState>), DiffusionError> {
+        let mut stepper = BurnStepper {
+            ema: net.valid(),
+            net,
+            optimizer: new_optimizer(run.config),
+            train_device: run.device.clone().autodiff(),
+        };
+        if !resume {
+            return Ok((stepper, None));
         }
-        let (loss, rec, act) = batch_loss(&net, batch, &meta, config, &schedule, &train_device);
-        let grads = GradientsParams::from_grads(loss.backward(), &net);
-        let loss_value = scalar(loss);
-        net = optimizer.step(learning_rate(config, step), net, grads);
-        ema = ema_step(&net, ema, config, step);
-        sum += loss_value;
-        sum_rec += scalar(rec);
-        sum_act += scalar(act);
-        count += 1;
-        let done = step + 1;
-        let last = done == config.steps;
-        if done % config.validate_every == 0 || last || done == end {
-            if done % config.validate_every == 0 || last {
-                validation = Some(validation_loss(
-                    &ema,
-                    &valid_windows,
-                    &meta,
-                    config,
-                    &schedule,
-                    device,
-                ));
-            }
-            let measured = done % config.validate_every == 0 || last;
-            let n = count as f32;
-            curve.push(CurvePoint {
-                step: done,
-                train: sum / n,
-                reconstruction: sum_rec / n,
-                act: sum_act / n,
-                validation: if measured { validation } else { None },
-            });
-            (sum, sum_rec, sum_act, count) = (0.0, 0.0, 0.0, 0);
-            write_checkpoint(&ckpt, &net, &ema, &optimizer, done, config, &curve)?;
-        }
-        if control.snapshot_due(done) {
-            snapshots.push(save_snapshot(&meta, &ema, device, out, done)?);
-        }
-        progress(&TrainProgress {
-            step: done,
-            steps: config.steps,
-            loss: loss_value,
-            validation,
-        });
+        let state = resumable_state(&run.ckpt, run.config)?;
+        stepper.net = super::file::load_burnpack(stepper.net, &run.ckpt.join("live.bpk"))?;
+        stepper.ema = super::file::load_weights(stepper.ema, &run.ckpt.join("ema.safetensors"))?;
+        stepper.optimizer = load_optimizer(stepper.optimizer, &run.ckpt.join("optimizer.bin"))?;
+        Ok((stepper, Some(state)))
     }
-    let model = ema_model(&meta, &ema, device);
-    model.save(out)?;
-    Ok(TrainOutcome {
-        model,
-        curve,
-        steps_run: end - start,
-        snapshots,
-    })
+}
+
+impl Stepper for BurnStepper {
+    fn step(&mut self, run: &Run<'_>, batch: HostBatch, step: usize) -> StepLosses {
+        let (loss, rec, act) = batch_loss(
+            &self.net,
+            batch,
+            &run.meta,
+            run.config,
+            &run.schedule,
+            &self.train_device,
+        );
+        let grads = GradientsParams::from_grads(loss.backward(), &self.net);
+        let total = scalar(loss);
+        let net = self.net.clone();
+        self.net = self
+            .optimizer
+            .step(learning_rate(run.config, step), net, grads);
+        self.ema = ema_step(&self.net, self.ema.clone(), run.config, step);
+        StepLosses {
+            total,
+            reconstruction: scalar(rec),
+            act: scalar(act),
+        }
+    }
+
+    fn validation(&self, windows: &[Window], run: &Run<'_>) -> f32 {
+        validation_loss(
+            &self.ema,
+            windows,
+            &run.meta,
+            run.config,
+            &run.schedule,
+            &run.device,
+        )
+    }
+
+    fn checkpoint(
+        &self,
+        run: &Run<'_>,
+        step: usize,
+        curve: &[CurvePoint],
+    ) -> Result<(), DiffusionError> {
+        let live = super::file::burnpack_bytes(&self.net, &run.ckpt.join("live.bpk"))?;
+        let ema = super::file::weights_bytes(&self.ema, Default::default())?;
+        let optimizer = self
+            .optimizer
+            .into_bytes()
+            .map_err(|e| DiffusionError::Checkpoint {
+                file: run.ckpt.join("optimizer.bin").display().to_string(),
+                message: format!("{e:?}"),
+            })?;
+        write_checkpoint(run, &live, &ema, &optimizer, step, curve)
+    }
+
+    fn ema_model(&self, run: &Run<'_>) -> RapidMotion {
+        RapidMotion::from_parts(
+            run.meta.clone(),
+            self.ema.valid().to_device(&run.device),
+            run.device.clone(),
+        )
+    }
 }
 
 /// The reconstruction loss of fixed held-out windows at fixed noise.
@@ -630,50 +690,28 @@ fn validation_loss(
     total / batches.max(1) as f32
 }
 
-/// The model of a run's EMA weights as they stand.
-fn ema_model(meta: &ModelMeta, ema: &Denoiser, device: &Device) -> RapidMotion {
-    RapidMotion::from_parts(meta.clone(), ema.valid().to_device(device), device.clone())
-}
-
-/// Writes the snapshot of the EMA weights after `step` steps beside `out`; returns its path.
-fn save_snapshot(
-    meta: &ModelMeta,
-    ema: &Denoiser,
-    device: &Device,
-    out: &Path,
+/// Writes a checkpoint: the live network (burnpack), the EMA weights (safetensors), the
+/// optimiser state (burn's AdamW record) and the run state, each file replaced atomically.
+pub(crate) fn write_checkpoint(
+    run: &Run<'_>,
+    live: &[u8],
+    ema: &[u8],
+    optimizer: &[u8],
     step: usize,
-) -> Result<PathBuf, DiffusionError> {
-    let path = snapshot_path(out, step);
-    ema_model(meta, ema, device).save(&path)?;
-    Ok(path)
-}
-
-fn write_checkpoint(
-    dir: &Path,
-    net: &Denoiser,
-    ema: &Denoiser,
-    optimizer: &burn::optim::ModuleOptimizer,
-    step: usize,
-    config: &TrainConfig,
     curve: &[CurvePoint],
 ) -> Result<(), DiffusionError> {
+    let dir = &run.ckpt;
     let err = |file: &Path, message: String| DiffusionError::Checkpoint {
         file: file.display().to_string(),
         message,
     };
     std::fs::create_dir_all(dir).map_err(|e| err(dir, e.to_string()))?;
-    super::file::save_burnpack(net, &dir.join("live.bpk"))?;
-    write_atomic(
-        &dir.join("ema.safetensors"),
-        &super::file::weights_bytes(ema, Default::default())?,
-    )?;
-    let bytes = optimizer
-        .into_bytes()
-        .map_err(|e| err(&dir.join("optimizer.bin"), format!("{e:?}")))?;
-    write_atomic(&dir.join("optimizer.bin"), &bytes)?;
+    write_atomic(&dir.join("live.bpk"), live)?;
+    write_atomic(&dir.join("ema.safetensors"), ema)?;
+    write_atomic(&dir.join("optimizer.bin"), optimizer)?;
     let state = RunState {
         step,
-        config: config.clone(),
+        config: run.config.clone(),
         curve: curve.to_vec(),
     };
     let json = serde_json::to_vec_pretty(&state).map_err(|e| err(dir, e.to_string()))?;
@@ -703,6 +741,7 @@ pub(crate) mod tests {
     use super::*;
     use crate::corpus::{PackedClip, Representation};
     use crate::diffusion::NetworkShape;
+    use crate::diffusion::run::train;
     use crate::policy::TeachingAct;
     use crate::reasoning::one_hot;
 
@@ -796,7 +835,11 @@ pub(crate) mod tests {
         Device::flex()
     }
 
-    fn first_batch(corpus: &PackedCorpus, config: &TrainConfig, meta: &ModelMeta) -> HostBatch {
+    pub(crate) fn first_batch(
+        corpus: &PackedCorpus,
+        config: &TrainConfig,
+        meta: &ModelMeta,
+    ) -> HostBatch {
         let sampler = WindowSampler::new(corpus, config.length, config.seed_frames, 3).unwrap();
         let mut rng = Rng::new(11);
         let windows: Vec<Window> = (0..4).map(|_| sampler.draw(&mut rng)).collect();
@@ -804,7 +847,7 @@ pub(crate) mod tests {
         assemble(&windows, meta, &schedule, StepDraw::Uniform, &mut rng, 0.0)
     }
 
-    fn meta_for(corpus: &PackedCorpus, config: &TrainConfig) -> ModelMeta {
+    pub(crate) fn meta_for(corpus: &PackedCorpus, config: &TrainConfig) -> ModelMeta {
         let (m, s) = condition_statistics(corpus);
         ModelMeta::new(config, corpus, m, s)
     }
