@@ -15,6 +15,7 @@ use std::ops::Range;
 use burn::module::{Module, ModuleMapper, ModuleVisitor, Param};
 use burn::tensor::{Tensor, TensorData};
 use faer::linalg::matmul::matmul;
+use faer::reborrow::ReborrowMut;
 use faer::{Accum, MatMut, MatRef, Par};
 
 use super::config::{ActHead, Conditioning, DenoiserConfig};
@@ -364,16 +365,21 @@ impl Ln {
         let mut out = vec![0.0f32; x.len()];
         let mut normalised = vec![0.0f32; x.len()];
         let mut inverse_std = vec![0.0f32; rows];
-        for r in 0..rows {
-            let row = &x[r * d..(r + 1) * d];
-            let mean = row.iter().sum::<f32>() / d as f32;
-            let var = row.iter().map(|v| (v - mean) * (v - mean)).sum::<f32>() / d as f32;
-            let inv = 1.0 / (var + NORM_EPSILON).sqrt();
-            inverse_std[r] = inv;
-            for k in 0..d {
-                let n = (row[k] - mean) * inv;
-                normalised[r * d + k] = n;
-                out[r * d + k] = n * gain[k] + shift[k];
+        for (((row, o), nr), inv_out) in x
+            .chunks_exact(d)
+            .zip(out.chunks_exact_mut(d))
+            .zip(normalised.chunks_exact_mut(d))
+            .zip(inverse_std.iter_mut())
+        {
+            let mean = sum(row) / d as f32;
+            for (n, &v) in nr.iter_mut().zip(row) {
+                *n = v - mean;
+            }
+            let inv = 1.0 / (dot(nr, nr) / d as f32 + NORM_EPSILON).sqrt();
+            *inv_out = inv;
+            for (((n, o), &g), &b) in nr.iter_mut().zip(o.iter_mut()).zip(gain).zip(shift) {
+                *n *= inv;
+                *o = *n * g + b;
             }
         }
         (
@@ -389,25 +395,42 @@ impl Ln {
     fn backward(&self, p: &[f32], g: &mut [f32], tape: &NormTape, dy: &[f32], dx: &mut [f32]) {
         let d = self.dim;
         let gain = &p[self.g..self.g + d];
+        let (mut dgain, mut dshift) = (vec![0.0f32; d], vec![0.0f32; d]);
         let mut scaled = vec![0.0f32; d];
-        for (r, &inv) in tape.inverse_std.iter().enumerate() {
-            let n = &tape.normalised[r * d..(r + 1) * d];
-            let dyr = &dy[r * d..(r + 1) * d];
-            let (mut mean_scaled, mut mean_dot) = (0.0f32, 0.0f32);
+        for (((n, dyr), dxr), &inv) in tape
+            .normalised
+            .chunks_exact(d)
+            .zip(dy.chunks_exact(d))
+            .zip(dx.chunks_exact_mut(d))
+            .zip(&tape.inverse_std)
+        {
             for k in 0..d {
-                g[self.g + k] += dyr[k] * n[k];
-                g[self.b + k] += dyr[k];
+                dgain[k] += dyr[k] * n[k];
+                dshift[k] += dyr[k];
                 scaled[k] = dyr[k] * gain[k];
-                mean_scaled += scaled[k];
-                mean_dot += scaled[k] * n[k];
             }
-            mean_scaled /= d as f32;
-            mean_dot /= d as f32;
-            for k in 0..d {
-                dx[r * d + k] += inv * (scaled[k] - mean_scaled - n[k] * mean_dot);
+            let mean_scaled = sum(&scaled) / d as f32;
+            let mean_dot = dot(&scaled, n) / d as f32;
+            for ((o, &sc), &nv) in dxr.iter_mut().zip(&scaled).zip(n) {
+                *o += inv * (sc - mean_scaled - nv * mean_dot);
             }
         }
+        add(&mut g[self.g..self.g + d], &dgain);
+        add(&mut g[self.b..self.b + d], &dshift);
     }
+}
+
+/// The sum of a row, in sixteen running sums so that it vectorises.
+fn sum(a: &[f32]) -> f32 {
+    let mut sums = [0.0f32; 16];
+    let chunks = a.chunks_exact(16);
+    let tail: f32 = chunks.remainder().iter().sum();
+    for x in chunks {
+        for k in 0..16 {
+            sums[k] += x[k];
+        }
+    }
+    sums.iter().sum::<f32>() + tail
 }
 
 /// Query rows per band of the windowed cross-attention, as in the sampling kernel: a band
@@ -447,7 +470,6 @@ fn bands(n: usize, window: Option<usize>) -> (Vec<Band>, usize) {
 
 /// The shape of one sample's attention: frames, width, heads, window and its bands.
 struct AttentionShape {
-    n: usize,
     d: usize,
     heads: usize,
     window: Option<usize>,
@@ -459,7 +481,6 @@ impl AttentionShape {
     fn new(n: usize, d: usize, heads: usize, window: Option<usize>) -> AttentionShape {
         let (bands, per_head) = bands(n, window);
         AttentionShape {
-            n,
             d,
             heads,
             window,
@@ -473,12 +494,16 @@ impl AttentionShape {
         self.heads * self.per_head
     }
 
-    /// Multi-head attention of one sample (`q`, `k`, `v`: `n x d`) into `out`, keeping the
-    /// normalised probabilities in `probs`. A windowed row sees keys [t - W, t + W] (burn's
-    /// mask of -1e9 gives the others weight 0).
-    fn forward(&self, q: &[f32], k: &[f32], v: &[f32], probs: &mut [f32], out: &mut [f32]) {
-        let (n, d) = (self.n, self.d);
-        let dh = d / self.heads;
+    /// Multi-head attention of one sample (`q`, `k`, `v`: `n x d` views) into `out`, keeping
+    /// the normalised probabilities in `probs`. A windowed row sees keys [t - W, t + W]
+    /// (burn's mask of -1e9 gives the others weight 0).
+    fn forward(
+        &self,
+        [q, k, v]: [MatRef<'_, f32>; 3],
+        probs: &mut [f32],
+        mut out: MatMut<'_, f32>,
+    ) {
+        let dh = self.d / self.heads;
         let scale = 1.0 / (dh as f32).sqrt();
         for head in 0..self.heads {
             let cols = head * dh;
@@ -489,11 +514,8 @@ impl AttentionShape {
                 gemm(
                     rm_mut(p, r, kk),
                     false,
-                    rm(q, n, d).subrows(band.rows.start, r).subcols(cols, dh),
-                    rm(k, n, d)
-                        .subrows(band.keys.start, kk)
-                        .subcols(cols, dh)
-                        .transpose(),
+                    q.subrows(band.rows.start, r).subcols(cols, dh),
+                    k.subrows(band.keys.start, kk).subcols(cols, dh).transpose(),
                     scale,
                 );
                 for (i, row) in p.chunks_exact_mut(kk).enumerate() {
@@ -502,12 +524,13 @@ impl AttentionShape {
                     row[hi..].fill(0.0);
                     softmax_in_place(&mut row[lo..hi]);
                 }
-                let o = rm_mut(out, n, d);
                 gemm(
-                    o.subrows_mut(band.rows.start, r).subcols_mut(cols, dh),
+                    out.rb_mut()
+                        .subrows_mut(band.rows.start, r)
+                        .subcols_mut(cols, dh),
                     false,
                     rm(p, r, kk),
-                    rm(v, n, d).subrows(band.keys.start, kk).subcols(cols, dh),
+                    v.subrows(band.keys.start, kk).subcols(cols, dh),
                     1.0,
                 );
             }
@@ -527,21 +550,16 @@ impl AttentionShape {
         }
     }
 
-    /// Adds the gradients of `q`, `k` and `v` for the output gradient `dout`.
-    #[allow(clippy::too_many_arguments)]
+    /// Adds the gradients of `q`, `k` and `v` (views `n x d`) for the output gradient
+    /// `dout`.
     fn backward(
         &self,
-        q: &[f32],
-        k: &[f32],
-        v: &[f32],
+        [q, k, v]: [MatRef<'_, f32>; 3],
         probs: &[f32],
-        dout: &[f32],
-        dq: &mut [f32],
-        dk: &mut [f32],
-        dv: &mut [f32],
+        dout: MatRef<'_, f32>,
+        [mut dq, mut dk, mut dv]: [MatMut<'_, f32>; 3],
     ) {
-        let (n, d) = (self.n, self.d);
-        let dh = d / self.heads;
+        let dh = self.d / self.heads;
         let scale = 1.0 / (dh as f32).sqrt();
         let mut dp = Vec::new();
         for head in 0..self.heads {
@@ -550,20 +568,17 @@ impl AttentionShape {
                 let (r, kk) = (band.rows.len(), band.keys.len());
                 let at = head * self.per_head + band.offset;
                 let p = &probs[at..at + r * kk];
-                let dout_band = rm(dout, n, d).subrows(band.rows.start, r).subcols(cols, dh);
+                let dout_band = dout.subrows(band.rows.start, r).subcols(cols, dh);
                 dp.resize(r * kk, 0.0);
                 gemm(
                     rm_mut(&mut dp, r, kk),
                     false,
                     dout_band,
-                    rm(v, n, d)
-                        .subrows(band.keys.start, kk)
-                        .subcols(cols, dh)
-                        .transpose(),
+                    v.subrows(band.keys.start, kk).subcols(cols, dh).transpose(),
                     1.0,
                 );
                 gemm(
-                    rm_mut(dv, n, d)
+                    dv.rb_mut()
                         .subrows_mut(band.keys.start, kk)
                         .subcols_mut(cols, dh),
                     true,
@@ -572,32 +587,50 @@ impl AttentionShape {
                     1.0,
                 );
                 for (prow, drow) in p.chunks_exact(kk).zip(dp.chunks_exact_mut(kk)) {
-                    let dot: f32 = prow.iter().zip(drow.iter()).map(|(a, b)| a * b).sum();
+                    let shift = dot(prow, drow);
                     for (dv, &pv) in drow.iter_mut().zip(prow) {
-                        *dv = pv * (*dv - dot) * scale;
+                        *dv = pv * (*dv - shift) * scale;
                     }
                 }
                 gemm(
-                    rm_mut(dq, n, d)
+                    dq.rb_mut()
                         .subrows_mut(band.rows.start, r)
                         .subcols_mut(cols, dh),
                     true,
                     rm(&dp, r, kk),
-                    rm(k, n, d).subrows(band.keys.start, kk).subcols(cols, dh),
+                    k.subrows(band.keys.start, kk).subcols(cols, dh),
                     1.0,
                 );
                 gemm(
-                    rm_mut(dk, n, d)
+                    dk.rb_mut()
                         .subrows_mut(band.keys.start, kk)
                         .subcols_mut(cols, dh),
                     true,
                     rm(&dp, r, kk).transpose(),
-                    rm(q, n, d).subrows(band.rows.start, r).subcols(cols, dh),
+                    q.subrows(band.rows.start, r).subcols(cols, dh),
                     1.0,
                 );
             }
         }
     }
+}
+
+/// The dot product of two rows, in sixteen running sums so that it vectorises.
+fn dot(a: &[f32], b: &[f32]) -> f32 {
+    let mut sums = [0.0f32; 16];
+    let (ca, cb) = (a.chunks_exact(16), b.chunks_exact(16));
+    let tail: f32 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
+    for (x, y) in ca.zip(cb) {
+        for k in 0..16 {
+            sums[k] += x[k] * y[k];
+        }
+    }
+    sums.iter().sum::<f32>() + tail
 }
 
 /// Softmax of a row in place.
@@ -651,16 +684,15 @@ struct BlockTape {
     before_act: Option<Vec<f32>>,
     self_norm: NormTape,
     x1: Vec<f32>,
-    q: Vec<f32>,
-    k: Vec<f32>,
-    v: Vec<f32>,
+    /// Queries, keys and values side by side, `rows x 3d`.
+    qkv: Vec<f32>,
     self_probs: Vec<f32>,
     self_attended: Vec<f32>,
     cross_norm: NormTape,
     x2: Vec<f32>,
     q2: Vec<f32>,
-    k2: Vec<f32>,
-    v2: Vec<f32>,
+    /// The speech tokens' keys and values side by side, `rows x 2d`.
+    kv2: Vec<f32>,
     cross_probs: Vec<f32>,
     cross_attended: Vec<f32>,
     ff_norm: NormTape,
@@ -918,40 +950,22 @@ impl Pass<'_> {
         tokens: &[f32],
         before_act: Option<Vec<f32>>,
     ) -> BlockTape {
-        let (p, rows, n, d) = (self.p, self.rows(), self.n(), self.d());
+        let (p, rows, d) = (self.p, self.rows(), self.d());
         let (full, windowed) = self.attention_shapes();
-        let attend = |shape: &AttentionShape, q: &[f32], k: &[f32], v: &[f32]| {
-            let mut probs = vec![0.0f32; self.count() * shape.store()];
-            let mut out = vec![0.0f32; rows * d];
-            for s in 0..self.count() {
-                let r = s * n * d..(s + 1) * n * d;
-                shape.forward(
-                    &q[r.clone()],
-                    &k[r.clone()],
-                    &v[r.clone()],
-                    &mut probs[s * shape.store()..(s + 1) * shape.store()],
-                    &mut out[r],
-                );
-            }
-            (probs, out)
-        };
         let a = &block.self_attention;
         let (x1, self_norm) = block.self_norm.forward(p, h);
-        let (q, k, v) = (
-            a.query.forward(p, &x1, rows),
-            a.key.forward(p, &x1, rows),
-            a.value.forward(p, &x1, rows),
+        let qkv = Fused::new(p, &[a.query, a.key, a.value]).forward(&x1, rows);
+        let (self_probs, self_attended) = self.attend(
+            &full,
+            [(&qkv, 3 * d, 0), (&qkv, 3 * d, d), (&qkv, 3 * d, 2 * d)],
         );
-        let (self_probs, self_attended) = attend(&full, &q, &k, &v);
         add(h, &a.output.forward(p, &self_attended, rows));
         let c = &block.cross_attention;
         let (x2, cross_norm) = block.cross_norm.forward(p, h);
-        let (q2, k2, v2) = (
-            c.query.forward(p, &x2, rows),
-            c.key.forward(p, tokens, rows),
-            c.value.forward(p, tokens, rows),
-        );
-        let (cross_probs, cross_attended) = attend(&windowed, &q2, &k2, &v2);
+        let q2 = c.query.forward(p, &x2, rows);
+        let kv2 = Fused::new(p, &[c.key, c.value]).forward(tokens, rows);
+        let (cross_probs, cross_attended) =
+            self.attend(&windowed, [(&q2, d, 0), (&kv2, 2 * d, 0), (&kv2, 2 * d, d)]);
         add(h, &c.output.forward(p, &cross_attended, rows));
         let (x3, ff_norm) = block.ff_norm.forward(p, h);
         let ff_pre = block.ff_in.forward(p, &x3, rows);
@@ -962,16 +976,13 @@ impl Pass<'_> {
             before_act,
             self_norm,
             x1,
-            q,
-            k,
-            v,
+            qkv,
             self_probs,
             self_attended,
             cross_norm,
             x2,
             q2,
-            k2,
-            v2,
+            kv2,
             cross_probs,
             cross_attended,
             ff_norm,
@@ -979,6 +990,147 @@ impl Pass<'_> {
             ff_pre,
             ff_act,
         }
+    }
+
+    /// Every sample's attention of `shape`, the queries, keys and values given as
+    /// (buffer, row stride, first column) of stacked rows: the probabilities and the output.
+    fn attend(
+        &self,
+        shape: &AttentionShape,
+        qkv: [(&[f32], usize, usize); 3],
+    ) -> (Vec<f32>, Vec<f32>) {
+        let (n, d) = (self.n(), self.d());
+        let mut probs = vec![0.0f32; self.count() * shape.store()];
+        let mut out = vec![0.0f32; self.rows() * d];
+        for s in 0..self.count() {
+            let views = qkv.map(|(buffer, stride, first)| view(buffer, stride, first, s * n, n, d));
+            shape.forward(
+                views,
+                &mut probs[s * shape.store()..(s + 1) * shape.store()],
+                rm_mut(&mut out[s * n * d..], n, d),
+            );
+        }
+        (probs, out)
+    }
+}
+
+/// Rows `first_row..first_row + rows`, columns `first..first + cols` of a row-major buffer
+/// `stride` wide.
+fn view(
+    buffer: &[f32],
+    stride: usize,
+    first: usize,
+    first_row: usize,
+    rows: usize,
+    cols: usize,
+) -> MatRef<'_, f32> {
+    MatRef::from_row_major_slice_with_stride(
+        &buffer[first_row * stride + first..],
+        rows,
+        cols,
+        stride,
+    )
+}
+
+/// The same for writing. (Built as the transpose of a column-major view: faer 0.24's
+/// `from_row_major_slice_with_stride_mut` swaps the two strides.)
+fn view_mut(
+    buffer: &mut [f32],
+    stride: usize,
+    first: usize,
+    first_row: usize,
+    rows: usize,
+    cols: usize,
+) -> MatMut<'_, f32> {
+    MatMut::from_column_major_slice_with_stride_mut(
+        &mut buffer[first_row * stride + first..],
+        cols,
+        rows,
+        stride,
+    )
+    .transpose_mut()
+}
+
+/// Linear layers that read the same input, side by side as one (the attention's query, key
+/// and value projections), so that they run as one wider matrix product.
+struct Fused {
+    layers: Vec<Lin>,
+    weight: Vec<f32>,
+    bias: Vec<f32>,
+    input: usize,
+    output: usize,
+}
+
+impl Fused {
+    fn new(p: &[f32], layers: &[Lin]) -> Fused {
+        let input = layers[0].input;
+        let output: usize = layers.iter().map(|l| l.output).sum();
+        let mut weight = Vec::with_capacity(input * output);
+        for row in 0..input {
+            for l in layers {
+                let at = l.w + row * l.output;
+                weight.extend_from_slice(&p[at..at + l.output]);
+            }
+        }
+        Fused {
+            layers: layers.to_vec(),
+            weight,
+            bias: layers
+                .iter()
+                .flat_map(|l| p[l.b..l.b + l.output].iter().copied())
+                .collect(),
+            input,
+            output,
+        }
+    }
+
+    fn forward(&self, x: &[f32], rows: usize) -> Vec<f32> {
+        let mut out = Vec::with_capacity(rows * self.output);
+        for _ in 0..rows {
+            out.extend_from_slice(&self.bias);
+        }
+        gemm(
+            rm_mut(&mut out, rows, self.output),
+            true,
+            rm(x, rows, self.input),
+            rm(&self.weight, self.input, self.output),
+            1.0,
+        );
+        out
+    }
+
+    /// Adds each layer's weight and bias gradients to `g` and `dy W^T` to `dx`.
+    fn backward(&self, g: &mut [f32], x: &[f32], dy: &[f32], rows: usize, dx: &mut [f32]) {
+        let (input, output) = (self.input, self.output);
+        let mut dw = vec![0.0f32; input * output];
+        gemm(
+            rm_mut(&mut dw, input, output),
+            false,
+            rm(x, rows, input).transpose(),
+            rm(dy, rows, output),
+            1.0,
+        );
+        let mut first = 0;
+        for l in &self.layers {
+            for row in 0..input {
+                let from = row * output + first;
+                add(
+                    &mut g[l.w + row * l.output..l.w + (row + 1) * l.output],
+                    &dw[from..from + l.output],
+                );
+            }
+            for r in dy[..rows * output].chunks_exact(output) {
+                add(&mut g[l.b..l.b + l.output], &r[first..first + l.output]);
+            }
+            first += l.output;
+        }
+        gemm(
+            rm_mut(dx, rows, input),
+            true,
+            rm(dy, rows, output),
+            rm(&self.weight, input, output).transpose(),
+            1.0,
+        );
     }
 }
 
@@ -1393,75 +1545,91 @@ impl Pass<'_> {
         block.ff_norm.backward(p, g, &t.ff_norm, &dx, dh);
         let (full, windowed) = self.attention_shapes();
         let c = &block.cross_attention;
-        let (dq, dk, dv) = self.attention_backward(
+        let mut dq2 = vec![0.0f32; rows * d];
+        let mut dkv2 = vec![0.0f32; rows * 2 * d];
+        let inputs = [
+            (&t.q2[..], d, 0),
+            (&t.kv2[..], 2 * d, 0),
+            (&t.kv2[..], 2 * d, d),
+        ];
+        let attention = (
             &windowed,
             c.output,
-            &t.cross_attended,
-            [&t.q2, &t.k2, &t.v2],
-            &t.cross_probs,
-            dh,
-            g,
+            &t.cross_attended[..],
+            inputs,
+            &t.cross_probs[..],
         );
+        self.attention_backward(attention, dh, g, &mut dq2, Some(&mut dkv2));
         dx.fill(0.0);
-        c.query.backward(p, g, &t.x2, &dq, rows, Some(&mut dx));
-        c.key.backward(p, g, tokens, &dk, rows, Some(dtokens));
-        c.value.backward(p, g, tokens, &dv, rows, Some(dtokens));
+        c.query.backward(p, g, &t.x2, &dq2, rows, Some(&mut dx));
+        Fused::new(p, &[c.key, c.value]).backward(g, tokens, &dkv2, rows, dtokens);
         block.cross_norm.backward(p, g, &t.cross_norm, &dx, dh);
         let a = &block.self_attention;
-        let (dq, dk, dv) = self.attention_backward(
+        let mut dqkv = vec![0.0f32; rows * 3 * d];
+        let inputs = [
+            (&t.qkv[..], 3 * d, 0),
+            (&t.qkv[..], 3 * d, d),
+            (&t.qkv[..], 3 * d, 2 * d),
+        ];
+        let attention = (
             &full,
             a.output,
-            &t.self_attended,
-            [&t.q, &t.k, &t.v],
-            &t.self_probs,
-            dh,
-            g,
+            &t.self_attended[..],
+            inputs,
+            &t.self_probs[..],
         );
+        self.attention_backward(attention, dh, g, &mut dqkv, None);
         dx.fill(0.0);
-        a.query.backward(p, g, &t.x1, &dq, rows, Some(&mut dx));
-        a.key.backward(p, g, &t.x1, &dk, rows, Some(&mut dx));
-        a.value.backward(p, g, &t.x1, &dv, rows, Some(&mut dx));
+        Fused::new(p, &[a.query, a.key, a.value]).backward(g, &t.x1, &dqkv, rows, &mut dx);
         block.self_norm.backward(p, g, &t.self_norm, &dx, dh);
     }
 
     /// The output projection's and the attention's backward step for the residual gradient
-    /// `dh`: the gradients of the queries, keys and values.
-    #[allow(clippy::too_many_arguments)]
+    /// `dh`: the gradients of the queries into `dq` and of the keys and values into `dkv`
+    /// (`rows x 2d`), or with them into `dq` (`rows x 3d`) when `dkv` is none.
     fn attention_backward(
         &self,
-        shape: &AttentionShape,
-        output: Lin,
-        attended: &[f32],
-        [q, k, v]: [&[f32]; 3],
-        probs: &[f32],
+        (shape, output, attended, inputs, probs): Attention<'_>,
         dh: &[f32],
         g: &mut [f32],
-    ) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
+        dq: &mut [f32],
+        mut dkv: Option<&mut [f32]>,
+    ) {
         let (rows, n, d) = (self.rows(), self.n(), self.d());
         let mut dattended = vec![0.0f32; rows * d];
         output.backward(self.p, g, attended, dh, rows, Some(&mut dattended));
-        let (mut dq, mut dk, mut dv) = (
-            vec![0.0f32; rows * d],
-            vec![0.0f32; rows * d],
-            vec![0.0f32; rows * d],
-        );
         let store = shape.store();
         for s in 0..self.count() {
-            let r = s * n * d..(s + 1) * n * d;
-            shape.backward(
-                &q[r.clone()],
-                &k[r.clone()],
-                &v[r.clone()],
-                &probs[s * store..(s + 1) * store],
-                &dattended[r.clone()],
-                &mut dq[r.clone()],
-                &mut dk[r.clone()],
-                &mut dv[r],
-            );
+            let views =
+                inputs.map(|(buffer, stride, first)| view(buffer, stride, first, s * n, n, d));
+            let dout = view(&dattended, d, 0, s * n, n, d);
+            let p = &probs[s * store..(s + 1) * store];
+            match dkv.as_deref_mut() {
+                Some(dkv) => {
+                    let dq = view_mut(dq, d, 0, s * n, n, d);
+                    let (dk, dv) = view_mut(dkv, 2 * d, 0, s * n, n, 2 * d).split_at_col_mut(d);
+                    shape.backward(views, p, dout, [dq, dk, dv]);
+                }
+                None => {
+                    let (dq, rest) = view_mut(dq, 3 * d, 0, s * n, n, 3 * d).split_at_col_mut(d);
+                    let (dk, dv) = rest.split_at_col_mut(d);
+                    shape.backward(views, p, dout, [dq, dk, dv]);
+                }
+            }
         }
-        (dq, dk, dv)
     }
 }
+
+/// One attention's forward record: its shape, output projection, attended values (before
+/// the projection), its queries, keys and values as (buffer, row stride, first column), and
+/// its probabilities.
+type Attention<'a> = (
+    &'a AttentionShape,
+    Lin,
+    &'a [f32],
+    [(&'a [f32], usize, usize); 3],
+    &'a [f32],
+);
 
 /// The gradient of a batch's training loss for one parameter buffer, the samples split over
 /// `threads` threads (each its own share of the rows; the gradients summed in thread order, so
