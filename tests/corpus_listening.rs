@@ -124,3 +124,41 @@ fn the_v2_corpus_reads_back_as_beat_with_its_splits_and_prosody_driven_strokes()
         );
     }
 }
+
+#[test]
+fn every_word_of_the_v2_corpus_falls_on_its_speech() {
+    // The TextGrids once put about one clip in eight with a word on the pause between two
+    // sentences (the TTS timing spread the words over the whole utterance, pauses included,
+    // whenever its stretches of speech did not match its clauses one to one), so that
+    // `motion sample --speech --words` refused the corpus's own clips and their text features
+    // sat off their words. Every clip's words are checked against its audio as a recorded
+    // voice's are.
+    let Some(tts) = common::espeak_tts() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let config = ListeningConfig {
+        clips: 48,
+        tts,
+        ..ListeningConfig::default()
+    };
+    synthesize_listening_corpus(dir.path(), &config, &mut |_| {}).unwrap();
+    let mut checked = 0;
+    for speaker in std::fs::read_dir(dir.path()).unwrap() {
+        let speaker = speaker.unwrap().path();
+        if !speaker.is_dir() {
+            continue;
+        }
+        for file in std::fs::read_dir(&speaker).unwrap() {
+            let grid = file.unwrap().path();
+            if grid.extension().is_none_or(|e| e != "TextGrid") {
+                continue;
+            }
+            let wav = grid.with_extension("wav");
+            engine::speech::recording::read_recording(&wav, Some(&grid))
+                .unwrap_or_else(|e| panic!("{}: {e}", grid.display()));
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 48);
+}

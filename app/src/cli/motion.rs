@@ -885,6 +885,11 @@ fn print_figures(report: &EvalReport) {
             .collect::<Vec<_>>()
             .join(", ")
     );
+    if let Some((generated, corpus)) = engine::experiments::eval::profile_peaks(&report.beat_lags) {
+        println!(
+            "beat lag profile peaks at {generated:+.1} s (generated) and {corpus:+.1} s (corpus)"
+        );
+    }
     if let Some(swap) = &report.speech_swap {
         println!(
             "listening: a clip changes by {:.3} given another window's speech, by {:.3} given another noise draw (mean per-frame distance, normalised units)",

@@ -200,8 +200,30 @@ fn step_norm(rows: &[f32], dim: usize, f: usize) -> f64 {
 }
 
 /// The prominence shifts (s) of an evaluation's beat lag profile: a tenth of a second apart,
-/// half a second either way, which spans a stroke's preparation and retraction.
-pub const BEAT_LAGS: [f64; 11] = [-0.5, -0.4, -0.3, -0.2, -0.1, 0.0, 0.1, 0.2, 0.3, 0.4, 0.5];
+/// two seconds either way, which spans a stroke's preparation and retraction and also an
+/// offset as long as the seed prefix (a model that follows the speech a second late shows its
+/// peak there, not at 0).
+pub const BEAT_LAGS: [f64; 41] = {
+    let mut lags = [0.0; 41];
+    let mut i = 0;
+    while i < lags.len() {
+        lags[i] = (i as f64 - 20.0) / 10.0;
+        i += 1;
+    }
+    lags
+};
+
+/// The lag at which a profile peaks, for the generated clips and for the corpus (none for an
+/// empty profile).
+pub fn profile_peaks(profile: &[BeatLag]) -> Option<(f64, f64)> {
+    let best = |value: fn(&BeatLag) -> f64| {
+        profile
+            .iter()
+            .max_by(|a, b| value(a).total_cmp(&value(b)))
+            .map(|b| b.lag)
+    };
+    Some((best(|b| b.generated)?, best(|b| b.corpus)?))
+}
 
 /// The timing a clip's beat measures read: its motion beats, those of the corpus window
 /// whose speech it was given, and that speech's prosodic prominences (s from the first
@@ -847,18 +869,32 @@ mod tests {
         }];
         let profile = beat_lag_profile(&times, &BEAT_LAGS);
         assert_eq!(profile.len(), BEAT_LAGS.len());
-        let peak = |pick: fn(&BeatLag) -> f64| {
-            profile
-                .iter()
-                .max_by(|a, b| pick(a).total_cmp(&pick(b)))
-                .unwrap()
-                .lag
-        };
-        assert!((peak(|b| b.generated) - 0.2).abs() < 1e-9);
-        assert!(peak(|b| b.corpus).abs() < 1e-9);
+        let (generated, corpus) = profile_peaks(&profile).unwrap();
+        assert!((generated - 0.2).abs() < 1e-9);
+        assert!(corpus.abs() < 1e-9);
         let at = |lag: f64| profile.iter().find(|b| (b.lag - lag).abs() < 1e-9).unwrap();
         assert!((at(0.2).generated - 1.0).abs() < 1e-9);
         assert!(at(0.0).generated < 0.2);
+    }
+
+    #[test]
+    fn the_lag_profile_sees_beats_a_second_late() {
+        // Beats that follow the speech by a seed prefix's length (1 s) peak at +1 s, which a
+        // profile of half a second either way could not show.
+        let prominences = vec![0.4, 1.2, 2.1];
+        let times = vec![BeatTimes {
+            generated: prominences.iter().map(|p| p + 1.0).collect(),
+            corpus: prominences.clone(),
+            prominences,
+            length: 4.0,
+            corpus_length: 4.0,
+        }];
+        assert_eq!(BEAT_LAGS[0], -2.0);
+        assert_eq!(BEAT_LAGS[40], 2.0);
+        let (generated, corpus) = profile_peaks(&beat_lag_profile(&times, &BEAT_LAGS)).unwrap();
+        assert!((generated - 1.0).abs() < 1e-9, "{generated}");
+        assert!(corpus.abs() < 1e-9);
+        assert_eq!(profile_peaks(&[]), None);
     }
 
     #[test]

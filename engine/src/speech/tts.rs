@@ -285,14 +285,21 @@ impl Tts {
             )));
         }
         let clauses = clause_ranges(&words);
-        let spans: Vec<(Range<usize>, (usize, usize))> = if clauses.len() == speech.len() {
-            clauses.into_iter().zip(speech.iter().copied()).collect()
+        // With one stretch of speech per clause each clause is cut on its own; otherwise the
+        // words are laid along all the stretches together, pauses left out.
+        let spans: Vec<(Range<usize>, Vec<(usize, usize)>)> = if clauses.len() == speech.len()
+            && clauses_fit_stretches(&clauses, &speech, &weights)
+        {
+            clauses
+                .into_iter()
+                .zip(speech.iter().map(|&s| vec![s]))
+                .collect()
         } else {
-            vec![(0..words.len(), (speech[0].0, speech[speech.len() - 1].1))]
+            vec![(0..words.len(), speech.clone())]
         };
         let mut timed = Vec::with_capacity(words.len());
-        for (range, island) in spans {
-            let bounds = word_bounds(&weights[range.clone()], island, &energy);
+        for (range, islands) in spans {
+            let bounds = word_bounds(&weights[range.clone()], &islands, &energy);
             for (k, i) in range.enumerate() {
                 let (s, e) = (bounds[k] * step, bounds[k + 1] * step);
                 timed.push(Word {
@@ -387,6 +394,29 @@ impl Tts {
     }
 }
 
+/// Whether one stretch of speech per clause is a plausible reading: every clause spoken at
+/// a pace within a factor of [`PACE_SPREAD`] of every other's (stretch length over the words'
+/// lone lengths). A count that matches by chance (a pause inside one clause where another has
+/// none) gives one clause several times its words' length and another a fraction of it.
+fn clauses_fit_stretches(
+    clauses: &[Range<usize>],
+    speech: &[(usize, usize)],
+    weights: &[f64],
+) -> bool {
+    let paces: Vec<f64> = clauses
+        .iter()
+        .zip(speech)
+        .map(|(c, (a, b))| (b - a) as f64 / weights[c.clone()].iter().sum::<f64>().max(1e-9))
+        .collect();
+    let slowest = paces.iter().copied().fold(0.0, f64::max);
+    let fastest = paces.iter().copied().fold(f64::INFINITY, f64::min);
+    slowest <= PACE_SPREAD * fastest
+}
+
+/// How much faster one clause may be spoken than another before one stretch per clause is
+/// taken for a chance match.
+const PACE_SPREAD: f64 = 2.5;
+
 /// Clauses: runs of words ending at punctuation (the last run ends with the last word).
 fn clause_ranges(words: &[&str]) -> Vec<Range<usize>> {
     let mut clauses: Vec<Range<usize>> = Vec::new();
@@ -400,27 +430,45 @@ fn clause_ranges(words: &[&str]) -> Vec<Range<usize>> {
     clauses
 }
 
-/// The word boundaries (in energy frames) of one island of speech `(a, b)`: the island cut
-/// in proportion to the words' lone lengths `weights`, each internal boundary then moved to
-/// the quietest frame within 4 frames. One more bound than there are words.
-fn word_bounds(weights: &[f64], (a, b): (usize, usize), energy: &[f32]) -> Vec<f64> {
+/// The word boundaries (in energy frames) of stretches of speech `islands` (in order, end
+/// exclusive): the words' lone lengths `weights` laid end to end along the stretches' spoken
+/// frames only, so that no word falls into a pause between them (a bound that lands where one
+/// stretch ends goes to the start of the next: the pause stays with the word before it), each
+/// internal bound then moved to the quietest frame within 4 frames of its own stretch. One
+/// more bound than there are words.
+fn word_bounds(weights: &[f64], islands: &[(usize, usize)], energy: &[f32]) -> Vec<f64> {
     let total: f64 = weights.iter().sum();
-    let mut bounds = vec![a as f64];
+    let spoken: usize = islands.iter().map(|(a, b)| b - a).sum();
+    let (first, last_end) = (islands[0].0, islands[islands.len() - 1].1);
+    // The stretch holding the spoken-frame offset `u`, and the frame it maps to.
+    let locate = |u: f64| -> ((usize, usize), f64) {
+        let mut before = 0.0;
+        for &(a, b) in islands {
+            let len = (b - a) as f64;
+            if u < before + len {
+                return ((a, b), a as f64 + (u - before));
+            }
+            before += len;
+        }
+        let end = islands[islands.len() - 1];
+        (end, end.1 as f64)
+    };
+    let mut bounds = vec![first as f64];
     let mut acc = 0.0;
-    for &w in weights {
+    for (k, &w) in weights.iter().enumerate() {
         acc += w;
-        bounds.push(a as f64 + (b - a) as f64 * acc / total);
-    }
-    let last = bounds.len() - 1;
-    for bound in bounds.iter_mut().take(last).skip(1) {
-        let centre = bound.round() as usize;
+        if k + 1 == weights.len() {
+            bounds.push(last_end as f64);
+            break;
+        }
+        let ((a, b), frame) = locate(spoken as f64 * acc / total);
+        let centre = frame.round() as usize;
         let lo = centre.saturating_sub(4).max(a + 1);
         let hi = (centre + 4).min(b.saturating_sub(1));
-        if lo <= hi
-            && let Some(q) = (lo..=hi).min_by(|&x, &y| energy[x].total_cmp(&energy[y]))
-        {
-            *bound = q as f64;
-        }
+        let quietest = (lo <= hi)
+            .then(|| (lo..=hi).min_by(|&x, &y| energy[x].total_cmp(&energy[y])))
+            .flatten();
+        bounds.push(quietest.map_or(frame, |q| q as f64));
     }
     bounds
 }
@@ -455,6 +503,58 @@ mod tests {
         stereo[22] = 2;
         let e = parse_stream_wav(&stereo).unwrap_err().to_string();
         assert!(e.contains("expected 16-bit mono PCM"), "{e}");
+    }
+
+    #[test]
+    fn words_laid_along_several_stretches_never_fall_into_a_pause() {
+        // Two stretches of speech with a 30-frame pause between them, and a clause count that
+        // does not match (the fallback that put words on pauses before).
+        let mut energy = vec![0.0f32; 130];
+        for (i, e) in energy.iter_mut().enumerate() {
+            if i < 50 || i >= 80 {
+                *e = 1.0 + 0.1 * ((i * 7) % 5) as f32;
+            }
+        }
+        let islands = [(0, 50), (80, 130)];
+        for weights in [
+            vec![1.0, 1.0, 1.0, 1.0],
+            vec![3.0, 1.0, 0.5, 2.0, 1.0],
+            vec![1.0, 2.0],
+        ] {
+            let bounds = word_bounds(&weights, &islands, &energy);
+            assert_eq!(bounds.len(), weights.len() + 1);
+            assert_eq!((bounds[0], bounds[weights.len()]), (0.0, 130.0));
+            for pair in bounds.windows(2) {
+                let (a, b) = (pair[0] as usize, pair[1] as usize);
+                assert!(a < b, "{bounds:?}");
+                assert!(
+                    energy[a..b].iter().any(|&e| e > 0.0),
+                    "a word on the pause: {bounds:?}"
+                );
+            }
+        }
+        // Half the words' length falls on each stretch: the middle bound is at the second
+        // stretch's start (within the snap), not in the pause.
+        let bounds = word_bounds(&[1.0, 1.0], &islands, &energy);
+        assert!((80.0..=84.0).contains(&bounds[1]), "{bounds:?}");
+    }
+
+    #[test]
+    fn one_stretch_per_clause_is_taken_only_at_similar_paces() {
+        let clauses = [0..1, 1..3, 3..6];
+        let weights = [0.3, 0.3, 0.4, 0.2, 0.2, 0.3];
+        // Stretches in proportion to the clauses' words: a plausible match.
+        assert!(clauses_fit_stretches(
+            &clauses,
+            &[(0, 30), (40, 110), (130, 200)],
+            &weights
+        ));
+        // The second clause given five times its words' length, the third a fifth.
+        assert!(!clauses_fit_stretches(
+            &clauses,
+            &[(0, 30), (40, 390), (400, 414)],
+            &weights
+        ));
     }
 
     #[test]
