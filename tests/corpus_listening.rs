@@ -127,7 +127,7 @@ fn the_v2_corpus_reads_back_as_beat_with_its_splits_and_prosody_driven_strokes()
 
 #[test]
 fn every_word_of_the_v2_corpus_falls_on_its_speech() {
-    // The TextGrids once put about one clip in eight with a word on the pause between two
+    // The TextGrids once put about one clip in nine with a word on the pause between two
     // sentences (the TTS timing spread the words over the whole utterance, pauses included,
     // whenever its stretches of speech did not match its clauses one to one), so that
     // `motion sample --speech --words` refused the corpus's own clips and their text features

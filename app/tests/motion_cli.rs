@@ -24,11 +24,14 @@ fn train_resume_sample_and_eval_a_small_model() {
     assert!(ok, "{err}");
     let (ok, _, err) = rgvlmd(&["corpus", "pack", c, "--out", p]);
     assert!(ok, "{err}");
+    // The x0 target (the shipped one): an epsilon model this small explodes at the first
+    // step, where x0 = (x - sqrt(1 - a) eps) / sqrt(a) with a near 0, after which every
+    // sampler setting gives the same clip.
     std::fs::write(
         &config,
         "d_model = 32\nheads = 2\nlayers = 2\nff = 64\nwindow = 4\nlength = 24\nseed_frames = 8\n\
          steps = 6\nbatch = 2\nwarmup = 2\nvalidate_every = 3\nvalidation_windows = 2\n\
-         hold_out_every = 4\ndiffusion_steps = 50\n",
+         hold_out_every = 4\ndiffusion_steps = 50\nprediction = \"x0\"\n",
     )
     .unwrap();
     let cfg = config.to_str().unwrap();
@@ -143,21 +146,43 @@ fn train_resume_sample_and_eval_a_small_model() {
             (lag.parse().unwrap(), g.parse().unwrap(), c.parse().unwrap())
         })
         .collect();
-    assert_eq!(pairs.len(), 11, "{lags}");
-    assert!((pairs[0].0 + 0.5).abs() < 1e-9 && (pairs[10].0 - 0.5).abs() < 1e-9);
+    assert_eq!(pairs.len(), 41, "{lags}");
+    assert!((pairs[0].0 + 2.0).abs() < 1e-9 && (pairs[40].0 - 2.0).abs() < 1e-9);
     assert!(
         pairs
             .iter()
             .all(|p| (0.0..=1.0).contains(&p.1) && (0.0..=1.0).contains(&p.2))
     );
     assert!(
-        (pairs[5].1 - field(aligned, "generated ")).abs() < 1.5e-3,
+        (pairs[20].1 - field(aligned, "generated ")).abs() < 1.5e-3,
         "{aligned}\n{lags}"
     );
     assert!(
-        (pairs[5].2 - field(aligned, "corpus ")).abs() < 1.5e-3,
+        (pairs[20].2 - field(aligned, "corpus ")).abs() < 1.5e-3,
         "{aligned}\n{lags}"
     );
+    // The peaks line names lags where the two profiles are highest (to the printed digit).
+    let peaks = out
+        .lines()
+        .find(|l| l.starts_with("beat lag profile peaks at "))
+        .unwrap();
+    let named = |what: &str| -> f64 {
+        let at = peaks.find(&format!(" s ({what})")).unwrap();
+        let start = peaks[..at].rfind(' ').unwrap() + 1;
+        peaks[start..at].parse().unwrap()
+    };
+    for (what, pick) in [
+        (
+            "generated",
+            (|p: &(f64, f64, f64)| p.1) as fn(&(f64, f64, f64)) -> f64,
+        ),
+        ("corpus", |p: &(f64, f64, f64)| p.2),
+    ] {
+        let lag = named(what);
+        let at = pairs.iter().find(|p| (p.0 - lag).abs() < 1e-9).unwrap();
+        let best = pairs.iter().map(pick).fold(f64::MIN, f64::max);
+        assert!(pick(at) >= best - 1e-3, "{peaks}\n{lags}");
+    }
     // The speech swap adds two lines and leaves every other figure as it was.
     let (ok, swapped, err) = eval(&["--speech-swap"]);
     assert!(ok, "{err}");

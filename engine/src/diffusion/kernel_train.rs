@@ -665,6 +665,46 @@ mod tests {
         }
     }
 
+    /// The GPU path: one step of the tiny config through burn's `wgpu` backend (in CI, on
+    /// Mesa's software Vulkan driver) gives the loss and validation of the CPU kernel's step.
+    #[cfg(feature = "wgpu")]
+    #[test]
+    fn a_training_step_on_burns_wgpu_backend_matches_the_cpu_kernel() {
+        let corpus = toy_corpus(8, 40);
+        let config = TrainConfig {
+            steps: 1,
+            validate_every: 1,
+            ..tiny_config(Conditioning::Additive)
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let gpu = Device::wgpu(burn::tensor::DeviceKind::DefaultDevice);
+        let on_gpu = train(
+            &corpus,
+            &config,
+            &dir.path().join("gpu.safetensors"),
+            control(TrainPath::Burn, false, None),
+            &gpu,
+            &mut |_| {},
+        )
+        .unwrap();
+        let on_cpu = train(
+            &corpus,
+            &config,
+            &dir.path().join("cpu.safetensors"),
+            control(TrainPath::Kernel, false, None),
+            &Device::flex(),
+            &mut |_| {},
+        )
+        .unwrap();
+        let (a, b) = (on_gpu.curve[0], on_cpu.curve[0]);
+        for (x, y) in [
+            (a.train, b.train),
+            (a.validation.unwrap(), b.validation.unwrap()),
+        ] {
+            assert!((x - y).abs() <= 1e-3 * y.abs(), "wgpu {x}, CPU kernel {y}");
+        }
+    }
+
     #[test]
     fn a_fresh_optimiser_state_round_trips_through_burns_record() {
         let config = tiny_config(Conditioning::Additive);

@@ -310,6 +310,12 @@ impl Tts {
             }
         }
         keep_ordered(&mut timed, step);
+        // The last 10 ms frame may be partial: no word ends after the audio does.
+        let duration = audio.samples.len() as f64 / audio.sample_rate.max(1) as f64;
+        for w in &mut timed {
+            w.end = w.end.min(duration);
+            w.start = w.start.min(w.end);
+        }
         Ok(Utterance {
             audio,
             words: timed,
