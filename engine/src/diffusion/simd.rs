@@ -111,6 +111,17 @@ pub(crate) fn gelu(x: f32) -> f32 {
 /// [`gelu`] on a vector of lanes.
 #[inline(always)]
 fn gelu_lanes<S: Simd>(s: S, x: S::f32s) -> S::f32s {
+    let (erf, _) = erf_and_gaussian_lanes(s, x);
+    s.mul_f32s(
+        s.mul_f32s(s.splat_f32s(0.5), x),
+        s.add_f32s(s.splat_f32s(1.0), erf),
+    )
+}
+
+/// erf(x / sqrt 2) and e^(-x^2 / 2) on a vector of lanes (Abramowitz and Stegun 7.1.26, whose
+/// exponential is the Gaussian itself): what GELU and its derivative are made of.
+#[inline(always)]
+fn erf_and_gaussian_lanes<S: Simd>(s: S, x: S::f32s) -> (S::f32s, S::f32s) {
     let z = s.mul_f32s(x, s.splat_f32s(std::f32::consts::FRAC_1_SQRT_2));
     let a = s.abs_f32s(z);
     let one = s.splat_f32s(1.0);
@@ -125,7 +136,7 @@ fn gelu_lanes<S: Simd>(s: S, x: S::f32s) -> S::f32s {
     // erf takes the sign of its argument.
     let sign = s.and_u32s(s.transmute_u32s_f32s(z), s.splat_u32s(0x8000_0000));
     let erf = s.transmute_f32s_u32s(s.or_u32s(s.transmute_u32s_f32s(magnitude), sign));
-    s.mul_f32s(s.mul_f32s(s.splat_f32s(0.5), x), s.add_f32s(one, erf))
+    (erf, e)
 }
 
 /// The exponentials of a row's softmax in place, each `e^(v - max)`, without dividing by their
@@ -227,21 +238,8 @@ const INVERSE_SQRT_TAU: f32 = 0.398_942_3;
 /// [`gelu_derivative`] on a vector of lanes.
 #[inline(always)]
 fn gelu_derivative_lanes<S: Simd>(s: S, x: S::f32s) -> S::f32s {
-    let z = s.mul_f32s(x, s.splat_f32s(std::f32::consts::FRAC_1_SQRT_2));
-    let a = s.abs_f32s(z);
-    let one = s.splat_f32s(1.0);
-    let t = s.div_f32s(one, s.mul_add_e_f32s(a, s.splat_f32s(0.327_591_1), one));
-    let mut poly = s.splat_f32s(1.061_405_4);
-    for c in [-1.453_152_1, 1.421_413_8, -0.284_496_74, 0.254_829_6] {
-        poly = s.mul_add_e_f32s(poly, t, s.splat_f32s(c));
-    }
-    poly = s.mul_f32s(poly, t);
-    // e^(-z^2) = e^(-x^2 / 2) serves both the erf and the density.
-    let e = exp_nonpositive_lanes(s, s.neg_f32s(s.mul_f32s(a, a)));
-    let magnitude = s.negate_mul_add_e_f32s(poly, e, one);
-    let sign = s.and_u32s(s.transmute_u32s_f32s(z), s.splat_u32s(0x8000_0000));
-    let erf = s.transmute_f32s_u32s(s.or_u32s(s.transmute_u32s_f32s(magnitude), sign));
-    let cdf = s.mul_f32s(s.splat_f32s(0.5), s.add_f32s(one, erf));
+    let (erf, e) = erf_and_gaussian_lanes(s, x);
+    let cdf = s.mul_f32s(s.splat_f32s(0.5), s.add_f32s(s.splat_f32s(1.0), erf));
     s.mul_add_e_f32s(s.mul_f32s(x, e), s.splat_f32s(INVERSE_SQRT_TAU), cdf)
 }
 

@@ -287,7 +287,7 @@ impl Tts {
         let clauses = clause_ranges(&words);
         // With one stretch of speech per clause each clause is cut on its own; otherwise the
         // words are laid along all the stretches together, pauses left out.
-        let spans: Vec<(Range<usize>, Vec<(usize, usize)>)> = if clauses.len() == speech.len()
+        let spans: Vec<(Range<usize>, Stretches)> = if clauses.len() == speech.len()
             && clauses_fit_stretches(&clauses, &speech, &weights)
         {
             clauses
@@ -399,6 +399,9 @@ impl Tts {
         lone.into_iter().collect()
     }
 }
+
+/// Stretches of speech, each `(first, end)` in 10 ms frames, end exclusive.
+type Stretches = Vec<(usize, usize)>;
 
 /// Whether one stretch of speech per clause is a plausible reading: every clause spoken at
 /// a pace within a factor of [`PACE_SPREAD`] of every other's (stretch length over the words'
@@ -517,7 +520,7 @@ mod tests {
         // does not match (the fallback that put words on pauses before).
         let mut energy = vec![0.0f32; 130];
         for (i, e) in energy.iter_mut().enumerate() {
-            if i < 50 || i >= 80 {
+            if !(50..80).contains(&i) {
                 *e = 1.0 + 0.1 * ((i * 7) % 5) as f32;
             }
         }
