@@ -67,6 +67,27 @@ pub enum AffectCommand {
         #[arg(long)]
         predictions: Option<PathBuf>,
     },
+    /// Measure the text affect and the policy against labelled learner lines (valence sign,
+    /// arousal level, the act a teacher picked), beside the estimator they replaced; tune the
+    /// text affect's weights on the dev half.
+    TextEval {
+        /// The labels (TSV: split, valence, arousal, act, text; default: the shipped
+        /// assets/affect/learner_lines.tsv).
+        #[arg(long)]
+        lines: Option<PathBuf>,
+        /// The half to read: dev (tuning) or test (read once, after tuning).
+        #[arg(long, value_enum, default_value = "dev")]
+        split: super::affect_text::LineSplit,
+        /// Text affect settings (TOML, the fields of TextAffectSettings; default: shipped).
+        #[arg(long)]
+        settings: Option<PathBuf>,
+        /// Search the weights on the dev half and print the best as TOML.
+        #[arg(long)]
+        tune: bool,
+        /// Print every line's reading, misses marked.
+        #[arg(long)]
+        show: bool,
+    },
 }
 
 /// The folds file written beside synthetic data and looked for by default.
@@ -138,6 +159,19 @@ pub fn run(command: AffectCommand) -> Result<()> {
             arousal_mapping.as_deref(),
             (plot.as_deref(), predictions.as_deref()),
         ),
+        AffectCommand::TextEval {
+            lines,
+            split,
+            settings,
+            tune,
+            show,
+        } => super::affect_text::run(&super::affect_text::TextEvalArgs {
+            lines: lines.as_deref(),
+            split,
+            settings: settings.as_deref(),
+            tune,
+            show,
+        }),
     }
 }
 

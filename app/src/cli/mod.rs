@@ -4,6 +4,7 @@
 
 pub mod ablation_seeds;
 pub mod affect;
+pub mod affect_text;
 pub mod bvh;
 pub mod corpus;
 pub mod demo;

@@ -7,6 +7,7 @@
 pub mod ablation;
 pub mod eval;
 pub mod interval;
+pub mod learner_lines;
 pub mod pooled;
 pub mod probe;
 pub mod tuning;

@@ -40,7 +40,10 @@ use crate::speech::{Recording, SpeechError, Tts, Utterance};
 pub use bundle::{
     BUNDLE_FORMATS, BundleError, BundleFileError, BundleParts, RobotParts, write_bundle,
 };
-pub use text_affect::{TextAffect, TextEstimate, WordAffect};
+pub use text_affect::{
+    TextAffect, TextAffectError, TextAffectSettings, TextAnalysis, TextEstimate, WordAffect,
+    WordSource,
+};
 
 /// The sentence the demo, `play` and the studio answer when no learner text is given.
 pub const DEFAULT_LEARNER_TEXT: &str =

@@ -132,6 +132,12 @@ impl WordVectors {
             .map(|(w, &i)| (w.as_str(), &self.data[i * self.dim..(i + 1) * self.dim]))
     }
 
+    /// A word's place in the file (0 first): in a frequency-ordered file such as GloVe's, how
+    /// common it is.
+    pub fn rank(&self, word: &str) -> Option<usize> {
+        self.index.get(&vocabulary_key(word)).copied()
+    }
+
     /// The vector of a word (case and surrounding punctuation ignored).
     pub fn get(&self, word: &str) -> Option<&[f32]> {
         let i = *self.index.get(&vocabulary_key(word))?;
