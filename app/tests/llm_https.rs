@@ -62,10 +62,21 @@ impl<T: Read + Write> ReadWrite for T {}
 /// An https server on 127.0.0.1 with a fresh self-signed certificate for that address:
 /// its base URL and the certificate as PEM.
 fn serve_tls() -> (String, String) {
-    let certified = rcgen::generate_simple_self_signed(vec!["127.0.0.1".to_string()]).unwrap();
-    let pem = certified.cert.pem();
-    let chain = vec![certified.cert.der().clone()];
-    let key = rustls::pki_types::PrivateKeyDer::Pkcs8(certified.signing_key.serialize_der().into());
+    serve_tls_with(false)
+}
+
+/// As [`serve_tls`]; with `ca`, the certificate says it is a CA's (basicConstraints CA:TRUE),
+/// as `openssl req -x509` makes one by default.
+fn serve_tls_with(ca: bool) -> (String, String) {
+    let mut params = rcgen::CertificateParams::new(vec!["127.0.0.1".to_string()]).unwrap();
+    if ca {
+        params.is_ca = rcgen::IsCa::Ca(rcgen::BasicConstraints::Unconstrained);
+    }
+    let signing_key = rcgen::KeyPair::generate().unwrap();
+    let cert = params.self_signed(&signing_key).unwrap();
+    let pem = cert.pem();
+    let chain = vec![cert.der().clone()];
+    let key = rustls::pki_types::PrivateKeyDer::Pkcs8(signing_key.serialize_der().into());
     let config = Arc::new(
         rustls::ServerConfig::builder_with_provider(Arc::new(
             rustls::crypto::aws_lc_rs::default_provider(),
@@ -163,5 +174,50 @@ fn openai_base_url_alone_points_reason_plan_at_the_server() {
             .count(),
         1,
         "{stderr}"
+    );
+}
+
+#[test]
+fn a_refused_certificate_is_named_in_plain_words_and_not_retried() {
+    use engine::reasoning::llm::FailureKind;
+    let failures = |url: &str, pem: Option<&str>| {
+        let mut config = LlmConfig::new(url);
+        config.timeout = Duration::from_secs(10);
+        config.retries = 2;
+        if let Some(pem) = pem {
+            config.trust_pem(pem.as_bytes(), "server.pem").unwrap();
+        }
+        let mut reasoner = LlmReasoner::new(config, 1);
+        let plan = reasoner.plan(&request());
+        assert!(matches!(plan.source, PlanSource::Fallback { .. }));
+        reasoner
+            .last_attempts
+            .iter()
+            .map(|a| a.failure.clone().expect("a failed attempt"))
+            .collect::<Vec<_>>()
+    };
+    let (url, _) = serve_tls();
+    let untrusted = failures(&url, None);
+    assert_eq!(
+        untrusted.len(),
+        1,
+        "no retry of a refused certificate: {untrusted:?}"
+    );
+    assert_eq!(untrusted[0].kind, FailureKind::Certificate);
+    assert!(
+        untrusted[0].message.contains("does not trust")
+            && untrusted[0].message.contains("SSL_CERT_FILE"),
+        "{}",
+        untrusted[0].message
+    );
+    let (url, pem) = serve_tls_with(true);
+    let ca = failures(&url, Some(&pem));
+    assert_eq!(ca.len(), 1, "{ca:?}");
+    assert_eq!(ca[0].kind, FailureKind::Certificate);
+    assert!(
+        ca[0].message.contains("CA certificate")
+            && ca[0].message.contains("basicConstraints=critical,CA:FALSE"),
+        "{}",
+        ca[0].message
     );
 }

@@ -65,8 +65,21 @@ fn bench_against_a_dead_server_counts_fallbacks() {
         "200",
     ]);
     assert!(ok, "{err}");
-    assert!(out.contains("valid from the server: 0 (0.0%)"), "{out}");
-    assert!(out.contains("fallbacks: 3 (100.0%)"), "{out}");
+    let headline = out
+        .lines()
+        .skip_while(|l| !l.starts_with("plans:"))
+        .nth(1)
+        .unwrap_or_default();
+    assert_eq!(headline, "valid from the server: 0 (0.0%)", "{out}");
+    assert!(
+        out.contains("fallbacks (template plans in the server's place): 3 (100.0%)"),
+        "{out}"
+    );
+    assert!(
+        out.contains("valid in all, template fallbacks included: 3 (100.0%)"),
+        "{out}"
+    );
+    assert!(!out.lines().any(|l| l.starts_with("valid: ")), "{out}");
     let (ok, _, err) = rgvlmd(&["reason", "bench", "--llm", &url, "--constrain", "xml"]);
     assert!(!ok && err.contains("unknown --constrain \"xml\""), "{err}");
 }
@@ -135,5 +148,8 @@ fn bench_names_a_server_crash_apart_from_the_models_answers() {
         out.contains("model's bad answers: 0 of 6 attempts"),
         "{out}"
     );
-    assert!(out.contains("fallbacks: 2 (100.0%)"), "{out}");
+    assert!(
+        out.contains("fallbacks (template plans in the server's place): 2 (100.0%)"),
+        "{out}"
+    );
 }

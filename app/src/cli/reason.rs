@@ -225,12 +225,25 @@ impl BenchTally {
         let source = llm.unwrap_or("template reasoner");
         println!("reasoner: {source}");
         println!("plans: {n}");
-        println!("valid: {} ({:.1}%)", self.valid, pct(self.valid));
-        println!("multi-act: {} ({:.1}%)", self.multi, pct(self.multi));
         if let AnyReasoner::Llm(r) = reasoner {
+            // The headline is what the server made; the template's stand-ins are counted apart,
+            // or a dead server would read as a perfect one.
+            println!(
+                "valid from the server: {} ({:.1}%)",
+                self.from_server,
+                pct(self.from_server)
+            );
             println!("constraint: {:?}", r.effective_constraint());
             self.print_server(&pct);
+            println!(
+                "valid in all, template fallbacks included: {} ({:.1}%)",
+                self.valid,
+                pct(self.valid)
+            );
+        } else {
+            println!("valid: {} ({:.1}%)", self.valid, pct(self.valid));
         }
+        println!("multi-act: {} ({:.1}%)", self.multi, pct(self.multi));
         let latencies = &self.latencies;
         println!(
             "latency p50: {:.3} ms, p95: {:.3} ms, max: {:.3} ms",
@@ -240,7 +253,8 @@ impl BenchTally {
         );
     }
 
-    /// The lines about the server's answers: repairs, fallbacks, failures, tokens per second.
+    /// The lines about the server's answers after the headline: repairs, fallbacks, failures,
+    /// tokens per second.
     fn print_server(&self, pct: &dyn Fn(usize) -> f64) {
         println!(
             "valid from the server before repair: {} ({:.1}%)",
@@ -248,12 +262,7 @@ impl BenchTally {
             pct(self.first_valid)
         );
         println!(
-            "valid from the server: {} ({:.1}%)",
-            self.from_server,
-            pct(self.from_server)
-        );
-        println!(
-            "fallbacks: {} ({:.1}%)",
+            "fallbacks (template plans in the server's place): {} ({:.1}%)",
             self.fallbacks,
             pct(self.fallbacks)
         );

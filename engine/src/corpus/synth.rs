@@ -476,7 +476,7 @@ pub fn synthesize_corpus(
         let skeleton = beat_skeleton(proportions);
         let mut rng = Rng::new(config.seed.wrapping_mul(0x9E37_79B9).wrapping_add(i as u64));
         let act = TeachingAct::ALL[(i + rng.below(8)) % 8];
-        let mut reasoner = TemplateReasoner::new(rng.next_u64());
+        let mut reasoner = TemplateReasoner::for_corpus_v1(rng.next_u64());
         reasoner.multi_act = 0.7;
         let plan = teaching_turn(
             &mut reasoner,
@@ -559,12 +559,12 @@ mod tests {
             valence: 0.0,
             arousal: 0.5,
         };
-        let mut reasoner = TemplateReasoner::new(3);
+        let mut reasoner = TemplateReasoner::for_corpus_v1(3);
         reasoner.multi_act = 1.0;
         let short = reasoner.clone().plan(&request(TeachingAct::Neutral));
         assert!(short.words().len() < 12, "{}", short.speech);
         for seed in 0..20 {
-            let mut r = TemplateReasoner::new(seed);
+            let mut r = TemplateReasoner::for_corpus_v1(seed);
             r.multi_act = 1.0;
             let neutral = teaching_turn(&mut r, request(TeachingAct::Neutral), 20);
             assert!(neutral.words().len() >= 20, "{}", neutral.speech);

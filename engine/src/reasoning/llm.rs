@@ -172,6 +172,9 @@ pub enum FailureKind {
     FormatRefused,
     /// No answer within the attempt's time limit.
     Timeout,
+    /// The server's TLS certificate was refused (an unknown issuer, another host's name, a CA
+    /// certificate used as the server's own): no retry can succeed.
+    Certificate,
     /// Any other HTTP error, or a response that is not a chat completion.
     Server,
     /// The model answered, but the answer is not a valid plan.
@@ -192,6 +195,7 @@ impl FailureKind {
             FailureKind::GrammarRefused => "grammar refused",
             FailureKind::FormatRefused => "response format refused",
             FailureKind::Timeout => "timeout",
+            FailureKind::Certificate => "TLS certificate refused",
             FailureKind::Server => "other server error",
             FailureKind::InvalidAnswer => "invalid answer",
         }
@@ -477,6 +481,12 @@ impl LlmReasoner {
     /// What a transport error says about the server.
     fn transport_failure(&self, error: ureq::Error, what: &str) -> Failure {
         use std::io::ErrorKind;
+        if let Some(problem) = tls_error(&error).map(|e| certificate_problem(e, &self.config.url)) {
+            return Failure {
+                kind: FailureKind::Certificate,
+                message: format!("{what}: {problem}"),
+            };
+        }
         let kind = match &error {
             ureq::Error::Timeout(_) => FailureKind::Timeout,
             ureq::Error::ConnectionFailed => FailureKind::Unreachable,
@@ -505,6 +515,49 @@ impl LlmReasoner {
             _ => format!("{what}: {error}"),
         };
         Failure { kind, message }
+    }
+}
+
+/// The rustls error inside a transport error, if the TLS layer failed.
+fn tls_error(error: &ureq::Error) -> Option<&rustls::Error> {
+    match error {
+        ureq::Error::Rustls(e) => Some(e),
+        ureq::Error::Io(e) => e.get_ref().and_then(|inner| inner.downcast_ref()),
+        _ => None,
+    }
+}
+
+/// A TLS failure in plain words: what is wrong with the server's certificate and what to do.
+fn certificate_problem(error: &rustls::Error, url: &str) -> String {
+    use rustls::CertificateError as C;
+    let rustls::Error::InvalidCertificate(problem) = error else {
+        return format!("the TLS handshake with {url} failed ({error})");
+    };
+    match problem {
+        C::UnknownIssuer => format!(
+            "the certificate of {url} was issued by an authority this machine does not trust; \
+             point SSL_CERT_FILE at a PEM file holding that authority's certificate (for a \
+             self-signed server, the server's own)"
+        ),
+        C::NotValidForName | C::NotValidForNameContext { .. } => format!(
+            "the certificate of {url} is not made out for that host; connect by a name or \
+             address its subjectAltName lists, or make it again with -addext \
+             subjectAltName=IP:... (or DNS:...) for this one"
+        ),
+        C::Expired | C::ExpiredContext { .. } => {
+            format!("the certificate of {url} has expired; the server needs a new one")
+        }
+        C::NotValidYet | C::NotValidYetContext { .. } => {
+            format!("the certificate of {url} is not valid yet; check this machine's clock")
+        }
+        // webpki's CaUsedAsEndEntity, which rustls passes on as an opaque error.
+        C::Other(other) if format!("{other:?}").contains("CaUsedAsEndEntity") => format!(
+            "the server at {url} presents a CA certificate (basicConstraints CA:TRUE) as its own \
+             certificate, which TLS forbids; `openssl req -x509` makes such a certificate unless \
+             told otherwise. Make it again with -addext basicConstraints=critical,CA:FALSE, or \
+             sign a server certificate with that CA and trust the CA"
+        ),
+        other => format!("the certificate of {url} was refused ({other:?})"),
     }
 }
 
@@ -579,6 +632,10 @@ impl Reasoner for LlmReasoner {
                         // next, at no cost to the retry budget.
                         self.refusals += 1;
                         continue;
+                    }
+                    if kind == FailureKind::Certificate {
+                        // The same certificate is refused the same way on every attempt.
+                        break;
                     }
                     if auto_can_step && kind == FailureKind::Crash {
                         // The server died on this form of the schema; should it come back, it

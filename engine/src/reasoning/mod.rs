@@ -7,6 +7,8 @@
 //! answers must pass the same validation as everything else and which falls back to the
 //! template reasoner, with the reason recorded, when the server fails.
 
+mod corpus_bank;
+pub mod cues;
 pub mod llm;
 pub mod template;
 

@@ -498,3 +498,117 @@ impl AffectEstimator for TextAffect {
         Ok(TextAffect::estimate(self, input.text).sample)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::acts::TeachingAct;
+    use crate::policy::{Policy, Thresholds};
+
+    fn model() -> TextAffect {
+        TextAffect::embedded()
+    }
+
+    fn act(text: &str) -> TeachingAct {
+        let sample = model().estimate(text).sample;
+        Policy::new(Thresholds::default()).step(sample).act
+    }
+
+    #[test]
+    fn the_lines_issue_51_found_misread_are_read_as_a_teacher_would() {
+        let m = model();
+        assert_ne!(act("I give up, this makes no sense"), TeachingAct::Praise);
+        assert!(m.estimate("I give up, this makes no sense").sample.valence < -0.3);
+        let boring = m.estimate("this is so boring").sample;
+        assert!(
+            boring.valence < -0.05 && boring.confidence >= 0.5,
+            "{boring:?}"
+        );
+        assert!(m.estimate("ugh, again?").sample.valence < -0.05);
+        let proud = m.estimate("yes! I got it right!").sample;
+        assert!(proud.valence > 0.3, "{proud:?}");
+        assert_eq!(act("yes! I got it right!"), TeachingAct::Praise);
+        assert_ne!(
+            act("I think I finally get it, but that last fraction question was really hard."),
+            TeachingAct::Praise
+        );
+    }
+
+    #[test]
+    fn negation_contrast_and_marks_change_the_reading() {
+        let m = model();
+        let v = |t: &str| m.estimate(t).sample.valence;
+        assert!(v("this is good") > 0.05 && v("this is not good") < -0.05);
+        assert!(v("not bad") > 0.0, "a negated complaint is mild praise");
+        assert!(
+            v("I liked it but it was awful") < 0.0,
+            "the clause after but weighs more"
+        );
+        assert!(v("this is bad!!") < v("this is bad"));
+        let a = |t: &str| m.estimate(t).sample.arousal;
+        assert!(a("I hate this!") > a("I hate this"));
+        assert!(a("meh, whatever") < a("the answer is seven"));
+        assert!(a("ugh this is so annoying!") > Thresholds::default().high_arousal);
+    }
+
+    #[test]
+    fn typos_and_held_letters_are_read_as_their_words() {
+        let e = model().estimate("yesss i got it rite!!");
+        assert!(e.sample.valence > 0.3, "{e:?}");
+        let e = model().estimate("this is imposible");
+        assert!(
+            e.corrected
+                .contains(&("imposible".to_string(), "impossible".to_string())),
+            "{e:?}"
+        );
+    }
+
+    #[test]
+    fn hedges_and_empty_text_lower_confidence() {
+        let m = model();
+        assert!(m.estimate("um I don't know").sample.confidence < 0.5);
+        assert!(m.estimate("maybe?").sample.confidence < 0.5);
+        let empty = m.estimate("");
+        assert_eq!(empty.sample.confidence, 0.0);
+        assert_eq!(empty.sample.valence, 0.0);
+        assert!(m.estimate("zzqx wqq").sample.confidence < 0.5);
+        assert!(
+            m.estimate("I think the answer is three quarters")
+                .sample
+                .confidence
+                > 0.5
+        );
+    }
+
+    #[test]
+    fn estimates_stay_in_range_for_any_text() {
+        let m = model();
+        for text in [
+            "!!!!!!",
+            "zzqx wqq",
+            "good good good good good",
+            "HATE!!!",
+            "no no no no",
+            "kind of",
+            "of",
+            "'/'",
+        ] {
+            for s in [m.estimate(text).sample, m.baseline_estimate(text).sample] {
+                assert!((-1.0..=1.0).contains(&s.valence), "{text}: {s:?}");
+                assert!((0.0..=1.0).contains(&s.arousal), "{text}: {s:?}");
+                assert!((0.0..=1.0).contains(&s.confidence), "{text}: {s:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn settings_read_from_toml_and_refuse_unknown_fields() {
+        let s = TextAffectSettings::from_toml("vector_gain = 0.5\n", "mine.toml").unwrap();
+        assert_eq!(s.vector_gain, 0.5);
+        assert_eq!(s.arousal_bias, TextAffectSettings::default().arousal_bias);
+        let e = TextAffectSettings::from_toml("gain = 1\n", "mine.toml").unwrap_err();
+        assert!(e.to_string().starts_with("mine.toml: "), "{e}");
+        let back = TextAffectSettings::from_toml(&s.to_toml(), "again").unwrap();
+        assert_eq!(back, s);
+    }
+}
