@@ -11,5 +11,9 @@ export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/rgvlmd/target}"
 # The dev profile compiles dependencies optimised and shares its cache with the tests. The demo
 # needs neither the studio window nor rerun, which are half of the app's crates: the lean build
 # leaves them out (`cargo build -p rgvlmd-app` builds the full rgvlmd).
-cargo build -q -p rgvlmd-app --no-default-features
+if [ ! -x "$CARGO_TARGET_DIR/debug/rgvlmd" ]; then
+    echo "demo: building rgvlmd; a first build takes about 15 minutes on 2 cores (cargo lists each" \
+        "crate as it compiles it), later ones seconds. The cache is $CARGO_TARGET_DIR." >&2
+fi
+cargo build -p rgvlmd-app --no-default-features
 "$CARGO_TARGET_DIR/debug/rgvlmd" demo --out out "$@" 2> >(grep -v XDG_RUNTIME_DIR >&2)

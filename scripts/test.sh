@@ -11,5 +11,10 @@ fi
 # The lean rgvlmd that scripts/demo.sh builds (no studio window, no rerun) must keep compiling;
 # a check, not a build: its dependencies differ in features from the full build's, and checking
 # them costs a few minutes where building them costs a quarter of an hour.
-cargo check -q -p rgvlmd-app --no-default-features --lib --bins
+if [ ! -d "$CARGO_TARGET_DIR/debug/deps" ]; then
+    echo "test: building the workspace and its tests; a first build takes about 40 minutes on 2" \
+        "cores (cargo lists each crate as it compiles it). The cache is $CARGO_TARGET_DIR." >&2
+fi
+echo "test: checking the lean build (no studio window, no rerun)" >&2
+cargo check -p rgvlmd-app --no-default-features --lib --bins
 cargo test --workspace --all-targets

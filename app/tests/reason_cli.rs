@@ -153,3 +153,37 @@ fn bench_names_a_server_crash_apart_from_the_models_answers() {
         "{out}"
     );
 }
+
+#[test]
+fn the_old_model_flag_is_refused_with_its_new_names() {
+    for command in [
+        &["reason", "plan", "--act", "praise", "--model", "qwen2.5"][..],
+        &[
+            "demo",
+            "--model",
+            "my.safetensors",
+            "--out",
+            "/nonexistent/out",
+        ][..],
+    ] {
+        let (ok, _, err) = rgvlmd(command);
+        assert!(!ok, "{command:?} ran");
+        assert!(
+            err.contains("--llm-model") && err.contains("--gesture-model"),
+            "{command:?}: {err}"
+        );
+    }
+}
+
+#[test]
+fn demo_and_play_read_a_gesture_model_file() {
+    let model = "/nonexistent/gesture.safetensors";
+    for command in [
+        &["demo", "--gesture-model", model, "--out", "/nonexistent/out"][..],
+        &["play", "--gesture-model", model, "--dry-run"][..],
+    ] {
+        let (ok, _, err) = rgvlmd(command);
+        assert!(!ok, "{command:?} ran");
+        assert!(err.contains(model), "{command:?}: {err}");
+    }
+}

@@ -23,8 +23,8 @@ pub struct VoiceArgs {
     /// Its word alignment (TextGrid, Gentle JSON or tsv).
     #[arg(long)]
     pub words: PathBuf,
-    /// The model file (default: the embedded default model).
-    #[arg(long)]
+    /// The gesture model file (default: the embedded default model).
+    #[arg(long = "gesture-model", visible_alias = "model")]
     pub model: Option<PathBuf>,
     /// The act the gestures are generated in.
     #[arg(long, default_value = "explain")]

@@ -37,6 +37,12 @@ pub fn learner_session(args: &LearnerArgs) -> Result<Session> {
         ..SessionConfig::default()
     };
     let mut session = Session::embedded(config)?;
+    if let Some(path) = &args.gesture_model {
+        let model = super::motion::load_model(Some(path))?;
+        session
+            .set_model(model, &path.display().to_string())
+            .map_err(|e| anyhow::anyhow!("--gesture-model {}: {e}", path.display()))?;
+    }
     let text = match (&args.text, &args.text_file) {
         (_, Some(path)) => read_learner_file(path)?,
         (Some(t), None) => t.clone(),

@@ -101,9 +101,13 @@ pub struct ServerArgs {
     /// reasoner answers. The bearer token is $OPENAI_API_KEY (or $RGVLMD_LLM_KEY).
     #[arg(long)]
     pub llm: Option<String>,
-    /// Model name for the server.
-    #[arg(long, default_value = "default")]
-    pub model: String,
+    /// The LLM's model name on the server.
+    #[arg(long = "llm-model", default_value = "default")]
+    pub llm_model: String,
+    /// Refused: `--model` named the LLM's model here before it became `--llm-model`; the
+    /// error names the new flags.
+    #[arg(long = "model", hide = true)]
+    pub old_model: Option<String>,
     /// Time limit of one attempt, milliseconds (a small model on a CPU needs seconds).
     #[arg(long, default_value_t = LlmConfig::DEFAULT_TIMEOUT.as_millis() as u64)]
     pub timeout_ms: u64,
@@ -152,6 +156,9 @@ pub struct LearnerArgs {
     /// Seed of the reasoner's wording.
     #[arg(long, default_value_t = 1)]
     pub reasoner_seed: u64,
+    /// A RAPID-Motion model file to generate the gesture with (default: the embedded one).
+    #[arg(long)]
+    pub gesture_model: Option<PathBuf>,
     #[command(flatten)]
     pub knobs: SampleArgs,
     #[command(flatten)]
@@ -199,6 +206,12 @@ fn env_value(name: &str) -> Option<String> {
 /// The LLM client settings of the flags and the environment every OpenAI-compatible tool
 /// reads (`OPENAI_BASE_URL`, `OPENAI_API_KEY`), or `None` when no server is given.
 pub fn llm_config(args: &ServerArgs) -> Result<Option<LlmConfig>> {
+    if let Some(value) = &args.old_model {
+        bail!(
+            "--model {value:?}: --model named the LLM's model on this command and is now \
+             --llm-model; a gesture model file is --gesture-model"
+        );
+    }
     let Some(url) = args.llm.clone().or_else(|| env_value("OPENAI_BASE_URL")) else {
         return Ok(None);
     };
@@ -206,7 +219,7 @@ pub fn llm_config(args: &ServerArgs) -> Result<Option<LlmConfig>> {
         bail!("LLM server URL {url:?} must start with http:// or https://");
     }
     let mut config = LlmConfig::new(&url);
-    config.model = args.model.clone();
+    config.model = args.llm_model.clone();
     config.timeout = Duration::from_millis(args.timeout_ms);
     config.retries = args.retries;
     config.api_key = env_value("RGVLMD_LLM_KEY").or_else(|| env_value("OPENAI_API_KEY"));

@@ -14,7 +14,7 @@ pub struct StudioArgs {
     pub urdf: Option<PathBuf>,
     /// A RAPID-Motion model file to generate with (added to the model menu beside the shipped
     /// ones; `rgvlmd motion train` writes them).
-    #[arg(long)]
+    #[arg(long = "gesture-model", visible_alias = "model")]
     pub model: Option<PathBuf>,
     /// A valence/arousal trace (the CSV `rgvlmd policy run` reads) to tune the thresholds on.
     #[arg(long)]
