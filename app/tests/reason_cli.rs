@@ -179,11 +179,40 @@ fn the_old_model_flag_is_refused_with_its_new_names() {
 fn demo_and_play_read_a_gesture_model_file() {
     let model = "/nonexistent/gesture.safetensors";
     for command in [
-        &["demo", "--gesture-model", model, "--out", "/nonexistent/out"][..],
+        &[
+            "demo",
+            "--gesture-model",
+            model,
+            "--out",
+            "/nonexistent/out",
+        ][..],
         &["play", "--gesture-model", model, "--dry-run"][..],
     ] {
         let (ok, _, err) = rgvlmd(command);
         assert!(!ok, "{command:?} ran");
         assert!(err.contains(model), "{command:?}: {err}");
     }
+}
+
+#[test]
+fn the_demo_report_names_the_gesture_model_that_ran() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let model = root.join("assets/models/v2/velocity.safetensors");
+    let dir = tempfile::tempdir().unwrap();
+    let (ok, out, err) = rgvlmd(&[
+        "demo",
+        "--gesture-model",
+        model.to_str().unwrap(),
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let motion = out
+        .lines()
+        .find(|l| l.starts_with("| motion |"))
+        .unwrap_or_else(|| panic!("no motion row in {out}"));
+    assert!(motion.contains("velocity.safetensors"), "{motion}");
+    let (ok, out, err) = rgvlmd(&["demo", "--out", dir.path().to_str().unwrap()]);
+    assert!(ok, "{err}");
+    assert!(out.contains("by the embedded default;"), "{out}");
 }

@@ -238,10 +238,11 @@ fn motion_rows(
     let o = &session.config().sample;
     let _ = writeln!(
         r,
-        "| motion | {} frames ({:.2} s) at {} fps; {} DDIM steps, {} | {} |",
+        "| motion | {} frames ({:.2} s) at {} fps by {}; {} DDIM steps, {} | {} |",
         outcome.clip.frame_count(),
         outcome.clip.duration(),
         outcome.clip.fps(),
+        session.model_name(),
         o.steps,
         session.model().meta.guidance_text(o.guidance),
         time(Stage::Motion)

@@ -350,6 +350,8 @@ pub struct Session {
     /// Per-modality features of the current sentence, for a trained estimator.
     affect_features: Option<ModalityFeatures>,
     model: RapidMotion,
+    /// Which gesture model that is, for reports.
+    model_name: String,
     nao: Nao,
     retargeter: Option<Retargeter>,
     /// The policy's smoothing state before the current sentence.
@@ -363,6 +365,9 @@ pub struct Session {
     feature_cache: HashMap<String, Conditions>,
     log: RunLog,
 }
+
+/// What a session calls the gesture model it starts with.
+pub const EMBEDDED_MODEL_NAME: &str = "the embedded default";
 
 /// Cache entries kept per kind before the oldest are dropped.
 const CACHE_LIMIT: usize = 64;
@@ -395,6 +400,7 @@ impl Session {
             affect_features: None,
             text_affect,
             model,
+            model_name: EMBEDDED_MODEL_NAME.to_string(),
             nao,
             retargeter: None,
             history,
@@ -425,6 +431,12 @@ impl Session {
     /// The motion model.
     pub fn model(&self) -> &RapidMotion {
         &self.model
+    }
+
+    /// Which gesture model generates: the name [`Session::set_model`] was given, or
+    /// [`EMBEDDED_MODEL_NAME`].
+    pub fn model_name(&self) -> &str {
+        &self.model_name
     }
 
     /// The robot.
@@ -575,6 +587,7 @@ impl Session {
         let same_skeleton = model.meta.skeleton_bvh == self.model.meta.skeleton_bvh;
         let same_fps = model.meta.representation.fps == self.model.meta.representation.fps;
         self.model = model;
+        self.model_name = name.to_string();
         if !same_skeleton {
             self.retargeter = None;
         }
