@@ -249,8 +249,29 @@ impl Default for TuningGrid {
     }
 }
 
+/// A setter of one weight of the text affect's settings.
+type Setter = fn(&mut TextAffectSettings, f64);
+
+impl TuningGrid {
+    /// The grid's axes with their setters, in the order the search nests them (the last
+    /// varies fastest).
+    fn axes(&self) -> [(&[f64], Setter); 8] {
+        [
+            (&self.vector_gain, |s, v| s.vector_gain = v),
+            (&self.arousal_bias, |s, v| s.arousal_bias = v),
+            (&self.arousal_words, |s, v| s.arousal_words = v),
+            (&self.arousal_intensity, |s, v| s.arousal_intensity = v),
+            (&self.arousal_exclamation, |s, v| s.arousal_exclamation = v),
+            (&self.arousal_question, |s, v| s.arousal_question = v),
+            (&self.arousal_emphasis, |s, v| s.arousal_emphasis = v),
+            (&self.hedge_doubt, |s, v| s.hedge_doubt = v),
+        ]
+    }
+}
+
 /// The settings of the grid with the best mean of the three agreements on `lines` (ties: the
-/// first in grid order), and that mean.
+/// first in grid order), and that mean; the affect's own settings and minus infinity for an
+/// empty grid. Weights the grid does not vary keep the affect's values.
 pub fn tune(
     affect: &TextAffect,
     lines: &[&LearnerLine],
@@ -259,49 +280,38 @@ pub fn tune(
 ) -> (TextAffectSettings, f64) {
     let analyses: Vec<_> = lines.iter().map(|l| affect.analyse(&l.text)).collect();
     let mut best = (affect.settings, f64::NEG_INFINITY);
-    let base = affect.settings;
-    for &vector_gain in &grid.vector_gain {
-        for &arousal_bias in &grid.arousal_bias {
-            for &arousal_words in &grid.arousal_words {
-                for &arousal_intensity in &grid.arousal_intensity {
-                    for &arousal_exclamation in &grid.arousal_exclamation {
-                        for &arousal_question in &grid.arousal_question {
-                            for &arousal_emphasis in &grid.arousal_emphasis {
-                                for &hedge_doubt in &grid.hedge_doubt {
-                                    let settings = TextAffectSettings {
-                                        vector_gain,
-                                        arousal_bias,
-                                        arousal_words,
-                                        arousal_intensity,
-                                        arousal_exclamation,
-                                        arousal_question,
-                                        arousal_emphasis,
-                                        hedge_doubt,
-                                        ..base
-                                    };
-                                    let hits: usize = lines
-                                        .iter()
-                                        .zip(&analyses)
-                                        .map(|(l, a)| {
-                                            let s = affect.score(a, &settings).sample;
-                                            read_line(l, s, thresholds)
-                                                .hits
-                                                .iter()
-                                                .filter(|h| **h)
-                                                .count()
-                                        })
-                                        .sum();
-                                    let mean = hits as f64 / (3 * lines.len().max(1)) as f64;
-                                    if mean > best.1 {
-                                        best = (settings, mean);
-                                    }
-                                }
-                            }
-                        }
-                    }
-                }
-            }
+    let axes = grid.axes();
+    if axes.iter().any(|(values, _)| values.is_empty()) {
+        return best;
+    }
+    let mut at = [0usize; 8];
+    loop {
+        let mut settings = affect.settings;
+        for ((values, set), &i) in axes.iter().zip(&at) {
+            set(&mut settings, values[i]);
         }
+        let hits: usize = lines
+            .iter()
+            .zip(&analyses)
+            .map(|(l, a)| {
+                let sample = affect.score(a, &settings).sample;
+                read_line(l, sample, thresholds)
+                    .hits
+                    .iter()
+                    .filter(|h| **h)
+                    .count()
+            })
+            .sum();
+        let mean = hits as f64 / (3 * lines.len().max(1)) as f64;
+        if mean > best.1 {
+            best = (settings, mean);
+        }
+        // The next point of the grid, the last axis fastest.
+        let Some(k) = (0..at.len()).rev().find(|&k| at[k] + 1 < axes[k].0.len()) else {
+            break;
+        };
+        at[k] += 1;
+        at[k + 1..].fill(0);
     }
     best
 }

@@ -2,6 +2,8 @@
 //! (in words, as a TTS should say them), the operation, the thing they are stuck on or asking
 //! about, and a claim of two quantities being equal ("two quarters make a half").
 
+use crate::speech::typed_words;
+
 /// The cues of one line.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct LearnerCues {
@@ -186,15 +188,6 @@ pub fn spoken_quantity(token: &str) -> Option<String> {
     number(token).map(words)
 }
 
-fn clean_words(text: &str) -> Vec<String> {
-    text.to_lowercase()
-        .replace(['\u{2019}', '`'], "'")
-        .split(|c: char| !(c.is_alphanumeric() || c == '\'' || c == '/'))
-        .map(|w| w.trim_matches(['\'', '/']).to_string())
-        .filter(|w| !w.is_empty())
-        .collect()
-}
-
 /// Quantities said in words: a number word (or "a") before a part ("two quarters", "a half").
 fn worded_quantity(words: &[String], i: usize) -> Option<(String, usize)> {
     let count = words.get(i)?;
@@ -276,7 +269,7 @@ fn focus(words: &[String]) -> Option<String> {
 
 /// Reads the cues of a learner's line.
 pub fn learner_cues(text: &str) -> LearnerCues {
-    let words = clean_words(text);
+    let words = typed_words(&text.to_lowercase());
     let found = quantities(&words);
     let equal_words = ["equals", "is", "make", "makes", "same", "="];
     let claim = found.windows(2).find_map(|pair| {

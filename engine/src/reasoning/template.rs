@@ -142,18 +142,17 @@ impl TemplateReasoner {
         }
     }
 
-    fn fill_corpus_v1(&mut self, act: TeachingAct, request: &Request) -> String {
-        let options = corpus_bank(act);
-        let template = options[self.rng.below(options.len())];
-        let topic = Self::echo(&request.topic);
+    /// The v1 corpus's slot values: the topic (its first words, or "this") and the echo.
+    fn corpus_v1_slots(request: &Request) -> Vec<(&'static str, String)> {
         let topic = if request.topic.trim().is_empty() {
             "this".to_string()
         } else {
-            topic
+            Self::echo(&request.topic)
         };
-        template
-            .replace("{topic}", &topic)
-            .replace("{echo}", &Self::echo(&request.learner_text))
+        vec![
+            ("{topic}", topic),
+            ("{echo}", Self::echo(&request.learner_text)),
+        ]
     }
 
     /// A slot's text cleaned of anything a TTS or the validator refuses; empty when nothing
@@ -172,7 +171,7 @@ impl TemplateReasoner {
     }
 
     /// The slots' values: the topic always, the learner's cues where the line gives them.
-    fn slots(request: &Request) -> Vec<(&'static str, String)> {
+    fn lesson_slots(request: &Request) -> Vec<(&'static str, String)> {
         let LearnerCues {
             quantities,
             operation,
@@ -203,28 +202,45 @@ impl TemplateReasoner {
         slots
     }
 
-    fn fill(&mut self, act: TeachingAct, request: &Request) -> String {
-        if self.banks == Banks::CorpusV1 {
-            return self.fill_corpus_v1(act, request);
+    /// The slot values of a request for this reasoner's banks.
+    fn slot_values(&self, request: &Request) -> Vec<(&'static str, String)> {
+        match self.banks {
+            Banks::Lesson => Self::lesson_slots(request),
+            Banks::CorpusV1 => Self::corpus_v1_slots(request),
         }
-        let slots = Self::slots(request);
-        let fits = |t: &&str| {
-            let mut rest = t.to_string();
-            for (slot, _) in &slots {
-                rest = rest.replace(slot, "");
+    }
+
+    /// One utterance of `act` with `slots` filled in. The v1 corpus draws from its whole
+    /// bank; the live banks draw from the utterances whose slots all have values, those that
+    /// name the learner's words first.
+    fn fill(&mut self, act: TeachingAct, slots: &[(&'static str, String)]) -> String {
+        let template = match self.banks {
+            Banks::CorpusV1 => {
+                let options = corpus_bank(act);
+                options[self.rng.below(options.len())]
             }
-            !rest.contains('{')
+            Banks::Lesson => {
+                let fits = |t: &&str| {
+                    let mut rest = t.to_string();
+                    for (slot, _) in slots {
+                        rest = rest.replace(slot, "");
+                    }
+                    !rest.contains('{')
+                };
+                let names_learner =
+                    |t: &&str| slots.iter().skip(1).any(|(slot, _)| t.contains(slot));
+                let options: Vec<&str> = bank(act).iter().copied().filter(fits).collect();
+                let listening: Vec<&str> = options.iter().copied().filter(names_learner).collect();
+                let pool = if listening.is_empty() {
+                    options
+                } else {
+                    listening
+                };
+                pool[self.rng.below(pool.len())]
+            }
         };
-        let names_learner = |t: &&str| slots.iter().skip(1).any(|(slot, _)| t.contains(slot));
-        let options: Vec<&str> = bank(act).iter().copied().filter(fits).collect();
-        let listening: Vec<&str> = options.iter().copied().filter(names_learner).collect();
-        let pool = if listening.is_empty() {
-            &options
-        } else {
-            &listening
-        };
-        let mut text = pool[self.rng.below(pool.len())].to_string();
-        for (slot, value) in &slots {
+        let mut text = template.to_string();
+        for (slot, value) in slots {
             text = text.replace(slot, value);
         }
         text
@@ -233,16 +249,17 @@ impl TemplateReasoner {
 
 impl Reasoner for TemplateReasoner {
     fn plan(&mut self, request: &Request) -> Plan {
+        let slots = self.slot_values(request);
         let mut segments = vec![Segment {
             act: request.act,
-            text: self.fill(request.act, request),
+            text: self.fill(request.act, &slots),
         }];
         if let Some(next) = follow_up(request.act)
             && self.rng.unit() < self.multi_act
         {
             segments.push(Segment {
                 act: next,
-                text: self.fill(next, request),
+                text: self.fill(next, &slots),
             });
         }
         let plan = Plan::from_segments(request.act, segments, PlanSource::Template);

@@ -18,7 +18,7 @@ pub use prosody::{Pause, Prominence, ProsodicEvents, prosodic_events};
 pub use recording::{
     FEATURE_RATE, Recording, UNTRANSCRIBED, read_alignment, read_recording, resample,
 };
-pub use text::{TextFeatures, WordVectors, text_features, vocabulary_key};
+pub use text::{TextFeatures, WordVectors, text_features, typed_words, vocabulary_key};
 pub use tts::{Tts, Utterance, encoded_wav_bytes, wav_bytes, write_wav};
 
 /// Everything that can go wrong reading speech data.

@@ -22,6 +22,17 @@ pub struct WordVectors {
     data: Vec<f32>,
 }
 
+/// The words of a typed line as typed: split at spaces and punctuation, with apostrophes
+/// inside a word (curly or straight) and the slash of a fraction ("3/4") kept, and the case
+/// kept. The text affect and the template reasoner read a learner's line through it.
+pub fn typed_words(text: &str) -> Vec<String> {
+    text.replace(['\u{2019}', '`'], "'")
+        .split(|c: char| !(c.is_alphanumeric() || c == '\'' || c == '/'))
+        .map(|w| w.trim_matches(['\'', '/']).to_string())
+        .filter(|w| !w.is_empty())
+        .collect()
+}
+
 /// The lookup key of a word: lower case, surrounding punctuation removed.
 pub fn vocabulary_key(word: &str) -> String {
     word.trim_matches(|c: char| !c.is_alphanumeric() && c != '\'')

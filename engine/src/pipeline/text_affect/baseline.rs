@@ -4,8 +4,7 @@
 //! arousal, hedges and unknown words lowering confidence.
 
 use super::semaxis::{Axes, weighted_mean};
-use super::{TextEstimate, WordAffect, WordSource};
-use crate::affect::AffectSample;
+use super::{TextEstimate, WordAffect, WordSource, text_sample};
 use crate::speech::{WordVectors, vocabulary_key};
 
 /// Words that carry no affect of their own.
@@ -90,12 +89,7 @@ pub(crate) fn estimate(axes: &Axes, vectors: &WordVectors, text: &str) -> TextEs
         )
     };
     TextEstimate {
-        sample: AffectSample {
-            valence: if valence.is_finite() { valence } else { 0.0 },
-            arousal: if arousal.is_finite() { arousal } else { 0.5 },
-            confidence,
-            disagreement: 0.0,
-        },
+        sample: text_sample(valence, arousal, confidence),
         words: scored,
         unknown,
         corrected: Vec::new(),

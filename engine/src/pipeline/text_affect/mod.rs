@@ -23,7 +23,7 @@ pub use lexicon::LexiconError;
 pub use semaxis::MissingSeeds;
 
 use crate::affect::{AffectError, AffectEstimator, AffectInput, AffectSample};
-use crate::speech::WordVectors;
+use crate::speech::{WordVectors, typed_words};
 use lexicon::Lexicon;
 use rules::Token;
 use semaxis::Axes;
@@ -31,12 +31,12 @@ use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
 /// Words that carry no affect of their own.
-const FUNCTION_WORDS: [&str; 62] = [
+const FUNCTION_WORDS: [&str; 61] = [
     "a", "an", "the", "is", "it", "to", "of", "and", "or", "in", "on", "at", "we", "you", "i",
     "that", "this", "be", "are", "for", "with", "as", "let", "me", "my", "i'm", "it's", "was",
     "do", "does", "did", "have", "has", "had", "what", "how", "why", "when", "where", "which",
     "who", "can", "could", "will", "would", "should", "these", "those", "they", "them", "there",
-    "then", "if", "of", "one", "its", "our", "your", "us", "am", "been", "just",
+    "then", "if", "one", "its", "our", "your", "us", "am", "been", "just",
 ];
 /// Hedges and fillers: the learner is unsure.
 const HEDGES: [&str; 10] = [
@@ -210,14 +210,15 @@ pub struct TextAffect {
     pub settings: TextAffectSettings,
 }
 
-/// The words of a sentence as typed: split at spaces and punctuation (apostrophes inside a
-/// word and the slash of a fraction kept), with the case kept for the capitals rule.
-fn typed_words(text: &str) -> Vec<String> {
-    text.replace(['\u{2019}', '`'], "'")
-        .split(|c: char| !(c.is_alphanumeric() || c == '\'' || c == '/'))
-        .map(|w| w.trim_matches(['\'', '/']).to_string())
-        .filter(|w| !w.is_empty())
-        .collect()
+/// A text estimate's sample: a value that is not finite reads as neutral, and one expert has
+/// no spread between experts to report.
+fn text_sample(valence: f64, arousal: f64, confidence: f64) -> AffectSample {
+    AffectSample {
+        valence: if valence.is_finite() { valence } else { 0.0 },
+        arousal: if arousal.is_finite() { arousal } else { 0.5 },
+        confidence,
+        disagreement: 0.0,
+    }
 }
 
 fn is_number(key: &str) -> bool {
@@ -296,12 +297,15 @@ impl TextAffect {
                 && typed.chars().all(|c| !c.is_lowercase());
             let key = typed.to_lowercase();
             elongated += usize::from(spelling::is_elongated(&key));
-            let key = match spelling::correct(&key, &|w| self.known_rank(w)) {
-                Some(read) if Self::kind(&key) == Kind::Content => {
+            let read = (Self::kind(&key) == Kind::Content)
+                .then(|| spelling::correct(&key, &|w| self.known_rank(w)))
+                .flatten();
+            let key = match read {
+                Some(read) => {
                     corrected.push((key, read.clone()));
                     read
                 }
-                _ => key,
+                None => key,
             };
             if let Some(previous) = tokens.last_mut()
                 && key == "of"
@@ -347,10 +351,9 @@ impl TextAffect {
         }
         // "no" before a feeling negates it ("no good"); alone it is the lexicon's "no".
         for i in 0..keys.len() {
-            let feeling_follows = (i + 1..(i + 4).min(keys.len())).any(|j| lexical[j].is_some());
             if keys[i] == "no" && lexical[i].is_some_and(|(_, s)| s == WordSource::Lexicon) {
                 kinds[i] = Kind::Negation;
-                if feeling_follows {
+                if (i + 1..(i + 4).min(keys.len())).any(|j| lexical[j].is_some()) {
                     lexical[i] = None;
                 }
             }
@@ -410,13 +413,7 @@ impl TextAffect {
         let arousal = 1.0 / (1.0 + (-logit).exp());
         let (confidence, confidence_reason) = self.confidence(a, valence, settings);
         TextEstimate {
-            sample: AffectSample {
-                valence: if valence.is_finite() { valence } else { 0.0 },
-                arousal: if arousal.is_finite() { arousal } else { 0.5 },
-                confidence,
-                // One expert: no spread between experts to report.
-                disagreement: 0.0,
-            },
+            sample: text_sample(valence, arousal, confidence),
             words,
             unknown: a.unknown.clone(),
             corrected: a.corrected.clone(),
