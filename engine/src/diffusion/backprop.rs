@@ -661,6 +661,8 @@ pub struct LossWeights {
     pub lambda_act: f32,
     /// Weight of the velocity loss on the clean-motion estimate.
     pub velocity_weight: f32,
+    /// Weight of the timing (pose speed) loss on the clean-motion estimate.
+    pub speed_weight: f32,
     /// Seed-prefix frames of the model.
     pub seed_frames: usize,
 }
@@ -668,12 +670,15 @@ pub struct LossWeights {
 /// The losses of a batch, as `train::batch_loss` gives them.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Losses {
-    /// reconstruction + velocity_weight x velocity + lambda_act x act.
+    /// reconstruction + velocity_weight x velocity + speed_weight x speed + lambda_act x act.
     pub total: f32,
     /// Mean squared error of the prediction on the frames after the seed.
     pub reconstruction: f32,
     /// Velocity loss of the clean-motion estimate.
     pub velocity: f32,
+    /// Timing loss of the clean-motion estimate: the mean squared error of its frames' pose
+    /// speeds.
+    pub speed: f32,
     /// Auxiliary act cross-entropy (0 without an act head).
     pub act: f32,
 }
@@ -724,6 +729,7 @@ struct Tape {
 struct LossSums {
     reconstruction: f64,
     velocity: f64,
+    speed: f64,
     act: f64,
 }
 
@@ -1298,6 +1304,8 @@ impl Pass<'_> {
         let reconstruction_scale = 2.0 / (batch * live * dm) as f32;
         let velocity = w.velocity_weight > 0.0 && live > 1;
         let velocity_scale = w.velocity_weight * 2.0 / (batch * (live.max(2) - 1) * dm) as f32;
+        let speed = w.speed_weight > 0.0 && live > 1;
+        let speed_scale = w.speed_weight * 2.0 / (batch * (live.max(2) - 1)) as f32;
         let motion_head = self.layout.config.network.act_head == ActHead::Motion;
         let targets = self.rows_of(&self.batch.target, dm);
         let clean = self.rows_of(&self.batch.clean, dm);
@@ -1316,11 +1324,11 @@ impl Pass<'_> {
                 sums.reconstruction += (e * e) as f64;
                 *dy += reconstruction_scale * e * scale;
             }
-            if !velocity && !motion_head {
+            if !velocity && !speed && !motion_head {
                 continue;
             }
-            // The clean-motion estimate of the whole window: the velocity loss reads it after
-            // the seed, the motion head from min(seed, n - 2).
+            // The clean-motion estimate of the whole window: the velocity and speed losses
+            // read it after the seed, the motion head from min(seed, n - 2).
             let (gain, noisy_gain) = clean_estimate_gains(kind, level);
             let whole = s * n * dm..(s + 1) * n * dm;
             let x0: Vec<f32> = tape.prediction[whole.clone()]
@@ -1338,6 +1346,21 @@ impl Pass<'_> {
                         sums.velocity += (e * e) as f64;
                         dx0[i] += velocity_scale * e;
                         dx0[i0] -= velocity_scale * e;
+                    }
+                }
+            }
+            if speed {
+                let c = &clean[whole.clone()];
+                for f in seed + 1..n {
+                    let (now, before) = (f * dm..(f + 1) * dm, (f - 1) * dm..f * dm);
+                    let estimate = pose_speed(&x0[now.clone()], &x0[before.clone()]);
+                    let e = estimate - pose_speed(&c[now.clone()], &c[before.clone()]);
+                    sums.speed += (e * e) as f64;
+                    let g = speed_scale * e / estimate;
+                    for j in 0..dm {
+                        let change = g * (x0[now.start + j] - x0[before.start + j]);
+                        dx0[now.start + j] += change;
+                        dx0[before.start + j] -= change;
                     }
                 }
             }
@@ -1676,6 +1699,7 @@ pub(crate) fn batch_gradient(
     for (sums, g) in results {
         total.reconstruction += sums.reconstruction;
         total.velocity += sums.velocity;
+        total.speed += sums.speed;
         total.act += sums.act;
         add(&mut gradient, &g);
     }
@@ -1710,10 +1734,14 @@ fn losses(sums: LossSums, batch: &HostBatch, weights: LossWeights, layout: &Layo
     let dm = layout.config.gesture_dim as f64;
     let b = batch.size as f64;
     let reconstruction = (sums.reconstruction / (b * live as f64 * dm)) as f32;
-    let velocity = if live > 1 {
-        (sums.velocity / (b * (live - 1) as f64 * dm)) as f32
+    let (velocity, speed) = if live > 1 {
+        let changes = b * (live - 1) as f64;
+        (
+            (sums.velocity / (changes * dm)) as f32,
+            (sums.speed / changes) as f32,
+        )
     } else {
-        0.0
+        (0.0, 0.0)
     };
     let act = (sums.act / b) as f32;
     let velocity_part = if weights.velocity_weight > 0.0 {
@@ -1721,12 +1749,28 @@ fn losses(sums: LossSums, batch: &HostBatch, weights: LossWeights, layout: &Layo
     } else {
         0.0
     };
+    let speed_part = if weights.speed_weight > 0.0 {
+        weights.speed_weight * speed
+    } else {
+        0.0
+    };
     Losses {
-        total: reconstruction + velocity_part + weights.lambda_act * act,
+        total: reconstruction + velocity_part + speed_part + weights.lambda_act * act,
         reconstruction,
         velocity,
+        speed,
         act,
     }
+}
+
+/// Floor under a squared pose speed, so that a still frame's speed has a gradient; burn's
+/// loss adds the same.
+pub(crate) const SPEED_FLOOR: f32 = 1e-6;
+
+/// The speed of a pose between two frames: the norm of its change over every column.
+fn pose_speed(now: &[f32], before: &[f32]) -> f32 {
+    let squared: f32 = now.iter().zip(before).map(|(a, b)| (a - b) * (a - b)).sum();
+    (squared + SPEED_FLOOR).sqrt()
 }
 
 /// `size` samples in up to `threads` contiguous ranges of nearly equal length.
@@ -1772,6 +1816,7 @@ mod tests {
             lambda_f: config.lambda_f,
             lambda_act: config.lambda_act,
             velocity_weight: config.velocity_weight,
+            speed_weight: config.speed_weight,
             seed_frames,
         }
     }
@@ -1857,13 +1902,14 @@ mod tests {
 
     #[test]
     fn the_kernels_gradient_is_burns_in_every_variant() {
-        for (mode, prediction, head, skip, speech, velocity) in [
+        for (mode, prediction, head, skip, speech, velocity, speed) in [
             (
                 Conditioning::None,
                 Prediction::X0,
                 ActHead::Latent,
                 false,
                 0,
+                0.0,
                 0.0,
             ),
             (
@@ -1873,6 +1919,7 @@ mod tests {
                 false,
                 0,
                 1.0,
+                0.7,
             ),
             (
                 Conditioning::Additive,
@@ -1880,6 +1927,7 @@ mod tests {
                 ActHead::Latent,
                 false,
                 0,
+                0.0,
                 0.0,
             ),
             (
@@ -1889,6 +1937,7 @@ mod tests {
                 false,
                 0,
                 1.0,
+                0.3,
             ),
             (
                 Conditioning::Film,
@@ -1896,6 +1945,7 @@ mod tests {
                 ActHead::Motion,
                 true,
                 0,
+                0.0,
                 0.0,
             ),
             (
@@ -1905,6 +1955,7 @@ mod tests {
                 true,
                 3,
                 1.0,
+                0.5,
             ),
             (
                 Conditioning::None,
@@ -1913,6 +1964,7 @@ mod tests {
                 false,
                 2,
                 1.0,
+                2.0,
             ),
         ] {
             let mut config = TrainConfig {
@@ -1920,6 +1972,7 @@ mod tests {
                 lambda_c: 0.8,
                 lambda_f: 1.3,
                 velocity_weight: velocity,
+                speed_weight: speed,
                 ..tiny_config(mode)
             };
             config.network.prediction = prediction;
@@ -1928,7 +1981,7 @@ mod tests {
             config.network.speech_window = speech;
             let (worst, loss_error, at) = compare(&config, 40, 4);
             let variant = format!(
-                "{mode:?} {prediction:?} {head:?} skip {skip} speech {speech} velocity {velocity}"
+                "{mode:?} {prediction:?} {head:?} skip {skip} speech {speech} velocity {velocity} speed {speed}"
             );
             assert!(
                 loss_error < 1e-5,

@@ -216,6 +216,11 @@ pub struct TrainConfig {
     pub act_dropout: f32,
     /// Weight of a velocity loss on the clean-motion estimate (0 is the paper's plain loss).
     pub velocity_weight: f32,
+    /// Weight of a timing loss on the clean-motion estimate (beyond the paper): the squared
+    /// error of each frame's pose speed (the norm of its change over every gesture column),
+    /// which does not depend on a stroke's direction, so that the estimate keeps its strokes
+    /// where the speech puts them even when it cannot know which way they go (0 turns it off).
+    pub speed_weight: f32,
     /// How each training window's noise level is drawn (`uniform`, the paper's, or `edm`);
     /// validation windows are always drawn uniformly, so that validation losses compare
     /// across draws.
@@ -258,6 +263,7 @@ impl Default for TrainConfig {
             lambda_f: 1.0,
             act_dropout: 0.1,
             velocity_weight: 0.0,
+            speed_weight: 0.0,
             step_draw: StepDraw::Uniform,
             balance_acts: false,
             validate_every: 250,
@@ -330,6 +336,14 @@ impl TrainConfig {
         if !(0.0..1.0).contains(&self.ema_decay) || !(0.0..1.0).contains(&self.act_dropout) {
             return Err("ema_decay and act_dropout must lie in [0, 1)".into());
         }
+        let weights = [
+            ("lambda_act", self.lambda_act),
+            ("velocity_weight", self.velocity_weight),
+            ("speed_weight", self.speed_weight),
+        ];
+        if let Some((name, w)) = weights.iter().find(|(_, w)| !(*w >= 0.0 && w.is_finite())) {
+            return Err(format!("{name} must be zero or positive, not {w}"));
+        }
         if self.validate_every == 0 || self.hold_out_every < 2 {
             return Err("validate_every must be at least 1 and hold_out_every at least 2".into());
         }
@@ -383,6 +397,24 @@ mod tests {
         config.network.speech_window = 301;
         let err = config.validate().unwrap_err();
         assert!(err.contains("speech_window is 301"), "{err}");
+    }
+
+    #[test]
+    fn a_negative_or_missing_loss_weight_is_refused_by_name() {
+        let config = TrainConfig::from_toml_str("speed_weight = 0.5").unwrap();
+        assert_eq!(config.speed_weight, 0.5);
+        assert_eq!(config.check(), Ok(()));
+        let negative = TrainConfig::from_toml_str("speed_weight = -1.0").unwrap();
+        let err = negative.check().unwrap_err();
+        assert!(
+            err.contains("speed_weight must be zero or positive, not -1"),
+            "{err}"
+        );
+        let nan = TrainConfig {
+            velocity_weight: f32::NAN,
+            ..TrainConfig::default()
+        };
+        assert!(nan.check().unwrap_err().contains("velocity_weight"));
     }
 
     #[test]

@@ -223,6 +223,7 @@ pub(crate) fn loss_weights(run: &Run<'_>) -> LossWeights {
         lambda_f: run.config.lambda_f,
         lambda_act: run.config.lambda_act,
         velocity_weight: run.config.velocity_weight,
+        speed_weight: run.config.speed_weight,
         seed_frames: run.meta.seed_frames,
     }
 }

@@ -12,6 +12,7 @@ use burn::tensor::{Device, Tensor, activation};
 use serde::{Deserialize, Serialize};
 
 use super::DiffusionError;
+use super::backprop::SPEED_FLOOR;
 use super::config::{ActHead, Conditioning, TrainConfig};
 use super::distill::Teacher;
 use super::file::{ModelMeta, RapidMotion, write_atomic};
@@ -174,8 +175,9 @@ pub(crate) fn batch_loss(
     let reconstruction = error.powf_scalar(2.0).mean();
     let mut total = reconstruction.clone();
     let velocity_loss = config.velocity_weight > 0.0 && n - seed > 1;
+    let speed_loss = config.speed_weight > 0.0 && n - seed > 1;
     let motion_head = c.network.act_head == ActHead::Motion;
-    let x0 = (velocity_loss || motion_head).then(|| {
+    let x0 = (velocity_loss || speed_loss || motion_head).then(|| {
         clean_motion_estimate(
             motion,
             output.prediction.clone(),
@@ -184,17 +186,22 @@ pub(crate) fn batch_loss(
             schedule,
         )
     });
+    let velocity = |t: Tensor<3>| {
+        let t = live(t);
+        let m = t.dims()[1];
+        t.clone().narrow(1, 1, m - 1) - t.narrow(1, 0, m - 1)
+    };
+    let clean = tensor3(batch.clean, [b, n, dm], device);
     if let Some(x0) = x0.as_ref().filter(|_| velocity_loss) {
-        let clean = tensor3(batch.clean, [b, n, dm], device);
-        let velocity = |t: Tensor<3>| {
-            let t = live(t);
-            let m = t.dims()[1];
-            t.clone().narrow(1, 1, m - 1) - t.narrow(1, 0, m - 1)
-        };
-        let v_error = (velocity(x0.clone()) - velocity(clean))
+        let v_error = (velocity(x0.clone()) - velocity(clean.clone()))
             .powf_scalar(2.0)
             .mean();
         total = total + v_error.mul_scalar(config.velocity_weight);
+    }
+    if let Some(x0) = x0.as_ref().filter(|_| speed_loss) {
+        let speed = |t: Tensor<3>| (velocity(t).powf_scalar(2.0).sum_dim(2) + SPEED_FLOOR).sqrt();
+        let s_error = (speed(x0.clone()) - speed(clean)).powf_scalar(2.0).mean();
+        total = total + s_error.mul_scalar(config.speed_weight);
     }
     let logits = match c.network.act_head {
         ActHead::Latent => output.act_logits,
