@@ -96,6 +96,53 @@ fn train_resume_sample_and_eval_a_small_model() {
         ];
         rgvlmd(&[&quick[..], extra].concat())
     };
+    // The NAO-angle judge: one clip of each act, so its share is the mean of the acts'.
+    let (ok, out, err) = eval(&["--nao-judge"]);
+    assert!(ok, "{err}");
+    let line = out
+        .lines()
+        .find(|l| l.starts_with("requested act recognised on NAO's delivered joint angles: "))
+        .unwrap_or_else(|| panic!("no NAO judge line in {out}"));
+    let share: f64 = line
+        .split(": ")
+        .nth(1)
+        .unwrap()
+        .split('%')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    let by_act: Vec<f64> = line
+        .split("by act: ")
+        .nth(1)
+        .unwrap()
+        .split(", ")
+        .map(|part| {
+            part.rsplit(' ')
+                .next()
+                .unwrap()
+                .trim_end_matches('%')
+                .parse()
+                .unwrap()
+        })
+        .collect();
+    assert_eq!(by_act.len(), 8, "{line}");
+    assert!(by_act.iter().all(|p| *p == 0.0 || *p == 100.0), "{line}");
+    let mean = by_act.iter().sum::<f64>() / 8.0;
+    assert!(
+        (share - mean).abs() < 0.06,
+        "{share} against the acts' mean {mean}: {line}"
+    );
+    assert!(
+        line.contains("the NAO judge on the retargeted corpus windows: "),
+        "{line}"
+    );
+    let (_, plain, _) = eval(&[]);
+    assert!(
+        !plain.contains("NAO's delivered"),
+        "the judge runs only when asked"
+    );
+
     let beat_plot = dir.path().join("lags.png");
     let (ok, out, err) = eval(&["--beat-plot", beat_plot.to_str().unwrap()]);
     assert!(ok, "{err}");

@@ -201,6 +201,10 @@ pub enum MotionCommand {
         /// to tell how much the motion listens (three times the generation).
         #[arg(long)]
         speech_swap: bool,
+        /// Also judge each clip on the NAO joint angles its retargeting delivers (a
+        /// recogniser fitted on retargeted training windows): what a learner sees.
+        #[arg(long)]
+        nao_judge: bool,
         #[command(flatten)]
         knobs: SampleArgs,
     },
@@ -442,11 +446,12 @@ pub fn run(command: MotionCommand) -> Result<()> {
             from_corpus,
             beat_plot,
             speech_swap,
+            nao_judge,
             knobs,
         } => eval(
             model.as_deref(),
             &data,
-            (clips, speech_swap, beat_plot.as_deref()),
+            (clips, speech_swap, nao_judge, beat_plot.as_deref()),
             (split.as_str(), protocol.as_str(), from_corpus),
             &knobs,
         ),
@@ -795,7 +800,7 @@ fn sampler_text(knobs: &SampleArgs, with_spacing: bool) -> String {
 fn eval(
     model: Option<&Path>,
     data: &Path,
-    (clips, speech_swap, beat_plot): (usize, bool, Option<&Path>),
+    (clips, speech_swap, nao_judge, beat_plot): (usize, bool, bool, Option<&Path>),
     (split, protocol, from_corpus): (&str, &str, Option<f32>),
     knobs: &SampleArgs,
 ) -> Result<()> {
@@ -812,6 +817,7 @@ fn eval(
         protocol,
         from_corpus,
         speech_swap,
+        nao_judge,
         ..EvalOptions::default()
     };
     let report = evaluate_with_bar(&model, &corpus, &options, "generate")?;
@@ -851,6 +857,25 @@ fn print_figures(report: &EvalReport) {
         100.0 * report.dynamics_interval.0,
         100.0 * report.dynamics_interval.1
     );
+    if let Some(nao) = &report.nao {
+        println!(
+            "requested act recognised on NAO's delivered joint angles: {:.1}%, 95% interval [{:.1}, {:.1}] (the NAO judge on the retargeted corpus windows: {:.1}%); by act: {}",
+            100.0 * nao.accuracy,
+            100.0 * nao.interval.0,
+            100.0 * nao.interval.1,
+            100.0 * nao.corpus_accuracy,
+            TeachingAct::ALL
+                .iter()
+                .zip(&nao.per_act)
+                .map(|(act, (n, hit))| format!(
+                    "{} {:.1}%",
+                    act.name(),
+                    100.0 * *hit as f64 / (*n).max(1) as f64
+                ))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
     println!(
         "mean RMS jerk: generated {:.3}, corpus {:.3} (ratio {:.2}, 95% interval [{:.2}, {:.2}])",
         report.jerk_generated,

@@ -1351,18 +1351,7 @@ impl Pass<'_> {
             }
             if speed {
                 let c = &clean[whole.clone()];
-                for f in seed + 1..n {
-                    let (now, before) = (f * dm..(f + 1) * dm, (f - 1) * dm..f * dm);
-                    let estimate = pose_speed(&x0[now.clone()], &x0[before.clone()]);
-                    let e = estimate - pose_speed(&c[now.clone()], &c[before.clone()]);
-                    sums.speed += (e * e) as f64;
-                    let g = speed_scale * e / estimate;
-                    for j in 0..dm {
-                        let change = g * (x0[now.start + j] - x0[before.start + j]);
-                        dx0[now.start + j] += change;
-                        dx0[before.start + j] -= change;
-                    }
-                }
+                sums.speed += speed_loss(&x0, c, (seed, dm), speed_scale, &mut dx0);
             }
             if motion_head && let Some(head) = self.layout.act_head {
                 let from = seed.min(n.saturating_sub(2)) * dm;
@@ -1766,6 +1755,32 @@ fn losses(sums: LossSums, batch: &HostBatch, weights: LossWeights, layout: &Layo
 /// Floor under a squared pose speed, so that a still frame's speed has a gradient; burn's
 /// loss adds the same.
 pub(crate) const SPEED_FLOOR: f32 = 1e-6;
+
+/// The timing loss's squared-error sum over one window's frames after `seed` (`dm` columns
+/// a row), its gradient times `scale` added to `dx0`: each frame's pose speed in the
+/// clean-motion estimate `x0` against the clean motion's.
+fn speed_loss(
+    x0: &[f32],
+    clean: &[f32],
+    (seed, dm): (usize, usize),
+    scale: f32,
+    dx0: &mut [f32],
+) -> f64 {
+    let mut sum = 0.0;
+    for f in seed + 1..x0.len() / dm {
+        let (now, before) = (f * dm..(f + 1) * dm, (f - 1) * dm..f * dm);
+        let estimate = pose_speed(&x0[now.clone()], &x0[before.clone()]);
+        let e = estimate - pose_speed(&clean[now.clone()], &clean[before.clone()]);
+        sum += (e * e) as f64;
+        let g = scale * e / estimate;
+        for j in 0..dm {
+            let change = g * (x0[now.start + j] - x0[before.start + j]);
+            dx0[now.start + j] += change;
+            dx0[before.start + j] -= change;
+        }
+    }
+    sum
+}
 
 /// The speed of a pose between two frames: the norm of its change over every column.
 fn pose_speed(now: &[f32], before: &[f32]) -> f32 {

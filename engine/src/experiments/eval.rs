@@ -5,6 +5,7 @@
 //! of the evaluation: the act crossed with the speech or matched to it.
 
 use super::interval::{mean_interval, ratio_interval};
+use super::nao_judge::NaoJudge;
 use super::probe::{
     CONTROL_SHIFT, PROMINENCE_SIGMA, aligned_and_shifted, moved_round, row_prominences,
 };
@@ -95,6 +96,9 @@ pub struct EvalOptions {
     /// noise) and from another noise draw, to tell how much the motion listens
     /// ([`SpeechSwap`]); three generations per clip instead of one.
     pub speech_swap: bool,
+    /// Also judge each clip on the NAO joint angles its retargeting delivers, with a
+    /// recogniser fitted on retargeted training windows ([`NaoScore`]).
+    pub nao_judge: bool,
 }
 
 impl Default for EvalOptions {
@@ -108,6 +112,7 @@ impl Default for EvalOptions {
             protocol: Protocol::Crossed,
             from_corpus: None,
             speech_swap: false,
+            nao_judge: false,
         }
     }
 }
@@ -158,10 +163,27 @@ pub struct EvalReport {
     /// Diversity: the mean per-frame distance between two generated clips (normalised
     /// units, over every pair), and the same over the corpus windows they continue.
     pub diversity: (f64, f64),
+    /// The act as the NAO-angle judge reads it, when the evaluation was asked for it.
+    pub nao: Option<NaoScore>,
     /// FGD of the generated clips against the corpus windows they continue, and the floor:
     /// the FGD between those corpus windows and as many others drawn from the same split
     /// (latents of a linear autoencoder fitted on training windows, [`FGD_LATENT`] wide).
     pub fgd: Option<(f64, f64)>,
+}
+
+/// The requested act read on the NAO joint angles that the retargeting delivers: what a
+/// learner sees of the gesture.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NaoScore {
+    /// Share of generated clips whose delivered angles the judge reads as the requested act.
+    pub accuracy: f64,
+    /// 95% bootstrap interval of `accuracy` over the clips.
+    pub interval: (f64, f64),
+    /// Per act: (clips, recognised).
+    pub per_act: [(usize, usize); ACTS],
+    /// The judge's accuracy on the retargeted corpus windows whose speech was used (its own
+    /// ceiling).
+    pub corpus_accuracy: f64,
 }
 
 /// Mean over all pairs of clips of their mean per-frame L2 distance (normalised rows of
@@ -511,6 +533,9 @@ struct Reference {
     steps: Vec<f64>,
     /// The FGD encoder.
     encoder: Option<LinearEncoder>,
+    /// The training windows (after their seed) and their acts, for the NAO-angle judge.
+    windows: Vec<Vec<f32>>,
+    labels: Vec<usize>,
 }
 
 /// Learns the reference from training windows, the same number of each act.
@@ -543,6 +568,8 @@ fn learn_reference(
         dynamics: ActRecogniser::fit(&dynamics, &labels, ACTS),
         steps,
         encoder: LinearEncoder::fit(&windows, FGD_LATENT.min(windows.len() - 1)),
+        windows,
+        labels,
     }
 }
 
@@ -625,6 +652,10 @@ pub struct EvalClips {
     pub recognised: Vec<usize>,
     /// The act the dynamics-only recogniser named.
     pub by_dynamics: Vec<usize>,
+    /// The act the NAO-angle judge named (empty unless asked for).
+    pub by_nao: Vec<usize>,
+    /// The NAO-angle judge's accuracy on the corpus windows whose speech was used.
+    pub nao_corpus_accuracy: f64,
     /// The step at the seed seam (normalised units).
     pub seam_steps: Vec<f64>,
     /// RMS jerk of each generated clip and of the corpus window it continues.
@@ -688,25 +719,15 @@ pub fn measure_clips(
         dynamics,
         mut steps,
         encoder,
+        windows: nao_windows,
+        labels: nao_labels,
     } = learn_reference(&train_sampler, dim, options, &mut rng);
     let clips = options.clips.max(1);
-    let mut out = EvalClips {
-        dim,
-        requested: Vec::with_capacity(clips),
-        recognised: Vec::with_capacity(clips),
-        by_dynamics: Vec::with_capacity(clips),
-        seam_steps: Vec::with_capacity(clips),
-        jerks: Vec::with_capacity(clips),
-        beats: Vec::with_capacity(clips),
-        corpus_beats: Vec::with_capacity(clips),
-        beat_times: Vec::with_capacity(clips),
-        swaps: Vec::new(),
-        generated: Vec::with_capacity(clips),
-        corpus: Vec::with_capacity(clips),
-        codes: None,
-        corpus_accuracy: 0.0,
-        corpus_steps: mean_and_p95(&mut steps),
-    };
+    let mut out = EvalClips::empty(dim, clips, mean_and_p95(&mut steps));
+    let judge = (options.nao_judge)
+        .then(|| NaoJudge::fit(model, &nao_windows, &nao_labels))
+        .transpose()?;
+    let mut nao_corpus_hits = 0usize;
     let (mut corpus_features, mut corpus_labels) = (Vec::new(), Vec::new());
     for i in 0..clips {
         let (w, k) = options.protocol.draw(&test_sampler, &mut rng, i % ACTS);
@@ -718,22 +739,17 @@ pub fn measure_clips(
             seed: options.sample.seed ^ i as u64,
             ..options.sample.clone()
         };
-        let seed = Some(&w.gesture[..s * dim]);
-        let generated = match options.from_corpus {
-            Some(strength) => model.vary(
-                &conditions,
-                seed,
-                w.generated_gesture(dim),
-                strength,
-                &sample,
-            )?,
-            None => model.generate(&conditions, seed, &sample)?,
-        };
+        let generated = generate_clip(model, options, &w, &conditions, &sample)?;
         out.requested.push(k);
         out.recognised
             .push(recogniser.predict(&window_features(&generated, dim)));
         out.by_dynamics
             .push(dynamics.predict(&dynamics_features(&generated, dim)));
+        if let Some(judge) = &judge {
+            out.by_nao.push(judge.predict(model, &generated)?);
+            let corpus_act = judge.predict(model, w.generated_gesture(dim))?;
+            nao_corpus_hits += usize::from(corpus_act == w.main_act());
+        }
         let mut joined = w.gesture[..s * dim].to_vec();
         joined.extend_from_slice(&generated);
         out.seam_steps.push(step_norm(&joined, dim, s));
@@ -758,8 +774,26 @@ pub fn measure_clips(
         progress(i + 1, clips);
     }
     out.corpus_accuracy = recogniser.accuracy(&corpus_features, &corpus_labels);
+    out.nao_corpus_accuracy = nao_corpus_hits as f64 / clips as f64;
     out.codes = encoder.map(|e| fgd_codes(&e, &test_sampler, dim, &out, options.seed));
     Ok(out)
+}
+
+/// One evaluation clip: generated from noise, or from its corpus window noised as far as
+/// the options say.
+fn generate_clip(
+    model: &RapidMotion,
+    options: &EvalOptions,
+    w: &Window,
+    conditions: &Conditions,
+    sample: &SampleOptions,
+) -> Result<Vec<f32>, DiffusionError> {
+    let dim = model.meta.config.gesture_dim;
+    let seed = Some(&w.gesture[..w.seed * dim]);
+    match options.from_corpus {
+        Some(strength) => model.vary(conditions, seed, w.generated_gesture(dim), strength, sample),
+        None => model.generate(conditions, seed, sample),
+    }
 }
 
 /// The FGD latents of an evaluation's clips, with as many other windows of the split drawn
@@ -783,6 +817,29 @@ fn fgd_codes(
 }
 
 impl EvalClips {
+    /// No clips yet, room for `clips`.
+    fn empty(dim: usize, clips: usize, corpus_steps: (f64, f64)) -> EvalClips {
+        EvalClips {
+            dim,
+            requested: Vec::with_capacity(clips),
+            recognised: Vec::with_capacity(clips),
+            by_dynamics: Vec::with_capacity(clips),
+            by_nao: Vec::new(),
+            nao_corpus_accuracy: 0.0,
+            seam_steps: Vec::with_capacity(clips),
+            jerks: Vec::with_capacity(clips),
+            beats: Vec::with_capacity(clips),
+            corpus_beats: Vec::with_capacity(clips),
+            beat_times: Vec::with_capacity(clips),
+            swaps: Vec::new(),
+            generated: Vec::with_capacity(clips),
+            corpus: Vec::with_capacity(clips),
+            codes: None,
+            corpus_accuracy: 0.0,
+            corpus_steps,
+        }
+    }
+
     /// 1 for each clip whose act `named` (one per clip) is the requested one, else 0.
     pub fn hits(&self, named: &[usize]) -> Vec<f64> {
         named
@@ -799,6 +856,27 @@ impl EvalClips {
             confusion[k][r] += 1;
         }
         confusion
+    }
+}
+
+impl NaoScore {
+    /// The judge's figures of an evaluation's clips (None when it was not asked for).
+    fn of(clips: &EvalClips, seed: u64) -> Option<NaoScore> {
+        if clips.by_nao.is_empty() {
+            return None;
+        }
+        let hits = clips.hits(&clips.by_nao);
+        let mut per_act = [(0usize, 0usize); ACTS];
+        for (&k, &r) in clips.requested.iter().zip(&clips.by_nao) {
+            per_act[k].0 += 1;
+            per_act[k].1 += usize::from(k == r);
+        }
+        Some(NaoScore {
+            accuracy: hits.iter().sum::<f64>() / hits.len() as f64,
+            interval: mean_interval(&hits, seed),
+            per_act,
+            corpus_accuracy: clips.nao_corpus_accuracy,
+        })
     }
 }
 
@@ -838,6 +916,7 @@ impl EvalReport {
             beat_corpus: mean_pair(&clips.corpus_beats),
             beat_lags: beat_lag_profile(&clips.beat_times, &BEAT_LAGS),
             speech_swap: SpeechSwap::of(&clips.swaps, seed),
+            nao: NaoScore::of(clips, seed),
             diversity: (
                 mean_pairwise_distance(&clips.generated, dim),
                 mean_pairwise_distance(&clips.corpus, dim),

@@ -8,6 +8,7 @@ pub mod ablation;
 pub mod eval;
 pub mod interval;
 pub mod learner_lines;
+mod nao_judge;
 pub mod pooled;
 pub mod probe;
 pub mod tuning;

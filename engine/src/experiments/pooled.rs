@@ -444,6 +444,8 @@ mod tests {
         EvalClips {
             dim: 3,
             by_dynamics: requested.clone(),
+            by_nao: Vec::new(),
+            nao_corpus_accuracy: 0.0,
             requested,
             recognised,
             seam_steps: vec![0.5; n],

@@ -159,6 +159,7 @@ mod tests {
                 beat_corpus: (0.0, 0.0),
                 beat_lags: Vec::new(),
                 speech_swap: None,
+                nao: None,
                 diversity: (0.0, 0.0),
                 fgd: None,
             },
