@@ -16,7 +16,7 @@ pub(crate) fn correct(word: &str, rank: &dyn Fn(&str) -> Option<usize>) -> Optio
             return Some(squeezed);
         }
     }
-    if word.len() < 4 {
+    if word.len() < 4 || inflects_known(word, rank) {
         return None;
     }
     let mut best: Option<(usize, String)> = None;
@@ -32,6 +32,25 @@ pub(crate) fn correct(word: &str, rank: &dyn Fn(&str) -> Option<usize>) -> Optio
         }
     }
     best.map(|(_, w)| w)
+}
+
+/// Whether a word is a regular inflection of a known one ("raining" of "rain", "making" of
+/// "make", "stopped" of "stop"): a real word the vocabulary lacks, not a typo, so that it is
+/// not read as a known word one edit away ("raining" as "ruining").
+fn inflects_known(word: &str, rank: &dyn Fn(&str) -> Option<usize>) -> bool {
+    ["ing", "ed", "es", "s", "er", "ly"].iter().any(|suffix| {
+        let Some(stem) = word.strip_suffix(suffix).filter(|s| s.len() >= 3) else {
+            return false;
+        };
+        let mut doubled = stem.chars().rev();
+        let undoubled = match (doubled.next(), doubled.next()) {
+            (Some(a), Some(b)) if a == b && !is_vowel(a) => Some(&stem[..stem.len() - 1]),
+            _ => None,
+        };
+        rank(stem).is_some()
+            || rank(&format!("{stem}e")).is_some()
+            || undoubled.is_some_and(|u| rank(u).is_some())
+    })
 }
 
 /// True when a letter is held down three times or more ("sooo"), a sign of stress.
@@ -112,6 +131,11 @@ mod tests {
             "denominator",
             "flop",
             "gaining",
+            "rain",
+            "ruining",
+            "make",
+            "stop",
+            "stoped",
         ]
         .iter()
         .position(|w| *w == word)
@@ -142,7 +166,22 @@ mod tests {
             Some("denominator")
         );
         assert_eq!(correct("flip", &rank), None, "a vowel swap in a short word");
-        assert_eq!(correct("raining", &rank), None, "a consonant for another");
+        assert_eq!(
+            correct("raining", &rank),
+            None,
+            "an inflection of a known word"
+        );
+        assert_eq!(correct("makeing", &rank), None, "make + ing");
+        assert_eq!(
+            correct("stopping", &rank),
+            None,
+            "stop, its consonant doubled, + ing"
+        );
+        assert_eq!(
+            correct("stoped", &rank),
+            None,
+            "a known word is never corrected"
+        );
     }
 
     #[test]
