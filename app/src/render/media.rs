@@ -44,8 +44,17 @@ pub struct Media {
     pub picture: Duration,
     /// Time of the preview video (zero when none was asked for or ffmpeg is missing).
     pub video: Duration,
-    /// Whether the preview video was written.
+    /// Whether the preview video was written (at [`preview_size`] of the picture's).
     pub preview: bool,
+}
+
+/// The preview video's frame size for a picture of `size`: half as wide and half as high
+/// (even, for H.264's 4:2:0, and at least 320 x 180). A preview is watched to check a gesture,
+/// not printed; a quarter of the pixels is most of the time a teacher waits for a bundle
+/// (the renderer's fill and the encoder both scale with them).
+pub fn preview_size((width, height): (u32, u32)) -> (u32, u32) {
+    let half = |v: u32, least: u32| ((v / 2).max(least.min(v)) + 1) & !1;
+    (half(width, 320), half(height, 180))
 }
 
 /// Writes the side-by-side picture (the gesture's peak frame, human and NAO) and, when
@@ -74,7 +83,7 @@ pub fn write_media(
             nao,
             result,
             speech.is_file().then_some(speech.as_path()),
-            size,
+            preview_size(size),
             &out.join(PREVIEW_FILE),
         )?
         .is_some();
@@ -84,4 +93,26 @@ pub fn write_media(
         video: started.elapsed(),
         preview,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::preview_size;
+
+    #[test]
+    fn the_preview_is_half_the_picture_even_and_not_tiny() {
+        assert_eq!(preview_size((960, 540)), (480, 270));
+        assert_eq!(preview_size((1920, 1080)), (960, 540));
+        assert_eq!(preview_size((1001, 501)), (500, 250));
+        assert_eq!(
+            preview_size((480, 270)),
+            (320, 180),
+            "never below 320 x 180"
+        );
+        assert_eq!(
+            preview_size((301, 99)),
+            (302, 100),
+            "a small picture keeps its size, made even"
+        );
+    }
 }

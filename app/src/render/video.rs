@@ -121,6 +121,11 @@ fn ffmpeg_command(
     }
     command.args(["-map", "0:v", "-vf", video_filter.as_str()]);
     command.args(["-c:v", "libx264", "-pix_fmt", "yuv420p"]);
+    if matches!(source, FrameSource::Raw { .. }) {
+        // A preview streamed as it is rendered: x264's veryfast preset takes about half the
+        // default's time on this project's 2-core machine, at a file no larger.
+        command.args(["-preset", "veryfast"]);
+    }
     if speech.is_some() {
         command.args(["-map", "1:a", "-af", "apad", "-c:a", "aac", "-b:a", "128k"]);
     }
