@@ -137,6 +137,26 @@ fn train_resume_sample_and_eval_a_small_model() {
         line.contains("the NAO judge on the retargeted corpus windows: "),
         "{line}"
     );
+    let perturbed = out
+        .lines()
+        .find(|l| l.starts_with("the NAO judge on the same corpus windows perturbed: "))
+        .unwrap_or_else(|| panic!("no perturbed line in {out}"));
+    for part in [
+        "filtered (sigma 0.7 frames) ",
+        "filtered (sigma 1.4 frames) ",
+        "with noise of sd 0.1 ",
+    ] {
+        let at = perturbed
+            .find(part)
+            .unwrap_or_else(|| panic!("{part} missing: {perturbed}"));
+        let share: f64 = perturbed[at + part.len()..]
+            .split('%')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
+        assert!((0.0..=100.0).contains(&share), "{perturbed}");
+    }
     let (_, plain, _) = eval(&[]);
     assert!(
         !plain.contains("NAO's delivered"),

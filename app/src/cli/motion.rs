@@ -841,6 +841,35 @@ fn eval(
     beat_plot.map_or(Ok(()), |path| write_beat_plot(&report, path))
 }
 
+/// The NAO-angle judge's lines of an evaluation.
+fn print_nao_judge(nao: &engine::experiments::eval::NaoScore) {
+    println!(
+        "requested act recognised on NAO's delivered joint angles: {:.1}%, 95% interval [{:.1}, {:.1}] (the NAO judge on the retargeted corpus windows: {:.1}%); by act: {}",
+        100.0 * nao.accuracy,
+        100.0 * nao.interval.0,
+        100.0 * nao.interval.1,
+        100.0 * nao.corpus_accuracy,
+        TeachingAct::ALL
+            .iter()
+            .zip(&nao.per_act)
+            .map(|(act, (n, hit))| format!(
+                "{} {:.1}%",
+                act.name(),
+                100.0 * *hit as f64 / (*n).max(1) as f64
+            ))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    println!(
+        "the NAO judge on the same corpus windows perturbed: {}",
+        nao.perturbed
+            .iter()
+            .map(|(p, accuracy)| format!("{p} {:.1}%", 100.0 * accuracy))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+}
+
 /// Every figure of an evaluation after its header, one line each.
 fn print_figures(report: &EvalReport) {
     print_recognition(report);
@@ -858,23 +887,7 @@ fn print_figures(report: &EvalReport) {
         100.0 * report.dynamics_interval.1
     );
     if let Some(nao) = &report.nao {
-        println!(
-            "requested act recognised on NAO's delivered joint angles: {:.1}%, 95% interval [{:.1}, {:.1}] (the NAO judge on the retargeted corpus windows: {:.1}%); by act: {}",
-            100.0 * nao.accuracy,
-            100.0 * nao.interval.0,
-            100.0 * nao.interval.1,
-            100.0 * nao.corpus_accuracy,
-            TeachingAct::ALL
-                .iter()
-                .zip(&nao.per_act)
-                .map(|(act, (n, hit))| format!(
-                    "{} {:.1}%",
-                    act.name(),
-                    100.0 * *hit as f64 / (*n).max(1) as f64
-                ))
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
+        print_nao_judge(nao);
     }
     println!(
         "mean RMS jerk: generated {:.3}, corpus {:.3} (ratio {:.2}, 95% interval [{:.2}, {:.2}])",

@@ -7,7 +7,8 @@
 use super::interval::{mean_interval, ratio_interval};
 use super::nao_judge::NaoJudge;
 use super::probe::{
-    CONTROL_SHIFT, PROMINENCE_SIGMA, aligned_and_shifted, moved_round, row_prominences,
+    CONTROL_SHIFT, DEFAULT_PERTURBATIONS, PROMINENCE_SIGMA, Perturbation, aligned_and_shifted,
+    moved_round, row_prominences,
 };
 use crate::corpus::{PackedCorpus, Split, Window, WindowSampler};
 use crate::diffusion::DiffusionError;
@@ -184,6 +185,10 @@ pub struct NaoScore {
     /// The judge's accuracy on the retargeted corpus windows whose speech was used (its own
     /// ceiling).
     pub corpus_accuracy: f64,
+    /// Its accuracy on the same windows under each of the probe's perturbations (the
+    /// sampler's filters, small noise): a judge whose score a filter or jitter moves a lot
+    /// could be scoring smoothness rather than the act.
+    pub perturbed: Vec<(Perturbation, f64)>,
 }
 
 /// Mean over all pairs of clips of their mean per-frame L2 distance (normalised rows of
@@ -362,6 +367,8 @@ impl SpeechSwap {
 /// The seed of the windows whose speech the swap twins are given, apart from the
 /// evaluation's own draws so that asking for the swap leaves every other figure as it was.
 const SWAP_DRAWS: u64 = 0x5_3EEC;
+/// Mixed into the seed of the noise the NAO judge's perturbed corpus windows get.
+const PERTURBATION_DRAWS: u64 = 0x007E_270B;
 
 /// A window of another clip than `w`'s (of any clip when the split has only one).
 fn other_window(sampler: &WindowSampler<'_>, rng: &mut Rng, w: &Window, clips: usize) -> Window {
@@ -656,6 +663,8 @@ pub struct EvalClips {
     pub by_nao: Vec<usize>,
     /// The NAO-angle judge's accuracy on the corpus windows whose speech was used.
     pub nao_corpus_accuracy: f64,
+    /// Its accuracy on them under each of [`DEFAULT_PERTURBATIONS`].
+    pub nao_perturbed: Vec<(Perturbation, f64)>,
     /// The step at the seed seam (normalised units).
     pub seam_steps: Vec<f64>,
     /// RMS jerk of each generated clip and of the corpus window it continues.
@@ -728,6 +737,8 @@ pub fn measure_clips(
         .then(|| NaoJudge::fit(model, &nao_windows, &nao_labels))
         .transpose()?;
     let mut nao_corpus_hits = 0usize;
+    let mut nao_perturbed_hits = [0usize; DEFAULT_PERTURBATIONS.len()];
+    let mut perturb_rng = Rng::new(options.seed ^ PERTURBATION_DRAWS);
     let (mut corpus_features, mut corpus_labels) = (Vec::new(), Vec::new());
     for i in 0..clips {
         let (w, k) = options.protocol.draw(&test_sampler, &mut rng, i % ACTS);
@@ -749,6 +760,10 @@ pub fn measure_clips(
             out.by_nao.push(judge.predict(model, &generated)?);
             let corpus_act = judge.predict(model, w.generated_gesture(dim))?;
             nao_corpus_hits += usize::from(corpus_act == w.main_act());
+            for (hits, p) in nao_perturbed_hits.iter_mut().zip(DEFAULT_PERTURBATIONS) {
+                let rows = p.apply(&w.gesture, w.seed, dim, &mut perturb_rng);
+                *hits += usize::from(judge.predict(model, &rows)? == w.main_act());
+            }
         }
         let mut joined = w.gesture[..s * dim].to_vec();
         joined.extend_from_slice(&generated);
@@ -775,6 +790,13 @@ pub fn measure_clips(
     }
     out.corpus_accuracy = recogniser.accuracy(&corpus_features, &corpus_labels);
     out.nao_corpus_accuracy = nao_corpus_hits as f64 / clips as f64;
+    if judge.is_some() {
+        out.nao_perturbed = DEFAULT_PERTURBATIONS
+            .into_iter()
+            .zip(nao_perturbed_hits)
+            .map(|(p, hits)| (p, hits as f64 / clips as f64))
+            .collect();
+    }
     out.codes = encoder.map(|e| fgd_codes(&e, &test_sampler, dim, &out, options.seed));
     Ok(out)
 }
@@ -826,6 +848,7 @@ impl EvalClips {
             by_dynamics: Vec::with_capacity(clips),
             by_nao: Vec::new(),
             nao_corpus_accuracy: 0.0,
+            nao_perturbed: Vec::new(),
             seam_steps: Vec::with_capacity(clips),
             jerks: Vec::with_capacity(clips),
             beats: Vec::with_capacity(clips),
@@ -876,6 +899,7 @@ impl NaoScore {
             interval: mean_interval(&hits, seed),
             per_act,
             corpus_accuracy: clips.nao_corpus_accuracy,
+            perturbed: clips.nao_perturbed.clone(),
         })
     }
 }

@@ -446,6 +446,7 @@ mod tests {
             by_dynamics: requested.clone(),
             by_nao: Vec::new(),
             nao_corpus_accuracy: 0.0,
+            nao_perturbed: Vec::new(),
             requested,
             recognised,
             seam_steps: vec![0.5; n],

@@ -47,7 +47,13 @@ impl std::fmt::Display for Perturbation {
 
 impl Perturbation {
     /// The window's rows after the seed prefix, perturbed; `rng` draws the noise.
-    fn apply(self, window: &[f32], seed_frames: usize, dim: usize, rng: &mut Rng) -> Vec<f32> {
+    pub(crate) fn apply(
+        self,
+        window: &[f32],
+        seed_frames: usize,
+        dim: usize,
+        rng: &mut Rng,
+    ) -> Vec<f32> {
         let frames = window.len() / dim;
         match self {
             Perturbation::Filter(sigma) => smooth_range(window, dim, sigma, seed_frames, frames),
