@@ -2,9 +2,10 @@
 //!
 //! Data flows one way (see DESIGN.md): affect, policy, reasoning, speech, diffusion, motion,
 //! robot. Present: `motion`, `robot`, `affect`, `policy`, `reasoning`, `speech`, `corpus` and
-//! the motion statistics of `metrics`; `diffusion` holds the noise schedule, the DDIM update
-//! and the attention window, and gains the denoiser next. `acts` is the teaching-act
-//! vocabulary every stage shares.
+//! the motion statistics of `metrics`; `diffusion` holds RAPID-Motion: the denoiser on burn,
+//! its CPU sampling and training kernels, the noise schedule and the DDIM sampler.
+//! `experiments` measures models; `pipeline` runs the stages as one session. `acts` is the
+//! teaching-act vocabulary every stage shares.
 
 #![warn(missing_docs)]
 

@@ -18,7 +18,7 @@ use faer::linalg::matmul::matmul;
 use faer::reborrow::ReborrowMut;
 use faer::{Accum, MatMut, MatRef, Par};
 
-use super::config::{ActHead, Conditioning, DenoiserConfig};
+use super::config::{ActHead, Conditioning, DenoiserConfig, SPEED_FLOOR};
 use super::fast::count_matmul;
 use super::input::{HostBatch, sinusoid};
 use super::model::Denoiser;
@@ -1751,10 +1751,6 @@ fn losses(sums: LossSums, batch: &HostBatch, weights: LossWeights, layout: &Layo
         act,
     }
 }
-
-/// Floor under a squared pose speed, so that a still frame's speed has a gradient; burn's
-/// loss adds the same.
-pub(crate) const SPEED_FLOOR: f32 = 1e-6;
 
 /// The timing loss's squared-error sum over one window's frames after `seed` (`dm` columns
 /// a row), its gradient times `scale` added to `dx0`: each frame's pose speed in the

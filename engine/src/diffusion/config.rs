@@ -245,6 +245,10 @@ pub struct TrainConfig {
     pub teacher_guidance: f32,
 }
 
+/// Floor under a squared pose speed in the timing loss ([`TrainConfig::speed_weight`]), so
+/// that a still frame's speed has a gradient; both training paths add it.
+pub(crate) const SPEED_FLOOR: f32 = 1e-6;
+
 impl Default for TrainConfig {
     fn default() -> TrainConfig {
         TrainConfig {

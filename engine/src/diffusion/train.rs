@@ -12,8 +12,7 @@ use burn::tensor::{Device, Tensor, activation};
 use serde::{Deserialize, Serialize};
 
 use super::DiffusionError;
-use super::backprop::SPEED_FLOOR;
-use super::config::{ActHead, Conditioning, TrainConfig};
+use super::config::{ActHead, Conditioning, SPEED_FLOOR, TrainConfig};
 use super::distill::Teacher;
 use super::file::{ModelMeta, RapidMotion, write_atomic};
 use super::input::{HostBatch, condition_rows, seed_channel, tensor2, tensor3};
