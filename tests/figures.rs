@@ -224,6 +224,8 @@ fn check_prose(
 ) -> (Vec<String>, usize) {
     let mut problems = Vec::new();
     let mut checked = 0;
+    // Each cited report is read once, however many figures cite it.
+    let mut read: std::collections::HashMap<PathBuf, Result<String, String>> = Default::default();
     for (n, unit) in units(text) {
         let reports: Vec<Link> = links(&unit)
             .into_iter()
@@ -241,10 +243,12 @@ fn check_prose(
             };
             let path: PathBuf = folder.join(link.target.split('#').next().unwrap_or(""));
             checked += 1;
-            match std::fs::read_to_string(&path) {
-                Ok(report) if holds(&report, &figure.number) => {}
-                Ok(table) if link.target.ends_with(".csv") && rounds_to(&table, &figure.number) => {
-                }
+            let held = read
+                .entry(path.clone())
+                .or_insert_with(|| std::fs::read_to_string(&path).map_err(|e| e.to_string()));
+            match held {
+                Ok(report) if holds(report, &figure.number) => {}
+                Ok(table) if link.target.ends_with(".csv") && rounds_to(table, &figure.number) => {}
                 Ok(_) => problems.push(format!(
                     "{file}:{n}: {} is not in {}, the report cited for it",
                     figure.number, link.target

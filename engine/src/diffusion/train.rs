@@ -190,17 +190,21 @@ pub(crate) fn batch_loss(
         let m = t.dims()[1];
         t.clone().narrow(1, 1, m - 1) - t.narrow(1, 0, m - 1)
     };
-    let clean = tensor3(batch.clean, [b, n, dm], device);
-    if let Some(x0) = x0.as_ref().filter(|_| velocity_loss) {
-        let v_error = (velocity(x0.clone()) - velocity(clean.clone()))
-            .powf_scalar(2.0)
-            .mean();
-        total = total + v_error.mul_scalar(config.velocity_weight);
-    }
-    if let Some(x0) = x0.as_ref().filter(|_| speed_loss) {
-        let speed = |t: Tensor<3>| (velocity(t).powf_scalar(2.0).sum_dim(2) + SPEED_FLOOR).sqrt();
-        let s_error = (speed(x0.clone()) - speed(clean)).powf_scalar(2.0).mean();
-        total = total + s_error.mul_scalar(config.speed_weight);
+    // The clean motion goes to the device only for a loss that reads it.
+    let clean = (velocity_loss || speed_loss).then(|| tensor3(batch.clean, [b, n, dm], device));
+    if let (Some(x0), Some(clean)) = (x0.as_ref(), clean) {
+        if velocity_loss {
+            let v_error = (velocity(x0.clone()) - velocity(clean.clone()))
+                .powf_scalar(2.0)
+                .mean();
+            total = total + v_error.mul_scalar(config.velocity_weight);
+        }
+        if speed_loss {
+            let speed =
+                |t: Tensor<3>| (velocity(t).powf_scalar(2.0).sum_dim(2) + SPEED_FLOOR).sqrt();
+            let s_error = (speed(x0.clone()) - speed(clean)).powf_scalar(2.0).mean();
+            total = total + s_error.mul_scalar(config.speed_weight);
+        }
     }
     let logits = match c.network.act_head {
         ActHead::Latent => output.act_logits,

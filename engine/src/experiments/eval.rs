@@ -874,12 +874,22 @@ impl EvalClips {
 
     /// Counts of `[requested][recognised]` (the recogniser on means, deviations and change).
     pub fn confusion(&self) -> [[usize; ACTS]; ACTS] {
+        self.confusion_of(&self.recognised)
+    }
+
+    /// Counts of `[requested][named]` for the acts a judge named, one per clip.
+    fn confusion_of(&self, named: &[usize]) -> [[usize; ACTS]; ACTS] {
         let mut confusion = [[0usize; ACTS]; ACTS];
-        for (&k, &r) in self.requested.iter().zip(&self.recognised) {
+        for (&k, &r) in self.requested.iter().zip(named) {
             confusion[k][r] += 1;
         }
         confusion
     }
+}
+
+/// Per act, (clips asked for it, clips recognised as it), from a confusion table.
+fn per_act(confusion: &[[usize; ACTS]; ACTS]) -> [(usize, usize); ACTS] {
+    std::array::from_fn(|k| (confusion[k].iter().sum(), confusion[k][k]))
 }
 
 impl NaoScore {
@@ -889,15 +899,10 @@ impl NaoScore {
             return None;
         }
         let hits = clips.hits(&clips.by_nao);
-        let mut per_act = [(0usize, 0usize); ACTS];
-        for (&k, &r) in clips.requested.iter().zip(&clips.by_nao) {
-            per_act[k].0 += 1;
-            per_act[k].1 += usize::from(k == r);
-        }
         Some(NaoScore {
             accuracy: hits.iter().sum::<f64>() / hits.len() as f64,
             interval: mean_interval(&hits, seed),
-            per_act,
+            per_act: per_act(&clips.confusion_of(&clips.by_nao)),
             corpus_accuracy: clips.nao_corpus_accuracy,
             perturbed: clips.nao_perturbed.clone(),
         })
@@ -926,7 +931,7 @@ impl EvalReport {
             act_interval: mean_interval(&full, seed),
             dynamics_accuracy: dynamic.iter().sum::<f64>() / n,
             dynamics_interval: mean_interval(&dynamic, seed),
-            per_act: std::array::from_fn(|k| (confusion[k].iter().sum(), confusion[k][k])),
+            per_act: per_act(&confusion),
             confusion,
             corpus_accuracy: clips.corpus_accuracy,
             jerk_generated: jerks.iter().sum::<f64>() / n,

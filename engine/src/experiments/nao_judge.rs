@@ -18,6 +18,29 @@ pub(crate) struct NaoJudge {
     recogniser: ActRecogniser,
 }
 
+/// A failure of the judge's decoding or retargeting, as an evaluation reports it.
+fn judge_error(e: impl std::fmt::Display) -> DiffusionError {
+    DiffusionError::Input(format!("NAO judge: {e}"))
+}
+
+/// The window features of a gesture's delivered NAO angles (normalised rows decoded by
+/// `model`, retargeted by `retargeter`).
+fn delivered_features(
+    retargeter: &Retargeter,
+    model: &RapidMotion,
+    rows: &[f32],
+) -> Result<Vec<f64>, DiffusionError> {
+    let clip = model.to_clip(rows)?;
+    let delivered = retargeter.retarget(&clip).map_err(judge_error)?;
+    let angles: Vec<f32> = delivered
+        .trajectory
+        .angles()
+        .iter()
+        .flat_map(|row| row.iter().map(|&a| a as f32))
+        .collect();
+    Ok(window_features(&angles, NAO_COLUMNS))
+}
+
 impl NaoJudge {
     /// Fits the judge on windows of normalised gesture rows (after their seed) and their
     /// acts, each decoded by `model` and retargeted to the embedded NAO with the shipped
@@ -29,44 +52,20 @@ impl NaoJudge {
     ) -> Result<NaoJudge, DiffusionError> {
         let first = windows
             .first()
-            .ok_or_else(|| DiffusionError::Input("no windows to fit the NAO judge on".into()))?;
+            .ok_or_else(|| judge_error("no windows to fit on"))?;
         let clip = model.to_clip(first)?;
-        let robot = |e: crate::robot::RobotError| DiffusionError::Input(format!("NAO judge: {e}"));
-        let roles = detect_family(clip.skeleton())
-            .map_err(|e| DiffusionError::Input(format!("NAO judge: {e}")))?;
-        let config = RetargetConfig::from_toml(
-            crate::robot::retarget::DEFAULT_CONFIG_TOML,
-            "assets/config/retarget.toml",
-        )
-        .map_err(robot)?;
-        let nao = Nao::embedded().map_err(robot)?;
-        let retargeter = Retargeter::new(nao, clip.skeleton(), roles, config).map_err(robot)?;
-        let mut judge = NaoJudge {
-            retargeter,
-            recogniser: ActRecogniser::fit(&[], &[], ACTS),
-        };
+        let roles = detect_family(clip.skeleton()).map_err(judge_error)?;
+        let nao = Nao::embedded().map_err(judge_error)?;
+        let retargeter = Retargeter::new(nao, clip.skeleton(), roles, RetargetConfig::default())
+            .map_err(judge_error)?;
         let features = windows
             .iter()
-            .map(|w| judge.features(model, w))
+            .map(|w| delivered_features(&retargeter, model, w))
             .collect::<Result<Vec<_>, _>>()?;
-        judge.recogniser = ActRecogniser::fit(&features, labels, ACTS);
-        Ok(judge)
-    }
-
-    /// The window features of a gesture's delivered NAO angles.
-    fn features(&self, model: &RapidMotion, rows: &[f32]) -> Result<Vec<f64>, DiffusionError> {
-        let clip = model.to_clip(rows)?;
-        let delivered = self
-            .retargeter
-            .retarget(&clip)
-            .map_err(|e| DiffusionError::Input(format!("NAO judge: {e}")))?;
-        let angles: Vec<f32> = delivered
-            .trajectory
-            .angles()
-            .iter()
-            .flat_map(|row| row.iter().map(|&a| a as f32))
-            .collect();
-        Ok(window_features(&angles, NAO_COLUMNS))
+        Ok(NaoJudge {
+            recogniser: ActRecogniser::fit(&features, labels, ACTS),
+            retargeter,
+        })
     }
 
     /// The act the judge reads in a gesture (normalised rows).
@@ -75,6 +74,7 @@ impl NaoJudge {
         model: &RapidMotion,
         rows: &[f32],
     ) -> Result<usize, DiffusionError> {
-        Ok(self.recogniser.predict(&self.features(model, rows)?))
+        let features = delivered_features(&self.retargeter, model, rows)?;
+        Ok(self.recogniser.predict(&features))
     }
 }
