@@ -22,14 +22,26 @@ fn bench(c: &mut Criterion) {
     group.bench_function("draw_and_read_back", |b| {
         b.iter(|| {
             frame = (frame + 7) % clip.frame_count();
-            let views = frame_views(&clip, &nao, &result, frame);
+            let views = frame_views(
+                &clip,
+                &nao,
+                &result,
+                frame,
+                &app::render::nao_look::NaoLook::Procedural,
+            );
             black_box(renderer.render(&views, 1280, 720).expect("renders"))
         })
     });
     group.bench_function("draw_only", |b| {
         b.iter(|| {
             frame = (frame + 7) % clip.frame_count();
-            let views = frame_views(&clip, &nao, &result, frame);
+            let views = frame_views(
+                &clip,
+                &nao,
+                &result,
+                frame,
+                &app::render::nao_look::NaoLook::Procedural,
+            );
             renderer.draw(&views, 1280, 720).expect("draws");
             renderer.wait_idle();
         })

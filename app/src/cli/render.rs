@@ -1,12 +1,13 @@
 //! `rgvlmd render`: a clip and its NAO retargeting side by side, offscreen, as PNG files (a
 //! frame, or a frame range with an MP4, the speech mixed in, when ffmpeg is installed).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use engine::motion;
 
 use crate::render::frames::{frame_views, parse_size, retarget_for_display, save_png};
+use crate::render::nao_look::NaoLook;
 use crate::render::{Renderer, video};
 
 /// Arguments of `rgvlmd render`.
@@ -29,35 +30,30 @@ pub struct RenderArgs {
     /// A role mapping (TOML) for a skeleton of no known family.
     #[arg(long)]
     pub mapping: Option<PathBuf>,
+    /// A folder with NAO's official meshes (the ROS `nao_meshes` package's `.dae` or `.stl`
+    /// files, or the package folder itself) to draw NAO with instead of its procedural shapes.
+    #[arg(long)]
+    pub nao_meshes: Option<PathBuf>,
     /// Speech (WAV) to mix into the MP4 of a frame range.
     #[arg(long, requires = "frames")]
     pub wav: Option<PathBuf>,
 }
 
-/// Runs `rgvlmd render`.
+/// Runs `rgvlmd render`: `frame` (default 0) to the PNG `out`, or the range `frames` into
+/// the folder `out` with an MP4 beside (with `wav` mixed in) when ffmpeg is installed.
 pub fn run(args: RenderArgs) -> Result<()> {
-    render(
-        &args.input,
-        args.frame,
-        args.frames.as_deref(),
-        &args.out,
-        &args.size,
-        args.mapping.as_deref(),
-        args.wav.as_deref(),
-    )
-}
-
-/// Renders `frame` (default 0) to the PNG `out`, or the range `frames` into the folder `out`
-/// with an MP4 beside (with `wav` mixed in) when ffmpeg is installed.
-fn render(
-    input: &Path,
-    frame: Option<usize>,
-    frames: Option<&str>,
-    out: &Path,
-    size: &str,
-    mapping: Option<&Path>,
-    wav: Option<&Path>,
-) -> Result<()> {
+    let RenderArgs {
+        input,
+        frame,
+        frames,
+        out,
+        size,
+        mapping,
+        nao_meshes,
+        wav,
+    } = &args;
+    let (input, frame, frames, out) = (input.as_path(), *frame, frames.as_deref(), out.as_path());
+    let (mapping, nao_meshes, wav) = (mapping.as_deref(), nao_meshes.as_deref(), wav.as_deref());
     let (width, height) = parse_size(size)?;
     if let Some(path) = wav {
         engine::speech::read_wav(path)
@@ -85,8 +81,10 @@ fn render(
     if frames.is_some() {
         std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     }
+    renderer.set_nao_look(NaoLook::from_option(nao_meshes, &nao)?);
+    let look = renderer.nao_look();
     for f in range.clone() {
-        let views = frame_views(&clip, &nao, &result, f);
+        let views = frame_views(&clip, &nao, &result, f, &look);
         let image = renderer.render(&views, width, height)?;
         let path = if frames.is_some() {
             out.join(format!("frame_{f:05}.png"))

@@ -19,6 +19,10 @@ pub struct StudioArgs {
     /// A valence/arousal trace (the CSV `rgvlmd policy run` reads) to tune the thresholds on.
     #[arg(long)]
     pub trace: Option<PathBuf>,
+    /// A folder with NAO's official meshes (the ROS `nao_meshes` package's `.dae` or `.stl`
+    /// files, or the package folder itself) to draw NAO with instead of its procedural shapes.
+    #[arg(long)]
+    pub nao_meshes: Option<PathBuf>,
     /// Measure the frame rate for this many seconds (half idle, half while retargeting
     /// runs in the background), print it and close.
     #[arg(long)]
@@ -59,5 +63,9 @@ pub fn run(args: StudioArgs) -> Result<()> {
         trace,
         measure: args.measure,
         recording: args.recording.read()?,
+        look: crate::render::nao_look::NaoLook::from_option(
+            args.nao_meshes.as_deref(),
+            &engine::robot::Nao::embedded()?,
+        )?,
     })
 }

@@ -8,6 +8,7 @@ use anyhow::{Context, Result, bail};
 use engine::motion::{self, Clip};
 use engine::robot::{Nao, RetargetConfig, Retargeted, Retargeter};
 
+use super::nao_look::NaoLook;
 use super::{View, scene};
 
 /// Parses `WIDTHxHEIGHT`.
@@ -51,14 +52,21 @@ pub fn warned_at(result: &Retargeted, frame: usize) -> Vec<usize> {
 }
 
 /// The side-by-side views of `frame`: the clip, and NAO at that frame of the retargeting with
-/// the links the safety layer changed highlighted.
-pub fn frame_views(clip: &Clip, nao: &Nao, result: &Retargeted, frame: usize) -> Vec<View> {
+/// the links the safety layer changed highlighted, NAO drawn in `look`.
+pub fn frame_views(
+    clip: &Clip,
+    nao: &Nao,
+    result: &Retargeted,
+    frame: usize,
+    look: &NaoLook,
+) -> Vec<View> {
     scene::side_by_side(
         clip,
         frame,
         nao,
         &result.trajectory.angles()[frame],
         &warned_at(result, frame),
+        look,
     )
 }
 

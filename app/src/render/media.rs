@@ -70,7 +70,7 @@ pub fn write_media(
 ) -> Result<Media> {
     let started = Instant::now();
     let frame = peak_frame(result);
-    let views = frame_views(clip, nao, result, frame);
+    let views = frame_views(clip, nao, result, frame, &renderer.nao_look());
     let image = renderer.render(&views, size.0, size.1)?;
     save_png(&image, &out.join(PICTURE_FILE))?;
     let picture = started.elapsed();

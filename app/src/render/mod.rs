@@ -1,11 +1,12 @@
-//! The wgpu renderer: shaded primitives (bones as capsules with joint spheres, NAO as its URDF
-//! visual geometry), a ground grid, soft lighting, 4x MSAA, and several viewports side by side
+//! The wgpu renderer: shaded primitives (bones as capsules with joint spheres, NAO in its
+//! procedural look or its official meshes), a ground grid, soft lighting, 4x MSAA, and several viewports side by side
 //! sharing one frame. The same renderer draws offscreen to an image (PNG, golden tests) and
 //! into the studio.
 
 pub mod frames;
 pub mod media;
 pub mod mesh;
+pub mod nao_look;
 pub mod scene;
 pub mod video;
 
@@ -29,6 +30,11 @@ pub enum RenderError {
     /// Reading the rendered image back failed.
     #[error("cannot read the rendered image back: {0}")]
     Readback(String),
+    /// An instance names a custom mesh the renderer does not hold.
+    #[error(
+        "an instance draws custom mesh {0}, but the renderer holds {1}: give the renderer the look with Renderer::set_nao_look first"
+    )]
+    MissingMesh(u16, usize),
     /// A size of zero or beyond the device's limits.
     #[error("image size {0}x{1} is not supported (1 to {2} pixels a side)")]
     Size(u32, u32, u32),
@@ -43,6 +49,8 @@ pub enum MeshKind {
     Cylinder,
     /// Unit cube.
     Cube,
+    /// A mesh of the look given with [`Renderer::set_nao_look`] (its index there).
+    Custom(u16),
 }
 
 /// One drawn primitive: a mesh, its model transform and colour.
@@ -211,6 +219,9 @@ pub struct Renderer {
     camera_buffer: wgpu::Buffer,
     camera_group: wgpu::BindGroup,
     meshes: [GpuMesh; 3],
+    /// How NAO is drawn, and its meshes in GPU buffers (drawn as `MeshKind::Custom`).
+    look: nao_look::NaoLook,
+    custom: Vec<GpuMesh>,
     targets: Option<Targets>,
 }
 
@@ -228,18 +239,19 @@ fn instances_by_mesh(views: &[View]) -> (Vec<InstanceRaw>, Vec<MeshRanges>) {
     for view in views {
         let mut sorted: Vec<&Instance> = view.instances.iter().collect();
         sorted.sort_by_key(|i| i.mesh);
-        let mut per_mesh = Vec::new();
-        for kind in [MeshKind::Sphere, MeshKind::Cylinder, MeshKind::Cube] {
-            let start = raw.len() as u32;
-            for inst in sorted.iter().filter(|i| i.mesh == kind) {
-                let normal = Mat3::from_mat4(inst.model).inverse().transpose();
-                raw.push(InstanceRaw {
-                    model: inst.model.to_cols_array_2d(),
-                    normal: normal.to_cols_array_2d(),
-                    color: inst.color,
-                });
+        let mut per_mesh: MeshRanges = Vec::new();
+        for inst in sorted {
+            let at = raw.len() as u32;
+            match per_mesh.last_mut() {
+                Some((kind, range)) if *kind == inst.mesh => range.end = at + 1,
+                _ => per_mesh.push((inst.mesh, at..at + 1)),
             }
-            per_mesh.push((kind, start..raw.len() as u32));
+            let normal = Mat3::from_mat4(inst.model).inverse().transpose();
+            raw.push(InstanceRaw {
+                model: inst.model.to_cols_array_2d(),
+                normal: normal.to_cols_array_2d(),
+                color: inst.color,
+            });
         }
         ranges.push(per_mesh);
     }
@@ -389,7 +401,16 @@ impl PipelineStage<'_> {
 
 /// The unit sphere, cylinder and cube, uploaded (in `MeshKind` order).
 fn unit_meshes(device: &wgpu::Device) -> [GpuMesh; 3] {
-    let upload = |m: mesh::MeshData| GpuMesh {
+    [
+        upload(device, &mesh::sphere(20, 12)),
+        upload(device, &mesh::cylinder(20)),
+        upload(device, &mesh::cube()),
+    ]
+}
+
+/// One mesh in GPU buffers.
+fn upload(device: &wgpu::Device, m: &mesh::MeshData) -> GpuMesh {
+    GpuMesh {
         vertices: device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("mesh vertices"),
             contents: bytemuck::cast_slice(&m.vertices),
@@ -401,12 +422,7 @@ fn unit_meshes(device: &wgpu::Device) -> [GpuMesh; 3] {
             usage: wgpu::BufferUsages::INDEX,
         }),
         count: m.indices.len() as u32,
-    };
-    [
-        upload(mesh::sphere(20, 12)),
-        upload(mesh::cylinder(20)),
-        upload(mesh::cube()),
-    ]
+    }
 }
 
 impl Renderer {
@@ -461,6 +477,8 @@ impl Renderer {
             camera_buffer,
             camera_group,
             meshes,
+            look: nao_look::NaoLook::Procedural,
+            custom: Vec::new(),
             targets: None,
         }
     }
@@ -540,10 +558,34 @@ impl Renderer {
         Ok(())
     }
 
+    /// Draws NAO in `look` from now on: its meshes go to the GPU (replacing any held before),
+    /// so that the `MeshKind::Custom` instances of scenes built with [`Renderer::nao_look`]
+    /// can be drawn.
+    pub fn set_nao_look(&mut self, look: nao_look::NaoLook) {
+        self.custom = look
+            .meshes()
+            .iter()
+            .map(|m| upload(&self.device, m))
+            .collect();
+        self.look = look;
+    }
+
+    /// The look scenes drawn by this renderer should give NAO (procedural unless set).
+    pub fn nao_look(&self) -> nao_look::NaoLook {
+        self.look.clone()
+    }
+
     /// Draws the views into the offscreen frame of the given size (kept on the GPU).
     pub fn draw(&mut self, views: &[View], width: u32, height: u32) -> Result<(), RenderError> {
         self.ensure_targets(width, height)?;
         let views = &views[..views.len().min(MAX_VIEWS)];
+        for inst in views.iter().flat_map(|v| &v.instances) {
+            if let MeshKind::Custom(k) = inst.mesh
+                && k as usize >= self.custom.len()
+            {
+                return Err(RenderError::MissingMesh(k, self.custom.len()));
+            }
+        }
         self.write_cameras(views, width, height);
         // One instance buffer per frame, instances grouped by mesh.
         let (raw, ranges) = instances_by_mesh(views);
@@ -648,7 +690,12 @@ impl Renderer {
                 if range.is_empty() {
                     continue;
                 }
-                let mesh = &self.meshes[*kind as usize];
+                let mesh = match kind {
+                    MeshKind::Sphere => &self.meshes[0],
+                    MeshKind::Cylinder => &self.meshes[1],
+                    MeshKind::Cube => &self.meshes[2],
+                    MeshKind::Custom(k) => &self.custom[*k as usize],
+                };
                 pass.set_vertex_buffer(0, mesh.vertices.slice(..));
                 pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
                 pass.draw_indexed(0..mesh.count, 0, range.clone());

@@ -1,10 +1,12 @@
-//! Scenes: a BVH pose as capsules and spheres, NAO as its URDF visuals, and the side-by-side
+//! Scenes: a BVH pose as capsules and spheres, NAO in its look (`nao_look`), and the side-by-side
 //! layout (human left, robot right) the studio and the `render` command draw.
 
 use engine::motion::{Clip, Skeleton, forward_kinematics};
-use engine::robot::{Nao, Shape};
+use engine::robot::Nao;
+use engine::robot::nao::idx;
 use glam::{DQuat, DVec3, Mat4, Quat, Vec3};
 
+use super::nao_look::{NaoLook, nao_look_instances};
 use super::{Ground, Instance, MeshKind, OrbitCamera, View};
 
 /// Colours (linear RGB).
@@ -113,47 +115,43 @@ fn affine(t: DVec3, r: DQuat) -> Mat4 {
     Mat4::from_rotation_translation(r.as_quat(), t.as_vec3())
 }
 
-/// NAO's visual geometry for upper-body angles (legs at zero); links moved by a joint in
-/// `warned` (indices in [`engine::robot::UPPER_BODY`]) are drawn in the warning colour.
-pub fn nao_instances(nao: &Nao, angles: &[f64; 14], warned: &[usize]) -> Vec<Instance> {
+/// NAO at upper-body angles (legs at zero) in `look`; links moved by a joint in `warned`
+/// (indices in [`engine::robot::UPPER_BODY`]) are drawn in the warning colour, the whole hand
+/// when LHand or RHand was changed.
+pub fn nao_instances(
+    nao: &Nao,
+    angles: &[f64; 14],
+    warned: &[usize],
+    look: &NaoLook,
+) -> Vec<Instance> {
     let world = nao
         .model
         .forward_kinematics(&nao.full_configuration(angles));
-    let warned_links: Vec<usize> = warned
-        .iter()
-        .map(|&k| nao.model.joints[nao.joints[k]].child)
-        .collect();
-    let to_render = render_from_nao();
-    let mut out = Vec::new();
-    for (l, link) in nao.model.links.iter().enumerate() {
-        let link_world = to_render * affine(world[l].translation, world[l].rotation);
-        for v in &link.visuals {
-            let local = affine(v.translation, v.rotation);
-            let (mesh, scale, align) = match v.shape {
-                Shape::Box(s) => (MeshKind::Cube, s.as_vec3(), Mat4::IDENTITY),
-                Shape::Sphere(r) => (MeshKind::Sphere, Vec3::splat(r as f32), Mat4::IDENTITY),
-                Shape::Cylinder { radius, length } | Shape::Capsule { radius, length } => (
-                    MeshKind::Cylinder,
-                    Vec3::new(radius as f32, length as f32, radius as f32),
-                    // URDF cylinders run along Z; the unit cylinder along Y.
-                    Mat4::from_rotation_x(std::f32::consts::FRAC_PI_2),
-                ),
-            };
-            let color = if warned_links.contains(&l) {
-                WARNING
-            } else {
-                v.color.map_or([0.9, 0.9, 0.92, 1.0], |c| {
-                    [c[0] as f32, c[1] as f32, c[2] as f32, 1.0]
-                })
-            };
-            out.push(Instance {
-                mesh,
-                model: link_world * local * align * Mat4::from_scale(scale),
-                color,
-            });
+    let mut warned_links: Vec<usize> = Vec::new();
+    for &k in warned {
+        let joint = &nao.model.joints[nao.joints[k]];
+        warned_links.push(joint.child);
+        if k == idx::LEFT_ARM + idx::HAND || k == idx::RIGHT_ARM + idx::HAND {
+            warned_links.push(joint.parent);
         }
     }
-    out
+    let to_render = render_from_nao();
+    let link_world: Vec<Mat4> = world
+        .iter()
+        .map(|w| to_render * affine(w.translation, w.rotation))
+        .collect();
+    let hands = (
+        angles[idx::LEFT_ARM + idx::HAND] as f32,
+        angles[idx::RIGHT_ARM + idx::HAND] as f32,
+    );
+    nao_look_instances(
+        nao,
+        look,
+        &link_world,
+        hands,
+        &|l| warned_links.contains(&l),
+        WARNING,
+    )
 }
 
 /// The camera and ground for a set of instances, framed on the box `min..max`.
@@ -203,6 +201,7 @@ pub fn side_by_side(
     nao: &Nao,
     angles: &[f64; 14],
     warned: &[usize],
+    look: &NaoLook,
 ) -> Vec<View> {
     let (hmin, hmax) = clip_bounds(clip);
     let (nmin, nmax) = nao_bounds();
@@ -215,7 +214,7 @@ pub fn side_by_side(
         ),
         framed_view(
             [0.5, 0.0, 0.5, 1.0],
-            nao_instances(nao, angles, warned),
+            nao_instances(nao, angles, warned, look),
             nmin,
             nmax,
         ),
@@ -223,11 +222,11 @@ pub fn side_by_side(
 }
 
 /// One full-frame view of NAO.
-pub fn nao_view(nao: &Nao, angles: &[f64; 14], warned: &[usize]) -> Vec<View> {
+pub fn nao_view(nao: &Nao, angles: &[f64; 14], warned: &[usize], look: &NaoLook) -> Vec<View> {
     let (min, max) = nao_bounds();
     vec![framed_view(
         [0.0, 0.0, 1.0, 1.0],
-        nao_instances(nao, angles, warned),
+        nao_instances(nao, angles, warned, look),
         min,
         max,
     )]

@@ -211,8 +211,9 @@ pub fn write_preview(
         .take()
         .context("cannot write to ffmpeg's standard input")?;
     let streamed = (|| -> Result<()> {
+        let look = renderer.nao_look();
         for f in 0..frames {
-            let views = frame_views(clip, nao, result, f);
+            let views = frame_views(clip, nao, result, f, &look);
             let image = renderer.render(&views, width, height)?;
             stdin.write_all(image.as_raw()).with_context(|| {
                 format!("cannot stream the frames of {} to ffmpeg", target.display())

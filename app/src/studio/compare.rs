@@ -17,6 +17,7 @@ use engine::speech::Word;
 
 use crate::render::View;
 use crate::render::frames::frame_views;
+use crate::render::nao_look::NaoLook;
 
 /// What side B is generated with.
 #[derive(Debug, Clone, PartialEq)]
@@ -60,13 +61,13 @@ impl Comparison {
     }
 
     /// The two sides' NAOs (or human skeletons) side by side at `frame`, A on the left.
-    pub fn views(&self, nao: &Nao, frame: usize, human: bool) -> Vec<View> {
+    pub fn views(&self, nao: &Nao, frame: usize, human: bool, look: &NaoLook) -> Vec<View> {
         self.sides
             .iter()
             .enumerate()
             .map(|(i, side)| {
                 let frame = frame.min(side.clip.frame_count().saturating_sub(1));
-                let mut views = frame_views(&side.clip, nao, &side.result, frame);
+                let mut views = frame_views(&side.clip, nao, &side.result, frame, look);
                 let mut view = views.swap_remove(if human { 0 } else { 1 });
                 view.rect = [0.5 * i as f32, 0.0, 0.5, 1.0];
                 view

@@ -97,6 +97,14 @@ impl Studio {
         Studio::with_robot(cc, file, None)
     }
 
+    /// Draws NAO in `look` in the 3D view and in exported pictures.
+    pub fn set_nao_look(&mut self, look: crate::render::nao_look::NaoLook) {
+        if let Some(renderer) = self.viewport.renderer.as_mut() {
+            renderer.set_nao_look(look.clone());
+        }
+        self.state.look = look;
+    }
+
     /// The eframe constructor with a robot URDF other than the embedded NAO.
     pub fn with_robot(
         cc: &eframe::CreationContext<'_>,
@@ -274,6 +282,8 @@ pub struct Launch {
     pub measure: Option<f64>,
     /// A recorded voice to generate for instead of the TTS.
     pub recording: Option<engine::speech::Recording>,
+    /// How NAO is drawn (the official meshes of `--nao-meshes`, or procedural).
+    pub look: crate::render::nao_look::NaoLook,
 }
 
 /// Opens the studio window (`rgvlmd studio [FILE]`).
@@ -285,6 +295,7 @@ pub fn run(launch: Launch) -> anyhow::Result<()> {
         trace,
         measure,
         recording,
+        look,
     } = launch;
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
@@ -308,6 +319,7 @@ pub fn run(launch: Launch) -> anyhow::Result<()> {
         options,
         Box::new(move |cc| {
             let mut studio = Studio::with_robot(cc, file, urdf);
+            studio.set_nao_look(look);
             if let Some(model) = model {
                 studio.add_model(model);
             }

@@ -16,6 +16,7 @@ use super::jobs::{Generated, Generation, JobOutput, Loaded, RobotSettings};
 use super::models::ModelEntry;
 use super::trace::Trace;
 use super::worker::Worker;
+use crate::render::nao_look::NaoLook;
 use crate::render::{OrbitCamera, View, frames::frame_views};
 
 /// The worker's lanes: a request replaces the earlier requests of its lane.
@@ -40,6 +41,8 @@ pub(super) enum SessionPlace {
 pub struct State {
     /// The clip on screen.
     pub loaded: Option<Loaded>,
+    /// How NAO is drawn (`--nao-meshes`).
+    pub look: NaoLook,
     /// The last error, shown until dismissed or replaced.
     pub message: Option<String>,
     /// Playback time, seconds.
@@ -123,6 +126,7 @@ impl State {
             .expect("the embedded models and NAO URDF are valid");
         State {
             loaded: None,
+            look: NaoLook::Procedural,
             message: None,
             time: 0.0,
             playing: false,
@@ -289,8 +293,8 @@ impl State {
         };
         let frame = self.frame();
         let mut views = match self.shown_comparison() {
-            Some(c) => c.views(self.nao(), frame, self.ab_show_human),
-            None => frame_views(&l.clip, self.nao(), &l.result, frame),
+            Some(c) => c.views(self.nao(), frame, self.ab_show_human, &self.look),
+            None => frame_views(&l.clip, self.nao(), &l.result, frame, &self.look),
         };
         let cameras = self
             .cameras
