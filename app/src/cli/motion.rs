@@ -510,7 +510,7 @@ fn train_model(data: &Path, cfg: &TrainConfig, out: &Path, control: RunControl) 
         )
     };
     println!(
-        "training {} / {}{}{}{}{} on {clips} of {}: {} steps of {} windows ({}+{} frames)",
+        "training {} / {}{}{}{}{}{} on {clips} of {}: {} steps of {} windows ({}+{} frames)",
         cfg.network.conditioning.name(),
         serde_json::to_string(&cfg.network.prediction)?.trim_matches('"'),
         match cfg.network.act_head {
@@ -525,6 +525,11 @@ fn train_model(data: &Path, cfg: &TrainConfig, out: &Path, control: RunControl) 
         match cfg.network.speech_window {
             0 => String::new(),
             w => format!(" (speech read frame by frame, {w} frames either side)"),
+        },
+        if cfg.network.word_phase {
+            " (word onsets read)"
+        } else {
+            ""
         },
         match cfg.step_draw {
             engine::diffusion::StepDraw::Uniform => "",

@@ -136,7 +136,7 @@ impl Layout {
             next: 0,
         };
         let motion_in = a.lin(2 * dm + 1, d);
-        let condition_in = a.lin(config.audio_dim + config.text_dim, d);
+        let condition_in = a.lin(config.condition_dim(), d);
         let time_hidden = a.lin(d, d);
         let time_out = a.lin(d, d);
         let act_width = match net.conditioning {

@@ -76,14 +76,22 @@ pub struct DenoiserConfig {
 }
 
 impl DenoiserConfig {
+    /// Columns of the normalised speech condition the network reads: audio, text and, with
+    /// `word_phase`, the word-onset columns derived from the text.
+    pub fn condition_dim(&self) -> usize {
+        let phase = if self.network.word_phase {
+            super::input::WORD_PHASE_COLUMNS
+        } else {
+            0
+        };
+        self.audio_dim + self.text_dim + phase
+    }
+
     /// Checks that the sizes make a network (heads divide the width, nothing is zero).
     pub fn validate(&self) -> Result<(), String> {
         let sizes = [
             ("gesture_dim", self.gesture_dim),
-            (
-                "audio_dim + text_dim",
-                self.audio_dim.saturating_add(self.text_dim),
-            ),
+            ("audio_dim + text_dim", self.condition_dim()),
             ("acts", self.acts),
             ("d_model", self.network.d_model),
             ("heads", self.network.heads),
@@ -161,6 +169,12 @@ pub struct NetworkShape {
     /// the key: off).
     #[serde(default)]
     pub speech_window: usize,
+    /// Beyond the paper: beat-aware positional input. Each frame also reads how near it lies
+    /// to the start of the word before it and of the word after it (decaying over 0.1 and
+    /// 0.33 s), taken from the text columns' word changes, so that a stroke can be placed on a
+    /// word's onset without attention measuring the distance (files without the key: off).
+    #[serde(default)]
+    pub word_phase: bool,
 }
 
 impl Default for NetworkShape {
@@ -177,6 +191,7 @@ impl Default for NetworkShape {
             act_head: ActHead::Latent,
             input_skip: false,
             speech_window: 0,
+            word_phase: false,
         }
     }
 }

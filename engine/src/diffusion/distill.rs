@@ -100,7 +100,7 @@ impl Teacher {
             seed: tensor3(twice(&batch.seed), [2 * b, n, dm + 1], device),
             condition: tensor3(
                 twice(&batch.condition),
-                [2 * b, n, c.audio_dim + c.text_dim],
+                [2 * b, n, c.condition_dim()],
                 device,
             ),
             steps: [&batch.steps[..], &batch.steps[..]].concat(),

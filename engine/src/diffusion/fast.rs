@@ -623,7 +623,7 @@ mod tests {
         let device = burn::tensor::Device::default();
         let model = RapidMotion::default_model(&device).unwrap();
         let c = model.net.config().clone();
-        let (dm, dc, k) = (c.gesture_dim, c.audio_dim + c.text_dim, c.acts);
+        let (dm, dc, k) = (c.gesture_dim, c.condition_dim(), c.acts);
         let n = 60;
         let mut rng = Rng::new(5);
         let mut draw = |len: usize| -> Vec<f32> { (0..len).map(|_| rng.normal() as f32).collect() };
@@ -734,12 +734,12 @@ mod tests {
         use crate::diffusion::config::Conditioning;
         use crate::diffusion::model::Denoiser;
         let device = burn::tensor::Device::default();
-        for (mode, input_skip, speech_window) in [
-            (Conditioning::None, false, 0),
-            (Conditioning::Film, false, 0),
-            (Conditioning::Additive, false, 0),
-            (Conditioning::Additive, true, 0),
-            (Conditioning::Additive, false, 2),
+        for (mode, input_skip, speech_window, word_phase) in [
+            (Conditioning::None, false, 0, false),
+            (Conditioning::Film, false, 0, false),
+            (Conditioning::Additive, false, 0, false),
+            (Conditioning::Additive, true, 0, false),
+            (Conditioning::Additive, false, 2, true),
         ] {
             let config = DenoiserConfig {
                 gesture_dim: 7,
@@ -758,6 +758,7 @@ mod tests {
                     act_head: Default::default(),
                     input_skip,
                     speech_window,
+                    word_phase,
                 },
             };
             let mut net = Denoiser::seeded(&config, 4, &device).unwrap();
@@ -770,7 +771,8 @@ mod tests {
             let mut rng = Rng::new(8);
             let mut draw =
                 |len: usize| -> Vec<f32> { (0..len).map(|_| rng.normal() as f32).collect() };
-            let (motion, seed, condition) = (draw(n * 7), draw(n * 8), draw(n * 8));
+            let dc = config.condition_dim();
+            let (motion, seed, condition) = (draw(n * 7), draw(n * 8), draw(n * dc));
             let clip = one_hot_vec(3);
             let frames: Vec<f32> = (0..n).flat_map(|f| one_hot_vec(f % 8)).collect();
             let act = (mode != Conditioning::None).then(|| ActInput {
@@ -784,7 +786,7 @@ mod tests {
                 net.forward(DenoiserInput {
                     motion: tensor3(motion.clone(), [1, n, 7], &device),
                     seed: tensor3(seed.clone(), [1, n, 8], &device),
-                    condition: tensor3(condition.clone(), [1, n, 8], &device),
+                    condition: tensor3(condition.clone(), [1, n, dc], &device),
                     steps: vec![42],
                     act,
                     seed_frames: 4,

@@ -139,13 +139,9 @@ impl ModelMeta {
             (
                 "condition_mean",
                 self.condition_mean.len(),
-                c.audio_dim + c.text_dim,
+                c.condition_dim(),
             ),
-            (
-                "condition_std",
-                self.condition_std.len(),
-                c.audio_dim + c.text_dim,
-            ),
+            ("condition_std", self.condition_std.len(), c.condition_dim()),
             (
                 "representation gesture columns",
                 self.representation.gesture_dim(),

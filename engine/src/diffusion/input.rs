@@ -32,21 +32,72 @@ pub(crate) fn seed_channel(gesture: &[f32], dm: usize, frames: usize, seed: usiz
     out
 }
 
-/// `[a || t]` rows, normalised by the model's statistics.
+/// Columns [`word_phase`] adds to each frame.
+pub(crate) const WORD_PHASE_COLUMNS: usize = 4;
+
+/// Decay lengths (frames at 30 fps) of the word-onset columns: 0.1 s and 0.33 s.
+const WORD_PHASE_DECAYS: [f32; 2] = [3.0, 10.0];
+
+/// Beat-aware positional columns from the text features (`frames` rows whose last column is
+/// the no-word flag): for each frame, exp(-d / L) for the frames d since the latest word onset
+/// at or before it and until the next one after it, for each decay L. A word begins where
+/// speech starts after silence or where the word vector changes. Onsets outside the frames
+/// given count as infinitely far.
+pub(crate) fn word_phase(text: &[f32], frames: usize) -> Vec<f32> {
+    let dt = text.len() / frames.max(1);
+    let mut out = vec![0.0; frames * WORD_PHASE_COLUMNS];
+    if dt == 0 {
+        return out;
+    }
+    let row = |f: usize| &text[f * dt..(f + 1) * dt];
+    let speaking = |f: usize| row(f)[dt - 1] < 0.5;
+    let onset: Vec<bool> = (0..frames)
+        .map(|f| speaking(f) && f > 0 && (!speaking(f - 1) || row(f) != row(f - 1)))
+        .collect();
+    let mut since = f32::INFINITY;
+    for f in 0..frames {
+        since = if onset[f] { 0.0 } else { since + 1.0 };
+        for (k, decay) in WORD_PHASE_DECAYS.iter().enumerate() {
+            out[f * WORD_PHASE_COLUMNS + k] = (-since / decay).exp();
+        }
+    }
+    let mut until = f32::INFINITY;
+    for f in (0..frames).rev() {
+        until = if f + 1 < frames && onset[f + 1] {
+            1.0
+        } else {
+            until + 1.0
+        };
+        for (k, decay) in WORD_PHASE_DECAYS.iter().enumerate() {
+            out[f * WORD_PHASE_COLUMNS + 2 + k] = (-until / decay).exp();
+        }
+    }
+    out
+}
+
+/// `[a || t]` rows (and the [`word_phase`] columns when `phase`), normalised by the model's
+/// statistics.
 pub(crate) fn condition_rows(
     audio: &[f32],
     text: &[f32],
     frames: usize,
-    mean: &[f32],
-    std: &[f32],
+    (mean, std): (&[f32], &[f32]),
+    phase: bool,
 ) -> Vec<f32> {
     let da = audio.len() / frames.max(1);
     let dt = text.len() / frames.max(1);
-    let mut out = Vec::with_capacity(frames * (da + dt));
+    let extra = if phase {
+        word_phase(text, frames)
+    } else {
+        Vec::new()
+    };
+    let de = extra.len() / frames.max(1);
+    let mut out = Vec::with_capacity(frames * (da + dt + de));
     for f in 0..frames {
         let row = audio[f * da..(f + 1) * da]
             .iter()
-            .chain(&text[f * dt..(f + 1) * dt]);
+            .chain(&text[f * dt..(f + 1) * dt])
+            .chain(&extra[f * de..(f + 1) * de]);
         for (k, &v) in row.enumerate() {
             out.push((v - mean[k]) / std[k]);
         }
@@ -79,4 +130,71 @@ pub(crate) struct HostBatch {
     pub keep: Vec<f32>,
     pub target: Vec<f32>,
     pub clean: Vec<f32>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Text rows of two columns (a one-value word vector and the no-word flag).
+    fn text(words: &[Option<f32>]) -> Vec<f32> {
+        words
+            .iter()
+            .flat_map(|w| match w {
+                Some(v) => [*v, 0.0],
+                None => [0.0, 1.0],
+            })
+            .collect()
+    }
+
+    #[test]
+    fn word_phase_peaks_on_each_words_first_frame() {
+        // silence, word A (frames 1-3), word B (4-5), silence, word B again after silence (7).
+        let rows = text(&[
+            None,
+            Some(1.0),
+            Some(1.0),
+            Some(1.0),
+            Some(2.0),
+            Some(2.0),
+            None,
+            Some(2.0),
+        ]);
+        let phase = word_phase(&rows, 8);
+        let since = |f: usize| phase[f * WORD_PHASE_COLUMNS];
+        let until = |f: usize| phase[f * WORD_PHASE_COLUMNS + 2];
+        for onset in [1, 4, 7] {
+            assert_eq!(since(onset), 1.0, "frame {onset} begins a word");
+            assert!((until(onset - 1) - (-1.0f32 / 3.0).exp()).abs() < 1e-6);
+        }
+        assert!(
+            (since(3) - (-2.0f32 / 3.0).exp()).abs() < 1e-6,
+            "two frames after the onset"
+        );
+        assert!(
+            (since(6) - (-2.0f32 / 3.0).exp()).abs() < 1e-6,
+            "silence keeps counting"
+        );
+        assert_eq!(since(0), 0.0, "no onset seen yet: infinitely far");
+        assert_eq!(until(7), 0.0, "no onset after the last frame");
+        // The slower column decays over 10 frames.
+        assert!((phase[3 * WORD_PHASE_COLUMNS + 1] - (-2.0f32 / 10.0).exp()).abs() < 1e-6);
+    }
+
+    #[test]
+    fn condition_rows_append_the_phase_columns_normalised() {
+        let rows = text(&[None, Some(1.0), Some(1.0)]);
+        let audio = vec![5.0; 3];
+        let (mean, std) = (
+            vec![1.0; 1 + 2 + WORD_PHASE_COLUMNS],
+            vec![2.0; 1 + 2 + WORD_PHASE_COLUMNS],
+        );
+        let without = condition_rows(&audio, &rows, 3, (&mean, &std), false);
+        let with = condition_rows(&audio, &rows, 3, (&mean, &std), true);
+        assert_eq!(without.len(), 3 * 3);
+        assert_eq!(with.len(), 3 * (3 + WORD_PHASE_COLUMNS));
+        let width = 3 + WORD_PHASE_COLUMNS;
+        assert_eq!(with[0], 2.0, "audio (5 - 1) / 2");
+        assert_eq!(with[width + 3], 0.0, "frame 1's onset column: (1 - 1) / 2");
+    }
 }

@@ -403,7 +403,7 @@ fn bench_batch(meta: &super::ModelMeta, config: &super::TrainConfig, rng: &mut R
         size: b,
         frames: n,
         seed,
-        condition: normal(rng, b * n * (c.audio_dim + c.text_dim)),
+        condition: normal(rng, b * n * c.condition_dim()),
         steps: (0..b).map(|_| 1 + (rng.unit() * 999.0) as usize).collect(),
         act_clip,
         act_frames,

@@ -314,7 +314,7 @@ impl Denoiser {
         };
         Ok(Denoiser {
             motion_in: LinearConfig::new(2 * config.gesture_dim + 1, d).init(device),
-            condition_in: LinearConfig::new(config.audio_dim + config.text_dim, d).init(device),
+            condition_in: LinearConfig::new(config.condition_dim(), d).init(device),
             time_hidden: LinearConfig::new(d, d).init(device),
             time_out: LinearConfig::new(d, d).init(device),
             act: (act_width > 0).then(|| ActEmbedding {

@@ -320,7 +320,7 @@ impl RapidMotion {
         let dm = c.gesture_dim;
         let s = self.meta.seed_frames;
         let n = s + self.meta.length;
-        let dc = c.audio_dim + c.text_dim;
+        let dc = c.condition_dim();
         let device = &self.device;
         let b = if guided { 2 } else { 1 };
         let repeat = move |data: &[f32]| -> Vec<f32> { data.repeat(b) };
@@ -452,10 +452,10 @@ impl RapidMotion {
             &c.audio,
             &c.text,
             c.frames,
-            &m.condition_mean,
-            &m.condition_std,
+            (&m.condition_mean, &m.condition_std),
+            m.config.network.word_phase,
         );
-        let dc = m.config.audio_dim + m.config.text_dim;
+        let dc = m.config.condition_dim();
         // The first seed, then the raw output: the smoothing filter's input.
         let mut joined = seed.clone();
         joined.resize((s + c.frames) * dm, 0.0);

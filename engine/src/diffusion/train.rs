@@ -15,7 +15,9 @@ use super::DiffusionError;
 use super::config::{ActHead, Conditioning, SPEED_FLOOR, TrainConfig};
 use super::distill::Teacher;
 use super::file::{ModelMeta, RapidMotion, write_atomic};
-use super::input::{HostBatch, condition_rows, seed_channel, tensor2, tensor3};
+use super::input::{
+    HostBatch, WORD_PHASE_COLUMNS, condition_rows, seed_channel, tensor2, tensor3, word_phase,
+};
 use super::model::{ActInput, Denoiser, DenoiserInput};
 use super::schedule::{NoiseSchedule, Prediction, StepDraw};
 use crate::corpus::{PackedCorpus, Window, WindowSampler};
@@ -50,18 +52,26 @@ pub struct TrainProgress {
     pub validation: Option<f32>,
 }
 
-/// Column statistics of the speech condition, so that the network sees unit-scale inputs.
-pub fn condition_statistics(corpus: &PackedCorpus) -> (Vec<f32>, Vec<f32>) {
+/// Column statistics of the speech condition (with the word-onset columns when `phase`), so
+/// that the network sees unit-scale inputs.
+pub fn condition_statistics(corpus: &PackedCorpus, phase: bool) -> (Vec<f32>, Vec<f32>) {
     let r = &corpus.representation;
     let (da, dt) = (r.audio_dim(), r.text_dim());
-    let mut sum = vec![0.0f64; da + dt];
-    let mut sq = vec![0.0f64; da + dt];
+    let de = if phase { WORD_PHASE_COLUMNS } else { 0 };
+    let mut sum = vec![0.0f64; da + dt + de];
+    let mut sq = vec![0.0f64; da + dt + de];
     let mut n = 0.0f64;
     for clip in &corpus.clips {
+        let extra = if phase {
+            word_phase(&clip.text, clip.frames)
+        } else {
+            Vec::new()
+        };
         for f in 0..clip.frames {
             let row = clip.audio[f * da..(f + 1) * da]
                 .iter()
-                .chain(&clip.text[f * dt..(f + 1) * dt]);
+                .chain(&clip.text[f * dt..(f + 1) * dt])
+                .chain(&extra[f * de..(f + 1) * de]);
             for (k, &v) in row.enumerate() {
                 sum[k] += v as f64;
                 sq[k] += (v as f64).powi(2);
@@ -117,8 +127,8 @@ pub(crate) fn assemble(
             &w.audio,
             &w.text,
             frames,
-            &meta.condition_mean,
-            &meta.condition_std,
+            (&meta.condition_mean, &meta.condition_std),
+            meta.config.network.word_phase,
         ));
         b.steps.push(t);
         b.act_clip.extend_from_slice(&w.act_clip);
@@ -155,7 +165,7 @@ pub(crate) fn batch_loss(
     let output = net.forward(DenoiserInput {
         motion: motion.clone(),
         seed: tensor3(batch.seed, [b, n, dm + 1], device),
-        condition: tensor3(batch.condition, [b, n, c.audio_dim + c.text_dim], device),
+        condition: tensor3(batch.condition, [b, n, c.condition_dim()], device),
         steps: batch.steps.clone(),
         act,
         seed_frames: seed,
@@ -858,7 +868,7 @@ pub(crate) mod tests {
     }
 
     pub(crate) fn meta_for(corpus: &PackedCorpus, config: &TrainConfig) -> ModelMeta {
-        let (m, s) = condition_statistics(corpus);
+        let (m, s) = condition_statistics(corpus, config.network.word_phase);
         ModelMeta::new(config, corpus, m, s)
     }
 
