@@ -61,27 +61,43 @@ impl Command {
     }
 }
 
+/// Why an event line or a rules file is refused.
+#[derive(Debug, thiserror::Error)]
+pub enum ExecutiveError {
+    /// An event line that is not one of the three kinds, or a field out of range.
+    #[error("{0}")]
+    Event(String),
+    /// A rules file that does not parse or names an unknown action, gesture or command.
+    #[error("{file}: {message}")]
+    Rules {
+        /// The rules file.
+        file: String,
+        /// What is wrong, with the rule's name.
+        message: String,
+    },
+}
+
 /// The event kinds, for messages.
 const EVENT_KINDS: &str = "learner, affect, command";
 
 /// Reads one event line: `{"kind": "learner", "text": ...}`, `{"kind": "affect", "valence":
 /// v, "arousal": a}` or `{"kind": "command", "command": "stop" | "continue" | "replan"}`.
-pub fn parse_event(line: &str) -> Result<Event, String> {
-    let value: serde_json::Value =
-        serde_json::from_str(line).map_err(|e| format!("not a JSON object: {e}"))?;
+pub fn parse_event(line: &str) -> Result<Event, ExecutiveError> {
+    let value: serde_json::Value = serde_json::from_str(line)
+        .map_err(|e| ExecutiveError::Event(format!("not a JSON object: {e}")))?;
     let kind = value["kind"]
         .as_str()
-        .ok_or_else(|| format!("no \"kind\" (one of {EVENT_KINDS})"))?;
+        .ok_or_else(|| ExecutiveError::Event(format!("no \"kind\" (one of {EVENT_KINDS})")))?;
     let number = |field: &str, range: std::ops::RangeInclusive<f64>| {
         value[field]
             .as_f64()
             .filter(|v| range.contains(v))
             .ok_or_else(|| {
-                format!(
+                ExecutiveError::Event(format!(
                     "{kind} event: \"{field}\" must be a number in [{}, {}]",
                     range.start(),
                     range.end()
-                )
+                ))
             })
     };
     match kind {
@@ -89,7 +105,11 @@ pub fn parse_event(line: &str) -> Result<Event, String> {
             let text = value["text"]
                 .as_str()
                 .filter(|t| !t.trim().is_empty())
-                .ok_or("learner event: \"text\" must be the learner's words")?;
+                .ok_or_else(|| {
+                    ExecutiveError::Event(
+                        "learner event: \"text\" must be the learner's words".into(),
+                    )
+                })?;
             Ok(Event::Learner {
                 text: text.to_string(),
             })
@@ -101,12 +121,14 @@ pub fn parse_event(line: &str) -> Result<Event, String> {
         "command" => {
             let name = value["command"].as_str().unwrap_or("");
             Command::parse(name).map(Event::Command).ok_or_else(|| {
-                format!("command event: unknown command {name:?} (stop, continue or replan)")
+                ExecutiveError::Event(format!(
+                    "command event: unknown command {name:?} (stop, continue or replan)"
+                ))
             })
         }
-        other => Err(format!(
+        other => Err(ExecutiveError::Event(format!(
             "unknown event kind {other:?} (one of {EVENT_KINDS})"
-        )),
+        ))),
     }
 }
 
@@ -231,19 +253,23 @@ impl Rules {
     }
 
     /// Rules from a TOML file's text; `source` names it in errors.
-    pub fn parse(text: &str, source: &str) -> Result<Rules, String> {
-        let file: RulesFile = toml::from_str(text).map_err(|e| format!("{source}: {e}"))?;
+    pub fn parse(text: &str, source: &str) -> Result<Rules, ExecutiveError> {
+        let bad = |message: String| ExecutiveError::Rules {
+            file: source.to_string(),
+            message,
+        };
+        let file: RulesFile = toml::from_str(text).map_err(|e| bad(e.to_string()))?;
         if file.version != 1 {
-            return Err(format!(
-                "{source}: version {}: this program reads version 1",
+            return Err(bad(format!(
+                "version {}: this program reads version 1",
                 file.version
-            ));
+            )));
         }
         if !(file.refractory.is_finite() && (0.0..=30.0).contains(&file.refractory)) {
-            return Err(format!(
-                "{source}: refractory {} must be 0 to 30 seconds",
+            return Err(bad(format!(
+                "refractory {} must be 0 to 30 seconds",
                 file.refractory
-            ));
+            )));
         }
         let rules = file
             .rule
@@ -253,37 +279,37 @@ impl Rules {
                     ("continue", None) => Action::Continue,
                     ("react", Some(g)) => Action::React(g),
                     ("react", None) => {
-                        return Err(format!(
-                            "{source}: rule {:?}: a react action names its gesture (nod, calming_palm_down, pause_and_look, go_on)",
+                        return Err(bad(format!(
+                            "rule {:?}: a react action names its gesture (nod, calming_palm_down, pause_and_look, go_on)",
                             r.name
-                        ));
+                        )));
                     }
                     ("replan", None) => Action::Replan,
                     ("stop", None) => Action::Stop,
                     (a, Some(_)) if a != "react" => {
-                        return Err(format!(
-                            "{source}: rule {:?}: only a react action has a gesture",
+                        return Err(bad(format!(
+                            "rule {:?}: only a react action has a gesture",
                             r.name
-                        ));
+                        )));
                     }
                     (other, _) => {
-                        return Err(format!(
-                            "{source}: rule {:?}: unknown action {other:?} (continue, react, replan or stop)",
+                        return Err(bad(format!(
+                            "rule {:?}: unknown action {other:?} (continue, react, replan or stop)",
                             r.name
-                        ));
+                        )));
                     }
                 };
                 if let Some(c) = &r.command
                     && Command::parse(c).is_none()
                 {
-                    return Err(format!(
-                        "{source}: rule {:?}: unknown command {c:?} (stop, continue or replan)",
+                    return Err(bad(format!(
+                        "rule {:?}: unknown command {c:?} (stop, continue or replan)",
                         r.name
-                    ));
+                    )));
                 }
                 Ok((r, action))
             })
-            .collect::<Result<Vec<_>, String>>()?;
+            .collect::<Result<Vec<_>, ExecutiveError>>()?;
         Ok(Rules {
             refractory: file.refractory,
             rules,
@@ -595,7 +621,7 @@ mod tests {
             ),
             (r#"{"text": "hi"}"#, "no \"kind\""),
         ] {
-            let e = parse_event(line).unwrap_err();
+            let e = parse_event(line).unwrap_err().to_string();
             assert!(e.contains(expected), "{line}: {e}");
         }
     }
@@ -660,13 +686,15 @@ mod tests {
             "version = 1\nrefractory = 1\n[[rule]]\nname = \"x\"\nlearner = true\naction = \"react\"\n",
             "r.toml",
         )
-        .unwrap_err();
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("\"x\"") && e.contains("gesture"), "{e}");
         let e = Rules::parse(
             "version = 1\nrefractory = 1\n[[rule]]\nname = \"y\"\nlearner = true\naction = \"dance\"\n",
             "r.toml",
         )
-        .unwrap_err();
+        .unwrap_err()
+        .to_string();
         assert!(e.contains("unknown action \"dance\""), "{e}");
     }
 

@@ -175,7 +175,7 @@ pub fn read_rules(path: Option<&Path>) -> Result<Rules> {
         Some(p) => {
             let text = std::fs::read_to_string(p)
                 .with_context(|| format!("cannot read {}", p.display()))?;
-            Rules::parse(&text, &p.display().to_string()).map_err(anyhow::Error::msg)
+            Rules::parse(&text, &p.display().to_string()).map_err(anyhow::Error::from)
         }
         None => Ok(Rules::embedded()),
     }
@@ -214,7 +214,7 @@ pub fn watch(
                     incoming.line.trim()
                 );
                 log.push(
-                    json!({"wall": incoming.wall, "at": at, "line": incoming.line, "error": why}),
+                    json!({"wall": incoming.wall, "at": at, "line": incoming.line, "error": why.to_string()}),
                 );
                 continue;
             }

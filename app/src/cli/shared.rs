@@ -227,7 +227,7 @@ pub fn llm_config(args: &ServerArgs) -> Result<Option<LlmConfig>> {
     if let Some(file) = env_value("SSL_CERT_FILE") {
         let pem = std::fs::read(&file)
             .with_context(|| format!("cannot read the certificates in SSL_CERT_FILE ({file})"))?;
-        config.trust_pem(&pem, &file).map_err(anyhow::Error::msg)?;
+        config.trust_pem(&pem, &file)?;
     }
     config.constraint = Constraint::parse(&args.constrain).with_context(|| {
         format!(

@@ -102,7 +102,7 @@ impl LessonState {
             }
         }
         if file != turn.file {
-            *turn = check_turn(file, turn.line, &base)?;
+            *turn = check_turn(file, turn.line, &base).map_err(|e| e.to_string())?;
         }
         Ok(())
     }

@@ -185,7 +185,16 @@ pub fn scan_beat(dir: &Path, speakers: Option<&[u32]>) -> Result<Vec<ClipFiles>,
         .collect())
 }
 
-fn parse_semantic(text: &str) -> Result<Vec<SemanticEvent>, String> {
+/// A bad row `line` (0-based) of the annotation file `file`.
+fn row_error(file: &str, line: usize, message: String) -> CorpusError {
+    CorpusError::Row {
+        file: file.to_string(),
+        line: line + 1,
+        message,
+    }
+}
+
+fn parse_semantic(text: &str, file: &str) -> Result<Vec<SemanticEvent>, CorpusError> {
     let mut out = Vec::new();
     for (i, line) in text.lines().enumerate() {
         if line.trim().is_empty() {
@@ -193,15 +202,16 @@ fn parse_semantic(text: &str) -> Result<Vec<SemanticEvent>, String> {
         }
         let f: Vec<&str> = line.split('\t').collect();
         if f.len() < 5 {
-            return Err(format!(
-                "line {}: expected name, start, end, duration, score[, keywords]",
-                i + 1
+            return Err(row_error(
+                file,
+                i,
+                "expected name, start, end, duration, score[, keywords]".into(),
             ));
         }
         let num = |s: &str| {
             s.trim()
                 .parse::<f64>()
-                .map_err(|_| format!("line {}: {s:?} is not a number", i + 1))
+                .map_err(|_| row_error(file, i, format!("{s:?} is not a number")))
         };
         out.push(SemanticEvent {
             name: f[0].trim().to_string(),
@@ -216,7 +226,7 @@ fn parse_semantic(text: &str) -> Result<Vec<SemanticEvent>, String> {
 
 /// The emotion class of the longest row of a BEAT emotion `.csv` (name, start, end, duration,
 /// score with the class id in the last column).
-fn parse_emotion(text: &str) -> Result<Option<u8>, String> {
+fn parse_emotion(text: &str, file: &str) -> Result<Option<u8>, CorpusError> {
     let mut best: Option<(f64, u8)> = None;
     for (i, line) in text.lines().enumerate() {
         let f: Vec<&str> = line.split(',').map(str::trim).collect();
@@ -225,12 +235,12 @@ fn parse_emotion(text: &str) -> Result<Option<u8>, String> {
         }
         let duration: f64 = f[3]
             .parse()
-            .map_err(|_| format!("line {}: bad duration", i + 1))?;
+            .map_err(|_| row_error(file, i, format!("duration {:?} is not a number", f[3])))?;
         let class = f[4]
             .parse::<f64>()
             .ok()
             .filter(|c| (0.0..=7.0).contains(c))
-            .ok_or_else(|| format!("line {}: class {:?} is not 0..7", i + 1, f[4]))?
+            .ok_or_else(|| row_error(file, i, format!("class {:?} is not 0..7", f[4])))?
             as u8;
         if best.is_none_or(|(d, _)| duration > d) {
             best = Some((duration, class));
@@ -239,7 +249,7 @@ fn parse_emotion(text: &str) -> Result<Option<u8>, String> {
     Ok(best.map(|(_, c)| c))
 }
 
-fn parse_acts(text: &str, words: &[Word]) -> Result<Vec<TeachingAct>, String> {
+fn parse_acts(text: &str, words: &[Word], file: &str) -> Result<Vec<TeachingAct>, CorpusError> {
     let mut rows = Vec::new();
     for (i, line) in text.lines().enumerate().skip(1) {
         if line.trim().is_empty() {
@@ -247,13 +257,13 @@ fn parse_acts(text: &str, words: &[Word]) -> Result<Vec<TeachingAct>, String> {
         }
         let f: Vec<&str> = line.split(',').map(str::trim).collect();
         let [act, start, end] = f[..] else {
-            return Err(format!("line {}: expected act,start,end", i + 1));
+            return Err(row_error(file, i, "expected act,start,end".into()));
         };
         let act = TeachingAct::parse(act)
-            .ok_or_else(|| format!("line {}: unknown act {act:?}", i + 1))?;
+            .ok_or_else(|| row_error(file, i, format!("unknown act {act:?}")))?;
         let t = |s: &str| {
             s.parse::<f64>()
-                .map_err(|_| format!("line {}: {s:?} is not a time", i + 1))
+                .map_err(|_| row_error(file, i, format!("{s:?} is not a time")))
         };
         rows.push((act, t(start)?, t(end)?));
     }
@@ -304,32 +314,33 @@ pub fn read_clip(
     fps: f64,
     patterns: &ActPatterns,
     notes: &mut Vec<String>,
-) -> Result<BeatClip, String> {
+) -> Result<BeatClip, CorpusError> {
     let need = |ext: &str| {
-        files
-            .files
-            .get(ext)
-            .ok_or_else(|| format!("no .{ext} file"))
+        files.files.get(ext).ok_or_else(|| CorpusError::Layout {
+            path: files.name.stem.clone(),
+            message: format!("no .{ext} file"),
+        })
     };
     let (bvh, wav, grid) = (need("bvh")?, need("wav")?, need("TextGrid")?);
-    let raw = read_bvh_file(bvh).map_err(|e| e.to_string())?;
-    let (raw, wrapped) = wrap_euler(&raw).map_err(|e| e.to_string())?;
+    let raw = read_bvh_file(bvh)?;
+    let (raw, wrapped) = wrap_euler(&raw)?;
     if wrapped > 0 {
         notes.push(format!(
             "{wrapped} Euler angles beyond +-360 degrees wrapped into (-180, 180]"
         ));
     }
     let mut motion = if (raw.fps() - fps).abs() > 1e-6 {
-        resample(&raw, fps).map_err(|e| e.to_string())?
+        resample(&raw, fps)?
     } else {
         raw
     };
-    let audio = read_wav(wav).map_err(|e| e.to_string())?;
-    let text = std::fs::read_to_string(grid).map_err(|e| format!("{}: {e}", grid.display()))?;
-    let words = read_textgrid(&text, &grid.display().to_string()).map_err(|e| e.to_string())?;
+    let audio = read_wav(wav)?;
+    let text =
+        std::fs::read_to_string(grid).map_err(|e| CorpusError::layout(grid, e.to_string()))?;
+    let words = read_textgrid(&text, &grid.display().to_string())?;
     let audio_frames = (audio.duration() * fps).floor() as usize;
     if audio_frames == 0 {
-        return Err("the audio is empty".into());
+        return Err(CorpusError::layout(wav, "the audio is empty"));
     }
     let motion_frames = motion.frame_count();
     let frames = motion_frames.min(audio_frames);
@@ -344,20 +355,19 @@ pub fn read_clip(
             motion.skeleton().clone(),
             motion.frame_time(),
             motion.values()[..frames * n].to_vec(),
-        )
-        .map_err(|e| e.to_string())?;
+        )?;
     }
-    let optional = |ext: &str, notes: &mut Vec<String>| -> Option<String> {
+    let optional = |ext: &str, notes: &mut Vec<String>| -> Option<(String, String)> {
         let p = files.files.get(ext)?;
         match std::fs::read_to_string(p) {
-            Ok(t) => Some(t),
+            Ok(t) => Some((t, p.display().to_string())),
             Err(e) => {
                 notes.push(format!(".{ext} unreadable ({e}), ignored"));
                 None
             }
         }
     };
-    let semantic = match optional("txt", notes).map(|t| parse_semantic(&t)) {
+    let semantic = match optional("txt", notes).map(|(t, f)| parse_semantic(&t, &f)) {
         Some(Ok(s)) => s,
         Some(Err(e)) => {
             notes.push(format!(".txt ignored: {e}"));
@@ -365,7 +375,7 @@ pub fn read_clip(
         }
         None => Vec::new(),
     };
-    let emotion = match optional("csv", notes).map(|t| parse_emotion(&t)) {
+    let emotion = match optional("csv", notes).map(|(t, f)| parse_emotion(&t, &f)) {
         Some(Ok(e)) => e,
         Some(Err(e)) => {
             notes.push(format!(".csv ignored: {e}"));
@@ -374,7 +384,7 @@ pub fn read_clip(
         None => None,
     };
     let (word_acts, acts_from_file) =
-        match optional("acts.csv", notes).map(|t| parse_acts(&t, &words)) {
+        match optional("acts.csv", notes).map(|(t, f)| parse_acts(&t, &words, &f)) {
             Some(Ok(a)) => (a, true),
             Some(Err(e)) => {
                 notes.push(format!(".acts.csv ignored ({e}); acts from the transcript"));
@@ -407,7 +417,7 @@ pub fn visit_beat<T>(
     fps: f64,
     patterns: &ActPatterns,
     progress: &mut dyn FnMut(usize, usize),
-    mut use_clip: impl FnMut(BeatClip, &mut Vec<String>) -> Result<T, String>,
+    mut use_clip: impl FnMut(BeatClip, &mut Vec<String>) -> Result<T, CorpusError>,
 ) -> Result<(Vec<T>, BeatReport), CorpusError> {
     let list = scan_beat(dir, speakers)?;
     let mut report = BeatReport::default();
@@ -420,7 +430,7 @@ pub fn visit_beat<T>(
                 report.read += 1;
                 kept.push(t);
             }
-            Err(why) => report.skipped.push((stem.clone(), why)),
+            Err(why) => report.skipped.push((stem.clone(), why.to_string())),
         }
         report
             .notes
@@ -458,22 +468,31 @@ mod tests {
 
     #[test]
     fn annotation_files_parse_and_bad_rows_are_named() {
-        let s = parse_semantic("deictic\t0.5\t1.0\t0.5\t1.0\tthere\nbeat\t1.2\t1.4\t0.2\t0.5\n")
-            .unwrap();
+        let s = parse_semantic(
+            "deictic\t0.5\t1.0\t0.5\t1.0\tthere\nbeat\t1.2\t1.4\t0.2\t0.5\n",
+            "a.txt",
+        )
+        .unwrap();
         assert_eq!(s.len(), 2);
         assert_eq!(s[0].keywords, "there");
         assert!(
-            parse_semantic("deictic\tx\t1.0\t0.5\t1.0\n")
+            parse_semantic("deictic\tx\t1.0\t0.5\t1.0\n", "a.txt")
                 .unwrap_err()
-                .contains("line 1")
+                .to_string()
+                .contains("a.txt: line 1")
         );
         assert_eq!(
-            parse_emotion("name,start,end,duration,score\na,0,1,1,3\nb,1,4,3,5\n").unwrap(),
+            parse_emotion(
+                "name,start,end,duration,score\na,0,1,1,3\nb,1,4,3,5\n",
+                "e.csv"
+            )
+            .unwrap(),
             Some(5)
         );
         assert!(
-            parse_emotion("a,0,1,1,9\n")
+            parse_emotion("a,0,1,1,9\n", "e.csv")
                 .unwrap_err()
+                .to_string()
                 .contains("not 0..7")
         );
         let w = |s: f64| Word {
@@ -484,6 +503,7 @@ mod tests {
         let acts = parse_acts(
             "act,start,end\npraise,0.0,0.5\nhint,1.0,1.5\n",
             &[w(0.1), w(1.1), w(2.0)],
+            "a.acts.csv",
         )
         .unwrap();
         assert_eq!(
@@ -491,8 +511,9 @@ mod tests {
             [TeachingAct::Praise, TeachingAct::Hint, TeachingAct::Neutral]
         );
         assert!(
-            parse_acts("act,start,end\ncheer,0,1\n", &[])
+            parse_acts("act,start,end\ncheer,0,1\n", &[], "a.acts.csv")
                 .unwrap_err()
+                .to_string()
                 .contains("unknown act")
         );
     }

@@ -35,6 +35,16 @@ pub enum CorpusError {
         /// What is missing or wrong.
         message: String,
     },
+    /// A bad row of an annotation file.
+    #[error("{file}: line {line}: {message}")]
+    Row {
+        /// The file.
+        file: String,
+        /// 1-based line number.
+        line: usize,
+        /// What was expected and what was found.
+        message: String,
+    },
     /// A bad configuration file.
     #[error("{file}: {message}")]
     Config {

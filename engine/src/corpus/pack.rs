@@ -241,8 +241,7 @@ pub fn pack_corpus(
             }),
             None => Split::Train,
         };
-        let joints = gesture_joint_indices(c.motion.skeleton())
-            .map_err(|n| format!("the skeleton has no {n} joint (not BEAT-named)"))?;
+        let joints = gesture_joint_indices(c.motion.skeleton())?;
         let frames = c.motion.frame_count();
         let SpeechRows {
             audio,
@@ -255,8 +254,7 @@ pub fn pack_corpus(
             fps,
             crate::speech::FEATURE_RATE,
             frames,
-        )
-        .map_err(|e| e.to_string())?;
+        )?;
         if !missing.is_empty() {
             notes.push(format!(
                 "{} words not in the vocabulary (zero vectors): {}",

@@ -204,7 +204,7 @@ impl Layout {
 
     /// The parameters of a burn network of this layout as one buffer; an error names the
     /// first tensor whose size differs (a network of another shape).
-    pub fn flatten(&self, net: &Denoiser) -> Result<Vec<f32>, String> {
+    pub fn flatten(&self, net: &Denoiser) -> Result<Vec<f32>, super::DiffusionError> {
         struct Gather(Vec<Vec<f32>>);
         impl ModuleVisitor for Gather {
             fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
@@ -220,20 +220,26 @@ impl Layout {
         let mut gathered = Gather(Vec::new());
         net.visit(&mut gathered);
         if gathered.0.len() != self.tensors.len() {
-            return Err(format!(
-                "the network has {} parameter tensors where its shape gives {}",
-                gathered.0.len(),
-                self.tensors.len()
-            ));
+            return Err(super::DiffusionError::Mismatch {
+                file: "network".into(),
+                message: format!(
+                    "the network has {} parameter tensors where its shape gives {}",
+                    gathered.0.len(),
+                    self.tensors.len()
+                ),
+            });
         }
         let mut flat = Vec::with_capacity(self.len());
         for (i, (values, range)) in gathered.0.iter().zip(&self.tensors).enumerate() {
             if values.len() != range.len() {
-                return Err(format!(
-                    "parameter tensor {i} holds {} values where its shape gives {}",
-                    values.len(),
-                    range.len()
-                ));
+                return Err(super::DiffusionError::Mismatch {
+                    file: "network".into(),
+                    message: format!(
+                        "parameter tensor {i} holds {} values where its shape gives {}",
+                        values.len(),
+                        range.len()
+                    ),
+                });
             }
             flat.extend_from_slice(values);
         }
@@ -2054,7 +2060,7 @@ mod tests {
             gesture_dim: meta.config.gesture_dim + 1,
             ..meta.config.clone()
         });
-        let error = wider.flatten(&net).unwrap_err();
+        let error = wider.flatten(&net).unwrap_err().to_string();
         assert!(error.contains("parameter tensor 0"), "{error}");
     }
 }

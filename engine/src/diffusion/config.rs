@@ -6,8 +6,8 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::DiffusionError;
 use super::schedule::{Prediction, StepDraw};
+use super::{DiffusionError, setting_error};
 use crate::corpus::PackedCorpus;
 use crate::reasoning::ACTS;
 
@@ -88,7 +88,7 @@ impl DenoiserConfig {
     }
 
     /// Checks that the sizes make a network (heads divide the width, nothing is zero).
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), DiffusionError> {
         let sizes = [
             ("gesture_dim", self.gesture_dim),
             ("audio_dim + text_dim", self.condition_dim()),
@@ -100,28 +100,28 @@ impl DenoiserConfig {
             ("diffusion_steps", self.network.diffusion_steps),
         ];
         if let Some((name, _)) = sizes.iter().find(|(_, v)| *v == 0) {
-            return Err(format!("{name} must be at least 1"));
+            return Err(setting_error(format!("{name} must be at least 1")));
         }
         // Far beyond any model of this kind; a file claiming more is damaged or hostile.
         const MOST: usize = 1 << 16;
         if let Some((name, v)) = sizes.iter().find(|(_, v)| *v > MOST) {
-            return Err(format!("{name} is {v}, more than {MOST}"));
+            return Err(setting_error(format!("{name} is {v}, more than {MOST}")));
         }
         // Ten seconds either side at 30 fps is more than any gesture phase needs.
         const WIDEST_SPEECH_WINDOW: usize = 300;
         if self.network.speech_window > WIDEST_SPEECH_WINDOW {
-            return Err(format!(
+            return Err(setting_error(format!(
                 "speech_window is {}, more than {WIDEST_SPEECH_WINDOW} frames",
                 self.network.speech_window
-            ));
+            )));
         }
         if !self.network.d_model.is_multiple_of(self.network.heads)
             || !self.network.d_model.is_multiple_of(2)
         {
-            return Err(format!(
+            return Err(setting_error(format!(
                 "d_model {} must be even and divisible by heads {}",
                 self.network.d_model, self.network.heads
-            ));
+            )));
         }
         Ok(())
     }
@@ -302,29 +302,24 @@ impl TrainConfig {
             file: path.display().to_string(),
             message: e.to_string(),
         })?;
-        let config =
-            TrainConfig::from_toml_str(&text).map_err(|message| DiffusionError::Config {
-                file: path.display().to_string(),
-                message,
-            })?;
-        config.check().map_err(|message| DiffusionError::Config {
-            file: path.display().to_string(),
-            message,
-        })?;
+        let file = path.display().to_string();
+        let config = TrainConfig::from_toml_str(&text).map_err(|e| e.in_file(&file))?;
+        config.check().map_err(|e| e.in_file(&file))?;
         Ok(config)
     }
 
     /// Parses a config's TOML text; a key that is no field of the config is an error that
     /// names it and the known keys.
-    pub fn from_toml_str(text: &str) -> Result<TrainConfig, String> {
-        let table: toml::Table = toml::from_str(text).map_err(|e| e.to_string())?;
-        let known = toml::Table::try_from(TrainConfig::default()).map_err(|e| e.to_string())?;
+    pub fn from_toml_str(text: &str) -> Result<TrainConfig, DiffusionError> {
+        let table: toml::Table = toml::from_str(text).map_err(|e| setting_error(e.to_string()))?;
+        let known = toml::Table::try_from(TrainConfig::default())
+            .map_err(|e| setting_error(e.to_string()))?;
         if let Some(key) = table.keys().find(|k| !known.contains_key(*k)) {
             let names: Vec<&str> = known.keys().map(String::as_str).collect();
-            return Err(format!(
+            return Err(setting_error(format!(
                 "unknown field `{key}`, expected one of {}",
                 names.join(", ")
-            ));
+            )));
         }
         table.clone().try_into().map_err(|e: toml::de::Error| {
             // Beside a flattened struct, serde's error no longer names the key; the key whose
@@ -334,26 +329,28 @@ impl TrainConfig {
                 one.insert((*key).clone(), (*value).clone());
                 one.try_into::<TrainConfig>().is_err()
             });
-            match culprit {
+            setting_error(match culprit {
                 Some((key, _)) => format!("field `{key}`: {e}"),
                 None => e.to_string(),
-            }
+            })
         })
     }
 
     /// Range checks beyond the types.
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<(), DiffusionError> {
         if self.steps == 0 || self.batch == 0 || self.length == 0 {
-            return Err("steps, batch and length must be at least 1".into());
+            return Err(setting_error("steps, batch and length must be at least 1"));
         }
         if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
-            return Err(format!(
+            return Err(setting_error(format!(
                 "learning_rate must be positive, not {}",
                 self.learning_rate
-            ));
+            )));
         }
         if !(0.0..1.0).contains(&self.ema_decay) || !(0.0..1.0).contains(&self.act_dropout) {
-            return Err("ema_decay and act_dropout must lie in [0, 1)".into());
+            return Err(setting_error(
+                "ema_decay and act_dropout must lie in [0, 1)",
+            ));
         }
         let weights = [
             ("lambda_act", self.lambda_act),
@@ -361,20 +358,26 @@ impl TrainConfig {
             ("speed_weight", self.speed_weight),
         ];
         if let Some((name, w)) = weights.iter().find(|(_, w)| !(*w >= 0.0 && w.is_finite())) {
-            return Err(format!("{name} must be zero or positive, not {w}"));
+            return Err(setting_error(format!(
+                "{name} must be zero or positive, not {w}"
+            )));
         }
         if self.validate_every == 0 || self.hold_out_every < 2 {
-            return Err("validate_every must be at least 1 and hold_out_every at least 2".into());
+            return Err(setting_error(
+                "validate_every must be at least 1 and hold_out_every at least 2",
+            ));
         }
         if self.is_distillation() {
             if !(self.teacher_guidance >= 1.0 && self.teacher_guidance.is_finite()) {
-                return Err(format!(
+                return Err(setting_error(format!(
                     "teacher_guidance must be at least 1, not {}",
                     self.teacher_guidance
-                ));
+                )));
             }
             if self.network.conditioning == Conditioning::None {
-                return Err("a model without act conditioning has no guidance to distil".into());
+                return Err(setting_error(
+                    "a model without act conditioning has no guidance to distil",
+                ));
             }
         }
         Ok(())
@@ -412,9 +415,9 @@ mod tests {
             network: NetworkShape::default(),
         };
         config.network.speech_window = 300;
-        assert_eq!(config.validate(), Ok(()));
+        assert!(config.validate().is_ok());
         config.network.speech_window = 301;
-        let err = config.validate().unwrap_err();
+        let err = config.validate().unwrap_err().to_string();
         assert!(err.contains("speech_window is 301"), "{err}");
     }
 
@@ -422,9 +425,9 @@ mod tests {
     fn a_negative_or_missing_loss_weight_is_refused_by_name() {
         let config = TrainConfig::from_toml_str("speed_weight = 0.5").unwrap();
         assert_eq!(config.speed_weight, 0.5);
-        assert_eq!(config.check(), Ok(()));
+        assert!(config.check().is_ok());
         let negative = TrainConfig::from_toml_str("speed_weight = -1.0").unwrap();
-        let err = negative.check().unwrap_err();
+        let err = negative.check().unwrap_err().to_string();
         assert!(
             err.contains("speed_weight must be zero or positive, not -1"),
             "{err}"
@@ -433,7 +436,12 @@ mod tests {
             velocity_weight: f32::NAN,
             ..TrainConfig::default()
         };
-        assert!(nan.check().unwrap_err().contains("velocity_weight"));
+        assert!(
+            nan.check()
+                .unwrap_err()
+                .to_string()
+                .contains("velocity_weight")
+        );
     }
 
     #[test]
@@ -453,17 +461,23 @@ mod tests {
         assert_eq!(config.network.layers, 2);
         assert_eq!(config.steps, 5);
         assert_eq!(config.network.heads, NetworkShape::default().heads);
-        let err = TrainConfig::from_toml_str("layers = 2\nlayer_count = 3\n").unwrap_err();
+        let err = TrainConfig::from_toml_str("layers = 2\nlayer_count = 3\n")
+            .unwrap_err()
+            .to_string();
         assert!(
             err.contains("unknown field `layer_count`") && err.contains("d_model"),
             "{err}"
         );
-        let err = TrainConfig::from_toml_str("steps = 3\nheads = \"four\"\n").unwrap_err();
+        let err = TrainConfig::from_toml_str("steps = 3\nheads = \"four\"\n")
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("field `heads`"), "{err}");
         assert_eq!(shipped.step_draw, StepDraw::Uniform);
         let config = TrainConfig::from_toml_str("step_draw = \"edm\"\n").unwrap();
         assert_eq!(config.step_draw, StepDraw::Edm);
-        let err = TrainConfig::from_toml_str("step_draw = \"lognormal\"\n").unwrap_err();
+        let err = TrainConfig::from_toml_str("step_draw = \"lognormal\"\n")
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("uniform") && err.contains("edm"), "{err}");
         // Written back, the keys stay flat, so a model file's training record reads as before.
         let table = toml::Table::try_from(&shipped).unwrap();

@@ -130,7 +130,7 @@ impl ModelMeta {
     }
 
     /// Checks the lengths of the statistics against the shape.
-    fn check(&self) -> Result<(), String> {
+    fn check(&self) -> Result<(), DiffusionError> {
         let c = &self.config;
         c.validate()?;
         let checks = [
@@ -160,11 +160,13 @@ impl ModelMeta {
         ];
         for (name, found, expected) in checks {
             if found != expected {
-                return Err(format!("{name} has {found} values, the network {expected}"));
+                return Err(super::setting_error(format!(
+                    "{name} has {found} values, the network {expected}"
+                )));
             }
         }
         if self.length == 0 {
-            return Err("length must be at least 1".into());
+            return Err(super::setting_error("length must be at least 1"));
         }
         Ok(())
     }
@@ -363,7 +365,7 @@ impl RapidMotion {
                 ),
             ));
         }
-        meta.check().map_err(|m| checkpoint_err(name, m))?;
+        meta.check().map_err(|e| e.in_file(name))?;
         // A header may claim any shape: the network is only built when the file holds at
         // least the weights of its attention and feed-forward blocks.
         let (c, n) = (&meta.config, &meta.config.network);
@@ -403,7 +405,7 @@ impl RapidMotion {
                 ),
             ));
         }
-        let mut net = Denoiser::new(&meta.config, device).map_err(|m| checkpoint_err(name, m))?;
+        let mut net = Denoiser::new(&meta.config, device).map_err(|e| e.in_file(name))?;
         apply_weights(&mut net, bytes, name)?;
         Ok(RapidMotion::from_parts(meta, net.valid(), device.clone()))
     }

@@ -62,7 +62,7 @@ impl AdamState {
         &self,
         layout: &Layout,
         ids: &[(ParamId, Vec<usize>)],
-    ) -> Result<Vec<u8>, String> {
+    ) -> Result<Vec<u8>, DiffusionError> {
         let mut tensors = Vec::new();
         let mut scalars = Vec::new();
         for ((range, (id, shape)), &time) in layout.tensors().iter().zip(ids).zip(&self.time) {
@@ -90,7 +90,7 @@ impl AdamState {
         writer
             .into_bytes()
             .map(|b| b.to_vec())
-            .map_err(|e| format!("{e:?}"))
+            .map_err(|e| record_error(format!("{e:?}")))
     }
 
     /// The state of burn's AdamW record (see [`AdamState::to_burn_record`]); parameters the
@@ -99,15 +99,20 @@ impl AdamState {
         bytes: Vec<u8>,
         layout: &Layout,
         ids: &[(ParamId, Vec<usize>)],
-    ) -> Result<AdamState, String> {
+    ) -> Result<AdamState, DiffusionError> {
         let reader = burn_pack::Reader::from_bytes(Bytes::from_bytes_vec(bytes))
-            .map_err(|e| format!("not a burn optimiser record: {e:?}"))?;
+            .map_err(|e| record_error(format!("not a burn optimiser record: {e:?}")))?;
         let scalars = reader.scalars().clone();
         let mut moments = std::collections::HashMap::new();
-        for tensor in reader.into_tensors().map_err(|e| format!("{e:?}"))? {
-            let (name, dtype, _, _, bytes) = tensor.into_parts().map_err(|e| format!("{e:?}"))?;
+        for tensor in reader
+            .into_tensors()
+            .map_err(|e| record_error(format!("{e:?}")))?
+        {
+            let (name, dtype, _, _, bytes) = tensor
+                .into_parts()
+                .map_err(|e| record_error(format!("{e:?}")))?;
             if dtype != DType::F32 {
-                return Err(format!("{name} is {dtype:?}, expected F32"));
+                return Err(record_error(format!("{name} is {dtype:?}, expected F32")));
             }
             let values: Vec<f32> = bytes
                 .chunks_exact(4)
@@ -129,11 +134,11 @@ impl AdamState {
                 continue;
             };
             if m1.len() != range.len() || m2.len() != range.len() {
-                return Err(format!(
+                return Err(record_error(format!(
                     "parameter {id} has {} moments where the network has {} values",
                     m1.len(),
                     range.len()
-                ));
+                )));
             }
             state.first[range.clone()].copy_from_slice(m1);
             state.second[range.clone()].copy_from_slice(m2);
@@ -146,6 +151,14 @@ impl AdamState {
 /// One AdamW step as burn takes it: each tensor's gradient clipped to `clip` in norm (none at
 /// 0), the moments updated and bias-corrected, the weights decayed by `lr x weight_decay` and
 /// moved by `lr` times the update.
+/// An optimiser record that cannot be written or read (the caller names the file).
+fn record_error(message: String) -> DiffusionError {
+    DiffusionError::Checkpoint {
+        file: "optimiser record".into(),
+        message,
+    }
+}
+
 pub(crate) fn adamw_step(
     layout: &Layout,
     params: &mut [f32],
@@ -239,11 +252,7 @@ impl KernelStepper {
         keep_freed_memory();
         let template = net.valid();
         let layout = Layout::new(template.config());
-        let config_error = |message: String| DiffusionError::Config {
-            file: "training config".into(),
-            message,
-        };
-        let live = layout.flatten(&template).map_err(config_error)?;
+        let live = layout.flatten(&template)?;
         let mut stepper = KernelStepper {
             ids: tensor_ids(&template),
             ema: live.clone(),
@@ -258,10 +267,7 @@ impl KernelStepper {
         }
         let state = resumable_state(&run.ckpt, run.config)?;
         let checkpoint_error =
-            |file: &std::path::Path, message: String| DiffusionError::Checkpoint {
-                file: file.display().to_string(),
-                message,
-            };
+            |file: &std::path::Path, e: DiffusionError| e.in_file(file.display().to_string());
         let live_file = run.ckpt.join("live.bpk");
         let live = super::file::load_burnpack(stepper.template.clone(), &live_file)?;
         stepper.live = stepper
@@ -275,8 +281,10 @@ impl KernelStepper {
             .flatten(&ema)
             .map_err(|m| checkpoint_error(&ema_file, m))?;
         let optimizer_file = run.ckpt.join("optimizer.bin");
-        let bytes = std::fs::read(&optimizer_file)
-            .map_err(|e| checkpoint_error(&optimizer_file, e.to_string()))?;
+        let bytes = std::fs::read(&optimizer_file).map_err(|e| DiffusionError::Checkpoint {
+            file: optimizer_file.display().to_string(),
+            message: e.to_string(),
+        })?;
         stepper.adam = AdamState::from_burn_record(bytes, &stepper.layout, &stepper.ids)
             .map_err(|m| checkpoint_error(&optimizer_file, m))?;
         Ok((stepper, Some(state)))
@@ -349,10 +357,7 @@ impl Stepper for KernelStepper {
         let optimizer = self
             .adam
             .to_burn_record(&self.layout, &self.ids)
-            .map_err(|message| DiffusionError::Checkpoint {
-                file: run.ckpt.join("optimizer.bin").display().to_string(),
-                message,
-            })?;
+            .map_err(|e| e.in_file(run.ckpt.join("optimizer.bin").display().to_string()))?;
         write_checkpoint(run, &live, &ema, &optimizer, step, curve)
     }
 
@@ -451,11 +456,8 @@ pub fn training_report(
     let device = burn::tensor::Device::flex();
     let shipped = RapidMotion::default_model(&device)?;
     let text = include_str!("../../../assets/config/rapid_motion.toml");
-    let base =
-        super::TrainConfig::from_toml_str(text).map_err(|message| DiffusionError::Config {
-            file: "assets/config/rapid_motion.toml".into(),
-            message,
-        })?;
+    let base = super::TrainConfig::from_toml_str(text)
+        .map_err(|e| e.in_file("assets/config/rapid_motion.toml"))?;
     let peak = super::sample::matmul_peak_gflops(2, 0.5);
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     let mut out = format!(
@@ -489,12 +491,8 @@ pub fn training_report(
             ckpt: std::path::PathBuf::from("bench.ckpt"),
         };
         let batch = bench_batch(&run.meta, &config, &mut Rng::new(9));
-        let net = Denoiser::seeded(&run.meta.config, 1, &device.clone().autodiff()).map_err(
-            |message| DiffusionError::Config {
-                file: name.into(),
-                message,
-            },
-        )?;
+        let net = Denoiser::seeded(&run.meta.config, 1, &device.clone().autodiff())
+            .map_err(|e| e.in_file(name))?;
         let (mut kernel, _) = KernelStepper::start(net.clone(), &run, false)?;
         let before = super::fast::matmul_flops();
         kernel.step(&run, batch.clone(), 0);
@@ -731,7 +729,9 @@ mod tests {
         let again = AdamState::from_burn_record(burn.into_bytes().unwrap().to_vec(), &layout, &ids)
             .unwrap();
         assert_eq!(again, state);
-        let error = AdamState::from_burn_record(vec![1, 2, 3], &layout, &ids).unwrap_err();
+        let error = AdamState::from_burn_record(vec![1, 2, 3], &layout, &ids)
+            .unwrap_err()
+            .to_string();
         assert!(error.contains("not a burn optimiser record"), "{error}");
     }
 }

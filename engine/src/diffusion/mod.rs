@@ -63,6 +63,30 @@ pub enum DiffusionError {
     Corpus(#[from] crate::corpus::CorpusError),
 }
 
+impl DiffusionError {
+    /// The same error said of `file` (a config, model or checkpoint file, or what a value
+    /// came from), for an error found before the file was known.
+    pub fn in_file(self, file: impl Into<String>) -> DiffusionError {
+        let file = file.into();
+        match self {
+            DiffusionError::Config { message, .. } => DiffusionError::Config { file, message },
+            DiffusionError::Checkpoint { message, .. } => {
+                DiffusionError::Checkpoint { file, message }
+            }
+            DiffusionError::Mismatch { message, .. } => DiffusionError::Mismatch { file, message },
+            other => other,
+        }
+    }
+}
+
+/// A setting that cannot work, found before the file it came from is known.
+pub(crate) fn setting_error(message: impl Into<String>) -> DiffusionError {
+    DiffusionError::Config {
+        file: "training config".into(),
+        message: message.into(),
+    }
+}
+
 /// The training path for a device: the CPU kernel on burn's `flex` CPU device, burn's
 /// autodiff on any other (a GPU).
 pub fn train_path_for(device: &burn::tensor::Device) -> TrainPath {

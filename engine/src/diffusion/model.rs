@@ -2,6 +2,7 @@
 //! speech condition tokens inside a local window, takes the diffusion step and a seed prefix,
 //! and is steered by the teaching act through one of three conditioning modes.
 
+use super::DiffusionError;
 use super::config::{ActHead, Conditioning, DenoiserConfig};
 use super::window::cross_attention_mask;
 use burn::module::Module;
@@ -289,7 +290,11 @@ impl burn::module::ModuleMapper for SeededInit {
 
 impl Denoiser {
     /// A freshly initialised network; the same `seed` gives the same weights.
-    pub fn seeded(config: &DenoiserConfig, seed: u64, device: &Device) -> Result<Denoiser, String> {
+    pub fn seeded(
+        config: &DenoiserConfig,
+        seed: u64,
+        device: &Device,
+    ) -> Result<Denoiser, DiffusionError> {
         let net = Denoiser::new(config, device)?;
         let mut net = net.map(&mut SeededInit {
             rng: crate::rng::Rng::new(seed),
@@ -303,7 +308,7 @@ impl Denoiser {
     }
 
     /// A freshly initialised network from the device's generator.
-    pub fn new(config: &DenoiserConfig, device: &Device) -> Result<Denoiser, String> {
+    pub fn new(config: &DenoiserConfig, device: &Device) -> Result<Denoiser, DiffusionError> {
         config.validate()?;
         let d = config.network.d_model;
         let k = config.acts;

@@ -27,10 +27,7 @@ pub fn train(
     device: &Device,
     progress: &mut dyn FnMut(&TrainProgress),
 ) -> Result<TrainOutcome, DiffusionError> {
-    config.check().map_err(|message| DiffusionError::Config {
-        file: "training config".into(),
-        message,
-    })?;
+    config.check()?;
     let (train_set, valid_set) = hold_out(corpus, config.hold_out_every);
     let sampler = WindowSampler::new(&train_set, config.length, config.seed_frames, config.seed)?;
     let valid_sampler =

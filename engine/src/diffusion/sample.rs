@@ -576,9 +576,8 @@ impl RapidMotion {
         let skeleton_clip = parse_bvh(header.as_bytes(), "the model's skeleton")
             .map_err(|e| DiffusionError::Input(e.to_string()))?;
         let skeleton = skeleton_clip.skeleton();
-        let joints = gesture_joint_indices(skeleton).map_err(|name| {
-            DiffusionError::Input(format!("the model's skeleton has no {name} joint"))
-        })?;
+        let joints = gesture_joint_indices(skeleton)
+            .map_err(|e| DiffusionError::Input(format!("the model's skeleton: {e}")))?;
         Ok(decode_gesture_after(
             skeleton,
             &joints,

@@ -485,12 +485,7 @@ pub(crate) fn initial_network(
     device: &Device,
     train_device: &Device,
 ) -> Result<(Denoiser, Option<Teacher>), DiffusionError> {
-    let net = Denoiser::seeded(&meta.config, config.seed, train_device).map_err(|message| {
-        DiffusionError::Config {
-            file: "training config".into(),
-            message,
-        }
-    })?;
+    let net = Denoiser::seeded(&meta.config, config.seed, train_device)?;
     if !config.is_distillation() {
         return Ok((net, None));
     }

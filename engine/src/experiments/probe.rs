@@ -352,9 +352,9 @@ fn beat_alignment(
 ) -> Result<BeatAlignment, CorpusError> {
     let header = parse_bvh(corpus.skeleton_bvh.as_bytes(), "the corpus skeleton")?;
     let skeleton = header.skeleton();
-    let joints = gesture_joint_indices(skeleton).map_err(|name| CorpusError::Layout {
+    let joints = gesture_joint_indices(skeleton).map_err(|e| CorpusError::Layout {
         path: "packed corpus".into(),
-        message: format!("the corpus skeleton has no {name} joint"),
+        message: format!("the corpus skeleton: {e}"),
     })?;
     let roles = detect_family(skeleton)?;
     let fps = corpus.representation.fps;

@@ -53,29 +53,42 @@ pub struct Verdict {
     pub probabilities: [f64; ACTS],
 }
 
+/// A recogniser file that cannot be used: the file and why.
+#[derive(Debug, thiserror::Error)]
+#[error("{file}: {message}")]
+pub struct RecogniserFileError {
+    /// The file (or "the embedded act recogniser").
+    pub file: String,
+    /// What is wrong.
+    pub message: String,
+}
+
 impl SavedRecogniser {
     /// The embedded recogniser of the default model's corpus.
-    pub fn embedded() -> Result<SavedRecogniser, String> {
+    pub fn embedded() -> Result<SavedRecogniser, RecogniserFileError> {
         SavedRecogniser::from_json(EMBEDDED, "the embedded act recogniser")
     }
 
     /// Reads a recogniser file's text (`source` names it in messages), checking its format and
     /// that its weights fit its representation.
-    pub fn from_json(text: &str, source: &str) -> Result<SavedRecogniser, String> {
-        let saved: SavedRecogniser =
-            serde_json::from_str(text).map_err(|e| format!("{source}: {e}"))?;
+    pub fn from_json(text: &str, source: &str) -> Result<SavedRecogniser, RecogniserFileError> {
+        let bad = |message: String| RecogniserFileError {
+            file: source.to_string(),
+            message,
+        };
+        let saved: SavedRecogniser = serde_json::from_str(text).map_err(|e| bad(e.to_string()))?;
         if saved.format != RECOGNISER_FORMAT || saved.version != RECOGNISER_VERSION {
-            return Err(format!(
-                "{source}: format {} v{}, expected {RECOGNISER_FORMAT} v{RECOGNISER_VERSION}",
+            return Err(bad(format!(
+                "format {} v{}, expected {RECOGNISER_FORMAT} v{RECOGNISER_VERSION}",
                 saved.format, saved.version
-            ));
+            )));
         }
         if saved.window < 2 {
-            return Err(format!("{source}: window of {} frames", saved.window));
+            return Err(bad(format!("window of {} frames", saved.window)));
         }
         let features = crate::motion::gesture::gesture_columns(saved.joints.len()) * 3;
         if let Some(problem) = saved.recogniser.shape_problem(features, ACTS) {
-            return Err(format!("{source}: {problem}"));
+            return Err(bad(problem));
         }
         Ok(saved)
     }
@@ -168,13 +181,19 @@ mod tests {
         let saved = SavedRecogniser::embedded().unwrap();
         let mut short = saved.clone();
         short.recogniser = ActRecogniser::fit(&[vec![0.0; 3], vec![1.0; 3]], &[0, 1], ACTS);
-        let e = SavedRecogniser::from_json(&short.to_json(), "r.json").unwrap_err();
+        let e = SavedRecogniser::from_json(&short.to_json(), "r.json")
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("r.json: 3 means"), "{e}");
-        let e = SavedRecogniser::from_json("{\"format\": 1}", "r.json").unwrap_err();
+        let e = SavedRecogniser::from_json("{\"format\": 1}", "r.json")
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("r.json: "), "{e}");
         let mut other = saved.to_json();
         other = other.replacen(RECOGNISER_FORMAT, "something-else", 1);
-        let e = SavedRecogniser::from_json(&other, "r.json").unwrap_err();
+        let e = SavedRecogniser::from_json(&other, "r.json")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("expected rgvlmd-act-recogniser v1"), "{e}");
     }
 

@@ -83,11 +83,15 @@ impl Representation {
     }
 }
 
-/// Indices of the gesture joints in a skeleton, or the first missing name.
-pub fn gesture_joint_indices(skeleton: &Skeleton) -> Result<Vec<usize>, String> {
+/// Indices of the gesture joints in a skeleton; an error names the first one missing.
+pub fn gesture_joint_indices(skeleton: &Skeleton) -> Result<Vec<usize>, MotionError> {
     GESTURE_JOINTS
         .iter()
-        .map(|n| skeleton.find(n).ok_or_else(|| n.to_string()))
+        .map(|n| {
+            skeleton
+                .find(n)
+                .ok_or_else(|| MotionError::MissingGestureJoint(n.to_string()))
+        })
         .collect()
 }
 

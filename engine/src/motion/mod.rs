@@ -67,6 +67,9 @@ pub enum MotionError {
         /// What is wrong.
         message: String,
     },
+    /// A skeleton without one of the gesture representation's joints (not BEAT-named).
+    #[error("the skeleton has no {0} joint (not BEAT-named)")]
+    MissingGestureJoint(String),
     /// A role mapping file that does not parse or names joints the skeleton lacks.
     #[error("{file}: {message}")]
     Mapping {

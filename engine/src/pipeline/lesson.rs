@@ -208,11 +208,11 @@ pub fn parse_lesson(text: &str, path: &Path) -> Result<Lesson, LessonError> {
         .enumerate()
         .map(|(i, spanned)| {
             let line = line_of(spanned.span().start);
-            check_turn(spanned.into_inner(), line, base).map_err(|message| LessonError::Turn {
+            check_turn(spanned.into_inner(), line, base).map_err(|problem| LessonError::Turn {
                 file: file.clone(),
                 turn: i + 1,
                 line,
-                message,
+                message: problem.to_string(),
             })
         })
         .collect::<Result<Vec<_>, _>>()?;
@@ -233,22 +233,55 @@ fn folder_of(path: &Path) -> &Path {
     path.parent().unwrap_or(Path::new("."))
 }
 
-fn parse_act(name: &str, field: &str) -> Result<TeachingAct, String> {
-    TeachingAct::parse(name).ok_or_else(|| {
-        format!(
-            "{field} {name:?} is not a teaching act; expected one of {}",
-            TeachingAct::ALL.map(|a| a.name()).join(", ")
-        )
+/// What is wrong with one turn (the lesson's error adds the file and the turn).
+#[derive(Debug, thiserror::Error)]
+pub enum TurnProblem {
+    /// Neither a learner line nor a script.
+    #[error("a turn needs a learner line (learner = ...) or a script (script = [...])")]
+    Empty,
+    /// A field naming no teaching act.
+    #[error("{field} {name:?} is not a teaching act; expected one of {}", TeachingAct::ALL.map(|a| a.name()).join(", "))]
+    UnknownAct {
+        /// The field ("act", "script segment 2: act").
+        field: String,
+        /// The name given.
+        name: String,
+    },
+    /// Valence or arousal out of range.
+    #[error(transparent)]
+    Affect(#[from] crate::policy::PolicyError),
+    /// Only one of valence and arousal.
+    #[error("valence and arousal go together: give both or neither")]
+    HalfAffect,
+    /// A script without segments.
+    #[error("the script has no segments")]
+    EmptyScript,
+    /// A script that is no valid plan.
+    #[error("script: {0}")]
+    Script(crate::reasoning::ReasoningError),
+    /// An alignment without its recording.
+    #[error("words = ... is the alignment of a recording: give speech = ... too")]
+    WordsWithoutSpeech,
+    /// A recording (or its alignment) that cannot be read.
+    #[error(transparent)]
+    Recording(#[from] crate::speech::SpeechError),
+    /// A script whose words are not the recording's.
+    #[error("the script's words are not the recording's: {0}")]
+    WordsMismatch(crate::reasoning::ReasoningError),
+}
+
+fn parse_act(name: &str, field: &str) -> Result<TeachingAct, TurnProblem> {
+    TeachingAct::parse(name).ok_or_else(|| TurnProblem::UnknownAct {
+        field: field.to_string(),
+        name: name.to_string(),
     })
 }
 
 /// Checks one turn of a file whose paths are relative to `base`.
-pub fn check_turn(file: TurnFile, line: usize, base: &Path) -> Result<Turn, String> {
+pub fn check_turn(file: TurnFile, line: usize, base: &Path) -> Result<Turn, TurnProblem> {
     let learner = file.learner.clone().unwrap_or_default();
     if learner.trim().is_empty() && file.script.is_none() {
-        return Err(
-            "a turn needs a learner line (learner = ...) or a script (script = [...])".into(),
-        );
+        return Err(TurnProblem::Empty);
     }
     let act = file
         .act
@@ -258,11 +291,11 @@ pub fn check_turn(file: TurnFile, line: usize, base: &Path) -> Result<Turn, Stri
     let affect = match (file.valence, file.arousal) {
         (Some(v), Some(a)) => {
             let sample = AffectSample::new(v, a);
-            Policy::validate_sample(&sample, 0).map_err(|e| e.to_string())?;
+            Policy::validate_sample(&sample, 0)?;
             Some(sample)
         }
         (None, None) => None,
-        _ => return Err("valence and arousal go together: give both or neither".into()),
+        _ => return Err(TurnProblem::HalfAffect),
     };
     let plan = match &file.script {
         Some(segments) => {
@@ -275,28 +308,27 @@ pub fn check_turn(file: TurnFile, line: usize, base: &Path) -> Result<Turn, Stri
                         text: s.text.clone(),
                     })
                 })
-                .collect::<Result<Vec<_>, String>>()?;
+                .collect::<Result<Vec<_>, TurnProblem>>()?;
             let clip_act = act
                 .or(segments.first().map(|s| s.act))
-                .ok_or("the script has no segments")?;
+                .ok_or(TurnProblem::EmptyScript)?;
             Some(
                 Plan::from_segments(clip_act, segments, PlanSource::Authored)
-                    .map_err(|e| format!("script: {e}"))?,
+                    .map_err(TurnProblem::Script)?,
             )
         }
         None => None,
     };
     if file.words.is_some() && file.speech.is_none() {
-        return Err("words = ... is the alignment of a recording: give speech = ... too".into());
+        return Err(TurnProblem::WordsWithoutSpeech);
     }
     let recording = match &file.speech {
         Some(wav) => {
             let words = file.words.as_ref().map(|w| base.join(w));
-            let recording =
-                read_recording(&base.join(wav), words.as_deref()).map_err(|e| e.to_string())?;
+            let recording = read_recording(&base.join(wav), words.as_deref())?;
             if let (Some(plan), Some(words)) = (&plan, &recording.words) {
                 plan.schedule(words, 1, 1.0)
-                    .map_err(|e| format!("the script's words are not the recording's: {e}"))?;
+                    .map_err(TurnProblem::WordsMismatch)?;
             }
             Some(recording)
         }

@@ -9,7 +9,7 @@
 //! instructions.
 
 use super::{MAX_SEGMENTS, MAX_WORDS, MIN_WORDS};
-use super::{Plan, PlanSource, Reasoner, Request, Segment, TemplateReasoner};
+use super::{Plan, PlanSource, Reasoner, ReasoningError, Request, Segment, TemplateReasoner};
 use crate::policy::TeachingAct;
 use serde::Deserialize;
 use std::time::Duration;
@@ -136,17 +136,21 @@ impl LlmConfig {
 
     /// Trusts the certificates of a PEM file (as `SSL_CERT_FILE` names one) in place of the
     /// bundled roots; `source` names the file in errors. Returns how many were read.
-    pub fn trust_pem(&mut self, pem: &[u8], source: &str) -> Result<usize, String> {
+    pub fn trust_pem(&mut self, pem: &[u8], source: &str) -> Result<usize, ReasoningError> {
+        let bad = |message: String| ReasoningError::Certificates {
+            file: source.to_string(),
+            message,
+        };
         let mut found = 0;
         for item in ureq::tls::parse_pem(pem) {
-            let item = item.map_err(|e| format!("{source}: not a PEM certificate file: {e}"))?;
+            let item = item.map_err(|e| bad(format!("not a PEM certificate file: {e}")))?;
             if let ureq::tls::PemItem::Certificate(cert) = item {
                 self.root_certificates.push(cert.der().to_vec());
                 found += 1;
             }
         }
         if found == 0 {
-            return Err(format!("{source}: holds no PEM certificate"));
+            return Err(bad("holds no PEM certificate".into()));
         }
         Ok(found)
     }
@@ -324,17 +328,21 @@ pub fn user_message(request: &Request) -> String {
 }
 
 /// Validates a server's answer text (the message content) for a request.
-pub fn parse_answer(content: &str, request: &Request, attempt: usize) -> Result<Plan, String> {
-    let answer: Answer =
-        serde_json::from_str(content.trim()).map_err(|e| format!("not the answer JSON: {e}"))?;
+pub fn parse_answer(
+    content: &str,
+    request: &Request,
+    attempt: usize,
+) -> Result<Plan, ReasoningError> {
+    let answer: Answer = serde_json::from_str(content.trim())
+        .map_err(|e| ReasoningError::Answer(format!("not the answer JSON: {e}")))?;
     let mut segments = Vec::with_capacity(answer.segments.len());
     for (i, s) in answer.segments.iter().enumerate() {
         let act = TeachingAct::parse(&s.act).ok_or_else(|| {
-            format!(
+            ReasoningError::Answer(format!(
                 "segment {}: act {:?} is not one of the eight teaching acts",
                 i + 1,
                 s.act
-            )
+            ))
         })?;
         segments.push(Segment {
             act,
@@ -350,7 +358,9 @@ pub fn parse_answer(content: &str, request: &Request, attempt: usize) -> Result<
         };
         let joined: Vec<String> = segments.iter().flat_map(|s| words(&s.text)).collect();
         if words(speech) != joined {
-            return Err("invalid plan: the speech is not the segments joined in order".into());
+            return Err(ReasoningError::Invalid(
+                "the speech is not the segments joined in order".into(),
+            ));
         }
     }
     let plan = Plan::from_segments(
@@ -360,8 +370,7 @@ pub fn parse_answer(content: &str, request: &Request, attempt: usize) -> Result<
             attempt,
             repaired: false,
         },
-    )
-    .map_err(|e| e.to_string())?;
+    )?;
     Ok(plan)
 }
 
@@ -653,7 +662,7 @@ impl Reasoner for LlmReasoner {
                     Err(why) => {
                         let failure = Failure {
                             kind: FailureKind::InvalidAnswer,
-                            message: why.clone(),
+                            message: why.to_string(),
                         };
                         record(Some(failure), tokens, Some(&content));
                         reasons.push(format!("attempt {attempt}: {why}"));
@@ -729,7 +738,7 @@ mod tests {
             ),
         ];
         for (answer, expected) in cases {
-            let e = parse_answer(answer, &r, 1).unwrap_err();
+            let e = parse_answer(answer, &r, 1).unwrap_err().to_string();
             assert!(e.contains(expected), "{answer}: {e}");
         }
     }

@@ -165,6 +165,17 @@ pub enum ReasoningError {
     /// Word timings that do not belong to the plan.
     #[error("word timings do not match the plan: {0}")]
     Timing(String),
+    /// A server's answer that is not the answer JSON the prompt asks for.
+    #[error("{0}")]
+    Answer(String),
+    /// A certificate file that cannot be trusted for the server's TLS.
+    #[error("{file}: {message}")]
+    Certificates {
+        /// The PEM file.
+        file: String,
+        /// What is wrong with it.
+        message: String,
+    },
 }
 
 /// Lower-cased word without surrounding punctuation, for matching words across sources.

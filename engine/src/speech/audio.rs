@@ -208,7 +208,7 @@ pub fn features(
         file: "audio".into(),
         message,
     };
-    check_feature_input(audio, params).map_err(bad)?;
+    check_feature_input(audio, params)?;
     let len = ((params.window * sr as f64) + 0.5).floor() as usize;
     let step = ((sr as f64 / params.fps) + 0.5).floor() as usize;
     let emphasised = preemphasise(&audio.samples, params.preemphasis);
@@ -265,9 +265,13 @@ pub fn features(
 
 /// Refuses empty audio and feature settings that cannot be computed (more MFCCs than mel
 /// filters, no filters, a transform shorter than 2, a frame rate that is not positive).
-fn check_feature_input(audio: &Audio, params: &FeatureParams) -> Result<(), String> {
+fn check_feature_input(audio: &Audio, params: &FeatureParams) -> Result<(), SpeechError> {
+    let bad = |message: String| SpeechError::Audio {
+        file: "audio".into(),
+        message,
+    };
     if audio.sample_rate == 0 || audio.samples.is_empty() {
-        return Err("empty audio".into());
+        return Err(bad("empty audio".into()));
     }
     if params.mfcc > params.mels
         || params.mels == 0
@@ -275,10 +279,10 @@ fn check_feature_input(audio: &Audio, params: &FeatureParams) -> Result<(), Stri
         || params.fps.is_nan()
         || params.fps <= 0.0
     {
-        return Err(format!(
+        return Err(bad(format!(
             "bad feature settings: {} MFCCs from {} mel filters, nfft {}, fps {}",
             params.mfcc, params.mels, params.nfft, params.fps
-        ));
+        )));
     }
     Ok(())
 }
