@@ -324,3 +324,24 @@ fn a_folder_without_meshes_or_with_a_broken_one_is_refused_by_name() {
         "{error}"
     );
 }
+
+#[test]
+fn one_sample_per_pixel_draws_the_same_scene_with_harder_edges() {
+    let nao = Nao::embedded().unwrap();
+    let views = scene::nao_view(&nao, &[0.0; 14], &[], &NaoLook::Procedural);
+    let mut r = renderer();
+    let smooth = r.render(&views, SIZE.0, SIZE.1).unwrap();
+    r.set_samples(1).unwrap();
+    assert_eq!(r.samples(), 1);
+    let hard = r.render(&views, SIZE.0, SIZE.1).unwrap();
+    // Only the edges differ: some pixels, far fewer than the figure covers.
+    let (share, _) = golden::difference(&smooth, &hard, 12);
+    assert!(share > 0.0005 && share < 0.05, "{share}");
+    r.set_samples(4).unwrap();
+    assert_eq!(
+        r.render(&views, SIZE.0, SIZE.1).unwrap().as_raw(),
+        smooth.as_raw()
+    );
+    let error = r.set_samples(3).unwrap_err().to_string();
+    assert!(error.contains("1 or 4"), "{error}");
+}

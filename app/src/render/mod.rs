@@ -185,7 +185,8 @@ struct InstanceRaw {
     color: [f32; 4],
 }
 
-const SAMPLES: u32 = 4;
+/// Samples per pixel of pictures and the studio (4x MSAA); [`Renderer::set_samples`] changes it.
+const DEFAULT_SAMPLES: u32 = 4;
 const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 /// Uniform buffer slots are 256 bytes apart (the common minimum offset alignment).
@@ -216,6 +217,10 @@ pub struct Renderer {
     adapter_info: wgpu::AdapterInfo,
     shaded: wgpu::RenderPipeline,
     grid: wgpu::RenderPipeline,
+    /// What the pipelines are built from, kept to rebuild them for another sample count.
+    layout: wgpu::PipelineLayout,
+    shader: wgpu::ShaderModule,
+    samples: u32,
     camera_buffer: wgpu::Buffer,
     camera_group: wgpu::BindGroup,
     meshes: [GpuMesh; 3],
@@ -306,6 +311,7 @@ fn scene_pipelines(
     device: &wgpu::Device,
     layout: &wgpu::PipelineLayout,
     shader: &wgpu::ShaderModule,
+    samples: u32,
 ) -> (wgpu::RenderPipeline, wgpu::RenderPipeline) {
     let vertex_attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3];
     let instance_attributes = wgpu::vertex_attr_array![
@@ -328,6 +334,7 @@ fn scene_pipelines(
         device,
         layout,
         shader,
+        samples,
     };
     let shaded = stage.pipeline(
         "shaded",
@@ -345,6 +352,7 @@ struct PipelineStage<'a> {
     device: &'a wgpu::Device,
     layout: &'a wgpu::PipelineLayout,
     shader: &'a wgpu::ShaderModule,
+    samples: u32,
 }
 
 impl PipelineStage<'_> {
@@ -380,7 +388,7 @@ impl PipelineStage<'_> {
                     bias: wgpu::DepthBiasState::default(),
                 }),
                 multisample: wgpu::MultisampleState {
-                    count: SAMPLES,
+                    count: self.samples,
                     ..Default::default()
                 },
                 fragment: Some(wgpu::FragmentState {
@@ -466,7 +474,7 @@ impl Renderer {
             bind_group_layouts: &[Some(&camera_layout)],
             immediate_size: 0,
         });
-        let (shaded, grid) = scene_pipelines(&device, &layout, &shader);
+        let (shaded, grid) = scene_pipelines(&device, &layout, &shader, DEFAULT_SAMPLES);
         let meshes = unit_meshes(&device);
         Renderer {
             device,
@@ -474,6 +482,9 @@ impl Renderer {
             adapter_info,
             shaded,
             grid,
+            layout,
+            shader,
+            samples: DEFAULT_SAMPLES,
             camera_buffer,
             camera_group,
             meshes,
@@ -521,13 +532,13 @@ impl Renderer {
         let msaa = texture(
             "msaa",
             COLOR_FORMAT,
-            SAMPLES,
+            self.samples,
             wgpu::TextureUsages::RENDER_ATTACHMENT,
         );
         let depth = texture(
             "depth",
             DEPTH_FORMAT,
-            SAMPLES,
+            self.samples,
             wgpu::TextureUsages::RENDER_ATTACHMENT,
         );
         let resolve = texture(
@@ -555,6 +566,27 @@ impl Renderer {
             readback,
             padded_row,
         });
+        Ok(())
+    }
+
+    /// Samples per pixel (4 unless set).
+    pub fn samples(&self) -> u32 {
+        self.samples
+    }
+
+    /// Draws with `samples` per pixel from now on (1 or 4): the preview video draws with 1,
+    /// a quarter of the fragments on a CPU rasteriser, while pictures and goldens keep 4.
+    pub fn set_samples(&mut self, samples: u32) -> Result<(), RenderError> {
+        if samples != 1 && samples != 4 {
+            return Err(RenderError::Device(format!(
+                "{samples} samples per pixel: 1 or 4 are supported"
+            )));
+        }
+        if samples != self.samples {
+            let (shaded, grid) = scene_pipelines(&self.device, &self.layout, &self.shader, samples);
+            (self.shaded, self.grid, self.samples) = (shaded, grid, samples);
+            self.targets = None;
+        }
         Ok(())
     }
 
@@ -609,9 +641,13 @@ impl Renderer {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("scene"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: &targets.msaa,
+                    view: if self.samples > 1 {
+                        &targets.msaa
+                    } else {
+                        &targets.resolve_view
+                    },
                     depth_slice: None,
-                    resolve_target: Some(&targets.resolve_view),
+                    resolve_target: (self.samples > 1).then_some(&targets.resolve_view),
                     ops: wgpu::Operations {
                         load: wgpu::LoadOp::Clear(wgpu::Color {
                             r: 0.86,
@@ -619,7 +655,11 @@ impl Renderer {
                             b: 0.9,
                             a: 1.0,
                         }),
-                        store: wgpu::StoreOp::Discard,
+                        store: if self.samples > 1 {
+                            wgpu::StoreOp::Discard
+                        } else {
+                            wgpu::StoreOp::Store
+                        },
                     },
                 })],
                 depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {

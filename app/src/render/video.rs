@@ -176,6 +176,9 @@ pub fn encode(frames: FrameSequence<'_>, speech: Option<&Path>, target: &Path) -
     Ok(seconds)
 }
 
+/// Samples per pixel of the preview video's frames.
+pub const PREVIEW_SAMPLES: u32 = 1;
+
 /// Renders every frame of `clip` beside its retargeting and streams the pictures to ffmpeg
 /// (raw, no intermediate files), with `speech` mixed in, as `target`. `None` when ffmpeg is
 /// not installed (nothing is written then).
@@ -210,6 +213,10 @@ pub fn write_preview(
         .stdin
         .take()
         .context("cannot write to ffmpeg's standard input")?;
+    // A preview is drawn without multisampling: a quarter of the fragments on a CPU
+    // rasteriser, at a size where the encoder smooths the edges anyway.
+    let samples = renderer.samples();
+    renderer.set_samples(PREVIEW_SAMPLES)?;
     let streamed = (|| -> Result<()> {
         let look = renderer.nao_look();
         for f in 0..frames {
@@ -221,6 +228,7 @@ pub fn write_preview(
         }
         Ok(())
     })();
+    renderer.set_samples(samples)?;
     drop(stdin);
     let out = child.wait_with_output().context("ffmpeg did not finish")?;
     // ffmpeg's own message explains a failure better than the broken pipe it caused.
