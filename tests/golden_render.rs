@@ -7,7 +7,7 @@
 mod golden;
 
 use app::render::nao_look::NaoLook;
-use app::render::{Renderer, frames::frame_views, frames::retarget_for_display, scene};
+use app::render::{Quality, Renderer, frames::frame_views, frames::retarget_for_display, scene};
 use engine::motion::{Clip, Proportions, beat_skeleton, read_bvh_file};
 use engine::robot::Nao;
 
@@ -326,22 +326,20 @@ fn a_folder_without_meshes_or_with_a_broken_one_is_refused_by_name() {
 }
 
 #[test]
-fn one_sample_per_pixel_draws_the_same_scene_with_harder_edges() {
+fn preview_quality_draws_the_same_scene_with_coarser_edges() {
     let nao = Nao::embedded().unwrap();
     let views = scene::nao_view(&nao, &[0.0; 14], &[], &NaoLook::Procedural);
     let mut r = renderer();
-    let smooth = r.render(&views, SIZE.0, SIZE.1).unwrap();
-    r.set_samples(1).unwrap();
-    assert_eq!(r.samples(), 1);
-    let hard = r.render(&views, SIZE.0, SIZE.1).unwrap();
-    // Only the edges differ: some pixels, far fewer than the figure covers.
-    let (share, _) = golden::difference(&smooth, &hard, 12);
+    assert_eq!(r.quality(), Quality::Full);
+    let full = r.render(&views, SIZE.0, SIZE.1).unwrap();
+    r.set_quality(Quality::Preview);
+    let preview = r.render(&views, SIZE.0, SIZE.1).unwrap();
+    // Only edges and facets differ: some pixels, far fewer than the figure covers.
+    let (share, _) = golden::difference(&full, &preview, 12);
     assert!(share > 0.0005 && share < 0.05, "{share}");
-    r.set_samples(4).unwrap();
+    r.set_quality(Quality::Full);
     assert_eq!(
         r.render(&views, SIZE.0, SIZE.1).unwrap().as_raw(),
-        smooth.as_raw()
+        full.as_raw()
     );
-    let error = r.set_samples(3).unwrap_err().to_string();
-    assert!(error.contains("1 or 4"), "{error}");
 }

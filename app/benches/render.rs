@@ -1,6 +1,8 @@
 //! Benchmark of the offscreen renderer: a 1280x720 side-by-side frame of the bundled capture and
 //! its NAO retargeting, drawn with 4x MSAA and read back to the CPU (what `rgvlmd render` does
-//! per frame), and drawn without readback (what the studio does per frame).
+//! per frame), and drawn without readback (what the studio does per frame); and the preview
+//! video's frame (480x270, the scene alone, then drawn and read back at full and preview
+//! quality).
 
 use std::hint::black_box;
 
@@ -46,6 +48,28 @@ fn bench(c: &mut Criterion) {
             renderer.wait_idle();
         })
     });
+    group.finish();
+    // The preview video's frame: half the demo picture's size, one sample per pixel.
+    let mut group = c.benchmark_group("preview_480x270");
+    group.throughput(Throughput::Elements(1));
+    group.sample_size(30);
+    let look = app::render::nao_look::NaoLook::Procedural;
+    group.bench_function("scene_only", |b| {
+        b.iter(|| {
+            frame = (frame + 7) % clip.frame_count();
+            black_box(frame_views(&clip, &nao, &result, frame, &look))
+        })
+    });
+    for quality in [app::render::Quality::Full, app::render::Quality::Preview] {
+        renderer.set_quality(quality);
+        group.bench_function(format!("draw_and_read_back_{quality:?}"), |b| {
+            b.iter(|| {
+                frame = (frame + 7) % clip.frame_count();
+                let views = frame_views(&clip, &nao, &result, frame, &look);
+                black_box(renderer.render(&views, 480, 270).expect("renders"))
+            })
+        });
+    }
     group.finish();
 }
 

@@ -185,8 +185,6 @@ struct InstanceRaw {
     color: [f32; 4],
 }
 
-/// Samples per pixel of pictures and the studio (4x MSAA); [`Renderer::set_samples`] changes it.
-const DEFAULT_SAMPLES: u32 = 4;
 const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 /// Uniform buffer slots are 256 bytes apart (the common minimum offset alignment).
@@ -221,6 +219,7 @@ pub struct Renderer {
     layout: wgpu::PipelineLayout,
     shader: wgpu::ShaderModule,
     samples: u32,
+    quality: Quality,
     camera_buffer: wgpu::Buffer,
     camera_group: wgpu::BindGroup,
     meshes: [GpuMesh; 3],
@@ -407,13 +406,39 @@ impl PipelineStage<'_> {
     }
 }
 
-/// The unit sphere, cylinder and cube, uploaded (in `MeshKind` order).
-fn unit_meshes(device: &wgpu::Device) -> [GpuMesh; 3] {
+/// The unit sphere, cylinder and cube, uploaded (in `MeshKind` order), finely tessellated
+/// for pictures and the studio, coarsely for previews.
+fn unit_meshes(device: &wgpu::Device, quality: Quality) -> [GpuMesh; 3] {
+    let (slices, stacks) = match quality {
+        Quality::Full => (20, 12),
+        Quality::Preview => (12, 8),
+    };
     [
-        upload(device, &mesh::sphere(20, 12)),
-        upload(device, &mesh::cylinder(20)),
+        upload(device, &mesh::sphere(slices, stacks)),
+        upload(device, &mesh::cylinder(slices)),
         upload(device, &mesh::cube()),
     ]
+}
+
+/// How finely the renderer draws: pictures, goldens and the studio at full quality (4x MSAA,
+/// finely tessellated meshes); the preview video at preview quality (one sample per pixel,
+/// coarser meshes), which on a CPU rasteriser draws a frame in about half the time, at a size
+/// where the encoder smooths the edges anyway.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Quality {
+    /// 4x MSAA, spheres of 20 x 12 facets.
+    Full,
+    /// One sample per pixel, spheres of 12 x 8 facets.
+    Preview,
+}
+
+impl Quality {
+    fn samples(self) -> u32 {
+        match self {
+            Quality::Full => 4,
+            Quality::Preview => 1,
+        }
+    }
 }
 
 /// One mesh in GPU buffers.
@@ -474,8 +499,9 @@ impl Renderer {
             bind_group_layouts: &[Some(&camera_layout)],
             immediate_size: 0,
         });
-        let (shaded, grid) = scene_pipelines(&device, &layout, &shader, DEFAULT_SAMPLES);
-        let meshes = unit_meshes(&device);
+        let quality = Quality::Full;
+        let (shaded, grid) = scene_pipelines(&device, &layout, &shader, quality.samples());
+        let meshes = unit_meshes(&device, quality);
         Renderer {
             device,
             queue,
@@ -484,7 +510,8 @@ impl Renderer {
             grid,
             layout,
             shader,
-            samples: DEFAULT_SAMPLES,
+            samples: quality.samples(),
+            quality,
             camera_buffer,
             camera_group,
             meshes,
@@ -569,25 +596,21 @@ impl Renderer {
         Ok(())
     }
 
-    /// Samples per pixel (4 unless set).
-    pub fn samples(&self) -> u32 {
-        self.samples
+    /// How finely it draws (full unless set).
+    pub fn quality(&self) -> Quality {
+        self.quality
     }
 
-    /// Draws with `samples` per pixel from now on (1 or 4): the preview video draws with 1,
-    /// a quarter of the fragments on a CPU rasteriser, while pictures and goldens keep 4.
-    pub fn set_samples(&mut self, samples: u32) -> Result<(), RenderError> {
-        if samples != 1 && samples != 4 {
-            return Err(RenderError::Device(format!(
-                "{samples} samples per pixel: 1 or 4 are supported"
-            )));
-        }
-        if samples != self.samples {
+    /// Draws at `quality` from now on (the preview video draws at preview quality).
+    pub fn set_quality(&mut self, quality: Quality) {
+        if quality != self.quality {
+            let samples = quality.samples();
             let (shaded, grid) = scene_pipelines(&self.device, &self.layout, &self.shader, samples);
             (self.shaded, self.grid, self.samples) = (shaded, grid, samples);
+            self.meshes = unit_meshes(&self.device, quality);
+            self.quality = quality;
             self.targets = None;
         }
-        Ok(())
     }
 
     /// Draws NAO in `look` from now on: its meshes go to the GPU (replacing any held before),

@@ -10,8 +10,8 @@ use anyhow::{Context, Result, bail};
 use engine::motion::Clip;
 use engine::robot::{Nao, Retargeted};
 
-use super::Renderer;
 use super::frames::frame_views;
+use super::{Quality, Renderer};
 
 /// What a preview video holds, once written.
 #[derive(Debug, Clone, PartialEq)]
@@ -176,9 +176,6 @@ pub fn encode(frames: FrameSequence<'_>, speech: Option<&Path>, target: &Path) -
     Ok(seconds)
 }
 
-/// Samples per pixel of the preview video's frames.
-pub const PREVIEW_SAMPLES: u32 = 1;
-
 /// Renders every frame of `clip` beside its retargeting and streams the pictures to ffmpeg
 /// (raw, no intermediate files), with `speech` mixed in, as `target`. `None` when ffmpeg is
 /// not installed (nothing is written then).
@@ -213,10 +210,8 @@ pub fn write_preview(
         .stdin
         .take()
         .context("cannot write to ffmpeg's standard input")?;
-    // A preview is drawn without multisampling: a quarter of the fragments on a CPU
-    // rasteriser, at a size where the encoder smooths the edges anyway.
-    let samples = renderer.samples();
-    renderer.set_samples(PREVIEW_SAMPLES)?;
+    let quality = renderer.quality();
+    renderer.set_quality(Quality::Preview);
     let streamed = (|| -> Result<()> {
         let look = renderer.nao_look();
         for f in 0..frames {
@@ -228,7 +223,7 @@ pub fn write_preview(
         }
         Ok(())
     })();
-    renderer.set_samples(samples)?;
+    renderer.set_quality(quality);
     drop(stdin);
     let out = child.wait_with_output().context("ffmpeg did not finish")?;
     // ffmpeg's own message explains a failure better than the broken pipe it caused.
