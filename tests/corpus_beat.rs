@@ -149,7 +149,7 @@ fn every_defect_is_reported_and_handled() {
     assert_eq!(report.read, 4, "{text}");
     assert_eq!(report.skipped.len(), 1, "{text}");
     assert_eq!(report.skipped[0].0, "1_wayne_0_2_2");
-    assert!(report.skipped[0].1.contains("no .wav"), "{text}");
+    assert_eq!(report.skipped[0].1, "no .wav file", "{text}");
     let note = |stem: &str, what: &str| {
         report
             .notes

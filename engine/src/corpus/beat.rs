@@ -316,10 +316,10 @@ pub fn read_clip(
     notes: &mut Vec<String>,
 ) -> Result<BeatClip, CorpusError> {
     let need = |ext: &str| {
-        files.files.get(ext).ok_or_else(|| CorpusError::Layout {
-            path: files.name.stem.clone(),
-            message: format!("no .{ext} file"),
-        })
+        files
+            .files
+            .get(ext)
+            .ok_or_else(|| CorpusError::MissingFile { ext: ext.into() })
     };
     let (bvh, wav, grid) = (need("bvh")?, need("wav")?, need("TextGrid")?);
     let raw = read_bvh_file(bvh)?;

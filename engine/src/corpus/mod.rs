@@ -35,6 +35,12 @@ pub enum CorpusError {
         /// What is missing or wrong.
         message: String,
     },
+    /// A clip without one of the files every clip needs (the report names the clip).
+    #[error("no .{ext} file")]
+    MissingFile {
+        /// The extension looked for (`bvh`, `wav`, `TextGrid`).
+        ext: String,
+    },
     /// A bad row of an annotation file.
     #[error("{file}: line {line}: {message}")]
     Row {
