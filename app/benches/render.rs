@@ -17,6 +17,7 @@ fn bench(c: &mut Criterion) {
     let (nao, result) = retarget_for_display(&clip, None).expect("retargets");
     let mut renderer = Renderer::new().expect("graphics adapter");
     eprintln!("adapter: {}", renderer.adapter());
+    let look = app::render::nao_look::NaoLook::Procedural;
     let mut frame = 0usize;
     let mut group = c.benchmark_group("render_1280x720_side_by_side");
     group.throughput(Throughput::Elements(1));
@@ -24,36 +25,23 @@ fn bench(c: &mut Criterion) {
     group.bench_function("draw_and_read_back", |b| {
         b.iter(|| {
             frame = (frame + 7) % clip.frame_count();
-            let views = frame_views(
-                &clip,
-                &nao,
-                &result,
-                frame,
-                &app::render::nao_look::NaoLook::Procedural,
-            );
+            let views = frame_views(&clip, &nao, &result, frame, &look);
             black_box(renderer.render(&views, 1280, 720).expect("renders"))
         })
     });
     group.bench_function("draw_only", |b| {
         b.iter(|| {
             frame = (frame + 7) % clip.frame_count();
-            let views = frame_views(
-                &clip,
-                &nao,
-                &result,
-                frame,
-                &app::render::nao_look::NaoLook::Procedural,
-            );
+            let views = frame_views(&clip, &nao, &result, frame, &look);
             renderer.draw(&views, 1280, 720).expect("draws");
             renderer.wait_idle();
         })
     });
     group.finish();
-    // The preview video's frame: half the demo picture's size, one sample per pixel.
+    // The preview video's frame: half the demo picture's size.
     let mut group = c.benchmark_group("preview_480x270");
     group.throughput(Throughput::Elements(1));
     group.sample_size(30);
-    let look = app::render::nao_look::NaoLook::Procedural;
     group.bench_function("scene_only", |b| {
         b.iter(|| {
             frame = (frame + 7) % clip.frame_count();

@@ -1,7 +1,7 @@
 //! The wgpu renderer: shaded primitives (bones as capsules with joint spheres, NAO in its
-//! procedural look or its official meshes), a ground grid, soft lighting, 4x MSAA, and several viewports side by side
-//! sharing one frame. The same renderer draws offscreen to an image (PNG, golden tests) and
-//! into the studio.
+//! procedural look or its official meshes), a ground grid, soft lighting, 4x MSAA (one sample
+//! and coarser meshes at preview quality), and several viewports side by side sharing one frame.
+//! The same renderer draws offscreen to an image (PNG, golden tests) and into the studio.
 
 pub mod frames;
 pub mod media;
@@ -215,10 +215,9 @@ pub struct Renderer {
     adapter_info: wgpu::AdapterInfo,
     shaded: wgpu::RenderPipeline,
     grid: wgpu::RenderPipeline,
-    /// What the pipelines are built from, kept to rebuild them for another sample count.
+    /// What the pipelines are built from, kept to rebuild them at another quality.
     layout: wgpu::PipelineLayout,
     shader: wgpu::ShaderModule,
-    samples: u32,
     quality: Quality,
     camera_buffer: wgpu::Buffer,
     camera_group: wgpu::BindGroup,
@@ -510,7 +509,6 @@ impl Renderer {
             grid,
             layout,
             shader,
-            samples: quality.samples(),
             quality,
             camera_buffer,
             camera_group,
@@ -559,13 +557,13 @@ impl Renderer {
         let msaa = texture(
             "msaa",
             COLOR_FORMAT,
-            self.samples,
+            self.quality.samples(),
             wgpu::TextureUsages::RENDER_ATTACHMENT,
         );
         let depth = texture(
             "depth",
             DEPTH_FORMAT,
-            self.samples,
+            self.quality.samples(),
             wgpu::TextureUsages::RENDER_ATTACHMENT,
         );
         let resolve = texture(
@@ -604,9 +602,8 @@ impl Renderer {
     /// Draws at `quality` from now on (the preview video draws at preview quality).
     pub fn set_quality(&mut self, quality: Quality) {
         if quality != self.quality {
-            let samples = quality.samples();
-            let (shaded, grid) = scene_pipelines(&self.device, &self.layout, &self.shader, samples);
-            (self.shaded, self.grid, self.samples) = (shaded, grid, samples);
+            (self.shaded, self.grid) =
+                scene_pipelines(&self.device, &self.layout, &self.shader, quality.samples());
             self.meshes = unit_meshes(&self.device, quality);
             self.quality = quality;
             self.targets = None;
@@ -659,18 +656,20 @@ impl Renderer {
             .targets
             .as_ref()
             .ok_or_else(|| RenderError::Readback("no targets".into()))?;
+        // Multisampled frames resolve into the frame texture; single-sampled ones draw into it.
+        let multisampled = self.quality.samples() > 1;
         let mut encoder = self.device.create_command_encoder(&Default::default());
         {
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("scene"),
                 color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                    view: if self.samples > 1 {
+                    view: if multisampled {
                         &targets.msaa
                     } else {
                         &targets.resolve_view
                     },
                     depth_slice: None,
-                    resolve_target: (self.samples > 1).then_some(&targets.resolve_view),
+                    resolve_target: multisampled.then_some(&targets.resolve_view),
                     ops: wgpu::Operations {
                         load: wgpu::LoadOp::Clear(wgpu::Color {
                             r: 0.86,
@@ -678,7 +677,7 @@ impl Renderer {
                             b: 0.9,
                             a: 1.0,
                         }),
-                        store: if self.samples > 1 {
+                        store: if multisampled {
                             wgpu::StoreOp::Discard
                         } else {
                             wgpu::StoreOp::Store

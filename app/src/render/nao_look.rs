@@ -464,14 +464,14 @@ fn v(x: f32, y: f32, z: f32) -> Vec3 {
 }
 
 /// The procedural shapes of a NAO link, for the left side (`y` is mirrored for the right) or
-/// the middle; `None` for a link NAO does not have (another robot's URDF). `open` is the
-/// hand's open fraction (0 closed, 1 open).
-fn link_shapes(link: &str, open: f32) -> Option<Vec<(Shape, [f32; 4])>> {
+/// the middle; `None` for a link NAO does not have (another robot's URDF). `hands` are the
+/// (left, right) hands' open fractions (0 closed, 1 open).
+fn link_shapes(link: &str, hands: (f32, f32)) -> Option<Vec<(Shape, [f32; 4])>> {
     use Shape::*;
-    let side = if link.starts_with('R') || link.starts_with("r_") {
-        -1.0
+    let (side, open) = if link.starts_with('R') || link.starts_with("r_") {
+        (-1.0, hands.1)
     } else {
-        1.0
+        (1.0, hands.0)
     };
     let m = |p: Vec3| v(p.x, p.y * side, p.z);
     let base = link
@@ -659,12 +659,7 @@ pub fn nao_look_instances(
     for (l, link) in nao.model.links.iter().enumerate() {
         let world = link_world[l];
         let tint = |c: [f32; 4]| if warned_link(l) { warning } else { c };
-        let open = if link.name.starts_with('r') {
-            hands.1
-        } else {
-            hands.0
-        };
-        let Some(shapes) = link_shapes(&link.name, open) else {
+        let Some(shapes) = link_shapes(&link.name, hands) else {
             urdf_visual_instances(link, world, &tint, &mut out);
             continue;
         };
@@ -789,8 +784,8 @@ mod tests {
     #[test]
     fn the_right_side_mirrors_the_left() {
         let (left, right) = (
-            link_shapes("LBicep", 1.0).unwrap(),
-            link_shapes("RBicep", 1.0).unwrap(),
+            link_shapes("LBicep", (1.0, 1.0)).unwrap(),
+            link_shapes("RBicep", (1.0, 1.0)).unwrap(),
         );
         match (left[0].0, right[0].0) {
             (Shape::Capsule(a, b, _), Shape::Capsule(c, d, _)) => {
@@ -799,6 +794,6 @@ mod tests {
             }
             other => panic!("the upper arm is a capsule: {other:?}"),
         }
-        assert!(link_shapes("wheel_link", 1.0).is_none());
+        assert!(link_shapes("wheel_link", (1.0, 1.0)).is_none());
     }
 }

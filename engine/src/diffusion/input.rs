@@ -75,13 +75,12 @@ pub(crate) fn word_phase(text: &[f32], frames: usize) -> Vec<f32> {
     out
 }
 
-/// `[a || t]` rows (and the [`word_phase`] columns when `phase`), normalised by the model's
-/// statistics.
-pub(crate) fn condition_rows(
+/// `[a || t]` rows (and the [`word_phase`] columns when `phase`) as they are, before
+/// normalisation: what the model's statistics are computed over.
+pub(crate) fn raw_condition_rows(
     audio: &[f32],
     text: &[f32],
     frames: usize,
-    (mean, std): (&[f32], &[f32]),
     phase: bool,
 ) -> Vec<f32> {
     let da = audio.len() / frames.max(1);
@@ -94,15 +93,30 @@ pub(crate) fn condition_rows(
     let de = extra.len() / frames.max(1);
     let mut out = Vec::with_capacity(frames * (da + dt + de));
     for f in 0..frames {
-        let row = audio[f * da..(f + 1) * da]
-            .iter()
-            .chain(&text[f * dt..(f + 1) * dt])
-            .chain(&extra[f * de..(f + 1) * de]);
-        for (k, &v) in row.enumerate() {
-            out.push((v - mean[k]) / std[k]);
-        }
+        out.extend_from_slice(&audio[f * da..(f + 1) * da]);
+        out.extend_from_slice(&text[f * dt..(f + 1) * dt]);
+        out.extend_from_slice(&extra[f * de..(f + 1) * de]);
     }
     out
+}
+
+/// `[a || t]` rows (and the [`word_phase`] columns when `phase`), normalised by the model's
+/// statistics.
+pub(crate) fn condition_rows(
+    audio: &[f32],
+    text: &[f32],
+    frames: usize,
+    (mean, std): (&[f32], &[f32]),
+    phase: bool,
+) -> Vec<f32> {
+    let mut rows = raw_condition_rows(audio, text, frames, phase);
+    let width = (rows.len() / frames.max(1)).max(1);
+    for row in rows.chunks_mut(width) {
+        for ((v, m), s) in row.iter_mut().zip(mean).zip(std) {
+            *v = (*v - m) / s;
+        }
+    }
+    rows
 }
 
 /// A rank-3 tensor of host values.

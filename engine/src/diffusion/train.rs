@@ -16,7 +16,8 @@ use super::config::{ActHead, Conditioning, SPEED_FLOOR, TrainConfig};
 use super::distill::Teacher;
 use super::file::{ModelMeta, RapidMotion, write_atomic};
 use super::input::{
-    HostBatch, WORD_PHASE_COLUMNS, condition_rows, seed_channel, tensor2, tensor3, word_phase,
+    HostBatch, WORD_PHASE_COLUMNS, condition_rows, raw_condition_rows, seed_channel, tensor2,
+    tensor3,
 };
 use super::model::{ActInput, Denoiser, DenoiserInput};
 use super::schedule::{NoiseSchedule, Prediction, StepDraw};
@@ -56,23 +57,14 @@ pub struct TrainProgress {
 /// that the network sees unit-scale inputs.
 pub fn condition_statistics(corpus: &PackedCorpus, phase: bool) -> (Vec<f32>, Vec<f32>) {
     let r = &corpus.representation;
-    let (da, dt) = (r.audio_dim(), r.text_dim());
-    let de = if phase { WORD_PHASE_COLUMNS } else { 0 };
-    let mut sum = vec![0.0f64; da + dt + de];
-    let mut sq = vec![0.0f64; da + dt + de];
+    let width = r.audio_dim() + r.text_dim() + if phase { WORD_PHASE_COLUMNS } else { 0 };
+    let mut sum = vec![0.0f64; width];
+    let mut sq = vec![0.0f64; width];
     let mut n = 0.0f64;
     for clip in &corpus.clips {
-        let extra = if phase {
-            word_phase(&clip.text, clip.frames)
-        } else {
-            Vec::new()
-        };
-        for f in 0..clip.frames {
-            let row = clip.audio[f * da..(f + 1) * da]
-                .iter()
-                .chain(&clip.text[f * dt..(f + 1) * dt])
-                .chain(&extra[f * de..(f + 1) * de]);
-            for (k, &v) in row.enumerate() {
+        let rows = raw_condition_rows(&clip.audio, &clip.text, clip.frames, phase);
+        for row in rows.chunks(width) {
+            for (k, &v) in row.iter().enumerate() {
                 sum[k] += v as f64;
                 sq[k] += (v as f64).powi(2);
             }
