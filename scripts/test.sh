@@ -18,3 +18,9 @@ fi
 echo "test: checking the lean build (no studio window, no rerun)" >&2
 cargo check -p rgvlmd-app --no-default-features --lib --bins
 cargo test --workspace --all-targets
+# The GPU training path: one step through burn's wgpu backend, on Mesa's software Vulkan driver
+# (setup installs it for the renderer), against the CPU kernel's step. Its own build of the
+# engine with the `wgpu` feature adds about ten minutes to a first run, nothing to a warm one.
+echo "test: a training step on burn's wgpu backend (software Vulkan)" >&2
+cargo test -p rgvlmd-engine --features wgpu --lib \
+    kernel_train::tests::a_training_step_on_burns_wgpu_backend_matches_the_cpu_kernel
