@@ -510,7 +510,7 @@ fn train_model(data: &Path, cfg: &TrainConfig, out: &Path, control: RunControl) 
         )
     };
     println!(
-        "training {} / {}{}{}{}{}{} on {clips} of {}: {} steps of {} windows ({}+{} frames)",
+        "training {} / {}{}{}{}{}{}{} on {clips} of {}: {} steps of {} windows ({}+{} frames)",
         cfg.network.conditioning.name(),
         serde_json::to_string(&cfg.network.prediction)?.trim_matches('"'),
         match cfg.network.act_head {
@@ -528,6 +528,11 @@ fn train_model(data: &Path, cfg: &TrainConfig, out: &Path, control: RunControl) 
         },
         if cfg.network.word_phase {
             " (word onsets read)"
+        } else {
+            ""
+        },
+        if cfg.network.guide_speech {
+            " (guided on the speech)"
         } else {
             ""
         },

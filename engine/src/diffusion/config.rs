@@ -175,6 +175,13 @@ pub struct NetworkShape {
     /// word's onset without attention measuring the distance (files without the key: off).
     #[serde(default)]
     pub word_phase: bool,
+    /// Beyond the paper: classifier-free guidance on the speech as well as the act. A training
+    /// window whose act is dropped also loses its speech (its condition rows set to the
+    /// corpus mean), and the sampler's unconditioned branch reads no speech either, so that
+    /// guidance strengthens what the speech asks for, as it does the act (files without the
+    /// key: off, the unconditioned branch keeps the speech).
+    #[serde(default)]
+    pub guide_speech: bool,
 }
 
 impl Default for NetworkShape {
@@ -192,6 +199,7 @@ impl Default for NetworkShape {
             input_skip: false,
             speech_window: 0,
             word_phase: false,
+            guide_speech: false,
         }
     }
 }

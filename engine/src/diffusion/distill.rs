@@ -99,7 +99,12 @@ impl Teacher {
             motion: tensor3(twice(&batch.motion), [2 * b, n, dm], device),
             seed: tensor3(twice(&batch.seed), [2 * b, n, dm + 1], device),
             condition: tensor3(
-                twice(&batch.condition),
+                if self.net.config.network.guide_speech {
+                    // A teacher guided on the speech reads none in its unconditioned half.
+                    [&batch.condition[..], &vec![0.0; batch.condition.len()]].concat()
+                } else {
+                    twice(&batch.condition)
+                },
                 [2 * b, n, c.condition_dim()],
                 device,
             ),

@@ -759,6 +759,7 @@ mod tests {
                     input_skip,
                     speech_window,
                     word_phase,
+                    guide_speech: false,
                 },
             };
             let mut net = Denoiser::seeded(&config, 4, &device).unwrap();
@@ -821,8 +822,8 @@ mod tests {
     }
 
     /// Whole windows sampled through the kernel and through burn, with guidance (the
-    /// unconditional half has no act signal in both), agree: for the shipped model and for it
-    /// with an open input skip.
+    /// unconditional half has no act signal in both, and no speech when guided on it), agree:
+    /// for the shipped model, for it with an open input skip and for it guided on the speech.
     #[test]
     fn sampling_on_the_kernel_matches_sampling_on_burn() {
         use crate::diffusion::sample::{SampleOptions, synthetic_conditions};
@@ -834,14 +835,19 @@ mod tests {
         net.config.network.input_skip = true;
         let (d, dm) = (meta.config.network.d_model, meta.config.gesture_dim);
         net.input_skip = Some(burn::nn::LinearConfig::new(d, dm).init(&device));
-        let skipped = RapidMotion::from_parts(meta, net, device);
+        let skipped = RapidMotion::from_parts(meta, net, device.clone());
+        let mut meta = shipped.meta.clone();
+        meta.config.network.guide_speech = true;
+        let mut net = shipped.net.clone();
+        net.config.network.guide_speech = true;
+        let speech_guided = RapidMotion::from_parts(meta, net, device);
         let options = SampleOptions {
             steps: 4,
             guidance: 4.0,
             ..SampleOptions::default()
         };
         let mut outputs = Vec::new();
-        for model in [&shipped, &skipped] {
+        for model in [&shipped, &skipped, &speech_guided] {
             let conditions = synthetic_conditions(model, 60, crate::policy::TeachingAct::Praise);
             let fast = model.generate(&conditions, None, &options).unwrap();
             let reference = model
@@ -868,5 +874,9 @@ mod tests {
             outputs.push(fast);
         }
         assert_ne!(outputs[0], outputs[1], "the open skip changed nothing");
+        assert_ne!(
+            outputs[0], outputs[2],
+            "guiding on the speech changed nothing"
+        );
     }
 }

@@ -9,6 +9,7 @@ use burn::tensor::Tensor;
 
 use super::DiffusionError;
 use super::config::Conditioning;
+use super::fast::FastCache;
 use super::file::RapidMotion;
 use super::input::{condition_rows, seed_channel, tensor2, tensor3};
 use super::model::{ActInput, DenoiserInput};
@@ -260,15 +261,19 @@ impl RapidMotion {
         let (lambda_c, lambda_f) = inputs.lambdas;
         let seed_rows = self.seed_rows(inputs.seed);
         let cache = fast.condition_cache(inputs.condition, n);
+        // A model guided on the speech too: its unconditioned branch reads none.
+        let speechless = (inputs.guided && self.meta.config.network.guide_speech)
+            .then(|| fast.condition_cache(&vec![0.0; inputs.condition.len()], n));
         let signal = fast.act_signal(inputs.act_clip, inputs.act_frames, n, lambda_c, lambda_f);
-        let embed = |x: &[f32], t: usize| {
+        let embed_with = |x: &[f32], t: usize, cache: &FastCache| {
             let mut input = Vec::with_capacity(n * (2 * dm + 1));
             for f in 0..n {
                 input.extend_from_slice(&x[f * dm..(f + 1) * dm]);
                 input.extend_from_slice(&seed_rows[f * (dm + 1)..(f + 1) * (dm + 1)]);
             }
-            fast.embed(&input, t, &cache)
+            fast.embed(&input, t, cache)
         };
+        let embed = |x: &[f32], t: usize| embed_with(x, t, &cache);
         // The input skip's part, the same in both guidance branches.
         let with_skip = |mut prediction: Vec<f32>, x: &[f32], gains: &Option<Vec<f32>>| {
             if let Some(gains) = gains {
@@ -289,8 +294,16 @@ impl RapidMotion {
             });
             let mut predict = |x: &[f32], t: usize| -> Predictions {
                 let embedded = embed(x, t);
-                worker.send(embedded.clone());
-                let uncond = fast.forward_embedded(embedded, &cache, None);
+                let uncond = match &speechless {
+                    None => {
+                        worker.send(embedded.clone());
+                        fast.forward_embedded(embedded, &cache, None)
+                    }
+                    Some(speechless) => {
+                        worker.send(embedded);
+                        fast.forward_embedded(embed_with(x, t, speechless), speechless, None)
+                    }
+                };
                 let gains = fast.skip_gains(t);
                 (
                     with_skip(worker.receive(), x, &gains),
@@ -325,7 +338,12 @@ impl RapidMotion {
         let b = if guided { 2 } else { 1 };
         let repeat = move |data: &[f32]| -> Vec<f32> { data.repeat(b) };
         let seed_tensor = tensor3(repeat(&self.seed_rows(seed)), [b, n, dm + 1], device);
-        let condition = tensor3(repeat(condition), [b, n, dc], device);
+        let mut rows = repeat(condition);
+        if guided && c.network.guide_speech {
+            // The unconditioned half reads no speech either.
+            rows[condition.len()..].fill(0.0);
+        }
+        let condition = tensor3(rows, [b, n, dc], device);
         let cache = self.net.condition_cache(condition.clone(), n);
         let act = (c.network.conditioning != Conditioning::None).then(|| ActInput {
             clip: tensor2(repeat(act_clip), [b, ACTS], device),

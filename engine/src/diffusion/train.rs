@@ -115,21 +115,27 @@ pub(crate) fn assemble(
             .extend(schedule.target(meta.config.network.prediction, &w.gesture, &noise, t));
         b.clean.extend_from_slice(&w.gesture);
         b.seed.extend(seed_channel(&w.gesture, dm, frames, w.seed));
-        b.condition.extend(condition_rows(
+        let keep = if rng.unit() < act_dropout as f64 {
+            0.0
+        } else {
+            1.0
+        };
+        let rows = condition_rows(
             &w.audio,
             &w.text,
             frames,
             (&meta.condition_mean, &meta.condition_std),
             meta.config.network.word_phase,
-        ));
+        );
+        if keep == 0.0 && meta.config.network.guide_speech {
+            b.condition.extend(std::iter::repeat_n(0.0, rows.len()));
+        } else {
+            b.condition.extend(rows);
+        }
         b.steps.push(t);
         b.act_clip.extend_from_slice(&w.act_clip);
         b.act_frames.extend_from_slice(&w.act_frames);
-        b.keep.push(if rng.unit() < act_dropout as f64 {
-            0.0
-        } else {
-            1.0
-        });
+        b.keep.push(keep);
     }
     b
 }
@@ -1249,5 +1255,47 @@ pub(crate) mod tests {
             err.contains("teacher.safetensors") && err.contains("another corpus"),
             "{err}"
         );
+    }
+    /// With `guide_speech`, a window whose act is dropped also loses its speech (condition
+    /// rows at the corpus mean, zero once normalised), and a kept one keeps it; without it,
+    /// a dropped window keeps its speech. The draws are the same either way.
+    #[test]
+    fn a_window_whose_act_is_dropped_loses_its_speech_when_guided_on_it() {
+        let corpus = toy_corpus(4, 40);
+        let config = tiny_config(Conditioning::Additive);
+        let mut meta = meta_for(&corpus, &config);
+        let sampler = WindowSampler::new(&corpus, config.length, config.seed_frames, 3).unwrap();
+        let windows: Vec<Window> = (0..4).map(|c| sampler.window(c, 0)).collect();
+        let schedule = NoiseSchedule::cosine(100);
+        let batch_of = |meta: &ModelMeta| {
+            let mut rng = Rng::new(5);
+            assemble(&windows, meta, &schedule, StepDraw::Uniform, &mut rng, 0.5)
+        };
+        let plain = batch_of(&meta);
+        meta.config.network.guide_speech = true;
+        let guided = batch_of(&meta);
+        assert_eq!(plain.keep, guided.keep);
+        assert_eq!(plain.motion, guided.motion);
+        assert!(
+            plain.keep.contains(&0.0) && plain.keep.contains(&1.0),
+            "{:?}",
+            plain.keep
+        );
+        let rows = plain.condition.len() / plain.size;
+        for (i, &keep) in plain.keep.iter().enumerate() {
+            let (p, g) = (
+                &plain.condition[i * rows..(i + 1) * rows],
+                &guided.condition[i * rows..(i + 1) * rows],
+            );
+            assert!(
+                p.iter().any(|v| *v != 0.0),
+                "window {i} has no speech to drop"
+            );
+            if keep == 0.0 {
+                assert!(g.iter().all(|v| *v == 0.0), "window {i}: its speech stayed");
+            } else {
+                assert_eq!(p, g, "window {i}: a kept window's speech changed");
+            }
+        }
     }
 }
