@@ -248,7 +248,8 @@ impl RapidMotion {
     /// The DDIM loop of one window on the CPU sampling kernel. When guiding, the act-conditioned
     /// branch runs on a second thread that lives for the whole window and waits for each
     /// step's input spinning ([`GuidanceWorker`]), while this thread runs the unconditioned
-    /// one; both start from the first layer, computed once.
+    /// one; both start from the first layer, computed once (twice for a model guided on the
+    /// speech, whose unconditioned branch reads none).
     fn denoise_on_kernel(
         &self,
         inputs: &WindowInputs<'_>,
@@ -315,7 +316,7 @@ impl RapidMotion {
     }
 
     /// The denoiser through burn on the model's device; the guidance branches are one batch of
-    /// two, the second with the act signal dropped.
+    /// two, the second with the act signal dropped (and the speech, for a model guided on it).
     fn burn_predictor<'a>(
         &'a self,
         inputs: &WindowInputs<'_>,
