@@ -12,7 +12,7 @@ use burn::tensor::Device;
 use super::DiffusionError;
 use super::config::TrainConfig;
 use super::file::{ModelMeta, RapidMotion};
-use super::input::{HostBatch, tensor2, tensor3};
+use super::input::{HostBatch, tensor2, tensor3, unconditioned_rows};
 use super::model::{ActInput, Denoiser, DenoiserInput};
 use super::sample::guide;
 use crate::reasoning::ACTS;
@@ -99,12 +99,11 @@ impl Teacher {
             motion: tensor3(twice(&batch.motion), [2 * b, n, dm], device),
             seed: tensor3(twice(&batch.seed), [2 * b, n, dm + 1], device),
             condition: tensor3(
-                if self.net.config.network.guide_speech {
-                    // A teacher guided on the speech reads none in its unconditioned half.
-                    [&batch.condition[..], &vec![0.0; batch.condition.len()]].concat()
-                } else {
-                    twice(&batch.condition)
-                },
+                [
+                    &batch.condition[..],
+                    &unconditioned_rows(&batch.condition, self.net.config.network.guide_speech),
+                ]
+                .concat(),
                 [2 * b, n, c.condition_dim()],
                 device,
             ),

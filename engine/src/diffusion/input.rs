@@ -2,6 +2,8 @@
 //! positions and steps, the seed channel, the normalised speech condition rows, and host
 //! buffers as burn tensors.
 
+use std::borrow::Cow;
+
 use burn::tensor::{Device, Tensor, TensorData};
 
 /// Sinusoidal features of positions or diffusion steps (first half sines, second half
@@ -117,6 +119,17 @@ pub(crate) fn condition_rows(
         }
     }
     rows
+}
+
+/// The condition rows that guidance's unconditioned branch reads for `condition`: none (every
+/// row at the corpus mean, zero once normalised) for a model guided on the speech, else the
+/// conditioned branch's own. Training drops a window's speech the same way with its act.
+pub(crate) fn unconditioned_rows(condition: &[f32], guide_speech: bool) -> Cow<'_, [f32]> {
+    if guide_speech {
+        Cow::Owned(vec![0.0; condition.len()])
+    } else {
+        Cow::Borrowed(condition)
+    }
 }
 
 /// A rank-3 tensor of host values.

@@ -11,7 +11,7 @@ use super::DiffusionError;
 use super::config::Conditioning;
 use super::fast::FastCache;
 use super::file::RapidMotion;
-use super::input::{condition_rows, seed_channel, tensor2, tensor3};
+use super::input::{condition_rows, seed_channel, tensor2, tensor3, unconditioned_rows};
 use super::model::{ActInput, DenoiserInput};
 use super::schedule::NoiseSchedule;
 use crate::corpus::{decode_gesture_after, gesture_joint_indices};
@@ -262,9 +262,10 @@ impl RapidMotion {
         let (lambda_c, lambda_f) = inputs.lambdas;
         let seed_rows = self.seed_rows(inputs.seed);
         let cache = fast.condition_cache(inputs.condition, n);
-        // A model guided on the speech too: its unconditioned branch reads none.
-        let speechless = (inputs.guided && self.meta.config.network.guide_speech)
-            .then(|| fast.condition_cache(&vec![0.0; inputs.condition.len()], n));
+        // A model guided on the speech too: its unconditioned branch reads no speech.
+        let guide_speech = self.meta.config.network.guide_speech;
+        let speechless = (inputs.guided && guide_speech)
+            .then(|| fast.condition_cache(&unconditioned_rows(inputs.condition, guide_speech), n));
         let signal = fast.act_signal(inputs.act_clip, inputs.act_frames, n, lambda_c, lambda_f);
         let embed_with = |x: &[f32], t: usize, cache: &FastCache| {
             let mut input = Vec::with_capacity(n * (2 * dm + 1));
@@ -339,11 +340,15 @@ impl RapidMotion {
         let b = if guided { 2 } else { 1 };
         let repeat = move |data: &[f32]| -> Vec<f32> { data.repeat(b) };
         let seed_tensor = tensor3(repeat(&self.seed_rows(seed)), [b, n, dm + 1], device);
-        let mut rows = repeat(condition);
-        if guided && c.network.guide_speech {
-            // The unconditioned half reads no speech either.
-            rows[condition.len()..].fill(0.0);
-        }
+        let rows = if guided {
+            [
+                condition,
+                &unconditioned_rows(condition, c.network.guide_speech),
+            ]
+            .concat()
+        } else {
+            condition.to_vec()
+        };
         let condition = tensor3(rows, [b, n, dc], device);
         let cache = self.net.condition_cache(condition.clone(), n);
         let act = (c.network.conditioning != Conditioning::None).then(|| ActInput {

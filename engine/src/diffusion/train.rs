@@ -17,7 +17,7 @@ use super::distill::Teacher;
 use super::file::{ModelMeta, RapidMotion, write_atomic};
 use super::input::{
     HostBatch, WORD_PHASE_COLUMNS, condition_rows, raw_condition_rows, seed_channel, tensor2,
-    tensor3,
+    tensor3, unconditioned_rows,
 };
 use super::model::{ActInput, Denoiser, DenoiserInput};
 use super::schedule::{NoiseSchedule, Prediction, StepDraw};
@@ -127,8 +127,9 @@ pub(crate) fn assemble(
             (&meta.condition_mean, &meta.condition_std),
             meta.config.network.word_phase,
         );
-        if keep == 0.0 && meta.config.network.guide_speech {
-            b.condition.extend(std::iter::repeat_n(0.0, rows.len()));
+        if keep == 0.0 {
+            b.condition
+                .extend_from_slice(&unconditioned_rows(&rows, meta.config.network.guide_speech));
         } else {
             b.condition.extend(rows);
         }
