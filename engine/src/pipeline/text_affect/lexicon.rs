@@ -12,12 +12,17 @@ const VADER_LEXICON: &str = include_str!("../../../../assets/affect/vader_lexico
 
 /// Words and phrases of a lesson with their valence on the lexicon's scale, written for this
 /// project: phrases carry their meaning only together, and two words mean more in a lesson
-/// than the lexicon gives them ("understand", and "right" as in correct), and an "ok" in a
-/// lesson acknowledges rather than approves. They take precedence over the lexicon.
-const PHRASES: [(&[&str], f64); 26] = [
-    (&["ok"], 0.3),
-    (&["okay"], 0.3),
+/// than the lexicon gives them ("understand", "right" as in correct, "simple" as in easy),
+/// and an "ok" in a lesson acknowledges rather than approves: alone it stays under the
+/// neutral band (+-0.05 compound). They take precedence over the lexicon.
+const PHRASES: [(&[&str], f64); 30] = [
+    (&["ok"], 0.15),
+    (&["okay"], 0.15),
     (&["understand"], 1.2),
+    (&["simple"], 1.0),
+    (&["do", "we", "have", "to"], -1.2),
+    (&["do", "i", "have", "to"], -1.2),
+    (&["more", "of", "these"], -0.6),
     (&["right"], 1.4),
     (&["give", "up"], -2.0),
     (&["no", "sense"], -1.8),
@@ -42,6 +47,16 @@ const PHRASES: [(&[&str], f64); 26] = [
     (&["mixing", "up"], -1.2),
     (&["oh", "good"], 1.9),
 ];
+
+/// "can't", "cannot" and "couldn't" before one of these verbs say the learner is stuck ("I
+/// can't do the second step"), which negation alone cannot read: the verbs carry no feeling.
+const INABILITY: ([&str; 3], [&str; 10], f64) = (
+    ["can't", "cannot", "couldn't"],
+    [
+        "do", "use", "solve", "figure", "remember", "work", "find", "finish", "follow", "see",
+    ],
+    -1.5,
+);
 
 /// Interjections and words of arousal the word vectors read poorly: +1 raises, -1 lowers.
 const AROUSAL_WORDS: [(&str, f64); 25] = [
@@ -150,13 +165,18 @@ impl Lexicon {
     }
 }
 
-/// The longest phrase starting at `keys[0]`: its length and valence.
+/// The longest phrase starting at `keys[0]`, a stated inability included: its length and
+/// valence.
 pub(crate) fn phrase_at(keys: &[&str]) -> Option<(usize, f64)> {
+    let (negators, verbs, valence) = INABILITY;
+    let inability = (keys.len() >= 2 && negators.contains(&keys[0]) && verbs.contains(&keys[1]))
+        .then_some((2, valence));
     PHRASES
         .iter()
         .filter(|(words, _)| keys.len() >= words.len() && keys[..words.len()] == **words)
         .max_by_key(|(words, _)| words.len())
         .map(|(words, valence)| (words.len(), *valence))
+        .or(inability)
 }
 
 /// The arousal a word carries of its own, if it is one of the table's.
@@ -202,5 +222,16 @@ mod tests {
         assert_eq!(phrase_at(&["got", "it", "wrong", "again"]), Some((3, -1.8)));
         assert_eq!(phrase_at(&["got", "it"]), Some((2, 1.8)));
         assert_eq!(phrase_at(&["got"]), None);
+    }
+
+    #[test]
+    fn a_stated_inability_is_a_phrase_and_a_negated_wish_is_not() {
+        assert_eq!(phrase_at(&["can't", "do", "it"]), Some((2, -1.5)));
+        assert_eq!(phrase_at(&["cannot", "solve"]), Some((2, -1.5)));
+        assert_eq!(phrase_at(&["can't", "wait"]), None);
+        assert_eq!(
+            phrase_at(&["do", "we", "have", "to", "go"]),
+            Some((4, -1.2))
+        );
     }
 }

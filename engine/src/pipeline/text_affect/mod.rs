@@ -532,6 +532,18 @@ mod tests {
     }
 
     #[test]
+    fn being_stuck_reluctance_and_a_bare_ok_are_read_as_a_teacher_would() {
+        let m = model();
+        let v = |t: &str| m.estimate(t).sample.valence;
+        assert!(v("I know the rule but I can't use it") < -0.05);
+        assert!(v("i cant do the second step") < -0.05);
+        assert!(v("do we have to do this again?") < -0.05);
+        assert!(v("that was simple") > 0.05);
+        assert!(v("ok").abs() <= 0.05, "a bare ok acknowledges");
+        assert!(v("ok, I get it now") > 0.05);
+    }
+
+    #[test]
     fn negation_contrast_and_marks_change_the_reading() {
         let m = model();
         let v = |t: &str| m.estimate(t).sample.valence;
