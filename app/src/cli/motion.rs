@@ -851,6 +851,31 @@ fn eval(
     beat_plot.map_or(Ok(()), |path| write_beat_plot(&report, path))
 }
 
+/// The speed-energy lines of an evaluation: listening read on the strokes.
+fn print_speed_energy(se: &engine::experiments::eval::SpeedEnergyReport) {
+    let show = |(mean, (lo, hi)): (f64, (f64, f64))| format!("{mean:.3} [{lo:.3}, {hi:.3}]");
+    println!(
+        "gesture speed against the speech's energy, Pearson r at the corpus's peak lag ({:+.1} s), mean and 95% interval: generated {}, corpus {}, generated against another clip's speech {}",
+        se.corpus_lag,
+        show(se.generated),
+        show(se.corpus),
+        show(se.mismatched)
+    );
+    println!(
+        "speed-energy correlation with the speech moved by (s, generated / corpus): {}",
+        se.lags
+            .iter()
+            .map(|b| format!("{:+.1} {:.3}/{:.3}", b.lag, b.generated, b.corpus))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    if let Some((generated, corpus)) = engine::experiments::eval::profile_peaks(&se.lags) {
+        println!(
+            "speed-energy profile peaks at {generated:+.1} s (generated) and {corpus:+.1} s (corpus)"
+        );
+    }
+}
+
 /// The NAO-angle judge's lines of an evaluation.
 fn print_nao_judge(nao: &engine::experiments::eval::NaoScore) {
     println!(
@@ -864,6 +889,19 @@ fn print_nao_judge(nao: &engine::experiments::eval::NaoScore) {
             .zip(&nao.per_act)
             .map(|(act, (n, hit))| format!(
                 "{} {:.1}%",
+                act.name(),
+                100.0 * *hit as f64 / (*n).max(1) as f64
+            ))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    println!(
+        "the NAO judge on the corpus windows by their own act (windows, recognised): {}",
+        TeachingAct::ALL
+            .iter()
+            .zip(&nao.corpus_per_act)
+            .map(|(act, (n, hit))| format!(
+                "{} {hit}/{n} ({:.1}%)",
                 act.name(),
                 100.0 * *hit as f64 / (*n).max(1) as f64
             ))
@@ -937,6 +975,9 @@ fn print_figures(report: &EvalReport) {
         println!(
             "beat lag profile peaks at {generated:+.1} s (generated) and {corpus:+.1} s (corpus)"
         );
+    }
+    if let Some(se) = &report.speed_energy {
+        print_speed_energy(se);
     }
     if let Some(swap) = &report.speech_swap {
         println!(

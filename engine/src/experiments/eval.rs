@@ -8,14 +8,14 @@ use super::interval::{mean_interval, ratio_interval};
 use super::nao_judge::NaoJudge;
 use super::probe::{
     CONTROL_SHIFT, DEFAULT_PERTURBATIONS, PROMINENCE_SIGMA, Perturbation, aligned_and_shifted,
-    moved_round, row_prominences,
+    moved_round, prosody_column, row_prominences,
 };
 use crate::corpus::{PackedCorpus, Split, Window, WindowSampler};
 use crate::diffusion::DiffusionError;
 use crate::diffusion::RapidMotion;
 use crate::diffusion::{Conditions, SampleOptions};
 use crate::metrics::frechet::{Gaussian, LinearEncoder, frechet_distance};
-use crate::metrics::realism::{beat_consistency, frame_speeds, motion_beats};
+use crate::metrics::realism::{beat_consistency, frame_speeds, lagged_correlation, motion_beats};
 use crate::metrics::recogniser_file::{RECOGNISER_FORMAT, RECOGNISER_VERSION, SavedRecogniser};
 use crate::metrics::{
     ActRecogniser, dynamics_features, gesture_trajectories, motion_stats, window_features,
@@ -159,6 +159,10 @@ pub struct EvalReport {
     /// each of [`BEAT_LAGS`]: where the generated peak sits says whether the model's beats
     /// follow the speech late, early or not at all.
     pub beat_lags: Vec<BeatLag>,
+    /// The gesture speed's correlation with the speech's energy: it reads the strokes, so a
+    /// model that smooths the dips between them can still be seen to listen (none without
+    /// clips).
+    pub speed_energy: Option<SpeedEnergyReport>,
     /// How much the motion listens, when the evaluation was asked for it.
     pub speech_swap: Option<SpeechSwap>,
     /// Diversity: the mean per-frame distance between two generated clips (normalised
@@ -185,6 +189,9 @@ pub struct NaoScore {
     /// The judge's accuracy on the retargeted corpus windows whose speech was used (its own
     /// ceiling).
     pub corpus_accuracy: f64,
+    /// The same by the windows' own act: (windows, recognised), the ceiling of each act's
+    /// figure.
+    pub corpus_per_act: [(usize, usize); ACTS],
     /// Its accuracy on the same windows under each of the probe's perturbations (the
     /// sampler's filters, small noise): a judge whose score a filter or jitter moves a lot
     /// could be scoring smoothness rather than the act.
@@ -270,13 +277,14 @@ pub struct BeatTimes {
     pub corpus_length: f64,
 }
 
-/// Beat consistency with the prominences moved by one lag: a peak at a lag L says that the
-/// motion's beats fall L seconds after the prominences (before them when L is negative).
+/// A timing measure at one lag, the speech moved by it (the beat consistency with the
+/// prominences, or the speed's correlation with the energy): a peak at a lag L says that the
+/// motion follows the speech L seconds later (earlier when L is negative).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BeatLag {
-    /// The shift (s) added to every prominence.
+    /// The shift (s) added to the speech.
     pub lag: f64,
-    /// Mean beat consistency of the generated clips.
+    /// The measure's mean over the generated clips.
     pub generated: f64,
     /// The same for the corpus windows whose speech was used.
     pub corpus: f64,
@@ -387,6 +395,13 @@ fn window_prominences(corpus: &PackedCorpus, w: &Window) -> Result<Vec<f64>, Dif
         .map_err(|e| DiffusionError::Input(e.to_string()))
 }
 
+/// The speech energy of a window's generated frames.
+fn window_energy(corpus: &PackedCorpus, w: &Window) -> Result<Vec<f64>, DiffusionError> {
+    let da = corpus.representation.audio_dim();
+    prosody_column(&corpus.representation, &w.audio[w.seed * da..], 1)
+        .map_err(|e| DiffusionError::Input(e.to_string()))
+}
+
 /// A clip's [`SwapMeasure`]: `generated` was made for `w` (whose speech has the prominences
 /// `own`) with `conditions` and `sample`; `other` is the window whose speech its twin is
 /// given.
@@ -414,7 +429,7 @@ fn swap_measure(
         ..sample.clone()
     };
     let redrawn = model.generate(conditions, seed, &reseeded)?;
-    let (_, beats, _) = clip_motion(model, &twin)?;
+    let beats = clip_motion(model, &twin)?.beats;
     Ok(SwapMeasure {
         other_speech: clip_distance(generated, &twin, dim),
         other_noise: clip_distance(generated, &redrawn, dim),
@@ -427,15 +442,123 @@ fn swap_measure(
     })
 }
 
-/// RMS jerk of normalised motion rows, their motion beats and the clip's length (s).
-fn clip_motion(model: &RapidMotion, rows: &[f32]) -> Result<(f64, Vec<f64>, f64), DiffusionError> {
+/// What the timing measures read of one clip's motion.
+struct ClipMotion {
+    /// RMS jerk.
+    jerk: f64,
+    /// Motion beats (s).
+    beats: Vec<f64>,
+    /// The clip's length (s).
+    length: f64,
+    /// The gesture joints' mean speed between each frame and the next.
+    speeds: Vec<f64>,
+}
+
+/// What the timing measures read of normalised motion rows.
+fn clip_motion(model: &RapidMotion, rows: &[f32]) -> Result<ClipMotion, DiffusionError> {
     let clip = model.to_clip(rows)?;
     let roles = detect_family(clip.skeleton()).map_err(|e| DiffusionError::Input(e.to_string()))?;
     let trajectories = gesture_trajectories(&clip, &roles);
     let fps = clip.fps();
-    let beats = motion_beats(&frame_speeds(&trajectories, fps), fps);
-    let length = clip.frame_count() as f64 / fps;
-    Ok((motion_stats(&trajectories, fps).jerk, beats, length))
+    let speeds = frame_speeds(&trajectories, fps);
+    Ok(ClipMotion {
+        jerk: motion_stats(&trajectories, fps).jerk,
+        beats: motion_beats(&speeds, fps),
+        length: clip.frame_count() as f64 / fps,
+        speeds,
+    })
+}
+
+/// The correlation of the gesture speed with the speech's energy at each of [`BEAT_LAGS`]
+/// (the motion that many seconds after the speech), for a clip, for the corpus window whose
+/// speech it was given, and for the clip against another window's speech (the null): a
+/// measure of listening that reads whole strokes, where the beat consistency reads the
+/// shallow dips between them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpeedEnergy {
+    /// Pearson r of the generated clip's speed with the energy, one a lag.
+    pub generated: Vec<f64>,
+    /// The same for the corpus window.
+    pub corpus: Vec<f64>,
+    /// The generated clip's speed against the previous clip's speech (empty for the first).
+    pub mismatched: Vec<f64>,
+}
+
+impl SpeedEnergy {
+    /// The correlations of two speed curves with the same speech energy, and of the first
+    /// with another speech's (frames at `fps`).
+    fn of(
+        (generated, corpus): (&[f64], &[f64]),
+        (energy, other): (&[f64], Option<&[f64]>),
+        fps: f64,
+    ) -> SpeedEnergy {
+        let profile = |speeds: &[f64], energy: &[f64]| {
+            BEAT_LAGS
+                .iter()
+                .map(|lag| lagged_correlation(speeds, energy, (lag * fps).round() as isize))
+                .collect()
+        };
+        SpeedEnergy {
+            generated: profile(generated, energy),
+            corpus: profile(corpus, energy),
+            mismatched: other.map_or_else(Vec::new, |o| profile(generated, o)),
+        }
+    }
+}
+
+/// An evaluation's speed-energy figures: the profiles, and the correlations at the lag where
+/// the corpus windows' profile peaks (within half a second of 0, the corpus's own timing, so
+/// that the lag is never chosen by the generated clips).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpeedEnergyReport {
+    /// Mean r over clips at each of [`BEAT_LAGS`], generated and corpus.
+    pub lags: Vec<BeatLag>,
+    /// The lag (s) of the corpus profile's peak within +-0.5 s.
+    pub corpus_lag: f64,
+    /// Mean and 95% interval over clips of the generated clips' r at that lag.
+    pub generated: (f64, (f64, f64)),
+    /// The same for the corpus windows.
+    pub corpus: (f64, (f64, f64)),
+    /// The same for the generated clips against another clip's speech: what no listening
+    /// gives.
+    pub mismatched: (f64, (f64, f64)),
+}
+
+impl SpeedEnergyReport {
+    /// The figures of an evaluation's clips (none without clips).
+    fn of(clips: &[SpeedEnergy], seed: u64) -> Option<SpeedEnergyReport> {
+        if clips.is_empty() {
+            return None;
+        }
+        let n = clips.len() as f64;
+        let lags: Vec<BeatLag> = BEAT_LAGS
+            .iter()
+            .enumerate()
+            .map(|(k, &lag)| BeatLag {
+                lag,
+                generated: clips.iter().map(|c| c.generated[k]).sum::<f64>() / n,
+                corpus: clips.iter().map(|c| c.corpus[k]).sum::<f64>() / n,
+            })
+            .collect();
+        let k = (0..BEAT_LAGS.len())
+            .filter(|&k| BEAT_LAGS[k].abs() <= 0.5 + 1e-9)
+            .max_by(|&a, &b| lags[a].corpus.total_cmp(&lags[b].corpus))?;
+        let at = |pick: fn(&SpeedEnergy) -> &Vec<f64>| {
+            let values: Vec<f64> = clips
+                .iter()
+                .filter_map(|c| pick(c).get(k).copied())
+                .collect();
+            let mean = values.iter().sum::<f64>() / values.len().max(1) as f64;
+            (mean, mean_interval(&values, seed))
+        };
+        Some(SpeedEnergyReport {
+            corpus_lag: BEAT_LAGS[k],
+            generated: at(|c| &c.generated),
+            corpus: at(|c| &c.corpus),
+            mismatched: at(|c| &c.mismatched),
+            lags,
+        })
+    }
 }
 
 /// The mean and the 95th percentile of `values` (sorted in place); zeros for none.
@@ -461,27 +584,35 @@ fn mean_pair(pairs: &[(f64, f64)]) -> (f64, f64) {
     (a / n, b / n)
 }
 
-/// The RMS jerk of a generated clip and of the corpus window whose speech it was given, and
-/// the timing of their beats and of that speech's prominences.
+/// The RMS jerk of a generated clip and of the corpus window whose speech it was given, the
+/// timing of their beats and of that speech's prominences, and their speed's correlation
+/// with the speech's energy.
 fn generated_and_corpus_motion(
     model: &RapidMotion,
     corpus: &PackedCorpus,
-    w: &Window,
+    (w, other_energy): (&Window, Option<&[f64]>),
     generated: &[f32],
-) -> Result<((f64, f64), BeatTimes), DiffusionError> {
+) -> Result<((f64, f64), BeatTimes, SpeedEnergy), DiffusionError> {
     let prominences = window_prominences(corpus, w)?;
+    let energy = window_energy(corpus, w)?;
     let dim = model.meta.config.gesture_dim;
-    let (jerk, beats, length) = clip_motion(model, generated)?;
-    let (corpus_jerk, corpus_beats, corpus_length) = clip_motion(model, w.generated_gesture(dim))?;
+    let made = clip_motion(model, generated)?;
+    let own = clip_motion(model, w.generated_gesture(dim))?;
+    let speed_energy = SpeedEnergy::of(
+        (&made.speeds, &own.speeds),
+        (&energy, other_energy),
+        corpus.representation.fps,
+    );
     Ok((
-        (jerk, corpus_jerk),
+        (made.jerk, own.jerk),
         BeatTimes {
-            generated: beats,
-            corpus: corpus_beats,
+            generated: made.beats,
+            corpus: own.beats,
             prominences,
-            length,
-            corpus_length,
+            length: made.length,
+            corpus_length: own.length,
         },
+        speed_energy,
     ))
 }
 
@@ -663,6 +794,8 @@ pub struct EvalClips {
     pub by_nao: Vec<usize>,
     /// The NAO-angle judge's accuracy on the corpus windows whose speech was used.
     pub nao_corpus_accuracy: f64,
+    /// The same by the windows' own act: (windows, recognised).
+    pub nao_corpus_per_act: [(usize, usize); ACTS],
     /// Its accuracy on them under each of [`DEFAULT_PERTURBATIONS`].
     pub nao_perturbed: Vec<(Perturbation, f64)>,
     /// The step at the seed seam (normalised units).
@@ -675,6 +808,8 @@ pub struct EvalClips {
     pub corpus_beats: Vec<(f64, f64)>,
     /// The beats and prominences those figures were read from, for the lag profile.
     pub beat_times: Vec<BeatTimes>,
+    /// Per clip, its speed's correlation with the speech's energy, and its corpus window's.
+    pub speed_energy: Vec<SpeedEnergy>,
     /// Per clip, what its speech-swap twins measured (empty unless asked for).
     pub swaps: Vec<SwapMeasure>,
     /// Generated rows (normalised) of each clip.
@@ -687,6 +822,27 @@ pub struct EvalClips {
     pub corpus_accuracy: f64,
     /// Mean and 95th percentile of the training windows' frame-to-frame steps.
     pub corpus_steps: (f64, f64),
+}
+
+/// The NAO judge on a corpus window, as it is (counted by the window's act) and under each
+/// of [`DEFAULT_PERTURBATIONS`] (counted in `perturbed`).
+fn judge_corpus_window(
+    judge: &NaoJudge,
+    model: &RapidMotion,
+    w: &Window,
+    per_act: &mut [(usize, usize); ACTS],
+    (perturbed, rng): (&mut [usize], &mut Rng),
+) -> Result<(), DiffusionError> {
+    let dim = model.meta.config.gesture_dim;
+    let own = w.main_act();
+    let read = judge.predict(model, w.generated_gesture(dim))?;
+    per_act[own].0 += 1;
+    per_act[own].1 += usize::from(read == own);
+    for (hits, p) in perturbed.iter_mut().zip(DEFAULT_PERTURBATIONS) {
+        let rows = p.apply(&w.gesture, w.seed, dim, rng);
+        *hits += usize::from(judge.predict(model, &rows)? == own);
+    }
+    Ok(())
 }
 
 /// Measures a model on a packed corpus (the one it was trained on: held-out clips are used
@@ -736,10 +892,10 @@ pub fn measure_clips(
     let judge = (options.nao_judge)
         .then(|| NaoJudge::fit(model, &nao_windows, &nao_labels))
         .transpose()?;
-    let mut nao_corpus_hits = 0usize;
     let mut nao_perturbed_hits = [0usize; DEFAULT_PERTURBATIONS.len()];
     let mut perturb_rng = Rng::new(options.seed ^ PERTURBATION_DRAWS);
     let (mut corpus_features, mut corpus_labels) = (Vec::new(), Vec::new());
+    let mut last_energy: Option<Vec<f64>> = None;
     for i in 0..clips {
         let (w, k) = options.protocol.draw(&test_sampler, &mut rng, i % ACTS);
         corpus_features.push(window_features(w.generated_gesture(dim), dim));
@@ -758,17 +914,16 @@ pub fn measure_clips(
             .push(dynamics.predict(&dynamics_features(&generated, dim)));
         if let Some(judge) = &judge {
             out.by_nao.push(judge.predict(model, &generated)?);
-            let corpus_act = judge.predict(model, w.generated_gesture(dim))?;
-            nao_corpus_hits += usize::from(corpus_act == w.main_act());
-            for (hits, p) in nao_perturbed_hits.iter_mut().zip(DEFAULT_PERTURBATIONS) {
-                let rows = p.apply(&w.gesture, w.seed, dim, &mut perturb_rng);
-                *hits += usize::from(judge.predict(model, &rows)? == w.main_act());
-            }
+            let perturbed = (&mut nao_perturbed_hits[..], &mut perturb_rng);
+            judge_corpus_window(judge, model, &w, &mut out.nao_corpus_per_act, perturbed)?;
         }
         let mut joined = w.gesture[..s * dim].to_vec();
         joined.extend_from_slice(&generated);
         out.seam_steps.push(step_norm(&joined, dim, s));
-        let (jerks, times) = generated_and_corpus_motion(model, corpus, &w, &generated)?;
+        let (jerks, times, speed_energy) =
+            generated_and_corpus_motion(model, corpus, (&w, last_energy.as_deref()), &generated)?;
+        out.speed_energy.push(speed_energy);
+        last_energy = Some(window_energy(corpus, &w)?);
         let (beat, beat_c) = aligned_and_control(&times);
         out.jerks.push(jerks);
         out.beats.push(beat);
@@ -789,7 +944,8 @@ pub fn measure_clips(
         progress(i + 1, clips);
     }
     out.corpus_accuracy = recogniser.accuracy(&corpus_features, &corpus_labels);
-    out.nao_corpus_accuracy = nao_corpus_hits as f64 / clips as f64;
+    out.nao_corpus_accuracy =
+        out.nao_corpus_per_act.iter().map(|a| a.1).sum::<usize>() as f64 / clips as f64;
     if judge.is_some() {
         out.nao_perturbed = DEFAULT_PERTURBATIONS
             .into_iter()
@@ -848,12 +1004,14 @@ impl EvalClips {
             by_dynamics: Vec::with_capacity(clips),
             by_nao: Vec::new(),
             nao_corpus_accuracy: 0.0,
+            nao_corpus_per_act: [(0, 0); ACTS],
             nao_perturbed: Vec::new(),
             seam_steps: Vec::with_capacity(clips),
             jerks: Vec::with_capacity(clips),
             beats: Vec::with_capacity(clips),
             corpus_beats: Vec::with_capacity(clips),
             beat_times: Vec::with_capacity(clips),
+            speed_energy: Vec::with_capacity(clips),
             swaps: Vec::new(),
             generated: Vec::with_capacity(clips),
             corpus: Vec::with_capacity(clips),
@@ -904,6 +1062,7 @@ impl NaoScore {
             interval: mean_interval(&hits, seed),
             per_act: per_act(&clips.confusion_of(&clips.by_nao)),
             corpus_accuracy: clips.nao_corpus_accuracy,
+            corpus_per_act: clips.nao_corpus_per_act,
             perturbed: clips.nao_perturbed.clone(),
         })
     }
@@ -944,6 +1103,7 @@ impl EvalReport {
             beat_margin_interval: mean_interval(&margins(&clips.beats), seed),
             beat_corpus: mean_pair(&clips.corpus_beats),
             beat_lags: beat_lag_profile(&clips.beat_times, &BEAT_LAGS),
+            speed_energy: SpeedEnergyReport::of(&clips.speed_energy, seed),
             speech_swap: SpeechSwap::of(&clips.swaps, seed),
             nao: NaoScore::of(clips, seed),
             diversity: (
@@ -983,6 +1143,76 @@ mod tests {
         let at = |lag: f64| profile.iter().find(|b| (b.lag - lag).abs() < 1e-9).unwrap();
         assert!((at(0.2).generated - 1.0).abs() < 1e-9);
         assert!(at(0.0).generated < 0.2);
+    }
+
+    /// A speech energy curve of `frames` frames: bursts of different heights at irregular
+    /// times, different for each `clip`.
+    fn energy(clip: usize, frames: usize) -> Vec<f64> {
+        let mut rng = Rng::new(clip as u64 + 1);
+        let mut e = vec![0.0; frames];
+        let mut f = 0;
+        while f < frames {
+            let (len, height) = (3 + rng.below(6), 1.0 + rng.unit());
+            for v in e.iter_mut().skip(f).take(len) {
+                *v = height;
+            }
+            f += len + 2 + rng.below(10);
+        }
+        e
+    }
+
+    /// `e` moved by `frames` (later when positive), the ends filled with zeros.
+    fn moved(e: &[f64], frames: isize) -> Vec<f64> {
+        (0..e.len() as isize)
+            .map(|i| {
+                let j = i - frames;
+                if j >= 0 && (j as usize) < e.len() {
+                    e[j as usize]
+                } else {
+                    0.0
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_speed_energy_figures_see_motion_that_follows_the_speech_and_not_motion_that_ignores_it()
+    {
+        let (fps, frames) = (30.0, 120);
+        // The corpus moves 0.1 s before the energy. A model on time moves as the corpus does,
+        // a late one a second after the energy, a deaf one to another speech.
+        let clips = |model: Option<isize>| -> Vec<SpeedEnergy> {
+            let mut last: Option<Vec<f64>> = None;
+            (0..48)
+                .map(|c| {
+                    let e = energy(c, frames);
+                    let corpus = moved(&e, -3);
+                    let generated = match model {
+                        Some(shift) => moved(&e, shift),
+                        None => moved(&energy(c + 1000, frames), -3),
+                    };
+                    let m = SpeedEnergy::of((&generated, &corpus), (&e, last.as_deref()), fps);
+                    last = Some(e);
+                    m
+                })
+                .collect()
+        };
+        let on_time = SpeedEnergyReport::of(&clips(Some(-3)), 1).unwrap();
+        assert!(
+            (on_time.corpus_lag + 0.1).abs() < 1e-9,
+            "{}",
+            on_time.corpus_lag
+        );
+        assert!(on_time.corpus.0 > 0.9, "{:?}", on_time.corpus);
+        assert!(on_time.generated.1.0 > 0.9, "{:?}", on_time.generated);
+        assert!(on_time.mismatched.1.0 < 0.2 && on_time.mismatched.1.1 > -0.2);
+        let late = SpeedEnergyReport::of(&clips(Some(30)), 1).unwrap();
+        let (peak, corpus_peak) = profile_peaks(&late.lags).unwrap();
+        assert!((peak - 1.0).abs() < 1e-9 && (corpus_peak + 0.1).abs() < 1e-9);
+        assert!(late.generated.1.1 < 0.2, "{:?}", late.generated);
+        let deaf = SpeedEnergyReport::of(&clips(None), 1).unwrap();
+        assert!(deaf.generated.1.0 < 0.1, "{:?}", deaf.generated);
+        assert!(SpeedEnergyReport::of(&[], 1).is_none());
     }
 
     #[test]

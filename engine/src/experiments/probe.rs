@@ -202,6 +202,21 @@ pub fn row_prominences(
     representation: &Representation,
     audio: &[f32],
 ) -> Result<Vec<f64>, CorpusError> {
+    let events = prosodic_events(
+        &prosody_column(representation, audio, 0)?,
+        &prosody_column(representation, audio, 1)?,
+        representation.fps,
+    );
+    Ok(events.prominences.iter().map(|p| p.time).collect())
+}
+
+/// Column `k` of the stored prosody block (0 pitch, 1 energy) of packed audio rows (`frames x
+/// audio_dim`), one value a frame.
+pub fn prosody_column(
+    representation: &Representation,
+    audio: &[f32],
+    k: usize,
+) -> Result<Vec<f64>, CorpusError> {
     let mut offset = 0;
     let mut found = None;
     for (name, width) in &representation.audio {
@@ -215,10 +230,7 @@ pub fn row_prominences(
         message: "the audio features have no prosody block (pitch, energy)".into(),
     })?;
     let da = representation.audio_dim();
-    let column =
-        |k: usize| -> Vec<f64> { audio.chunks(da).map(|row| row[at + k] as f64).collect() };
-    let events = prosodic_events(&column(0), &column(1), representation.fps);
-    Ok(events.prominences.iter().map(|p| p.time).collect())
+    Ok(audio.chunks(da).map(|row| row[at + k] as f64).collect())
 }
 
 /// The prominences shifted by `shift` seconds round a clip of `length` seconds, so that their

@@ -158,6 +158,7 @@ mod tests {
                 beat_margin_interval: (0.0, 0.0),
                 beat_corpus: (0.0, 0.0),
                 beat_lags: Vec::new(),
+                speed_energy: None,
                 speech_swap: None,
                 nao: None,
                 diversity: (0.0, 0.0),

@@ -105,6 +105,40 @@ pub fn motion_beats(speeds: &[f64], fps: f64) -> Vec<f64> {
     beats
 }
 
+/// Pearson correlation of `motion[i + lag]` with `speech[i]` over the frames both hold: a
+/// positive lag pairs the motion with the speech `lag` frames before it. Zero when fewer than
+/// three frames overlap or either side is constant there.
+pub fn lagged_correlation(motion: &[f64], speech: &[f64], lag: isize) -> f64 {
+    let pairs: Vec<(f64, f64)> = speech
+        .iter()
+        .enumerate()
+        .filter_map(|(i, &s)| {
+            let j = i as isize + lag;
+            (j >= 0)
+                .then(|| motion.get(j as usize))
+                .flatten()
+                .map(|&m| (m, s))
+        })
+        .collect();
+    if pairs.len() < 3 {
+        return 0.0;
+    }
+    let n = pairs.len() as f64;
+    let (mm, ms) = pairs
+        .iter()
+        .fold((0.0, 0.0), |a, p| (a.0 + p.0 / n, a.1 + p.1 / n));
+    let (mut cov, mut vm, mut vs) = (0.0, 0.0, 0.0);
+    for &(m, s) in &pairs {
+        cov += (m - mm) * (s - ms);
+        vm += (m - mm) * (m - mm);
+        vs += (s - ms) * (s - ms);
+    }
+    if vm <= 1e-12 || vs <= 1e-12 {
+        return 0.0;
+    }
+    cov / (vm * vs).sqrt()
+}
+
 /// Beat consistency (the beat-alignment score of AIST++, Li et al. 2021): the mean over motion
 /// beats of exp(-d^2 / (2 sigma^2)), d the distance to the nearest audio onset. 1 when every
 /// motion beat falls on an onset; near 0 when none comes close. No motion beats give 0.
@@ -170,6 +204,19 @@ mod tests {
         let fast: Vec<f64> = slow.iter().map(|v| v * 3.0).collect();
         assert!(hellinger_of(&slow, &slow) < 1e-9);
         assert!(hellinger_of(&fast, &slow) > 0.5);
+    }
+
+    #[test]
+    fn a_lagged_copy_correlates_fully_at_its_lag_and_not_elsewhere() {
+        let speech: Vec<f64> = (0..90).map(|i| ((i * 7919) % 13) as f64).collect();
+        let motion: Vec<f64> = (0..90)
+            .map(|i| if i >= 3 { speech[i - 3] } else { 0.0 })
+            .collect();
+        assert!((lagged_correlation(&motion, &speech, 3) - 1.0).abs() < 1e-9);
+        assert!(lagged_correlation(&motion, &speech, 0) < 0.5);
+        assert!(lagged_correlation(&motion, &speech, -3) < 0.5);
+        assert_eq!(lagged_correlation(&[1.0; 10], &speech[..10], 0), 0.0);
+        assert_eq!(lagged_correlation(&motion, &speech, 200), 0.0);
     }
 
     #[test]
