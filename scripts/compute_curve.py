@@ -5,8 +5,9 @@ Usage: python3 scripts/compute_curve.py assets/models/v2/compute_curve.csv OUT.p
 
 One line per design; x is training compute (TFLOP of matrix products), the panels are the act
 recognised by each judge (with 95% intervals, and the judges' own accuracy on corpus windows
-as a dashed line), the beat margin interval (the corpus's own margin dashed) and the FGD (the
-corpus-to-corpus floor dashed). Needs matplotlib (pip install matplotlib).
+as a dashed line), the beat margin interval (the corpus's own margin dashed), the stroke
+correlation (the gesture speed against the speech's energy, the corpus's own dashed) and the
+FGD (the corpus-to-corpus floor dashed). Needs matplotlib (pip install matplotlib).
 """
 
 import csv
@@ -30,11 +31,12 @@ def main(source, target):
     designs = defaultdict(list)
     for r in rows:
         designs[r["design"]].append(r)
-    fig, axes = plt.subplots(1, 4, figsize=(17, 4.2))
+    fig, axes = plt.subplots(1, 5, figsize=(21, 4.2))
     panels = [
         ("gesture", "gesture judge: act recognised (%)", "gesture_own"),
         ("nao", "NAO judge: act recognised (%)", "nao_own"),
         ("margin", "beat margin (aligned - shifted)", "corpus_margin"),
+        ("stroke_r", "strokes: speed vs speech energy (r)", "corpus_stroke_r"),
         ("fgd", "FGD (lower is better)", "fgd_floor"),
     ]
     for ax, (key, title, floor_key) in zip(axes, panels):
@@ -55,6 +57,9 @@ def main(source, target):
                 elif key in ("gesture", "nao"):
                     lo.append(value - number(r[key + "_lo"]))
                     hi.append(number(r[key + "_hi"]) - value)
+                elif key == "stroke_r":
+                    lo.append(value - number(r["stroke_lo"]))
+                    hi.append(number(r["stroke_hi"]) - value)
                 xs.append(float(r["tflop"]))
                 ys.append(value)
             if not xs:
@@ -65,14 +70,14 @@ def main(source, target):
                 ax.plot(xs, ys, marker="o", label=name)
         floor = number(floors[floor_key])
         ax.axhline(floor, color="grey", linestyle="--", linewidth=1)
-        if key == "margin":
+        if key in ("margin", "stroke_r"):
             ax.axhline(0.0, color="black", linewidth=0.8)
         ax.set_title(title, fontsize=10)
         ax.set_xlabel("training compute (TFLOP)")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8, loc="lower right")
     fig.suptitle(
-        "Issue 48, dev split: dashed = the judges' own accuracy, the corpus's margin, the FGD floor",
+        "Issue 48, dev split: dashed = the judges' own accuracy, the corpus's margin and stroke correlation, the FGD floor",
         fontsize=10,
     )
     fig.tight_layout()
