@@ -11,15 +11,33 @@ use std::collections::HashMap;
 const VADER_LEXICON: &str = include_str!("../../../../assets/affect/vader_lexicon.txt");
 
 /// Words and phrases of a lesson with their valence on the lexicon's scale, written for this
-/// project: phrases carry their meaning only together, and two words mean more in a lesson
-/// than the lexicon gives them ("understand", "right" as in correct, "simple" as in easy),
-/// and an "ok" in a lesson acknowledges rather than approves: alone it stays under the
-/// neutral band (+-0.05 compound). They take precedence over the lexicon.
-const PHRASES: [(&[&str], f64); 30] = [
+/// project: phrases carry their meaning only together; some words mean more or other in a
+/// lesson than the lexicon gives them ("understand", "right" as in correct, "simple" as in
+/// easy, "hard" as in difficult, "tops" and "bottom" as a fraction's parts, a hedged "not
+/// sure" as no feeling); some the lexicon lacks ("sleepy", "tedious"); and an "ok" or a
+/// "please" in a lesson acknowledges rather than approves: alone each stays under the neutral
+/// band (+-0.05 compound). They take precedence over the lexicon.
+const PHRASES: [(&[&str], f64); 46] = [
     (&["ok"], 0.15),
     (&["okay"], 0.15),
+    (&["please"], 0.1),
     (&["understand"], 1.2),
     (&["simple"], 1.0),
+    (&["hard"], -1.0),
+    (&["sleepy"], -1.0),
+    (&["tedious"], -1.5),
+    (&["number"], 0.0),
+    (&["numbers"], 0.0),
+    (&["top"], 0.0),
+    (&["tops"], 0.0),
+    (&["bottom"], 0.0),
+    (&["not", "sure"], 0.0),
+    (&["doesn't", "match"], -1.2),
+    (&["don't", "match"], -1.2),
+    (&["doesn't", "add", "up"], -1.2),
+    (&["bring", "it", "on"], 1.8),
+    (&["bring", "on"], 1.5),
+    (&["next", "level"], 1.0),
     (&["do", "we", "have", "to"], -1.2),
     (&["do", "i", "have", "to"], -1.2),
     (&["more", "of", "these"], -0.6),
@@ -179,6 +197,15 @@ pub(crate) fn phrase_at(keys: &[&str]) -> Option<(usize, f64)> {
         .or(inability)
 }
 
+/// Whether a word is one the lesson tables rate (a one-word phrase or an arousal word), so
+/// that the typing reader leaves it as it is.
+pub(crate) fn is_lesson_word(key: &str) -> bool {
+    PHRASES
+        .iter()
+        .any(|(words, _)| words.len() == 1 && words[0] == key)
+        || word_arousal(key).is_some()
+}
+
 /// The arousal a word carries of its own, if it is one of the table's.
 pub(crate) fn word_arousal(key: &str) -> Option<f64> {
     AROUSAL_WORDS
@@ -233,5 +260,11 @@ mod tests {
             phrase_at(&["do", "we", "have", "to", "go"]),
             Some((4, -1.2))
         );
+    }
+
+    #[test]
+    fn lesson_words_are_known_to_the_typing_reader() {
+        assert!(is_lesson_word("sleepy") && is_lesson_word("tops") && is_lesson_word("meh"));
+        assert!(!is_lesson_word("give") && !is_lesson_word("sleepyy"));
     }
 }

@@ -262,10 +262,10 @@ impl TextAffect {
         baseline::estimate(&self.axes, &self.vectors, text)
     }
 
-    /// How strongly to prefer a known word as a typo's reading (lower first): lexicon words,
-    /// then the vectors' words by frequency.
+    /// How strongly to prefer a known word as a typo's reading (lower first): lexicon and
+    /// lesson words, then the vectors' words by frequency.
     fn known_rank(&self, key: &str) -> Option<usize> {
-        if self.lexicon.valence(key).is_some() {
+        if self.lexicon.valence(key).is_some() || lexicon::is_lesson_word(key) {
             return Some(0);
         }
         self.vectors.rank(key).map(|r| r + 1)
@@ -541,6 +541,17 @@ mod tests {
         assert!(v("that was simple") > 0.05);
         assert!(v("ok").abs() <= 0.05, "a bare ok acknowledges");
         assert!(v("ok, I get it now") > 0.05);
+        assert!(
+            v("I'm so sleepy today") < -0.05,
+            "sleepy is not read as sleep"
+        );
+        assert!(v("I added the tops and kept the bottom").abs() <= 0.05);
+        assert!(v("I like fractions but these ones are hard") < -0.05);
+        assert!(
+            v("I guess so, not sure").abs() <= 0.05,
+            "a hedge is no feeling"
+        );
+        assert!(v("bring it on!") > 0.05);
     }
 
     #[test]
