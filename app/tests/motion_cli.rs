@@ -281,6 +281,33 @@ fn train_resume_sample_and_eval_a_small_model() {
     let (share, lo, hi) = (numbers[0], numbers[2], numbers[3]);
     assert!(lo <= share && share <= hi && hi <= 100.0, "{line}");
     assert!(out.contains("diversity") && out.contains("FGD"), "{out}");
+    // Two model files are two training seeds, measured on the same windows and pooled: the
+    // same model twice pools to its own share.
+    let (ok, pooled, err) = rgvlmd(&[
+        "motion", "eval", m, m, "--data", p, "--clips", "8", "--steps", "2",
+    ]);
+    assert!(ok, "{err}");
+    assert!(
+        pooled.contains("pooled over 2 seeds of 8 clips"),
+        "{pooled}"
+    );
+    let share_of = |text: &str, prefix: &str| -> String {
+        let line = text
+            .lines()
+            .find(|l| l.starts_with(prefix))
+            .unwrap_or_else(|| panic!("no {prefix:?} line in {text}"));
+        line[prefix.len()..].split('%').next().unwrap().to_string()
+    };
+    assert_eq!(
+        share_of(&pooled, "requested act recognised: "),
+        share_of(&plain, "requested act recognised: ")
+    );
+    assert!(
+        pooled.contains(
+            "gesture speed against the speech's energy, Pearson r at the corpus's peak lag"
+        ),
+        "{pooled}"
+    );
     let (ok, _, err) = rgvlmd(&["motion", "eval", m, "--data", p, "--protocol", "paired"]);
     assert!(!ok && err.contains("expected crossed or matched"), "{err}");
     // Tuning runs on dev, one row per setting, and refuses test.

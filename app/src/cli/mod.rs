@@ -14,6 +14,7 @@ pub mod executive;
 pub mod learner;
 pub mod lesson;
 pub mod motion;
+pub mod motion_seeds;
 pub mod play;
 pub mod policy;
 pub mod reason;

@@ -172,8 +172,9 @@ pub enum MotionCommand {
     },
     /// Measure a model on its corpus: act recognition, jerk, seam continuity.
     Eval {
-        /// The model file (default: the embedded default model).
-        model: Option<PathBuf>,
+        /// The model file (default: the embedded default model); several files are training
+        /// seeds of one design, measured on the same windows and pooled.
+        models: Vec<PathBuf>,
         /// The packed corpus the model was trained on.
         #[arg(long)]
         data: PathBuf,
@@ -438,7 +439,7 @@ pub fn run(command: MotionCommand) -> Result<()> {
             &knobs,
         ),
         MotionCommand::Eval {
-            model,
+            models,
             data,
             clips,
             split,
@@ -449,7 +450,7 @@ pub fn run(command: MotionCommand) -> Result<()> {
             nao_judge,
             knobs,
         } => eval(
-            model.as_deref(),
+            &models,
             &data,
             (clips, speech_swap, nao_judge, beat_plot.as_deref()),
             (split.as_str(), protocol.as_str(), from_corpus),
@@ -808,14 +809,25 @@ fn sampler_text(knobs: &SampleArgs, with_spacing: bool) -> String {
 /// `rgvlmd motion eval`: generates `clips` clips, measures them against the corpus, prints
 /// the figures and draws the beat lag profile when asked.
 fn eval(
-    model: Option<&Path>,
+    models: &[PathBuf],
     data: &Path,
     (clips, speech_swap, nao_judge, beat_plot): (usize, bool, bool, Option<&Path>),
     (split, protocol, from_corpus): (&str, &str, Option<f32>),
     knobs: &SampleArgs,
 ) -> Result<()> {
     let (split, protocol) = eval_protocol(split, protocol, from_corpus)?;
-    let model = load_model(model)?;
+    let loaded = models
+        .iter()
+        .map(|m| Ok((m.clone(), load_model(Some(m))?)))
+        .collect::<Result<Vec<_>>>()?;
+    let embedded;
+    let model = match loaded.first() {
+        Some((_, m)) => m,
+        None => {
+            embedded = load_model(None)?;
+            &embedded
+        }
+    };
     let corpus = read_packed(data)?;
     if clips == 0 {
         bail!("--clips must be at least 1");
@@ -830,7 +842,26 @@ fn eval(
         nao_judge,
         ..EvalOptions::default()
     };
-    let report = evaluate_with_bar(&model, &corpus, &options, "generate")?;
+    if loaded.len() > 1 {
+        if beat_plot.is_some() {
+            bail!("--beat-plot draws one model's profile; give one model");
+        }
+        print_header(model, knobs, (split, protocol), (&corpus, from_corpus));
+        return super::motion_seeds::eval_seeds(&loaded, &corpus, &options);
+    }
+    let report = evaluate_with_bar(model, &corpus, &options, "generate")?;
+    print_header(model, knobs, (split, protocol), (&corpus, from_corpus));
+    print_figures(&report);
+    beat_plot.map_or(Ok(()), |path| write_beat_plot(&report, path))
+}
+
+/// The first line of an evaluation: the model's conditioning, the sampler, the split.
+fn print_header(
+    model: &RapidMotion,
+    knobs: &SampleArgs,
+    (split, protocol): (engine::corpus::Split, engine::experiments::Protocol),
+    (corpus, from_corpus): (&engine::corpus::PackedCorpus, Option<f32>),
+) {
     println!(
         "model: {} conditioning, {} DDIM steps{}, {}; split {split}, {} protocol{}{}",
         model.meta.config.network.conditioning.name(),
@@ -847,8 +878,6 @@ fn eval(
             "; each clip started from its corpus motion noised to {strength} of the schedule"
         ))
     );
-    print_figures(&report);
-    beat_plot.map_or(Ok(()), |path| write_beat_plot(&report, path))
 }
 
 /// The speed-energy lines of an evaluation: listening read on the strokes.

@@ -1036,7 +1036,7 @@ impl EvalClips {
     }
 
     /// Counts of `[requested][named]` for the acts a judge named, one per clip.
-    fn confusion_of(&self, named: &[usize]) -> [[usize; ACTS]; ACTS] {
+    pub(crate) fn confusion_of(&self, named: &[usize]) -> [[usize; ACTS]; ACTS] {
         let mut confusion = [[0usize; ACTS]; ACTS];
         for (&k, &r) in self.requested.iter().zip(named) {
             confusion[k][r] += 1;

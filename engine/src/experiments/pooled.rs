@@ -5,7 +5,7 @@
 //! when asked for several seeds.
 
 use super::ablation::{ActClips, ActReport, STAT_NAMES, per_act_means};
-use super::eval::{EvalClips, clip_distance, fgd_of, mean_pairwise_distance};
+use super::eval::{BEAT_LAGS, EvalClips, clip_distance, fgd_of, mean_pairwise_distance};
 use super::interval::{
     BOOTSTRAP_RESAMPLES, grouped_bootstrap_interval, grouped_bootstrap_share,
     grouped_mean_interval, grouped_ratio_interval,
@@ -97,6 +97,93 @@ pub struct PooledEval {
     pub fgd: Option<Figure>,
     /// FGD of those corpus windows against others of the split.
     pub fgd_floor: Option<f64>,
+    /// The NAO-angle judge's figures, when every evaluation was judged so.
+    pub nao: Option<PooledNao>,
+    /// Listening read on the strokes, when every evaluation measured it.
+    pub strokes: Option<PooledStrokes>,
+}
+
+/// The NAO-angle judge over the seeds' clips.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PooledNao {
+    /// Share of clips whose delivered angles it reads as the requested act.
+    pub act: Figure,
+    /// Per act: clips and recognised, over every seed.
+    pub per_act: [(usize, usize); ACTS],
+    /// Its accuracy on the retargeted corpus windows (the same windows for every seed).
+    pub corpus_accuracy: f64,
+    /// The same by the windows' own act: (windows, recognised).
+    pub corpus_per_act: [(usize, usize); ACTS],
+}
+
+/// The gesture speed's correlation with the speech's energy over the seeds' clips, at the lag
+/// where the corpus windows' profile peaks within half a second.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PooledStrokes {
+    /// That lag (s).
+    pub lag: f64,
+    /// The generated clips' Pearson r there.
+    pub generated: Figure,
+    /// The generated clips against another clip's speech (the null).
+    pub mismatched: Figure,
+    /// The corpus windows' own r there (the same windows for every seed).
+    pub corpus: f64,
+}
+
+/// The judge's figures of runs that were all judged on NAO's angles.
+fn pooled_nao(runs: &[EvalClips], seed: u64) -> Option<PooledNao> {
+    let first = runs.first()?;
+    if runs.iter().any(|c| c.by_nao.is_empty()) {
+        return None;
+    }
+    let hits: Vec<Vec<f64>> = runs.iter().map(|c| c.hits(&c.by_nao)).collect();
+    let mut per_act = [(0usize, 0usize); ACTS];
+    for confusion in runs.iter().map(|c| c.confusion_of(&c.by_nao)) {
+        for (k, row) in confusion.iter().enumerate() {
+            per_act[k].0 += row.iter().sum::<usize>();
+            per_act[k].1 += row[k];
+        }
+    }
+    Some(PooledNao {
+        act: figure(mean_of(&hits), grouped_mean_interval(&hits, seed)),
+        per_act,
+        corpus_accuracy: first.nao_corpus_accuracy,
+        corpus_per_act: first.nao_corpus_per_act,
+    })
+}
+
+/// The stroke figures of runs that all measured them.
+fn pooled_strokes(runs: &[EvalClips], seed: u64) -> Option<PooledStrokes> {
+    let first = runs.first()?;
+    if runs.iter().any(|c| c.speed_energy.is_empty()) {
+        return None;
+    }
+    let n = first.speed_energy.len() as f64;
+    let corpus_at = |k: usize| first.speed_energy.iter().map(|c| c.corpus[k]).sum::<f64>() / n;
+    let k = (0..BEAT_LAGS.len())
+        .filter(|&k| BEAT_LAGS[k].abs() <= 0.5 + 1e-9)
+        .max_by(|&a, &b| corpus_at(a).total_cmp(&corpus_at(b)))?;
+    let values = |pick: fn(&super::eval::SpeedEnergy) -> &Vec<f64>| -> Vec<Vec<f64>> {
+        runs.iter()
+            .map(|c| {
+                c.speed_energy
+                    .iter()
+                    .filter_map(|m| pick(m).get(k).copied())
+                    .collect()
+            })
+            .collect()
+    };
+    let generated = values(|m| &m.generated);
+    let mismatched = values(|m| &m.mismatched);
+    Some(PooledStrokes {
+        lag: BEAT_LAGS[k],
+        generated: figure(mean_of(&generated), grouped_mean_interval(&generated, seed)),
+        mismatched: figure(
+            mean_of(&mismatched),
+            grouped_mean_interval(&mismatched, seed),
+        ),
+        corpus: corpus_at(k),
+    })
 }
 
 /// Mean per-frame L2 distance of every pair of `clips` (rows of `dim` columns).
@@ -223,6 +310,8 @@ pub fn pool_evaluations(runs: &[EvalClips], seed: u64) -> Option<PooledEval> {
             .codes
             .as_ref()
             .and_then(|c| fgd_of(&c.corpus, &c.others)),
+        nao: pooled_nao(runs, seed),
+        strokes: pooled_strokes(runs, seed),
     })
 }
 
@@ -489,6 +578,56 @@ mod tests {
         assert!((a.jerk_ratio.low - 2.0).abs() < 1e-12);
         assert!((a.beat_margin.mean - 0.1).abs() < 1e-12);
         assert!(pool_evaluations(&[], 3).is_none());
+    }
+
+    #[test]
+    fn pooled_nao_and_stroke_figures_come_from_every_seed_and_only_when_each_measured_them() {
+        use super::super::eval::SpeedEnergy;
+        let lags = BEAT_LAGS.len();
+        // The corpus peaks at -0.1 s (index 19); the two seeds' clips follow it at 0.2 and 0.4.
+        let with = |e: EvalClips, hits: usize, r: f64| -> EvalClips {
+            let n = e.requested.len();
+            let mut e = e;
+            e.by_nao = (0..n)
+                .map(|i| {
+                    if i < hits {
+                        e.requested[i]
+                    } else {
+                        (e.requested[i] + 1) % ACTS
+                    }
+                })
+                .collect();
+            e.nao_corpus_accuracy = 0.75;
+            e.speed_energy = (0..n)
+                .map(|_| SpeedEnergy {
+                    generated: (0..lags).map(|k| if k == 19 { r } else { 0.0 }).collect(),
+                    corpus: (0..lags).map(|k| if k == 19 { 0.5 } else { 0.1 }).collect(),
+                    mismatched: vec![0.0; lags],
+                })
+                .collect();
+            e
+        };
+        let runs = [
+            with(evaluation(40, 40, 0.0), 10, 0.2),
+            with(evaluation(40, 40, 0.0), 30, 0.4),
+        ];
+        let pooled = pool_evaluations(&runs, 5).unwrap();
+        let nao = pooled.nao.unwrap();
+        assert!((nao.act.mean - 0.5).abs() < 1e-12, "{:?}", nao.act);
+        assert!(
+            nao.act.low < 0.3 && nao.act.high > 0.7,
+            "the seeds disagree: {:?}",
+            nao.act
+        );
+        assert_eq!(nao.per_act.iter().map(|p| p.0).sum::<usize>(), 80);
+        assert_eq!(nao.corpus_accuracy, 0.75);
+        let strokes = pooled.strokes.unwrap();
+        assert!((strokes.lag + 0.1).abs() < 1e-9);
+        assert!((strokes.generated.mean - 0.3).abs() < 1e-12);
+        assert!((strokes.corpus - 0.5).abs() < 1e-12 && strokes.mismatched.mean == 0.0);
+        let unjudged = [runs[0].clone(), evaluation(40, 40, 0.0)];
+        let partial = pool_evaluations(&unjudged, 5).unwrap();
+        assert!(partial.nao.is_none() && partial.strokes.is_none());
     }
 
     #[test]
