@@ -617,7 +617,7 @@ impl Speech<'_> {
             Some(r) => {
                 let u = r.utterance();
                 if !u.words.is_empty() {
-                    plan.schedule(&u.words, 1, 1.0).with_context(|| {
+                    plan.check_words(&u.words).with_context(|| {
                         format!("the plan's words are not those of {}", r.path.display())
                     })?;
                 }

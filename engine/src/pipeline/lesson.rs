@@ -327,7 +327,7 @@ pub fn check_turn(file: TurnFile, line: usize, base: &Path) -> Result<Turn, Turn
             let words = file.words.as_ref().map(|w| base.join(w));
             let recording = read_recording(&base.join(wav), words.as_deref())?;
             if let (Some(plan), Some(words)) = (&plan, &recording.words) {
-                plan.schedule(words, 1, 1.0)
+                plan.check_words(words)
                     .map_err(TurnProblem::WordsMismatch)?;
             }
             Some(recording)

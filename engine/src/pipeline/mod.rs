@@ -986,7 +986,7 @@ impl Session {
         if let Some(recording) = &self.overrides.recording {
             let utterance = recording.utterance();
             if !utterance.words.is_empty() {
-                plan.schedule(&utterance.words, 1, 1.0).map_err(|e| {
+                plan.check_words(&utterance.words).map_err(|e| {
                     failed(stage)(SpeechError::Alignment {
                         file: recording.path.display().to_string(),
                         line: 0,

@@ -411,6 +411,17 @@ impl Plan {
         frames: usize,
         fps: f64,
     ) -> Result<Vec<TeachingAct>, ReasoningError> {
+        self.check_words(timings)?;
+        if !fps.is_finite() || fps <= 0.0 {
+            return Err(ReasoningError::Timing(format!("frame rate {fps}")));
+        }
+        let acts: Vec<TeachingAct> = self.words().iter().map(|w| w.act).collect();
+        Ok(schedule_from_words(timings, &acts, self.act, frames, fps))
+    }
+
+    /// Whether timed words (a recording's, a synthesiser's) are the plan's words, one for one
+    /// and in order, as the schedule needs them: the first difference is the error.
+    pub fn check_words(&self, timings: &[Word]) -> Result<(), ReasoningError> {
         let words = self.words();
         if words.len() != timings.len() {
             return Err(ReasoningError::Timing(format!(
@@ -429,11 +440,7 @@ impl Plan {
                 )));
             }
         }
-        if !fps.is_finite() || fps <= 0.0 {
-            return Err(ReasoningError::Timing(format!("frame rate {fps}")));
-        }
-        let acts: Vec<TeachingAct> = words.iter().map(|w| w.act).collect();
-        Ok(schedule_from_words(timings, &acts, self.act, frames, fps))
+        Ok(())
     }
 }
 
@@ -648,6 +655,11 @@ mod tests {
         let mut other = timings.clone();
         other[2].text = "go".into();
         let e = plan.schedule(&other, 10, 30.0).unwrap_err().to_string();
+        assert!(e.contains("word 3"), "{e}");
+        // The word check alone says the same, without a schedule.
+        assert!(plan.check_words(&timings).is_ok());
+        assert!(plan.check_words(&wrong).is_err());
+        let e = plan.check_words(&other).unwrap_err().to_string();
         assert!(e.contains("word 3"), "{e}");
     }
 }
