@@ -26,7 +26,7 @@ fn json_of(output: std::process::Output, marker: &str) -> serde_json::Value {
 fn generated_gesture() -> Clip {
     use engine::diffusion::{RapidMotion, SampleOptions, sample::synthetic_conditions};
     let model = RapidMotion::default_model(&Default::default()).unwrap();
-    let conditions = synthetic_conditions(&model, 45, engine::policy::TeachingAct::Explain);
+    let conditions = synthetic_conditions(&model, 45, engine::acts::TeachingAct::Explain);
     let options = SampleOptions {
         steps: 4,
         ..SampleOptions::default()

@@ -2,10 +2,10 @@
 //! every defect reported and handled, packed into HDF5, and the packed file reads back to the
 //! same arrays. Folders and files of other layouts are refused with what is missing.
 
+use engine::acts::TeachingAct;
 use engine::corpus::beat::scan_beat;
 use engine::corpus::{ActPatterns, WindowSampler, pack_corpus, read_beat, read_packed};
 use engine::motion::{Clip, Proportions, beat_skeleton, clip_positions, write_bvh_file};
-use engine::policy::TeachingAct;
 use engine::speech::{Audio, Word, WordVectors, format_textgrid, write_wav};
 use std::path::Path;
 

@@ -4,9 +4,9 @@
 
 mod common;
 
+use engine::acts::TeachingAct;
 use engine::corpus::{ActPatterns, SynthConfig, read_beat, synthesize_corpus};
 use engine::metrics::ActStatistics;
-use engine::policy::TeachingAct;
 
 #[test]
 fn the_corpus_reads_back_as_beat_with_its_acts() {

@@ -2,9 +2,10 @@
 //! stages, hostile or odd learner input still gives a plan, and what leaves it for the robot
 //! passes the safety check. Needs espeak-ng (installed by scripts/setup.sh).
 
+use engine::acts::TeachingAct;
 use engine::diffusion::SampleOptions;
 use engine::pipeline::{Session, SessionConfig, Stage};
-use engine::policy::{AffectSample, TeachingAct};
+use engine::policy::AffectSample;
 use engine::robot::check_trajectory;
 
 fn session() -> Session {

@@ -1,7 +1,8 @@
 //! Property: whatever else holds (trends, confidence, expert disagreement, history),
 //! slow_down wins whenever smoothed arousal is high and smoothed valence negative.
 
-use engine::policy::{AffectSample, AffectState, Policy, TeachingAct, Thresholds, decide};
+use engine::acts::TeachingAct;
+use engine::policy::{AffectSample, AffectState, Policy, Thresholds, decide};
 use proptest::prelude::*;
 
 proptest! {

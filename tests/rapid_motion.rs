@@ -2,11 +2,11 @@
 //! windows smoothly, refuses conditioning and checkpoints that do not fit, and decodes to
 //! BVH on the corpus skeleton.
 
+use engine::acts::TeachingAct;
 use engine::diffusion::sample::synthetic_conditions;
 use engine::diffusion::{
     Conditioning, Conditions, DenoiserConfig, RapidMotion, SampleOptions, default_device,
 };
-use engine::policy::TeachingAct;
 
 fn conditions(model: &RapidMotion, frames: usize, act: TeachingAct) -> Conditions {
     synthetic_conditions(model, frames, act)
@@ -334,7 +334,7 @@ fn the_distilled_model_samples_one_call_per_step_whatever_guidance_is_asked() {
     let (name, bytes) = SHIPPED_MODELS[3];
     let student = RapidMotion::from_bytes(bytes.to_vec(), name, &device).unwrap();
     assert!(student.meta.training.is_distillation(), "{name}");
-    let conditions = synthetic_conditions(&student, 60, engine::policy::TeachingAct::Praise);
+    let conditions = synthetic_conditions(&student, 60, engine::acts::TeachingAct::Praise);
     let seed = vec![0.0f32; student.meta.seed_frames * student.meta.config.gesture_dim];
     let sample = |model: &RapidMotion, guidance: f32| {
         let options = SampleOptions {

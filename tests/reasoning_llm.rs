@@ -4,7 +4,7 @@
 //! constrained decoding do. The reasoner must constrain, validate, repair, retry and fall back
 //! as specified.
 
-use engine::policy::TeachingAct;
+use engine::acts::TeachingAct;
 use engine::reasoning::llm::{FailureKind, MAX_SCHEMA_BOUND, answer_schema};
 use engine::reasoning::{Constraint, LlmConfig, LlmReasoner, PlanSource, Reasoner, Request};
 use std::io::{BufRead, BufReader, Read, Write};

@@ -7,9 +7,9 @@
 
 mod common;
 
+use engine::acts::TeachingAct;
 use engine::diffusion::{RapidMotion, SampleOptions, default_device};
 use engine::experiments::voice::compare_voices;
-use engine::policy::TeachingAct;
 use engine::speech::read_recording;
 
 /// The tolerance of the features of one recording at 44.1 kHz stereo and at 16 kHz mono, as

@@ -6,10 +6,10 @@
 
 mod common;
 
+use engine::acts::TeachingAct;
 use engine::diffusion::SampleOptions;
 use engine::motion::{Clip, Proportions, beat_skeleton, detect_family, read_bvh_file};
 use engine::pipeline::{Session, SessionConfig};
-use engine::policy::TeachingAct;
 use engine::robot::{LimitKind, Nao, NaoTrajectory, RetargetConfig, Retargeter};
 use glam::DVec3;
 

@@ -3,7 +3,7 @@
 
 mod common;
 
-use engine::policy::TeachingAct;
+use engine::acts::TeachingAct;
 use engine::reasoning::{Plan, PlanSource, Segment};
 use engine::speech::{read_wav, write_wav};
 

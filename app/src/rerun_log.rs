@@ -19,9 +19,10 @@
 use std::path::Path;
 
 use anyhow::{Context, Result};
+use engine::acts::TeachingAct;
 use engine::motion::forward_kinematics;
 use engine::pipeline::Outcome;
-use engine::policy::{AffectSample, Decision, TeachingAct};
+use engine::policy::{AffectSample, Decision};
 use engine::robot::{Nao, UPPER_BODY};
 
 /// The timeline everything is logged on.

@@ -209,7 +209,7 @@ fn a_forced_act_and_hand_set_affect_reach_the_plan() {
     let plan: engine::reasoning::Plan =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("plan.json")).unwrap())
             .unwrap();
-    assert_eq!(plan.act, engine::policy::TeachingAct::Challenge);
+    assert_eq!(plan.act, engine::acts::TeachingAct::Challenge);
     let report = std::fs::read_to_string(dir.path().join("report.md")).unwrap();
     assert!(report.contains("chosen by hand"), "{report}");
 }

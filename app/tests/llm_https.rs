@@ -5,7 +5,7 @@
 
 mod common;
 
-use engine::policy::TeachingAct;
+use engine::acts::TeachingAct;
 use engine::reasoning::{LlmConfig, LlmReasoner, PlanSource, Reasoner, Request};
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpListener;

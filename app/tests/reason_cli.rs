@@ -17,7 +17,7 @@ fn plan_prints_a_valid_json_plan_with_the_act() {
     assert!(ok, "{err}");
     let plan: engine::reasoning::Plan = serde_json::from_str(&out).unwrap();
     assert!(plan.validate().is_ok());
-    assert_eq!(plan.act, engine::policy::TeachingAct::SlowDown);
+    assert_eq!(plan.act, engine::acts::TeachingAct::SlowDown);
     let (ok, _, err) = rgvlmd(&["reason", "plan", "--act", "cheer"]);
     assert!(
         !ok && err.contains("unknown teaching act \"cheer\""),

@@ -171,7 +171,7 @@ fn releasing_the_valence_slider_regenerates_a_new_act_and_motion() {
     }
     h.run_steps(2);
     let first = h.state().generated.clone().expect("a first gesture");
-    assert_eq!(first.decision.act, engine::policy::TeachingAct::SlowDown);
+    assert_eq!(first.decision.act, engine::acts::TeachingAct::SlowDown);
     assert_eq!(
         h.state().retargetings(),
         1,

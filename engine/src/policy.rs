@@ -20,7 +20,7 @@
 use serde::{Deserialize, Serialize};
 
 // The act vocabulary lives in `crate::acts`; this path stays for existing callers.
-pub use crate::acts::TeachingAct;
+use crate::acts::TeachingAct;
 // Every affect estimator produces samples, so the type lives in `crate::affect`; this path
 // stays for existing callers.
 pub use crate::affect::AffectSample;

@@ -7,6 +7,7 @@
 use std::fmt::Write as _;
 
 use anyhow::Result;
+use engine::acts::TeachingAct;
 use engine::corpus::PackedCorpus;
 use engine::diffusion::{RapidMotion, SampleOptions};
 use engine::experiments::ablation::{AblationOptions, AblationReference, ActReport, STAT_NAMES};
@@ -15,7 +16,6 @@ use engine::experiments::pooled::{
     Figure, PooledAct, PooledEval, highest_act, merged_report, pool_ablation, pool_evaluations,
 };
 use engine::experiments::tuning::{TuningGrid, pick, sweep};
-use engine::policy::TeachingAct;
 
 use crate::progress::bar;
 

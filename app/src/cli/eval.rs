@@ -7,13 +7,13 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::Subcommand;
+use engine::acts::TeachingAct;
 use engine::corpus::read_packed;
 use engine::diffusion::{RapidMotion, RunControl, TrainConfig, default_device, train};
 use engine::experiments::ablation::{
     AblationOptions, AblationReference, ActReport, STAT_NAMES, variants,
 };
 use engine::metrics::{gesture_trajectories, motion_stats};
-use engine::policy::TeachingAct;
 
 use super::ablation_seeds::{
     EvaluationPlan, VariantResult, claims_table, evaluation_section, measure_variant,

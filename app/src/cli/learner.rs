@@ -5,8 +5,9 @@
 use std::path::Path;
 
 use anyhow::{Context, Result, bail};
+use engine::acts::TeachingAct;
 use engine::pipeline::{ReasonerChoice, Session, SessionConfig};
-use engine::policy::{AffectSample, TeachingAct};
+use engine::policy::AffectSample;
 
 use super::shared::{LearnerArgs, llm_config, read_plan};
 

@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::Subcommand;
+use engine::acts::TeachingAct;
 use engine::corpus::read_packed;
 use engine::diffusion::{
     ActHead, Conditions, CurvePoint, RapidMotion, RunControl, TrainConfig, TrainPath,
@@ -14,7 +15,6 @@ use engine::experiments::eval::BeatLag;
 use engine::experiments::tuning::TuningGrid;
 use engine::experiments::{EvalOptions, EvalReport, evaluate};
 use engine::motion::write_bvh_file;
-use engine::policy::TeachingAct;
 use engine::speech::{Tts, WordVectors, write_wav};
 
 use engine::reasoning::Plan;

@@ -3,12 +3,12 @@
 //! and clips within them (`engine::experiments::pooled`), as issue 48's acceptance reads them.
 
 use anyhow::{Result, bail};
+use engine::acts::TeachingAct;
 use engine::corpus::PackedCorpus;
 use engine::diffusion::RapidMotion;
 use engine::experiments::EvalOptions;
 use engine::experiments::eval::{EvalClips, EvalReport, measure_clips};
 use engine::experiments::pooled::{PooledEval, pool_evaluations};
-use engine::policy::TeachingAct;
 use std::path::PathBuf;
 
 use crate::progress::bar;

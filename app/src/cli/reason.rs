@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Result, bail};
 use clap::Subcommand;
-use engine::policy::TeachingAct;
+use engine::acts::TeachingAct;
 use engine::reasoning::llm::{Attempt, FailureKind};
 use engine::reasoning::{LlmReasoner, Plan, PlanSource, Reasoner, Request, TemplateReasoner};
 

@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
+use engine::acts::TeachingAct;
 use engine::diffusion::{Conditioning, Prediction, SampleOptions, TrainConfig};
-use engine::policy::TeachingAct;
 use engine::reasoning::{Constraint, LlmConfig, Plan};
 
 /// Sampling knobs shared by `motion sample`, `motion eval`, `eval ablation`, `demo` and `play`.

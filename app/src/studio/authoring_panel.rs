@@ -2,7 +2,7 @@
 //! segments, each with its act and words, split, removed or added, with undo and redo. An
 //! edit regenerates speech and motion when it is released, as the other controls do.
 
-use engine::policy::TeachingAct;
+use engine::acts::TeachingAct;
 use engine::reasoning::{Plan, PlanEdit};
 
 use super::authoring::Drafts;

@@ -5,12 +5,12 @@
 
 use std::sync::{Arc, OnceLock};
 
+use engine::acts::TeachingAct;
 use engine::corpus::Representation;
 use engine::diffusion::SampleOptions;
 use engine::metrics::recogniser_file::SavedRecogniser;
 use engine::metrics::{ActStatistics, MotionStats, gesture_trajectories, motion_stats};
 use engine::motion::{Clip, detect_family};
-use engine::policy::TeachingAct;
 use engine::reasoning::Plan;
 use engine::robot::{Nao, Retargeted};
 use engine::speech::Word;

@@ -1,7 +1,7 @@
 //! The generation controls: the learner's sentence, the act, the sampling knobs, the plan's
 //! segment acts, and what the last generation decided. A released control asks for new motion.
 
-use engine::policy::TeachingAct;
+use engine::acts::TeachingAct;
 
 use super::jobs::Generated;
 use super::state::State;

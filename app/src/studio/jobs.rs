@@ -10,9 +10,10 @@ use engine::diffusion::SampleOptions;
 
 use super::compare::{Comparison, Measure};
 use super::models::ModelEntry;
+use engine::acts::TeachingAct;
 use engine::motion::{self, Clip};
 use engine::pipeline::{Session, Stage};
-use engine::policy::{AffectSample, Decision, TeachingAct, Thresholds};
+use engine::policy::{AffectSample, Decision, Thresholds};
 use engine::reasoning::Plan;
 use engine::robot::{Nao, RetargetConfig, Retargeted, Retargeter};
 use engine::speech::Recording;

@@ -4,7 +4,8 @@
 //! move; the thresholds can be saved as a `policy.toml`.
 
 use egui::{Color32, Pos2, Rect, Stroke, pos2, vec2};
-use engine::policy::{Decision, TeachingAct};
+use engine::acts::TeachingAct;
+use engine::policy::Decision;
 
 use super::state::State;
 

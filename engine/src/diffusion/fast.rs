@@ -848,7 +848,7 @@ mod tests {
         };
         let mut outputs = Vec::new();
         for model in [&shipped, &skipped, &speech_guided] {
-            let conditions = synthetic_conditions(model, 60, crate::policy::TeachingAct::Praise);
+            let conditions = synthetic_conditions(model, 60, crate::acts::TeachingAct::Praise);
             let fast = model.generate(&conditions, None, &options).unwrap();
             let reference = model
                 .generate(

@@ -760,7 +760,7 @@ impl Conditions {
 
     /// The same speech with every frame and the clip set to one act (for controllability
     /// tests and the studio's act slider).
-    pub fn with_act(&self, act: crate::policy::TeachingAct) -> Conditions {
+    pub fn with_act(&self, act: crate::acts::TeachingAct) -> Conditions {
         let one = crate::reasoning::one_hot(act);
         Conditions {
             act_clip: one,
@@ -909,7 +909,7 @@ fn cross_fade_into(
 pub fn synthetic_conditions(
     model: &RapidMotion,
     frames: usize,
-    act: crate::policy::TeachingAct,
+    act: crate::acts::TeachingAct,
 ) -> Conditions {
     let m = &model.meta;
     let (da, dt) = (m.config.audio_dim, m.config.text_dim);
@@ -1019,7 +1019,7 @@ pub fn time_sampling(
 ) -> Result<Vec<Timing>, DiffusionError> {
     let m = &model.meta;
     let frames = (TIMED_CLIP_SECONDS * m.representation.fps).round() as usize;
-    let conditions = synthetic_conditions(model, frames, crate::policy::TeachingAct::Explain);
+    let conditions = synthetic_conditions(model, frames, crate::acts::TeachingAct::Explain);
     let seed = vec![0.0f32; m.seed_frames * m.config.gesture_dim];
     let mut out = Vec::new();
     for &count in steps {
@@ -1149,7 +1149,7 @@ mod tests {
             .init(&device);
         let model = RapidMotion::from_parts(meta, net, device);
         let (dim, frames) = (model.meta.config.gesture_dim, model.meta.length);
-        let c = synthetic_conditions(&model, frames, crate::policy::TeachingAct::Hint);
+        let c = synthetic_conditions(&model, frames, crate::acts::TeachingAct::Hint);
         let reference: Vec<f32> = (0..frames * dim)
             .map(|i| (i as f32 * 0.37).sin() + 0.5)
             .collect();
@@ -1194,7 +1194,7 @@ mod tests {
     fn eta_draws_fresh_noise_from_the_seed_at_every_step() {
         let device = burn::tensor::Device::default();
         let model = RapidMotion::default_model(&device).unwrap();
-        let c = synthetic_conditions(&model, model.meta.length, crate::policy::TeachingAct::Hint);
+        let c = synthetic_conditions(&model, model.meta.length, crate::acts::TeachingAct::Hint);
         let run = |eta: f32, seed: u64| {
             let options = SampleOptions {
                 eta,

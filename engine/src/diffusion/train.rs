@@ -753,10 +753,10 @@ fn config_difference(a: &TrainConfig, b: &TrainConfig) -> String {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+    use crate::acts::TeachingAct;
     use crate::corpus::{PackedClip, Representation};
     use crate::diffusion::NetworkShape;
     use crate::diffusion::run::train;
-    use crate::policy::TeachingAct;
     use crate::reasoning::one_hot;
 
     /// A small corpus of smooth synthetic clips (two joints, four audio and three text

@@ -5,6 +5,7 @@
 //! (velocity and acceleration histograms against the corpus, beat consistency with the
 //! speech's onsets) are reported. The same measures on the corpus windows give the reference.
 
+use crate::acts::TeachingAct;
 use crate::corpus::{PackedCorpus, Window, WindowSampler};
 use crate::diffusion::RapidMotion;
 use crate::diffusion::{Conditioning, DiffusionError, TrainConfig};
@@ -17,7 +18,6 @@ use crate::metrics::{
     ActRecogniser, MotionStats, gesture_trajectories, motion_stats, window_features,
 };
 use crate::motion::detect_family;
-use crate::policy::TeachingAct;
 use crate::reasoning::{ACTS, main_act, one_hot};
 use crate::rng::Rng;
 

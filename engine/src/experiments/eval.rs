@@ -10,6 +10,7 @@ use super::probe::{
     CONTROL_SHIFT, DEFAULT_PERTURBATIONS, PROMINENCE_SIGMA, Perturbation, aligned_and_shifted,
     moved_round, prosody_column, row_prominences,
 };
+use crate::acts::TeachingAct;
 use crate::corpus::{PackedCorpus, Split, Window, WindowSampler};
 use crate::diffusion::DiffusionError;
 use crate::diffusion::RapidMotion;
@@ -21,7 +22,6 @@ use crate::metrics::{
     ActRecogniser, dynamics_features, gesture_trajectories, motion_stats, window_features,
 };
 use crate::motion::detect_family;
-use crate::policy::TeachingAct;
 use crate::reasoning::ACTS;
 use crate::rng::Rng;
 

@@ -10,7 +10,7 @@
 
 use super::{MAX_SEGMENTS, MAX_WORDS, MIN_WORDS};
 use super::{Plan, PlanSource, Reasoner, ReasoningError, Request, Segment, TemplateReasoner};
-use crate::policy::TeachingAct;
+use crate::acts::TeachingAct;
 use serde::Deserialize;
 use std::time::Duration;
 
