@@ -3,7 +3,6 @@
 //! and clips within them (`engine::experiments::pooled`), as issue 48's acceptance reads them.
 
 use anyhow::{Result, bail};
-use engine::acts::TeachingAct;
 use engine::corpus::PackedCorpus;
 use engine::diffusion::RapidMotion;
 use engine::experiments::EvalOptions;
@@ -11,6 +10,7 @@ use engine::experiments::eval::{EvalClips, EvalReport, measure_clips};
 use engine::experiments::pooled::{PooledEval, pool_evaluations};
 use std::path::PathBuf;
 
+use super::motion::by_act;
 use crate::progress::bar;
 
 /// Measures every model on `corpus`, prints one line a model and the pooled figures.
@@ -75,22 +75,6 @@ fn seed_line(path: &std::path::Path, r: &EvalReport) -> String {
     )
 }
 
-/// The acts as `name share%`, one per act.
-fn by_act(per_act: &[(usize, usize)]) -> String {
-    TeachingAct::ALL
-        .iter()
-        .zip(per_act)
-        .map(|(act, (n, hit))| {
-            format!(
-                "{} {:.1}%",
-                act.name(),
-                100.0 * *hit as f64 / (*n).max(1) as f64
-            )
-        })
-        .collect::<Vec<_>>()
-        .join(", ")
-}
-
 /// The pooled figures, each with its interval over seeds and clips.
 fn print_pooled(p: &PooledEval) {
     println!(
@@ -101,7 +85,7 @@ fn print_pooled(p: &PooledEval) {
         "requested act recognised: {} (the recogniser on the corpus windows: {:.1}%); by act: {}",
         p.act.percent(),
         100.0 * p.corpus_accuracy,
-        by_act(&p.per_act)
+        by_act(&p.per_act, false)
     );
     println!(
         "requested act recognised by the dynamics-only recogniser: {}",
@@ -112,11 +96,11 @@ fn print_pooled(p: &PooledEval) {
             "requested act recognised on NAO's delivered joint angles: {} (the NAO judge on the retargeted corpus windows: {:.1}%); by act: {}",
             nao.act.percent(),
             100.0 * nao.corpus_accuracy,
-            by_act(&nao.per_act)
+            by_act(&nao.per_act, false)
         );
         println!(
             "the NAO judge on the corpus windows by their own act: {}",
-            by_act(&nao.corpus_per_act)
+            by_act(&nao.corpus_per_act, false)
         );
     }
     println!("jerk ratio: {}", p.jerk_ratio.show(2));

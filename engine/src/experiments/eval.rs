@@ -506,6 +506,20 @@ impl SpeedEnergy {
     }
 }
 
+/// The index in [`BEAT_LAGS`] of the lag, within half a second of 0, where the corpus
+/// windows' mean speed-energy correlation peaks: where every speed-energy figure is read, so
+/// that the generated clips never choose it (none without clips).
+pub(crate) fn corpus_peak_lag(clips: &[SpeedEnergy]) -> Option<usize> {
+    if clips.is_empty() {
+        return None;
+    }
+    let n = clips.len() as f64;
+    let corpus_at = |k: usize| clips.iter().map(|c| c.corpus[k]).sum::<f64>() / n;
+    (0..BEAT_LAGS.len())
+        .filter(|&k| BEAT_LAGS[k].abs() <= 0.5 + 1e-9)
+        .max_by(|&a, &b| corpus_at(a).total_cmp(&corpus_at(b)))
+}
+
 /// An evaluation's speed-energy figures: the profiles, and the correlations at the lag where
 /// the corpus windows' profile peaks (within half a second of 0, the corpus's own timing, so
 /// that the lag is never chosen by the generated clips).
@@ -540,9 +554,7 @@ impl SpeedEnergyReport {
                 corpus: clips.iter().map(|c| c.corpus[k]).sum::<f64>() / n,
             })
             .collect();
-        let k = (0..BEAT_LAGS.len())
-            .filter(|&k| BEAT_LAGS[k].abs() <= 0.5 + 1e-9)
-            .max_by(|&a, &b| lags[a].corpus.total_cmp(&lags[b].corpus))?;
+        let k = corpus_peak_lag(clips)?;
         let at = |pick: fn(&SpeedEnergy) -> &Vec<f64>| {
             let values: Vec<f64> = clips
                 .iter()

@@ -5,7 +5,9 @@
 //! when asked for several seeds.
 
 use super::ablation::{ActClips, ActReport, STAT_NAMES, per_act_means};
-use super::eval::{BEAT_LAGS, EvalClips, clip_distance, fgd_of, mean_pairwise_distance};
+use super::eval::{
+    BEAT_LAGS, EvalClips, clip_distance, corpus_peak_lag, fgd_of, mean_pairwise_distance,
+};
 use super::interval::{
     BOOTSTRAP_RESAMPLES, grouped_bootstrap_interval, grouped_bootstrap_share,
     grouped_mean_interval, grouped_ratio_interval,
@@ -158,11 +160,9 @@ fn pooled_strokes(runs: &[EvalClips], seed: u64) -> Option<PooledStrokes> {
     if runs.iter().any(|c| c.speed_energy.is_empty()) {
         return None;
     }
+    let k = corpus_peak_lag(&first.speed_energy)?;
     let n = first.speed_energy.len() as f64;
-    let corpus_at = |k: usize| first.speed_energy.iter().map(|c| c.corpus[k]).sum::<f64>() / n;
-    let k = (0..BEAT_LAGS.len())
-        .filter(|&k| BEAT_LAGS[k].abs() <= 0.5 + 1e-9)
-        .max_by(|&a, &b| corpus_at(a).total_cmp(&corpus_at(b)))?;
+    let corpus = first.speed_energy.iter().map(|c| c.corpus[k]).sum::<f64>() / n;
     let values = |pick: fn(&super::eval::SpeedEnergy) -> &Vec<f64>| -> Vec<Vec<f64>> {
         runs.iter()
             .map(|c| {
@@ -182,7 +182,7 @@ fn pooled_strokes(runs: &[EvalClips], seed: u64) -> Option<PooledStrokes> {
             mean_of(&mismatched),
             grouped_mean_interval(&mismatched, seed),
         ),
-        corpus: corpus_at(k),
+        corpus,
     })
 }
 
