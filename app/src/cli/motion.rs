@@ -905,24 +905,6 @@ fn print_speed_energy(se: &engine::experiments::eval::SpeedEnergyReport) {
     }
 }
 
-/// Each act's share of (clips, recognised) as `name share%`, or `name hit/n (share%)` with
-/// the counts, in the acts' order.
-pub(super) fn by_act(per_act: &[(usize, usize)], counts: bool) -> String {
-    TeachingAct::ALL
-        .iter()
-        .zip(per_act)
-        .map(|(act, (n, hit))| {
-            let share = 100.0 * *hit as f64 / (*n).max(1) as f64;
-            if counts {
-                format!("{} {hit}/{n} ({share:.1}%)", act.name())
-            } else {
-                format!("{} {share:.1}%", act.name())
-            }
-        })
-        .collect::<Vec<_>>()
-        .join(", ")
-}
-
 /// The NAO-angle judge's lines of an evaluation.
 fn print_nao_judge(nao: &engine::experiments::eval::NaoScore) {
     println!(
@@ -931,11 +913,11 @@ fn print_nao_judge(nao: &engine::experiments::eval::NaoScore) {
         100.0 * nao.interval.0,
         100.0 * nao.interval.1,
         100.0 * nao.corpus_accuracy,
-        by_act(&nao.per_act, false)
+        super::motion_seeds::by_act(&nao.per_act, false)
     );
     println!(
         "the NAO judge on the corpus windows by their own act (windows, recognised): {}",
-        by_act(&nao.corpus_per_act, true)
+        super::motion_seeds::by_act(&nao.corpus_per_act, true)
     );
     println!(
         "the NAO judge on the same corpus windows perturbed: {}",

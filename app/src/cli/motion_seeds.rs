@@ -3,6 +3,7 @@
 //! and clips within them (`engine::experiments::pooled`), as issue 48's acceptance reads them.
 
 use anyhow::{Result, bail};
+use engine::acts::TeachingAct;
 use engine::corpus::PackedCorpus;
 use engine::diffusion::RapidMotion;
 use engine::experiments::EvalOptions;
@@ -10,7 +11,6 @@ use engine::experiments::eval::{EvalClips, EvalReport, measure_clips};
 use engine::experiments::pooled::{PooledEval, pool_evaluations};
 use std::path::PathBuf;
 
-use super::motion::by_act;
 use crate::progress::bar;
 
 /// Measures every model on `corpus`, prints one line a model and the pooled figures.
@@ -73,6 +73,24 @@ fn seed_line(path: &std::path::Path, r: &EvalReport) -> String {
         100.0 * r.act_accuracy,
         r.jerk_ratio()
     )
+}
+
+/// Each act's share of (clips, recognised) as `name share%`, or `name hit/n (share%)` with
+/// the counts, in the acts' order.
+pub(super) fn by_act(per_act: &[(usize, usize)], counts: bool) -> String {
+    TeachingAct::ALL
+        .iter()
+        .zip(per_act)
+        .map(|(act, (n, hit))| {
+            let share = 100.0 * *hit as f64 / (*n).max(1) as f64;
+            if counts {
+                format!("{} {hit}/{n} ({share:.1}%)", act.name())
+            } else {
+                format!("{} {share:.1}%", act.name())
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// The pooled figures, each with its interval over seeds and clips.
