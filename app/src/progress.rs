@@ -13,3 +13,28 @@ pub fn bar(len: usize, what: &str) -> ProgressBar {
     );
     bar
 }
+
+/// The engine's stage reports drawn as one bar per stage, cleared when the stage ends.
+#[derive(Default)]
+pub struct StageBars {
+    current: Option<ProgressBar>,
+}
+
+impl engine::experiments::seeded_ablation::StageProgress for StageBars {
+    fn begin(&mut self, label: &str, total: usize) {
+        self.end();
+        self.current = Some(bar(total, label));
+    }
+
+    fn advance(&mut self, done: usize) {
+        if let Some(b) = &self.current {
+            b.set_position(done as u64);
+        }
+    }
+
+    fn end(&mut self) {
+        if let Some(b) = self.current.take() {
+            b.finish_and_clear();
+        }
+    }
+}

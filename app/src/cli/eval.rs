@@ -15,12 +15,12 @@ use engine::experiments::ablation::{
 };
 use engine::metrics::{gesture_trajectories, motion_stats};
 
-use super::ablation_seeds::{
+use super::shared::{SampleArgs, train_config};
+use crate::progress::{StageBars, bar};
+use engine::experiments::seeded_ablation::{
     EvaluationPlan, VariantResult, claims_table, evaluation_section, measure_variant,
     per_seed_table, summary_table, tuning_section,
 };
-use super::shared::{SampleArgs, train_config};
-use crate::progress::bar;
 
 /// `rgvlmd eval ...` commands.
 #[derive(Debug, Subcommand)]
@@ -441,6 +441,7 @@ fn ablation(args: &AblationArgs) -> Result<()> {
     let reference = AblationReference::new(&trained[0].2[0], &corpus, &options)?;
     let started = std::time::Instant::now();
     let mut results = Vec::new();
+    let mut bars = StageBars::default();
     for (name, what, models) in &trained {
         results.push(measure_variant(
             (name, what),
@@ -448,6 +449,7 @@ fn ablation(args: &AblationArgs) -> Result<()> {
             &reference,
             &corpus,
             (&options, &plan),
+            &mut bars,
         )?);
     }
     let command = reproduce_command(args, &base);

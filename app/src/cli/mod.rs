@@ -2,7 +2,6 @@
 //! Each top-level command has its own file here; this one holds the command tree and the
 //! dispatch, `shared` the flags several commands take.
 
-pub mod ablation_seeds;
 pub mod affect;
 pub mod affect_text;
 pub mod bvh;

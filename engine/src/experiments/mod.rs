@@ -11,6 +11,7 @@ pub mod learner_lines;
 mod nao_judge;
 pub mod pooled;
 pub mod probe;
+pub mod seeded_ablation;
 pub mod tuning;
 pub mod voice;
 

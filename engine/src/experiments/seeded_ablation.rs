@@ -1,23 +1,67 @@
-//! The part of `rgvlmd eval ablation` that works over training seeds: each variant's seeds
-//! measured by the ablation (Table 1's statistics, separation, recognition) and by the
-//! evaluation of `motion eval` (two recognisers, jerk, FGD, diversity, beats; both protocols,
-//! at the sampling defaults and with the temporal filter and seam easing off), pooled with
-//! intervals over clips and seeds, and the claims table read off them.
+//! The seeded ablation: each variant's training seeds measured by the ablation (Table 1's
+//! statistics, separation, recognition) and by the evaluation of `motion eval` (two
+//! recognisers, jerk, FGD, diversity, beats; both protocols, at the sampling defaults and with
+//! the temporal filter and seam easing off), pooled with intervals over clips and seeds, and
+//! the paper's claims read off them with a verdict each. The research tier owns the claims so
+//! that a front end only parses flags and prints.
 
 use std::fmt::Write as _;
 
-use anyhow::Result;
-use engine::acts::TeachingAct;
-use engine::corpus::PackedCorpus;
-use engine::diffusion::{RapidMotion, SampleOptions};
-use engine::experiments::ablation::{AblationOptions, AblationReference, ActReport, STAT_NAMES};
-use engine::experiments::eval::{EvalClips, EvalOptions, Protocol, measure_clips};
-use engine::experiments::pooled::{
+use crate::acts::TeachingAct;
+use crate::corpus::{PackedCorpus, Split};
+use crate::diffusion::{DiffusionError, RapidMotion, SampleOptions};
+use crate::experiments::ablation::{AblationOptions, AblationReference, ActReport, STAT_NAMES};
+use crate::experiments::eval::{EvalClips, EvalOptions, Protocol, measure_clips};
+use crate::experiments::pooled::{
     Figure, PooledAct, PooledEval, highest_act, merged_report, pool_ablation, pool_evaluations,
 };
-use engine::experiments::tuning::{TuningGrid, pick, sweep};
+use crate::experiments::tuning::{TuningGrid, pick, sweep};
 
-use crate::progress::bar;
+/// Why a variant's seeds could not be measured.
+#[derive(Debug, thiserror::Error)]
+pub enum SeededAblationError {
+    /// Sampling or measuring one seed's model failed.
+    #[error("{stage}: {source}")]
+    Measure {
+        /// The stage that failed, e.g. "measure additive seed 2".
+        stage: String,
+        /// What went wrong.
+        #[source]
+        source: DiffusionError,
+    },
+    /// A variant was given no model, so there is nothing to pool.
+    #[error("{variant}: no seed was measured")]
+    NoSeeds {
+        /// The variant's name.
+        variant: String,
+    },
+    /// The dev sweep of a seed's model measured no setting.
+    #[error("{stage}: the dev sweep measured nothing")]
+    EmptySweep {
+        /// The stage, e.g. "tune additive seed 2 on dev".
+        stage: String,
+    },
+}
+
+/// What a long measurement tells its caller as it goes, so that a front end can show
+/// progress (the CLI draws bars; tests record the stages).
+pub trait StageProgress {
+    /// A stage of `total` items, named `label`, begins.
+    fn begin(&mut self, label: &str, total: usize);
+    /// `done` items of the current stage are finished.
+    fn advance(&mut self, done: usize);
+    /// The current stage is over.
+    fn end(&mut self);
+}
+
+/// Progress nobody watches.
+pub struct Unwatched;
+
+impl StageProgress for Unwatched {
+    fn begin(&mut self, _: &str, _: usize) {}
+    fn advance(&mut self, _: usize) {}
+    fn end(&mut self) {}
+}
 
 /// Seed of every bootstrap of the report.
 const BOOTSTRAP_SEED: u64 = 11;
@@ -106,7 +150,7 @@ pub struct EvaluationPlan {
     /// The sampling defaults.
     pub sample: SampleOptions,
     /// The split generated for.
-    pub split: engine::corpus::Split,
+    pub split: Split,
     /// Dev clips per setting of the tuning sweep of every seed's model (0: no tuning, every
     /// model sampled at `sample`).
     pub tune_clips: usize,
@@ -136,7 +180,8 @@ pub fn measure_variant(
     reference: &AblationReference,
     corpus: &PackedCorpus,
     (options, plan): (&AblationOptions, &EvaluationPlan),
-) -> Result<VariantResult> {
+    progress: &mut dyn StageProgress,
+) -> Result<VariantResult, SeededAblationError> {
     let mut per_seed = Vec::new();
     let mut tuned = Vec::new();
     let mut clips: Vec<Vec<EvalClips>> = vec![Vec::new(); SETTINGS.len()];
@@ -144,7 +189,7 @@ pub fn measure_variant(
         let tag = format!("{name} seed {}", model.meta.training.seed);
         let mut sample = plan.sample.clone();
         if plan.tune_clips > 0 {
-            let t = tune_on_dev(model, corpus, plan, &tag)?;
+            let t = tune_on_dev(model, corpus, plan, &tag, progress)?;
             (sample.guidance, sample.smoothing) = (t.guidance, t.smoothing);
             tuned.push(t);
         }
@@ -153,32 +198,34 @@ pub fn measure_variant(
             ..options.clone()
         };
         let total = options.clips_per_act * TeachingAct::ALL.len() + options.scheduled_clips;
-        let progress = bar(total, &format!("measure {tag}"));
-        per_seed
-            .push(reference.measure(model, &options, &mut |i, _| progress.set_position(i as u64))?);
-        progress.finish_and_clear();
+        let stage = format!("measure {tag}");
+        progress.begin(&stage, total);
+        let report = reference.measure(model, &options, &mut |i, _| progress.advance(i));
+        progress.end();
+        per_seed.push(report.map_err(|source| SeededAblationError::Measure { stage, source })?);
         if plan.clips == 0 {
             continue;
         }
         for (s, setting) in SETTINGS.iter().enumerate() {
-            let progress = bar(
-                plan.clips,
-                &format!("evaluate {tag}, {}", setting.describe()),
-            );
-            clips[s].push(measure_clips(
+            let stage = format!("evaluate {tag}, {}", setting.describe());
+            progress.begin(&stage, plan.clips);
+            let measured = measure_clips(
                 model,
                 corpus,
                 &plan.options(*setting, &sample),
-                &mut |i, _| progress.set_position(i as u64),
-            )?);
-            progress.finish_and_clear();
+                &mut |i, _| progress.advance(i),
+            );
+            progress.end();
+            clips[s]
+                .push(measured.map_err(|source| SeededAblationError::Measure { stage, source })?);
         }
     }
     let refs: Vec<&ActReport> = per_seed.iter().collect();
-    let pooled = pool_ablation(&refs, BOOTSTRAP_SEED)
-        .ok_or_else(|| anyhow::anyhow!("{name}: no seed was measured"))?;
-    let merged = merged_report(&refs, &pooled)
-        .ok_or_else(|| anyhow::anyhow!("{name}: no seed was measured"))?;
+    let no_seeds = || SeededAblationError::NoSeeds {
+        variant: name.to_string(),
+    };
+    let pooled = pool_ablation(&refs, BOOTSTRAP_SEED).ok_or_else(no_seeds)?;
+    let merged = merged_report(&refs, &pooled).ok_or_else(no_seeds)?;
     let evaluations = SETTINGS
         .iter()
         .zip(&clips)
@@ -202,23 +249,27 @@ fn tune_on_dev(
     corpus: &PackedCorpus,
     plan: &EvaluationPlan,
     tag: &str,
-) -> Result<Tuned> {
+    progress: &mut dyn StageProgress,
+) -> Result<Tuned, SeededAblationError> {
     let grid = TuningGrid {
         spacing: vec![plan.sample.spacing],
         ..TuningGrid::default()
     };
-    let total = grid.settings() * plan.tune_clips;
-    let progress = bar(total, &format!("tune {tag} on dev"));
+    let stage = format!("tune {tag} on dev");
+    progress.begin(&stage, grid.settings() * plan.tune_clips);
     let rows = sweep(
         model,
         corpus,
         (&grid, plan.tune_clips),
         &plan.sample,
-        &mut |i, _| progress.set_position(i as u64),
-    )?;
-    progress.finish_and_clear();
-    let best =
-        pick(&rows).ok_or_else(|| anyhow::anyhow!("{tag}: the dev sweep measured nothing"))?;
+        &mut |i, _| progress.advance(i),
+    );
+    progress.end();
+    let rows = rows.map_err(|source| SeededAblationError::Measure {
+        stage: stage.clone(),
+        source,
+    })?;
+    let best = pick(&rows).ok_or(SeededAblationError::EmptySweep { stage })?;
     let row = &rows[best];
     Ok(Tuned {
         guidance: row.guidance,
