@@ -18,7 +18,7 @@ use engine::metrics::{gesture_trajectories, motion_stats};
 use super::shared::{SampleArgs, train_config};
 use crate::progress::{StageBars, bar};
 use engine::experiments::seeded_ablation::{
-    EvaluationPlan, VariantResult, claims_table, evaluation_section, measure_variant,
+    EvaluationPlan, VariantResult, claims_table, evaluation_section, findings, measure_variant,
     per_seed_table, summary_table, tuning_section,
 };
 
@@ -101,11 +101,6 @@ fn opt(v: Option<f64>, digits: usize) -> String {
     v.map_or("-".into(), |v| format!("{v:.digits$}"))
 }
 
-/// A share as a percentage with one decimal, or "-".
-fn pct(v: Option<f64>) -> String {
-    v.map_or("-".into(), |a| format!("{:.1}%", 100.0 * a))
-}
-
 fn act_names() -> Vec<&'static str> {
     TeachingAct::ALL.iter().map(|a| a.name()).collect()
 }
@@ -126,82 +121,6 @@ fn table_of(report: &ActReport, out: &mut String) {
             .collect();
         let _ = writeln!(out, "| {name} | {} |", cells.join(" | "));
     }
-}
-
-/// The act with the largest value of statistic column `k` (non-finite values skipped).
-fn top_act(report: &ActReport, k: usize) -> Option<&'static str> {
-    act_names()
-        .into_iter()
-        .zip(&report.per_act)
-        .filter(|(_, row)| row[k].is_finite())
-        .max_by(|a, b| a.1[k].total_cmp(&b.1[k]))
-        .map(|(name, _)| name)
-}
-
-/// What the ablation's numbers say about the paper's claims (section 4.3), read off the
-/// variants' reports: the baseline's separation against the conditioned models', which act
-/// moves most under each, what the frame-level schedule adds and FiLM against additive.
-fn findings(reports: &[(&str, &str, ActReport)]) -> String {
-    let mut r = String::new();
-    let get = |name: &str| reports.iter().find(|(n, _, _)| *n == name).map(|v| &v.2);
-    if let Some(none) = get("none") {
-        for (name, _, rep) in reports.iter().filter(|(n, _, _)| *n != "none") {
-            if let (Some(a), Some(b)) = (rep.separation, none.separation.filter(|b| *b > 0.0)) {
-                let whole = match (
-                    rep.separation_whole_clip,
-                    none.separation_whole_clip.filter(|b| *b > 0.0),
-                ) {
-                    (Some(wa), Some(wb)) => {
-                        format!(
-                            " (whole clip: {wa:.2} against {wb:.2}, {:.2} times)",
-                            wa / wb
-                        )
-                    }
-                    _ => String::new(),
-                };
-                let _ = writeln!(
-                    r,
-                    "- Separation (between/within): {name} {a:.2} against the baseline's {b:.2}, {:.2} times{whole}.",
-                    a / b
-                );
-            }
-        }
-    }
-    for (name, _, rep) in reports {
-        let tops: Vec<String> = STAT_NAMES
-            .iter()
-            .enumerate()
-            .map(|(k, stat)| format!("{stat} {}", top_act(rep, k).unwrap_or("-")))
-            .collect();
-        let _ = writeln!(
-            r,
-            "- Highest per statistic under {name}: {}.",
-            tops.join(", ")
-        );
-    }
-    if let (Some(with), Some(without)) = (get("additive"), get("additive_no_schedule")) {
-        let _ = writeln!(
-            r,
-            "- Per-frame act accuracy on scheduled clips: {} with the frame-level schedule, {} without it.",
-            pct(with.frame_accuracy),
-            pct(without.frame_accuracy)
-        );
-    }
-    if let (Some(film), Some(add)) = (get("film"), get("additive")) {
-        let _ = writeln!(
-            r,
-            "- FiLM against additive: act recognised {} against {}, per-frame accuracy {} against {}, separation {} against {}, Hellinger velocity {:.3} against {:.3}.",
-            pct(film.accuracy),
-            pct(add.accuracy),
-            pct(film.frame_accuracy),
-            pct(add.frame_accuracy),
-            opt(film.separation, 2),
-            opt(add.separation, 2),
-            film.hellinger_velocity,
-            add.hellinger_velocity
-        );
-    }
-    r
 }
 
 fn confusion_of(report: &ActReport, out: &mut String) {
@@ -655,27 +574,6 @@ fn variant_section(
 mod tests {
     use super::*;
 
-    fn report(separation: f64, top: usize, frame_accuracy: f64) -> ActReport {
-        let per_act: Vec<Vec<f64>> = (0..TeachingAct::ALL.len())
-            .map(|a| vec![if a == top { 2.0 } else { 1.0 }; STAT_NAMES.len()])
-            .collect();
-        ActReport {
-            normalised: per_act.clone(),
-            per_act,
-            distances: Vec::new(),
-            separation: Some(separation),
-            separation_whole_clip: Some(separation / 2.0),
-            silhouette: None,
-            accuracy: Some(0.5),
-            confusion: Vec::new(),
-            frame_accuracy: Some(frame_accuracy),
-            hellinger_velocity: 0.25,
-            hellinger_acceleration: 0.5,
-            beat_consistency: 0.8,
-            clips: Default::default(),
-        }
-    }
-
     #[test]
     fn variants_are_chosen_by_name_in_the_ablations_order() {
         let all = vec![("none", "", 0), ("film", "", 1), ("additive", "", 2)];
@@ -692,36 +590,6 @@ mod tests {
         assert!(
             err.contains("\"adative\"") && err.contains("none, film, additive"),
             "{err}"
-        );
-    }
-
-    #[test]
-    fn findings_read_the_claims_off_the_reports() {
-        let explain = TeachingAct::Explain.index();
-        let reports = [
-            ("none", "", report(0.8, TeachingAct::Hint.index(), 0.1)),
-            ("additive", "", report(2.0, explain, 0.7)),
-            ("additive_no_schedule", "", report(1.2, explain, 0.3)),
-        ];
-        let text = findings(&reports);
-        assert!(
-            text.contains(
-                "additive 2.00 against the baseline's 0.80, 2.50 times (whole clip: 1.00 against 0.40, 2.50 times)"
-            ),
-            "{text}"
-        );
-        assert!(text.contains("under none: amplitude hint,"), "{text}");
-        assert!(
-            text.contains("under additive: amplitude explain, velocity explain"),
-            "{text}"
-        );
-        assert!(
-            text.contains("70.0% with the frame-level schedule, 30.0% without it"),
-            "{text}"
-        );
-        assert!(
-            !text.contains("FiLM"),
-            "no film variant, no comparison: {text}"
         );
     }
 }
