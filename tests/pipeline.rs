@@ -412,3 +412,92 @@ fn a_model_of_other_speech_columns_is_refused_and_a_variant_replays_the_turn() {
     assert_ne!(b.motion, own.motion);
     assert!(check_trajectory(s.nao(), &b.retargeted.trajectory, 1.0).is_empty());
 }
+
+/// A sink that takes `limit` messages, then refuses.
+struct Refusing {
+    taken: usize,
+    limit: usize,
+}
+
+impl engine::delivery::Sink for Refusing {
+    fn send(
+        &mut self,
+        _: &engine::delivery::Message,
+    ) -> Result<(), engine::delivery::DeliveryError> {
+        if self.taken == self.limit {
+            return Err(engine::delivery::DeliveryError::Sink(
+                "the runner ended".into(),
+            ));
+        }
+        self.taken += 1;
+        Ok(())
+    }
+
+    fn clock(&mut self) -> Option<f64> {
+        None
+    }
+}
+
+#[test]
+fn a_delivery_streams_the_outcomes_trajectory_as_timed_windows_and_stops_at_a_refusing_sink() {
+    use engine::delivery::{Message, Recorder, StreamTiming, WindowIndex, WindowStart, stream};
+    let mut s = session();
+    s.set_learner_text("Can you explain fractions again?");
+    s.set_plan(Some(long_plan())).unwrap();
+    let from = s.start_posture().unwrap();
+    let timing = StreamTiming {
+        motion_at: 0.25,
+        speed_fraction: 0.6,
+    };
+    let mut recorder = Recorder::default();
+    let mut seen = 0;
+    let streamed = stream(&mut s, from, timing, &mut recorder, &mut |_| seen += 1).unwrap();
+    let outcome = streamed.outcome.as_ref().expect("not stopped");
+    assert!(
+        streamed.windows.len() >= 4,
+        "{} windows",
+        streamed.windows.len()
+    );
+    assert_eq!(seen, streamed.windows.len());
+    assert_eq!(recorder.messages.len(), streamed.windows.len());
+    let frame_time =
+        outcome.retargeted.trajectory.times()[1] - outcome.retargeted.trajectory.times()[0];
+    for (i, (w, m)) in streamed.windows.iter().zip(&recorder.messages).enumerate() {
+        assert_eq!(m, &Message::Window(w.clone()), "window {i} sent as kept");
+        assert_eq!(w.index, WindowIndex::Streamed(i));
+        let first = w
+            .first_frame
+            .expect("a streamed window names its first frame");
+        let WindowStart::At(at) = w.start else {
+            panic!("window {i} has no start time")
+        };
+        assert!(
+            (at - (0.25 + first as f64 * frame_time)).abs() < 1e-9,
+            "window {i} at {at}"
+        );
+    }
+    // Their keys, in order, are the outcome's postures, and their times only grow.
+    let keys = streamed.keys();
+    let angles = outcome.retargeted.trajectory.angles();
+    assert_eq!(keys.len(), angles.len());
+    assert!(
+        keys.iter()
+            .zip(angles)
+            .all(|(k, a)| k.1.iter().zip(a).all(|(x, y)| (x - y).abs() < 1e-12))
+    );
+    assert!(
+        keys.windows(2).all(|p| p[1].0 > p[0].0),
+        "key times go back"
+    );
+    assert!(keys[0].0 > 0.25 - 1e-9);
+
+    // A sink that refuses the third window ends the stream with its error, two windows out.
+    s.set_sample_options(SampleOptions {
+        seed: 5,
+        ..s.config().sample.clone()
+    });
+    let mut refusing = Refusing { taken: 0, limit: 2 };
+    let err = stream(&mut s, from, timing, &mut refusing, &mut |_| {}).unwrap_err();
+    assert!(err.to_string().contains("the runner ended"), "{err}");
+    assert_eq!(refusing.taken, 2);
+}

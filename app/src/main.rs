@@ -6,16 +6,14 @@ fn main() -> std::process::ExitCode {
     let cli = app::cli::Cli::parse();
     match app::cli::run(cli) {
         Ok(()) => std::process::ExitCode::SUCCESS,
-        Err(error) => match error.downcast_ref::<app::qi_runner::Interrupted>() {
-            // Stopped by Ctrl-C after a safe stop: the shell's convention for SIGINT.
-            Some(stopped) => {
-                eprintln!("rgvlmd: {stopped}");
-                std::process::ExitCode::from(130)
-            }
-            None => {
-                eprintln!("error: {error:#}");
-                std::process::ExitCode::FAILURE
-            }
-        },
+        // Stopped by Ctrl-C after a safe stop: the shell's convention for SIGINT.
+        Err(error) if app::qi_runner::is_interrupted(&error) => {
+            eprintln!("rgvlmd: {error:#}");
+            std::process::ExitCode::from(130)
+        }
+        Err(error) => {
+            eprintln!("error: {error:#}");
+            std::process::ExitCode::FAILURE
+        }
     }
 }

@@ -11,6 +11,7 @@ use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
 use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
+use engine::delivery::{DeliveryError, Message, wall_now};
 use serde_json::{Value, json};
 
 /// The runner script, embedded so the binary needs no files beside it.
@@ -22,11 +23,14 @@ const QI_REQUIREMENT: &str = "qi==3.1.5";
 /// Set by Ctrl-C (SIGINT) or SIGTERM: stop generating, stop the robot, report.
 static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 
-/// A delivery stopped by Ctrl-C or SIGTERM after the robot was brought to a safe stop; the
-/// binary exits with status 130 for it.
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct Interrupted(pub String);
+/// Whether an error is a delivery stopped by Ctrl-C or SIGTERM (the robot brought to a safe
+/// stop first); the binary exits with status 130 for it.
+pub fn is_interrupted(error: &anyhow::Error) -> bool {
+    matches!(
+        error.downcast_ref::<DeliveryError>(),
+        Some(DeliveryError::Interrupted(_))
+    )
+}
 
 /// The cache folder shared with `scripts/setup.sh`.
 fn cache_dir() -> PathBuf {
@@ -241,34 +245,40 @@ impl Sink {
         })
     }
 
-    /// Sends one protocol message (or prints the calls it stands for).
-    pub fn send(&mut self, message: &Value) -> Result<()> {
+    /// Sends one protocol message as the runner reads it (or prints the calls it stands for).
+    fn send_json(&mut self, message: &Value) -> Result<(), DeliveryError> {
         if message["op"] != "stop" && INTERRUPTED.load(Ordering::SeqCst) {
-            bail!(Interrupted("interrupted".into()));
+            return Err(DeliveryError::Interrupted("interrupted".into()));
         }
         match self {
-            Sink::Runner { finished: true, .. } => bail!("the qi runner has already ended"),
-            Sink::Runner { stdin, .. } => {
-                writeln!(stdin, "{message}")
-                    .and_then(|_| stdin.flush())
-                    .context("the qi runner stopped taking calls")?;
-            }
+            Sink::Runner { finished: true, .. } => Err(DeliveryError::Sink(
+                "the qi runner has already ended".into(),
+            )),
+            Sink::Runner { stdin, .. } => writeln!(stdin, "{message}")
+                .and_then(|_| stdin.flush())
+                .map_err(|e| {
+                    DeliveryError::Sink(format!("the qi runner stopped taking calls: {e}"))
+                }),
             Sink::DryRun {
                 begun,
                 speech,
                 clock,
-            } => print_calls(message, begun, speech, clock),
+            } => {
+                print_calls(message, begun, speech, clock);
+                Ok(())
+            }
         }
-        Ok(())
     }
 }
 
-/// Seconds since the Unix epoch: the clock the runner stamps its events with, and the one
-/// delivery times are compared on.
-pub fn wall_now() -> f64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0.0, |d| d.as_secs_f64())
+impl engine::delivery::Sink for Sink {
+    fn send(&mut self, message: &Message) -> Result<(), DeliveryError> {
+        self.send_json(&message.to_json())
+    }
+
+    fn clock(&mut self) -> Option<f64> {
+        Sink::clock(self)
+    }
 }
 
 /// `--dry-run`'s line for the speech call, once (the message is taken).

@@ -12,6 +12,7 @@
 pub mod acts;
 pub mod affect;
 pub mod corpus;
+pub mod delivery;
 pub mod diffusion;
 pub mod executive;
 pub mod experiments;

@@ -10,6 +10,9 @@ use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
+use engine::delivery::{
+    Cut, Message, MotionCall, Sink as _, Window, WindowIndex, WindowStart, wall_now,
+};
 use engine::executive::{Action, Decision, Event, Executive, Rules, cut_time, parse_event};
 use engine::executive::{posture_at, reactive_gesture};
 use engine::pipeline::Session;
@@ -17,7 +20,7 @@ use engine::policy::AffectSample;
 use engine::speech::Word;
 use serde_json::{Value, json};
 
-use crate::qi_runner::{Sink, wall_now};
+use crate::qi_runner::Sink;
 
 /// One line that arrived, with when.
 struct Incoming {
@@ -152,23 +155,6 @@ pub enum Outcome {
     Ended,
 }
 
-/// The keys of a sent window message (at + each key time, the posture).
-pub fn window_keys(message: &Value, at: f64) -> Vec<(f64, [f64; 14])> {
-    let times = message["timeLists"][0]
-        .as_array()
-        .cloned()
-        .unwrap_or_default();
-    (0..times.len())
-        .map(|k| {
-            let mut posture = [0.0; 14];
-            for (j, p) in posture.iter_mut().enumerate() {
-                *p = message["angleLists"][j][k].as_f64().unwrap_or(0.0);
-            }
-            (at + times[k].as_f64().unwrap_or(0.0), posture)
-        })
-        .collect()
-}
-
 /// The rules of `--executive FILE`, or the shipped ones.
 pub fn read_rules(path: Option<&Path>) -> Result<Rules> {
     match path {
@@ -281,27 +267,31 @@ fn act(
     match decision.action {
         Action::Continue => Ok(None),
         Action::Stop => {
-            sink.send(&json!({"op": "cut", "speech_stop_at": stop_at, "rebase": false}))?;
+            sink.send(&Message::Cut(Cut {
+                speech_stop_at: stop_at,
+                rebase: false,
+            }))?;
             Ok(Some(Outcome::Ended))
         }
         Action::React(gesture) => {
             let nao = turn.session.nao().clone();
             let trajectory = reactive_gesture(gesture, posture, &nao, turn.speed_fraction, 30.0)?;
-            sink.send(&json!({"op": "cut", "speech_stop_at": stop_at, "rebase": false}))?;
-            let call = engine::robot::angle_interpolation(&trajectory);
-            let window = json!({
-                "op": "window",
-                "index": format!("reactive {}", gesture.name()),
-                "at": "now",
-                "kind": "angleInterpolation",
-                "angleLists": call.angle_lists,
-                "timeLists": call.time_lists,
-            });
-            sink.send(&window)?;
+            sink.send(&Message::Cut(Cut {
+                speech_stop_at: stop_at,
+                rebase: false,
+            }))?;
+            let window = Window {
+                index: WindowIndex::Reactive(gesture.name().to_string()),
+                start: WindowStart::Now,
+                first_frame: None,
+                named: false,
+                call: MotionCall::Angles(engine::robot::angle_interpolation(&trajectory)),
+            };
+            sink.send(&Message::Window(window.clone()))?;
             // What the robot does from now on: the gesture, then it holds (a session's next
             // turn starts from the gesture's last posture).
             turn.keys.retain(|k| k.0 <= now);
-            turn.keys.extend(window_keys(&window, now));
+            turn.keys.extend(window.keys(now));
             turn.speech_seconds = stop_at.map_or_else(
                 || speech_now.clamp(0.0, turn.speech_seconds),
                 |s| s - turn.speech_at,
@@ -327,7 +317,10 @@ fn act(
             }
             // The new turn's speech and motion start together with its first window, and
             // not before the old speech has stopped at its word's end.
-            sink.send(&json!({"op": "cut", "speech_stop_at": stop_at, "rebase": true}))?;
+            sink.send(&Message::Cut(Cut {
+                speech_stop_at: stop_at,
+                rebase: true,
+            }))?;
             let (keys, words, seconds) = replan(turn.session, sink, posture)?;
             turn.start = posture;
             turn.keys = keys;

@@ -6,30 +6,27 @@
 //! its time; `assets/nao/play_runner.py` (driven by `crate::qi_runner`) only makes the calls
 //! (see its docstring for the protocol), and `--dry-run` prints them instead.
 
-use engine::pipeline::bundle::{BundleParts, write_bundle};
-use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use engine::pipeline::{Outcome, Session, StreamedWindow};
-use engine::reasoning::Plan;
-use engine::robot::{ExportFormat, Nao, RetargetConfig, UPPER_BODY, ensure_safe_for, parse_export};
-use serde_json::{Value, json};
-
-use super::executive::{Listener, Outcome as Watched, Turn, Until, read_rules, watch, window_keys};
-use super::learner::learner_session;
-use super::shared::LearnerArgs;
-use crate::qi_runner::{
-    Ending, Interrupted, Sink, install_interrupt_handler, wait_for_runner, wall_now,
+use engine::delivery::{
+    Begin, BezierCall, DeliveryError, Finish, Message, MotionCall, Sink as _, Spoken, StreamTiming,
+    Streamed, Window, WindowIndex, WindowStart, safe_speeds, stream, wall_now,
 };
 use engine::executive::Executive;
+use engine::pipeline::Session;
+use engine::pipeline::bundle::{BundleParts, write_bundle};
+use engine::reasoning::Plan;
+use engine::robot::{
+    AngleInterpolation, ExportFormat, Nao, RetargetConfig, ensure_safe_for, parse_export,
+};
+use serde_json::Value;
 
-/// NAOqi's angleInterpolation eases in and out of a two-key move: its peak speed is taken as
-/// this many times the mean, as for the Bezier export, when the start and finish moves are
-/// timed. (The streamed windows have a key every frame and are checked at the mean speed
-/// between keys, as every NAOqi export is.)
-const EASED_PEAK: f64 = 1.5;
+use super::executive::{Listener, Outcome as Watched, Turn, Until, read_rules, watch};
+use super::learner::learner_session;
+use super::shared::LearnerArgs;
+use crate::qi_runner::{Ending, Sink, install_interrupt_handler, is_interrupted, wait_for_runner};
 
 /// Which voice speaks the utterance.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -42,25 +39,12 @@ pub enum Voice {
     Recorded,
 }
 
-/// What the robot does once the utterance is over or interrupted.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum Finish {
-    /// Back to the posture it had before, then its previous stiffness.
-    Previous,
-    /// `ALMotion.rest()`: the rest posture, stiffness off.
-    Rest,
-    /// Stay in the last posture with stiffness on.
-    Hold,
-}
-
-impl Finish {
-    fn name(self) -> &'static str {
-        match self {
-            Finish::Previous => "previous",
-            Finish::Rest => "rest",
-            Finish::Hold => "hold",
-        }
-    }
+/// `--finish`'s value: one of the names of [`Finish`].
+fn parse_finish(name: &str) -> Result<Finish, String> {
+    Finish::from_name(name).ok_or_else(|| {
+        let names: Vec<&str> = Finish::ALL.iter().map(|f| f.name()).collect();
+        format!("expected one of {}", names.join(", "))
+    })
 }
 
 /// Arguments of `rgvlmd play`.
@@ -87,8 +71,10 @@ pub struct PlayArgs {
     /// (negative: the motion starts first).
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub speech_offset: f64,
-    /// What the robot does afterwards (default: previous for an utterance, hold for a file).
-    #[arg(long, value_enum)]
+    /// What the robot does afterwards: previous (back to the posture it had, then its
+    /// stiffness), rest (`ALMotion.rest()`) or hold (the last posture, stiffness on); default:
+    /// previous for an utterance, hold for a file.
+    #[arg(long, value_parser = parse_finish)]
     pub finish: Option<Finish>,
     /// Print the calls and their times instead of connecting to a robot.
     #[arg(long)]
@@ -129,28 +115,6 @@ struct Listening {
     listener: Listener,
     executive: Executive,
     log: Vec<Value>,
-}
-
-/// The per-joint mean speeds (rad/s) the runner may use for its start and finish moves.
-fn safe_speeds(nao: &Nao, speed_fraction: f64) -> Vec<f64> {
-    nao.limits
-        .iter()
-        .map(|l| l.velocity * speed_fraction / EASED_PEAK)
-        .collect()
-}
-
-/// The `angleInterpolation` message of one streamed window, timed from the synchronised start.
-fn window_message(window: &StreamedWindow, motion_at: f64, speed_fraction: f64) -> Result<Value> {
-    let call = engine::robot::angle_interpolation(&window.trajectory(speed_fraction)?);
-    Ok(json!({
-        "op": "window",
-        "index": window.index,
-        "at": motion_at + window.first_frame as f64 * window.frame_time,
-        "kind": "angleInterpolation",
-        "first_frame": window.first_frame,
-        "angleLists": call.angle_lists,
-        "timeLists": call.time_lists,
-    }))
 }
 
 /// What the runner delivered, in words.
@@ -307,16 +271,19 @@ fn open_sink(args: &PlayArgs) -> Result<Sink> {
     }
 }
 
-/// The first message of a delivery: the robot, its joints, the start posture (none for a
-/// file), the speeds for the start and finish moves, and what to do afterwards.
-fn begin_message(robot: &str, start: Value, velocity: Vec<f64>, finish: Finish) -> Value {
-    json!({
-        "op": "begin",
-        "robot": robot,
-        "names": UPPER_BODY,
-        "start": start,
-        "velocity": velocity,
-        "finish": finish.name(),
+/// The first message of a delivery: the robot, the start posture (none for a file), the
+/// speeds for the start and finish moves, and what to do afterwards.
+fn begin_message(
+    robot: &str,
+    start: Option<[f64; 14]>,
+    velocity: Vec<f64>,
+    finish: Finish,
+) -> Message {
+    Message::Begin(Begin {
+        robot: robot.to_string(),
+        start,
+        velocity,
+        finish,
     })
 }
 
@@ -334,39 +301,40 @@ fn play_file(args: &PlayArgs, file: &Path, request_wall: f64) -> Result<()> {
         trajectory.duration(),
         args.robot
     );
-    let call: Value = serde_json::from_str(&text)?;
+    // The call goes out as the file has it (its own joint order, its Bezier handles), once
+    // its trajectory has passed the check above.
+    let call = if format == ExportFormat::Bezier {
+        MotionCall::Bezier(serde_json::from_str::<BezierCall>(&text)?)
+    } else {
+        MotionCall::Angles(serde_json::from_str::<AngleInterpolation>(&text)?)
+    };
     let finish = args.finish.unwrap_or(Finish::Hold);
     sink.send(&begin_message(
         &args.robot,
-        Value::Null,
+        None,
         safe_speeds(&nao, RetargetConfig::default().speed_fraction),
         finish,
     ))?;
-    let mut window = json!({"op": "window", "index": 0, "at": 0.0});
-    if format == ExportFormat::Bezier {
-        window["kind"] = json!("angleInterpolationBezier");
-        window["names"] = call["names"].clone();
-        window["times"] = call["times"].clone();
-        window["keys"] = call["keys"].clone();
-    } else {
-        window["kind"] = json!("angleInterpolation");
-        window["names"] = call["names"].clone();
-        window["angleLists"] = call["angleLists"].clone();
-        window["timeLists"] = call["timeLists"].clone();
-    }
-    sink.send(&window)?;
-    sink.send(&json!({"op": "end"}))?;
+    sink.send(&Message::Window(Window {
+        index: WindowIndex::Streamed(0),
+        start: WindowStart::At(0.0),
+        first_frame: None,
+        named: true,
+        call,
+    }))?;
+    sink.send(&Message::End)?;
     let ending = wait_for_runner(&mut sink, request_wall)?;
     report_ending(&ending)
 }
 
-/// Prints what was delivered, or fails with [`Interrupted`] when the runner was stopped.
+/// Prints what was delivered, or fails with [`DeliveryError::Interrupted`] when the runner
+/// was stopped.
 fn report_ending(ending: &Ending) -> Result<()> {
     if ending.delivered.is_null() {
         return Ok(());
     }
     match &ending.interrupted {
-        Some(why) => bail!(Interrupted(format!(
+        Some(why) => bail!(DeliveryError::Interrupted(format!(
             "{why}; stopped the robot after {}",
             describe(&ending.delivered)
         ))),
@@ -423,8 +391,8 @@ fn with_runner(
     match deliver(&mut sink) {
         Ok(ending) => report_ending(&ending),
         Err(e) => {
-            let interrupted = e.is::<Interrupted>();
-            let _ = sink.send(&json!({"op": "stop"}));
+            let interrupted = is_interrupted(&e);
+            let _ = sink.send(&Message::Stop);
             match wait_for_runner(&mut sink, request_wall) {
                 Ok(ending) if interrupted && !ending.delivered.is_null() => report_ending(&ending),
                 Ok(ending) if !ending.delivered.is_null() => Err(e.context(format!(
@@ -486,15 +454,15 @@ fn deliver_utterance(
         },
         prepared.as_secs_f64() * 1000.0
     );
-    let stream = Stream {
+    let timing = StreamTiming {
         motion_at,
         speed_fraction,
-        prepared,
     };
-    let (outcome, mut sent) = stream.run(session, start, sink)?;
+    let streamed = stream_turn(session, start, timing, prepared, sink)?;
+    let mut sent = streamed.windows;
     let generated = request.elapsed();
-    if outcome.is_none() {
-        bail!(Interrupted("interrupted".into()));
+    if streamed.outcome.is_none() {
+        bail!(DeliveryError::Interrupted("interrupted".into()));
     }
     println!(
         "play: all {} windows generated {:.0} ms after the request",
@@ -521,7 +489,7 @@ fn deliver_utterance(
             Until::TurnEnds,
         )?;
     }
-    sink.send(&json!({"op": "end"}))?;
+    sink.send(&Message::End)?;
     if let Some(dir) = &save {
         // After a replan the bundle is the replanned turn's; windows.json keeps every call.
         save_delivery(dir, &sent, session)?;
@@ -535,7 +503,7 @@ fn ready_the_robot(args: &PlayArgs, session: &mut Session, sink: &mut Sink) -> R
     let start = session.start_posture()?;
     sink.send(&begin_message(
         &args.robot,
-        json!(start),
+        Some(start),
         safe_speeds(session.nao(), session.config().retarget.speed_fraction),
         args.finish.unwrap_or(Finish::Previous),
     ))?;
@@ -584,7 +552,7 @@ fn deliver_session(
         &mut sent,
         Until::SessionEnds,
     )?;
-    sink.send(&json!({"op": "end"}))?;
+    sink.send(&Message::End)?;
     if let Some(dir) = &delivery.save
         && !sent.is_empty()
     {
@@ -601,13 +569,10 @@ fn listen_while_delivering(
     mut turn: Turn<'_>,
     sink: &mut Sink,
     listening: &mut Listening,
-    sent: &mut Vec<Value>,
+    sent: &mut Vec<Window>,
     until: Until,
 ) -> Result<()> {
-    turn.keys = sent
-        .iter()
-        .flat_map(|m| window_keys(m, m["at"].as_f64().unwrap_or(0.0)))
-        .collect();
+    turn.keys = sent.iter().flat_map(|w| w.keys(0.0)).collect();
     let mut temporary = Vec::new();
     let mut replan = |session: &mut Session, sink: &mut Sink, from| {
         replan_turn(args, delivery, session, sink, from, &mut temporary).map(
@@ -648,7 +613,7 @@ fn replan_turn(
     temporary: &mut Vec<tempfile::NamedTempFile>,
 ) -> Result<(
     Vec<(f64, [f64; 14])>,
-    Vec<Value>,
+    Vec<Window>,
     Vec<engine::speech::Word>,
     f64,
 )> {
@@ -683,17 +648,17 @@ fn replan_turn(
         utterance.audio.duration(),
         started.elapsed().as_secs_f64() * 1000.0
     );
-    let stream = Stream {
+    let timing = StreamTiming {
         motion_at: 0.0,
         speed_fraction: session.config().retarget.speed_fraction,
-        prepared: started.elapsed(),
     };
-    let (_, sent) = stream.run(session, from, sink)?;
-    let keys = sent
-        .iter()
-        .flat_map(|m| window_keys(m, m["at"].as_f64().unwrap_or(0.0)))
-        .collect();
-    Ok((keys, sent, utterance.words, utterance.audio.duration()))
+    let streamed = stream_turn(session, from, timing, started.elapsed(), sink)?;
+    Ok((
+        streamed.keys(),
+        streamed.windows,
+        utterance.words,
+        utterance.audio.duration(),
+    ))
 }
 
 /// Writes the plan and its speech into the save folder (created here) through the export
@@ -735,18 +700,16 @@ fn speech_message(
     plan: &Plan,
     wav: Option<&Path>,
     speech_at: f64,
-) -> Result<Value> {
-    Ok(match delivery.voice {
-        Voice::Robot => {
-            json!({"op": "speech", "at": speech_at, "service": "ALTextToSpeech", "text": plan.speech})
-        }
+) -> Result<Message> {
+    let spoken = match delivery.voice {
+        Voice::Robot => Spoken::Tts(plan.speech.clone()),
         Voice::Project => {
             let local = wav.context("the project voice has no synthesised WAV")?;
             let path = match &args.robot_wav {
                 Some(p) => p.clone(),
                 None => std::fs::canonicalize(local)?.display().to_string(),
             };
-            json!({"op": "speech", "at": speech_at, "service": "ALAudioPlayer", "path": path})
+            Spoken::Audio(path)
         }
         Voice::Recorded => {
             let local = delivery
@@ -760,67 +723,45 @@ fn speech_message(
                     .display()
                     .to_string(),
             };
-            json!({"op": "speech", "at": speech_at, "service": "ALAudioPlayer", "path": path})
+            Spoken::Audio(path)
         }
+    };
+    Ok(Message::Speech {
+        at: speech_at,
+        spoken,
     })
 }
 
-/// How the streamed windows are timed and checked.
-struct Stream {
-    /// Seconds from the synchronised start to the first motion call.
-    motion_at: f64,
-    /// The share of NAO's velocity limits a window may use.
-    speed_fraction: f64,
-    /// When the plan and speech were ready, from the request.
+/// Streams the session's motion from `start` into the sink, reporting when the first window
+/// went out (`prepared`: when the plan and speech were ready, from the request).
+fn stream_turn(
+    session: &mut Session,
+    start: [f64; 14],
+    timing: StreamTiming,
     prepared: std::time::Duration,
-}
-
-impl Stream {
-    /// Generates the motion from `start`, sending each window the moment it is final; the
-    /// outcome (none when interrupted) and the messages sent.
-    fn run(
-        &self,
-        session: &mut Session,
-        start: [f64; 14],
-        sink: &mut Sink,
-    ) -> Result<(Option<Outcome>, Vec<Value>)> {
-        let mut sent: Vec<Value> = Vec::new();
-        let mut send_error = None;
-        let outcome = session.run_streaming(start, &mut |window| {
-            let message = match window_message(window, self.motion_at, self.speed_fraction) {
-                Ok(m) => m,
-                Err(e) => {
-                    send_error = Some(e);
-                    return ControlFlow::Break(());
-                }
-            };
-            if let Err(e) = sink.send(&message) {
-                send_error = Some(e);
-                return ControlFlow::Break(());
-            }
-            if window.index == 0 {
-                println!(
-                    "play: first window ({} frames) generated {:.0} ms after the request",
-                    window.angles.len(),
-                    (self.prepared + window.ready_after).as_secs_f64() * 1000.0
-                );
-            }
-            sent.push(message);
-            ControlFlow::Continue(())
-        })?;
-        if let Some(e) = send_error {
-            return Err(e);
+    sink: &mut Sink,
+) -> Result<Streamed> {
+    Ok(stream(session, start, timing, sink, &mut |piece| {
+        if piece.index == 0 {
+            println!(
+                "play: first window ({} frames) generated {:.0} ms after the request",
+                piece.angles.len(),
+                (prepared + piece.ready_after).as_secs_f64() * 1000.0
+            );
         }
-        Ok((outcome, sent))
-    }
+    })?)
 }
 
-/// Writes each call as sent (`windows.json`) and the export bundle of the delivered turn (the
-/// plan, speech, gesture, the whole delivered trajectory as every NAO export, the
-/// Choregraphe project), as the demo and `lesson render` write it.
-fn save_delivery(dir: &Path, sent: &[Value], session: &Session) -> Result<()> {
+/// Writes each call as sent (`windows.json`, the runner's messages) and the export bundle of
+/// the delivered turn (the plan, speech, gesture, the whole delivered trajectory as every NAO
+/// export, the Choregraphe project), as the demo and `lesson render` write it.
+fn save_delivery(dir: &Path, sent: &[Window], session: &Session) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let windows = serde_json::to_string(sent)?;
+    let messages: Vec<Value> = sent
+        .iter()
+        .map(|w| Message::Window(w.clone()).to_json())
+        .collect();
+    let windows = serde_json::to_string(&messages)?;
     engine::io::write_atomic(&dir.join("windows.json"), windows.as_bytes())
         .with_context(|| format!("cannot write {}", dir.join("windows.json").display()))?;
     session.write_bundle(dir)?;
