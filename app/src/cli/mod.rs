@@ -9,7 +9,6 @@ pub mod corpus;
 pub mod demo;
 pub mod eval;
 pub mod eval_voice;
-pub mod executive;
 pub mod learner;
 pub mod lesson;
 pub mod motion;

@@ -11,8 +11,9 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use engine::delivery::{
-    Begin, BezierCall, DeliveryError, Finish, Message, MotionCall, Sink as _, Spoken, StreamTiming,
-    Streamed, Window, WindowIndex, WindowStart, safe_speeds, stream, wall_now,
+    Begin, BezierCall, DeliveryError, Finish, Heard, Listener, Message, MotionCall,
+    Sink as DeliverySink, Spoken, StreamTiming, Streamed, Turn, TurnEnd, Until, Window,
+    WindowIndex, WindowStart, read_rules, safe_speeds, stream, wall_now, watch,
 };
 use engine::executive::Executive;
 use engine::pipeline::Session;
@@ -23,7 +24,6 @@ use engine::robot::{
 };
 use serde_json::Value;
 
-use super::executive::{Listener, Outcome as Watched, Turn, Until, read_rules, watch};
 use super::learner::learner_session;
 use super::shared::LearnerArgs;
 use crate::qi_runner::{Ending, Sink, install_interrupt_handler, is_interrupted, wait_for_runner};
@@ -185,7 +185,7 @@ pub fn run(args: PlayArgs) -> Result<()> {
         }
     };
     if let Some(l) = listening.as_mut() {
-        l.listener.after_the_turn(&mut l.log);
+        l.listener.after_the_turn(&mut l.log, &mut print_heard);
         if let Some(dir) = &args.save {
             let lines: String = l.log.iter().map(|e| format!("{e}\n")).collect();
             std::fs::create_dir_all(dir)?;
@@ -574,29 +574,44 @@ fn listen_while_delivering(
 ) -> Result<()> {
     turn.keys = sent.iter().flat_map(|w| w.keys(0.0)).collect();
     let mut temporary = Vec::new();
-    let mut replan = |session: &mut Session, sink: &mut Sink, from| {
-        replan_turn(args, delivery, session, sink, from, &mut temporary).map(
-            |(keys, more, words, seconds)| {
+    let mut replan = |session: &mut Session, sink: &mut dyn DeliverySink, from| {
+        replan_turn(args, delivery, session, sink, from, &mut temporary)
+            .map(|(keys, more, words, seconds)| {
                 sent.extend(more);
                 (keys, words, seconds)
-            },
-        )
+            })
+            .map_err(|e| DeliveryError::Replan(e.into()))
     };
     let listened = (
         &mut listening.listener,
         &mut listening.executive,
         &mut listening.log,
     );
-    let watched = watch(&mut turn, sink, listened, &mut replan, until)?;
+    let watched = watch(
+        &mut turn,
+        sink,
+        listened,
+        (&mut replan, &mut print_heard),
+        until,
+    )?;
     match (watched, until) {
-        (Watched::Ended, Until::TurnEnds) => println!("play: the executive ended the turn"),
-        (Watched::Ended, Until::SessionEnds) => println!("play: the executive ended the session"),
-        (Watched::Finished, Until::SessionEnds) => {
+        (TurnEnd::Ended, Until::TurnEnds) => println!("play: the executive ended the turn"),
+        (TurnEnd::Ended, Until::SessionEnds) => println!("play: the executive ended the session"),
+        (TurnEnd::Finished, Until::SessionEnds) => {
             println!("play: the input ended; the session is over")
         }
-        (Watched::Finished, Until::TurnEnds) => {}
+        (TurnEnd::Finished, Until::TurnEnds) => {}
     }
     Ok(())
+}
+
+/// What the executive heard, for a person: switches on standard output, refused lines on
+/// standard error.
+fn print_heard(heard: Heard) {
+    match heard {
+        Heard::Switch(line) => println!("{line}"),
+        Heard::Refused(line) => eprintln!("{line}"),
+    }
 }
 
 /// A new turn after a rebasing cut (a replan, or a session's next answer): the policy's new
@@ -608,7 +623,7 @@ fn replan_turn(
     args: &PlayArgs,
     delivery: &Delivery,
     session: &mut Session,
-    sink: &mut Sink,
+    sink: &mut dyn DeliverySink,
     from: [f64; 14],
     temporary: &mut Vec<tempfile::NamedTempFile>,
 ) -> Result<(
@@ -739,7 +754,7 @@ fn stream_turn(
     start: [f64; 14],
     timing: StreamTiming,
     prepared: std::time::Duration,
-    sink: &mut Sink,
+    sink: &mut dyn DeliverySink,
 ) -> Result<Streamed> {
     Ok(stream(session, start, timing, sink, &mut |piece| {
         if piece.index == 0 {

@@ -1,12 +1,16 @@
 //! Delivery: an utterance sent to the robot window by window, each the moment it is final,
 //! as typed [`Message`]s into a [`Sink`] (the qi runner, a dry run that prints the calls, a
 //! [`Recorder`] for tests). The front ends (`rgvlmd play`, the studio) choose the sink; the
-//! timing and the safety of every window are decided here.
+//! timing and the safety of every window are decided here, and so is listening while
+//! delivering (`listen`): events decided by the executive's rules and acted on through the
+//! sink.
 
+mod listen;
 mod message;
 
 use std::ops::ControlFlow;
 
+pub use listen::{Heard, Listener, Replan, Replanned, Turn, TurnEnd, Until, read_rules, watch};
 pub use message::{
     Begin, BezierCall, BezierHandle, Cut, Finish, Message, MotionCall, Posture, Spoken, Window,
     WindowIndex, WindowStart,
@@ -34,6 +38,18 @@ pub enum DeliveryError {
     /// Generating or checking the motion failed.
     #[error(transparent)]
     Pipeline(#[from] PipelineError),
+    /// The events' source cannot be opened or read (a socket path, a rules file).
+    #[error("{0}")]
+    Listen(String),
+    /// The executive's rules or an event are malformed.
+    #[error(transparent)]
+    Executive(#[from] crate::executive::ExecutiveError),
+    /// A reactive gesture could not be made safe from the robot's posture.
+    #[error(transparent)]
+    Robot(#[from] crate::robot::RobotError),
+    /// The front end's part of a replanned turn (its plan, speech file or speech call) failed.
+    #[error("the replanned turn: {0}")]
+    Replan(#[source] Box<dyn std::error::Error + Send + Sync>),
 }
 
 /// Where a delivery's messages go.

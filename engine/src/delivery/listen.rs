@@ -1,26 +1,25 @@
-//! `rgvlmd play --listen`: events during a delivery (JSON lines on standard input or a local
-//! Unix socket) and the executive's handling of them: each event is decided by
-//! `engine::executive`'s rules, logged with its reason and timing, and acted on through the
-//! runner's `cut` (motion killed now, speech stopped at the end of its word), a reactive
-//! gesture from the posture the robot is in, or a replanned turn streamed from there.
+//! Listening while delivering (`rgvlmd play --listen`): events (JSON lines on standard input
+//! or a local Unix socket) arrive during a turn, each is decided by `crate::executive`'s
+//! rules, logged with its reason and timing, and acted on through the sink: a cut (motion
+//! killed now, speech stopped at the end of its word), a reactive gesture from the posture the
+//! robot is in, or a replanned turn streamed from there.
 
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result, bail};
-use engine::delivery::{
-    Cut, Message, MotionCall, Sink as _, Window, WindowIndex, WindowStart, wall_now,
-};
-use engine::executive::{Action, Decision, Event, Executive, Rules, cut_time, parse_event};
-use engine::executive::{posture_at, reactive_gesture};
-use engine::pipeline::Session;
-use engine::policy::AffectSample;
-use engine::speech::Word;
 use serde_json::{Value, json};
 
-use crate::qi_runner::Sink;
+use super::{
+    Cut, DeliveryError, Message, MotionCall, Posture, Sink, Window, WindowIndex, WindowStart,
+    wall_now,
+};
+use crate::executive::{Action, Decision, Event, Executive, Rules, cut_time, parse_event};
+use crate::executive::{posture_at, reactive_gesture};
+use crate::pipeline::Session;
+use crate::policy::AffectSample;
+use crate::speech::Word;
 
 /// One line that arrived, with when.
 struct Incoming {
@@ -41,7 +40,7 @@ pub struct Listener {
 impl Listener {
     /// Listens on standard input (`stdin`) or on a Unix socket at the path given (created
     /// here; every connection's lines are read).
-    pub fn open(source: &str) -> Result<Listener> {
+    pub fn open(source: &str) -> Result<Listener, DeliveryError> {
         let (send, lines) = channel();
         let forward = move |reader: Box<dyn BufRead + Send>,
                             send: std::sync::mpsc::Sender<Incoming>| {
@@ -61,13 +60,13 @@ impl Listener {
         } else {
             let path = PathBuf::from(source);
             if path.exists() {
-                bail!(
-                    "--listen {}: the path exists; give a new socket path (or stdin)",
+                return Err(DeliveryError::Listen(format!(
+                    "{}: the path exists; give a new socket path (or stdin)",
                     path.display()
-                );
+                )));
             }
-            let socket = std::os::unix::net::UnixListener::bind(&path).with_context(|| {
-                format!("--listen {}: cannot create the socket", path.display())
+            let socket = std::os::unix::net::UnixListener::bind(&path).map_err(|e| {
+                DeliveryError::Listen(format!("{}: cannot create the socket: {e}", path.display()))
             })?;
             std::thread::spawn(move || {
                 for stream in socket.incoming().map_while(Result::ok) {
@@ -99,15 +98,15 @@ impl Listener {
         }
     }
 
-    /// Reports the lines that came after the delivery ended: each on standard error, into
-    /// `log` too.
-    pub fn after_the_turn(&mut self, log: &mut Vec<Value>) {
+    /// Reports the lines that came after the delivery ended: each as a refusal, into `log`
+    /// too.
+    pub fn after_the_turn(&mut self, log: &mut Vec<Value>, heard: &mut dyn FnMut(Heard)) {
         while let Some(incoming) = self.next(Duration::ZERO) {
-            eprintln!(
+            heard(Heard::Refused(format!(
                 "executive: event {} after the turn ended, ignored: {}",
                 self.count,
                 incoming.line.trim()
-            );
+            )));
             log.push(json!({
                 "wall": incoming.wall,
                 "line": incoming.line,
@@ -123,9 +122,9 @@ pub struct Turn<'a> {
     /// The session that generated it (and replans it).
     pub session: &'a mut Session,
     /// The posture the delivery started from.
-    pub start: [f64; 14],
+    pub start: Posture,
     /// Every key sent so far: (seconds from the synchronised start, posture).
-    pub keys: Vec<(f64, [f64; 14])>,
+    pub keys: Vec<(f64, Posture)>,
     /// When the speech starts, from the synchronised start.
     pub speech_at: f64,
     /// The speech's words and their times.
@@ -147,45 +146,60 @@ pub enum Until {
     SessionEnds,
 }
 
+/// What the executive heard worth telling a person, as it happened.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Heard {
+    /// An event switched what the robot does (a stop, a gesture, a replan).
+    Switch(String),
+    /// A line that was not an event, or came after the turn.
+    Refused(String),
+}
+
 /// What the executive left the delivery with.
-pub enum Outcome {
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TurnEnd {
     /// The plan ran to its end.
     Finished,
     /// The executive ended the turn early (a reactive gesture or a stop).
     Ended,
 }
 
-/// The rules of `--executive FILE`, or the shipped ones.
-pub fn read_rules(path: Option<&Path>) -> Result<Rules> {
+/// The rules of a rules file (`--executive FILE`), or the shipped ones.
+pub fn read_rules(path: Option<&Path>) -> Result<Rules, DeliveryError> {
     match path {
         Some(p) => {
             let text = std::fs::read_to_string(p)
-                .with_context(|| format!("cannot read {}", p.display()))?;
-            Rules::parse(&text, &p.display().to_string()).map_err(anyhow::Error::from)
+                .map_err(|e| DeliveryError::Listen(format!("cannot read {}: {e}", p.display())))?;
+            Ok(Rules::parse(&text, &p.display().to_string())?)
         }
         None => Ok(Rules::embedded()),
     }
 }
 
-/// A replanned turn's generation, handed back to `play`: the plan and speech are ready;
-/// `play` sends the speech and streams the motion from `from`, and returns the keys sent.
-pub type Replan<'f> = dyn FnMut(&mut Session, &mut Sink, [f64; 14]) -> Result<(Vec<(f64, [f64; 14])>, Vec<Word>, f64)>
-    + 'f;
+/// What a replanned turn hands back: the keys sent (from the rebased start), its words and
+/// the speech's length.
+pub type Replanned = (Vec<(f64, Posture)>, Vec<Word>, f64);
+
+/// A replanned turn's generation, handed back to the front end: the session holds the new
+/// input; the front end prepares the plan and speech, sends the speech and streams the
+/// motion from the posture given.
+pub type Replan<'f> =
+    dyn FnMut(&mut Session, &mut dyn Sink, Posture) -> Result<Replanned, DeliveryError> + 'f;
 
 /// Listens while the turn is delivered (and, with [`Until::SessionEnds`], between turns):
 /// decides each event, logs it, and acts; returns when the turn (or the session) is over.
 pub fn watch(
     turn: &mut Turn<'_>,
-    sink: &mut Sink,
+    sink: &mut dyn Sink,
     listening: (&mut Listener, &mut Executive, &mut Vec<Value>),
-    replan: &mut Replan<'_>,
+    (replan, heard): (&mut Replan<'_>, &mut dyn FnMut(Heard)),
     until: Until,
-) -> Result<Outcome> {
+) -> Result<TurnEnd, DeliveryError> {
     let (listener, executive, log) = listening;
     loop {
         let clock = sink.clock();
         if turn_over(turn, clock, until) && (until == Until::TurnEnds || listener.closed) {
-            return Ok(Outcome::Finished);
+            return Ok(TurnEnd::Finished);
         }
         let Some(incoming) = listener.next(Duration::from_millis(5)) else {
             continue;
@@ -194,11 +208,11 @@ pub fn watch(
         let event = match parse_event(&incoming.line) {
             Ok(e) => e,
             Err(why) => {
-                eprintln!(
+                heard(Heard::Refused(format!(
                     "executive: line {}: not an event ({why}): {}",
                     listener.count,
                     incoming.line.trim()
-                );
+                )));
                 log.push(
                     json!({"wall": incoming.wall, "at": at, "line": incoming.line, "error": why.to_string()}),
                 );
@@ -216,12 +230,12 @@ pub fn watch(
             "reason": decision.reason,
         });
         if decision.action.switches() {
-            println!(
+            heard(Heard::Switch(format!(
                 "executive: {at:.2} s {} -> {} ({})",
                 incoming.line.trim(),
                 decision.action.describe(),
                 decision.reason
-            );
+            )));
         }
         let outcome = act(turn, sink, &event, &decision, clock, replan)?;
         entry["first_call_ms"] = json!(incoming.at.elapsed().as_secs_f64() * 1000.0);
@@ -253,12 +267,12 @@ fn turn_over(turn: &Turn<'_>, clock: Option<f64>, until: Until) -> bool {
 /// Carries out one decision; `Some` when the turn ends here.
 fn act(
     turn: &mut Turn<'_>,
-    sink: &mut Sink,
+    sink: &mut dyn Sink,
     event: &Event,
     decision: &Decision,
     clock: Option<f64>,
     replan: &mut Replan<'_>,
-) -> Result<Option<Outcome>> {
+) -> Result<Option<TurnEnd>, DeliveryError> {
     let now = clock.map_or(0.0, |c| wall_now() - c);
     let posture = posture_at(turn.start, &turn.keys, now);
     let speech_now = now - turn.speech_at;
@@ -271,7 +285,7 @@ fn act(
                 speech_stop_at: stop_at,
                 rebase: false,
             }))?;
-            Ok(Some(Outcome::Ended))
+            Ok(Some(TurnEnd::Ended))
         }
         Action::React(gesture) => {
             let nao = turn.session.nao().clone();
@@ -285,7 +299,7 @@ fn act(
                 start: WindowStart::Now,
                 first_frame: None,
                 named: false,
-                call: MotionCall::Angles(engine::robot::angle_interpolation(&trajectory)),
+                call: MotionCall::Angles(crate::robot::angle_interpolation(&trajectory)),
             };
             sink.send(&Message::Window(window.clone()))?;
             // What the robot does from now on: the gesture, then it holds (a session's next
@@ -296,7 +310,7 @@ fn act(
                 || speech_now.clamp(0.0, turn.speech_seconds),
                 |s| s - turn.speech_at,
             );
-            Ok(Some(Outcome::Ended))
+            Ok(Some(TurnEnd::Ended))
         }
         Action::Replan => {
             // The turn so far enters the policy's history; the event is the new input, and
