@@ -269,3 +269,39 @@ fn releasing_the_valence_slider_regenerates_a_new_act_and_motion() {
         assert_eq!(kinds, ["video", "audio"], "{streams:?}");
     }
 }
+
+#[test]
+fn the_robot_rows_dry_run_lists_the_calls_that_play_the_clip_on_screen() {
+    let mut empty = harness(None);
+    let refused = empty.state_mut().dry_run_on_robot().unwrap_err();
+    assert!(refused.contains("nothing to deliver"), "{refused}");
+
+    let mut h = harness(Some(sample()));
+    let keys = h
+        .state()
+        .loaded
+        .as_ref()
+        .unwrap()
+        .result
+        .trajectory
+        .times()
+        .len();
+    let calls = h
+        .state_mut()
+        .dry_run_on_robot()
+        .expect("the sample is safe for NAO");
+    assert_eq!(calls.len(), 3, "{calls:?}");
+    assert!(
+        calls[0].starts_with("begin: 14 joints stiff, eased to the start posture"),
+        "{calls:?}"
+    );
+    assert!(
+        calls[1].contains(&format!("ALMotion.angleInterpolation({keys} keys over")),
+        "{calls:?}"
+    );
+    assert!(calls[2].starts_with("end"), "{calls:?}");
+    // The button shows the same lines in the window.
+    h.get_by_label("Dry run").click();
+    h.run_steps(2);
+    h.get_by_label_contains(&format!("({keys} keys over"));
+}

@@ -29,6 +29,8 @@ mod playback_panel;
 mod policy_panel;
 mod research;
 mod retargeting_panel;
+mod robot;
+mod robot_panel;
 mod state;
 mod timeline_panel;
 mod top_bar;
@@ -141,6 +143,13 @@ impl Studio {
         export_panel::export(&mut self.state, self.viewport.renderer.as_mut(), dir)
     }
 
+    /// The calls a dry run of the clip on screen lists, one line each (the robot row's "Dry
+    /// run"); an error when nothing is on screen or the clip is not safe for the robot.
+    pub fn dry_run_on_robot(&mut self) -> Result<Vec<String>, String> {
+        let address = self.state.robot.address.trim().to_string();
+        robot_panel::dry_run(&self.state, &address)
+    }
+
     /// The whole window.
     pub fn ui(&mut self, ui: &mut egui::Ui, render_state: Option<&egui_wgpu::RenderState>) {
         self.state.pump();
@@ -196,6 +205,8 @@ impl Studio {
                     compare_panel::compare_ui(state, ui);
                     ui.separator();
                     export_panel::export_ui(state, viewport.renderer.as_mut(), ui);
+                    ui.separator();
+                    robot_panel::robot_ui(state, ui);
                 });
             });
         egui::Panel::bottom("timeline").show(ui, |ui| timeline_panel::timeline_ui(state, ui));
@@ -207,6 +218,7 @@ impl Studio {
         if self.state.playing
             || self.state.busy()
             || self.state.generating()
+            || self.state.robot.busy()
             || self.measure.is_some()
         {
             ui.ctx().request_repaint();

@@ -75,6 +75,8 @@ pub struct State {
     pub export_dir: String,
     /// What the last export wrote.
     pub export_status: Option<String>,
+    /// Delivery of the clip on screen to the robot (a dry run or the qi runner).
+    pub robot: super::robot::RobotDelivery,
     /// The pipeline session: the one owner of the robot and the retargeting settings.
     pub(super) session: SessionPlace,
     /// Runs every job: file loads, retargetings and generations.
@@ -143,6 +145,7 @@ impl State {
             last_regeneration: None,
             export_dir: "export".into(),
             export_status: None,
+            robot: Default::default(),
             session: SessionPlace::Home(Box::new(session)),
             worker: Worker::new(),
             pending: None,

@@ -203,6 +203,44 @@ pub enum Message {
 }
 
 impl Message {
+    /// One line saying what the message asks of the robot, for a dry run's list.
+    pub fn describe(&self) -> String {
+        match self {
+            Message::Begin(b) => format!(
+                "begin: {} joints stiff{}, then {} at the end",
+                UPPER_BODY.len(),
+                if b.start.is_some() {
+                    ", eased to the start posture"
+                } else {
+                    ""
+                },
+                b.finish.name()
+            ),
+            Message::Speech { at, spoken } => match spoken {
+                Spoken::Tts(text) => format!("{at:7.3} s ALTextToSpeech.say({text:?})"),
+                Spoken::Audio(path) => format!("{at:7.3} s ALAudioPlayer.play({path})"),
+            },
+            Message::Window(w) => {
+                let (keys, last) = w.call.extent();
+                let at = match w.start {
+                    WindowStart::At(t) => format!("{t:7.3} s"),
+                    WindowStart::Now => "    now".into(),
+                };
+                format!(
+                    "{at} ALMotion.{}({keys} keys over {last:.3} s)",
+                    w.call.kind()
+                )
+            }
+            Message::Cut(c) => format!(
+                "cut: motion killed, speech stopped {}",
+                c.speech_stop_at
+                    .map_or("now".into(), |t| format!("at {t:.3} s"))
+            ),
+            Message::End => "end: the finish once the last call is over".into(),
+            Message::Stop => "stop: the robot stopped safely now".into(),
+        }
+    }
+
     /// The message as the runner reads it: one JSON object.
     pub fn to_json(&self) -> Value {
         match self {

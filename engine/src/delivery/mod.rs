@@ -17,7 +17,7 @@ pub use message::{
 };
 
 use crate::pipeline::{Outcome, PipelineError, Session, StreamedWindow};
-use crate::robot::{Nao, angle_interpolation};
+use crate::robot::{ExportFormat, Nao, NaoTrajectory, angle_interpolation, ensure_safe_for};
 
 /// NAOqi's angleInterpolation eases in and out of a two-key move: its peak speed is taken as
 /// this many times the mean, as for the Bezier export, when the start and finish moves are
@@ -178,4 +178,37 @@ pub fn stream(
         return Err(e);
     }
     Ok(Streamed { outcome, windows })
+}
+
+/// The messages that play a whole trajectory on the robot (the studio's clip on screen):
+/// begin with the move to its first posture, one window from the synchronised start, end.
+/// The trajectory is checked against every limit first, as an export file is.
+pub fn trajectory_messages(
+    robot: &str,
+    nao: &Nao,
+    trajectory: &NaoTrajectory,
+    finish: Finish,
+) -> Result<Vec<Message>, DeliveryError> {
+    ensure_safe_for(nao, trajectory, ExportFormat::Naoqi)?;
+    let start = trajectory
+        .angles()
+        .first()
+        .copied()
+        .ok_or_else(|| DeliveryError::Sink("the trajectory has no postures".into()))?;
+    Ok(vec![
+        Message::Begin(Begin {
+            robot: robot.to_string(),
+            start: Some(start),
+            velocity: safe_speeds(nao, trajectory.speed_fraction()),
+            finish,
+        }),
+        Message::Window(Window {
+            index: WindowIndex::Streamed(0),
+            start: WindowStart::At(0.0),
+            first_frame: Some(0),
+            named: false,
+            call: MotionCall::Angles(angle_interpolation(trajectory)),
+        }),
+        Message::End,
+    ])
 }
