@@ -128,7 +128,7 @@ pub fn qi_python() -> Result<PathBuf> {
 
 /// One event line of the runner.
 #[derive(Debug, Clone)]
-pub struct Event {
+pub struct RunnerEvent {
     /// The event's name (`call`, `done`, `lost`, `error`).
     pub kind: String,
     /// The whole event object.
@@ -136,7 +136,7 @@ pub struct Event {
 }
 
 /// Where the calls go: the qi runner, or standard output for `--dry-run`.
-pub enum Sink {
+pub enum QiSink {
     /// The runner process, its pipes and the script file it runs.
     Runner {
         /// The Python process.
@@ -144,11 +144,11 @@ pub enum Sink {
         /// Where the protocol messages go.
         stdin: ChildStdin,
         /// The runner's event lines, read on a thread.
-        events: Receiver<Event>,
+        events: Receiver<RunnerEvent>,
         /// Whether the runner has reported and ended.
         finished: bool,
         /// Events taken off the channel before `wait_for_runner` reads them.
-        backlog: Vec<Event>,
+        backlog: Vec<RunnerEvent>,
         /// The wall time (s) of the synchronised start, once the runner reported it.
         clock: Option<f64>,
         /// The runner script, kept on disk while the runner runs.
@@ -165,10 +165,10 @@ pub enum Sink {
     },
 }
 
-impl Sink {
+impl QiSink {
     /// Standard output: the calls printed with their times, nothing connected.
-    pub fn dry_run() -> Sink {
-        Sink::DryRun {
+    pub fn dry_run() -> QiSink {
+        QiSink::DryRun {
             begun: None,
             speech: None,
             clock: None,
@@ -180,7 +180,7 @@ impl Sink {
     /// turn's first window.
     pub fn clock(&mut self) -> Option<f64> {
         match self {
-            Sink::Runner {
+            QiSink::Runner {
                 events,
                 backlog,
                 clock,
@@ -198,12 +198,12 @@ impl Sink {
                 }
                 *clock
             }
-            Sink::DryRun { clock, .. } => *clock,
+            QiSink::DryRun { clock, .. } => *clock,
         }
     }
 
     /// Starts the runner, which connects to `robot` at once.
-    pub fn runner(robot: &str) -> Result<Sink> {
+    pub fn runner(robot: &str) -> Result<QiSink> {
         let python = qi_python()?;
         let script = tempfile::Builder::new()
             .prefix("rgvlmd-play")
@@ -228,13 +228,13 @@ impl Sink {
                 };
                 if let Ok(fields) = serde_json::from_str::<Value>(body) {
                     let kind = fields["event"].as_str().unwrap_or("").to_string();
-                    if send.send(Event { kind, fields }).is_err() {
+                    if send.send(RunnerEvent { kind, fields }).is_err() {
                         break;
                     }
                 }
             }
         });
-        Ok(Sink::Runner {
+        Ok(QiSink::Runner {
             child,
             stdin,
             events,
@@ -251,15 +251,15 @@ impl Sink {
             return Err(DeliveryError::Interrupted("interrupted".into()));
         }
         match self {
-            Sink::Runner { finished: true, .. } => Err(DeliveryError::Sink(
+            QiSink::Runner { finished: true, .. } => Err(DeliveryError::Sink(
                 "the qi runner has already ended".into(),
             )),
-            Sink::Runner { stdin, .. } => writeln!(stdin, "{message}")
+            QiSink::Runner { stdin, .. } => writeln!(stdin, "{message}")
                 .and_then(|_| stdin.flush())
                 .map_err(|e| {
                     DeliveryError::Sink(format!("the qi runner stopped taking calls: {e}"))
                 }),
-            Sink::DryRun {
+            QiSink::DryRun {
                 begun,
                 speech,
                 clock,
@@ -271,13 +271,13 @@ impl Sink {
     }
 }
 
-impl engine::delivery::Sink for Sink {
+impl engine::delivery::Sink for QiSink {
     fn send(&mut self, message: &Message) -> Result<(), DeliveryError> {
         self.send_json(&message.to_json())
     }
 
     fn clock(&mut self) -> Option<f64> {
-        Sink::clock(self)
+        QiSink::clock(self)
     }
 }
 
@@ -406,8 +406,8 @@ pub struct Ending {
 }
 
 /// Waits for the runner's report, forwarding an interrupt, printing progress.
-pub fn wait_for_runner(sink: &mut Sink, request_wall: f64) -> Result<Ending> {
-    let Sink::Runner {
+pub fn wait_for_runner(sink: &mut QiSink, request_wall: f64) -> Result<Ending> {
+    let QiSink::Runner {
         child,
         stdin,
         events,

@@ -11,8 +11,8 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use engine::delivery::{
-    Begin, BezierCall, DeliveryError, Finish, Heard, Listener, Message, MotionCall,
-    Sink as DeliverySink, Spoken, StreamTiming, Streamed, Turn, TurnEnd, Until, Window,
+    Begin, BezierCall, DeliveryError, Finish, Heard, Listener, LiveTurn, Message, MotionCall,
+    MotionWindow, Sink as DeliverySink, Spoken, StreamTiming, Streamed, TurnEnd, Until,
     WindowIndex, WindowStart, read_rules, safe_speeds, stream, wall_now, watch,
 };
 use engine::executive::Executive;
@@ -26,7 +26,9 @@ use serde_json::Value;
 
 use super::learner::learner_session;
 use super::shared::LearnerArgs;
-use crate::qi_runner::{Ending, Sink, install_interrupt_handler, is_interrupted, wait_for_runner};
+use crate::qi_runner::{
+    Ending, QiSink, install_interrupt_handler, is_interrupted, wait_for_runner,
+};
 
 /// Which voice speaks the utterance.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -263,11 +265,11 @@ fn voice(args: &PlayArgs) -> Voice {
 }
 
 /// Where this run's calls go: printed for `--dry-run`, else to the runner.
-fn open_sink(args: &PlayArgs) -> Result<Sink> {
+fn open_sink(args: &PlayArgs) -> Result<QiSink> {
     if args.dry_run {
-        Ok(Sink::dry_run())
+        Ok(QiSink::dry_run())
     } else {
-        Sink::runner(&args.robot)
+        QiSink::runner(&args.robot)
     }
 }
 
@@ -315,7 +317,7 @@ fn play_file(args: &PlayArgs, file: &Path, request_wall: f64) -> Result<()> {
         safe_speeds(&nao, RetargetConfig::default().speed_fraction),
         finish,
     ))?;
-    sink.send(&Message::Window(Window {
+    sink.send(&Message::Window(MotionWindow {
         index: WindowIndex::Streamed(0),
         start: WindowStart::At(0.0),
         first_frame: None,
@@ -385,7 +387,7 @@ fn play_session(
 fn with_runner(
     args: &PlayArgs,
     request_wall: f64,
-    deliver: impl FnOnce(&mut Sink) -> Result<Ending>,
+    deliver: impl FnOnce(&mut QiSink) -> Result<Ending>,
 ) -> Result<()> {
     let mut sink = open_sink(args)?;
     match deliver(&mut sink) {
@@ -413,7 +415,7 @@ fn deliver_utterance(
     session: &mut Session,
     delivery: &Delivery,
     listening: Option<&mut Listening>,
-    sink: &mut Sink,
+    sink: &mut QiSink,
     (request, request_wall): (Instant, f64),
 ) -> Result<Ending> {
     let speed_fraction = session.config().retarget.speed_fraction;
@@ -470,7 +472,7 @@ fn deliver_utterance(
         generated.as_secs_f64() * 1000.0
     );
     if let Some(listening) = listening {
-        let turn = Turn {
+        let turn = LiveTurn {
             session: &mut *session,
             start,
             keys: Vec::new(),
@@ -499,7 +501,7 @@ fn deliver_utterance(
 
 /// Sends the delivery's first message: stiffness on, the move to the posture the motion is
 /// generated from (returned), the finish; the robot moves while the first turn is prepared.
-fn ready_the_robot(args: &PlayArgs, session: &mut Session, sink: &mut Sink) -> Result<[f64; 14]> {
+fn ready_the_robot(args: &PlayArgs, session: &mut Session, sink: &mut QiSink) -> Result<[f64; 14]> {
     let start = session.start_posture()?;
     sink.send(&begin_message(
         &args.robot,
@@ -517,7 +519,7 @@ fn deliver_session(
     session: &mut Session,
     delivery: &Delivery,
     listening: &mut Listening,
-    sink: &mut Sink,
+    sink: &mut QiSink,
     request_wall: f64,
 ) -> Result<Ending> {
     let speed_fraction = session.config().retarget.speed_fraction;
@@ -525,7 +527,7 @@ fn deliver_session(
     let mut sent = Vec::new();
     // The first turn's WAV stays until the session is over: the robot may load it late.
     let mut temporary = Vec::new();
-    let mut turn = Turn {
+    let mut turn = LiveTurn {
         session: &mut *session,
         start,
         keys: Vec::new(),
@@ -566,10 +568,10 @@ fn deliver_session(
 fn listen_while_delivering(
     args: &PlayArgs,
     delivery: &Delivery,
-    mut turn: Turn<'_>,
-    sink: &mut Sink,
+    mut turn: LiveTurn<'_>,
+    sink: &mut QiSink,
     listening: &mut Listening,
-    sent: &mut Vec<Window>,
+    sent: &mut Vec<MotionWindow>,
     until: Until,
 ) -> Result<()> {
     turn.keys = sent.iter().flat_map(|w| w.keys(0.0)).collect();
@@ -628,7 +630,7 @@ fn replan_turn(
     temporary: &mut Vec<tempfile::NamedTempFile>,
 ) -> Result<(
     Vec<(f64, [f64; 14])>,
-    Vec<Window>,
+    Vec<MotionWindow>,
     Vec<engine::speech::Word>,
     f64,
 )> {
@@ -770,7 +772,7 @@ fn stream_turn(
 /// Writes each call as sent (`windows.json`, the runner's messages) and the export bundle of
 /// the delivered turn (the plan, speech, gesture, the whole delivered trajectory as every NAO
 /// export, the Choregraphe project), as the demo and `lesson render` write it.
-fn save_delivery(dir: &Path, sent: &[Window], session: &Session) -> Result<()> {
+fn save_delivery(dir: &Path, sent: &[MotionWindow], session: &Session) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let messages: Vec<Value> = sent
         .iter()

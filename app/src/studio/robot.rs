@@ -6,7 +6,7 @@ use std::sync::mpsc::{Receiver, TryRecvError, channel};
 
 use engine::delivery::{Message, Sink as _};
 
-use crate::qi_runner::{Sink, wait_for_runner};
+use crate::qi_runner::{QiSink, wait_for_runner};
 
 /// The robot row's own state: where it sends and what the last delivery said.
 pub struct RobotDelivery {
@@ -57,7 +57,7 @@ impl RobotDelivery {
         self.running = Some(running);
         std::thread::spawn(move || {
             let delivered = (|| -> anyhow::Result<String> {
-                let mut sink = Sink::runner(&address)?;
+                let mut sink = QiSink::runner(&address)?;
                 for m in &messages {
                     sink.send(m)?;
                 }

@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 use serde_json::{Value, json};
 
 use super::{
-    Cut, DeliveryError, Message, MotionCall, Posture, Sink, Window, WindowIndex, WindowStart,
+    Cut, DeliveryError, Message, MotionCall, MotionWindow, Posture, Sink, WindowIndex, WindowStart,
     wall_now,
 };
 use crate::executive::{Action, Decision, Event, Executive, Rules, cut_time, parse_event};
@@ -118,7 +118,7 @@ impl Listener {
 
 /// What a running delivery is, for the executive: where it started, what it sent, what it
 /// says.
-pub struct Turn<'a> {
+pub struct LiveTurn<'a> {
     /// The session that generated it (and replans it).
     pub session: &'a mut Session,
     /// The posture the delivery started from.
@@ -189,7 +189,7 @@ pub type Replan<'f> =
 /// Listens while the turn is delivered (and, with [`Until::SessionEnds`], between turns):
 /// decides each event, logs it, and acts; returns when the turn (or the session) is over.
 pub fn watch(
-    turn: &mut Turn<'_>,
+    turn: &mut LiveTurn<'_>,
     sink: &mut dyn Sink,
     listening: (&mut Listener, &mut Executive, &mut Vec<Value>),
     (replan, heard): (&mut Replan<'_>, &mut dyn FnMut(Heard)),
@@ -252,7 +252,7 @@ pub fn watch(
 
 /// Whether the turn's last key and its speech are past; before the first turn of a session,
 /// the robot is idle.
-fn turn_over(turn: &Turn<'_>, clock: Option<f64>, until: Until) -> bool {
+fn turn_over(turn: &LiveTurn<'_>, clock: Option<f64>, until: Until) -> bool {
     let end = turn
         .keys
         .last()
@@ -266,7 +266,7 @@ fn turn_over(turn: &Turn<'_>, clock: Option<f64>, until: Until) -> bool {
 
 /// Carries out one decision; `Some` when the turn ends here.
 fn act(
-    turn: &mut Turn<'_>,
+    turn: &mut LiveTurn<'_>,
     sink: &mut dyn Sink,
     event: &Event,
     decision: &Decision,
@@ -294,7 +294,7 @@ fn act(
                 speech_stop_at: stop_at,
                 rebase: false,
             }))?;
-            let window = Window {
+            let window = MotionWindow {
                 index: WindowIndex::Reactive(gesture.name().to_string()),
                 start: WindowStart::Now,
                 first_frame: None,

@@ -128,7 +128,7 @@ impl MotionCall {
 
 /// One motion window.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Window {
+pub struct MotionWindow {
     /// Which window.
     pub index: WindowIndex,
     /// When it starts.
@@ -142,7 +142,7 @@ pub struct Window {
     pub call: MotionCall,
 }
 
-impl Window {
+impl MotionWindow {
     /// Its keys as postures, timed from the synchronised start (`now` stands for a reactive
     /// window's arrival); none for a Bezier call, whose curve the robot interpolates.
     pub fn keys(&self, now: f64) -> Vec<(f64, Posture)> {
@@ -193,7 +193,7 @@ pub enum Message {
         spoken: Spoken,
     },
     /// A motion window.
-    Window(Window),
+    Window(MotionWindow),
     /// Motion killed, speech stopped.
     Cut(Cut),
     /// No more messages: finish when the last call is over.
@@ -270,7 +270,7 @@ impl Message {
     }
 }
 
-fn window_json(w: &Window) -> Value {
+fn window_json(w: &MotionWindow) -> Value {
     let mut v = json!({
         "op": "window",
         "index": match &w.index {
@@ -320,7 +320,7 @@ mod tests {
 
     #[test]
     fn a_windows_keys_are_its_postures_at_its_start_plus_each_time() {
-        let w = Window {
+        let w = MotionWindow {
             index: WindowIndex::Streamed(2),
             start: WindowStart::At(1.5),
             first_frame: Some(45),
@@ -331,7 +331,7 @@ mod tests {
         assert_eq!(keys.len(), 2);
         assert!((keys[1].0 - 1.7).abs() < 1e-12);
         assert!((keys[1].1[3] - 3.2).abs() < 1e-12);
-        let reactive = Window {
+        let reactive = MotionWindow {
             start: WindowStart::Now,
             ..w.clone()
         };
@@ -341,7 +341,7 @@ mod tests {
 
     #[test]
     fn the_runner_reads_each_message_in_its_protocols_fields() {
-        let w = Message::Window(Window {
+        let w = Message::Window(MotionWindow {
             index: WindowIndex::Reactive("nod".into()),
             start: WindowStart::Now,
             first_frame: None,

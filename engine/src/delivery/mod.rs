@@ -10,10 +10,10 @@ mod message;
 
 use std::ops::ControlFlow;
 
-pub use listen::{Heard, Listener, Replan, Replanned, Turn, TurnEnd, Until, read_rules, watch};
+pub use listen::{Heard, Listener, LiveTurn, Replan, Replanned, TurnEnd, Until, read_rules, watch};
 pub use message::{
-    Begin, BezierCall, BezierHandle, Cut, Finish, Message, MotionCall, Posture, Spoken, Window,
-    WindowIndex, WindowStart,
+    Begin, BezierCall, BezierHandle, Cut, Finish, Message, MotionCall, MotionWindow, Posture,
+    Spoken, WindowIndex, WindowStart,
 };
 
 use crate::pipeline::{Outcome, PipelineError, Session, StreamedWindow};
@@ -108,9 +108,9 @@ pub fn window_message(
     window: &StreamedWindow,
     motion_at: f64,
     speed_fraction: f64,
-) -> Result<Window, DeliveryError> {
+) -> Result<MotionWindow, DeliveryError> {
     let call = angle_interpolation(&window.trajectory(speed_fraction)?);
-    Ok(Window {
+    Ok(MotionWindow {
         index: WindowIndex::Streamed(window.index),
         start: WindowStart::At(motion_at + window.first_frame as f64 * window.frame_time),
         first_frame: Some(window.first_frame),
@@ -134,7 +134,7 @@ pub struct Streamed {
     /// The session's outcome; none when the run was interrupted.
     pub outcome: Option<Outcome>,
     /// The windows, as sent.
-    pub windows: Vec<Window>,
+    pub windows: Vec<MotionWindow>,
 }
 
 impl Streamed {
@@ -202,7 +202,7 @@ pub fn trajectory_messages(
             velocity: safe_speeds(nao, trajectory.speed_fraction()),
             finish,
         }),
-        Message::Window(Window {
+        Message::Window(MotionWindow {
             index: WindowIndex::Streamed(0),
             start: WindowStart::At(0.0),
             first_frame: Some(0),

@@ -448,7 +448,7 @@ pub fn evaluation_section(r: &mut String, results: &[VariantResult], plan: &Eval
 
 /// How a comparison of two intervals comes out.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Verdict {
+pub enum ClaimVerdict {
     /// The claimed side's interval lies wholly beyond the other's.
     Holds,
     /// The intervals overlap.
@@ -459,24 +459,24 @@ pub enum Verdict {
     NotMeasured,
 }
 
-impl Verdict {
+impl ClaimVerdict {
     /// The table's wording.
     pub fn text(self) -> &'static str {
         match self {
-            Verdict::Holds => "holds",
-            Verdict::NotShown => "not shown (the intervals overlap)",
-            Verdict::Reversed => "does not hold (the other way round)",
-            Verdict::NotMeasured => "not measured",
+            ClaimVerdict::Holds => "holds",
+            ClaimVerdict::NotShown => "not shown (the intervals overlap)",
+            ClaimVerdict::Reversed => "does not hold (the other way round)",
+            ClaimVerdict::NotMeasured => "not measured",
         }
     }
 
     /// Whether `claimed` is higher than `other`, by their intervals.
-    pub fn higher(claimed: Option<Figure>, other: Option<Figure>) -> Verdict {
+    pub fn higher(claimed: Option<Figure>, other: Option<Figure>) -> ClaimVerdict {
         match (claimed, other) {
-            (Some(a), Some(b)) if a.above(&b) => Verdict::Holds,
-            (Some(a), Some(b)) if b.above(&a) => Verdict::Reversed,
-            (Some(_), Some(_)) => Verdict::NotShown,
-            _ => Verdict::NotMeasured,
+            (Some(a), Some(b)) if a.above(&b) => ClaimVerdict::Holds,
+            (Some(a), Some(b)) if b.above(&a) => ClaimVerdict::Reversed,
+            (Some(_), Some(_)) => ClaimVerdict::NotShown,
+            _ => ClaimVerdict::NotMeasured,
         }
     }
 }
@@ -494,7 +494,7 @@ impl Claim {
         Claim {
             claim,
             figure: "-".into(),
-            verdict: Verdict::NotMeasured.text().into(),
+            verdict: ClaimVerdict::NotMeasured.text().into(),
         }
     }
 }
@@ -536,7 +536,7 @@ fn comparison(
     Claim {
         claim,
         figure: format!("{a} {}, {b} {}", text(fa), text(fb)),
-        verdict: Verdict::higher(fa, fb).text().into(),
+        verdict: ClaimVerdict::higher(fa, fb).text().into(),
     }
 }
 
@@ -696,11 +696,11 @@ fn realism_claims(results: &[VariantResult], crossed: Setting) -> Vec<Claim> {
         results,
     );
     let (a, b) = (additive.and_then(fgd), find(results, "none").and_then(fgd));
-    claim.verdict = match Verdict::higher(a, b) {
-        Verdict::Holds => "does not hold (additive's is higher)".into(),
-        Verdict::NotMeasured => Verdict::NotMeasured.text().into(),
-        Verdict::Reversed => "holds (additive's is lower)".into(),
-        Verdict::NotShown => "holds (the intervals overlap)".into(),
+    claim.verdict = match ClaimVerdict::higher(a, b) {
+        ClaimVerdict::Holds => "does not hold (additive's is higher)".into(),
+        ClaimVerdict::NotMeasured => ClaimVerdict::NotMeasured.text().into(),
+        ClaimVerdict::Reversed => "holds (additive's is lower)".into(),
+        ClaimVerdict::NotShown => "holds (the intervals overlap)".into(),
     };
     rows.push(claim);
     rows.push(Claim {
@@ -836,20 +836,20 @@ mod tests {
     #[test]
     fn a_claim_holds_only_when_the_intervals_are_apart() {
         assert_eq!(
-            Verdict::higher(f(0.5, 0.4, 0.6), f(0.2, 0.1, 0.3)),
-            Verdict::Holds
+            ClaimVerdict::higher(f(0.5, 0.4, 0.6), f(0.2, 0.1, 0.3)),
+            ClaimVerdict::Holds
         );
         assert_eq!(
-            Verdict::higher(f(0.5, 0.4, 0.6), f(0.35, 0.3, 0.45)),
-            Verdict::NotShown
+            ClaimVerdict::higher(f(0.5, 0.4, 0.6), f(0.35, 0.3, 0.45)),
+            ClaimVerdict::NotShown
         );
         assert_eq!(
-            Verdict::higher(f(0.2, 0.1, 0.3), f(0.5, 0.4, 0.6)),
-            Verdict::Reversed
+            ClaimVerdict::higher(f(0.2, 0.1, 0.3), f(0.5, 0.4, 0.6)),
+            ClaimVerdict::Reversed
         );
         assert_eq!(
-            Verdict::higher(None, f(0.5, 0.4, 0.6)),
-            Verdict::NotMeasured
+            ClaimVerdict::higher(None, f(0.5, 0.4, 0.6)),
+            ClaimVerdict::NotMeasured
         );
     }
 
