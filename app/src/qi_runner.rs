@@ -12,7 +12,7 @@ use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
 use engine::delivery::{DeliveryError, Message, wall_now};
-use serde_json::{Value, json};
+use serde_json::Value;
 
 /// The runner script, embedded so the binary needs no files beside it.
 const RUNNER: &str = include_str!("../../assets/nao/play_runner.py");
@@ -434,7 +434,7 @@ pub fn wait_for_runner(sink: &mut QiSink, request_wall: f64) -> Result<Ending> {
     loop {
         if INTERRUPTED.load(Ordering::SeqCst) && !stop_sent {
             stop_sent = true;
-            let _ = writeln!(stdin, "{}", json!({"op": "stop"})).and_then(|_| stdin.flush());
+            let _ = writeln!(stdin, "{}", Message::Stop.to_json()).and_then(|_| stdin.flush());
         }
         let next = match earlier.next() {
             Some(e) => Ok(e),

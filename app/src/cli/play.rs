@@ -13,7 +13,7 @@ use anyhow::{Context, Result, bail};
 use engine::delivery::{
     Begin, BezierCall, DeliveryError, Finish, Heard, Listener, LiveTurn, Message, MotionCall,
     MotionWindow, Sink as DeliverySink, Spoken, StreamTiming, Streamed, TurnEnd, Until,
-    WindowIndex, WindowStart, read_rules, safe_speeds, stream, wall_now, watch,
+    WindowIndex, WindowStart, keys_of, read_rules, safe_speeds, stream, wall_now, watch,
 };
 use engine::executive::Executive;
 use engine::pipeline::Session;
@@ -574,7 +574,7 @@ fn listen_while_delivering(
     sent: &mut Vec<MotionWindow>,
     until: Until,
 ) -> Result<()> {
-    turn.keys = sent.iter().flat_map(|w| w.keys(0.0)).collect();
+    turn.keys = keys_of(sent);
     let mut temporary = Vec::new();
     let mut replan = |session: &mut Session, sink: &mut dyn DeliverySink, from| {
         replan_turn(args, delivery, session, sink, from, &mut temporary)

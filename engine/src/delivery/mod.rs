@@ -17,7 +17,9 @@ pub use message::{
 };
 
 use crate::pipeline::{Outcome, PipelineError, Session, StreamedWindow};
-use crate::robot::{ExportFormat, Nao, NaoTrajectory, angle_interpolation, ensure_safe_for};
+use crate::robot::{
+    ExportFormat, Nao, NaoTrajectory, RobotError, angle_interpolation, ensure_safe_for,
+};
 
 /// NAOqi's angleInterpolation eases in and out of a two-key move: its peak speed is taken as
 /// this many times the mean, as for the Bezier export, when the start and finish moves are
@@ -140,8 +142,13 @@ pub struct Streamed {
 impl Streamed {
     /// Every key sent, timed from the synchronised start.
     pub fn keys(&self) -> Vec<(f64, Posture)> {
-        self.windows.iter().flat_map(|w| w.keys(0.0)).collect()
+        keys_of(&self.windows)
     }
+}
+
+/// Every key of streamed windows, in order, timed from the synchronised start.
+pub fn keys_of(windows: &[MotionWindow]) -> Vec<(f64, Posture)> {
+    windows.iter().flat_map(|w| w.keys(0.0)).collect()
 }
 
 /// Generates the session's motion from `start`, sending each window the moment it is final;
@@ -194,7 +201,7 @@ pub fn trajectory_messages(
         .angles()
         .first()
         .copied()
-        .ok_or_else(|| DeliveryError::Sink("the trajectory has no postures".into()))?;
+        .ok_or_else(|| RobotError::Trajectory("the trajectory has no postures".into()))?;
     Ok(vec![
         Message::Begin(Begin {
             robot: robot.to_string(),
