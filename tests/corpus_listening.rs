@@ -10,6 +10,7 @@ use engine::corpus::{
     ActPatterns, ListeningConfig, Split, pack_corpus, read_beat, read_packed,
     synthesize_listening_corpus,
 };
+use engine::experiments::speaker_motion::{motion_by_speaker, speaker_table};
 use engine::speech::{WordVectors, read_wav};
 use std::collections::{HashMap, HashSet};
 
@@ -96,6 +97,7 @@ fn the_v2_corpus_reads_back_as_beat_with_its_splits_and_prosody_driven_strokes()
         (by_speaker[&9], by_speaker[&10]),
         (Split::Test, Split::Test)
     );
+    speakers_differ_by_how_fast_they_move(&corpus);
     let summary = corpus.summary();
     assert!(summary.contains("test  4 clips"), "{summary}");
     assert!(summary.contains("speakers 9,10"), "{summary}");
@@ -123,6 +125,47 @@ fn the_v2_corpus_reads_back_as_beat_with_its_splits_and_prosody_driven_strokes()
             "{f}"
         );
     }
+}
+
+/// The speaker table reads each speaker's split, and a clip played twice as fast (every other
+/// frame) moves twice as fast and more sharply: eight times the jerk where the motion is
+/// smooth, the same where it is frame-to-frame jitter, so between the two for real motion.
+fn speakers_differ_by_how_fast_they_move(corpus: &engine::corpus::PackedCorpus) {
+    let rows = motion_by_speaker(corpus, 30, 60).unwrap();
+    let split_of = |s: u32| rows.iter().find(|r| r.speaker == s).unwrap().split;
+    assert_eq!(rows.len(), 10, "{rows:?}");
+    assert_eq!(
+        (split_of(1), split_of(8), split_of(10)),
+        (Split::Train, Split::Dev, Split::Test)
+    );
+    let dm = corpus.representation.gesture_dim();
+    let mut fast = corpus.clone();
+    let mut clip = corpus
+        .clips
+        .iter()
+        .find(|c| c.speaker_id == 1)
+        .unwrap()
+        .clone();
+    let slow_clip = clip.clone();
+    clip.gesture = clip
+        .gesture
+        .chunks(dm)
+        .step_by(2)
+        .flatten()
+        .copied()
+        .collect();
+    clip.frames = clip.gesture.len() / dm;
+    clip.speaker_id = 99;
+    fast.clips = vec![slow_clip, clip];
+    let both = motion_by_speaker(&fast, 0, 60).unwrap();
+    let (slow, quick) = (&both[0], &both[1]);
+    assert_eq!((slow.speaker, quick.speaker), (1, 99));
+    let speed = quick.speed / slow.speed;
+    let jerk = quick.jerk / slow.jerk;
+    assert!((1.7..2.3).contains(&speed), "speed x{speed}");
+    assert!((2.0..8.5).contains(&jerk), "jerk x{jerk}");
+    let table = speaker_table(&rows);
+    assert!(table.contains("dev: speed"), "{table}");
 }
 
 #[test]

@@ -9,6 +9,7 @@ use engine::corpus::{
     ActPatterns, GestureStyles, ListeningConfig, ListeningStyles, Split, SynthConfig, pack_corpus,
     read_packed, synthesize_corpus, synthesize_listening_corpus,
 };
+use engine::experiments::speaker_motion::{motion_by_speaker, speaker_table};
 use engine::experiments::{ProbeOptions, probe};
 use engine::metrics::ActStatistics;
 use engine::speech::WordVectors;
@@ -87,6 +88,19 @@ pub enum CorpusCommand {
         #[arg(long, default_value_t = ProbeOptions::default().windows)]
         windows: usize,
     },
+    /// How each speaker of a packed corpus moves: speed and RMS jerk on the windows the
+    /// evaluation's jerk ratio reads, with each split against the training speakers (the
+    /// splits are split by speaker).
+    Speakers {
+        /// The packed file.
+        file: PathBuf,
+        /// Seed-prefix frames skipped at the start of each clip.
+        #[arg(long, default_value_t = 30)]
+        seed_frames: usize,
+        /// Window length in frames (the evaluation's generated 4 s at 30 fps).
+        #[arg(long, default_value_t = 120)]
+        length: usize,
+    },
     /// Motion statistics per teaching act of a BEAT-layout folder, normalised as in the paper's
     /// Table 1.
     Stats {
@@ -160,6 +174,16 @@ pub fn run(command: CorpusCommand) -> Result<()> {
             Ok(())
         }
         CorpusCommand::Stats { dir, speakers } => stats(&dir, speakers.as_deref()),
+        CorpusCommand::Speakers {
+            file,
+            seed_frames,
+            length,
+        } => {
+            let corpus = read_packed(&file)?;
+            let rows = motion_by_speaker(&corpus, seed_frames, length)?;
+            print!("{}", speaker_table(&rows));
+            Ok(())
+        }
         CorpusCommand::Probe {
             file,
             split,

@@ -121,7 +121,13 @@ fn print_pooled(p: &PooledEval) {
             by_act(&nao.corpus_per_act, false)
         );
     }
-    println!("jerk ratio: {}", p.jerk_ratio.show(2));
+    println!(
+        "jerk ratio: {} (generated {:.1}, corpus windows {:.1}; clip by clip, log jerk against its corpus window's r {:.3})",
+        p.jerk_ratio.show(2),
+        p.jerk_means.0,
+        p.jerk_means.1,
+        p.jerk_follows
+    );
     println!("beat margin: {}", p.beat_margin.show(3));
     if let Some(s) = &p.strokes {
         println!(

@@ -80,6 +80,13 @@ pub struct PooledEval {
     pub corpus_accuracy: f64,
     /// RMS jerk of the generated clips over that of the corpus windows they continue.
     pub jerk_ratio: Figure,
+    /// The ratio's two means: (generated clips, corpus windows), RMS jerk in body sizes per
+    /// second cubed.
+    pub jerk_means: (f64, f64),
+    /// Pearson r, over every clip of every seed, of the log jerk of a generated clip with the
+    /// log jerk of the corpus window it continues: whether the model carries the sharpness of
+    /// the motion it is seeded with and the speech it is given, or moves alike whoever speaks.
+    pub jerk_follows: f64,
     /// Step at the seed seam (normalised units).
     pub seam_step: Figure,
     /// Mean and 95th percentile of the corpus's frame-to-frame steps.
@@ -242,6 +249,18 @@ fn resampled_fgd(runs: &[&super::eval::FgdCodes], picks: &[(usize, usize)]) -> f
     })
 }
 
+/// Pearson r of the logs of paired positive values, pooled over groups (0 when undefined).
+fn log_correlation(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
+    let (la, lb): (Vec<f64>, Vec<f64>) = a
+        .iter()
+        .flatten()
+        .zip(b.iter().flatten())
+        .filter(|(x, y)| **x > 0.0 && **y > 0.0)
+        .map(|(x, y)| (x.ln(), y.ln()))
+        .unzip();
+    crate::metrics::realism::lagged_correlation(&la, &lb, 0)
+}
+
 /// Pools evaluations of one variant, one per training seed, measured on the same windows.
 /// An empty `runs` is refused (None).
 pub fn pool_evaluations(runs: &[EvalClips], seed: u64) -> Option<PooledEval> {
@@ -298,6 +317,8 @@ pub fn pool_evaluations(runs: &[EvalClips], seed: u64) -> Option<PooledEval> {
             mean_of(&jerks) / mean_of(&corpus_jerks).max(1e-12),
             grouped_ratio_interval(&jerks, &corpus_jerks, seed),
         ),
+        jerk_means: (mean_of(&jerks), mean_of(&corpus_jerks)),
+        jerk_follows: log_correlation(&jerks, &corpus_jerks),
         seam_step: figure(mean_of(&seams), grouped_mean_interval(&seams, seed)),
         corpus_steps: first.corpus_steps,
         beats: mean_pair(&|c| &c.beats),
@@ -578,6 +599,36 @@ mod tests {
         assert!((a.jerk_ratio.low - 2.0).abs() < 1e-12);
         assert!((a.beat_margin.mean - 0.1).abs() < 1e-12);
         assert!(pool_evaluations(&[], 3).is_none());
+    }
+
+    #[test]
+    fn pooled_jerk_says_whether_the_clips_follow_their_windows_sharpness() {
+        let with = |f: &dyn Fn(f64) -> f64| {
+            let mut e = evaluation(40, 20, 0.0);
+            e.jerks = (0..40)
+                .map(|i| 100.0 + 5.0 * i as f64)
+                .map(|c| (f(c), c))
+                .collect();
+            e
+        };
+        let following = pool_evaluations(&[with(&|c| 2.0 * c), with(&|c| 2.0 * c)], 3).unwrap();
+        assert!(
+            (following.jerk_follows - 1.0).abs() < 1e-9,
+            "{}",
+            following.jerk_follows
+        );
+        let deaf = pool_evaluations(&[with(&|c| 400.0 - c)], 3).unwrap();
+        assert!(deaf.jerk_follows < -0.9, "{}", deaf.jerk_follows);
+        assert!(
+            (deaf.jerk_means.1 - 197.5).abs() < 1e-9,
+            "{:?}",
+            deaf.jerk_means
+        );
+        assert!(
+            (deaf.jerk_means.0 - 202.5).abs() < 1e-9,
+            "{:?}",
+            deaf.jerk_means
+        );
     }
 
     #[test]
