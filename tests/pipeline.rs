@@ -501,3 +501,149 @@ fn a_delivery_streams_the_outcomes_trajectory_as_timed_windows_and_stops_at_a_re
     assert!(err.to_string().contains("the runner ended"), "{err}");
     assert_eq!(refusing.taken, 2);
 }
+
+/// A robot whose sinks record: each delivery's messages kept, its opening refused after
+/// `open_limit` deliveries.
+struct RecordingRobot {
+    deliveries: Vec<Vec<engine::delivery::Message>>,
+    open_limit: usize,
+}
+
+impl engine::delivery::Robot for RecordingRobot {
+    type Sink = engine::delivery::Recorder;
+    type Error = engine::delivery::DeliveryError;
+
+    fn open(&mut self) -> Result<Self::Sink, Self::Error> {
+        if self.deliveries.len() == self.open_limit {
+            return Err(engine::delivery::DeliveryError::Sink("no robot".into()));
+        }
+        Ok(engine::delivery::Recorder::default())
+    }
+
+    fn close(
+        &mut self,
+        sink: Self::Sink,
+        delivered: Result<(), Self::Error>,
+    ) -> Result<(), Self::Error> {
+        self.deliveries.push(sink.messages);
+        delivered
+    }
+
+    fn context(&self, error: Self::Error, place: String) -> Self::Error {
+        engine::delivery::DeliveryError::Sink(format!("{place}: {error}"))
+    }
+}
+
+#[test]
+fn a_lesson_is_delivered_turn_by_turn_each_in_its_own_delivery_and_saved() {
+    use engine::delivery::{DeliverySettings, Message, Note, Spoken, Voice, deliver_lesson};
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("two.toml");
+    let text = "format = \"rgvlmd-lesson\"\nversion = 1\n\n[[turn]]\nlearner = \"I don't get fractions\"\n\n[[turn]]\nlearner = \"two quarters make a half!\"\n";
+    let lesson = engine::pipeline::lesson::parse_lesson(text, &path).unwrap();
+    let settings = DeliverySettings {
+        robot: "tcp://nao.local:9559".into(),
+        speech_offset: 0.25,
+        robot_wav: None,
+        finish: None,
+    };
+    let mut robot = RecordingRobot {
+        deliveries: Vec::new(),
+        open_limit: 9,
+    };
+    let mut s = session();
+    let save = dir.path().join("out");
+    let mut notes = Vec::new();
+    deliver_lesson(
+        &mut robot,
+        &settings,
+        (&lesson, &path, &mut s),
+        (Some(Voice::Robot), Some(&save)),
+        None,
+        &mut |n| notes.push(n),
+    )
+    .unwrap();
+    assert_eq!(robot.deliveries.len(), 2, "one delivery a turn");
+    for (i, messages) in robot.deliveries.iter().enumerate() {
+        let Some(Message::Begin(begin)) = messages.first() else {
+            panic!("turn {i} does not begin: {messages:?}")
+        };
+        assert_eq!(begin.robot, "tcp://nao.local:9559");
+        assert!(begin.start.is_some(), "an utterance starts from a posture");
+        let Message::Speech {
+            at,
+            spoken: Spoken::Tts(words),
+        } = &messages[1]
+        else {
+            panic!("turn {i}: the speech call is second: {:?}", messages[1])
+        };
+        assert_eq!(*at, 0.0);
+        assert!(!words.is_empty());
+        assert_eq!(messages.last(), Some(&Message::End));
+        let windows = messages
+            .iter()
+            .filter(|m| matches!(m, Message::Window(_)))
+            .count();
+        assert!(
+            windows >= 1 && windows == messages.len() - 3,
+            "turn {i}: {messages:?}"
+        );
+        let saved =
+            std::fs::read_to_string(save.join(format!("turn_0{}/windows.json", i + 1))).unwrap();
+        let saved: Vec<serde_json::Value> = serde_json::from_str(&saved).unwrap();
+        assert_eq!(saved.len(), windows, "turn {i}: every call as sent");
+        assert!(save.join(format!("turn_0{}/plan.json", i + 1)).exists());
+    }
+    let turns: Vec<usize> = notes
+        .iter()
+        .filter_map(|n| match n {
+            Note::Turn {
+                number, count: 2, ..
+            } => Some(*number),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(turns, [1, 2]);
+    assert!(matches!(
+        notes.last(),
+        Some(Note::LessonDelivered { count: 2, .. })
+    ));
+    let prepared = notes
+        .iter()
+        .position(|n| matches!(n, Note::Prepared { .. }))
+        .unwrap();
+    let first = notes
+        .iter()
+        .position(|n| matches!(n, Note::FirstWindow { .. }))
+        .unwrap();
+    assert!(
+        prepared < first,
+        "the speech is sent before the first window"
+    );
+    assert!(
+        notes
+            .iter()
+            .all(|n| n.describe().is_none_or(|l| l.starts_with("play: ")))
+    );
+
+    // A robot that cannot be reached for the second turn ends the lesson there, named.
+    let mut unreachable = RecordingRobot {
+        deliveries: Vec::new(),
+        open_limit: 1,
+    };
+    let err = deliver_lesson(
+        &mut unreachable,
+        &settings,
+        (&lesson, &path, &mut s),
+        (None, None),
+        None,
+        &mut |_| {},
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains("two.toml: turn 2 (line 7)") && err.contains("no robot"),
+        "{err}"
+    );
+    assert_eq!(unreachable.deliveries.len(), 1);
+}

@@ -11,7 +11,7 @@ use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
 use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
-use engine::delivery::{DeliveryError, Message, wall_now};
+use engine::delivery::{DeliveryError, Message, Robot, Sink as _, wall_now};
 use serde_json::Value;
 
 /// The runner script, embedded so the binary needs no files beside it.
@@ -479,6 +479,106 @@ pub fn wait_for_runner(sink: &mut QiSink, request_wall: f64) -> Result<Ending> {
             }
         }
     }
+}
+
+/// The robot a front end delivers to: the qi runner at an address (a fresh runner for each
+/// delivery), or the dry run; each delivery's ending is said through `report`, one line.
+pub struct QiRobot {
+    /// The robot's address.
+    pub address: String,
+    /// Print the calls instead of connecting.
+    pub dry_run: bool,
+    /// The wall time of the request the next delivery answers (none: when it opens); the
+    /// runner's latency report counts from it.
+    pub request_wall: Option<f64>,
+    /// Where each delivery's ending is said.
+    pub report: Box<dyn FnMut(String) + Send>,
+    /// The request of the delivery open now.
+    opened_at: f64,
+}
+
+impl QiRobot {
+    /// The robot at `address` (or the dry run), its endings said through `report`.
+    pub fn new(address: &str, dry_run: bool, report: Box<dyn FnMut(String) + Send>) -> QiRobot {
+        QiRobot {
+            address: address.to_string(),
+            dry_run,
+            request_wall: None,
+            report,
+            opened_at: 0.0,
+        }
+    }
+
+    /// Says what was delivered, or fails with [`DeliveryError::Interrupted`] when the runner
+    /// was stopped.
+    pub fn report_ending(&mut self, ending: &Ending) -> Result<()> {
+        if ending.delivered.is_null() {
+            return Ok(());
+        }
+        match &ending.interrupted {
+            Some(why) => bail!(DeliveryError::Interrupted(format!(
+                "{why}; stopped the robot after {}",
+                describe(&ending.delivered)
+            ))),
+            None => (self.report)(format!("play: delivered {}", describe(&ending.delivered))),
+        }
+        Ok(())
+    }
+}
+
+impl Robot for QiRobot {
+    type Sink = QiSink;
+    type Error = anyhow::Error;
+
+    fn open(&mut self) -> Result<QiSink> {
+        self.opened_at = self.request_wall.take().unwrap_or_else(wall_now);
+        if self.dry_run {
+            Ok(QiSink::dry_run())
+        } else {
+            QiSink::runner(&self.address)
+        }
+    }
+
+    /// On a failure or an interrupt the robot is stopped safely and what was delivered is
+    /// reported with the error.
+    fn close(&mut self, mut sink: QiSink, delivered: Result<()>) -> Result<()> {
+        let e = match delivered {
+            Ok(()) => {
+                let ending = wait_for_runner(&mut sink, self.opened_at)?;
+                return self.report_ending(&ending);
+            }
+            Err(e) => e,
+        };
+        let interrupted = is_interrupted(&e);
+        let _ = sink.send(&Message::Stop);
+        match wait_for_runner(&mut sink, self.opened_at) {
+            Ok(ending) if interrupted && !ending.delivered.is_null() => self.report_ending(&ending),
+            Ok(ending) if !ending.delivered.is_null() => Err(e.context(format!(
+                "stopped the robot after {}",
+                describe(&ending.delivered)
+            ))),
+            Ok(_) => Err(e),
+            Err(reason) => Err(e.context(format!("{reason:#}"))),
+        }
+    }
+
+    fn context(&self, error: anyhow::Error, place: String) -> anyhow::Error {
+        error.context(place)
+    }
+}
+
+/// What the runner delivered, in words.
+fn describe(delivered: &Value) -> String {
+    format!(
+        "{} window(s), {:.2} s of motion, speech {}",
+        delivered["windows"],
+        delivered["motion_seconds"].as_f64().unwrap_or(0.0),
+        if delivered["speech_started"] == true {
+            "started"
+        } else {
+            "not started"
+        }
+    )
 }
 
 /// Makes Ctrl-C (SIGINT) and SIGTERM stop a delivery safely instead of killing the process.

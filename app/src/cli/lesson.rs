@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use clap::Subcommand;
-use engine::pipeline::lesson::{Lesson, read_lesson};
+use engine::pipeline::lesson::{Lesson, read_lesson, turn_dir};
 use engine::pipeline::{Session, SessionConfig, Stage};
 
 use super::shared::SampleArgs;
@@ -87,11 +87,6 @@ pub fn lesson_session(lesson: &Lesson, knobs: &SampleArgs) -> Result<Session> {
         config.topic = topic.clone();
     }
     Ok(Session::embedded(config)?)
-}
-
-/// The folder of turn `index` (0-based) in a lesson's output.
-pub fn turn_dir(out: &Path, index: usize) -> PathBuf {
-    out.join(format!("turn_{:02}", index + 1))
 }
 
 /// `rgvlmd lesson render`.

@@ -3,10 +3,11 @@
 //! [`Recorder`] for tests). The front ends (`rgvlmd play`, the studio) choose the sink; the
 //! timing and the safety of every window are decided here, and so is listening while
 //! delivering (`listen`): events decided by the executive's rules and acted on through the
-//! sink.
+//! sink; and the loops that deliver an utterance, a tutoring session and a lesson (`turns`).
 
 mod listen;
 mod message;
+mod turns;
 
 use std::ops::ControlFlow;
 
@@ -14,6 +15,10 @@ pub use listen::{Heard, Listener, LiveTurn, Replan, Replanned, TurnEnd, Until, r
 pub use message::{
     Begin, BezierCall, BezierHandle, Cut, Finish, Message, MotionCall, MotionWindow, Posture,
     Spoken, WindowIndex, WindowStart,
+};
+pub use turns::{
+    DeliverySettings, Listening, Note, Robot, TurnDelivery, Voice, deliver_lesson, deliver_session,
+    deliver_utterance,
 };
 
 use crate::pipeline::{Outcome, PipelineError, Session, StreamedWindow};
@@ -49,9 +54,27 @@ pub enum DeliveryError {
     /// A reactive gesture could not be made safe from the robot's posture.
     #[error(transparent)]
     Robot(#[from] crate::robot::RobotError),
-    /// The front end's part of a replanned turn (its plan, speech file or speech call) failed.
+    /// A replanned turn (its plan, speech file, speech call or motion) failed.
     #[error("the replanned turn: {0}")]
     Replan(#[source] Box<dyn std::error::Error + Send + Sync>),
+    /// The speech cannot be sent as the voice asks: no WAV or recording, or a file the robot
+    /// cannot be pointed at.
+    #[error("{0}")]
+    Speech(String),
+    /// The synthesised speech could not be written.
+    #[error(transparent)]
+    Wav(#[from] crate::speech::SpeechError),
+    /// The delivery's export bundle could not be written.
+    #[error(transparent)]
+    Bundle(#[from] crate::pipeline::bundle::BundleError),
+    /// A file of the saved delivery could not be written.
+    #[error("cannot write {}: {message}", path.display())]
+    Save {
+        /// The file or folder.
+        path: std::path::PathBuf,
+        /// Why.
+        message: String,
+    },
 }
 
 /// Where a delivery's messages go.

@@ -162,6 +162,11 @@ pub struct Lesson {
     pub turns: Vec<Turn>,
 }
 
+/// The folder of turn `index` (0-based) in a lesson's output: `turn_01`, `turn_02`, ...
+pub fn turn_dir(out: &Path, index: usize) -> PathBuf {
+    out.join(format!("turn_{:02}", index + 1))
+}
+
 /// Reads and checks a lesson file: every turn's act, script and recording, before anything
 /// is generated.
 pub fn read_lesson(path: &Path) -> Result<Lesson, LessonError> {
