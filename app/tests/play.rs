@@ -8,83 +8,10 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 
 mod common;
-
-fn python_with_qi() -> Option<PathBuf> {
-    let candidates = [
-        std::env::var_os("RGVLMD_QI_PYTHON"),
-        std::env::var_os("RGVLMD_PYTHON"),
-    ];
-    for python in candidates.into_iter().flatten() {
-        let ok = Command::new(&python)
-            .args(["-c", "import qi"])
-            .output()
-            .is_ok_and(|o| o.status.success());
-        if ok {
-            return Some(PathBuf::from(python));
-        }
-    }
-    assert!(
-        std::env::var_os("CI").is_none(),
-        "CI must provide a Python with qi (RGVLMD_PYTHON)"
-    );
-    eprintln!("no Python with qi: play test skipped outside CI");
-    None
-}
-
-struct StandIn {
-    child: Child,
-    url: String,
-    log: PathBuf,
-}
-
-impl Drop for StandIn {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-fn start_standin(python: &Path, dir: &Path) -> StandIn {
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/interop/nao_standin.py");
-    let log = dir.join("calls.jsonl");
-    let child = Command::new(python)
-        .arg(script)
-        .arg(&log)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let url_file = dir.join("calls.jsonl.url");
-    let mut standin = StandIn {
-        child,
-        url: String::new(),
-        log,
-    };
-    for _ in 0..200 {
-        if let Ok(url) = std::fs::read_to_string(&url_file) {
-            standin.url = url.trim().to_string();
-            break;
-        }
-        std::thread::sleep(std::time::Duration::from_millis(50));
-    }
-    assert!(
-        standin.url.starts_with("tcp://127.0.0.1:"),
-        "stand-in gave no address: {:?}",
-        standin.url
-    );
-    standin
-}
+use common::{StandIn, calls_of, python_with_qi, start_standin};
 
 fn sample() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/motion/mocapbank_sample.bvh")
-}
-
-/// The stand-in's calls so far, in order (complete lines only).
-fn calls_of(standin: &StandIn) -> Vec<serde_json::Value> {
-    let text = std::fs::read_to_string(&standin.log).unwrap_or_default();
-    text.lines()
-        .filter_map(|line| serde_json::from_str(line).ok())
-        .collect()
 }
 
 /// A streamed window's call: angleInterpolation with a list of key times per joint (the start

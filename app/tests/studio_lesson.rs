@@ -184,3 +184,59 @@ fn a_lesson_is_stepped_through_edited_heard_saved_and_exported() {
         assert_eq!(streams.len(), 2, "{streams:?}");
     }
 }
+
+#[test]
+fn the_studio_plays_a_lesson_turn_on_the_robot_through_the_delivery_library() {
+    if !common::espeak_available("the studio's robot row") {
+        return;
+    }
+    let Some(python) = common::python_with_qi() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let standin = common::start_standin(&python, dir.path());
+    let lesson = dir.path().join("halves.toml");
+    std::fs::write(&lesson, LESSON).unwrap();
+    let mut h = harness();
+    h.state_mut().open_any(lesson);
+    settle(&mut h);
+    h.get_by_label("turn >").click();
+    settle(&mut h);
+    h.get_by_label_contains("turn 2 of 3");
+    let speech = h.state().generated.as_ref().unwrap().plan.speech.clone();
+    h.state_mut().robot.address = standin.url.clone();
+    h.state_mut().play_on_robot();
+    assert!(
+        !h.state().robot_settings_editable(),
+        "the session is lent to the delivery"
+    );
+    let report = h.state_mut().wait_for_robot();
+    assert!(
+        report.iter().any(|l| l.starts_with("play: delivered")),
+        "{report:?}"
+    );
+    assert!(
+        report.iter().any(|l| l.contains("first window")),
+        "{report:?}"
+    );
+    let calls = common::calls_of(&standin);
+    let said: Vec<&serde_json::Value> = calls
+        .iter()
+        .filter(|c| c["service"] == "ALTextToSpeech" && c["method"] == "say")
+        .collect();
+    assert_eq!(said.len(), 1, "{calls:?}");
+    assert_eq!(said[0]["args"][0], speech.as_str(), "the turn's own words");
+    let windows = calls
+        .iter()
+        .filter(|c| c["method"] == "angleInterpolation" && c["args"][2][0].is_array())
+        .count();
+    assert!(
+        windows >= 1,
+        "the motion went out window by window: {calls:?}"
+    );
+    // The session is back: the next turn generates.
+    assert!(h.state().robot_settings_editable());
+    h.get_by_label("turn >").click();
+    settle(&mut h);
+    h.get_by_label_contains("turn 3 of 3");
+}

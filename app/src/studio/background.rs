@@ -85,6 +85,10 @@ impl State {
     /// Takes the finished jobs' results and starts a waiting generation once the session is
     /// free; returns true when a result arrived.
     pub fn pump(&mut self) -> bool {
+        if let Some(session) = self.robot.pump() {
+            // A turn delivered to the robot hands the session back.
+            self.session = SessionPlace::Home(session);
+        }
         let arrived = self.receive_finished();
         if let Some(since) = self.pending
             && self.robot_settings_editable()

@@ -143,6 +143,23 @@ impl Studio {
         export_panel::export(&mut self.state, self.viewport.renderer.as_mut(), dir)
     }
 
+    /// Delivers what is on screen to the robot at the robot row's address, as "Play on robot"
+    /// does: a generated turn speaks and moves, a file's clip moves. The delivery runs on its
+    /// own thread; [`Studio::wait_for_robot`] waits for its report.
+    pub fn play_on_robot(&mut self) {
+        robot_panel::play(&mut self.state);
+    }
+
+    /// Waits until the delivery on the robot is over (the session back home), then returns
+    /// what it reported, one line each.
+    pub fn wait_for_robot(&mut self) -> Vec<String> {
+        while self.state.robot.busy() {
+            std::thread::sleep(std::time::Duration::from_millis(10));
+            self.state.pump();
+        }
+        self.state.robot.report.clone()
+    }
+
     /// The calls a dry run of the clip on screen lists, one line each (the robot row's "Dry
     /// run"); an error when nothing is on screen or the clip is not safe for the robot.
     pub fn dry_run_on_robot(&mut self) -> Result<Vec<String>, String> {

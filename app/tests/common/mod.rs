@@ -1,7 +1,8 @@
 //! Helpers shared by the app's integration tests.
 #![allow(dead_code)]
 
-use std::process::Command;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
 
 /// Runs the `rgvlmd` binary: (success, stdout, stderr).
 pub fn rgvlmd(args: &[&str]) -> (bool, String, String) {
@@ -145,4 +146,86 @@ pub fn probe_streams(path: &std::path::Path) -> Option<Vec<(String, f64)>> {
             })
             .collect(),
     )
+}
+
+/// A Python that can import qi (`RGVLMD_QI_PYTHON`, else `RGVLMD_PYTHON`); none outside CI
+/// skips the test, and CI without one fails.
+pub fn python_with_qi() -> Option<PathBuf> {
+    let candidates = [
+        std::env::var_os("RGVLMD_QI_PYTHON"),
+        std::env::var_os("RGVLMD_PYTHON"),
+    ];
+    for python in candidates.into_iter().flatten() {
+        let ok = Command::new(&python)
+            .args(["-c", "import qi"])
+            .output()
+            .is_ok_and(|o| o.status.success());
+        if ok {
+            return Some(PathBuf::from(python));
+        }
+    }
+    assert!(
+        std::env::var_os("CI").is_none(),
+        "CI must provide a Python with qi (RGVLMD_PYTHON)"
+    );
+    eprintln!("no Python with qi: play test skipped outside CI");
+    None
+}
+
+/// The loopback qi stand-in of NAO (`tests/interop/nao_standin.py`): its address and the
+/// file its calls are logged in; killed when dropped.
+pub struct StandIn {
+    /// The stand-in's process (a test may kill it: a lost robot).
+    pub child: Child,
+    /// The address a robot sink connects to.
+    pub url: String,
+    /// The calls log, one JSON object a line.
+    pub log: PathBuf,
+}
+
+impl Drop for StandIn {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Starts the stand-in, its log in `dir`, and waits for its address.
+pub fn start_standin(python: &Path, dir: &Path) -> StandIn {
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/interop/nao_standin.py");
+    let log = dir.join("calls.jsonl");
+    let child = Command::new(python)
+        .arg(script)
+        .arg(&log)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let url_file = dir.join("calls.jsonl.url");
+    let mut standin = StandIn {
+        child,
+        url: String::new(),
+        log,
+    };
+    for _ in 0..200 {
+        if let Ok(url) = std::fs::read_to_string(&url_file) {
+            standin.url = url.trim().to_string();
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    assert!(
+        standin.url.starts_with("tcp://127.0.0.1:"),
+        "stand-in gave no address: {:?}",
+        standin.url
+    );
+    standin
+}
+
+/// The stand-in's calls so far, in order (complete lines only).
+pub fn calls_of(standin: &StandIn) -> Vec<serde_json::Value> {
+    let text = std::fs::read_to_string(&standin.log).unwrap_or_default();
+    text.lines()
+        .filter_map(|line| serde_json::from_str(line).ok())
+        .collect()
 }
