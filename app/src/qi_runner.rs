@@ -11,7 +11,11 @@ use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
 use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
-use engine::delivery::{DeliveryError, Message, Robot, Sink as _, wall_now};
+use engine::delivery::{
+    Begin, Cut, DeliveryError, Finish, Message, Robot, Sink as _, Spoken, WindowIndex, WindowStart,
+    wall_now,
+};
+use engine::robot::UPPER_BODY;
 use serde_json::Value;
 
 /// The runner script, embedded so the binary needs no files beside it.
@@ -156,10 +160,10 @@ pub enum QiSink {
     },
     /// `--dry-run`: the calls printed to standard output.
     DryRun {
-        /// The begin message (for the finish).
-        begun: Option<Value>,
-        /// The speech message, until its call is printed.
-        speech: Option<Value>,
+        /// The finish the begin message asked for.
+        begun: Option<Finish>,
+        /// The speech call and when it is made, until it is printed.
+        speech: Option<(f64, Spoken)>,
         /// The wall time (s) of the synchronised start: the first window printed.
         clock: Option<f64>,
     },
@@ -245,16 +249,17 @@ impl QiSink {
         })
     }
 
-    /// Sends one protocol message as the runner reads it (or prints the calls it stands for).
-    fn send_json(&mut self, message: &Value) -> Result<(), DeliveryError> {
-        if message["op"] != "stop" && INTERRUPTED.load(Ordering::SeqCst) {
+    /// Sends one protocol message: as the JSON line the runner reads, or, for a dry run, as
+    /// the calls it stands for, printed.
+    fn send_message(&mut self, message: &Message) -> Result<(), DeliveryError> {
+        if !matches!(message, Message::Stop) && INTERRUPTED.load(Ordering::SeqCst) {
             return Err(DeliveryError::Interrupted("interrupted".into()));
         }
         match self {
             QiSink::Runner { finished: true, .. } => Err(DeliveryError::Sink(
                 "the qi runner has already ended".into(),
             )),
-            QiSink::Runner { stdin, .. } => writeln!(stdin, "{message}")
+            QiSink::Runner { stdin, .. } => writeln!(stdin, "{}", message.to_json())
                 .and_then(|_| stdin.flush())
                 .map_err(|e| {
                     DeliveryError::Sink(format!("the qi runner stopped taking calls: {e}"))
@@ -273,7 +278,7 @@ impl QiSink {
 
 impl engine::delivery::Sink for QiSink {
     fn send(&mut self, message: &Message) -> Result<(), DeliveryError> {
-        self.send_json(&message.to_json())
+        self.send_message(message)
     }
 
     fn clock(&mut self) -> Option<f64> {
@@ -281,119 +286,101 @@ impl engine::delivery::Sink for QiSink {
     }
 }
 
-/// `--dry-run`'s line for the speech call, once (the message is taken).
-fn print_speech(speech: &mut Option<Value>) {
-    let Some(s) = speech.take() else { return };
-    let at = s["at"].as_f64().unwrap_or(0.0);
-    match s["service"].as_str() {
-        Some("ALTextToSpeech") => println!("  {at:7.3} s ALTextToSpeech.say({})", s["text"]),
-        _ => println!("  {at:7.3} s ALAudioPlayer.play(the loaded WAV)"),
+/// `--dry-run`'s line for the speech call, once (the call is taken).
+fn print_speech(speech: &mut Option<(f64, Spoken)>) {
+    match speech.take() {
+        Some((at, Spoken::Tts(text))) => println!("  {at:7.3} s ALTextToSpeech.say({text:?})"),
+        Some((at, Spoken::Audio(_))) => println!("  {at:7.3} s ALAudioPlayer.play(the loaded WAV)"),
+        None => {}
     }
 }
 
 /// `--dry-run`'s line for a cut: the motion killed now, when the speech stops, and (when it
 /// rebases) the clock taken again at the next window.
-fn print_cut(message: &Value, clock: &mut Option<f64>) {
-    let since_start = |clock: &Option<f64>| clock.map_or(0.0, |c| wall_now() - c);
-    let now = since_start(clock);
-    let speech_stop = message["speech_stop_at"]
-        .as_f64()
-        .map_or("now".to_string(), |t| {
-            format!("at {t:.3} s (its word's end)")
-        });
+fn print_cut(cut: &Cut, clock: &mut Option<f64>) {
+    let now = clock.map_or(0.0, |c| wall_now() - c);
+    let speech_stop = cut.speech_stop_at.map_or("now".to_string(), |t| {
+        format!("at {t:.3} s (its word's end)")
+    });
     println!(
-        "  {now:7.3} s cut: ALMotion.killTasksUsingResources(14 joints); the speech stops {speech_stop}{}",
-        if message["rebase"] == true {
+        "  {now:7.3} s cut: ALMotion.killTasksUsingResources({} joints); the speech stops {speech_stop}{}",
+        UPPER_BODY.len(),
+        if cut.rebase {
             "; the times below count from the next window"
         } else {
             ""
         }
     );
-    if message["rebase"] == true {
+    if cut.rebase {
         *clock = None;
+    }
+}
+
+/// `--dry-run`'s lines for the begin message: the angles and stiffnesses read, stiffness on,
+/// the move to the start posture.
+fn print_begin(begin: &Begin) {
+    let joints = UPPER_BODY.len();
+    println!("dry run: calls to {}", begin.robot);
+    println!("  before  ALMotion.getAngles({joints} joints, True), getStiffnesses");
+    println!("  before  ALMotion.setStiffnesses({joints} joints, 1.0)");
+    if begin.start.is_some() {
+        println!(
+            "  before  ALMotion.angleInterpolation({joints} joints -> the start posture, timed from the angles read)"
+        );
     }
 }
 
 /// `--dry-run`: the calls a message makes, with their times from the synchronised start.
 fn print_calls(
-    message: &Value,
-    begun: &mut Option<Value>,
-    speech: &mut Option<Value>,
+    message: &Message,
+    begun: &mut Option<Finish>,
+    speech: &mut Option<(f64, Spoken)>,
     clock: &mut Option<f64>,
 ) {
-    let joints = |v: &Value| v["names"].as_array().map_or(0, Vec::len);
-    let since_start = |clock: &Option<f64>| clock.map_or(0.0, |c| wall_now() - c);
-    match message["op"].as_str().unwrap_or("") {
-        "cut" => print_cut(message, clock),
-        "begin" => {
-            println!(
-                "dry run: calls to {}",
-                message["robot"].as_str().unwrap_or("?")
-            );
-            println!(
-                "  before  ALMotion.getAngles({} joints, True), getStiffnesses",
-                joints(message)
-            );
-            println!(
-                "  before  ALMotion.setStiffnesses({} joints, 1.0)",
-                joints(message)
-            );
-            if message["start"].is_array() {
-                println!(
-                    "  before  ALMotion.angleInterpolation({} joints -> the start posture, timed from the angles read)",
-                    joints(message)
-                );
-            }
-            *begun = Some(message.clone());
+    match message {
+        Message::Cut(cut) => print_cut(cut, clock),
+        Message::Begin(begin) => {
+            print_begin(begin);
+            *begun = Some(begin.finish);
         }
-        "speech" => {
-            if message["service"] == "ALAudioPlayer" {
-                println!("  before  ALAudioPlayer.loadFile({})", message["path"]);
+        Message::Speech { at, spoken } => {
+            if let Spoken::Audio(path) = spoken {
+                println!("  before  ALAudioPlayer.loadFile({path:?})");
             }
-            *speech = Some(message.clone());
+            *speech = Some((*at, spoken.clone()));
         }
-        "window" => {
-            if clock.is_none() {
-                *clock = Some(wall_now());
-            }
-            let at = message["at"].as_f64().unwrap_or_else(|| since_start(clock));
-            let speech_at = speech.as_ref().and_then(|s| s["at"].as_f64());
-            if speech_at.is_some_and(|t| t <= at) {
+        Message::Window(window) => {
+            let started = *clock.get_or_insert_with(wall_now);
+            let at = match window.start {
+                WindowStart::At(t) => t,
+                WindowStart::Now => wall_now() - started,
+            };
+            if speech.as_ref().is_some_and(|(t, _)| *t <= at) {
                 print_speech(speech);
             }
-            let times_key = match message["kind"].as_str() {
-                Some("angleInterpolationBezier") => "times",
-                _ => "timeLists",
+            let (keys, last) = window.call.extent();
+            let index = match &window.index {
+                WindowIndex::Streamed(n) => n.to_string(),
+                WindowIndex::Reactive(name) => format!("{name:?}"),
             };
-            let times = message[times_key].as_array().cloned().unwrap_or_default();
-            let keys = times.first().and_then(Value::as_array).map_or(0, Vec::len);
-            let last = times
-                .iter()
-                .filter_map(|t| t.as_array()?.last()?.as_f64())
-                .fold(0.0, f64::max);
             println!(
-                "  {:7.3} s ALMotion.{}(14 joints, {keys} keys over {last:.3} s) window {}",
-                at,
-                message["kind"].as_str().unwrap_or("?"),
-                message["index"]
+                "  {at:7.3} s ALMotion.{}({} joints, {keys} keys over {last:.3} s) window {index}",
+                window.call.kind(),
+                UPPER_BODY.len()
             );
         }
-        "end" => {
+        Message::End => {
             // A speech due after the last window's start (a replanned turn's) still sounds.
             print_speech(speech);
-            let finish = begun
-                .as_ref()
-                .and_then(|b| b["finish"].as_str().map(str::to_string))
-                .unwrap_or_default();
-            match finish.as_str() {
-                "previous" => println!(
+            match begun {
+                Some(Finish::Previous) => println!(
                     "  after   ALMotion.angleInterpolation(back to the angles read before, eased), then setStiffnesses(the stiffnesses read before)"
                 ),
-                "rest" => println!("  after   ALMotion.rest()"),
+                Some(Finish::Rest) => println!("  after   ALMotion.rest()"),
                 _ => println!("  after   nothing: the last posture is held, stiffness on"),
             }
         }
-        _ => {}
+        Message::Stop => {}
     }
 }
 
