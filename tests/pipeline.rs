@@ -647,3 +647,32 @@ fn a_lesson_is_delivered_turn_by_turn_each_in_its_own_delivery_and_saved() {
     );
     assert_eq!(unreachable.deliveries.len(), 1);
 }
+
+#[test]
+fn a_conditioning_act_reruns_from_the_features_and_changes_only_the_motion() {
+    let mut s = session();
+    s.set_learner_text("Can you explain fractions again?");
+    let plain = s.run().unwrap();
+    s.set_conditioning_act(Some(TeachingAct::Praise));
+    let praised = s.run().unwrap();
+    let ran = &s.log().ran;
+    assert!(
+        !ran.iter().any(|st| *st <= Stage::Speech),
+        "the plan and its speech stay: {ran:?}"
+    );
+    assert!(ran.ends_with(&[Stage::Motion, Stage::Retarget]), "{ran:?}");
+    assert_eq!(praised.plan, plain.plan);
+    let one = engine::reasoning::one_hot(TeachingAct::Praise);
+    assert_eq!(praised.conditions.act_clip, one);
+    assert!(
+        praised
+            .conditions
+            .act_frames
+            .chunks(one.len())
+            .all(|f| f == one)
+    );
+    assert_ne!(praised.motion, plain.motion);
+    // Released, the plan's own schedule conditions the motion again.
+    s.set_conditioning_act(None);
+    assert_eq!(s.run().unwrap().conditions, plain.conditions);
+}

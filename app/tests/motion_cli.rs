@@ -487,6 +487,13 @@ fn a_recorded_voice_drives_the_gesture_with_or_without_its_alignment() {
     let clip = engine::motion::read_bvh_file(&bvh).unwrap();
     assert_eq!(clip.frame_count(), (duration * 30.0).round() as usize);
     assert!(out.contains("of praise"), "{out}");
+    // The session made it, each stage once: nothing runs a stage beside it.
+    assert!(
+        out.lines()
+            .any(|l| l
+                == "stages run: affect, policy, reasoning, speech, features, motion, retarget"),
+        "{out}"
+    );
     // Without the alignment: the audio alone, and a warning that says so.
     let (ok, _, err) = rgvlmd(&[
         "motion",
@@ -580,7 +587,7 @@ fn recordings_and_alignments_that_do_not_belong_together_are_refused() {
     .unwrap();
     let err = sample(&wav, &grid, &["--plan", plan.to_str().unwrap()]);
     assert!(
-        err.contains("not those of") && err.contains("teacher.wav"),
+        err.contains("not the recording's") && err.contains("teacher.wav"),
         "{err}"
     );
 }

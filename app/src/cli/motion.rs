@@ -8,17 +8,14 @@ use clap::Subcommand;
 use engine::acts::TeachingAct;
 use engine::corpus::read_packed;
 use engine::diffusion::{
-    ActHead, Conditions, CurvePoint, RapidMotion, RunControl, TrainConfig, TrainPath,
-    default_device, train,
+    ActHead, CurvePoint, RapidMotion, RunControl, TrainConfig, TrainPath, default_device, train,
 };
 use engine::experiments::eval::BeatLag;
 use engine::experiments::tuning::TuningGrid;
 use engine::experiments::{EvalOptions, EvalReport, evaluate};
 use engine::motion::write_bvh_file;
-use engine::speech::{Tts, WordVectors, write_wav};
-
-use engine::reasoning::Plan;
-use engine::speech::Utterance;
+use engine::pipeline::{Session, SessionConfig, Stage, TextAffect};
+use engine::speech::{Tts, write_wav};
 
 use super::shared::{RecordingArgs, SampleArgs, parse_act, read_plan, train_config};
 use crate::progress::bar;
@@ -601,40 +598,9 @@ struct Speech<'a> {
     voice: String,
 }
 
-impl Speech<'_> {
-    /// The plan and its utterance (the recording's words checked against the plan's).
-    fn utterance(&self, act: Option<&str>) -> Result<(Plan, Utterance)> {
-        let recording = self.recording.read()?;
-        let plan = match (self.plan, &recording) {
-            (Some(path), _) => read_plan(path)?,
-            (None, Some(r)) => {
-                let act = act.map(parse_act).transpose()?;
-                Plan::of_recording(act.unwrap_or(TeachingAct::Neutral), r)?
-            }
-            (None, None) => bail!("give --plan, or --speech with the recording's words"),
-        };
-        let utterance = match &recording {
-            Some(r) => {
-                let u = r.utterance();
-                if !u.words.is_empty() {
-                    plan.check_words(&u.words).with_context(|| {
-                        format!("the plan's words are not those of {}", r.path.display())
-                    })?;
-                }
-                u
-            }
-            None => Tts {
-                voice: self.voice.clone(),
-                ..Tts::default()
-            }
-            .synthesize(&plan.speech)?,
-        };
-        Ok((plan, utterance))
-    }
-}
-
 /// `rgvlmd motion sample`: the speech and gesture of a plan or a recording, the gesture
-/// written as BVH.
+/// written as BVH. The pipeline session runs every stage (the plan and the recording are its
+/// overrides), so the speech, its features and the motion are made as the demo makes them.
 fn sample(
     model: Option<&Path>,
     speech: &Speech<'_>,
@@ -643,37 +609,49 @@ fn sample(
     act: Option<&str>,
     knobs: &SampleArgs,
 ) -> Result<()> {
-    let model = load_model(model)?;
-    let (plan_value, utterance) = speech.utterance(act)?;
-    let vectors = WordVectors::embedded();
-    let mut conditions = Conditions::from_plan(
-        &plan_value,
-        &utterance,
-        &vectors,
-        &model.meta.representation,
-    )?;
-    if let Some(name) = act {
-        let a = TeachingAct::parse(name)
-            .with_context(|| format!("--act {name:?}: not a teaching act"))?;
-        conditions = conditions.with_act(a);
+    let config = SessionConfig {
+        sample: knobs.options(),
+        tts: Tts {
+            voice: speech.voice.clone(),
+            ..Tts::default()
+        },
+        ..SessionConfig::default()
+    };
+    let nao = engine::robot::Nao::embedded()?;
+    let mut session = Session::new(config, TextAffect::embedded(), load_model(model)?, nao);
+    let recording = speech.recording.read()?;
+    let act = act.map(parse_act).transpose()?;
+    match (speech.plan, &recording) {
+        (Some(path), _) => {
+            session.set_plan(Some(read_plan(path)?))?;
+            session.set_conditioning_act(act);
+        }
+        // The recording's words become a plan of one act: the one asked for, else neutral.
+        (None, Some(_)) => session.set_act(Some(act.unwrap_or(TeachingAct::Neutral))),
+        (None, None) => bail!("give --plan, or --speech with the recording's words"),
     }
-    let started = std::time::Instant::now();
-    let rows = model.generate(&conditions, None, &knobs.options())?;
-    let took = started.elapsed();
-    let clip = model.to_clip(&rows)?;
-    write_bvh_file(&clip, out)?;
+    session.set_recording(recording);
+    let outcome = session.run()?;
+    write_bvh_file(&outcome.clip, out)?;
     if let Some(w) = wav {
-        write_wav(w, &utterance.audio)?;
+        write_wav(w, &outcome.utterance.audio)?;
     }
+    let took = session.log().time(Stage::Motion).unwrap_or_default();
+    let conditioned = match session.overrides().conditioning_act {
+        Some(a) => format!(", conditioned on {} throughout", a.name()),
+        None => String::new(),
+    };
     println!(
-        "{}: {} frames ({:.2} s) of {} in {:.0} ms with {} DDIM steps",
+        "{}: {} frames ({:.2} s) of {}{conditioned} in {:.0} ms with {} DDIM steps",
         out.display(),
-        clip.frame_count(),
-        clip.duration(),
-        plan_value.act.name(),
+        outcome.clip.frame_count(),
+        outcome.clip.duration(),
+        outcome.plan.act.name(),
         took.as_secs_f64() * 1000.0,
         knobs.steps
     );
+    let ran: Vec<&str> = session.log().ran.iter().map(|s| s.name()).collect();
+    println!("stages run: {}", ran.join(", "));
     Ok(())
 }
 

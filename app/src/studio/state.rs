@@ -437,6 +437,23 @@ mod tests {
         assert!(state.robot_settings_editable(), "the session is back");
         assert!(state.loaded.as_ref().is_some_and(|l| l.generated));
         assert_eq!(state.retargetings(), 1);
+        let ran = |state: &State| -> Vec<&'static str> {
+            let generated = state.generated.as_ref().unwrap();
+            generated.stages.iter().map(|s| s.0).collect()
+        };
+        assert_eq!(
+            ran(&state),
+            [
+                "affect",
+                "policy",
+                "reasoning",
+                "speech",
+                "features",
+                "motion",
+                "retarget"
+            ],
+            "a regeneration runs every stage once, all in the session"
+        );
         // A retargeting change reruns the session's retarget stage alone.
         let mut config = state.retarget_config().clone();
         config.default_hand_open = 0.9;
@@ -444,14 +461,6 @@ mod tests {
         state.regenerate();
         state.wait_for_generation();
         assert_eq!(state.retargetings(), 2);
-        let stages: Vec<&str> = state
-            .generated
-            .as_ref()
-            .unwrap()
-            .stages
-            .iter()
-            .map(|s| s.0)
-            .collect();
-        assert_eq!(stages, ["retarget"]);
+        assert_eq!(ran(&state), ["retarget"]);
     }
 }

@@ -226,6 +226,9 @@ pub struct Overrides {
     /// A recorded voice instead of the TTS: its words (when aligned) are the plan's speech,
     /// and it is what the robot plays.
     pub recording: Option<Recording>,
+    /// The act every frame of the motion (and the clip) is conditioned on, whatever the plan
+    /// schedules: a probe of the act signal apart from the plan (`motion sample --act`).
+    pub conditioning_act: Option<TeachingAct>,
 }
 
 /// Everything one run produced, stage by stage.
@@ -501,6 +504,15 @@ impl Session {
         if act != self.overrides.act {
             self.overrides.act = act;
             self.invalidate(Stage::Policy);
+        }
+    }
+
+    /// Conditions the whole motion on one act, whatever the plan schedules (or, with `None`,
+    /// on the plan's schedule again).
+    pub fn set_conditioning_act(&mut self, act: Option<TeachingAct>) {
+        if act != self.overrides.conditioning_act {
+            self.overrides.conditioning_act = act;
+            self.invalidate(Stage::Features);
         }
     }
 
@@ -1048,7 +1060,10 @@ impl Session {
                 c
             }
         };
-        self.partial.conditions = Some(conditions);
+        self.partial.conditions = Some(match self.overrides.conditioning_act {
+            Some(act) => conditions.with_act(act),
+            None => conditions,
+        });
         Ok(())
     }
 
