@@ -8,10 +8,7 @@ use std::path::Path;
 use std::process::Command;
 
 fn sample() -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../assets/motion/mocapbank_sample.bvh")
-        .display()
-        .to_string()
+    common::sample_bvh().display().to_string()
 }
 
 #[test]

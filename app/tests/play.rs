@@ -11,7 +11,7 @@ mod common;
 use common::{StandIn, calls_of, python_with_qi, start_standin};
 
 fn sample() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/motion/mocapbank_sample.bvh")
+    common::sample_bvh()
 }
 
 /// A streamed window's call: angleInterpolation with a list of key times per joint (the start

@@ -12,24 +12,12 @@ use egui_kittest::kittest::Queryable;
 mod common;
 use common::{drag, snapshot};
 
-/// Relative to the package folder (the tests' working directory), so the path shown in the
-/// window, and so the snapshot, do not depend on where the repository is checked out.
 fn sample() -> PathBuf {
-    assert!(
-        Path::new("../assets/motion/mocapbank_sample.bvh").is_file(),
-        "tests run from app/"
-    );
-    PathBuf::from("../assets/motion/mocapbank_sample.bvh")
+    common::sample_bvh()
 }
 
 fn harness(file: Option<PathBuf>) -> Harness<'static, Studio> {
-    let mut h = Harness::builder()
-        .with_size([1280.0, 760.0])
-        .wgpu()
-        .build_eframe(move |cc| Studio::from_creation_context(cc, file));
-    h.state_mut().wait_for_job();
-    h.run_steps(3);
-    h
+    common::studio_harness([1280.0, 760.0], file)
 }
 
 #[test]

@@ -14,12 +14,7 @@ use egui_kittest::kittest::Queryable;
 use engine::diffusion::{RapidMotion, SHIPPED_MODELS, default_device};
 
 fn harness() -> Harness<'static, Studio> {
-    let mut h = Harness::builder()
-        .with_size([1280.0, 900.0])
-        .wgpu()
-        .build_eframe(|cc| Studio::from_creation_context(cc, None));
-    h.run_steps(3);
-    h
+    common::studio_harness([1280.0, 900.0], None)
 }
 
 /// Drags the handle of the widest slider whose label contains `label` from 20% to 90% of its

@@ -27,12 +27,7 @@ learner = "two quarters make a half!"
 "#;
 
 fn harness() -> Harness<'static, Studio> {
-    let mut h = Harness::builder()
-        .with_size([1280.0, 900.0])
-        .wgpu()
-        .build_eframe(|cc| Studio::from_creation_context(cc, None));
-    h.run_steps(2);
-    h
+    common::studio_harness([1280.0, 900.0], None)
 }
 
 fn settle(h: &mut Harness<'static, Studio>) {

@@ -68,6 +68,33 @@ pub fn rrd_entity_paths(rrd: &std::path::Path) -> Option<String> {
     Some(String::from_utf8_lossy(&listed.stdout).into_owned())
 }
 
+/// The bundled capture, relative to the package folder (the tests' working directory), so a
+/// path shown in a window, and so a snapshot, does not depend on where the repository is
+/// checked out.
+pub fn sample_bvh() -> PathBuf {
+    let path = PathBuf::from("../assets/motion/mocapbank_sample.bvh");
+    assert!(path.is_file(), "tests run from app/");
+    path
+}
+
+/// The studio, headless (egui_kittest with wgpu on Mesa's CPU Vulkan driver), in a window of
+/// `size`, with `file` open (its job waited for) or nothing on screen.
+pub fn studio_harness(
+    size: [f32; 2],
+    file: Option<PathBuf>,
+) -> egui_kittest::Harness<'static, app::studio::Studio> {
+    let opened = file.is_some();
+    let mut h = egui_kittest::Harness::builder()
+        .with_size(size)
+        .wgpu()
+        .build_eframe(move |cc| app::studio::Studio::from_creation_context(cc, file));
+    if opened {
+        h.state_mut().wait_for_job();
+    }
+    h.run_steps(3);
+    h
+}
+
 /// Drags the mouse from `from` to `to` with the primary button held, in four moves, and lets
 /// go (a slider's handle, in the studio tests).
 pub fn drag(
