@@ -30,12 +30,12 @@ pub enum Event {
         arousal: f64,
     },
     /// An explicit command.
-    Command(Command),
+    Command(OperatorCommand),
 }
 
 /// A command an operator can give.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Command {
+pub enum OperatorCommand {
     /// Stop the robot.
     Stop,
     /// Go on with the plan.
@@ -44,20 +44,24 @@ pub enum Command {
     Replan,
 }
 
-impl Command {
+impl OperatorCommand {
     /// The command's name in events and rules.
     pub fn name(self) -> &'static str {
         match self {
-            Command::Stop => "stop",
-            Command::Continue => "continue",
-            Command::Replan => "replan",
+            OperatorCommand::Stop => "stop",
+            OperatorCommand::Continue => "continue",
+            OperatorCommand::Replan => "replan",
         }
     }
 
-    fn parse(name: &str) -> Option<Command> {
-        [Command::Stop, Command::Continue, Command::Replan]
-            .into_iter()
-            .find(|c| c.name() == name)
+    fn parse(name: &str) -> Option<OperatorCommand> {
+        [
+            OperatorCommand::Stop,
+            OperatorCommand::Continue,
+            OperatorCommand::Replan,
+        ]
+        .into_iter()
+        .find(|c| c.name() == name)
     }
 }
 
@@ -120,11 +124,13 @@ pub fn parse_event(line: &str) -> Result<Event, ExecutiveError> {
         }),
         "command" => {
             let name = value["command"].as_str().unwrap_or("");
-            Command::parse(name).map(Event::Command).ok_or_else(|| {
-                ExecutiveError::Event(format!(
-                    "command event: unknown command {name:?} (stop, continue or replan)"
-                ))
-            })
+            OperatorCommand::parse(name)
+                .map(Event::Command)
+                .ok_or_else(|| {
+                    ExecutiveError::Event(format!(
+                        "command event: unknown command {name:?} (stop, continue or replan)"
+                    ))
+                })
         }
         other => Err(ExecutiveError::Event(format!(
             "unknown event kind {other:?} (one of {EVENT_KINDS})"
@@ -300,7 +306,7 @@ impl Rules {
                     }
                 };
                 if let Some(c) = &r.command
-                    && Command::parse(c).is_none()
+                    && OperatorCommand::parse(c).is_none()
                 {
                     return Err(bad(format!(
                         "rule {:?}: unknown command {c:?} (stop, continue or replan)",
@@ -364,7 +370,7 @@ impl Rule {
 
 /// What the executive decided about one event, and why.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Decision {
+pub struct Ruling {
     /// The action.
     pub action: Action,
     /// The rule that decided (or why none did).
@@ -392,7 +398,7 @@ impl Executive {
     /// The decision about `event` arriving at `at` seconds on a clock that runs on through
     /// the whole delivery (`play` gives the wall clock: a replan restarts the turn's own
     /// clock, and the refractory time must not restart with it).
-    pub fn decide(&mut self, event: &Event, at: f64) -> Decision {
+    pub fn decide(&mut self, event: &Event, at: f64) -> Ruling {
         let found = self.rules.rules.iter().find(|(r, _)| r.matches(event));
         let (mut action, rule, mut reason) = match found {
             Some((r, a)) => (*a, r.name.clone(), format!("rule {:?}", r.name)),
@@ -402,7 +408,7 @@ impl Executive {
                 "no rule matches: the plan goes on".to_string(),
             ),
         };
-        let forced = matches!(event, Event::Command(Command::Stop));
+        let forced = matches!(event, Event::Command(OperatorCommand::Stop));
         if let Some(last) = self.last_switch
             && action.switches()
             && !forced
@@ -420,7 +426,7 @@ impl Executive {
         if action.switches() {
             self.last_switch = Some(at);
         }
-        Decision {
+        Ruling {
             action,
             rule,
             reason,
@@ -606,7 +612,7 @@ mod tests {
         );
         assert_eq!(
             parse_event(r#"{"kind":"command","command":"stop"}"#).unwrap(),
-            Event::Command(Command::Stop)
+            Event::Command(OperatorCommand::Stop)
         );
         for (line, expected) in [
             ("wait", "not a JSON object"),
@@ -646,7 +652,8 @@ mod tests {
         assert!(d.reason.contains("refractory"), "{}", d.reason);
         // A stop always passes.
         assert_eq!(
-            ex.decide(&Event::Command(Command::Stop), 1.3).action,
+            ex.decide(&Event::Command(OperatorCommand::Stop), 1.3)
+                .action,
             Action::Stop
         );
         let mut ex = Executive::new(Rules::embedded());

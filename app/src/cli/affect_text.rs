@@ -5,7 +5,7 @@ use std::path::Path;
 
 use anyhow::{Context, Result, bail};
 use engine::experiments::learner_lines::{
-    self, LEARNER_LINES_TSV, LearnerLine, LinesAgreement, TuningGrid,
+    self, AffectGrid, LEARNER_LINES_TSV, LearnerLine, LinesAgreement,
 };
 use engine::pipeline::{TextAffect, TextAffectSettings};
 use engine::policy::Thresholds;
@@ -89,7 +89,7 @@ pub fn run(args: &TextEvalArgs<'_>) -> Result<()> {
         }
         let started = std::time::Instant::now();
         let (best, mean) =
-            learner_lines::tune(&affect, &chosen, &TuningGrid::default(), &thresholds);
+            learner_lines::tune(&affect, &chosen, &AffectGrid::default(), &thresholds);
         println!(
             "tuned on {} dev lines in {:.1} s: mean agreement {:.1}%\n\n{}",
             chosen.len(),

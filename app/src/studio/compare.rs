@@ -77,7 +77,7 @@ impl Comparison {
 }
 
 /// What a side is measured with: the plan and words it was generated for and the robot.
-pub struct Measure<'a> {
+pub struct SideInputs<'a> {
     /// The plan (its act is the one asked for).
     pub plan: &'a Plan,
     /// The words of its speech, for the act schedule.
@@ -86,7 +86,7 @@ pub struct Measure<'a> {
     pub nao: &'a Nao,
 }
 
-impl Measure<'_> {
+impl SideInputs<'_> {
     /// Measures one generation: its normalised rows (of `representation`, the model's), clip
     /// and retargeting.
     pub fn side(

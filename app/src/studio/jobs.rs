@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 
 use engine::diffusion::SampleOptions;
 
-use super::compare::{Comparison, Measure};
+use super::compare::{Comparison, SideInputs};
 use super::models::ModelEntry;
 use engine::acts::TeachingAct;
 use engine::motion::{self, Clip};
@@ -284,7 +284,7 @@ fn compare(
     let b = session
         .variant(model.as_ref(), &sample)
         .map_err(|e| e.to_string())?;
-    let measure = Measure {
+    let measure = SideInputs {
         plan: &outcome.plan,
         words: &outcome.utterance.words,
         nao: session.nao(),

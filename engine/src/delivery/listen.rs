@@ -15,7 +15,7 @@ use super::{
     Cut, DeliveryError, Message, MotionCall, MotionWindow, Posture, Sink, WindowIndex, WindowStart,
     wall_now,
 };
-use crate::executive::{Action, Decision, Event, Executive, Rules, cut_time, parse_event};
+use crate::executive::{Action, Event, Executive, Rules, Ruling, cut_time, parse_event};
 use crate::executive::{posture_at, reactive_gesture};
 use crate::pipeline::Session;
 use crate::policy::AffectSample;
@@ -269,7 +269,7 @@ fn act(
     turn: &mut LiveTurn<'_>,
     sink: &mut dyn Sink,
     event: &Event,
-    decision: &Decision,
+    decision: &Ruling,
     clock: Option<f64>,
     replan: &mut Replan<'_>,
 ) -> Result<Option<TurnEnd>, DeliveryError> {

@@ -215,7 +215,7 @@ fn share(readings: &[LineReading], k: usize) -> Agreement {
 
 /// The grid the tuner searches, one list per weight.
 #[derive(Debug, Clone, PartialEq)]
-pub struct TuningGrid {
+pub struct AffectGrid {
     /// Values of [`TextAffectSettings::vector_gain`].
     pub vector_gain: Vec<f64>,
     /// Values of [`TextAffectSettings::arousal_bias`].
@@ -234,9 +234,9 @@ pub struct TuningGrid {
     pub hedge_doubt: Vec<f64>,
 }
 
-impl Default for TuningGrid {
+impl Default for AffectGrid {
     fn default() -> Self {
-        TuningGrid {
+        AffectGrid {
             vector_gain: vec![0.0, 0.3, 0.6],
             arousal_bias: vec![-2.0, -1.5, -1.0],
             arousal_words: vec![0.0, 0.3, 0.6],
@@ -252,7 +252,7 @@ impl Default for TuningGrid {
 /// A setter of one weight of the text affect's settings.
 type Setter = fn(&mut TextAffectSettings, f64);
 
-impl TuningGrid {
+impl AffectGrid {
     /// The grid's axes with their setters, in the order the search nests them (the last
     /// varies fastest).
     fn axes(&self) -> [(&[f64], Setter); 8] {
@@ -275,7 +275,7 @@ impl TuningGrid {
 pub fn tune(
     affect: &TextAffect,
     lines: &[&LearnerLine],
-    grid: &TuningGrid,
+    grid: &AffectGrid,
     thresholds: &Thresholds,
 ) -> (TextAffectSettings, f64) {
     let analyses: Vec<_> = lines.iter().map(|l| affect.analyse(&l.text)).collect();
