@@ -9,7 +9,9 @@ import re
 import sys
 
 LIMIT = int(sys.argv[1]) if len(sys.argv) > 1 else 100
-ROOTS = ["engine/src", "app/src"]
+ROOTS = ["engine/src", "app/src"] + sorted(
+    os.path.join("engine", d, "src") for d in os.listdir("engine")
+    if os.path.isfile(os.path.join("engine", d, "Cargo.toml")))
 
 
 def strip(line):

@@ -26,7 +26,7 @@ assert len(words) == vectors.shape[0] and vectors.shape[1] == 50
 
 plain = re.compile(r"^[a-z0-9']+$")
 repo = Path(__file__).resolve().parent.parent
-extra_text = (repo / "engine/src/reasoning/template.rs").read_text()
+extra_text = (repo / "engine/perception/src/reasoning/template.rs").read_text()
 extra = {w.lower() for w in re.findall(r"[A-Za-z']+", extra_text)}
 # Classroom vocabulary that teaching speech and lesson topics use often.
 extra |= set(

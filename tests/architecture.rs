@@ -1,5 +1,7 @@
 //! ARCHITECTURE.md names every top-level module of the engine and the application, and names
-//! no module that does not exist; no engine function returns a `String` as its error.
+//! no module that does not exist; its tier table is the engine's crate graph, and its
+//! may-import column is what each module imports and what its crate may; no engine function
+//! returns a `String` as its error.
 
 use std::collections::BTreeSet;
 use std::path::Path;
@@ -36,16 +38,149 @@ fn table(text: &str, heading: &str) -> BTreeSet<String> {
         .collect()
 }
 
+/// One tier crate of the engine (`engine/<tier>/`): its package, its modules and the tiers it
+/// may import (its Cargo.toml's `rgvlmd-*` dependencies).
+#[derive(Debug)]
+struct Tier {
+    package: String,
+    lib: String,
+    dir: std::path::PathBuf,
+    modules: BTreeSet<String>,
+    deps: BTreeSet<String>,
+}
+
+/// The engine's tier crates, read from their Cargo.toml files and `lib.rs`.
+fn tiers(root: &Path) -> Vec<Tier> {
+    let mut out = Vec::new();
+    for entry in std::fs::read_dir(root.join("engine")).unwrap() {
+        let dir = entry.unwrap().path();
+        let Ok(manifest) = std::fs::read_to_string(dir.join("Cargo.toml")) else {
+            continue;
+        };
+        let value = |key: &str| {
+            manifest
+                .lines()
+                .find_map(|l| l.strip_prefix(&format!("{key} = \"")))
+                .map(|v| v.trim_end_matches('"').to_string())
+                .unwrap_or_else(|| panic!("{}: no {key}", dir.display()))
+        };
+        let dependencies = manifest
+            .split("[dependencies]")
+            .nth(1)
+            .map_or("", |d| d.split("\n[").next().unwrap_or(""));
+        let deps = dependencies
+            .lines()
+            .filter_map(|l| l.split('.').next())
+            .filter(|d| d.starts_with("rgvlmd-"))
+            .map(str::to_string)
+            .collect();
+        out.push(Tier {
+            package: value("name"),
+            lib: value("name").replacen("rgvlmd-", "engine_", 1),
+            modules: modules(&dir.join("src/lib.rs")),
+            dir,
+            deps,
+        });
+    }
+    out.sort_by(|a, b| a.package.cmp(&b.package));
+    out
+}
+
+/// The rows of the table under `heading`: first column (its names) to the set in column
+/// `column` (names before any parenthesis; `-` for none).
+fn column(text: &str, heading: &str, column: usize) -> Vec<(BTreeSet<String>, BTreeSet<String>)> {
+    let start = text.find(heading).unwrap_or_else(|| panic!("no {heading}"));
+    let section = &text[start + heading.len()..];
+    let section = &section[..section.find("\n## ").unwrap_or(section.len())];
+    let names = |cell: &str| -> BTreeSet<String> {
+        let mut depth = 0;
+        let mut flat = String::new();
+        for ch in cell.chars() {
+            match ch {
+                '(' => depth += 1,
+                ')' => depth -= 1,
+                _ if depth == 0 => flat.push(ch),
+                _ => {}
+            }
+        }
+        flat.split(',')
+            .map(|n| n.trim().trim_matches('`').to_string())
+            .filter(|n| !n.is_empty() && n != "-")
+            .collect()
+    };
+    section
+        .lines()
+        .filter(|l| l.starts_with("| `"))
+        .map(|l| {
+            let cells: Vec<&str> = l.split('|').collect();
+            (
+                names(cells[1]),
+                names(cells.get(column + 1).copied().unwrap_or("")),
+            )
+        })
+        .collect()
+}
+
+/// The engine modules a module's sources import outside their test code: `crate::m` of its
+/// own tier and `engine_tier::m` of another.
+fn imports(tier: &Tier, module: &str, libs: &BTreeSet<String>) -> BTreeSet<String> {
+    let src = tier.dir.join("src");
+    let mut files = Vec::new();
+    let single = src.join(format!("{module}.rs"));
+    if single.exists() {
+        files.push(single);
+    }
+    let mut stack = vec![src.join(module)];
+    while let Some(d) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in entries {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.extension().is_some_and(|x| x == "rs") {
+                files.push(p);
+            }
+        }
+    }
+    let mut found = BTreeSet::new();
+    for f in files {
+        let text = std::fs::read_to_string(&f).unwrap();
+        let code = text.split("#[cfg(test)]").next().unwrap_or("");
+        for line in code.lines().filter(|l| !l.trim_start().starts_with("//")) {
+            for prefix in std::iter::once("crate".to_string()).chain(libs.iter().cloned()) {
+                for (i, _) in line.match_indices(&format!("{prefix}::")) {
+                    let before = line[..i].chars().next_back();
+                    if before.is_some_and(|c| c.is_alphanumeric() || c == '_') {
+                        continue;
+                    }
+                    let rest = &line[i + prefix.len() + 2..];
+                    let name: String = rest
+                        .chars()
+                        .take_while(|c| c.is_alphanumeric() || *c == '_')
+                        .collect();
+                    if !name.is_empty() && name != module {
+                        found.insert(name);
+                    }
+                }
+            }
+        }
+    }
+    found
+}
+
 #[test]
 fn the_architecture_names_exactly_the_modules_that_exist() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let text = std::fs::read_to_string(root.join("ARCHITECTURE.md")).unwrap();
-    let engine = modules(&root.join("engine/src/lib.rs"));
+    let tiers = tiers(root);
+    let engine: BTreeSet<String> = tiers.iter().flat_map(|t| t.modules.clone()).collect();
     assert!(
-        engine.contains("diffusion") && engine.len() > 10,
-        "{engine:?}"
+        engine.contains("diffusion") && engine.len() > 10 && tiers.len() >= 5,
+        "{tiers:?}"
     );
-    assert_eq!(table(&text, "## Engine"), engine);
+    assert_eq!(table(&text, "## Engine modules"), engine);
     let app = modules(&root.join("app/src/lib.rs"));
     assert_eq!(table(&text, "## Application"), app);
     // Sub-modules the text names as `module::file` exist as files.
@@ -60,11 +195,70 @@ fn the_architecture_names_exactly_the_modules_that_exist() {
         assert!(
             text.contains(&format!("`{module}::{file}`")) || text.contains(&format!("`{file}`"))
         );
+        let tier = tiers.iter().find(|t| t.modules.contains(module)).unwrap();
         assert!(
-            root.join(format!("engine/src/{module}/{file}.rs")).exists(),
+            tier.dir.join(format!("src/{module}/{file}.rs")).exists(),
             "{module}/{file}.rs"
         );
     }
+}
+
+#[test]
+fn the_tier_table_is_the_crate_graph() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("ARCHITECTURE.md")).unwrap();
+    let tiers = tiers(root);
+    let rows = column(&text, "## Engine tiers", 2);
+    let listed: BTreeSet<String> = rows.iter().flat_map(|r| r.0.clone()).collect();
+    let packages: BTreeSet<String> = tiers.iter().map(|t| t.package.clone()).collect();
+    assert_eq!(listed, packages, "the tier table's crates");
+    let modules = column(&text, "## Engine tiers", 1);
+    for tier in &tiers {
+        let row = |rows: &[(BTreeSet<String>, BTreeSet<String>)]| {
+            rows.iter()
+                .find(|r| r.0.contains(&tier.package))
+                .map(|r| r.1.clone())
+                .unwrap()
+        };
+        assert_eq!(row(&rows), tier.deps, "{}: may import", tier.package);
+        assert_eq!(row(&modules), tier.modules, "{}: modules", tier.package);
+    }
+}
+
+#[test]
+fn the_may_import_column_holds_and_the_crate_graph_allows_it() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(root.join("ARCHITECTURE.md")).unwrap();
+    let tiers = tiers(root);
+    let libs: BTreeSet<String> = tiers.iter().map(|t| t.lib.clone()).collect();
+    let tier_of = |m: &str| tiers.iter().find(|t| t.modules.contains(m));
+    let mut wrong = Vec::new();
+    for (names, allowed) in column(&text, "## Engine modules", 2) {
+        for module in names {
+            let tier = tier_of(&module).unwrap_or_else(|| panic!("{module}: no tier holds it"));
+            let used = imports(tier, &module, &libs);
+            for u in used.difference(&allowed) {
+                wrong.push(format!(
+                    "{module} imports {u}, which its row does not allow"
+                ));
+            }
+            for a in &allowed {
+                let Some(other) = tier_of(a) else {
+                    wrong.push(format!(
+                        "{module} may import {a}, which is no engine module"
+                    ));
+                    continue;
+                };
+                if other.package != tier.package && !tier.deps.contains(&other.package) {
+                    wrong.push(format!(
+                        "{module} may import {a}, but {} does not depend on {}",
+                        tier.package, other.package
+                    ));
+                }
+            }
+        }
+    }
+    assert!(wrong.is_empty(), "{}", wrong.join("\n"));
 }
 
 /// The `-> Result<T, String>` returns of a source text, outside its test module: each as
@@ -103,9 +297,11 @@ fn string_error_returns(text: &str) -> Vec<(usize, String)> {
 
 #[test]
 fn no_engine_function_returns_a_string_error() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("engine/src");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut found = Vec::new();
-    let mut stack = vec![root];
+    let mut stack: Vec<_> = tiers(root).iter().map(|t| t.dir.join("src")).collect();
+    assert!(stack.len() >= 5, "the tier crates are found");
+    stack.push(root.join("engine/src"));
     while let Some(dir) = stack.pop() {
         for entry in std::fs::read_dir(&dir).unwrap() {
             let path = entry.unwrap().path();

@@ -6,23 +6,16 @@
 //! its CPU sampling and training kernels, the noise schedule and the DDIM sampler.
 //! `experiments` measures models; `pipeline` runs the stages as one session. `acts` is the
 //! teaching-act vocabulary every stage shares.
+//!
+//! The modules live in tier crates under `engine/` (`core`, `robot`, `perception`, `model`,
+//! `pipeline`, `research`), each allowed to import only the tiers its Cargo.toml names, so the
+//! compiler keeps the layering of ARCHITECTURE.md; this crate re-exports them as one API.
 
 #![warn(missing_docs)]
 
-pub mod acts;
-pub mod affect;
-pub mod corpus;
-pub mod delivery;
-pub mod diffusion;
-pub mod executive;
-pub mod experiments;
-pub mod io;
-pub mod metrics;
-pub mod motion;
-pub mod pipeline;
-pub mod policy;
-pub mod reasoning;
-pub mod rng;
-pub mod robot;
-pub mod sandbox;
-pub mod speech;
+pub use engine_core::{acts, io, motion, rng, sandbox, speech};
+pub use engine_model::{corpus, diffusion, metrics};
+pub use engine_perception::{affect, policy, reasoning};
+pub use engine_pipeline::{delivery, pipeline};
+pub use engine_research::experiments;
+pub use engine_robot::{executive, robot};
