@@ -22,5 +22,5 @@ cargo test --workspace --all-targets
 # (setup installs it for the renderer), against the CPU kernel's step. Its own build of the
 # engine with the `wgpu` feature adds about ten minutes to a first run, nothing to a warm one.
 echo "test: a training step on burn's wgpu backend (software Vulkan)" >&2
-cargo test -p rgvlmd-engine --features wgpu --lib \
+cargo test -p rgvlmd-model --features wgpu --lib \
     kernel_train::tests::a_training_step_on_burns_wgpu_backend_matches_the_cpu_kernel
