@@ -290,8 +290,14 @@ pub fn deliver_session<R: Robot>(
             speed_fraction,
         };
         if first_line {
-            let replanned = replan_turn(settings, turn, live.session, sink, start, &mut temporary);
-            let (_, first, words, seconds) = replanned(note)?;
+            let (_, first, words, seconds) = replan_turn(
+                (settings, turn),
+                live.session,
+                sink,
+                start,
+                &mut temporary,
+                note,
+            )?;
             sent = first;
             live.words = words;
             live.speech_seconds = seconds;
@@ -456,9 +462,17 @@ fn listen_while_delivering(
     // The replanned turn and the executive's words both tell the front end as they happen.
     let note = std::cell::RefCell::new(note);
     let mut replan = |session: &mut Session, sink: &mut dyn Sink, from| {
-        let replanned = replan_turn(settings, turn, session, sink, from, &mut temporary);
-        let (keys, more, words, seconds) = replanned(&mut |n| (note.borrow_mut())(n))
-            .map_err(|e| DeliveryError::Replan(e.into()))?;
+        let mut told = |n| (note.borrow_mut())(n);
+        let replanned = replan_turn(
+            (settings, turn),
+            session,
+            sink,
+            from,
+            &mut temporary,
+            &mut told,
+        );
+        let (keys, more, words, seconds) =
+            replanned.map_err(|e| DeliveryError::Replan(e.into()))?;
         sent.extend(more);
         Ok((keys, words, seconds))
     };
@@ -480,60 +494,58 @@ type ReplannedTurn = (Vec<(f64, Posture)>, Vec<MotionWindow>, Vec<Word>, f64);
 /// A new turn after a rebasing cut (a replan, or a session's next answer): the policy's new
 /// decision, its plan and speech (the robot's voice when the recording cannot say the new
 /// words), the speech sent to start with the motion, and the motion streamed from `from`.
-fn replan_turn<'a>(
-    settings: &'a DeliverySettings,
-    turn: &'a TurnDelivery,
-    session: &'a mut Session,
-    sink: &'a mut dyn Sink,
+fn replan_turn(
+    (settings, turn): (&DeliverySettings, &TurnDelivery),
+    session: &mut Session,
+    sink: &mut dyn Sink,
     from: Posture,
-    temporary: &'a mut Vec<tempfile::NamedTempFile>,
-) -> impl FnOnce(&mut dyn FnMut(Note)) -> Result<ReplannedTurn, DeliveryError> + 'a {
-    move |note| {
-        let started = Instant::now();
-        let (plan, utterance) = session.prepare()?;
-        let voice = match turn.voice {
-            Voice::Recorded => Voice::Robot,
-            v => v,
-        };
-        let wav = match voice {
-            Voice::Project => {
-                let file = temporary_wav("rgvlmd-replan")?;
-                engine_core::speech::write_wav(file.path(), &utterance.audio)?;
-                let path = file.path().to_path_buf();
-                temporary.push(file);
-                Some(path)
-            }
-            _ => None,
-        };
-        let spoken = TurnDelivery {
-            voice,
-            recorded: None,
-            save: None,
-        };
-        sink.send(&speech_message(
-            settings,
-            &spoken,
-            &plan,
-            wav.as_deref(),
-            0.0,
-        )?)?;
-        note(Note::Replanned {
-            act: plan.act,
-            speech_seconds: utterance.audio.duration(),
-            after: started.elapsed(),
-        });
-        let timing = StreamTiming {
-            motion_at: 0.0,
-            speed_fraction: session.config().retarget.speed_fraction,
-        };
-        let streamed = stream_turn(session, from, timing, (started.elapsed(), sink), note)?;
-        Ok((
-            streamed.keys(),
-            streamed.windows,
-            utterance.words,
-            utterance.audio.duration(),
-        ))
-    }
+    temporary: &mut Vec<tempfile::NamedTempFile>,
+    note: &mut dyn FnMut(Note),
+) -> Result<ReplannedTurn, DeliveryError> {
+    let started = Instant::now();
+    let (plan, utterance) = session.prepare()?;
+    let voice = match turn.voice {
+        Voice::Recorded => Voice::Robot,
+        v => v,
+    };
+    let wav = match voice {
+        Voice::Project => {
+            let file = temporary_wav("rgvlmd-replan")?;
+            engine_core::speech::write_wav(file.path(), &utterance.audio)?;
+            let path = file.path().to_path_buf();
+            temporary.push(file);
+            Some(path)
+        }
+        _ => None,
+    };
+    let spoken = TurnDelivery {
+        voice,
+        recorded: None,
+        save: None,
+    };
+    sink.send(&speech_message(
+        settings,
+        &spoken,
+        &plan,
+        wav.as_deref(),
+        0.0,
+    )?)?;
+    note(Note::Replanned {
+        act: plan.act,
+        speech_seconds: utterance.audio.duration(),
+        after: started.elapsed(),
+    });
+    let timing = StreamTiming {
+        motion_at: 0.0,
+        speed_fraction: session.config().retarget.speed_fraction,
+    };
+    let streamed = stream_turn(session, from, timing, (started.elapsed(), sink), note)?;
+    Ok((
+        streamed.keys(),
+        streamed.windows,
+        utterance.words,
+        utterance.audio.duration(),
+    ))
 }
 
 /// A new temporary WAV file, kept until it is dropped.

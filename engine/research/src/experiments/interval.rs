@@ -49,6 +49,20 @@ pub fn ratio_interval(a: &[f64], b: &[f64], seed: u64) -> (f64, f64) {
     })
 }
 
+/// The 95% normal-approximation interval of the mean of `values` (sample deviation; the
+/// mean itself for fewer than two values), for figures whose spread over clips or windows is
+/// read without resampling.
+pub fn normal_mean_interval(values: &[f64]) -> (f64, f64) {
+    let n = values.len() as f64;
+    if values.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let mean = values.iter().sum::<f64>() / n;
+    let sd = (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0)).sqrt();
+    let half = 1.96 * sd / n.sqrt();
+    (mean - half, mean + half)
+}
+
 /// The 2.5th and 97.5th percentiles of `values`.
 fn central_95(mut values: Vec<f64>) -> (f64, f64) {
     values.sort_by(f64::total_cmp);
@@ -151,6 +165,16 @@ pub fn grouped_ratio_interval(a: &[Vec<f64>], b: &[Vec<f64>], seed: u64) -> (f64
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_normal_interval_holds_the_mean_and_narrows_with_more_values() {
+        let few = normal_mean_interval(&[1.0, 3.0]);
+        let many = normal_mean_interval(&[1.0, 3.0].repeat(50));
+        assert!(few.0 < 2.0 && 2.0 < few.1);
+        assert!(many.1 - many.0 < few.1 - few.0);
+        assert_eq!(normal_mean_interval(&[5.0]), (5.0, 5.0));
+        assert!(normal_mean_interval(&[]).0.is_nan());
+    }
 
     #[test]
     fn the_interval_of_a_mean_holds_the_mean_and_narrows_with_more_items() {

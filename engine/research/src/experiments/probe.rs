@@ -6,16 +6,21 @@
 //! recogniser's accuracy survives what a generator does to motion without changing its act:
 //! the sampler's temporal filter, and jitter.
 
-use engine_core::motion::{detect_family, gesture_joint_indices, parse_bvh};
+use engine_core::motion::{Clip, RoleMap, detect_family, gesture_joint_indices, parse_bvh};
 use engine_core::rng::Rng;
 use engine_core::speech::prosodic_events;
-use engine_model::corpus::{CorpusError, PackedCorpus, Representation, Split, WindowSampler};
+use engine_model::corpus::{
+    CorpusError, PackedClip, PackedCorpus, Representation, Split, WindowSampler,
+};
 use engine_model::diffusion::sample::smooth_range;
 use engine_model::metrics::realism::{beat_consistency, frame_speeds, motion_beats};
 use engine_model::metrics::{
     ActRecogniser, dynamics_features, gesture_trajectories, posture_features, window_features,
 };
 use engine_perception::reasoning::ACTS;
+use glam::DVec3;
+
+use super::interval::normal_mean_interval;
 
 /// The width (s) of the beat-consistency kernel against prosodic prominences: they come
 /// about every half second, so the evaluation's 0.3 s kernel scores any motion beat near
@@ -354,6 +359,46 @@ struct BeatAlignment {
     prominence_rate: f64,
 }
 
+/// A packed corpus's motion decoded on its own skeleton: the trajectories of the gesture
+/// joints (in body sizes) the motion measures read, clip by clip.
+pub(crate) struct CorpusMotion {
+    header: Clip,
+    joints: Vec<usize>,
+    roles: RoleMap,
+    frame_time: f64,
+}
+
+impl CorpusMotion {
+    /// The decoder of `corpus`'s clips; an error when its skeleton lacks the gesture joints.
+    pub(crate) fn of(corpus: &PackedCorpus) -> Result<CorpusMotion, CorpusError> {
+        let header = parse_bvh(corpus.skeleton_bvh.as_bytes(), "the corpus skeleton")?;
+        let skeleton = header.skeleton();
+        let joints = gesture_joint_indices(skeleton).map_err(|e| CorpusError::Layout {
+            path: "packed corpus".into(),
+            message: format!("the corpus skeleton: {e}"),
+        })?;
+        let roles = detect_family(skeleton)?;
+        Ok(CorpusMotion {
+            header,
+            joints,
+            roles,
+            frame_time: 1.0 / corpus.representation.fps,
+        })
+    }
+
+    /// One clip's gesture-joint trajectories, frame by frame.
+    pub(crate) fn trajectories(&self, clip: &PackedClip) -> Result<Vec<Vec<DVec3>>, CorpusError> {
+        let skeleton = self.header.skeleton();
+        let motion = engine_model::corpus::decode_gesture(
+            skeleton,
+            &self.joints,
+            &clip.gesture,
+            self.frame_time,
+        )?;
+        Ok(gesture_trajectories(&motion, &self.roles))
+    }
+}
+
 /// Mean beat consistency of the clips' motion with their own prominences and with the
 /// prominences shifted by `shift` seconds round the clip.
 fn beat_alignment(
@@ -362,20 +407,12 @@ fn beat_alignment(
     shift: f64,
     sigma: f64,
 ) -> Result<BeatAlignment, CorpusError> {
-    let header = parse_bvh(corpus.skeleton_bvh.as_bytes(), "the corpus skeleton")?;
-    let skeleton = header.skeleton();
-    let joints = gesture_joint_indices(skeleton).map_err(|e| CorpusError::Layout {
-        path: "packed corpus".into(),
-        message: format!("the corpus skeleton: {e}"),
-    })?;
-    let roles = detect_family(skeleton)?;
+    let decoder = CorpusMotion::of(corpus)?;
     let fps = corpus.representation.fps;
     let (mut aligned, mut shifted, mut count, mut seconds) = (0.0, 0.0, 0, 0.0);
     let mut margins = Vec::with_capacity(probed.clips.len());
     for clip in &probed.clips {
-        let motion =
-            engine_model::corpus::decode_gesture(skeleton, &joints, &clip.gesture, 1.0 / fps)?;
-        let speeds = frame_speeds(&gesture_trajectories(&motion, &roles), fps);
+        let speeds = frame_speeds(&decoder.trajectories(clip)?, fps);
         let beats = motion_beats(&speeds, fps);
         let prominences = row_prominences(&corpus.representation, &clip.audio)?;
         let length = clip.frames as f64 / fps;
@@ -387,13 +424,10 @@ fn beat_alignment(
         margins.push(a - s);
     }
     let n = probed.clips.len() as f64;
-    let mean = margins.iter().sum::<f64>() / n;
-    let sd = (margins.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0)).sqrt();
-    let half = 1.96 * sd / n.sqrt();
     Ok(BeatAlignment {
         aligned: aligned / n,
         shifted: shifted / n,
-        margin: (mean - half, mean + half),
+        margin: normal_mean_interval(&margins),
         prominence_rate: count as f64 / seconds.max(1e-9),
     })
 }

@@ -4,9 +4,11 @@
 //! that changed: the splits are split by speaker, and speakers differ in how sharply they
 //! move.
 
-use engine_core::motion::{detect_family, gesture_joint_indices, parse_bvh};
 use engine_model::corpus::{CorpusError, PackedCorpus, Split};
-use engine_model::metrics::{gesture_trajectories, motion_stats};
+use engine_model::metrics::motion_stats;
+
+use super::interval::normal_mean_interval;
+use super::probe::CorpusMotion;
 
 /// One speaker's motion.
 #[derive(Debug, Clone, PartialEq)]
@@ -41,13 +43,7 @@ pub fn motion_by_speaker(
             message: format!("a window of {length} frames has no jerk: at least 4 are needed"),
         });
     }
-    let header = parse_bvh(corpus.skeleton_bvh.as_bytes(), "the corpus skeleton")?;
-    let skeleton = header.skeleton();
-    let joints = gesture_joint_indices(skeleton).map_err(|e| CorpusError::Layout {
-        path: "packed corpus".into(),
-        message: format!("the corpus skeleton: {e}"),
-    })?;
-    let roles = detect_family(skeleton)?;
+    let decoder = CorpusMotion::of(corpus)?;
     let fps = corpus.representation.fps;
     let mut speakers: Vec<u32> = corpus.clips.iter().map(|c| c.speaker_id).collect();
     speakers.sort_unstable();
@@ -61,9 +57,7 @@ pub fn motion_by_speaker(
             .collect();
         let (mut speeds, mut jerks) = (Vec::new(), Vec::new());
         for clip in &clips {
-            let motion =
-                engine_model::corpus::decode_gesture(skeleton, &joints, &clip.gesture, 1.0 / fps)?;
-            let trajectories = gesture_trajectories(&motion, &roles);
+            let trajectories = decoder.trajectories(clip)?;
             for window in trajectories
                 .get(seed_frames..)
                 .unwrap_or(&[])
@@ -83,7 +77,7 @@ pub fn motion_by_speaker(
             windows: jerks.len(),
             speed: mean(&speeds),
             jerk: mean(&jerks),
-            jerk_interval: normal_interval(&jerks),
+            jerk_interval: normal_mean_interval(&jerks),
         });
     }
     Ok(out)
@@ -142,18 +136,6 @@ fn mean(values: &[f64]) -> f64 {
     values.iter().sum::<f64>() / values.len() as f64
 }
 
-/// The 95% normal-approximation interval of the mean of `values`.
-fn normal_interval(values: &[f64]) -> (f64, f64) {
-    let n = values.len() as f64;
-    let m = mean(values);
-    if values.len() < 2 {
-        return (m, m);
-    }
-    let sd = (values.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
-    let half = 1.96 * sd / n.sqrt();
-    (m - half, m + half)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -192,14 +174,5 @@ mod tests {
             table.contains("test: speed 1.000, RMS jerk 250.0, 2.00 times"),
             "{table}"
         );
-    }
-
-    #[test]
-    fn the_interval_holds_the_mean_and_narrows_with_more_windows() {
-        let few = normal_interval(&[1.0, 3.0]);
-        let many = normal_interval(&[1.0, 3.0].repeat(50));
-        assert!(few.0 < 2.0 && 2.0 < few.1);
-        assert!(many.1 - many.0 < few.1 - few.0);
-        assert_eq!(normal_interval(&[5.0]), (5.0, 5.0));
     }
 }
