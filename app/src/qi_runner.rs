@@ -498,7 +498,7 @@ impl QiRobot {
 
     /// Says what was delivered, or fails with [`DeliveryError::Interrupted`] when the runner
     /// was stopped.
-    pub fn report_ending(&mut self, ending: &Ending) -> Result<()> {
+    fn report_ending(&mut self, ending: &Ending) -> Result<()> {
         if ending.delivered.is_null() {
             return Ok(());
         }

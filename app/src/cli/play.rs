@@ -24,7 +24,7 @@ use engine::robot::{
 
 use super::learner::learner_session;
 use super::shared::LearnerArgs;
-use crate::qi_runner::{QiRobot, install_interrupt_handler, wait_for_runner};
+use crate::qi_runner::{QiRobot, install_interrupt_handler};
 
 /// `--finish`'s value: one of the names of [`Finish`].
 fn parse_finish(name: &str) -> Result<Finish, String> {
@@ -274,6 +274,6 @@ fn play_file(args: &PlayArgs, robot: &mut QiRobot, file: &Path) -> Result<()> {
         call,
     }))?;
     sink.send(&Message::End)?;
-    let ending = wait_for_runner(&mut sink, wall_now())?;
-    robot.report_ending(&ending)
+    // Closing waits for the runner's report; its latency counts from the request.
+    robot.close(sink, Ok(()))
 }
