@@ -508,7 +508,7 @@ fn train_model(data: &Path, cfg: &TrainConfig, out: &Path, control: RunControl) 
         )
     };
     println!(
-        "training {} / {}{}{}{}{}{}{} on {clips} of {}: {} steps of {} windows ({}+{} frames)",
+        "training {} / {}{}{}{}{}{}{}{} on {clips} of {}: {} steps of {} windows ({}+{} frames)",
         cfg.network.conditioning.name(),
         serde_json::to_string(&cfg.network.prediction)?.trim_matches('"'),
         match cfg.network.act_head {
@@ -526,6 +526,11 @@ fn train_model(data: &Path, cfg: &TrainConfig, out: &Path, control: RunControl) 
         },
         if cfg.network.word_phase {
             " (word onsets read)"
+        } else {
+            ""
+        },
+        if cfg.network.prominence_phase {
+            " (prosodic prominences read)"
         } else {
             ""
         },

@@ -136,6 +136,12 @@ pub fn speech_rows(
     })
 }
 
+/// Column of the pitch (Hz, 0 when unvoiced) in an audio row of [`speech_rows`]: the first
+/// prosody column, after the MFCC and log-mel blocks.
+pub const PITCH_COLUMN: usize = 104;
+/// Column of the log energy in an audio row of [`speech_rows`], beside the pitch.
+pub const ENERGY_COLUMN: usize = PITCH_COLUMN + 1;
+
 /// The speech columns [`speech_rows`] makes with `vectors`, by block: the audio and the text
 /// layout a packed corpus records and a model must have been trained on to be conditioned by
 /// this pipeline.

@@ -76,15 +76,10 @@ pub struct DenoiserConfig {
 }
 
 impl DenoiserConfig {
-    /// Columns of the normalised speech condition the network reads: audio, text and, with
-    /// `word_phase`, the word-onset columns derived from the text.
+    /// Columns of the normalised speech condition the network reads: audio, text and the
+    /// columns derived from them (`word_phase`, `prominence_phase`).
     pub fn condition_dim(&self) -> usize {
-        let phase = if self.network.word_phase {
-            super::input::WORD_PHASE_COLUMNS
-        } else {
-            0
-        };
-        self.audio_dim + self.text_dim + phase
+        self.audio_dim + self.text_dim + super::input::DerivedColumns::of(&self.network).width()
     }
 
     /// Checks that the sizes make a network (heads divide the width, nothing is zero).
@@ -113,6 +108,14 @@ impl DenoiserConfig {
             return Err(setting_error(format!(
                 "speech_window is {}, more than {WIDEST_SPEECH_WINDOW} frames",
                 self.network.speech_window
+            )));
+        }
+        let prosody_end = crate::corpus::pack::ENERGY_COLUMN + 1;
+        if self.network.prominence_phase && self.audio_dim < prosody_end {
+            return Err(setting_error(format!(
+                "prominence_phase reads the pitch and energy of the packed audio layout, but the \
+                 audio rows have {} columns, fewer than {prosody_end}",
+                self.audio_dim
             )));
         }
         if !self.network.d_model.is_multiple_of(self.network.heads)
@@ -175,6 +178,13 @@ pub struct NetworkShape {
     /// word's onset without attention measuring the distance (files without the key: off).
     #[serde(default)]
     pub word_phase: bool,
+    /// Beyond the paper: beat-aware positional input from the audio. Each frame also reads
+    /// how near it lies to the prosodic prominence before it and the one after it (decaying
+    /// over 0.1 and 0.33 s, scaled by the prominence's strength), found in the audio rows'
+    /// pitch and energy as the corpus finds the prominences it places strokes on (files
+    /// without the key: off).
+    #[serde(default)]
+    pub prominence_phase: bool,
     /// Beyond the paper: classifier-free guidance on the speech as well as the act. A training
     /// window whose act is dropped also loses its speech (its condition rows set to the
     /// corpus mean), and the sampler's unconditioned branch reads no speech either, so that
@@ -199,6 +209,7 @@ impl Default for NetworkShape {
             input_skip: false,
             speech_window: 0,
             word_phase: false,
+            prominence_phase: false,
             guide_speech: false,
         }
     }
@@ -427,6 +438,28 @@ mod tests {
         config.network.speech_window = 301;
         let err = config.validate().unwrap_err().to_string();
         assert!(err.contains("speech_window is 301"), "{err}");
+    }
+
+    #[test]
+    fn prominence_phase_needs_the_packed_audio_layout_and_widens_the_condition() {
+        let mut config = DenoiserConfig {
+            gesture_dim: 4,
+            audio_dim: 3,
+            text_dim: 2,
+            acts: 8,
+            network: NetworkShape::default(),
+        };
+        config.network.prominence_phase = true;
+        let err = config.validate().unwrap_err().to_string();
+        assert!(
+            err.contains("prominence_phase") && err.contains("3 columns"),
+            "{err}"
+        );
+        config.audio_dim = crate::corpus::pack::ENERGY_COLUMN + 4;
+        assert!(config.validate().is_ok());
+        assert_eq!(config.condition_dim(), config.audio_dim + 2 + 4);
+        let parsed = TrainConfig::from_toml_str("prominence_phase = true").unwrap();
+        assert!(parsed.network.prominence_phase);
     }
 
     #[test]

@@ -759,6 +759,7 @@ mod tests {
                     input_skip,
                     speech_window,
                     word_phase,
+                    prominence_phase: false,
                     guide_speech: false,
                 },
             };

@@ -5,6 +5,10 @@
 use std::borrow::Cow;
 
 use burn::tensor::{Device, Tensor, TensorData};
+use engine_core::speech::prosodic_events;
+
+use super::NetworkShape;
+use crate::corpus::pack::{ENERGY_COLUMN, PITCH_COLUMN};
 
 /// Sinusoidal features of positions or diffusion steps (first half sines, second half
 /// cosines, rates 10000^(-i / half)), shared with the burn model.
@@ -77,41 +81,131 @@ pub(crate) fn word_phase(text: &[f32], frames: usize) -> Vec<f32> {
     out
 }
 
-/// `[a || t]` rows (and the [`word_phase`] columns when `phase`) as they are, before
-/// normalisation: what the model's statistics are computed over.
-pub(crate) fn raw_condition_rows(
-    audio: &[f32],
-    text: &[f32],
-    frames: usize,
-    phase: bool,
-) -> Vec<f32> {
+/// The columns the condition derives from the speech beside its audio and text, as a
+/// network's shape asks for them.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub(crate) struct DerivedColumns {
+    /// The [`word_phase`] columns.
+    pub word_phase: bool,
+    /// The [`prominence_phase`] columns.
+    pub prominence_phase: bool,
+}
+
+impl DerivedColumns {
+    /// The derived columns `network` reads.
+    pub(crate) fn of(network: &NetworkShape) -> DerivedColumns {
+        DerivedColumns {
+            word_phase: network.word_phase,
+            prominence_phase: network.prominence_phase,
+        }
+    }
+
+    /// Columns they add to each frame.
+    pub(crate) fn width(self) -> usize {
+        let word = if self.word_phase {
+            WORD_PHASE_COLUMNS
+        } else {
+            0
+        };
+        let prominence = if self.prominence_phase {
+            PROMINENCE_PHASE_COLUMNS
+        } else {
+            0
+        };
+        word + prominence
+    }
+}
+
+/// Columns [`prominence_phase`] adds to each frame.
+pub(crate) const PROMINENCE_PHASE_COLUMNS: usize = 4;
+
+/// Beat-aware positional columns from the audio's prosody (`frames` rows in the packed audio
+/// layout, pitch and log energy at [`PITCH_COLUMN`] and [`ENERGY_COLUMN`]): the prosodic
+/// prominences the corpus places its strokes on, found in these rows by
+/// [`prosodic_events`], and for each frame `(1 + strength) / 2 * exp(-d / L)` for the frames
+/// d since the latest prominence at or before it and until the next one after it, for each
+/// decay L of the word-onset columns. Rows narrower than the packed layout give zeros.
+pub(crate) fn prominence_phase(audio: &[f32], frames: usize) -> Vec<f32> {
     let da = audio.len() / frames.max(1);
-    let dt = text.len() / frames.max(1);
-    let extra = if phase {
-        word_phase(text, frames)
-    } else {
-        Vec::new()
-    };
-    let de = extra.len() / frames.max(1);
-    let mut out = Vec::with_capacity(frames * (da + dt + de));
+    let mut out = vec![0.0; frames * PROMINENCE_PHASE_COLUMNS];
+    if da <= ENERGY_COLUMN.max(PITCH_COLUMN) {
+        return out;
+    }
+    let column = |c: usize| -> Vec<f64> { (0..frames).map(|f| audio[f * da + c] as f64).collect() };
+    let events = prosodic_events(&column(PITCH_COLUMN), &column(ENERGY_COLUMN), PHASE_FPS);
+    let mut strength = vec![None; frames];
+    for p in &events.prominences {
+        let f = (p.time * PHASE_FPS).round() as usize;
+        if f < frames {
+            strength[f] = Some(((1.0 + p.strength) / 2.0) as f32);
+        }
+    }
+    let mut since: Option<(f32, f32)> = None;
     for f in 0..frames {
-        out.extend_from_slice(&audio[f * da..(f + 1) * da]);
-        out.extend_from_slice(&text[f * dt..(f + 1) * dt]);
-        out.extend_from_slice(&extra[f * de..(f + 1) * de]);
+        since = match strength[f] {
+            Some(s) => Some((0.0, s)),
+            None => since.map(|(d, s)| (d + 1.0, s)),
+        };
+        for (k, decay) in WORD_PHASE_DECAYS.iter().enumerate() {
+            out[f * PROMINENCE_PHASE_COLUMNS + k] =
+                since.map_or(0.0, |(d, s)| s * (-d / decay).exp());
+        }
+    }
+    let mut until: Option<(f32, f32)> = None;
+    for f in (0..frames).rev() {
+        until = match strength.get(f + 1).copied().flatten() {
+            Some(s) => Some((1.0, s)),
+            None => until.map(|(d, s)| (d + 1.0, s)),
+        };
+        for (k, decay) in WORD_PHASE_DECAYS.iter().enumerate() {
+            out[f * PROMINENCE_PHASE_COLUMNS + 2 + k] =
+                until.map_or(0.0, |(d, s)| s * (-d / decay).exp());
+        }
     }
     out
 }
 
-/// `[a || t]` rows (and the [`word_phase`] columns when `phase`), normalised by the model's
-/// statistics.
+/// Frame rate the derived columns count in: the packed corpus's and the model's.
+const PHASE_FPS: f64 = 30.0;
+
+/// `[a || t]` rows and the `derived` columns as they are, before normalisation: what the
+/// model's statistics are computed over.
+pub(crate) fn raw_condition_rows(
+    audio: &[f32],
+    text: &[f32],
+    frames: usize,
+    derived: DerivedColumns,
+) -> Vec<f32> {
+    let da = audio.len() / frames.max(1);
+    let dt = text.len() / frames.max(1);
+    let mut extra: Vec<Vec<f32>> = Vec::new();
+    if derived.word_phase {
+        extra.push(word_phase(text, frames));
+    }
+    if derived.prominence_phase {
+        extra.push(prominence_phase(audio, frames));
+    }
+    let mut out = Vec::with_capacity(frames * (da + dt + derived.width()));
+    for f in 0..frames {
+        out.extend_from_slice(&audio[f * da..(f + 1) * da]);
+        out.extend_from_slice(&text[f * dt..(f + 1) * dt]);
+        for columns in &extra {
+            let de = columns.len() / frames.max(1);
+            out.extend_from_slice(&columns[f * de..(f + 1) * de]);
+        }
+    }
+    out
+}
+
+/// `[a || t]` rows and the `derived` columns, normalised by the model's statistics.
 pub(crate) fn condition_rows(
     audio: &[f32],
     text: &[f32],
     frames: usize,
     (mean, std): (&[f32], &[f32]),
-    phase: bool,
+    derived: DerivedColumns,
 ) -> Vec<f32> {
-    let mut rows = raw_condition_rows(audio, text, frames, phase);
+    let mut rows = raw_condition_rows(audio, text, frames, derived);
     let width = (rows.len() / frames.max(1)).max(1);
     for row in rows.chunks_mut(width) {
         for ((v, m), s) in row.iter_mut().zip(mean).zip(std) {
@@ -216,12 +310,119 @@ mod tests {
             vec![1.0; 1 + 2 + WORD_PHASE_COLUMNS],
             vec![2.0; 1 + 2 + WORD_PHASE_COLUMNS],
         );
-        let without = condition_rows(&audio, &rows, 3, (&mean, &std), false);
-        let with = condition_rows(&audio, &rows, 3, (&mean, &std), true);
+        let without = condition_rows(&audio, &rows, 3, (&mean, &std), DerivedColumns::default());
+        let with = condition_rows(
+            &audio,
+            &rows,
+            3,
+            (&mean, &std),
+            DerivedColumns {
+                word_phase: true,
+                prominence_phase: false,
+            },
+        );
         assert_eq!(without.len(), 3 * 3);
         assert_eq!(with.len(), 3 * (3 + WORD_PHASE_COLUMNS));
         let width = 3 + WORD_PHASE_COLUMNS;
         assert_eq!(with[0], 2.0, "audio (5 - 1) / 2");
         assert_eq!(with[width + 3], 0.0, "frame 1's onset column: (1 - 1) / 2");
+    }
+
+    /// Audio rows of the packed layout (zeros but the prosody) with a steady voiced pitch and
+    /// a log energy that is flat but for one loud bump centred on `peak`.
+    fn audio_with_bump(frames: usize, peak: usize) -> Vec<f32> {
+        let width = ENERGY_COLUMN + 4;
+        let mut rows = vec![0.0; frames * width];
+        for f in 0..frames {
+            let d = f as f32 - peak as f32;
+            rows[f * width + PITCH_COLUMN] = 120.0;
+            rows[f * width + ENERGY_COLUMN] = 10.0 + 3.0 * (-d * d / 8.0).exp();
+        }
+        rows
+    }
+
+    #[test]
+    fn the_pitch_and_energy_columns_are_where_speech_rows_writes_them() {
+        let params = engine_core::speech::FeatureParams::default();
+        assert_eq!(
+            PITCH_COLUMN,
+            params.mfcc + params.mels,
+            "prosody follows MFCC and log-mel"
+        );
+        assert_eq!(ENERGY_COLUMN, PITCH_COLUMN + 1, "energy follows pitch");
+    }
+
+    #[test]
+    fn prominence_phase_peaks_on_the_energy_bump_and_decays_either_side() {
+        let (frames, peak) = (60, 30);
+        let phase = prominence_phase(&audio_with_bump(frames, peak), frames);
+        let since = |f: usize| phase[f * PROMINENCE_PHASE_COLUMNS];
+        let until = |f: usize| phase[f * PROMINENCE_PHASE_COLUMNS + 2];
+        let top = since(peak);
+        assert!(
+            top > 0.5 && top <= 1.0,
+            "a prominence's weight is (1 + strength) / 2: {top}"
+        );
+        assert_eq!(since(peak - 1), 0.0, "no prominence before the bump");
+        assert!(
+            (since(peak + 3) - top * (-1.0f32).exp()).abs() < 1e-6,
+            "3 frames after"
+        );
+        assert!(
+            (until(peak - 1) - top * (-1.0f32 / 3.0).exp()).abs() < 1e-6,
+            "1 frame before"
+        );
+        assert_eq!(until(peak), 0.0, "no prominence after the bump");
+        let slow = phase[(peak + 10) * PROMINENCE_PHASE_COLUMNS + 1];
+        assert!(
+            (slow - top * (-1.0f32).exp()).abs() < 1e-6,
+            "10 frames on the 0.33 s decay"
+        );
+    }
+
+    #[test]
+    fn prominence_phase_moves_with_the_prominence_and_is_zero_without_prosody() {
+        let frames = 60;
+        let first = prominence_phase(&audio_with_bump(frames, 20), frames);
+        let later = prominence_phase(&audio_with_bump(frames, 40), frames);
+        let peak_of = |phase: &[f32]| {
+            (0..frames)
+                .max_by(|&a, &b| {
+                    phase[a * PROMINENCE_PHASE_COLUMNS]
+                        .total_cmp(&phase[b * PROMINENCE_PHASE_COLUMNS])
+                })
+                .unwrap()
+        };
+        assert_eq!(peak_of(&first), 20);
+        assert_eq!(peak_of(&later), 40);
+        let narrow = vec![1.0; frames * 5];
+        assert!(prominence_phase(&narrow, frames).iter().all(|&v| v == 0.0));
+    }
+
+    #[test]
+    fn both_derived_blocks_follow_the_text_in_order() {
+        let frames = 60;
+        let audio = audio_with_bump(frames, 30);
+        let da = audio.len() / frames;
+        let words: Vec<Option<f32>> = (0..frames).map(|f| (f >= 10).then_some(1.0)).collect();
+        let text = text(&words);
+        let derived = DerivedColumns {
+            word_phase: true,
+            prominence_phase: true,
+        };
+        let rows = raw_condition_rows(&audio, &text, frames, derived);
+        let width = da + 2 + WORD_PHASE_COLUMNS + PROMINENCE_PHASE_COLUMNS;
+        assert_eq!(
+            derived.width(),
+            WORD_PHASE_COLUMNS + PROMINENCE_PHASE_COLUMNS
+        );
+        assert_eq!(rows.len(), frames * width);
+        assert_eq!(rows[10 * width + da + 2], 1.0, "the word onset at frame 10");
+        let prominence = prominence_phase(&audio, frames);
+        assert_eq!(
+            rows[30 * width + da + 2 + WORD_PHASE_COLUMNS],
+            prominence[30 * PROMINENCE_PHASE_COLUMNS],
+            "the prominence block after the word block"
+        );
     }
 }

@@ -32,7 +32,7 @@ pub fn train(
     let sampler = WindowSampler::new(&train_set, config.length, config.seed_frames, config.seed)?;
     let valid_sampler =
         WindowSampler::new(&valid_set, config.length, config.seed_frames, config.seed)?;
-    let (condition_mean, condition_std) = condition_statistics(corpus, config.network.word_phase);
+    let (condition_mean, condition_std) = condition_statistics(corpus, &config.network);
     let run = Run {
         config,
         meta: ModelMeta::new(config, corpus, condition_mean, condition_std),

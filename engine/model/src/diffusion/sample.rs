@@ -11,7 +11,9 @@ use super::DiffusionError;
 use super::config::Conditioning;
 use super::fast::FastCache;
 use super::file::RapidMotion;
-use super::input::{condition_rows, seed_channel, tensor2, tensor3, unconditioned_rows};
+use super::input::{
+    DerivedColumns, condition_rows, seed_channel, tensor2, tensor3, unconditioned_rows,
+};
 use super::model::{ActInput, DenoiserInput};
 use super::schedule::NoiseSchedule;
 use crate::corpus::{decode_gesture_after, gesture_joint_indices};
@@ -477,7 +479,7 @@ impl RapidMotion {
             &c.text,
             c.frames,
             (&m.condition_mean, &m.condition_std),
-            m.config.network.word_phase,
+            DerivedColumns::of(&m.config.network),
         );
         let dc = m.config.condition_dim();
         // The first seed, then the raw output: the smoothing filter's input.

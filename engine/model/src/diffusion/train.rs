@@ -12,12 +12,12 @@ use burn::tensor::{Device, Tensor, activation};
 use serde::{Deserialize, Serialize};
 
 use super::DiffusionError;
-use super::config::{ActHead, Conditioning, SPEED_FLOOR, TrainConfig};
+use super::config::{ActHead, Conditioning, NetworkShape, SPEED_FLOOR, TrainConfig};
 use super::distill::Teacher;
 use super::file::{ModelMeta, RapidMotion, write_atomic};
 use super::input::{
-    HostBatch, WORD_PHASE_COLUMNS, condition_rows, raw_condition_rows, seed_channel, tensor2,
-    tensor3, unconditioned_rows,
+    DerivedColumns, HostBatch, condition_rows, raw_condition_rows, seed_channel, tensor2, tensor3,
+    unconditioned_rows,
 };
 use super::model::{ActInput, Denoiser, DenoiserInput};
 use super::schedule::{NoiseSchedule, Prediction, StepDraw};
@@ -53,16 +53,17 @@ pub struct TrainProgress {
     pub validation: Option<f32>,
 }
 
-/// Column statistics of the speech condition (with the word-onset columns when `phase`), so
+/// Column statistics of the speech condition (with the columns `network` derives from it), so
 /// that the network sees unit-scale inputs.
-pub fn condition_statistics(corpus: &PackedCorpus, phase: bool) -> (Vec<f32>, Vec<f32>) {
+pub fn condition_statistics(corpus: &PackedCorpus, network: &NetworkShape) -> (Vec<f32>, Vec<f32>) {
     let r = &corpus.representation;
-    let width = r.audio_dim() + r.text_dim() + if phase { WORD_PHASE_COLUMNS } else { 0 };
+    let derived = DerivedColumns::of(network);
+    let width = r.audio_dim() + r.text_dim() + derived.width();
     let mut sum = vec![0.0f64; width];
     let mut sq = vec![0.0f64; width];
     let mut n = 0.0f64;
     for clip in &corpus.clips {
-        let rows = raw_condition_rows(&clip.audio, &clip.text, clip.frames, phase);
+        let rows = raw_condition_rows(&clip.audio, &clip.text, clip.frames, derived);
         for row in rows.chunks(width) {
             for (k, &v) in row.iter().enumerate() {
                 sum[k] += v as f64;
@@ -125,7 +126,7 @@ pub(crate) fn assemble(
             &w.text,
             frames,
             (&meta.condition_mean, &meta.condition_std),
-            meta.config.network.word_phase,
+            DerivedColumns::of(&meta.config.network),
         );
         if keep == 0.0 {
             b.condition
@@ -775,7 +776,7 @@ pub(crate) mod tests {
     }
 
     pub(crate) fn meta_for(corpus: &PackedCorpus, config: &TrainConfig) -> ModelMeta {
-        let (m, s) = condition_statistics(corpus, config.network.word_phase);
+        let (m, s) = condition_statistics(corpus, &config.network);
         ModelMeta::new(config, corpus, m, s)
     }
 
