@@ -93,16 +93,18 @@ fn regeneration_latency(h: &mut Harness<'_, Studio>) {
             .as_secs_f64()
             * 1000.0
     };
-    h.state_mut().generation.use_sliders = true;
-    h.state_mut().affect = (0.0, 0.3);
+    h.state_mut().generation.use_sliders(true);
+    h.state_mut().generation.set_sliders((0.0, 0.3));
     h.state_mut().request_generation();
     wait(h);
     let (mut act_change, mut lambda_change) = (Vec::new(), Vec::new());
     for i in 0..8 {
-        h.state_mut().affect = if i % 2 == 0 { (0.9, 0.3) } else { (-0.6, 0.8) };
+        h.state_mut()
+            .generation
+            .set_sliders(if i % 2 == 0 { (0.9, 0.3) } else { (-0.6, 0.8) });
         h.state_mut().request_generation();
         act_change.push(wait(h));
-        h.state_mut().generation.sample.lambda_c = Some(0.5 + 0.1 * i as f32);
+        h.state_mut().generation.settings.sample.lambda_c = Some(0.5 + 0.1 * i as f32);
         h.state_mut().request_generation();
         lambda_change.push(wait(h));
     }
@@ -120,13 +122,13 @@ fn regeneration_latency(h: &mut Harness<'_, Studio>) {
         "Let us take this one slowly and look at what the bottom number says.".into();
     plan.speech = plan.segments[0].text.clone();
     plan.act = plan.segments[0].act;
-    h.state_mut().generation.plan = Some(plan);
+    h.state_mut().generation.settings.overrides.plan = Some(plan);
     h.state_mut().request_generation();
     wait(h);
     let long_clip = h.state().loaded.as_ref().map_or(0.0, |l| l.clip.duration());
     let mut long_lambda = Vec::new();
     for i in 0..8 {
-        h.state_mut().generation.sample.lambda_c = Some(1.0 + 0.1 * i as f32);
+        h.state_mut().generation.settings.sample.lambda_c = Some(1.0 + 0.1 * i as f32);
         h.state_mut().request_generation();
         long_lambda.push(wait(h));
     }

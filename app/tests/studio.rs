@@ -134,14 +134,18 @@ fn the_policy_panel_follows_the_affect_and_the_thresholds() {
     let mut h = harness(None);
     // Neutral valence with moderate arousal (0.3): explain.
     h.get_by_label_contains("act: explain");
-    h.state_mut().affect = (-0.6, 0.8);
+    h.state_mut().generation.set_sliders((-0.6, 0.8));
     h.run_steps(2);
     h.get_by_label_contains("act: slow_down");
-    h.state_mut().affect = (0.3, 0.3);
+    h.state_mut().generation.set_sliders((0.3, 0.3));
     h.run_steps(2);
     h.get_by_label_contains("act: praise");
     // Raising the praise threshold above the learner's valence changes the decision.
-    h.state_mut().thresholds.positive_valence = 0.5;
+    h.state_mut()
+        .generation
+        .settings
+        .thresholds
+        .positive_valence = 0.5;
     h.run_steps(2);
     h.get_by_label_contains("act: explain");
 }
@@ -151,9 +155,9 @@ fn releasing_the_valence_slider_regenerates_a_new_act_and_motion() {
     let mut h = harness(None);
     {
         let studio = h.state_mut();
-        studio.generation.sample.steps = 4;
-        studio.generation.use_sliders = true;
-        studio.affect = (-0.6, 0.8);
+        studio.generation.settings.sample.steps = 4;
+        studio.generation.use_sliders(true);
+        studio.generation.set_sliders((-0.6, 0.8));
         studio.request_generation();
         studio.wait_for_generation();
     }
@@ -180,7 +184,11 @@ fn releasing_the_valence_slider_regenerates_a_new_act_and_motion() {
     let from = egui::pos2(rail.left() + 0.2 * rail.width(), rail.center().y);
     let to = egui::pos2(rail.right() + 40.0, rail.center().y);
     drag(&mut h, from, to);
-    assert!(h.state().affect.0 > 0.9, "{:?}", h.state().affect);
+    let affect = h.state().generation.settings.overrides.affect;
+    assert!(
+        affect.is_some_and(|a| a.valence > 0.9),
+        "the dragged slider drives the affect: {affect:?}"
+    );
     assert!(h.state().generating(), "the release asks for new motion");
     assert!(h.state().loaded.is_some());
     h.state_mut().wait_for_generation();

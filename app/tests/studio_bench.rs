@@ -44,7 +44,7 @@ fn a_film_model_shows_its_own_scales_regenerates_and_compares_with_the_default()
     let dir = tempfile::tempdir().unwrap();
     let film = film_file(dir.path());
     let mut h = harness();
-    h.state_mut().generation.sample.steps = 4;
+    h.state_mut().generation.settings.sample.steps = 4;
     h.state_mut().path_input = film.display().to_string();
     h.run_steps(1);
     h.get_by_label("Open").click();
@@ -62,7 +62,7 @@ fn a_film_model_shows_its_own_scales_regenerates_and_compares_with_the_default()
     h.state_mut().wait_for_generation();
     h.run_steps(3);
     let second = h.state().loaded.as_ref().unwrap().clip.clone();
-    assert!(h.state().generation.sample.lambda_c.unwrap() > 2.0);
+    assert!(h.state().generation.settings.sample.lambda_c.unwrap() > 2.0);
     assert_ne!(
         first.values(),
         second.values(),
@@ -138,7 +138,7 @@ fn a_film_model_shows_its_own_scales_regenerates_and_compares_with_the_default()
 #[test]
 fn the_shipped_none_model_generates_without_act_controls() {
     let mut h = harness();
-    h.state_mut().generation.sample.steps = 4;
+    h.state_mut().generation.settings.sample.steps = 4;
     let index = SHIPPED_MODELS
         .iter()
         .position(|(name, _)| name.starts_with("none"))
@@ -189,10 +189,10 @@ fn a_trace_is_re_decided_by_the_thresholds_and_its_saved_policy_decides_the_same
         .trace
         .as_mut()
         .unwrap()
-        .shares(&state.thresholds.clone());
-    state.thresholds.positive_valence = 0.15;
-    state.thresholds.high_arousal = 0.6;
-    let thresholds = state.thresholds.clone();
+        .shares(&state.generation.settings.thresholds.clone());
+    state.generation.settings.thresholds.positive_valence = 0.15;
+    state.generation.settings.thresholds.high_arousal = 0.6;
+    let thresholds = state.generation.settings.thresholds.clone();
     let trace = state.trace.as_mut().unwrap();
     assert_ne!(
         trace.shares(&thresholds),
@@ -224,7 +224,7 @@ fn a_trace_is_re_decided_by_the_thresholds_and_its_saved_policy_decides_the_same
     assert_eq!(cli_acts, studio_acts);
 
     // Thresholds that do not hold together are not saved.
-    state.thresholds.low_arousal = 0.9;
+    state.generation.settings.thresholds.low_arousal = 0.9;
     state.save_policy();
     let status = state.policy_status.clone().unwrap_or_default();
     assert!(status.starts_with("not saved"), "{status}");

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use anyhow::{Context, Result, bail};
 use engine::acts::TeachingAct;
-use engine::pipeline::{ReasonerChoice, Session, SessionConfig};
+use engine::pipeline::{ReasonerChoice, Session, SessionConfig, SessionSettings};
 use engine::policy::AffectSample;
 
 use super::shared::{LearnerArgs, llm_config, read_plan};
@@ -44,32 +44,52 @@ pub fn learner_session(args: &LearnerArgs) -> Result<Session> {
             .set_model(model, &path.display().to_string())
             .map_err(|e| anyhow::anyhow!("--gesture-model {}: {e}", path.display()))?;
     }
+    let settings = learner_settings(args, session.settings())?;
+    session.apply(&settings).map_err(|e| match &args.plan {
+        Some(path) if e.stage == engine::pipeline::Stage::Reasoning => {
+            anyhow::anyhow!("{}: {e}", path.display())
+        }
+        _ => e.into(),
+    })?;
+    Ok(session)
+}
+
+/// `base` with what the learner arguments set: the sentence, the hand-set affect and act,
+/// the recording and the plan.
+fn learner_settings(args: &LearnerArgs, base: SessionSettings) -> Result<SessionSettings> {
     let text = match (&args.text, &args.text_file) {
         (_, Some(path)) => read_learner_file(path)?,
         (Some(t), None) => t.clone(),
         (None, None) => engine::pipeline::DEFAULT_LEARNER_TEXT.to_string(),
     };
-    session.set_learner_text(&text);
-    if let (Some(v), Some(a)) = (args.valence, args.arousal) {
-        let sample = AffectSample::new(v, a);
-        engine::policy::Policy::validate_sample(&sample, 0)
-            .map_err(|e| anyhow::anyhow!("--valence/--arousal: {e}"))?;
-        session.set_affect(Some(sample));
+    let affect = match (args.valence, args.arousal) {
+        (Some(v), Some(a)) => {
+            let sample = AffectSample::new(v, a);
+            engine::policy::Policy::validate_sample(&sample, 0)
+                .map_err(|e| anyhow::anyhow!("--valence/--arousal: {e}"))?;
+            Some(sample)
+        }
+        _ => None,
+    };
+    let act = args
+        .act
+        .as_deref()
+        .map(|name| {
+            TeachingAct::parse(name).with_context(|| {
+                format!(
+                    "--act {name:?}: not a teaching act; expected one of {}",
+                    TeachingAct::ALL.map(|a| a.name()).join(", ")
+                )
+            })
+        })
+        .transpose()?;
+    let plan = args.plan.as_deref().map(read_plan).transpose()?;
+    Ok(SessionSettings {
+        learner_text: text,
+        ..base
     }
-    if let Some(name) = &args.act {
-        let act = TeachingAct::parse(name).with_context(|| {
-            format!(
-                "--act {name:?}: not a teaching act; expected one of {}",
-                TeachingAct::ALL.map(|a| a.name()).join(", ")
-            )
-        })?;
-        session.set_act(Some(act));
-    }
-    session.set_recording(args.recording.read()?);
-    if let Some(path) = &args.plan {
-        session
-            .set_plan(Some(read_plan(path)?))
-            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-    }
-    Ok(session)
+    .with_affect(affect)
+    .with_act(act)
+    .with_recording(args.recording.read()?)
+    .with_plan(plan))
 }

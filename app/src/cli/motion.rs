@@ -489,6 +489,39 @@ fn announce_trainer(out: &Path, cfg: &TrainConfig, control: RunControl) {
     );
 }
 
+/// The design a training config asks for, in words: conditioning and target, then each
+/// addition beyond the paper that it turns on.
+fn design_description(cfg: &TrainConfig) -> Result<String> {
+    let n = &cfg.network;
+    let mut words = format!(
+        "{} / {}",
+        n.conditioning.name(),
+        serde_json::to_string(&n.prediction)?.trim_matches('"')
+    );
+    let speech_window = format!(
+        " (speech read frame by frame, {} frames either side)",
+        n.speech_window
+    );
+    let additions = [
+        (n.act_head == ActHead::Motion, " (act head on the motion)"),
+        (n.input_skip, " (input skip)"),
+        (n.speech_window > 0, speech_window.as_str()),
+        (n.word_phase, " (word onsets read)"),
+        (n.prominence_phase, " (prosodic prominences read)"),
+        (n.guide_speech, " (guided on the speech)"),
+        (
+            cfg.step_draw == engine::diffusion::StepDraw::Edm,
+            " (noise levels drawn as EDM's)",
+        ),
+    ];
+    for (on, text) in additions {
+        if on {
+            words.push_str(text);
+        }
+    }
+    Ok(words)
+}
+
 /// `rgvlmd motion train`: trains with a progress bar, writes the model and its loss curve.
 fn train_model(data: &Path, cfg: &TrainConfig, out: &Path, control: RunControl) -> Result<()> {
     let corpus = read_packed(data)?;
@@ -508,41 +541,8 @@ fn train_model(data: &Path, cfg: &TrainConfig, out: &Path, control: RunControl) 
         )
     };
     println!(
-        "training {} / {}{}{}{}{}{}{}{} on {clips} of {}: {} steps of {} windows ({}+{} frames)",
-        cfg.network.conditioning.name(),
-        serde_json::to_string(&cfg.network.prediction)?.trim_matches('"'),
-        match cfg.network.act_head {
-            ActHead::Latent => "",
-            ActHead::Motion => " (act head on the motion)",
-        },
-        if cfg.network.input_skip {
-            " (input skip)"
-        } else {
-            ""
-        },
-        match cfg.network.speech_window {
-            0 => String::new(),
-            w => format!(" (speech read frame by frame, {w} frames either side)"),
-        },
-        if cfg.network.word_phase {
-            " (word onsets read)"
-        } else {
-            ""
-        },
-        if cfg.network.prominence_phase {
-            " (prosodic prominences read)"
-        } else {
-            ""
-        },
-        if cfg.network.guide_speech {
-            " (guided on the speech)"
-        } else {
-            ""
-        },
-        match cfg.step_draw {
-            engine::diffusion::StepDraw::Uniform => "",
-            engine::diffusion::StepDraw::Edm => " (noise levels drawn as EDM's)",
-        },
+        "training {} on {clips} of {}: {} steps of {} windows ({}+{} frames)",
+        design_description(cfg)?,
         data.display(),
         cfg.steps,
         cfg.batch,
@@ -626,16 +626,17 @@ fn sample(
     let mut session = Session::new(config, TextAffect::embedded(), load_model(model)?, nao);
     let recording = speech.recording.read()?;
     let act = act.map(parse_act).transpose()?;
+    let mut settings = session.settings().with_recording(recording.clone());
     match (speech.plan, &recording) {
         (Some(path), _) => {
-            session.set_plan(Some(read_plan(path)?))?;
-            session.set_conditioning_act(act);
+            settings = settings.with_plan(Some(read_plan(path)?));
+            settings.overrides.conditioning_act = act;
         }
         // The recording's words become a plan of one act: the one asked for, else neutral.
-        (None, Some(_)) => session.set_act(Some(act.unwrap_or(TeachingAct::Neutral))),
+        (None, Some(_)) => settings = settings.with_act(Some(act.unwrap_or(TeachingAct::Neutral))),
         (None, None) => bail!("give --plan, or --speech with the recording's words"),
     }
-    session.set_recording(recording);
+    session.apply(&settings)?;
     let outcome = session.run()?;
     write_bvh_file(&outcome.clip, out)?;
     if let Some(w) = wav {

@@ -182,7 +182,7 @@ pub struct RecordingArgs {
 impl RecordingArgs {
     /// The recording, read and checked against its alignment; `None` without --speech.
     /// Warns on standard error when there is no alignment.
-    pub fn read(&self) -> Result<Option<engine::speech::Recording>> {
+    pub fn read(&self) -> Result<Option<std::sync::Arc<engine::speech::Recording>>> {
         let Some(wav) = &self.speech else {
             return Ok(None);
         };
@@ -194,7 +194,7 @@ impl RecordingArgs {
                 wav.display()
             );
         }
-        Ok(Some(recording))
+        Ok(Some(std::sync::Arc::new(recording)))
     }
 }
 

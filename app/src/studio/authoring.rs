@@ -3,10 +3,7 @@
 //! for the save, and the words being typed into the plan's segment boxes. The state's
 //! actions on them are in `editing`.
 
-use std::sync::Arc;
-
 use engine::pipeline::lesson::{Lesson, ScriptSegment, check_turn};
-use engine::policy::AffectSample;
 use engine::reasoning::Plan;
 
 use super::jobs::Generation;
@@ -57,23 +54,14 @@ pub struct LessonState {
 }
 
 impl LessonState {
-    /// The settings that generate turn `i`: its learner line, act, script and recording,
-    /// with `base`'s sampling knobs and model; and its hand-set affect.
-    pub(super) fn generation_of(
-        &self,
-        i: usize,
-        base: &Generation,
-    ) -> (Generation, Option<AffectSample>) {
+    /// The settings that generate turn `i`: its learner line, act, script, recording and
+    /// hand-set affect (the sliders moved to it), with `base`'s thresholds and sampling knobs.
+    pub(super) fn generation_of(&self, i: usize, base: &Generation) -> Generation {
         let turn = &self.lesson.turns[i];
-        let generation = Generation {
-            text: turn.learner.clone(),
-            use_sliders: turn.affect.is_some(),
-            act: turn.act.filter(|_| turn.plan.is_none()),
-            plan: turn.plan.clone(),
-            recording: turn.recording.clone().map(Arc::new),
-            ..base.clone()
-        };
-        (generation, turn.affect)
+        Generation {
+            settings: turn.settings(base.settings.clone()),
+            sliders: turn.affect.map_or(base.sliders, |a| (a.valence, a.arousal)),
+        }
     }
 
     /// Keeps the settings on screen as turn `turn`'s: its learner line, its act and, when the
@@ -82,8 +70,9 @@ impl LessonState {
         let base = self.lesson.folder().to_path_buf();
         let turn = &mut self.lesson.turns[self.turn];
         let mut file = turn.file.clone();
-        file.learner = Some(generation.text.clone()).filter(|t| !t.trim().is_empty());
-        match &generation.plan {
+        let settings = &generation.settings;
+        file.learner = Some(settings.learner_text.clone()).filter(|t| !t.trim().is_empty());
+        match &settings.overrides.plan {
             Some(plan) => {
                 file.script = Some(
                     plan.segments
@@ -98,7 +87,7 @@ impl LessonState {
             }
             None => {
                 file.script = None;
-                file.act = generation.act.map(|a| a.name().to_string());
+                file.act = settings.overrides.act.map(|a| a.name().to_string());
             }
         }
         if file != turn.file {

@@ -9,7 +9,6 @@ use std::time::{Duration, Instant};
 
 use engine::motion::Clip;
 use engine::pipeline::{Session, SessionConfig};
-use engine::policy::AffectSample;
 use engine::robot::{Nao, RetargetConfig, RobotModel};
 
 use super::jobs::{self, GenerationRequest, GenerationRun, JobOutput, Loaded};
@@ -289,9 +288,6 @@ impl State {
             }
         };
         let settings = self.generation.clone();
-        let affect = settings
-            .use_sliders
-            .then(|| AffectSample::new(self.affect.0, self.affect.1));
         let entry = self.model_entry().clone();
         let model = (self.model != self.session_model).then(|| (self.model, entry.clone()));
         let compare = self.compare.as_ref().map(|c| {
@@ -301,8 +297,6 @@ impl State {
         });
         let request = GenerationRequest {
             settings,
-            thresholds: self.thresholds.clone(),
-            affect,
             requested,
             model,
             model_name: entry.name,

@@ -43,11 +43,7 @@ impl State {
             return;
         }
         lesson.turn = i;
-        let (generation, affect) = lesson.generation_of(i, &self.generation);
-        if let Some(a) = affect {
-            self.affect = (a.valence, a.arousal);
-        }
-        self.generation = generation;
+        self.generation = lesson.generation_of(i, &self.generation);
         self.request_generation();
     }
 
@@ -104,10 +100,10 @@ mod tests {
     fn undo_and_redo_walk_the_edits_and_a_new_edit_drops_the_redo() {
         let mut state = State::new();
         let first = state.generation.clone();
-        state.generation.text = "second".into();
+        state.generation.settings.learner_text = "second".into();
         state.commit_edit(first.clone());
         let second = state.generation.clone();
-        state.generation.text = "third".into();
+        state.generation.settings.learner_text = "third".into();
         state.commit_edit(second.clone());
         state.undo();
         assert_eq!(state.generation, second);
@@ -116,7 +112,7 @@ mod tests {
         assert!(!state.history.can_undo());
         state.redo();
         assert_eq!(state.generation, second);
-        state.generation.text = "another".into();
+        state.generation.settings.learner_text = "another".into();
         state.commit_edit(second);
         assert!(!state.history.can_redo());
     }

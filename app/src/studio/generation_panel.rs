@@ -14,7 +14,7 @@ pub fn generation_ui(state: &mut State, ui: &mut egui::Ui) {
     ui.heading("Gesture generation");
     let before = state.generation.clone();
     model_ui(state, ui);
-    if let Some(recording) = &state.generation.recording {
+    if let Some(recording) = &state.generation.settings.overrides.recording {
         ui.small(match &recording.words {
             Some(words) => format!(
                 "voice: the recording {} ({} aligned words; the plan is its words)",
@@ -49,14 +49,14 @@ pub fn generation_ui(state: &mut State, ui: &mut egui::Ui) {
     if changed {
         let new_sentence = state
             .shown_settings()
-            .is_some_and(|s| s.text != state.generation.text);
-        let g = &mut state.generation;
-        if g.plan
+            .is_some_and(|s| s.settings.learner_text != state.generation.settings.learner_text);
+        let o = &mut state.generation.settings.overrides;
+        if o.plan
             .as_ref()
-            .is_some_and(|p| g.act.is_some_and(|a| a != p.act) || new_sentence)
+            .is_some_and(|p| o.act.is_some_and(|a| a != p.act) || new_sentence)
         {
             // A new act or sentence asks for a new plan.
-            g.plan = None;
+            o.plan = None;
         }
         if state.generation != before {
             state.history.record(before);
@@ -71,14 +71,14 @@ fn sentence_and_act_ui(state: &mut State, ui: &mut egui::Ui) -> bool {
     let mut changed = false;
     let label = ui.label("learner says");
     let edit = ui
-        .add(egui::TextEdit::multiline(&mut state.generation.text).desired_rows(2))
+        .add(egui::TextEdit::multiline(&mut state.generation.settings.learner_text).desired_rows(2))
         .labelled_by(label.id);
     if edit.lost_focus() {
         changed |= state
             .shown_settings()
-            .is_none_or(|s| s.text != state.generation.text);
+            .is_none_or(|s| s.settings.learner_text != state.generation.settings.learner_text);
     }
-    let g = &mut state.generation;
+    let g = &mut state.generation.settings.overrides;
     let act_name = g.act.map_or("policy decides", |a| a.name());
     egui::ComboBox::from_label("teaching act")
         .selected_text(act_name)
@@ -121,7 +121,7 @@ fn model_ui(state: &mut State, ui: &mut egui::Ui) {
 fn sampling_ui(state: &mut State, ui: &mut egui::Ui) -> bool {
     let labels = state.model_entry().scale_labels();
     let distilled = state.model_entry().distilled_guidance;
-    let o = &mut state.generation.sample;
+    let o = &mut state.generation.settings.sample;
     let mut knob_released = false;
     let mut watch = |r: egui::Response| {
         knob_released |= released(&r);
@@ -177,6 +177,8 @@ fn decided_ui(state: &mut State, generated: &Generated, ui: &mut egui::Ui) -> bo
     }
     let plan = state
         .generation
+        .settings
+        .overrides
         .plan
         .clone()
         .unwrap_or(generated.plan.clone());
@@ -185,10 +187,11 @@ fn decided_ui(state: &mut State, generated: &Generated, ui: &mut egui::Ui) -> bo
     if let Some(plan) = edited {
         // A hand-chosen act follows the edit (else the edit would be dropped for a plan of
         // the chosen act).
-        if state.generation.act.is_some() {
-            state.generation.act = Some(plan.act);
+        let o = &mut state.generation.settings.overrides;
+        if o.act.is_some() {
+            o.act = Some(plan.act);
         }
-        state.generation.plan = Some(plan);
+        o.plan = Some(plan);
     }
     let stages: Vec<String> = generated
         .stages

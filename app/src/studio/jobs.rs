@@ -10,13 +10,11 @@ use engine::diffusion::SampleOptions;
 
 use super::compare::{Comparison, SideInputs};
 use super::models::ModelEntry;
-use engine::acts::TeachingAct;
 use engine::motion::{self, Clip};
-use engine::pipeline::{Session, Stage};
-use engine::policy::{AffectSample, Decision, Thresholds};
+use engine::pipeline::{Session, SessionSettings, Stage};
+use engine::policy::{AffectSample, Decision};
 use engine::reasoning::Plan;
 use engine::robot::{Nao, RetargetConfig, Retargeted, Retargeter};
-use engine::speech::Recording;
 
 /// A loaded clip and what the engine made of it.
 #[derive(Clone)]
@@ -35,33 +33,50 @@ pub struct Loaded {
     pub speech: Option<Arc<engine::speech::Audio>>,
 }
 
-/// What the generation controls ask for; applied to the session when a job starts.
+/// What the generation controls ask for: the pipeline settings, handed whole to the session
+/// when a job starts (the studio's one copy of each), and where the valence/arousal sliders
+/// stand.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Generation {
-    /// The learner's sentence.
-    pub text: String,
-    /// The valence/arousal sliders replace the text estimate.
-    pub use_sliders: bool,
-    /// A hand-chosen act (None: the policy's).
-    pub act: Option<TeachingAct>,
-    /// Sampling knobs.
-    pub sample: SampleOptions,
-    /// An edited plan (another act on a segment); None: the reasoner's.
-    pub plan: Option<Plan>,
-    /// A recorded voice that speaks instead of the TTS (`rgvlmd studio --speech`).
-    pub recording: Option<Arc<Recording>>,
+    /// The learner's sentence, the hand-set values, the thresholds and the sampling knobs.
+    pub settings: SessionSettings,
+    /// Valence and arousal on the sliders; they replace the estimate while
+    /// [`Generation::uses_sliders`].
+    pub sliders: (f64, f64),
 }
 
 impl Default for Generation {
     fn default() -> Self {
         Generation {
-            text: engine::pipeline::DEFAULT_LEARNER_TEXT.to_string(),
-            use_sliders: false,
-            act: None,
-            sample: SampleOptions::default(),
-            plan: None,
-            recording: None,
+            settings: SessionSettings::default(),
+            sliders: (0.0, 0.3),
         }
+    }
+}
+
+impl Generation {
+    /// Whether the sliders' affect replaces the estimate.
+    pub fn uses_sliders(&self) -> bool {
+        self.settings.overrides.affect.is_some()
+    }
+
+    /// Lets the sliders replace the estimate, or gives it back to the estimator.
+    pub fn use_sliders(&mut self, on: bool) {
+        self.settings.overrides.affect =
+            on.then(|| AffectSample::new(self.sliders.0, self.sliders.1));
+    }
+
+    /// Moves the sliders to `affect`, and the affect they drive with them.
+    pub fn set_sliders(&mut self, affect: (f64, f64)) {
+        self.sliders = affect;
+        self.use_sliders(self.uses_sliders());
+    }
+
+    /// The policy's decision for the sliders' affect under the thresholds being tuned, as a
+    /// steady state: what the policy panel previews.
+    pub fn policy_preview(&self) -> Decision {
+        self.settings
+            .policy_preview(AffectSample::new(self.sliders.0, self.sliders.1))
     }
 }
 
@@ -103,10 +118,6 @@ impl RobotSettings {
 pub struct GenerationRequest {
     /// The controls' settings.
     pub settings: Generation,
-    /// The policy thresholds.
-    pub thresholds: Thresholds,
-    /// The hand-set affect, when it replaces the text estimate.
-    pub affect: Option<AffectSample>,
     /// When the change that asked for it was made.
     pub requested: Instant,
     /// The model to give the session first (its menu index), when it holds another.
@@ -227,18 +238,9 @@ fn run_session(
     session: &mut Session,
     request: &GenerationRequest,
 ) -> Result<(Loaded, Generated), String> {
-    let settings = &request.settings;
-    session.set_learner_text(&settings.text);
-    session.set_affect(request.affect);
-    session.set_act(settings.act);
     session
-        .set_thresholds(request.thresholds.clone())
+        .apply(&request.settings.settings)
         .map_err(|e| e.to_string())?;
-    session
-        .set_plan(settings.plan.clone())
-        .map_err(|e| e.to_string())?;
-    session.set_recording(settings.recording.as_deref().cloned());
-    session.set_sample_options(settings.sample.clone());
     let outcome = session.run().map_err(|e| e.to_string())?;
     let stages = session
         .log()
@@ -278,7 +280,7 @@ fn compare(
 ) -> Result<Comparison, String> {
     let model = entry.as_ref().map(ModelEntry::load).transpose()?;
     let sample = SampleOptions {
-        seed: request.settings.sample.seed,
+        seed: request.settings.settings.sample.seed,
         ..sample.clone()
     };
     let b = session

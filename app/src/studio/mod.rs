@@ -310,7 +310,7 @@ pub struct Launch {
     /// Seconds of a frame-rate measurement, then close.
     pub measure: Option<f64>,
     /// A recorded voice to generate for instead of the TTS.
-    pub recording: Option<engine::speech::Recording>,
+    pub recording: Option<std::sync::Arc<engine::speech::Recording>>,
     /// How NAO is drawn (the official meshes of `--nao-meshes`, or procedural).
     pub look: crate::render::nao_look::NaoLook,
 }
@@ -353,7 +353,7 @@ pub fn run(launch: Launch) -> anyhow::Result<()> {
                 studio.add_model(model);
             }
             studio.trace = trace;
-            studio.generation.recording = recording.map(std::sync::Arc::new);
+            studio.generation.settings.overrides.recording = recording;
             studio.open_sound();
             if let Some(seconds) = measure {
                 studio.measure(seconds);

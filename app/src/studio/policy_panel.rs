@@ -10,9 +10,13 @@ pub fn policy_ui(state: &mut State, ui: &mut egui::Ui) {
     let slider = |ui: &mut egui::Ui, value: &mut f64, range, text| {
         released(&ui.add(egui::Slider::new(value, range).text(text)))
     };
-    let mut affect_released = slider(ui, &mut state.affect.0, -1.0..=1.0, "valence");
-    affect_released |= slider(ui, &mut state.affect.1, 0.0..=1.0, "arousal");
-    let t = &mut state.thresholds;
+    let mut sliders = state.generation.sliders;
+    let mut affect_released = slider(ui, &mut sliders.0, -1.0..=1.0, "valence");
+    affect_released |= slider(ui, &mut sliders.1, 0.0..=1.0, "arousal");
+    if sliders != state.generation.sliders {
+        state.generation.set_sliders(sliders);
+    }
+    let t = &mut state.generation.settings.thresholds;
     let mut thresholds_released =
         slider(ui, &mut t.positive_valence, 0.0..=1.0, "positive valence");
     thresholds_released |= slider(ui, &mut t.negative_valence, -1.0..=0.0, "negative valence");
@@ -36,14 +40,17 @@ pub fn policy_ui(state: &mut State, ui: &mut egui::Ui) {
     if state.trace.is_none() {
         ui.small("open a valence/arousal trace (.csv) to tune the thresholds on a whole session");
     }
-    ui.checkbox(
-        &mut state.generation.use_sliders,
-        "the sliders drive the generation",
-    );
-    if (affect_released && state.generation.use_sliders)
+    let mut use_sliders = state.generation.uses_sliders();
+    if ui
+        .checkbox(&mut use_sliders, "the sliders drive the generation")
+        .changed()
+    {
+        state.generation.use_sliders(use_sliders);
+    }
+    if (affect_released && state.generation.uses_sliders())
         || (thresholds_released && state.generated.is_some())
     {
-        state.generation.plan = None;
+        state.generation.settings.overrides.plan = None;
         state.request_generation();
     }
     let decision = state.policy_decision();

@@ -22,7 +22,7 @@ impl State {
     pub fn select_model(&mut self, index: usize) {
         if index < self.models.len() && index != self.model {
             self.model = index;
-            self.generation.plan = None;
+            self.generation.settings.overrides.plan = None;
             self.request_generation();
         }
     }
@@ -91,10 +91,12 @@ impl State {
     /// Saves the thresholds to the policy path.
     pub fn save_policy(&mut self) {
         let path = PathBuf::from(self.policy_path.trim());
-        self.policy_status = Some(match save_thresholds(&self.thresholds, &path) {
-            Ok(_) => format!("saved {}", path.display()),
-            Err(e) => format!("not saved: {e}"),
-        });
+        self.policy_status = Some(
+            match save_thresholds(&self.generation.settings.thresholds, &path) {
+                Ok(_) => format!("saved {}", path.display()),
+                Err(e) => format!("not saved: {e}"),
+            },
+        );
     }
 
     /// Turns the A/B comparison on (B: the next model of the menu with A's settings) or off.
@@ -106,7 +108,7 @@ impl State {
         if on {
             self.compare = Some(CompareSettings {
                 model: (self.model + 1) % self.models.len(),
-                sample: self.generation.sample.clone(),
+                sample: self.generation.settings.sample.clone(),
             });
             self.request_generation();
         } else {
@@ -137,7 +139,7 @@ impl State {
     /// Writes the A/B pair on screen and the open trace (decided with the current
     /// thresholds) as a rerun recording, so a session can be shared.
     pub fn record_session(&mut self, path: &Path) -> Result<(), String> {
-        let thresholds = self.thresholds.clone();
+        let thresholds = self.generation.settings.thresholds.clone();
         let decisions = self
             .trace
             .as_mut()
@@ -179,9 +181,9 @@ impl State {
             return;
         };
         std::mem::swap(&mut self.model, &mut compare.model);
-        std::mem::swap(&mut self.generation.sample, &mut compare.sample);
+        std::mem::swap(&mut self.generation.settings.sample, &mut compare.sample);
         // The noise seed is shared: A keeps the one on screen.
-        self.generation.sample.seed = compare.sample.seed;
+        self.generation.settings.sample.seed = compare.sample.seed;
         if let Some(comparison) = self.comparison.as_mut() {
             comparison.swap();
             let a = &comparison.sides[0];
@@ -194,7 +196,7 @@ impl State {
             }
         }
         if let Some(settings) = self.shown_settings.as_mut() {
-            settings.sample = self.generation.sample.clone();
+            settings.settings.sample = self.generation.settings.sample.clone();
         }
     }
 }

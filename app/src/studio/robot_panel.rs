@@ -58,7 +58,12 @@ pub fn play(state: &mut State) {
     };
     // The turn is spoken as it was generated: by its recording when it had one.
     let shown = state.shown_settings.as_ref().unwrap_or(&state.generation);
-    let recorded = shown.recording.as_ref().map(|r| r.path.clone());
+    let recorded = shown
+        .settings
+        .overrides
+        .recording
+        .as_ref()
+        .map(|r| r.path.clone());
     let turn = TurnDelivery {
         voice: if recorded.is_some() {
             Voice::Recorded

@@ -6,7 +6,7 @@
 use std::time::{Duration, Instant};
 
 use engine::pipeline::{Session, SessionConfig};
-use engine::policy::{AffectSample, Decision, Policy, Thresholds};
+use engine::policy::Decision;
 use engine::robot::{Nao, RetargetConfig};
 
 use super::audio::SpeechPlayer;
@@ -59,10 +59,6 @@ pub struct State {
     pub curve_joint: usize,
     /// The two views' cameras; None: framed anew around the next clip drawn.
     pub(super) cameras: Option<[OrbitCamera; 2]>,
-    /// Valence and arousal set by hand (the affect stage overridden), for the policy panel.
-    pub affect: (f64, f64),
-    /// Policy thresholds being tuned.
-    pub thresholds: Thresholds,
     /// The path typed in the top bar.
     pub path_input: String,
     /// The generation controls.
@@ -137,8 +133,6 @@ impl State {
             follow: false,
             curve_joint: 2,
             cameras: None,
-            affect: (0.0, 0.3),
-            thresholds: Thresholds::default(),
             path_input: String::new(),
             generation: Generation::default(),
             generated: None,
@@ -284,8 +278,7 @@ impl State {
 
     /// The policy's decision for the hand-set affect, as a steady state (no trend).
     pub fn policy_decision(&self) -> Decision {
-        let mut policy = Policy::new(self.thresholds.clone());
-        policy.step(AffectSample::new(self.affect.0, self.affect.1))
+        self.generation.policy_preview()
     }
 
     /// The two views of the current frame, with the cameras as the user left them (the
@@ -425,7 +418,7 @@ mod tests {
     #[test]
     fn a_generation_lends_the_session_and_retargets_its_motion_once() {
         let mut state = State::new();
-        state.generation.sample.steps = 1;
+        state.generation.settings.sample.steps = 1;
         state.request_generation();
         state.pump();
         assert!(state.generating());

@@ -64,7 +64,7 @@ pub fn trace_ui(state: &mut State, ctx: &egui::Context) {
 }
 
 fn trace_contents(state: &mut State, ui: &mut egui::Ui) {
-    let thresholds = state.thresholds.clone();
+    let thresholds = state.generation.settings.thresholds.clone();
     let Some(trace) = state.trace.as_mut() else {
         return;
     };

@@ -30,10 +30,11 @@
 //! A turn may also force the act (`act` without a script) or give `valence` and `arousal`.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use super::{PipelineError, Session};
+use super::{Overrides, PipelineError, Session, SessionSettings};
 use engine_core::acts::TeachingAct;
 use engine_core::speech::{Recording, read_recording};
 use engine_perception::policy::{AffectSample, Policy};
@@ -146,7 +147,7 @@ pub struct Turn {
     /// The authored plan of a script.
     pub plan: Option<Plan>,
     /// The recorded voice, read and checked.
-    pub recording: Option<Recording>,
+    pub recording: Option<Arc<Recording>>,
 }
 
 /// A checked lesson.
@@ -335,7 +336,7 @@ pub fn check_turn(file: TurnFile, line: usize, base: &Path) -> Result<Turn, Turn
                 plan.check_words(words)
                     .map_err(TurnProblem::WordsMismatch)?;
             }
-            Some(recording)
+            Some(Arc::new(recording))
         }
         None => None,
     };
@@ -351,15 +352,29 @@ pub fn check_turn(file: TurnFile, line: usize, base: &Path) -> Result<Turn, Turn
 }
 
 impl Turn {
-    /// Sets the session up for this turn: every hand-set value of the turn before is
-    /// released first.
+    /// `base` with this turn's learner line and hand-set values (affect, act, plan,
+    /// recording) in place of its own: every hand-set value of the turn before is released.
+    /// An act is forced only on a turn without a script; a conditioning act, which no turn
+    /// sets, stays as `base` has it.
+    pub fn settings(&self, base: SessionSettings) -> SessionSettings {
+        let overrides = Overrides {
+            conditioning_act: base.overrides.conditioning_act,
+            ..Overrides::default()
+        };
+        SessionSettings {
+            learner_text: self.learner.clone(),
+            overrides,
+            ..base
+        }
+        .with_affect(self.affect)
+        .with_act(self.act.filter(|_| self.plan.is_none()))
+        .with_plan(self.plan.clone())
+        .with_recording(self.recording.clone())
+    }
+
+    /// Sets the session up for this turn ([`Turn::settings`] over the session's own).
     pub fn apply(&self, session: &mut Session) -> Result<(), PipelineError> {
-        session.set_learner_text(&self.learner);
-        session.set_affect(self.affect);
-        session.set_act(self.act.filter(|_| self.plan.is_none()));
-        session.set_plan(self.plan.clone())?;
-        session.set_recording(self.recording.clone());
-        Ok(())
+        session.apply(&self.settings(session.settings()))
     }
 
     /// A one-line description: the learner's line, or the script's first words.

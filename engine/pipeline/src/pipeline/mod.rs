@@ -15,12 +15,14 @@
 
 pub mod bundle;
 pub mod lesson;
+pub mod settings;
 pub mod text_affect;
 
 use std::collections::HashMap;
 use std::fmt;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use engine_core::acts::TeachingAct;
@@ -40,6 +42,7 @@ use engine_robot::robot::{
 pub use bundle::{
     BUNDLE_FORMATS, BundleError, BundleFileError, BundleParts, RobotParts, write_bundle,
 };
+pub use settings::SessionSettings;
 pub use text_affect::{
     TextAffect, TextAffectError, TextAffectSettings, TextAnalysis, TextEstimate, WordAffect,
     WordSource,
@@ -225,7 +228,7 @@ pub struct Overrides {
     pub plan: Option<Plan>,
     /// A recorded voice instead of the TTS: its words (when aligned) are the plan's speech,
     /// and it is what the robot plays.
-    pub recording: Option<Recording>,
+    pub recording: Option<Arc<Recording>>,
     /// The act every frame of the motion (and the clip) is conditioned on, whatever the plan
     /// schedules: a probe of the act signal apart from the plan (`motion sample --act`).
     pub conditioning_act: Option<TeachingAct>,
@@ -531,7 +534,7 @@ impl Session {
     /// Speaks with a recorded voice instead of the TTS (or, with `None`, with the TTS again).
     /// Without a plan of its own, the plan is the recording's aligned words, all in the
     /// policy's act; with one, the plan's words must be the recording's.
-    pub fn set_recording(&mut self, recording: Option<Recording>) {
+    pub fn set_recording(&mut self, recording: Option<Arc<Recording>>) {
         if recording != self.overrides.recording {
             self.overrides.recording = recording;
             self.invalidate(Stage::Reasoning);
