@@ -53,7 +53,7 @@ pub fn policy_ui(state: &mut State, ui: &mut egui::Ui) {
         state.generation.settings.overrides.plan = None;
         state.request_generation();
     }
-    let decision = state.policy_decision();
+    let decision = state.generation.policy_preview();
     ui.label(format!("act: {}", decision.act));
     ui.small(format!("{}: {}", decision.rule, decision.reason));
 }

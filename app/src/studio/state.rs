@@ -6,7 +6,6 @@
 use std::time::{Duration, Instant};
 
 use engine::pipeline::{Session, SessionConfig};
-use engine::policy::Decision;
 use engine::robot::{Nao, RetargetConfig};
 
 use super::audio::SpeechPlayer;
@@ -274,11 +273,6 @@ impl State {
         self.time = time;
         self.set_playing(false);
         self.speech.seek(time);
-    }
-
-    /// The policy's decision for the hand-set affect, as a steady state (no trend).
-    pub fn policy_decision(&self) -> Decision {
-        self.generation.policy_preview()
     }
 
     /// The two views of the current frame, with the cameras as the user left them (the

@@ -110,12 +110,12 @@ impl DenoiserConfig {
                 self.network.speech_window
             )));
         }
-        let prosody_end = crate::corpus::pack::ENERGY_COLUMN + 1;
-        if self.network.prominence_phase && self.audio_dim < prosody_end {
+        if self.network.prominence_phase && !super::input::holds_prosody(self.audio_dim) {
             return Err(setting_error(format!(
                 "prominence_phase reads the pitch and energy of the packed audio layout, but the \
-                 audio rows have {} columns, fewer than {prosody_end}",
-                self.audio_dim
+                 audio rows have {} columns, fewer than {}",
+                self.audio_dim,
+                crate::corpus::pack::ENERGY_COLUMN + 1
             )));
         }
         if !self.network.d_model.is_multiple_of(self.network.heads)
@@ -424,15 +424,20 @@ impl TrainConfig {
 mod tests {
     use super::*;
 
-    #[test]
-    fn a_speech_window_beyond_ten_seconds_is_refused() {
-        let mut config = DenoiserConfig {
+    /// A denoiser of 4 gesture, 3 audio and 2 text columns with the default network.
+    fn small_config() -> DenoiserConfig {
+        DenoiserConfig {
             gesture_dim: 4,
             audio_dim: 3,
             text_dim: 2,
             acts: 8,
             network: NetworkShape::default(),
-        };
+        }
+    }
+
+    #[test]
+    fn a_speech_window_beyond_ten_seconds_is_refused() {
+        let mut config = small_config();
         config.network.speech_window = 300;
         assert!(config.validate().is_ok());
         config.network.speech_window = 301;
@@ -442,13 +447,7 @@ mod tests {
 
     #[test]
     fn prominence_phase_needs_the_packed_audio_layout_and_widens_the_condition() {
-        let mut config = DenoiserConfig {
-            gesture_dim: 4,
-            audio_dim: 3,
-            text_dim: 2,
-            acts: 8,
-            network: NetworkShape::default(),
-        };
+        let mut config = small_config();
         config.network.prominence_phase = true;
         let err = config.validate().unwrap_err().to_string();
         assert!(

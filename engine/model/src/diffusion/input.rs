@@ -116,6 +116,12 @@ impl DerivedColumns {
     }
 }
 
+/// Whether audio rows of `width` columns hold the packed layout's pitch and energy (the
+/// energy column follows the pitch).
+pub(crate) fn holds_prosody(width: usize) -> bool {
+    width > ENERGY_COLUMN
+}
+
 /// Columns [`prominence_phase`] adds to each frame.
 pub(crate) const PROMINENCE_PHASE_COLUMNS: usize = 4;
 
@@ -128,7 +134,7 @@ pub(crate) const PROMINENCE_PHASE_COLUMNS: usize = 4;
 pub(crate) fn prominence_phase(audio: &[f32], frames: usize) -> Vec<f32> {
     let da = audio.len() / frames.max(1);
     let mut out = vec![0.0; frames * PROMINENCE_PHASE_COLUMNS];
-    if da <= ENERGY_COLUMN.max(PITCH_COLUMN) {
+    if !holds_prosody(da) {
         return out;
     }
     let column = |c: usize| -> Vec<f64> { (0..frames).map(|f| audio[f * da + c] as f64).collect() };
